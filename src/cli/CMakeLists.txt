@@ -1,0 +1,8 @@
+file(GLOB SKELFIT_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+add_executable(skelfit ${SKELFIT_CLI_SOURCES})
+target_link_libraries(skelfit PRIVATE skelfit_core nlohmann_json::nlohmann_json)
+if(TARGET skelfit_solver)
+  target_link_libraries(skelfit PRIVATE skelfit_solver)
+  target_compile_definitions(skelfit PRIVATE SKELFIT_HAVE_SOLVER=1)
+endif()
+target_compile_definitions(skelfit PRIVATE SKELFIT_VERSION="${PROJECT_VERSION}")

@@ -1,0 +1,20 @@
+#pragma once
+// Sub-commands of the `skelfit` command-line tool. Each takes the arguments after its name and
+// returns the process exit code: 0 success, 1 a failed job, 2 bad input or bad usage.
+
+#include <string>
+#include <vector>
+
+namespace skelfit::cli {
+
+using Arguments = std::vector<std::string>;
+
+/// Exit codes of the command-line contract.
+enum ExitCode { kExitOk = 0, kExitFailed = 1, kExitBadInput = 2 };
+
+int runInfo(const Arguments& arguments);
+
+/// Prints "skelfit: <message>" on stderr.
+void printError(const std::string& message);
+
+}  // namespace skelfit::cli

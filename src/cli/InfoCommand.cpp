@@ -1,0 +1,39 @@
+// skelfit info FILE: one JSON object describing a marker trial.
+
+#include <iostream>
+#include <nlohmann/json.hpp>
+
+#include "Commands.h"
+#include "skelfit/core/Error.h"
+#include "skelfit/core/TrialIO.h"
+
+namespace skelfit::cli {
+
+int runInfo(const Arguments& arguments) {
+  if (arguments.size() != 1 || arguments[0].empty() || arguments[0][0] == '-') {
+    printError("usage: skelfit info FILE");
+    return kExitBadInput;
+  }
+  const std::string& file = arguments[0];
+  try {
+    const MarkerTrial trial = readTrial(file);
+    nlohmann::ordered_json out;
+    out["markers"] = trial.markerCount();
+    out["labels"] = trial.labels();
+    out["frames"] = trial.frameCount();
+    out["rate"] = trial.rate();
+    out["units"] = trial.sourceUnits();
+    out["first_frame"] = trial.firstFrame();
+    out["missing_fraction"] = trial.missingFraction();
+    std::cout << out.dump() << "\n";
+    return kExitOk;
+  } catch (const InputError& error) {
+    printError(error.file().empty() ? file + ": " + error.problem() : error.what());
+    return kExitBadInput;
+  } catch (const std::exception& error) {
+    printError(file + ": " + error.what());
+    return kExitBadInput;
+  }
+}
+
+}  // namespace skelfit::cli

@@ -1,0 +1,52 @@
+// skelfit: the command-line tool. Its commands, flags and outputs are a stable contract.
+
+#include <iostream>
+#include <string>
+
+#include "Commands.h"
+
+namespace skelfit::cli {
+
+void printError(const std::string& message) { std::cerr << "skelfit: " << message << "\n"; }
+
+namespace {
+
+constexpr const char* kUsage = R"(usage: skelfit COMMAND [ARGS]
+
+Fits an actor's anatomical skeleton to optical motion-capture marker data.
+
+Commands:
+  info FILE        print one JSON object describing a marker trial (.c3d or .trc):
+                   markers, labels, frames, rate, units, first_frame, missing_fraction
+
+Options:
+  --help           show this help and exit
+  --version        show the version and exit
+
+Exit codes: 0 success, 1 a job failed, 2 bad input or usage (one line on stderr:
+"skelfit: FILE: what is wrong").
+)";
+
+}  // namespace
+}  // namespace skelfit::cli
+
+int main(int argc, char** argv) {
+  using namespace skelfit::cli;
+  if (argc < 2) {
+    std::cerr << kUsage;
+    return kExitBadInput;
+  }
+  const std::string command = argv[1];
+  Arguments rest(argv + 2, argv + argc);
+  if (command == "--help" || command == "-h" || command == "help") {
+    std::cout << kUsage;
+    return kExitOk;
+  }
+  if (command == "--version") {
+    std::cout << "skelfit " << SKELFIT_VERSION << "\n";
+    return kExitOk;
+  }
+  if (command == "info") return runInfo(rest);
+  printError("unknown command '" + command + "' (see skelfit --help)");
+  return kExitBadInput;
+}

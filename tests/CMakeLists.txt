@@ -1,0 +1,58 @@
+# Test suite. Labels: unit, integration, gui, render, benchmark (ctest -L unit).
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+set(SKELFIT_TEST_DATA_DIR ${CMAKE_CURRENT_SOURCE_DIR}/data)
+
+# Support code shared by tests and benchmarks: seeded gym generator, small helpers.
+file(GLOB SKELFIT_TEST_SUPPORT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/support/*.cpp)
+add_library(skelfit_test_support STATIC ${SKELFIT_TEST_SUPPORT_SOURCES})
+target_include_directories(skelfit_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
+target_link_libraries(skelfit_test_support PUBLIC skelfit_core)
+target_compile_definitions(skelfit_test_support PUBLIC
+  SKELFIT_TEST_DATA_DIR="${SKELFIT_TEST_DATA_DIR}"
+  SKELFIT_CLI_PATH="$<TARGET_FILE:skelfit>"
+  SKELFIT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+if(TARGET skelfit_solver)
+  target_link_libraries(skelfit_test_support PUBLIC skelfit_solver)
+endif()
+
+# Unit tests: one executable over tests/unit/*.cpp.
+file(GLOB SKELFIT_UNIT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/unit/*.cpp)
+add_executable(skelfit_unit_tests ${SKELFIT_UNIT_SOURCES})
+target_link_libraries(skelfit_unit_tests PRIVATE skelfit_test_support GTest::gtest_main
+  nlohmann_json::nlohmann_json)
+if(TARGET skelfit_solver)
+  target_link_libraries(skelfit_unit_tests PRIVATE skelfit_solver)
+endif()
+gtest_discover_tests(skelfit_unit_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
+
+# Integration tests: run the skelfit CLI as a process.
+file(GLOB SKELFIT_INTEGRATION_SOURCES CONFIGURE_DEPENDS
+  ${CMAKE_CURRENT_SOURCE_DIR}/integration/*.cpp)
+if(SKELFIT_INTEGRATION_SOURCES)
+  add_executable(skelfit_integration_tests ${SKELFIT_INTEGRATION_SOURCES})
+  target_link_libraries(skelfit_integration_tests PRIVATE skelfit_test_support GTest::gtest_main
+    nlohmann_json::nlohmann_json)
+  add_dependencies(skelfit_integration_tests skelfit)
+  gtest_discover_tests(skelfit_integration_tests PROPERTIES LABELS integration
+    DISCOVERY_TIMEOUT 60)
+endif()
+
+# Cross-checks against independent Python readers (ezc3d, bvhio), test-side only.
+file(GLOB SKELFIT_PYTHON_CHECKS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/integration/*.py)
+find_package(Python3 COMPONENTS Interpreter)
+foreach(check ${SKELFIT_PYTHON_CHECKS})
+  get_filename_component(check_name ${check} NAME_WE)
+  add_test(NAME python.${check_name}
+    COMMAND ${Python3_EXECUTABLE} ${check} --skelfit $<TARGET_FILE:skelfit>
+      --data ${SKELFIT_TEST_DATA_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/python-${check_name})
+  set_tests_properties(python.${check_name} PROPERTIES LABELS integration)
+endforeach()
+
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/gui/CMakeLists.txt AND TARGET skelfit_app)
+  add_subdirectory(gui)
+endif()
+if(SKELFIT_BUILD_BENCHMARKS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/benchmarks/CMakeLists.txt)
+  add_subdirectory(benchmarks)
+endif()

@@ -1,0 +1,78 @@
+#include "TestSupport.h"
+
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+
+extern char** environ;
+
+namespace skelfit::test {
+
+std::filesystem::path scratchDirectory(const std::string& name) {
+  const std::filesystem::path directory =
+      std::filesystem::temp_directory_path() /
+      ("skelfit-test-" + std::to_string(::getpid()) + "-" + name);
+  std::filesystem::remove_all(directory);
+  std::filesystem::create_directories(directory);
+  return directory;
+}
+
+std::filesystem::path testDataFile(const std::string& relative) {
+  return std::filesystem::path(SKELFIT_TEST_DATA_DIR) / relative;
+}
+
+std::string readFileBytes(const std::filesystem::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw std::runtime_error("cannot read " + file.string());
+  std::ostringstream buffer;
+  buffer << in.rdbuf();
+  return buffer.str();
+}
+
+void writeFileBytes(const std::filesystem::path& file, const std::string& bytes) {
+  std::ofstream out(file, std::ios::binary | std::ios::trunc);
+  if (!out) throw std::runtime_error("cannot write " + file.string());
+  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+}
+
+CommandResult runProgram(const std::string& program, const std::vector<std::string>& arguments) {
+  const std::filesystem::path directory = scratchDirectory("run-" + std::to_string(rand()));
+  const std::string outPath = (directory / "stdout").string();
+  const std::string errPath = (directory / "stderr").string();
+
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, 1, outPath.c_str(), O_WRONLY | O_CREAT | O_TRUNC,
+                                   0644);
+  posix_spawn_file_actions_addopen(&actions, 2, errPath.c_str(), O_WRONLY | O_CREAT | O_TRUNC,
+                                   0644);
+  std::vector<std::string> storage;
+  storage.push_back(program);
+  storage.insert(storage.end(), arguments.begin(), arguments.end());
+  std::vector<char*> argv;
+  for (auto& s : storage) argv.push_back(s.data());
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  const int spawned = posix_spawn(&pid, program.c_str(), &actions, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  if (spawned != 0) throw std::runtime_error("cannot start " + program);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  CommandResult result;
+  result.exitCode = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  result.standardOutput = readFileBytes(outPath);
+  result.standardError = readFileBytes(errPath);
+  std::filesystem::remove_all(directory);
+  return result;
+}
+
+CommandResult runSkelfit(const std::vector<std::string>& arguments) {
+  return runProgram(SKELFIT_CLI_PATH, arguments);
+}
+
+}  // namespace skelfit::test

@@ -1,0 +1,32 @@
+#pragma once
+// Small helpers shared by the tests: scratch directories and running the CLI as a process.
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace skelfit::test {
+
+/// A fresh, empty directory under the build tree's scratch area (removed and recreated).
+std::filesystem::path scratchDirectory(const std::string& name);
+
+/// Path of a file in tests/data.
+std::filesystem::path testDataFile(const std::string& relative);
+
+struct CommandResult {
+  int exitCode = -1;
+  std::string standardOutput;
+  std::string standardError;
+};
+
+/// Runs a program with arguments (no shell), capturing stdout and stderr.
+CommandResult runProgram(const std::string& program, const std::vector<std::string>& arguments);
+/// Runs the skelfit CLI built with the tests.
+CommandResult runSkelfit(const std::vector<std::string>& arguments);
+
+/// Reads a whole file as bytes.
+std::string readFileBytes(const std::filesystem::path& file);
+/// Writes bytes to a file (plain write, for test fixtures).
+void writeFileBytes(const std::filesystem::path& file, const std::string& bytes);
+
+}  // namespace skelfit::test
