@@ -1,0 +1,61 @@
+#pragma once
+// Seeded generator of synthetic gym trials with known answers.
+//
+// An actor is made from the humanoid template with chosen bone lengths (slight left/right
+// asymmetry); a motion exercises each joint over a chosen range; markers of a marker set are
+// placed on their segments; soft-tissue artefact (smooth displacement of a marker on its segment,
+// driven by the neighbouring joint angles), measurement noise and occlusion gaps are added.
+// The truth (per-frame poses, joint centres, bone lengths, clean marker positions) is returned.
+
+#include <map>
+#include <string>
+#include <vector>
+
+#include "skelfit/core/MarkerSet.h"
+#include "skelfit/core/MarkerTrial.h"
+#include "skelfit/core/SkeletonTemplate.h"
+
+namespace skelfit::test {
+
+enum class GymMotion {
+  kRangeOfMotion,  ///< the calibration gym: each joint exercised in turn, then combined
+  kWalk,           ///< a walking-like cyclic motion
+  kReachAndSquat,  ///< reaching, squatting and turning
+};
+
+struct GymOptions {
+  unsigned seed = 1;
+  GymMotion motion = GymMotion::kRangeOfMotion;
+  double durationSeconds = 20.0;
+  double rate = 120.0;
+  double noiseMm = 0.2;         ///< standard deviation of measurement noise per axis
+  double skinArtefactMm = 0.0;  ///< peak artefact on thigh and upper arm markers (others less)
+  double gapFraction = 0.0;     ///< share of samples hidden, in gaps of several frames
+  double rangeOfMotion = 1.0;   ///< fraction of the full exercise range of each joint
+  double asymmetry = 0.02;      ///< relative left/right difference of bone lengths
+  double scale = 1.0;           ///< overall size of the actor relative to the template
+  std::string markerSet = "cmu41";
+};
+
+struct GymTruth {
+  /// The actor: the template with its true length scales and marker local positions attached.
+  SkeletonTemplate skeleton;
+  MarkerSet markerSet;
+  std::vector<Pose> poses;  ///< per frame
+  /// Joint centres per frame, [frame][articulation], lab mm.
+  std::vector<std::vector<Eigen::Vector3d>> joints;
+  /// "<Parent>-<Child>" -> distance between the two joints, mm.
+  std::map<std::string, double> boneLengths;
+  /// Marker positions with skin artefact but without noise or gaps.
+  MarkerTrial cleanMarkers;
+};
+
+struct GymTrial {
+  MarkerTrial trial;  ///< what a capture system would deliver (noise, artefact, gaps)
+  GymTruth truth;
+};
+
+/// Generates a trial; deterministic for given options.
+GymTrial generateGym(const GymOptions& options);
+
+}  // namespace skelfit::test
