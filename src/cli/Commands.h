@@ -13,6 +13,8 @@ using Arguments = std::vector<std::string>;
 enum ExitCode { kExitOk = 0, kExitFailed = 1, kExitBadInput = 2 };
 
 int runInfo(const Arguments& arguments);
+/// skelfit convert IN OUT [--processor intel|dec|mips] [--storage float|int] [--units mm|cm|m]
+int runConvert(const Arguments& arguments);
 
 /// Prints "skelfit: <message>" on stderr.
 void printError(const std::string& message);

@@ -18,6 +18,8 @@ Fits an actor's anatomical skeleton to optical motion-capture marker data.
 Commands:
   info FILE        print one JSON object describing a marker trial (.c3d or .trc):
                    markers, labels, frames, rate, units, first_frame, missing_fraction
+  convert IN OUT   rewrite a marker trial as .c3d or .trc (by OUT's extension); C3D options:
+                   --processor intel|dec|mips, --storage float|int, --units mm|cm|m
 
 Options:
   --help           show this help and exit
@@ -47,6 +49,7 @@ int main(int argc, char** argv) {
     return kExitOk;
   }
   if (command == "info") return runInfo(rest);
+  if (command == "convert") return runConvert(rest);
   printError("unknown command '" + command + "' (see skelfit --help)");
   return kExitBadInput;
 }

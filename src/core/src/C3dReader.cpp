@@ -1,0 +1,451 @@
+// C3D point-data reader. See TrialIO.h for the decisions on missing samples, frame counts and
+// analog interleaving; every check below raises an InputError naming the file and the problem.
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <map>
+#include <optional>
+#include <string>
+#include <unordered_set>
+#include <vector>
+
+#include "C3dFormat.h"
+#include "skelfit/core/Error.h"
+#include "skelfit/core/TrialIO.h"
+
+namespace skelfit {
+
+namespace {
+
+using detail::C3dCodec;
+using detail::kC3dBlockSize;
+
+/// One parameter of the parameter section, pointing into the file bytes.
+struct Parameter {
+  int type = 0;                 // -1 char, 1 byte, 2 int16, 4 float
+  std::vector<int> dimensions;  // empty for a scalar
+  const unsigned char* data = nullptr;
+  std::size_t elementCount = 0;
+};
+
+std::string upper(std::string text) {
+  for (char& c : text) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+  return text;
+}
+
+std::string lower(std::string text) {
+  for (char& c : text) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return text;
+}
+
+/// Removes padding (spaces and NULs) from both ends.
+std::string trimPadding(const std::string& text) {
+  const auto isPad = [](char c) { return c == ' ' || c == '\0' || c == '\t'; };
+  std::size_t begin = 0;
+  std::size_t end = text.size();
+  while (begin < end && isPad(text[begin])) ++begin;
+  while (end > begin && isPad(text[end - 1])) --end;
+  return text.substr(begin, end - begin);
+}
+
+std::string formatNumber(double value) {
+  if (std::isfinite(value) && value == std::floor(value) && std::fabs(value) < 1e15) {
+    return std::to_string(static_cast<long long>(value));
+  }
+  return std::to_string(value);
+}
+
+class C3dParser {
+ public:
+  C3dParser(const std::filesystem::path& file, std::string bytes)
+      : fileName_(file.string()),
+        bytes_(std::move(bytes)),
+        data_(reinterpret_cast<const unsigned char*>(bytes_.data())),
+        codec_(C3dProcessor::kIntel) {}
+
+  MarkerTrial parse() {
+    if (bytes_.size() < kC3dBlockSize) {
+      fail(ErrorKind::kTruncated, "file is " + std::to_string(bytes_.size()) +
+                                      " bytes, shorter than the 512-byte C3D header");
+    }
+    if (data_[1] != 0x50) fail(ErrorKind::kCorrupt, "not a C3D file (header key is not 0x50)");
+    parseParameterSection();
+    return readPoints();
+  }
+
+ private:
+  [[noreturn]] void fail(ErrorKind kind, const std::string& problem) const {
+    throw InputError(kind, fileName_, problem);
+  }
+
+  std::size_t fileSize() const { return bytes_.size(); }
+
+  // ---- parameter section -------------------------------------------------------------------
+
+  void parseParameterSection() {
+    const unsigned firstBlock = data_[0];
+    if (firstBlock < 2) {
+      fail(ErrorKind::kCorrupt,
+           "header points the parameter section at block " + std::to_string(firstBlock));
+    }
+    const std::size_t start = (firstBlock - 1) * kC3dBlockSize;
+    if (start + 4 > fileSize()) {
+      fail(ErrorKind::kTruncated, "parameter section (block " + std::to_string(firstBlock) +
+                                      ") lies beyond the end of the file");
+    }
+    const int processorByte = data_[start + 3];
+    if (processorByte < 84 || processorByte > 86) {
+      fail(ErrorKind::kCorrupt, "unknown processor type " + std::to_string(processorByte) +
+                                    " in the parameter section (expected 84, 85 or 86)");
+    }
+    codec_ = C3dCodec(static_cast<C3dProcessor>(processorByte));
+
+    // The announced block count is not trusted (some writers get it wrong); parsing stops at
+    // the end marker and never reads past the end of the file.
+    const std::size_t limit = fileSize();
+    std::map<int, std::string> groupNames;
+    struct Pending {
+      int group;
+      std::string name;
+      Parameter parameter;
+    };
+    std::vector<Pending> pending;
+
+    std::size_t p = start + 4;
+    while (true) {
+      if (p + 2 > limit) {
+        fail(ErrorKind::kTruncated, "parameter section runs past the end of the file");
+      }
+      const int nameLength = std::abs(static_cast<int>(static_cast<std::int8_t>(data_[p])));
+      const int id = static_cast<std::int8_t>(data_[p + 1]);
+      if (nameLength == 0 || id == 0) break;  // end of the parameter section
+      const std::size_t offsetPosition = p + 2 + static_cast<std::size_t>(nameLength);
+      if (offsetPosition + 2 > limit) {
+        fail(ErrorKind::kTruncated, "parameter section runs past the end of the file");
+      }
+      const std::string name =
+          upper(std::string(reinterpret_cast<const char*>(data_ + p + 2), nameLength));
+      const int offset = codec_.i16(data_ + offsetPosition);
+      const std::size_t body = offsetPosition + 2;
+      std::size_t next = 0;
+      if (offset < 0) {
+        fail(ErrorKind::kCorrupt, "parameter entry '" + name + "' has a negative offset");
+      }
+      if (offset > 0) {
+        next = offsetPosition + static_cast<std::size_t>(offset);
+        if (next > limit) {
+          fail(ErrorKind::kTruncated,
+               "parameter entry '" + name + "' points past the end of the file");
+        }
+      }
+      if (id < 0) {
+        groupNames[-id] = name;
+      } else {
+        Parameter parameter;
+        if (body + 2 > limit) {
+          fail(ErrorKind::kTruncated, "parameter section runs past the end of the file");
+        }
+        parameter.type = static_cast<std::int8_t>(data_[body]);
+        const int dimensionCount = data_[body + 1];
+        if (body + 2 + static_cast<std::size_t>(dimensionCount) > limit) {
+          fail(ErrorKind::kTruncated, "parameter section runs past the end of the file");
+        }
+        std::size_t elements = 1;
+        for (int d = 0; d < dimensionCount; ++d) {
+          const int size = data_[body + 2 + d];
+          parameter.dimensions.push_back(size);
+          elements *= static_cast<std::size_t>(size);  // at most 255^255 would overflow...
+          if (elements > limit) elements = limit + 1;  // ...so saturate: it cannot fit anyway
+        }
+        const std::size_t elementSize = static_cast<std::size_t>(std::abs(parameter.type));
+        const std::size_t dataStart = body + 2 + static_cast<std::size_t>(dimensionCount);
+        const bool knownType = parameter.type == -1 || parameter.type == 1 ||
+                               parameter.type == 2 || parameter.type == 4;
+        if (knownType) {
+          if (elements > limit || dataStart + elements * elementSize > limit ||
+              (next != 0 && dataStart + elements * elementSize > next)) {
+            fail(ErrorKind::kCorrupt,
+                 "parameter '" + name + "' announces more data than its entry holds");
+          }
+          parameter.data = data_ + dataStart;
+          parameter.elementCount = elements;
+          pending.push_back({id, name, parameter});
+        }
+        // Parameters of unknown type are skipped: nothing this reader needs uses them.
+      }
+      if (offset == 0) break;  // last entry
+      p = next;
+    }
+    for (auto& entry : pending) {
+      const auto group = groupNames.find(entry.group);
+      const std::string groupName =
+          group == groupNames.end() ? "#" + std::to_string(entry.group) : group->second;
+      parameters_.emplace(groupName + ":" + entry.name, std::move(entry.parameter));
+    }
+  }
+
+  const Parameter* find(const std::string& key) const {
+    const auto it = parameters_.find(key);
+    return it == parameters_.end() ? nullptr : &it->second;
+  }
+
+  /// First element of a numeric parameter as a double (int16 read signed unless asUnsigned).
+  std::optional<double> number(const std::string& key, bool asUnsigned = false) const {
+    const Parameter* parameter = find(key);
+    if (parameter == nullptr || parameter->elementCount == 0) return std::nullopt;
+    return element(*parameter, 0, asUnsigned);
+  }
+
+  double element(const Parameter& parameter, std::size_t i, bool asUnsigned) const {
+    switch (parameter.type) {
+      case 1:
+        return asUnsigned ? parameter.data[i] : static_cast<std::int8_t>(parameter.data[i]);
+      case 2:
+        return asUnsigned ? codec_.u16(parameter.data + 2 * i)
+                          : codec_.i16(parameter.data + 2 * i);
+      case 4:
+        return codec_.f32(parameter.data + 4 * i);
+      default:
+        return std::nan("");
+    }
+  }
+
+  /// Strings of a character parameter (dimensions [length, count...]), padding trimmed.
+  std::vector<std::string> strings(const std::string& key) const {
+    const Parameter* parameter = find(key);
+    std::vector<std::string> out;
+    if (parameter == nullptr || parameter->type != -1 || parameter->elementCount == 0) return out;
+    const char* chars = reinterpret_cast<const char*>(parameter->data);
+    if (parameter->dimensions.size() <= 1) {
+      out.push_back(trimPadding(std::string(chars, parameter->elementCount)));
+      return out;
+    }
+    const std::size_t length = static_cast<std::size_t>(parameter->dimensions[0]);
+    const std::size_t count = parameter->elementCount / length;
+    for (std::size_t i = 0; i < count; ++i) {
+      out.push_back(trimPadding(std::string(chars + i * length, length)));
+    }
+    return out;
+  }
+
+  // ---- header and point data ---------------------------------------------------------------
+
+  struct FrameRange {
+    std::uint64_t first = 1;
+    std::uint64_t count = 0;
+  };
+
+  FrameRange frameRange() const {
+    const unsigned headerFirst = codec_.u16(data_ + 6);
+    const unsigned headerLast = codec_.u16(data_ + 8);
+
+    // Long trials: TRIAL:ACTUAL_START_FIELD / ACTUAL_END_FIELD hold 32-bit frame numbers as two
+    // unsigned 16-bit words, low word first.
+    const Parameter* trialStart = find("TRIAL:ACTUAL_START_FIELD");
+    const Parameter* trialEnd = find("TRIAL:ACTUAL_END_FIELD");
+    if (trialStart != nullptr && trialEnd != nullptr && trialStart->type == 2 &&
+        trialEnd->type == 2 && trialStart->elementCount >= 2 && trialEnd->elementCount >= 2) {
+      const auto word32 = [&](const Parameter& parameter) {
+        return static_cast<std::uint64_t>(element(parameter, 0, true)) |
+               (static_cast<std::uint64_t>(element(parameter, 1, true)) << 16);
+      };
+      const std::uint64_t start = word32(*trialStart);
+      const std::uint64_t end = word32(*trialEnd);
+      if (start >= 1 && end >= start) return {start, end - start + 1};
+    }
+
+    FrameRange range;
+    range.first = headerFirst;
+    const Parameter* frames = find("POINT:FRAMES");
+    if (frames != nullptr && frames->elementCount > 0 && frames->type == 4) {
+      // A float POINT:FRAMES is the convention for trials longer than 65535 frames.
+      const double value = element(*frames, 0, false);
+      if (!std::isfinite(value) || value < 0 || value > 4294967295.0) {
+        fail(ErrorKind::kCorrupt, "POINT:FRAMES is " + formatNumber(value));
+      }
+      range.count = static_cast<std::uint64_t>(std::llround(value));
+      return range;
+    }
+    if (headerLast < headerFirst) {
+      fail(ErrorKind::kCorrupt, "header's last frame (" + std::to_string(headerLast) +
+                                    ") is before its first frame (" +
+                                    std::to_string(headerFirst) + ")");
+    }
+    range.count = headerLast - headerFirst + 1;
+    return range;
+  }
+
+  /// Analog words interleaved after the points of each frame.
+  std::uint64_t analogWordsPerFrame(double pointRate, std::uint64_t pointWordsPerFrame,
+                                    std::uint64_t frames, std::size_t wordSize,
+                                    std::uint64_t available) const {
+    const std::uint64_t fromHeader = codec_.u16(data_ + 4);
+    std::optional<std::uint64_t> fromParameters;
+    const std::optional<double> used = number("ANALOG:USED", true);
+    const std::optional<double> analogRate = number("ANALOG:RATE");
+    if (used && analogRate && std::isfinite(*analogRate) && *analogRate > 0) {
+      const double ratio = *analogRate / pointRate;
+      const double rounded = std::round(ratio);
+      if (rounded >= 1 && rounded < 65536 && std::fabs(ratio - rounded) < 1e-3) {
+        fromParameters = static_cast<std::uint64_t>(*used) * static_cast<std::uint64_t>(rounded);
+      }
+    } else if (used && *used == 0) {
+      fromParameters = 0;
+    }
+    if (!fromParameters || *fromParameters == fromHeader) return fromHeader;
+    // The header's 16-bit count and the parameters disagree (a wrapped count, or an analog rate
+    // that does not describe the layout). Take the one whose data fills the file most closely.
+    const auto slack = [&](std::uint64_t analogWords) -> std::optional<std::uint64_t> {
+      const std::uint64_t frameBytes = (pointWordsPerFrame + analogWords) * wordSize;
+      if (frameBytes != 0 && frames > available / frameBytes) return std::nullopt;
+      return available - frames * frameBytes;
+    };
+    const auto headerSlack = slack(fromHeader);
+    const auto parameterSlack = slack(*fromParameters);
+    if (parameterSlack && (!headerSlack || *parameterSlack < *headerSlack)) return *fromParameters;
+    return fromHeader;
+  }
+
+  MarkerTrial readPoints() {
+    // Point count.
+    const unsigned headerPoints = codec_.u16(data_ + 2);
+    const std::optional<double> usedValue = number("POINT:USED", true);
+    const std::uint64_t points = usedValue ? static_cast<std::uint64_t>(*usedValue) : headerPoints;
+    if (points != headerPoints) {
+      fail(ErrorKind::kCorrupt, "POINT:USED (" + std::to_string(points) +
+                                    ") contradicts the header's point count (" +
+                                    std::to_string(headerPoints) + ")");
+    }
+
+    // Storage format.
+    const double scale = number("POINT:SCALE").value_or(codec_.f32(data_ + 12));
+    if (!std::isfinite(scale) || scale == 0.0) {
+      fail(ErrorKind::kCorrupt, "POINT:SCALE is " + formatNumber(scale));
+    }
+    const bool floatStorage = scale < 0;
+    const std::size_t wordSize = floatStorage ? 4 : 2;
+
+    // Rate.
+    const double rate = number("POINT:RATE").value_or(codec_.f32(data_ + 20));
+    if (!std::isfinite(rate) || rate <= 0.0) {
+      fail(ErrorKind::kInvalid, "point rate (POINT:RATE) is " + formatNumber(rate));
+    }
+
+    // Units.
+    const std::vector<std::string> unitStrings = strings("POINT:UNITS");
+    std::string units = unitStrings.empty() ? "" : lower(unitStrings.front());
+    double toMillimetres = 1.0;
+    if (units.empty() || units == "mm") {
+      units = "mm";
+    } else if (units == "cm") {
+      toMillimetres = 10.0;
+    } else if (units == "m") {
+      toMillimetres = 1000.0;
+    } else {
+      fail(ErrorKind::kUnsupported,
+           "POINT:UNITS '" + unitStrings.front() + "' is not mm, cm or m");
+    }
+
+    // Labels: POINT:LABELS, then LABELS2, LABELS3... for more than 255 points.
+    std::vector<std::string> labels = strings("POINT:LABELS");
+    for (int group = 2; labels.size() < points; ++group) {
+      const std::string key = "POINT:LABELS" + std::to_string(group);
+      if (find(key) == nullptr) break;
+      const std::vector<std::string> more = strings(key);
+      labels.insert(labels.end(), more.begin(), more.end());
+    }
+    labels.resize(points);  // drops unused extra labels; unlabelled points get an empty label
+    std::unordered_set<std::string> seen;
+    for (const std::string& label : labels) {
+      if (!label.empty() && !seen.insert(label).second) {
+        fail(ErrorKind::kInvalid, "duplicate marker label '" + label + "'");
+      }
+    }
+
+    // Frames.
+    const FrameRange range = frameRange();
+    if (range.count == 0) fail(ErrorKind::kInvalid, "no frames");
+    if (range.count > static_cast<std::uint64_t>(std::numeric_limits<int>::max()) ||
+        range.first > static_cast<std::uint64_t>(std::numeric_limits<int>::max())) {
+      fail(ErrorKind::kCorrupt, "absurd frame count " + std::to_string(range.count));
+    }
+
+    // Data section.
+    const std::optional<double> dataStartParameter = number("POINT:DATA_START", true);
+    const unsigned dataStartBlock = dataStartParameter
+                                        ? static_cast<unsigned>(*dataStartParameter)
+                                        : static_cast<unsigned>(codec_.u16(data_ + 16));
+    const unsigned headerDataStart = codec_.u16(data_ + 16);
+    const unsigned dataBlock = headerDataStart >= 2 ? headerDataStart : dataStartBlock;
+    if (dataBlock < 2) {
+      fail(ErrorKind::kCorrupt,
+           "data section start (block " + std::to_string(dataBlock) + ") is invalid");
+    }
+    const std::uint64_t dataOffset = static_cast<std::uint64_t>(dataBlock - 1) * kC3dBlockSize;
+    if (dataOffset >= fileSize()) {
+      fail(ErrorKind::kTruncated, "data section (block " + std::to_string(dataBlock) +
+                                      ") starts beyond the end of the file");
+    }
+    const std::uint64_t available = fileSize() - dataOffset;
+    const std::uint64_t pointWords = points * 4;
+    const std::uint64_t analogWords =
+        analogWordsPerFrame(rate, pointWords, range.count, wordSize, available);
+    const std::uint64_t frameBytes = (pointWords + analogWords) * wordSize;
+    if (frameBytes != 0 && range.count > available / frameBytes) {
+      fail(ErrorKind::kTruncated,
+           "data section needs " + std::to_string(range.count) + " frames of " +
+               std::to_string(frameBytes) + " bytes (" + std::to_string(points) +
+               " points) but only " + std::to_string(available) +
+               " bytes follow the data start in the file");
+    }
+
+    MarkerTrial trial(labels, static_cast<int>(range.count), rate);
+    trial.setFirstFrame(static_cast<int>(range.first));
+    trial.setSourceFile(fileName_);
+    trial.setSourceUnits(units);
+
+    const double positionScale = (floatStorage ? 1.0 : scale) * toMillimetres;
+    for (std::uint64_t f = 0; f < range.count; ++f) {
+      const unsigned char* frame = data_ + dataOffset + f * frameBytes;
+      for (std::uint64_t m = 0; m < points; ++m) {
+        const unsigned char* word = frame + m * 4 * wordSize;
+        double x, y, z, residual;
+        if (floatStorage) {
+          x = codec_.f32(word);
+          y = codec_.f32(word + 4);
+          z = codec_.f32(word + 8);
+          residual = codec_.f32(word + 12);
+        } else {
+          x = codec_.i16(word);
+          y = codec_.i16(word + 2);
+          z = codec_.i16(word + 4);
+          residual = codec_.i16(word + 6);
+        }
+        // Negative residual: invalid point. Non-finite coordinates (files that store NaN for
+        // gaps): missing too; setPosition marks them missing.
+        if (residual < 0) continue;
+        trial.setPosition(static_cast<int>(f), static_cast<int>(m),
+                          Eigen::Vector3d(x, y, z) * positionScale);
+      }
+    }
+    return trial;
+  }
+
+  std::string fileName_;
+  std::string bytes_;
+  const unsigned char* data_;
+  C3dCodec codec_;
+  std::map<std::string, Parameter> parameters_;
+};
+
+}  // namespace
+
+MarkerTrial readC3d(const std::filesystem::path& file) {
+  C3dParser parser(file, detail::readWholeFile(file));
+  return parser.parse();
+}
+
+}  // namespace skelfit
