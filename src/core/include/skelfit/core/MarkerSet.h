@@ -21,6 +21,13 @@ struct MarkerSetEntry {
 };
 
 /// How the labels of a trial relate to a marker set.
+///
+/// A trial label is compared with the entries after removing its subject prefix (the text up to
+/// the last ':') and surrounding spaces, exactly first, then ignoring case. The subject of the
+/// trial is the prefix of the first trial marker (in trial order) that matches an entry; markers
+/// carrying another subject prefix (a second actor in the same file) are listed as unknown. When
+/// several markers of the subject map to the same entry, the first one in trial order wins and
+/// the later ones are unknown.
 struct MarkerMatch {
   /// Per trial marker: index into MarkerSet::entries(), or -1.
   std::vector<int> entryOfMarker;
@@ -30,19 +37,33 @@ struct MarkerMatch {
   std::vector<int> unknown;
   /// Entries of the set that no trial marker matched.
   std::vector<int> absent;
+  /// Subject prefix of the matched markers ("Daniel" for "Daniel:LFHD"), empty when unprefixed.
+  std::string subject;
+
+  /// Number of entries matched by a trial marker.
+  int matchedCount() const;
 };
 
 class MarkerSet {
  public:
   const std::string& name() const { return name_; }
   void setName(std::string name) { name_ = std::move(name); }
+  /// Name of the template the set was written for (informational; may be empty).
+  const std::string& templateName() const { return templateName_; }
+  void setTemplateName(std::string name) { templateName_ = std::move(name); }
+  const std::string& description() const { return description_; }
+  void setDescription(std::string description) { description_ = std::move(description); }
+
   const std::vector<MarkerSetEntry>& entries() const { return entries_; }
-  /// Appends an entry; throws InputError (kInvalid) on a duplicate label.
+  int size() const { return static_cast<int>(entries_.size()); }
+  /// Appends an entry; throws InputError (kInvalid) on a duplicate label (ignoring case), an empty
+  /// label or segment, a label with a ':' (reserved for subject prefixes) or looking like an
+  /// unlabelled point, or a negative or non-finite weight or position.
   void addEntry(MarkerSetEntry entry);
   /// Index of the entry with this label (exact, then case-insensitive), or -1.
   int find(const std::string& label) const;
 
-  /// The label without a subject prefix: "Daniel:LFHD" -> "LFHD".
+  /// The label without a subject prefix (up to the last ':'): "Daniel:LFHD" -> "LFHD".
   static std::string stripSubject(const std::string& label);
   /// True for unlabelled points: empty, "*12", "*0".
   static bool isUnlabelled(const std::string& label);
@@ -51,14 +72,19 @@ class MarkerSet {
   MarkerMatch match(const std::vector<std::string>& trialLabels) const;
 
   /// Checks that every entry's segment exists in the template; false and why otherwise.
+  /// `why` may be null.
   bool isCompatible(const SkeletonTemplate& skeleton, std::string* why) const;
 
  private:
   std::string name_;
+  std::string templateName_;
+  std::string description_;
   std::vector<MarkerSetEntry> entries_;
 };
 
-/// Copies the marker set's attachments onto the template's segments (replacing any there).
+/// Copies the marker set's attachments (label, position, weight, noisy) onto the template's
+/// segments, replacing every marker the template carried. Throws InputError (kInvalid) naming the
+/// first entry whose segment the template lacks; the template is unchanged then.
 void attachMarkerSet(const MarkerSet& markerSet, SkeletonTemplate* skeleton);
 
 }  // namespace skelfit
