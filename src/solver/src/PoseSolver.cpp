@@ -1,0 +1,452 @@
+#include "skelfit/solver/PoseSolver.h"
+
+#include <Eigen/Cholesky>
+#include <algorithm>
+#include <cmath>
+
+namespace skelfit {
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+// The root orientation's prior acts as if on a point this far from the root (mm).
+constexpr double kRootLeverSquared = 100.0 * 100.0;
+
+Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
+  Eigen::Matrix3d m;
+  m << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
+  return m;
+}
+
+Eigen::Matrix3d expMap(const Eigen::Vector3d& w) {
+  const double angle = w.norm();
+  if (angle < 1e-12) return Eigen::Matrix3d::Identity() + skew(w);
+  return Eigen::AngleAxisd(angle, w / angle).toRotationMatrix();
+}
+
+Eigen::Vector3d logMap(const Eigen::Matrix3d& r) {
+  const Eigen::AngleAxisd aa(r);
+  return aa.angle() * aa.axis();
+}
+
+double wrapNear(double angle, double reference) {
+  while (angle - reference > kPi) angle -= 2 * kPi;
+  while (angle - reference < -kPi) angle += 2 * kPi;
+  return angle;
+}
+
+Eigen::Matrix3d composeAngles(const Eigen::Vector3d& a0, const Eigen::Vector3d& a1,
+                              const Eigen::Vector3d& a2, const Eigen::Vector3d& q) {
+  return (Eigen::AngleAxisd(q[0], a0) * Eigen::AngleAxisd(q[1], a1) * Eigen::AngleAxisd(q[2], a2))
+      .toRotationMatrix();
+}
+
+// R = Rx(a) Ry(b) Rz(c): both solutions (b and pi - b).
+void decomposeXyz(const Eigen::Matrix3d& r, Eigen::Vector3d* first, Eigen::Vector3d* second) {
+  const double sb = std::clamp(r(0, 2), -1.0, 1.0);
+  const double b = std::asin(sb);
+  if (std::abs(sb) > 1.0 - 1e-12) {
+    // Gimbal lock: only a +/- c is defined; put it all in a.
+    const double a = std::atan2(r(2, 1), r(1, 1));
+    *first = Eigen::Vector3d(a, b, 0.0);
+    *second = *first;
+    return;
+  }
+  const double a = std::atan2(-r(1, 2), r(2, 2));
+  const double c = std::atan2(-r(0, 1), r(0, 0));
+  *first = Eigen::Vector3d(a, b, c);
+  *second = Eigen::Vector3d(a + kPi, kPi - b, c + kPi);
+}
+
+}  // namespace
+
+bool PoseSolverSettings::isValid(std::string* why) const {
+  auto fail = [&](const char* message) {
+    if (why) *why = message;
+    return false;
+  };
+  if (maxIterations < 1) return fail("maxIterations must be at least 1");
+  if (!(huberMm >= 0.0)) return fail("huberMm must be >= 0");
+  if (!(priorWeight >= 0.0)) return fail("priorWeight must be >= 0");
+  if (!(restWeight >= 0.0)) return fail("restWeight must be >= 0");
+  if (!(stepTolerance > 0.0)) return fail("stepTolerance must be > 0");
+  return true;
+}
+
+Eigen::Vector3d decomposeRotation(const Eigen::Matrix3d& rotation, const Eigen::Vector3d& a0,
+                                  const Eigen::Vector3d& a1, const Eigen::Vector3d& a2,
+                                  const Eigen::Vector3d* hint) {
+  Eigen::Matrix3d basis;
+  basis << a0.normalized(), a1.normalized(), a2.normalized();
+  const double orthogonality = (basis.transpose() * basis - Eigen::Matrix3d::Identity()).norm();
+  Eigen::Vector3d candidates[2];
+  if (orthogonality < 1e-9) {
+    const double sign = basis.determinant() > 0 ? 1.0 : -1.0;
+    decomposeXyz(basis.transpose() * rotation * basis, &candidates[0], &candidates[1]);
+    candidates[0] *= sign;
+    candidates[1] *= sign;
+  } else {
+    // General axes: Gauss-Newton on the rotation error from the orthogonalised guess.
+    Eigen::Vector3d q = hint ? *hint : Eigen::Vector3d::Zero();
+    for (int iteration = 0; iteration < 50; ++iteration) {
+      const Eigen::Vector3d error = logMap(composeAngles(a0, a1, a2, q).transpose() * rotation);
+      if (error.norm() < 1e-13) break;
+      Eigen::Matrix3d jacobian;
+      for (int k = 0; k < 3; ++k) {
+        Eigen::Vector3d dq = q;
+        dq[k] += 1e-7;
+        jacobian.col(k) =
+            (logMap(composeAngles(a0, a1, a2, q).transpose() * composeAngles(a0, a1, a2, dq))) /
+            1e-7;
+      }
+      q += jacobian.colPivHouseholderQr().solve(error);
+    }
+    candidates[0] = candidates[1] = q;
+  }
+  if (!hint) return candidates[0];
+  Eigen::Vector3d best = candidates[0];
+  double bestDistance = 1e300;
+  for (auto candidate : candidates) {
+    for (int k = 0; k < 3; ++k) candidate[k] = wrapNear(candidate[k], (*hint)[k]);
+    const double distance = (candidate - *hint).squaredNorm();
+    if (distance < bestDistance) {
+      bestDistance = distance;
+      best = candidate;
+    }
+  }
+  return best;
+}
+
+PoseSolver::PoseSolver(const SkeletonTemplate& skeleton, std::vector<PointTarget> targets,
+                       PoseSolverSettings settings)
+    : skeleton_(skeleton), targets_(std::move(targets)), settings_(settings) {
+  const int n = skeleton.articulationCount();
+  dofOffset_.resize(n);
+  tangentOffset_.assign(n, -1);
+  ballJoint_.assign(n, 0);
+  ancestors_.resize(n);
+  int dofs = 0;
+  tangentSize_ = 6;
+  for (int i = 0; i < n; ++i) {
+    const Articulation& a = skeleton.articulation(i);
+    dofOffset_[i] = dofs;
+    dofs += static_cast<int>(a.dofs.size());
+    for (int j = i; j >= 0; j = skeleton.articulation(j).parent) ancestors_[i].push_back(j);
+    if (a.parent < 0 || a.dofs.empty()) continue;  // root DOFs are held at rest
+    if (a.dofs.size() == 3) {
+      Eigen::Matrix3d basis;
+      basis << a.dofs[0].axis, a.dofs[1].axis, a.dofs[2].axis;
+      ballJoint_[i] = std::abs(basis.determinant()) > 0.5 ? 1 : 0;
+    }
+    tangentOffset_[i] = tangentSize_;
+    tangentSize_ += ballJoint_[i] ? 3 : static_cast<int>(a.dofs.size());
+  }
+}
+
+namespace {
+
+// The solve's working state: root pose, per-articulation local DOF rotation and angles.
+struct State {
+  Eigen::Vector3d rootPosition;
+  Eigen::Matrix3d rootRotation;
+  std::vector<Eigen::Matrix3d> ballRotation;  // per articulation (ball joints only)
+  std::vector<double> angles;                 // Pose::dofValues layout
+};
+
+}  // namespace
+
+PoseFitReport PoseSolver::solve(const Eigen::Vector3d* observed, const std::uint8_t* seen,
+                                Pose* pose, const Pose* prior) const {
+  const int n = skeleton_.articulationCount();
+  const int m = tangentSize_;
+  PoseFitReport report;
+  if (static_cast<int>(pose->dofValues.size()) != skeleton_.dofCount()) {
+    pose->dofValues = skeleton_.restDofValues();
+  }
+
+  auto axesOf = [&](int i) {
+    const auto& d = skeleton_.articulation(i).dofs;
+    return std::array<Eigen::Vector3d, 3>{d[0].axis, d[1].axis, d[2].axis};
+  };
+
+  State state;
+  state.rootPosition = pose->rootPosition;
+  state.rootRotation = pose->rootOrientation.normalized().toRotationMatrix();
+  state.angles = pose->dofValues;
+  state.ballRotation.assign(n, Eigen::Matrix3d::Identity());
+  // Root articulation DOFs are held at rest.
+  for (size_t k = 0; k < skeleton_.articulation(0).dofs.size(); ++k) {
+    state.angles[k] = skeleton_.articulation(0).dofs[k].restValue;
+  }
+  for (int i = 0; i < n; ++i) {
+    if (!ballJoint_[i]) continue;
+    const auto axes = axesOf(i);
+    const double* q = &state.angles[dofOffset_[i]];
+    state.ballRotation[i] = composeAngles(axes[0], axes[1], axes[2], Eigen::Vector3d(q[0], q[1], q[2]));
+  }
+  // Prior and rest rotations of ball joints.
+  std::vector<Eigen::Matrix3d> priorBall(n), restBall(n);
+  Eigen::Matrix3d priorRoot = Eigen::Matrix3d::Identity();
+  for (int i = 0; i < n; ++i) {
+    if (!ballJoint_[i]) continue;
+    const auto axes = axesOf(i);
+    const auto& d = skeleton_.articulation(i).dofs;
+    restBall[i] = composeAngles(axes[0], axes[1], axes[2],
+                                Eigen::Vector3d(d[0].restValue, d[1].restValue, d[2].restValue));
+    if (prior) {
+      const double* q = &prior->dofValues[dofOffset_[i]];
+      priorBall[i] = composeAngles(axes[0], axes[1], axes[2], Eigen::Vector3d(q[0], q[1], q[2]));
+    }
+  }
+  if (prior) priorRoot = prior->rootOrientation.normalized().toRotationMatrix();
+
+  std::vector<Eigen::Isometry3d> world(n);
+  // World axis of each free parameter and the joint it rotates about.
+  std::vector<Eigen::Vector3d> parameterAxis(m);
+  std::vector<int> parameterJoint(m, -1);
+
+  auto kinematics = [&](const State& s, bool withAxes) {
+    for (int i = 0; i < n; ++i) {
+      const Articulation& a = skeleton_.articulation(i);
+      Eigen::Isometry3d parent = Eigen::Isometry3d::Identity();
+      if (a.parent < 0) {
+        parent.translation() = s.rootPosition;
+        parent.linear() = s.rootRotation;
+      } else {
+        parent = world[a.parent];
+      }
+      Eigen::Isometry3d local = Eigen::Isometry3d::Identity();
+      local.translation() = a.lengthScale * a.restTranslation;
+      Eigen::Matrix3d rotation = parent.linear() * a.restRotation.toRotationMatrix();
+      const int t = tangentOffset_[i];
+      if (ballJoint_[i]) {
+        rotation = rotation * s.ballRotation[i];
+        if (withAxes) {
+          for (int k = 0; k < 3; ++k) {
+            parameterAxis[t + k] = rotation.col(k);
+            parameterJoint[t + k] = i;
+          }
+        }
+      } else {
+        for (size_t k = 0; k < a.dofs.size(); ++k) {
+          if (withAxes && t >= 0) {
+            parameterAxis[t + k] = rotation * a.dofs[k].axis;
+            parameterJoint[t + k] = i;
+          }
+          rotation = rotation * Eigen::AngleAxisd(s.angles[dofOffset_[i] + k], a.dofs[k].axis)
+                                    .toRotationMatrix();
+        }
+      }
+      world[i].translation() = parent * local.translation();
+      world[i].linear() = rotation;
+    }
+  };
+
+  const double huber = settings_.huberMm;
+  auto robustWeight = [&](double distance) {
+    return (huber > 0.0 && distance > huber) ? huber / distance : 1.0;
+  };
+  // Cost of a state: robust data term + priors (evaluated after kinematics()).
+  auto cost = [&](const State& s) {
+    double total = 0.0;
+    for (size_t k = 0; k < targets_.size(); ++k) {
+      if (!seen[k]) continue;
+      const PointTarget& target = targets_[k];
+      const double d = target.weight * (observed[k] - world[target.segment] * target.local).norm();
+      total += (huber > 0.0 && d > huber) ? 2.0 * huber * d - huber * huber : d * d;
+    }
+    const double lp = settings_.priorWeight * settings_.priorWeight;
+    const double lr = settings_.restWeight * settings_.restWeight;
+    if (prior && lp > 0) {
+      total += lp * (s.rootPosition - prior->rootPosition).squaredNorm();
+      total += lp * kRootLeverSquared * logMap(s.rootRotation * priorRoot.transpose()).squaredNorm();
+    }
+    for (int i = 0; i < n; ++i) {
+      if (tangentOffset_[i] < 0) continue;
+      if (ballJoint_[i]) {
+        if (prior && lp > 0) total += lp * logMap(priorBall[i].transpose() * s.ballRotation[i]).squaredNorm();
+        total += lr * logMap(restBall[i].transpose() * s.ballRotation[i]).squaredNorm();
+      } else {
+        const auto& dofs = skeleton_.articulation(i).dofs;
+        for (size_t k = 0; k < dofs.size(); ++k) {
+          const double q = s.angles[dofOffset_[i] + k];
+          if (prior && lp > 0) {
+            const double dq = q - prior->dofValues[dofOffset_[i] + k];
+            total += lp * dq * dq;
+          }
+          total += lr * (q - dofs[k].restValue) * (q - dofs[k].restValue);
+        }
+      }
+    }
+    return total;
+  };
+
+  auto applyStep = [&](const State& from, const Eigen::VectorXd& step) {
+    State to = from;
+    to.rootPosition += step.segment<3>(0);
+    to.rootRotation = expMap(step.segment<3>(3)) * from.rootRotation;
+    for (int i = 0; i < n; ++i) {
+      const int t = tangentOffset_[i];
+      if (t < 0) continue;
+      if (ballJoint_[i]) {
+        to.ballRotation[i] = from.ballRotation[i] * expMap(step.segment<3>(t));
+      } else {
+        const auto& dofs = skeleton_.articulation(i).dofs;
+        for (size_t k = 0; k < dofs.size(); ++k) {
+          double& q = to.angles[dofOffset_[i] + k];
+          q += step[t + static_cast<int>(k)];
+          if (settings_.respectLimits) q = std::clamp(q, dofs[k].lowerLimit, dofs[k].upperLimit);
+        }
+      }
+    }
+    return to;
+  };
+
+  Eigen::MatrixXd hessian(m, m);
+  Eigen::VectorXd gradient(m);
+  Eigen::Matrix<double, 3, Eigen::Dynamic> jacobian(3, m);
+  std::vector<int> columns;
+  columns.reserve(m);
+  double lambda = 1e-3;
+
+  kinematics(state, true);
+  double currentCost = cost(state);
+  for (int iteration = 0; iteration < settings_.maxIterations; ++iteration) {
+    report.iterations = iteration + 1;
+    hessian.setZero();
+    gradient.setZero();
+    for (size_t k = 0; k < targets_.size(); ++k) {
+      if (!seen[k]) continue;
+      const PointTarget& target = targets_[k];
+      const Eigen::Vector3d p = world[target.segment] * target.local;
+      const Eigen::Vector3d r = target.weight * (observed[k] - p);
+      const double w = robustWeight(r.norm());
+      // Columns touched: root (0..5) and the parameters of the target's ancestors.
+      columns.clear();
+      for (int c = 0; c < 3; ++c) {
+        jacobian.col(c) = Eigen::Vector3d::Unit(c);
+        columns.push_back(c);
+      }
+      const Eigen::Vector3d fromRoot = p - state.rootPosition;
+      for (int c = 0; c < 3; ++c) {
+        jacobian.col(3 + c) = Eigen::Vector3d::Unit(c).cross(fromRoot);
+        columns.push_back(3 + c);
+      }
+      for (int j : ancestors_[target.segment]) {
+        const int t = tangentOffset_[j];
+        if (t < 0) continue;
+        const int size = ballJoint_[j] ? 3 : static_cast<int>(skeleton_.articulation(j).dofs.size());
+        const Eigen::Vector3d arm = p - world[j].translation();
+        for (int c = 0; c < size; ++c) {
+          jacobian.col(t + c) = parameterAxis[t + c].cross(arm);
+          columns.push_back(t + c);
+        }
+      }
+      const double ww = w * target.weight * target.weight;
+      for (int a : columns) {
+        const Eigen::Vector3d ja = jacobian.col(a);
+        gradient[a] += w * target.weight * ja.dot(r);
+        for (int b : columns) {
+          if (b < a) continue;
+          hessian(a, b) += ww * ja.dot(jacobian.col(b));
+        }
+      }
+    }
+    // Priors: residual lambda * (x - x0) with unit Jacobian in the tangent.
+    const double lp = settings_.priorWeight * settings_.priorWeight;
+    const double lr = settings_.restWeight * settings_.restWeight;
+    if (prior && lp > 0) {
+      for (int c = 0; c < 3; ++c) hessian(c, c) += lp;
+      gradient.segment<3>(0) -= lp * (state.rootPosition - prior->rootPosition);
+      for (int c = 0; c < 3; ++c) hessian(3 + c, 3 + c) += lp * kRootLeverSquared;
+      gradient.segment<3>(3) -= lp * kRootLeverSquared * logMap(state.rootRotation * priorRoot.transpose());
+    }
+    for (int i = 0; i < n; ++i) {
+      const int t = tangentOffset_[i];
+      if (t < 0) continue;
+      if (ballJoint_[i]) {
+        for (int c = 0; c < 3; ++c) hessian(t + c, t + c) += lr + (prior ? lp : 0.0);
+        gradient.segment<3>(t) -= lr * logMap(restBall[i].transpose() * state.ballRotation[i]);
+        if (prior && lp > 0) {
+          gradient.segment<3>(t) -= lp * logMap(priorBall[i].transpose() * state.ballRotation[i]);
+        }
+      } else {
+        const auto& dofs = skeleton_.articulation(i).dofs;
+        for (size_t k = 0; k < dofs.size(); ++k) {
+          const int c = t + static_cast<int>(k);
+          const double q = state.angles[dofOffset_[i] + k];
+          hessian(c, c) += lr + (prior ? lp : 0.0);
+          gradient[c] -= lr * (q - dofs[k].restValue);
+          if (prior && lp > 0) gradient[c] -= lp * (q - prior->dofValues[dofOffset_[i] + k]);
+        }
+      }
+    }
+    hessian.triangularView<Eigen::StrictlyLower>() = hessian.transpose();
+
+    // Levenberg-Marquardt: retry with more damping until the cost decreases.
+    bool improved = false;
+    Eigen::VectorXd step;
+    for (int attempt = 0; attempt < 8 && !improved; ++attempt) {
+      Eigen::MatrixXd damped = hessian;
+      for (int c = 0; c < m; ++c) damped(c, c) += lambda * (hessian(c, c) + 1e-6);
+      step = damped.ldlt().solve(gradient);
+      if (!step.allFinite()) {
+        lambda *= 10;
+        continue;
+      }
+      const State candidate = applyStep(state, step);
+      kinematics(candidate, false);
+      const double candidateCost = cost(candidate);
+      if (candidateCost <= currentCost) {
+        state = candidate;
+        currentCost = candidateCost;
+        improved = true;
+        lambda = std::max(lambda * 0.3, 1e-7);
+      } else {
+        lambda *= 10;
+      }
+    }
+    kinematics(state, true);
+    if (!improved || step.lpNorm<Eigen::Infinity>() < settings_.stepTolerance) {
+      report.converged = true;
+      break;
+    }
+  }
+
+  // Back to the template's DOF values.
+  pose->rootPosition = state.rootPosition;
+  pose->rootOrientation = Eigen::Quaterniond(state.rootRotation).normalized();
+  for (int i = 0; i < n; ++i) {
+    if (!ballJoint_[i]) continue;
+    const auto axes = axesOf(i);
+    double* q = &state.angles[dofOffset_[i]];
+    const Eigen::Vector3d hint(pose->dofValues[dofOffset_[i]], pose->dofValues[dofOffset_[i] + 1],
+                               pose->dofValues[dofOffset_[i] + 2]);
+    const Eigen::Vector3d angles =
+        decomposeRotation(state.ballRotation[i], axes[0], axes[1], axes[2], &hint);
+    q[0] = angles[0];
+    q[1] = angles[1];
+    q[2] = angles[2];
+  }
+  pose->dofValues = state.angles;
+
+  double sum = 0.0;
+  for (size_t k = 0; k < targets_.size(); ++k) {
+    if (!seen[k]) continue;
+    sum += (observed[k] - world[targets_[k].segment] * targets_[k].local).squaredNorm();
+    ++report.seenTargets;
+  }
+  report.rmsMm = report.seenTargets ? std::sqrt(sum / report.seenTargets) : 0.0;
+  return report;
+}
+
+void PoseSolver::predict(const Pose& pose, std::vector<Eigen::Vector3d>* positions) const {
+  std::vector<Eigen::Isometry3d> world;
+  forwardKinematics(skeleton_, pose, &world);
+  positions->resize(targets_.size());
+  for (size_t k = 0; k < targets_.size(); ++k) {
+    (*positions)[k] = world[targets_[k].segment] * targets_[k].local;
+  }
+}
+
+}  // namespace skelfit

@@ -1,0 +1,152 @@
+// Per-frame pose fitting with analytic Jacobians (PoseSolver) and rotation decomposition.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "skelfit/core/SkeletonTemplate.h"
+#include "skelfit/solver/PoseSolver.h"
+
+using namespace skelfit;
+
+namespace {
+
+// Pelvis-like root, a ball joint (3 orthogonal DOFs), a hinge and a 2-DOF joint.
+SkeletonTemplate leg() {
+  SkeletonTemplate skeleton;
+  Articulation root;
+  root.name = "Root";
+  skeleton.addArticulation(root);
+  Articulation hip;
+  hip.name = "Hip";
+  hip.parent = 0;
+  hip.restTranslation = {90, 0, 0};
+  hip.dofs = {Dof{"flex", {-1, 0, 0}}, Dof{"abduct", {0, 0, 1}}, Dof{"twist", {0, -1, 0}}};
+  skeleton.addArticulation(hip);
+  Articulation knee;
+  knee.name = "Knee";
+  knee.parent = 1;
+  knee.restTranslation = {0, -420, 0};
+  knee.dofs = {Dof{"flex", {1, 0, 0}, -0.1, 2.6}};
+  skeleton.addArticulation(knee);
+  Articulation ankle;
+  ankle.name = "Ankle";
+  ankle.parent = 2;
+  ankle.restTranslation = {0, -410, 0};
+  ankle.dofs = {Dof{"dorsiflex", {-1, 0, 0}, -0.9, 0.6}, Dof{"invert", {0, 0, 1}, -0.5, 0.5}};
+  skeleton.addArticulation(ankle);
+  return skeleton;
+}
+
+std::vector<PointTarget> markers() {
+  return {{0, {120, 80, 60}, 1}, {0, {-120, 80, 60}, 1}, {0, {40, 90, -110}, 1},
+          {1, {60, -200, 30}, 1}, {1, {50, -400, 0}, 1}, {1, {-30, -150, 50}, 1},
+          {2, {30, -200, 40}, 1}, {2, {40, -400, -5}, 1}, {2, {-30, -100, 30}, 1},
+          {3, {0, -40, -60}, 1}, {3, {40, -50, 110}, 1}, {3, {-20, -50, 120}, 1}};
+}
+
+}  // namespace
+
+TEST(DecomposeRotation, RecoversAnglesForOrthogonalAndMirroredAxes) {
+  std::mt19937 random(3);
+  std::uniform_real_distribution<double> angle(-1.2, 1.2);
+  const Eigen::Vector3d axesSets[2][3] = {
+      {{1, 0, 0}, {0, 0, 1}, {0, 1, 0}},
+      {{0, -1, 0}, {0, 0, 1}, {1, 0, 0}}};
+  for (const auto& axes : axesSets) {
+    for (int trial = 0; trial < 50; ++trial) {
+      const Eigen::Vector3d q(angle(random), angle(random), angle(random));
+      const Eigen::Matrix3d r = (Eigen::AngleAxisd(q[0], axes[0]) *
+                                 Eigen::AngleAxisd(q[1], axes[1]) * Eigen::AngleAxisd(q[2], axes[2]))
+                                    .toRotationMatrix();
+      const Eigen::Vector3d got = decomposeRotation(r, axes[0], axes[1], axes[2], &q);
+      EXPECT_LT((got - q).norm(), 1e-9);
+    }
+  }
+}
+
+TEST(DecomposeRotation, NonOrthogonalAxesStillReproduceTheRotation) {
+  const Eigen::Vector3d a0 = Eigen::Vector3d(1, 0.3, 0).normalized();
+  const Eigen::Vector3d a1 = Eigen::Vector3d(0, 1, 0.2).normalized();
+  const Eigen::Vector3d a2 = Eigen::Vector3d(0.1, 0, 1).normalized();
+  const Eigen::Vector3d q(0.4, -0.3, 0.7);
+  const Eigen::Matrix3d r =
+      (Eigen::AngleAxisd(q[0], a0) * Eigen::AngleAxisd(q[1], a1) * Eigen::AngleAxisd(q[2], a2))
+          .toRotationMatrix();
+  const Eigen::Vector3d start = Eigen::Vector3d::Zero();
+  const Eigen::Vector3d got = decomposeRotation(r, a0, a1, a2, &start);
+  const Eigen::Matrix3d back =
+      (Eigen::AngleAxisd(got[0], a0) * Eigen::AngleAxisd(got[1], a1) * Eigen::AngleAxisd(got[2], a2))
+          .toRotationMatrix();
+  EXPECT_LT((back - r).norm(), 1e-9);
+}
+
+TEST(PoseSolver, RecoversAPoseFromAPerturbedStart) {
+  const SkeletonTemplate skeleton = leg();
+  PoseSolverSettings settings;
+  settings.restWeight = 0.0;
+  settings.huberMm = 0.0;
+  PoseSolver solver(skeleton, markers(), settings);
+
+  Pose truth;
+  truth.rootPosition = {100, 200, 900};
+  truth.rootOrientation = Eigen::AngleAxisd(0.7, Eigen::Vector3d(0.2, 1, 0.1).normalized());
+  // Hip abducted near 90 degrees: an Euler singularity for a naive parameterisation.
+  truth.dofValues = {0.6, 1.5, -0.4, 1.2, 0.3, -0.2};
+  std::vector<Eigen::Vector3d> observed;
+  solver.predict(truth, &observed);
+  std::vector<std::uint8_t> seen(observed.size(), 1);
+
+  Pose start;
+  start.rootPosition = truth.rootPosition + Eigen::Vector3d(30, -20, 15);
+  start.rootOrientation = Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitY());
+  start.dofValues = {0.3, 1.2, 0.0, 0.9, 0.1, 0.0};
+  const PoseFitReport report = solver.solve(observed.data(), seen.data(), &start);
+  EXPECT_LT(report.rmsMm, 1e-6);
+  const auto joints = jointPositions(skeleton, start);
+  const auto trueJoints = jointPositions(skeleton, truth);
+  for (size_t i = 0; i < joints.size(); ++i) EXPECT_LT((joints[i] - trueJoints[i]).norm(), 1e-6);
+}
+
+TEST(PoseSolver, RobustLossIgnoresASwappedMarker) {
+  const SkeletonTemplate skeleton = leg();
+  PoseSolverSettings settings;
+  settings.huberMm = 5.0;
+  settings.restWeight = 0.0;
+  PoseSolver solver(skeleton, markers(), settings);
+  Pose truth;
+  truth.rootPosition = {0, 0, 900};
+  truth.dofValues = {0.2, 0.1, 0.0, 0.5, 0.1, 0.0};
+  std::vector<Eigen::Vector3d> observed;
+  solver.predict(truth, &observed);
+  observed[7] += Eigen::Vector3d(150, 0, 0);  // a ghost marker 15 cm off
+  std::vector<std::uint8_t> seen(observed.size(), 1);
+  Pose pose = truth;
+  pose.dofValues = {0.0, 0.0, 0.0, 0.3, 0.0, 0.0};
+  solver.solve(observed.data(), seen.data(), &pose);
+  const auto joints = jointPositions(skeleton, pose);
+  const auto trueJoints = jointPositions(skeleton, truth);
+  // The plain least-squares fit moves the ankle by centimetres; the robust one stays close.
+  EXPECT_LT((joints[3] - trueJoints[3]).norm(), 6.0);
+}
+
+TEST(PoseSolver, MissingMarkersAndLimitsAreHonoured) {
+  const SkeletonTemplate skeleton = leg();
+  PoseSolver solver(skeleton, markers());
+  Pose truth;
+  truth.rootPosition = {0, 0, 900};
+  truth.dofValues = {0.2, 0.1, 0.0, 0.5, 0.1, 0.0};
+  std::vector<Eigen::Vector3d> observed;
+  solver.predict(truth, &observed);
+  std::vector<std::uint8_t> seen(observed.size(), 1);
+  seen[9] = seen[10] = seen[11] = 0;  // the foot is not seen
+  observed[9] = observed[10] = observed[11] = Eigen::Vector3d::Constant(NAN);
+  Pose pose;
+  pose.rootPosition = {0, 0, 880};
+  pose.dofValues = {0.0, 0.0, 0.0, 3.0, 0.0, 0.0};  // knee beyond its limit
+  const PoseFitReport report = solver.solve(observed.data(), seen.data(), &pose);
+  EXPECT_EQ(report.seenTargets, 9);
+  EXPECT_TRUE(std::isfinite(pose.dofValues[4]));
+  EXPECT_LE(pose.dofValues[3], 2.6 + 1e-12);
+  EXPECT_NEAR(pose.dofValues[3], 0.5, 1e-3);
+}
