@@ -51,6 +51,15 @@ std::string trimPadding(const std::string& text) {
   return text.substr(begin, end - begin);
 }
 
+/// A name from the file made safe to print (non-printable bytes become '?').
+std::string printable(const std::string& text) {
+  std::string out = text;
+  for (char& c : out) {
+    if (!std::isprint(static_cast<unsigned char>(c))) c = '?';
+  }
+  return out;
+}
+
 std::string formatNumber(double value) {
   if (std::isfinite(value) && value == std::floor(value) && std::fabs(value) < 1e15) {
     return std::to_string(static_cast<long long>(value));
@@ -103,9 +112,12 @@ class C3dParser {
     }
     codec_ = C3dCodec(static_cast<C3dProcessor>(processorByte));
 
-    // The announced block count is not trusted (some writers get it wrong); parsing stops at
-    // the end marker and never reads past the end of the file.
+    // Parsing stops at an end marker (empty name, zero id, zero offset) or when reaching the end
+    // of the announced blocks, and never reads past the end of the file.
     const std::size_t limit = fileSize();
+    const std::size_t announcedBlocks = data_[start + 2];
+    const std::size_t announcedEnd =
+        announcedBlocks > 0 ? start + announcedBlocks * kC3dBlockSize : limit;
     std::map<int, std::string> groupNames;
     struct Pending {
       int group;
@@ -115,7 +127,7 @@ class C3dParser {
     std::vector<Pending> pending;
 
     std::size_t p = start + 4;
-    while (true) {
+    while (p < announcedEnd) {
       if (p + 2 > limit) {
         fail(ErrorKind::kTruncated, "parameter section runs past the end of the file");
       }
@@ -126,23 +138,21 @@ class C3dParser {
       if (offsetPosition + 2 > limit) {
         fail(ErrorKind::kTruncated, "parameter section runs past the end of the file");
       }
-      const std::string name =
-          upper(std::string(reinterpret_cast<const char*>(data_ + p + 2), nameLength));
+      const std::string name = printable(
+          upper(std::string(reinterpret_cast<const char*>(data_ + p + 2), nameLength)));
       const int offset = codec_.i16(data_ + offsetPosition);
       const std::size_t body = offsetPosition + 2;
       std::size_t next = 0;
       if (offset < 0) {
         fail(ErrorKind::kCorrupt, "parameter entry '" + name + "' has a negative offset");
       }
-      if (offset > 0) {
-        next = offsetPosition + static_cast<std::size_t>(offset);
-        if (next > limit) {
-          fail(ErrorKind::kTruncated,
-               "parameter entry '" + name + "' points past the end of the file");
-        }
-      }
+      if (offset > 0) next = offsetPosition + static_cast<std::size_t>(offset);
+      // Where the entry actually ends (after its description), to recover from offsets some
+      // writers got wrong (the c3d.org SGI samples store one offset unswapped).
+      std::size_t computedNext = 0;
       if (id < 0) {
         groupNames[-id] = name;
+        if (body < limit) computedNext = body + 1 + data_[body];
       } else {
         Parameter parameter;
         if (body + 2 > limit) {
@@ -173,18 +183,42 @@ class C3dParser {
           parameter.data = data_ + dataStart;
           parameter.elementCount = elements;
           pending.push_back({id, name, parameter});
+          const std::size_t descriptionAt = dataStart + elements * elementSize;
+          if (descriptionAt < limit) computedNext = descriptionAt + 1 + data_[descriptionAt];
         }
         // Parameters of unknown type are skipped: nothing this reader needs uses them.
       }
       if (offset == 0) break;  // last entry
+      if (next != computedNext && computedNext != 0 && !looksLikeEntry(next, limit) &&
+          looksLikeEntry(computedNext, limit)) {
+        next = computedNext;
+      }
+      if (next > limit) {
+        fail(ErrorKind::kTruncated,
+             "parameter entry '" + name + "' points past the end of the file");
+      }
       p = next;
     }
     for (auto& entry : pending) {
       const auto group = groupNames.find(entry.group);
       const std::string groupName =
-          group == groupNames.end() ? "#" + std::to_string(entry.group) : group->second;
+          group == groupNames.end() ? std::string("#").append(std::to_string(entry.group)) : group->second;
       parameters_.emplace(groupName + ":" + entry.name, std::move(entry.parameter));
     }
+  }
+
+  /// Whether an entry (or the end marker) plausibly starts at q: a 1..127 character name of
+  /// letters, digits and underscores, a non-zero id, within the file.
+  bool looksLikeEntry(std::size_t q, std::size_t limit) const {
+    if (q + 2 > limit) return false;
+    const int length = std::abs(static_cast<int>(static_cast<std::int8_t>(data_[q])));
+    if (length == 0) return true;
+    if (data_[q + 1] == 0 || q + 4 + static_cast<std::size_t>(length) > limit) return false;
+    for (int i = 0; i < length; ++i) {
+      const unsigned char c = data_[q + 2 + i];
+      if (!std::isalnum(c) && c != '_') return false;
+    }
+    return true;
   }
 
   const Parameter* find(const std::string& key) const {
@@ -269,13 +303,33 @@ class C3dParser {
       range.count = static_cast<std::uint64_t>(std::llround(value));
       return range;
     }
+    std::optional<std::uint64_t> fromParameter;
+    if (frames != nullptr && frames->elementCount > 0 && frames->type == 2) {
+      fromParameter = static_cast<std::uint64_t>(element(*frames, 0, true));
+    }
     if (headerLast < headerFirst) {
+      if (fromParameter) {
+        range.count = *fromParameter;
+        return range;
+      }
       fail(ErrorKind::kCorrupt, "header's last frame (" + std::to_string(headerLast) +
                                     ") is before its first frame (" +
                                     std::to_string(headerFirst) + ")");
     }
     range.count = headerLast - headerFirst + 1;
+    if (fromParameter && *fromParameter != range.count) {
+      // The header and POINT:FRAMES disagree (seen in Optotrak exports): take the one whose data
+      // fits in the file, POINT:FRAMES when both do. readPoints reports a count that fits neither.
+      if (fitsInFile(*fromParameter) || !fitsInFile(range.count)) range.count = *fromParameter;
+    }
     return range;
+  }
+
+  /// Set by readPoints before frameRange is asked: bytes per frame and bytes available.
+  std::uint64_t frameBytesEstimate_ = 0;
+  std::uint64_t availableEstimate_ = 0;
+  bool fitsInFile(std::uint64_t frames) const {
+    return frameBytesEstimate_ == 0 || frames <= availableEstimate_ / frameBytesEstimate_;
   }
 
   /// Analog words interleaved after the points of each frame.
@@ -365,21 +419,17 @@ class C3dParser {
       }
     }
 
-    // Frames.
-    const FrameRange range = frameRange();
-    if (range.count == 0) fail(ErrorKind::kInvalid, "no frames");
-    if (range.count > static_cast<std::uint64_t>(std::numeric_limits<int>::max()) ||
-        range.first > static_cast<std::uint64_t>(std::numeric_limits<int>::max())) {
-      fail(ErrorKind::kCorrupt, "absurd frame count " + std::to_string(range.count));
-    }
-
-    // Data section.
-    const std::optional<double> dataStartParameter = number("POINT:DATA_START", true);
-    const unsigned dataStartBlock = dataStartParameter
-                                        ? static_cast<unsigned>(*dataStartParameter)
-                                        : static_cast<unsigned>(codec_.u16(data_ + 16));
+    // Data section: the header's pointer (word 9); POINT:DATA_START must agree when set (some
+    // exporters leave it 0).
     const unsigned headerDataStart = codec_.u16(data_ + 16);
-    const unsigned dataBlock = headerDataStart >= 2 ? headerDataStart : dataStartBlock;
+    const unsigned parameterDataStart =
+        static_cast<unsigned>(number("POINT:DATA_START", true).value_or(0));
+    const unsigned dataBlock = headerDataStart >= 2 ? headerDataStart : parameterDataStart;
+    if (headerDataStart >= 2 && parameterDataStart >= 2 && parameterDataStart != headerDataStart) {
+      fail(ErrorKind::kCorrupt, "header's data start (block " + std::to_string(headerDataStart) +
+                                    ") contradicts POINT:DATA_START (block " +
+                                    std::to_string(parameterDataStart) + ")");
+    }
     if (dataBlock < 2) {
       fail(ErrorKind::kCorrupt,
            "data section start (block " + std::to_string(dataBlock) + ") is invalid");
@@ -387,10 +437,21 @@ class C3dParser {
     const std::uint64_t dataOffset = static_cast<std::uint64_t>(dataBlock - 1) * kC3dBlockSize;
     if (dataOffset >= fileSize()) {
       fail(ErrorKind::kTruncated, "data section (block " + std::to_string(dataBlock) +
-                                      ") starts beyond the end of the file");
+                                      ") starts beyond the end of the file (" +
+                                      std::to_string(fileSize()) + " bytes)");
     }
     const std::uint64_t available = fileSize() - dataOffset;
     const std::uint64_t pointWords = points * 4;
+
+    // Frames.
+    availableEstimate_ = available;
+    frameBytesEstimate_ = (pointWords + codec_.u16(data_ + 4)) * wordSize;
+    const FrameRange range = frameRange();
+    if (range.count == 0) fail(ErrorKind::kInvalid, "no frames");
+    if (range.count > static_cast<std::uint64_t>(std::numeric_limits<int>::max()) ||
+        range.first > static_cast<std::uint64_t>(std::numeric_limits<int>::max())) {
+      fail(ErrorKind::kCorrupt, "absurd frame count " + std::to_string(range.count));
+    }
     const std::uint64_t analogWords =
         analogWordsPerFrame(rate, pointWords, range.count, wordSize, available);
     const std::uint64_t frameBytes = (pointWords + analogWords) * wordSize;

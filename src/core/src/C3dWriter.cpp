@@ -224,7 +224,7 @@ void writeC3d(const MarkerTrial& trial, const std::filesystem::path& file,
     if (options.analogChannels > 0) {
       std::vector<std::string> analogLabels;
       for (int c = 0; c < options.analogChannels; ++c) {
-        analogLabels.push_back("A" + std::to_string(c + 1));
+        analogLabels.push_back(std::string("A").append(std::to_string(c + 1)));
       }
       writer.strings(2, "LABELS", analogLabels);
       writer.floats(2, "SCALE", std::vector<float>(options.analogChannels, 1.0f));

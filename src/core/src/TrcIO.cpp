@@ -257,21 +257,23 @@ void writeTrc(const MarkerTrial& trial, const std::filesystem::path& file) {
   const int frames = trial.frameCount();
   std::string out;
   out.reserve(static_cast<std::size_t>(frames) * (16 + static_cast<std::size_t>(markers) * 36));
-  out += "PathFileType\t4\t(X/Y/Z)\t" + file.filename().string() + "\n";
+  out.append("PathFileType\t4\t(X/Y/Z)\t").append(file.filename().string()).append("\n");
   out += "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame"
          "\tOrigNumFrames\n";
   appendNumber(out, trial.rate());
   out += '\t';
   appendNumber(out, trial.rate());
-  out += "\t" + std::to_string(frames) + "\t" + std::to_string(markers) + "\tmm\t";
+  out.append("\t").append(std::to_string(frames)).append("\t").append(std::to_string(markers));
+  out += "\tmm\t";
   appendNumber(out, trial.rate());
-  out += "\t" + std::to_string(trial.firstFrame()) + "\t" + std::to_string(frames) + "\n";
+  out.append("\t").append(std::to_string(trial.firstFrame())).append("\t");
+  out.append(std::to_string(frames)).append("\n");
   out += "Frame#\tTime";
-  for (const std::string& label : trial.labels()) out += "\t" + label + "\t\t";
+  for (const std::string& label : trial.labels()) out.append("\t").append(label).append("\t\t");
   out += "\n\t";
   for (int m = 1; m <= markers; ++m) {
     const std::string n = std::to_string(m);
-    out += "\tX" + n + "\tY" + n + "\tZ" + n;
+    out.append("\tX").append(n).append("\tY").append(n).append("\tZ").append(n);
   }
   out += "\n\n";
   for (int f = 0; f < frames; ++f) {

@@ -88,7 +88,8 @@ void writeFileAtomically(const std::filesystem::path& file, const std::string& b
   const std::filesystem::path directory =
       file.has_parent_path() ? file.parent_path() : std::filesystem::path(".");
   std::string temporary =
-      (directory / ("." + file.filename().string() + ".tmp-XXXXXX")).string();
+      (directory / std::string(".").append(file.filename().string()).append(".tmp-XXXXXX"))
+          .string();
   const int fd = ::mkstemp(temporary.data());
   if (fd < 0) {
     throw InputError(ErrorKind::kIo, name,
