@@ -95,9 +95,10 @@ Json parseDocument(const std::string& text, const std::string& source) {
   };
   try {
     return Json::parse(text, callback);
-  } catch (const Json::parse_error& error) {
-    // The library's message reads "[json.exception.parse_error.101] parse error at line L,
-    // column C: ..."; keep what follows the bracketed id.
+  } catch (const Json::exception& error) {
+    // Syntax errors and number overflow. The library's message reads
+    // "[json.exception.parse_error.101] parse error at line L, column C: ..."; keep what follows
+    // the bracketed id.
     std::string message = error.what();
     const size_t bracket = message.find("] ");
     if (bracket != std::string::npos) message = message.substr(bracket + 2);
@@ -240,12 +241,14 @@ void parseLimits(const Json& value, const Where& where, Dof* dof) {
   dof->upperLimit = bounds[1] * kDegree;
 }
 
-Dof parseDof(const Json& value, const Where& where) {
-  asObject(value, where);
-  checkAllowedKeys(value, where, {"name", "axis", "limits", "rest", "description"});
+/// One DOF of an articulation; `where` is the articulation, `index` the DOF's place in "dofs".
+Dof parseDof(const Json& value, const Where& where, size_t index) {
+  const Where bare = where.element("dofs", index);
+  asObject(value, bare);
   Dof dof;
-  dof.name = asName(requiredField(value, "name", where), "name", where);
-  const Where here = where.child(inQuotes(dof.name));
+  dof.name = asName(requiredField(value, "name", bare), "name", bare);
+  const Where here = where.element("dofs", index, dof.name);
+  checkAllowedKeys(value, here, {"name", "axis", "limits", "rest", "description"});
   dof.axis = asVector3(requiredField(value, "axis", here), "axis", here);
   const double norm = dof.axis.norm();
   if (!(norm > 1e-9) || !std::isfinite(norm)) here.fail("\"axis\" must not be zero");
@@ -294,12 +297,14 @@ Eigen::Quaterniond parseRotation(const Json& value, const Where& where) {
   where.fail("\"rotation\" must be a quaternion [w, x, y, z] or {\"axis\", \"angle\"}");
 }
 
-MarkerAttachment parseTemplateMarker(const Json& value, const Where& where) {
-  asObject(value, where);
-  checkAllowedKeys(value, where, {"label", "position", "weight", "noisy", "description"});
+/// One marker of an articulation; `where` is the articulation, `index` its place in "markers".
+MarkerAttachment parseTemplateMarker(const Json& value, const Where& where, size_t index) {
+  const Where bare = where.element("markers", index);
+  asObject(value, bare);
   MarkerAttachment marker;
-  marker.label = asName(requiredField(value, "label", where), "label", where);
-  const Where here = where.child(inQuotes(marker.label));
+  marker.label = asName(requiredField(value, "label", bare), "label", bare);
+  const Where here = where.element("markers", index, marker.label);
+  checkAllowedKeys(value, here, {"label", "position", "weight", "noisy", "description"});
   if (const Json* position = optionalField(value, "position")) {
     marker.localPosition = asVector3(*position, "position", here);
   }
@@ -531,7 +536,7 @@ SkeletonTemplate parseTemplate(const std::string& json, const std::string& sourc
       asArray(*dofs, "dofs", where);
       std::set<std::string> dofNames;
       for (size_t k = 0; k < dofs->size(); ++k) {
-        Dof dof = parseDof((*dofs)[k], where.element("dofs", k));
+        Dof dof = parseDof((*dofs)[k], where, k);
         if (!dofNames.insert(dof.name).second) {
           where.element("dofs", k, dof.name).fail("duplicate DOF name");
         }
@@ -555,7 +560,7 @@ SkeletonTemplate parseTemplate(const std::string& json, const std::string& sourc
     if (const Json* markers = optionalField(value, "markers")) {
       asArray(*markers, "markers", where);
       for (size_t k = 0; k < markers->size(); ++k) {
-        a.markers.push_back(parseTemplateMarker((*markers)[k], where.element("markers", k)));
+        a.markers.push_back(parseTemplateMarker((*markers)[k], where, k));
       }
     }
     articulations.push_back(std::move(a));
