@@ -9,21 +9,29 @@
 
 namespace skelfit {
 
-/// Directory of the bundled resources: $SKELFIT_RESOURCES, then <exe>/../share/skelfit, then the
-/// source tree's resources/ recorded at build time.
+/// Directory of the bundled resources (holding templates/ and markersets/): $SKELFIT_RESOURCES
+/// when set and not empty, then <exe dir>/../share/skelfit (installed), then <exe
+/// dir>/../../resources (build/bin in a source tree), then the source tree's resources/ recorded
+/// at build time.
 std::filesystem::path resourceDirectory();
 
-/// Parses a template document ("format": "skelfit-template"); `source` names it in errors.
+/// Parses a template document ("format": "skelfit-template", docs/file-formats.md); `source`
+/// names it in errors. Articulations may come in any order and are stored parents first.
+/// Throws InputError: kCorrupt (not JSON, duplicate keys), kVersion (newer format version),
+/// kUnsupported (units other than mm), kInvalid (anything else, naming the articulation).
 SkeletonTemplate parseTemplate(const std::string& json, const std::string& source);
-/// Loads a template by bundled name ("humanoid") or from a file path.
+/// Loads a template by bundled name ("humanoid": <resources>/templates/humanoid.json) or from a
+/// file path (anything containing a '/' or ending in ".json"). An unknown bundled name is an
+/// InputError (kIo) listing the bundled names.
 SkeletonTemplate loadTemplate(const std::string& nameOrPath);
-/// Serialises a template to JSON text (round-trips through parseTemplate).
+/// Serialises a template to JSON text, angles in degrees (round-trips through parseTemplate).
 std::string templateToJson(const SkeletonTemplate& skeleton);
 
-/// Parses a marker-set document ("format": "skelfit-markerset").
+/// Parses a marker-set document ("format": "skelfit-markerset"); errors as parseTemplate's.
 MarkerSet parseMarkerSet(const std::string& json, const std::string& source);
 /// Loads a marker set by bundled name ("cmu41", "plugin-gait") or from a file path.
 MarkerSet loadMarkerSet(const std::string& nameOrPath);
+/// Serialises a marker set to JSON text (round-trips through parseMarkerSet).
 std::string markerSetToJson(const MarkerSet& markerSet);
 
 /// Reads a whole text file; InputError (kIo) naming the file when it cannot. Refuses files larger
