@@ -56,3 +56,7 @@ endif()
 if(SKELFIT_BUILD_BENCHMARKS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/benchmarks/CMakeLists.txt)
   add_subdirectory(benchmarks)
 endif()
+
+# skelfit-gym: writes seeded synthetic trials and their truth (build/bin/skelfit-gym).
+add_executable(skelfit-gym ${CMAKE_CURRENT_SOURCE_DIR}/tools/gym_main.cpp)
+target_link_libraries(skelfit-gym PRIVATE skelfit_test_support nlohmann_json::nlohmann_json)

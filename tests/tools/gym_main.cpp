@@ -1,0 +1,169 @@
+// skelfit-gym: writes a seeded synthetic gym trial (C3D) and its truth (JSON).
+//
+//   skelfit-gym --out FILE.c3d [--seed N] [--seconds S] [--rate HZ] [--noise MM] [--artefact MM]
+//               [--gaps FRACTION] [--range FRACTION] [--motion gym|walk|reach]
+//               [--markerset NAME] [--truth FILE.json] [--bvh FILE.bvh]
+
+#include <cstdlib>
+#include <exception>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "GymGenerator.h"
+#include "skelfit/core/TrialIO.h"
+
+using skelfit::test::GymMotion;
+using skelfit::test::GymOptions;
+
+namespace {
+
+void printUsage(std::ostream& out) {
+  out << "usage: skelfit-gym --out FILE.c3d [--seed N] [--seconds S] [--rate HZ] [--noise MM]\n"
+         "                   [--artefact MM] [--gaps FRACTION] [--range FRACTION]\n"
+         "                   [--motion gym|walk|reach] [--markerset NAME] [--truth FILE.json]\n";
+}
+
+double parseNumber(const std::string& option, const std::string& text) {
+  size_t used = 0;
+  double value = 0.0;
+  try {
+    value = std::stod(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != text.size()) throw std::invalid_argument(option + ": not a number: '" + text + "'");
+  return value;
+}
+
+nlohmann::json vectorJson(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
+
+std::string truthJson(const skelfit::test::GymTrial& gym, const GymOptions& options,
+                      const std::string& motionName) {
+  const skelfit::test::GymTruth& truth = gym.truth;
+  const skelfit::SkeletonTemplate& skeleton = truth.skeleton;
+  nlohmann::json document;
+  document["format"] = "skelfit-gym-truth";
+  document["version"] = 1;
+  document["units"] = "mm";
+  document["lab"] = "Z up";
+  document["seed"] = options.seed;
+  document["motion"] = motionName;
+  document["rate"] = options.rate;
+  document["frames"] = truth.poses.size();
+  document["markerSet"] = truth.markerSet.name();
+  nlohmann::json articulations = nlohmann::json::array();
+  for (const skelfit::Articulation& a : skeleton.articulations()) {
+    nlohmann::json item;
+    item["name"] = a.name;
+    item["parent"] =
+        a.parent < 0 ? nlohmann::json() : nlohmann::json(skeleton.articulation(a.parent).name);
+    item["lengthScale"] = a.lengthScale;
+    nlohmann::json dofs = nlohmann::json::array();
+    for (const skelfit::Dof& dof : a.dofs) dofs.push_back(dof.name);
+    item["dofs"] = dofs;
+    articulations.push_back(item);
+  }
+  document["articulations"] = articulations;
+  document["boneLengths"] = truth.boneLengths;
+  nlohmann::json markers = nlohmann::json::array();
+  for (const skelfit::MarkerSetEntry& entry : truth.markerSet.entries()) {
+    markers.push_back({{"label", entry.label},
+                       {"segment", entry.segment},
+                       {"localPosition", vectorJson(*entry.localPosition)}});
+  }
+  document["markers"] = markers;
+  nlohmann::json joints = nlohmann::json::array();
+  for (const auto& frame : truth.joints) {
+    nlohmann::json row = nlohmann::json::array();
+    for (const Eigen::Vector3d& p : frame) row.push_back(vectorJson(p));
+    joints.push_back(row);
+  }
+  document["joints"] = joints;
+  nlohmann::json poses = nlohmann::json::array();
+  for (const skelfit::Pose& pose : truth.poses) {
+    const Eigen::Quaterniond& q = pose.rootOrientation;
+    poses.push_back({{"rootPosition", vectorJson(pose.rootPosition)},
+                     {"rootOrientation", {q.w(), q.x(), q.y(), q.z()}},
+                     {"dofs", pose.dofValues}});
+  }
+  document["poses"] = poses;
+  return document.dump() + "\n";
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  GymOptions options;
+  options.durationSeconds = 20.0;
+  std::string out, truthFile, motionName = "gym";
+  try {
+    std::vector<std::string> args(argv + 1, argv + argc);
+    for (size_t i = 0; i < args.size(); ++i) {
+      const std::string& option = args[i];
+      if (option == "--help" || option == "-h") {
+        printUsage(std::cout);
+        return 0;
+      }
+      if (i + 1 >= args.size()) throw std::invalid_argument(option + ": missing value");
+      const std::string value = args[++i];
+      if (option == "--out") {
+        out = value;
+      } else if (option == "--truth") {
+        truthFile = value;
+      } else if (option == "--seed") {
+        const double seed = parseNumber(option, value);
+        if (seed < 0 || seed > 4294967295.0 ||
+            seed != static_cast<double>(static_cast<long long>(seed))) {
+          throw std::invalid_argument("--seed: expected a non-negative integer");
+        }
+        options.seed = static_cast<unsigned>(seed);
+      } else if (option == "--seconds") {
+        options.durationSeconds = parseNumber(option, value);
+      } else if (option == "--rate") {
+        options.rate = parseNumber(option, value);
+      } else if (option == "--noise") {
+        options.noiseMm = parseNumber(option, value);
+      } else if (option == "--artefact") {
+        options.skinArtefactMm = parseNumber(option, value);
+      } else if (option == "--gaps") {
+        options.gapFraction = parseNumber(option, value);
+      } else if (option == "--range") {
+        options.rangeOfMotion = parseNumber(option, value);
+      } else if (option == "--markerset") {
+        options.markerSet = value;
+      } else if (option == "--motion") {
+        motionName = value;
+        if (value == "gym") {
+          options.motion = GymMotion::kRangeOfMotion;
+        } else if (value == "walk") {
+          options.motion = GymMotion::kWalk;
+        } else if (value == "reach") {
+          options.motion = GymMotion::kReachAndSquat;
+        } else {
+          throw std::invalid_argument("--motion: expected gym, walk or reach");
+        }
+      } else {
+        throw std::invalid_argument("unknown option " + option);
+      }
+    }
+    if (out.empty()) throw std::invalid_argument("--out is required");
+    if (!(options.durationSeconds > 0.0 && options.durationSeconds <= 3600.0)) {
+      throw std::invalid_argument("--seconds: expected a duration in (0, 3600]");
+    }
+    if (!(options.rate > 0.0 && options.rate <= 10000.0)) {
+      throw std::invalid_argument("--rate: expected a rate in (0, 10000]");
+    }
+    const skelfit::test::GymTrial gym = skelfit::test::generateGym(options);
+    skelfit::writeC3d(gym.trial, out);
+    if (!truthFile.empty()) {
+      skelfit::writeFileAtomically(truthFile, truthJson(gym, options, motionName));
+    }
+  } catch (const std::exception& error) {
+    std::cerr << "skelfit-gym: " << error.what() << "\n";
+    printUsage(std::cerr);
+    return 2;
+  }
+  return 0;
+}
