@@ -197,17 +197,16 @@ const double N = kNeutral;
 // the template's right-side axes mirror the left ones, so the same values mirror the motion.
 std::vector<Exercise> legExercises() {
   return {
-      {{"LeftUpLeg.flex", {90, N, -20, N}}},
-      {{"LeftUpLeg.abduct", {40, N, -20, N}}},
-      {{"LeftUpLeg.flex", {30, 30, 30, 30, N}},
-       {"LeftLeg.flex", {60, 60, 60, 60, N}},
-       {"LeftUpLeg.twist", {N, 35, -35, N, N}}},
-      {{"LeftUpLeg.flex", {20, 20, 20, 20, N}}, {"LeftLeg.flex", {0, 100, 0, 100, N}}},
-      {{"LeftUpLeg.flex", {30, 30, 30, 30, 30, 30, N}},
-       {"LeftLeg.flex", {40, 40, 40, 40, 40, 40, N}},
-       {"LeftFoot.dorsiflex", {N, 20, -35, N, N, N, N}},
-       {"LeftFoot.invert", {N, N, N, 20, -20, N, N}},
-       {"LeftToeBase.flex", {N, N, 40, -20, N, N, N}}},
+      // Hip circle: flexion, abduction, extension, adduction (slightly flexed to clear the
+      // standing leg).
+      {{"LeftUpLeg.flex", {90, 0, -20, 15, N}}, {"LeftUpLeg.abduct", {0, 40, 0, -20, N}}},
+      // Foot lifted: knee straight to 100 degrees, then hip twist, ankle and toes.
+      {{"LeftUpLeg.flex", {30, 30, 30, 30, 30, 30, 30, 30, N}},
+       {"LeftLeg.flex", {0, 100, 45, 45, 45, 45, 45, 45, N}},
+       {"LeftUpLeg.twist", {N, N, 35, -35, N, N, N, N, N}},
+       {"LeftFoot.dorsiflex", {N, N, N, N, 20, -35, N, N, N}},
+       {"LeftFoot.invert", {N, N, N, N, N, N, 20, -20, N}},
+       {"LeftToeBase.flex", {N, N, N, N, 40, -20, N, N, N}}},
   };
 }
 
@@ -411,7 +410,7 @@ KeyframedMotion rangeOfMotion(const DofTable& table, const GymOptions& options, 
   KeyframedMotion motion;
   motion.dofs.resize(table.size());
   const double duration = options.durationSeconds;
-  // Natural pace: 0.8 s from the T-pose to neutral, 0.55 s per move of the leg track (the
+  // Natural pace: 0.8 s from the T-pose to neutral, 0.7 s per move of the leg track (the
   // longest). Shorter trials are compressed, keeping a fifth of the trial for the combined phase.
   std::vector<Exercise> legs = legExercises();
   for (const Exercise& e : legExercises()) legs.push_back(mirrored(e));
@@ -423,7 +422,7 @@ KeyframedMotion rangeOfMotion(const DofTable& table, const GymOptions& options, 
   }
   int legMoves = 0;
   for (const Exercise& e : legs) legMoves += static_cast<int>(e.front().degrees.size());
-  const double natural = 0.8 + 0.55 * legMoves;
+  const double natural = 0.8 + 0.7 * legMoves;
   const double sequence = std::min(natural, 0.8 * duration);
   const double compression = sequence / natural;
   const double start = 0.8 * compression;
