@@ -1,0 +1,111 @@
+#pragma once
+// The global technique (paper section 4): the whole articulated skeleton refined by least
+// squares over the frames, initialised by the local stage.
+//
+// State P_body = [P_skel, P_motion] (section 4.1): P_skel holds one length coefficient p_g per
+// bone group (an articulation, or a symmetric pair sharing one coefficient) and the position m_k
+// of every marker in its segment's frame; P_motion holds per frame f the root position and
+// orientation and every DOF (three-DOF articulations as a unit quaternion, others as angles).
+// With W_s(P_f) the forward kinematics of eq. 12 (D = D_rot x D_ini per DOF), the model of
+// marker k on segment s_k is x_k(f) = W_{s_k}(P_f) m_k and the global fit minimises
+//
+//   sum_f sum_k rho_H( (w_k |o_k(f) - x_k(f)|)^2 )                         (markers, eq. 13)
+// + sum_f sum_j (lambda_rest |q_j(f) (-) q_j^rest|)^2                      (unobservable DOFs)
+// + sum_f sum_j (lambda_limit excess(q_j(f), limits_j))^2                  (optional limits)
+// + sum_g (lambda_p sqrt(F) |t_g| (p_g - p_g^0))^2                         (bone-length prior)
+// + sum_f sum_j (lambda_s |q_j(f) (-) q_j(f-1)|)^2                         (smoothness)
+//
+// where rho_H is Huber's loss (scale huberMm) so that a swapped or ghost marker in a few frames
+// cannot pull the skeleton, missing samples have no residual, w_k is the attachment weight.
+//
+// Solving, in stages that each lower the same objective:
+//  1. calibration: Ceres on evenly spaced calibration frames: the frame poses are the eliminated
+//     blocks of a Schur-complement solver (as in bundle adjustment), the coefficients and marker
+//     positions the shared ones; analytic Jacobians; multithreaded;
+//  2. motion: every frame's pose with the skeleton fixed (PoseSolver), forward then a symmetric
+//     smoothing sweep, warm-started from the neighbouring frame, in parallel chunks;
+//  3. polish: with every frame's rotations fixed the model is linear in (p, m, root positions),
+//     so one exact linear least-squares step over all frames refines the skeleton with every
+//     frame (iteratively reweighted for the Huber loss), followed by stage 2 again.
+// The bone-length uncertainty is the covariance of the coefficients marginalised over the
+// calibration poses (inverse of the Schur complement of J^T J), scaled by the residual variance.
+
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "skelfit/core/MarkerTrial.h"
+#include "skelfit/core/SkeletonTemplate.h"
+
+namespace skelfit {
+
+/// Settings of the global stage (lengths in mm). Stored by the project file.
+struct GlobalSettings {
+  double huberMm = 10.0;           ///< Huber loss scale on a marker's distance
+  double smoothnessWeight = 2.0;   ///< lambda_s, mm per radian between consecutive frames
+  double restWeight = 1.0;         ///< lambda_rest, mm per radian
+  bool jointLimits = false;        ///< penalise DOFs outside the template's limits
+  double limitWeight = 200.0;      ///< lambda_limit, mm per radian
+  double lengthPriorWeight = 0.02; ///< lambda_p
+  bool symmetric = false;          ///< left/right coefficients shared
+  int calibrationFrames = 300;     ///< frames of stage 1 (evenly spaced)
+  int maxIterations = 50;          ///< of stage 1
+  int poseIterations = 10;         ///< per frame in stage 2
+  int polishIterations = 2;        ///< rounds of stage 3 (0: none)
+  int threads = 0;                 ///< 0: all hardware threads
+  double minSeenShare = 0.5;       ///< calibration frames need this share of markers seen
+
+  bool isValid(std::string* why) const;
+};
+
+std::string globalSettingsToJson(const GlobalSettings& settings);
+/// Missing keys keep their defaults; InputError (kInvalid) on bad values.
+GlobalSettings globalSettingsFromJson(const std::string& json, const std::string& source);
+
+/// One marker of the model.
+struct GlobalMarker {
+  int trialMarker = -1;  ///< index into the trial
+  int segment = -1;      ///< articulation
+  double weight = 1.0;   ///< attachment weight
+  bool noisy = false;
+};
+
+/// Progress of the global stage: stage name ("calibration", "motion", "polish"), fraction 0..1,
+/// and the current cost. Return false to cancel.
+using GlobalProgress = std::function<bool(const std::string& stage, double fraction, double cost)>;
+
+/// Everything the global stage produces.
+struct GlobalResult {
+  bool cancelled = false;
+  /// The fitted skeleton: length coefficients set, markers attached at their fitted positions.
+  SkeletonTemplate skeleton;
+  std::vector<Pose> poses;               ///< every frame
+  std::vector<std::uint8_t> posed;       ///< per frame: enough markers were seen to solve it
+  std::vector<Eigen::Vector3d> markerLocal;  ///< per model marker, in its segment frame
+  std::vector<double> markerRms;         ///< per model marker, mm, over frames where seen
+  std::vector<double> frameRms;          ///< per frame, mm (NaN when not posed)
+  double rms = 0.0;                      ///< over all seen samples of posed frames, mm
+  /// "<Parent>-<Child>" -> standard deviation of the bone length, mm.
+  std::map<std::string, double> boneLengthSd;
+  int calibrationFrameCount = 0;
+  int iterations = 0;                    ///< of stage 1
+  double initialCost = 0.0, finalCost = 0.0;  ///< of stage 1
+  std::vector<std::string> warnings;
+  std::vector<std::pair<std::string, double>> timings;
+};
+
+/// Runs the global stage. `initial` carries the starting coefficients (lengthScale), `poses`
+/// the starting pose of every frame (from the local stage), `markers` the model markers (their
+/// starting positions are the mean over frames of the observations in the segment frame).
+GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& initial,
+                            const std::vector<Pose>& poses, const std::vector<GlobalMarker>& markers,
+                            const GlobalSettings& settings, const GlobalProgress& progress = {});
+
+/// Bone groups of a template: per articulation its coefficient group (-1 for a zero-length
+/// bone); symmetric articulations share a group when `symmetric`.
+std::vector<int> boneGroups(const SkeletonTemplate& skeleton, bool symmetric, int* groupCount);
+
+}  // namespace skelfit

@@ -1,0 +1,438 @@
+#include "GlobalModel.h"
+
+#include <cmath>
+
+#include "skelfit/solver/PoseSolver.h"
+
+namespace skelfit::global {
+
+namespace {
+
+Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
+  Eigen::Matrix3d m;
+  m << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
+  return m;
+}
+
+Eigen::Quaterniond quaternionAt(const double* q) { return Eigen::Quaterniond(q[0], q[1], q[2], q[3]); }
+
+void storeQuaternion(const Eigen::Quaterniond& q, double* out) {
+  out[0] = q.w();
+  out[1] = q.x();
+  out[2] = q.y();
+  out[3] = q.z();
+}
+
+// exp of a rotation vector as a quaternion.
+Eigen::Quaterniond quaternionExp(const Eigen::Vector3d& w) {
+  const double angle = w.norm();
+  if (angle < 1e-12) return Eigen::Quaterniond(1.0, 0.5 * w.x(), 0.5 * w.y(), 0.5 * w.z()).normalized();
+  return Eigen::Quaterniond(Eigen::AngleAxisd(angle, w / angle));
+}
+
+Eigen::Vector3d quaternionLog(Eigen::Quaterniond q) {
+  if (q.w() < 0) q.coeffs() = -q.coeffs();
+  const double s = q.vec().norm();
+  if (s < 1e-12) return 2.0 * q.vec();
+  return 2.0 * std::atan2(s, q.w()) * q.vec() / s;
+}
+
+}  // namespace
+
+PoseLayout::PoseLayout(const SkeletonTemplate& skeleton) {
+  articulationCount = skeleton.articulationCount();
+  dofOffset.resize(articulationCount);
+  ambient.assign(articulationCount, -1);
+  tangent.assign(articulationCount, -1);
+  ball.assign(articulationCount, 0);
+  angles.assign(articulationCount, 0);
+  chain.resize(articulationCount);
+  int dofs = 0;
+  for (int i = 0; i < articulationCount; ++i) {
+    const Articulation& a = skeleton.articulation(i);
+    dofOffset[i] = dofs;
+    dofs += static_cast<int>(a.dofs.size());
+    for (int j = i; j >= 0; j = skeleton.articulation(j).parent) chain[i].insert(chain[i].begin(), j);
+    if (a.parent < 0 || a.dofs.empty()) continue;
+    if (a.dofs.size() == 3) {
+      Eigen::Matrix3d basis;
+      basis << a.dofs[0].axis, a.dofs[1].axis, a.dofs[2].axis;
+      ball[i] = std::abs(basis.determinant()) > 0.5 ? 1 : 0;
+    }
+    ambient[i] = ambientSize;
+    tangent[i] = tangentSize;
+    if (ball[i]) {
+      ambientSize += 4;
+      tangentSize += 3;
+    } else {
+      angles[i] = static_cast<int>(a.dofs.size());
+      ambientSize += angles[i];
+      tangentSize += angles[i];
+      angleCount += angles[i];
+    }
+  }
+}
+
+void PoseLayout::encode(const SkeletonTemplate& skeleton, const Pose& pose, double* x) const {
+  x[0] = pose.rootPosition.x();
+  x[1] = pose.rootPosition.y();
+  x[2] = pose.rootPosition.z();
+  storeQuaternion(pose.rootOrientation.normalized(), x + 3);
+  for (int i = 0; i < articulationCount; ++i) {
+    if (ambient[i] < 0) continue;
+    const Articulation& a = skeleton.articulation(i);
+    const double* q = pose.dofValues.data() + dofOffset[i];
+    if (ball[i]) {
+      const Eigen::Quaterniond r = Eigen::AngleAxisd(q[0], a.dofs[0].axis) *
+                                   Eigen::AngleAxisd(q[1], a.dofs[1].axis) *
+                                   Eigen::AngleAxisd(q[2], a.dofs[2].axis);
+      storeQuaternion(r, x + ambient[i]);
+    } else {
+      for (size_t k = 0; k < a.dofs.size(); ++k) x[ambient[i] + k] = q[k];
+    }
+  }
+}
+
+void PoseLayout::decode(const SkeletonTemplate& skeleton, const double* x, const Pose* hint,
+                        Pose* pose) const {
+  pose->rootPosition = Eigen::Vector3d(x[0], x[1], x[2]);
+  pose->rootOrientation = quaternionAt(x + 3).normalized();
+  pose->dofValues = hint ? hint->dofValues : skeleton.restDofValues();
+  if (static_cast<int>(pose->dofValues.size()) != skeleton.dofCount()) {
+    pose->dofValues = skeleton.restDofValues();
+  }
+  const Articulation& root = skeleton.articulation(0);
+  for (size_t k = 0; k < root.dofs.size(); ++k) pose->dofValues[k] = root.dofs[k].restValue;
+  for (int i = 0; i < articulationCount; ++i) {
+    if (ambient[i] < 0) continue;
+    const Articulation& a = skeleton.articulation(i);
+    double* q = pose->dofValues.data() + dofOffset[i];
+    if (ball[i]) {
+      const Eigen::Vector3d near(q[0], q[1], q[2]);
+      const Eigen::Vector3d angles =
+          decomposeRotation(quaternionAt(x + ambient[i]).normalized().toRotationMatrix(),
+                            a.dofs[0].axis, a.dofs[1].axis, a.dofs[2].axis, &near);
+      q[0] = angles[0];
+      q[1] = angles[1];
+      q[2] = angles[2];
+    } else {
+      for (size_t k = 0; k < a.dofs.size(); ++k) q[k] = x[ambient[i] + k];
+    }
+  }
+}
+
+Eigen::Matrix<double, 4, 3> quaternionPlusJacobian(const double* q) {
+  const double w = q[0], x = q[1], y = q[2], z = q[3];
+  Eigen::Matrix<double, 4, 3> p;
+  p << -x, -y, -z,  //
+      w, -z, y,     //
+      z, w, -x,     //
+      -y, x, w;
+  return 0.5 * p;
+}
+
+bool PoseManifold::Plus(const double* x, const double* delta, double* out) const {
+  for (int c = 0; c < 3; ++c) out[c] = x[c] + delta[c];
+  storeQuaternion((quaternionAt(x + 3) * quaternionExp(Eigen::Vector3d(delta[3], delta[4], delta[5])))
+                      .normalized(),
+                  out + 3);
+  for (int i = 0; i < layout_.articulationCount; ++i) {
+    const int a = layout_.ambient[i];
+    if (a < 0) continue;
+    const int t = layout_.tangent[i];
+    if (layout_.ball[i]) {
+      storeQuaternion(
+          (quaternionAt(x + a) * quaternionExp(Eigen::Vector3d(delta[t], delta[t + 1], delta[t + 2])))
+              .normalized(),
+          out + a);
+    } else {
+      for (int k = 0; k < layout_.angles[i]; ++k) out[a + k] = x[a + k] + delta[t + k];
+    }
+  }
+  return true;
+}
+
+bool PoseManifold::PlusJacobian(const double* x, double* jacobian) const {
+  Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> j(
+      jacobian, layout_.ambientSize, layout_.tangentSize);
+  j.setZero();
+  j.block<3, 3>(0, 0).setIdentity();
+  j.block<4, 3>(3, 3) = quaternionPlusJacobian(x + 3);
+  for (int i = 0; i < layout_.articulationCount; ++i) {
+    const int a = layout_.ambient[i];
+    if (a < 0) continue;
+    const int t = layout_.tangent[i];
+    if (layout_.ball[i]) {
+      j.block<4, 3>(a, t) = quaternionPlusJacobian(x + a);
+    } else {
+      const int width = layout_.angles[i];
+      for (int k = 0; k < width; ++k) j(a + k, t + k) = 1.0;
+    }
+  }
+  return true;
+}
+
+bool PoseManifold::Minus(const double* y, const double* x, double* out) const {
+  for (int c = 0; c < 3; ++c) out[c] = y[c] - x[c];
+  const Eigen::Vector3d root =
+      quaternionLog(quaternionAt(x + 3).conjugate() * quaternionAt(y + 3));
+  out[3] = root.x();
+  out[4] = root.y();
+  out[5] = root.z();
+  for (int i = 0; i < layout_.articulationCount; ++i) {
+    const int a = layout_.ambient[i];
+    if (a < 0) continue;
+    const int t = layout_.tangent[i];
+    if (layout_.ball[i]) {
+      const Eigen::Vector3d d = quaternionLog(quaternionAt(x + a).conjugate() * quaternionAt(y + a));
+      out[t] = d.x();
+      out[t + 1] = d.y();
+      out[t + 2] = d.z();
+    } else {
+      const int width = layout_.angles[i];
+      for (int k = 0; k < width; ++k) out[t + k] = y[a + k] - x[a + k];
+    }
+  }
+  return true;
+}
+
+bool PoseManifold::MinusJacobian(const double* x, double* jacobian) const {
+  Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> j(
+      jacobian, layout_.tangentSize, layout_.ambientSize);
+  j.setZero();
+  j.block<3, 3>(0, 0).setIdentity();
+  j.block<3, 4>(3, 3) = 4.0 * quaternionPlusJacobian(x + 3).transpose();
+  for (int i = 0; i < layout_.articulationCount; ++i) {
+    const int a = layout_.ambient[i];
+    if (a < 0) continue;
+    const int t = layout_.tangent[i];
+    if (layout_.ball[i]) {
+      j.block<3, 4>(t, a) = 4.0 * quaternionPlusJacobian(x + a).transpose();
+    } else {
+      const int width = layout_.angles[i];
+      for (int k = 0; k < width; ++k) j(t + k, a + k) = 1.0;
+    }
+  }
+  return true;
+}
+
+void evaluatePoint(const SkeletonTemplate& skeleton, const PoseLayout& layout,
+                   const std::vector<int>& group, int groupCount, const double* x,
+                   const double* scales, int segment, const Eigen::Vector3d& local,
+                   bool withJacobians, MarkerKinematics* out) {
+  const std::vector<int>& chain = layout.chain[segment];
+  // Forward pass along the chain: joint origins, frame rotations, parent rotations.
+  constexpr int kMaxDepth = 64;
+  Eigen::Vector3d origin[kMaxDepth];
+  Eigen::Matrix3d rotation[kMaxDepth];
+  Eigen::Matrix3d parentRotation[kMaxDepth];
+  // Per angle DOF of the chain: world axis (stored in order of the tangent).
+  Eigen::Vector3d angleAxis[kMaxDepth * 3];
+  const int depth = static_cast<int>(chain.size());
+  const Eigen::Vector3d rootPosition(x[0], x[1], x[2]);
+  const Eigen::Matrix3d rootRotation = quaternionAt(x + 3).normalized().toRotationMatrix();
+  int axisCount = 0;
+  for (int level = 0; level < depth; ++level) {
+    const int j = chain[level];
+    const Articulation& a = skeleton.articulation(j);
+    const Eigen::Matrix3d parentR = level == 0 ? rootRotation : rotation[level - 1];
+    const Eigen::Vector3d parentO = level == 0 ? rootPosition : origin[level - 1];
+    const double scale = group[j] >= 0 ? scales[group[j]] : a.lengthScale;
+    parentRotation[level] = parentR;
+    origin[level] = parentO + parentR * (scale * a.restTranslation);
+    Eigen::Matrix3d r = parentR * a.restRotation.toRotationMatrix();
+    if (layout.ambient[j] >= 0 && layout.ball[j]) {
+      r = r * quaternionAt(x + layout.ambient[j]).normalized().toRotationMatrix();
+    } else {
+      for (size_t k = 0; k < a.dofs.size(); ++k) {
+        const double angle = layout.ambient[j] >= 0 ? x[layout.ambient[j] + k]
+                                                    : a.dofs[k].restValue;
+        if (layout.ambient[j] >= 0) angleAxis[axisCount++] = r * a.dofs[k].axis;
+        r = r * Eigen::AngleAxisd(angle, a.dofs[k].axis).toRotationMatrix();
+      }
+    }
+    rotation[level] = r;
+  }
+  const Eigen::Matrix3d& segmentRotation = rotation[depth - 1];
+  const Eigen::Vector3d p = origin[depth - 1] + segmentRotation * local;
+  out->position = p;
+  if (!withJacobians) return;
+
+  out->dTangent.setZero(3, layout.tangentSize);
+  out->dGroups.setZero(3, groupCount);
+  out->dLocal = segmentRotation;
+  out->dTangent.block<3, 3>(0, 0).setIdentity();
+  const Eigen::Vector3d fromRoot = p - rootPosition;
+  for (int c = 0; c < 3; ++c) out->dTangent.col(3 + c) = rootRotation.col(c).cross(fromRoot);
+  int axisIndex = 0;
+  for (int level = 0; level < depth; ++level) {
+    const int j = chain[level];
+    const Articulation& a = skeleton.articulation(j);
+    if (group[j] >= 0) out->dGroups.col(group[j]) += parentRotation[level] * a.restTranslation;
+    const int t = layout.tangent[j];
+    if (t < 0) continue;
+    const Eigen::Vector3d arm = p - origin[level];
+    if (layout.ball[j]) {
+      for (int c = 0; c < 3; ++c) out->dTangent.col(t + c) = rotation[level].col(c).cross(arm);
+    } else {
+      for (size_t k = 0; k < a.dofs.size(); ++k) {
+        out->dTangent.col(t + static_cast<int>(k)) = angleAxis[axisIndex++].cross(arm);
+      }
+    }
+  }
+}
+
+void tangentToAmbient(const PoseLayout& layout, const double* x,
+                      const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic>& tangentJacobian,
+                      double* ambientRowMajor) {
+  const int rows = static_cast<int>(tangentJacobian.rows());
+  Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> j(
+      ambientRowMajor, rows, layout.ambientSize);
+  j.setZero();
+  j.leftCols<3>() = tangentJacobian.leftCols<3>();
+  j.block(0, 3, rows, 4) =
+      4.0 * tangentJacobian.block(0, 3, rows, 3) * quaternionPlusJacobian(x + 3).transpose();
+  for (int i = 0; i < layout.articulationCount; ++i) {
+    const int a = layout.ambient[i];
+    if (a < 0) continue;
+    const int t = layout.tangent[i];
+    if (layout.ball[i]) {
+      j.block(0, a, rows, 4) =
+          4.0 * tangentJacobian.block(0, t, rows, 3) * quaternionPlusJacobian(x + a).transpose();
+    } else {
+      const int width = layout.angles[i];
+      j.block(0, a, rows, width) = tangentJacobian.block(0, t, rows, width);
+    }
+  }
+}
+
+MarkerCost::MarkerCost(const SkeletonTemplate& skeleton, const PoseLayout& layout,
+                       const std::vector<int>& group, int groupCount, int segment,
+                       const Eigen::Vector3d& observed, double weight)
+    : skeleton_(skeleton),
+      layout_(layout),
+      group_(group),
+      groupCount_(groupCount),
+      segment_(segment),
+      observed_(observed),
+      weight_(weight) {
+  set_num_residuals(3);
+  mutable_parameter_block_sizes()->push_back(layout.ambientSize);
+  mutable_parameter_block_sizes()->push_back(groupCount);
+  mutable_parameter_block_sizes()->push_back(3);
+}
+
+bool MarkerCost::Evaluate(double const* const* parameters, double* residuals,
+                          double** jacobians) const {
+  MarkerKinematics k;
+  const Eigen::Vector3d local(parameters[2][0], parameters[2][1], parameters[2][2]);
+  evaluatePoint(skeleton_, layout_, group_, groupCount_, parameters[0], parameters[1], segment_,
+                local, jacobians != nullptr, &k);
+  Eigen::Map<Eigen::Vector3d> residual(residuals);
+  residual = weight_ * (observed_ - k.position);
+  if (!jacobians) return true;
+  if (jacobians[0]) {
+    const Eigen::MatrixXd tangent = -weight_ * k.dTangent;
+    tangentToAmbient(layout_, parameters[0], tangent, jacobians[0]);
+  }
+  if (jacobians[1]) {
+    Eigen::Map<Eigen::Matrix<double, 3, Eigen::Dynamic, Eigen::RowMajor>> groups(jacobians[1], 3,
+                                                                                 groupCount_);
+    groups = -weight_ * k.dGroups;
+  }
+  if (jacobians[2]) {
+    Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> local(jacobians[2]);
+    local = -weight_ * k.dLocal;
+  }
+  return true;
+}
+
+FramePriorCost::FramePriorCost(const SkeletonTemplate& skeleton, const PoseLayout& layout,
+                               double restWeight, bool limits, double limitWeight)
+    : skeleton_(skeleton),
+      layout_(layout),
+      restWeight_(restWeight),
+      limits_(limits),
+      limitWeight_(limitWeight) {
+  restBall_.resize(layout.articulationCount, Eigen::Quaterniond::Identity());
+  for (int i = 0; i < layout.articulationCount; ++i) {
+    if (!layout.ball[i]) continue;
+    const auto& d = skeleton.articulation(i).dofs;
+    restBall_[i] = Eigen::AngleAxisd(d[0].restValue, d[0].axis) *
+                   Eigen::AngleAxisd(d[1].restValue, d[1].axis) *
+                   Eigen::AngleAxisd(d[2].restValue, d[2].axis);
+  }
+  set_num_residuals(layout.tangentSize - 6 + (limits ? layout.angleCount : 0));
+  mutable_parameter_block_sizes()->push_back(layout.ambientSize);
+}
+
+bool FramePriorCost::Evaluate(double const* const* parameters, double* residuals,
+                              double** jacobians) const {
+  const double* x = parameters[0];
+  Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> j(
+      jacobians ? jacobians[0] : nullptr, num_residuals(), layout_.ambientSize);
+  const bool withJacobian = jacobians && jacobians[0];
+  if (withJacobian) j.setZero();
+  int row = 0;
+  int limitRow = layout_.tangentSize - 6;
+  for (int i = 0; i < layout_.articulationCount; ++i) {
+    const int a = layout_.ambient[i];
+    if (a < 0) continue;
+    const auto& dofs = skeleton_.articulation(i).dofs;
+    if (layout_.ball[i]) {
+      // 2 lambda vec(conj(q_rest) (x) q): linear in q; sign chosen for the nearest representation.
+      const Eigen::Quaterniond rest = restBall_[i].conjugate();
+      const Eigen::Quaterniond q(x[a], x[a + 1], x[a + 2], x[a + 3]);
+      const Eigen::Quaterniond product = rest * q;
+      const double sign = product.w() < 0 ? -1.0 : 1.0;
+      const Eigen::Vector3d value = 2.0 * restWeight_ * sign * product.vec();
+      residuals[row] = value.x();
+      residuals[row + 1] = value.y();
+      residuals[row + 2] = value.z();
+      if (withJacobian) {
+        const Eigen::Vector3d av = rest.vec();
+        j.block<3, 1>(row, a) = 2.0 * restWeight_ * sign * av;
+        j.block<3, 3>(row, a + 1) =
+            2.0 * restWeight_ * sign * (rest.w() * Eigen::Matrix3d::Identity() + skew(av));
+      }
+      row += 3;
+    } else {
+      for (size_t k = 0; k < dofs.size(); ++k) {
+        const double q = x[a + k];
+        residuals[row] = restWeight_ * (q - dofs[k].restValue);
+        if (withJacobian) j(row, a + static_cast<int>(k)) = restWeight_;
+        ++row;
+        if (limits_) {
+          double excess = 0.0;
+          if (q > dofs[k].upperLimit) excess = q - dofs[k].upperLimit;
+          if (q < dofs[k].lowerLimit) excess = q - dofs[k].lowerLimit;
+          residuals[limitRow] = limitWeight_ * excess;
+          if (withJacobian && excess != 0.0) j(limitRow, a + static_cast<int>(k)) = limitWeight_;
+          ++limitRow;
+        }
+      }
+    }
+  }
+  return true;
+}
+
+ScalePriorCost::ScalePriorCost(std::vector<double> lambda, std::vector<double> start)
+    : lambda_(std::move(lambda)), start_(std::move(start)) {
+  set_num_residuals(static_cast<int>(lambda_.size()));
+  mutable_parameter_block_sizes()->push_back(static_cast<int>(lambda_.size()));
+}
+
+bool ScalePriorCost::Evaluate(double const* const* parameters, double* residuals,
+                              double** jacobians) const {
+  const int n = static_cast<int>(lambda_.size());
+  for (int g = 0; g < n; ++g) residuals[g] = lambda_[g] * (parameters[0][g] - start_[g]);
+  if (jacobians && jacobians[0]) {
+    Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> j(
+        jacobians[0], n, n);
+    j.setZero();
+    for (int g = 0; g < n; ++g) j(g, g) = lambda_[g];
+  }
+  return true;
+}
+
+}  // namespace skelfit::global

@@ -1,0 +1,625 @@
+#include "skelfit/solver/GlobalStage.h"
+
+#include <Eigen/Cholesky>
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "GlobalModel.h"
+#include "skelfit/core/Error.h"
+#include "skelfit/solver/PoseSolver.h"
+
+namespace skelfit {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double secondsSince(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// Mean of two poses of the same skeleton (angles averaged, root orientations slerped).
+Pose meanPose(const Pose& a, const Pose& b) {
+  Pose mean = a;
+  mean.rootPosition = 0.5 * (a.rootPosition + b.rootPosition);
+  mean.rootOrientation = a.rootOrientation.slerp(0.5, b.rootOrientation);
+  for (size_t k = 0; k < a.dofValues.size(); ++k) {
+    double other = b.dofValues[k];
+    while (other - a.dofValues[k] > M_PI) other -= 2 * M_PI;
+    while (other - a.dofValues[k] < -M_PI) other += 2 * M_PI;
+    mean.dofValues[k] = 0.5 * (a.dofValues[k] + other);
+  }
+  return mean;
+}
+
+class CeresProgress : public ceres::IterationCallback {
+ public:
+  CeresProgress(const GlobalProgress& progress, int maxIterations, bool* cancelled)
+      : progress_(progress), maxIterations_(maxIterations), cancelled_(cancelled) {}
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary& summary) override {
+    if (!progress_) return ceres::SOLVER_CONTINUE;
+    const double fraction = std::min(1.0, (summary.iteration + 1.0) / maxIterations_);
+    if (!progress_("calibration", fraction, summary.cost)) {
+      *cancelled_ = true;
+      return ceres::SOLVER_ABORT;
+    }
+    return ceres::SOLVER_CONTINUE;
+  }
+
+ private:
+  const GlobalProgress& progress_;
+  int maxIterations_;
+  bool* cancelled_;
+};
+
+}  // namespace
+
+bool GlobalSettings::isValid(std::string* why) const {
+  auto fail = [&](const std::string& message) {
+    if (why) *why = message;
+    return false;
+  };
+  if (!(huberMm >= 0.0)) return fail("huber_mm must be >= 0");
+  if (!(smoothnessWeight >= 0.0)) return fail("smoothness must be >= 0");
+  if (!(restWeight >= 0.0)) return fail("rest_weight must be >= 0");
+  if (!(limitWeight >= 0.0)) return fail("limit_weight must be >= 0");
+  if (!(lengthPriorWeight >= 0.0)) return fail("length_prior must be >= 0");
+  if (calibrationFrames < 2) return fail("calibration_frames must be at least 2");
+  if (maxIterations < 0) return fail("max_iterations must be >= 0");
+  if (poseIterations < 1) return fail("pose_iterations must be at least 1");
+  if (polishIterations < 0) return fail("polish_iterations must be >= 0");
+  if (threads < 0) return fail("threads must be >= 0");
+  if (!(minSeenShare >= 0.0 && minSeenShare <= 1.0)) return fail("min_seen_share must be in [0, 1]");
+  return true;
+}
+
+std::string globalSettingsToJson(const GlobalSettings& s) {
+  nlohmann::ordered_json j;
+  j["huber_mm"] = s.huberMm;
+  j["smoothness"] = s.smoothnessWeight;
+  j["rest_weight"] = s.restWeight;
+  j["joint_limits"] = s.jointLimits;
+  j["limit_weight"] = s.limitWeight;
+  j["length_prior"] = s.lengthPriorWeight;
+  j["symmetric"] = s.symmetric;
+  j["calibration_frames"] = s.calibrationFrames;
+  j["max_iterations"] = s.maxIterations;
+  j["pose_iterations"] = s.poseIterations;
+  j["polish_iterations"] = s.polishIterations;
+  j["threads"] = s.threads;
+  j["min_seen_share"] = s.minSeenShare;
+  return j.dump(2);
+}
+
+GlobalSettings globalSettingsFromJson(const std::string& json, const std::string& source) {
+  GlobalSettings s;
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(json);
+  } catch (const nlohmann::json::exception& error) {
+    throw InputError(ErrorKind::kInvalid, source, std::string("global settings: ") + error.what());
+  }
+  if (!j.is_object()) throw InputError(ErrorKind::kInvalid, source, "global settings: not an object");
+  try {
+    s.huberMm = j.value("huber_mm", s.huberMm);
+    s.smoothnessWeight = j.value("smoothness", s.smoothnessWeight);
+    s.restWeight = j.value("rest_weight", s.restWeight);
+    s.jointLimits = j.value("joint_limits", s.jointLimits);
+    s.limitWeight = j.value("limit_weight", s.limitWeight);
+    s.lengthPriorWeight = j.value("length_prior", s.lengthPriorWeight);
+    s.symmetric = j.value("symmetric", s.symmetric);
+    s.calibrationFrames = j.value("calibration_frames", s.calibrationFrames);
+    s.maxIterations = j.value("max_iterations", s.maxIterations);
+    s.poseIterations = j.value("pose_iterations", s.poseIterations);
+    s.polishIterations = j.value("polish_iterations", s.polishIterations);
+    s.threads = j.value("threads", s.threads);
+    s.minSeenShare = j.value("min_seen_share", s.minSeenShare);
+  } catch (const nlohmann::json::exception& error) {
+    throw InputError(ErrorKind::kInvalid, source, std::string("global settings: ") + error.what());
+  }
+  std::string why;
+  if (!s.isValid(&why)) throw InputError(ErrorKind::kInvalid, source, "global settings: " + why);
+  return s;
+}
+
+std::vector<int> boneGroups(const SkeletonTemplate& skeleton, bool symmetric, int* groupCount) {
+  const int n = skeleton.articulationCount();
+  std::vector<int> group(n, -1);
+  int count = 0;
+  for (int i = 0; i < n; ++i) {
+    const Articulation& a = skeleton.articulation(i);
+    if (a.restTranslation.norm() < 1e-9) continue;
+    if (symmetric && !a.symmetricWith.empty()) {
+      const int mirror = skeleton.find(a.symmetricWith);
+      if (mirror >= 0 && mirror < i && group[mirror] >= 0) {
+        group[i] = group[mirror];
+        continue;
+      }
+    }
+    group[i] = count++;
+  }
+  *groupCount = count;
+  return group;
+}
+
+namespace {
+
+// Per-frame pose pass with a fixed skeleton; returns false when cancelled.
+bool solveMotion(const SkeletonTemplate& skeleton, const std::vector<PointTarget>& targets,
+                 const MarkerTrial& trial, const std::vector<GlobalMarker>& markers,
+                 const GlobalSettings& settings, int threads, std::vector<Pose>* poses,
+                 std::vector<std::uint8_t>* posed, const GlobalProgress& progress,
+                 const std::string& stageName, double progressBase, double progressSpan) {
+  const int frames = trial.frameCount();
+  const int markerCount = static_cast<int>(markers.size());
+  // A frame is posed when enough markers are seen to fix the root and most limbs.
+  const int minimumSeen = std::max(4, markerCount / 4);
+  posed->assign(frames, 0);
+  std::vector<std::uint8_t> seenAll(static_cast<size_t>(frames) * markerCount);
+  std::vector<Eigen::Vector3d> observedAll(static_cast<size_t>(frames) * markerCount);
+  for (int f = 0; f < frames; ++f) {
+    int seen = 0;
+    for (int k = 0; k < markerCount; ++k) {
+      const bool s = !trial.isMissing(f, markers[k].trialMarker);
+      seenAll[f * markerCount + k] = s;
+      observedAll[f * markerCount + k] = trial.position(f, markers[k].trialMarker);
+      seen += s;
+    }
+    (*posed)[f] = seen >= minimumSeen;
+  }
+  PoseSolverSettings poseSettings;
+  poseSettings.maxIterations = settings.poseIterations;
+  poseSettings.huberMm = settings.huberMm;
+  poseSettings.restWeight = settings.restWeight;
+  poseSettings.respectLimits = settings.jointLimits;
+
+  threads = std::max(1, std::min(threads, frames / 50 + 1));
+  std::vector<int> chunkStart(threads + 1);
+  for (int t = 0; t <= threads; ++t) chunkStart[t] = static_cast<int>((long long)frames * t / threads);
+  std::atomic<int> done{0};
+  std::atomic<bool> cancelled{false};
+  const int sweeps = settings.smoothnessWeight > 0 ? 2 : 1;
+
+  auto work = [&](int chunk, bool reportProgress) {
+    PoseSolver solver(skeleton, targets, poseSettings);
+    PoseSolverSettings smooth = poseSettings;
+    for (int sweep = 0; sweep < sweeps && !cancelled; ++sweep) {
+      const Pose* previous = nullptr;
+      Pose previousPose;
+      for (int f = chunkStart[chunk]; f < chunkStart[chunk + 1]; ++f) {
+        if (!(*posed)[f]) {
+          previous = nullptr;
+          continue;
+        }
+        Pose& pose = (*poses)[f];
+        if (sweep == 0 && previous) pose = *previous;  // warm start from the neighbour
+        const Pose* prior = nullptr;
+        Pose mean;
+        if (settings.smoothnessWeight > 0) {
+          const bool hasNext = sweep > 0 && f + 1 < chunkStart[chunk + 1] && (*posed)[f + 1];
+          if (previous && hasNext) {
+            mean = meanPose(*previous, (*poses)[f + 1]);
+            prior = &mean;
+            smooth.priorWeight = settings.smoothnessWeight * std::sqrt(2.0);
+          } else if (previous) {
+            prior = previous;
+            smooth.priorWeight = settings.smoothnessWeight;
+          } else if (hasNext) {
+            prior = &(*poses)[f + 1];
+            smooth.priorWeight = settings.smoothnessWeight;
+          }
+          solver.setSettings(smooth);
+        }
+        solver.solve(&observedAll[static_cast<size_t>(f) * markerCount],
+                     &seenAll[static_cast<size_t>(f) * markerCount], &pose, prior);
+        previousPose = pose;
+        previous = &previousPose;
+        const int count = ++done;
+        if (reportProgress && progress && count % 200 == 0) {
+          const double fraction = progressBase + progressSpan * count / double(sweeps * frames);
+          if (!progress(stageName, fraction, 0.0)) cancelled = true;
+        }
+        if (cancelled) return;
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t) pool.emplace_back(work, t, false);
+  work(0, true);
+  for (auto& thread : pool) thread.join();
+  // Frames that could not be posed keep the nearest posed neighbour's pose (flagged unposed).
+  int last = -1;
+  for (int f = 0; f < frames; ++f) {
+    if ((*posed)[f]) {
+      last = f;
+    } else if (last >= 0) {
+      (*poses)[f] = (*poses)[last];
+    }
+  }
+  return !cancelled;
+}
+
+}  // namespace
+
+GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& initial,
+                            const std::vector<Pose>& initialPoses,
+                            const std::vector<GlobalMarker>& markers,
+                            const GlobalSettings& settings, const GlobalProgress& progress) {
+  std::string why;
+  if (!settings.isValid(&why)) throw InputError(ErrorKind::kInvalid, "", "global settings: " + why);
+  const int frames = trial.frameCount();
+  if (static_cast<int>(initialPoses.size()) != frames) {
+    throw InputError(ErrorKind::kInvalid, trial.sourceFile(),
+                     "global stage: one starting pose per frame is needed");
+  }
+  if (markers.empty()) {
+    throw InputError(ErrorKind::kInvalid, trial.sourceFile(), "global stage: no marker to fit");
+  }
+  const auto startAll = Clock::now();
+  const int threads = settings.threads > 0
+                          ? settings.threads
+                          : std::max(1u, std::thread::hardware_concurrency());
+  GlobalResult result;
+  result.skeleton = initial;
+  SkeletonTemplate& skeleton = result.skeleton;
+  result.poses = initialPoses;
+  const int markerCount = static_cast<int>(markers.size());
+  const int n = skeleton.articulationCount();
+
+  int groupCount = 0;
+  const std::vector<int> group = boneGroups(skeleton, settings.symmetric, &groupCount);
+  std::vector<double> scales(std::max(groupCount, 1), 1.0), groupLength(std::max(groupCount, 1), 0.0);
+  std::vector<int> groupMembers(std::max(groupCount, 1), 0);
+  for (int i = 0; i < n; ++i) {
+    if (group[i] < 0) continue;
+    scales[group[i]] = 0.0;
+  }
+  for (int i = 0; i < n; ++i) {
+    if (group[i] < 0) continue;
+    scales[group[i]] += skeleton.articulation(i).lengthScale;
+    groupLength[group[i]] += skeleton.articulation(i).restTranslation.norm();
+    ++groupMembers[group[i]];
+  }
+  for (int g = 0; g < groupCount; ++g) {
+    scales[g] /= groupMembers[g];
+    groupLength[g] /= groupMembers[g];
+  }
+  const std::vector<double> startScales = scales;
+  auto applyScales = [&]() {
+    for (int i = 0; i < n; ++i) {
+      if (group[i] >= 0) skeleton.articulation(i).lengthScale = scales[group[i]];
+    }
+  };
+  applyScales();
+
+  // Starting marker positions: mean over frames of the observations in the segment frame.
+  result.markerLocal.assign(markerCount, Eigen::Vector3d::Zero());
+  {
+    std::vector<int> counts(markerCount, 0);
+    std::vector<Eigen::Isometry3d> world;
+    const int stride = std::max(1, frames / 2000);
+    for (int f = 0; f < frames; f += stride) {
+      forwardKinematics(skeleton, result.poses[f], &world);
+      for (int k = 0; k < markerCount; ++k) {
+        if (trial.isMissing(f, markers[k].trialMarker)) continue;
+        result.markerLocal[k] += world[markers[k].segment].inverse() *
+                                 trial.position(f, markers[k].trialMarker);
+        ++counts[k];
+      }
+    }
+    for (int k = 0; k < markerCount; ++k) {
+      if (counts[k] > 0) {
+        result.markerLocal[k] /= counts[k];
+      } else {
+        result.markerLocal[k] = Eigen::Vector3d::Constant(kNaN);
+        result.warnings.push_back("marker " + trial.labels()[markers[k].trialMarker] +
+                                  " is never seen; it is left out of the global fit");
+      }
+    }
+  }
+
+  // ---- Stage 1: calibration on evenly spaced frames (Ceres, Schur elimination of the poses).
+  const auto startCalibration = Clock::now();
+  global::PoseLayout layout(skeleton);
+  std::vector<int> candidates;
+  for (int f = 0; f < frames; ++f) {
+    int seen = 0;
+    for (const auto& m : markers) seen += !trial.isMissing(f, m.trialMarker);
+    if (seen >= settings.minSeenShare * markerCount) candidates.push_back(f);
+  }
+  std::vector<int> calibration;
+  const int wanted = std::min<int>(settings.calibrationFrames, static_cast<int>(candidates.size()));
+  for (int i = 0; i < wanted; ++i) {
+    calibration.push_back(candidates[static_cast<size_t>((long long)i * candidates.size() / wanted)]);
+  }
+  result.calibrationFrameCount = static_cast<int>(calibration.size());
+  if (calibration.size() < 2) {
+    result.warnings.push_back("global stage: too few frames with enough markers to calibrate");
+  }
+  std::vector<double> blocks(calibration.size() * layout.ambientSize);
+  for (size_t c = 0; c < calibration.size(); ++c) {
+    layout.encode(skeleton, result.poses[calibration[c]], &blocks[c * layout.ambientSize]);
+  }
+  std::vector<double> local(static_cast<size_t>(markerCount) * 3);
+  for (int k = 0; k < markerCount; ++k) {
+    for (int c = 0; c < 3; ++c) {
+      local[k * 3 + c] = result.markerLocal[k].allFinite() ? result.markerLocal[k][c] : 0.0;
+    }
+  }
+  bool cancelled = false;
+  if (calibration.size() >= 2 && settings.maxIterations > 0 && groupCount > 0) {
+    ceres::Problem::Options problemOptions;
+    problemOptions.cost_function_ownership = ceres::TAKE_OWNERSHIP;
+    problemOptions.loss_function_ownership = ceres::TAKE_OWNERSHIP;
+    problemOptions.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    ceres::Problem problem(problemOptions);
+    global::PoseManifold manifold(layout);
+    auto* ordering = new ceres::ParameterBlockOrdering;
+    for (size_t c = 0; c < calibration.size(); ++c) {
+      double* x = &blocks[c * layout.ambientSize];
+      problem.AddParameterBlock(x, layout.ambientSize, &manifold);
+      ordering->AddElementToGroup(x, 0);
+      const int f = calibration[c];
+      for (int k = 0; k < markerCount; ++k) {
+        if (trial.isMissing(f, markers[k].trialMarker)) continue;
+        auto* cost = new global::MarkerCost(skeleton, layout, group, groupCount, markers[k].segment,
+                                            trial.position(f, markers[k].trialMarker),
+                                            markers[k].weight);
+        ceres::LossFunction* loss =
+            settings.huberMm > 0 ? new ceres::HuberLoss(settings.huberMm) : nullptr;
+        problem.AddResidualBlock(cost, loss, {x, scales.data(), &local[k * 3]});
+      }
+      if (layout.tangentSize > 6) {
+        problem.AddResidualBlock(new global::FramePriorCost(skeleton, layout, settings.restWeight,
+                                                            settings.jointLimits,
+                                                            settings.limitWeight),
+                                 nullptr, x);
+      }
+    }
+    std::vector<double> lambda(groupCount);
+    for (int g = 0; g < groupCount; ++g) {
+      lambda[g] = settings.lengthPriorWeight * std::sqrt(double(calibration.size())) * groupLength[g];
+    }
+    problem.AddResidualBlock(new global::ScalePriorCost(lambda, startScales), nullptr,
+                             scales.data());
+    ordering->AddElementToGroup(scales.data(), 1);
+    for (int k = 0; k < markerCount; ++k) {
+      if (problem.HasParameterBlock(&local[k * 3])) ordering->AddElementToGroup(&local[k * 3], 1);
+    }
+    for (int g = 0; g < groupCount; ++g) {
+      problem.SetParameterLowerBound(scales.data(), g, 0.5);
+      problem.SetParameterUpperBound(scales.data(), g, 2.0);
+    }
+    ceres::Solver::Options options;
+    options.linear_solver_type = ceres::DENSE_SCHUR;
+    options.linear_solver_ordering.reset(ordering);
+    options.max_num_iterations = settings.maxIterations;
+    options.num_threads = threads;
+    options.function_tolerance = 1e-7;
+    CeresProgress callback(progress, settings.maxIterations, &cancelled);
+    options.callbacks.push_back(&callback);
+    ceres::Solver::Summary summary;
+    ceres::Solve(options, &problem, &summary);
+    result.iterations = static_cast<int>(summary.iterations.size());
+    result.initialCost = summary.initial_cost;
+    result.finalCost = summary.final_cost;
+    if (summary.termination_type == ceres::FAILURE) {
+      result.warnings.push_back("global calibration failed: " + summary.message);
+    }
+  }
+  applyScales();
+  for (int k = 0; k < markerCount; ++k) {
+    if (!result.markerLocal[k].allFinite()) continue;  // never seen
+    result.markerLocal[k] = Eigen::Vector3d(local[k * 3], local[k * 3 + 1], local[k * 3 + 2]);
+  }
+  for (size_t c = 0; c < calibration.size(); ++c) {
+    const int f = calibration[c];
+    const Pose hint = result.poses[f];
+    layout.decode(skeleton, &blocks[c * layout.ambientSize], &hint, &result.poses[f]);
+  }
+  result.timings.emplace_back("global_calibration", secondsSince(startCalibration));
+  if (cancelled) {
+    result.cancelled = true;
+    return result;
+  }
+
+  // Bone-length uncertainty: Schur complement of J^T J over the calibration frames.
+  if (calibration.size() >= 2 && groupCount > 0) {
+    const int shared = groupCount + 3 * markerCount;
+    Eigen::MatrixXd reduced = Eigen::MatrixXd::Zero(shared, shared);
+    double sumSquares = 0.0;
+    int residualCount = 0;
+    global::MarkerKinematics k;
+    for (size_t c = 0; c < calibration.size(); ++c) {
+      const int f = calibration[c];
+      const double* x = &blocks[c * layout.ambientSize];
+      Eigen::MatrixXd hff = Eigen::MatrixXd::Zero(layout.tangentSize, layout.tangentSize);
+      Eigen::MatrixXd hfs = Eigen::MatrixXd::Zero(layout.tangentSize, shared);
+      for (int i = 6; i < layout.tangentSize; ++i) hff(i, i) += settings.restWeight * settings.restWeight;
+      for (int m = 0; m < markerCount; ++m) {
+        if (trial.isMissing(f, markers[m].trialMarker) || !result.markerLocal[m].allFinite()) {
+          continue;
+        }
+        global::evaluatePoint(skeleton, layout, group, groupCount, x, scales.data(),
+                              markers[m].segment, result.markerLocal[m], true, &k);
+        const Eigen::Vector3d r =
+            markers[m].weight * (trial.position(f, markers[m].trialMarker) - k.position);
+        const double distance = r.norm();
+        const double robust =
+            (settings.huberMm > 0 && distance > settings.huberMm) ? settings.huberMm / distance : 1.0;
+        sumSquares += robust * distance * distance;
+        residualCount += 3;
+        const double w2 = robust * markers[m].weight * markers[m].weight;
+        Eigen::Matrix<double, 3, Eigen::Dynamic> js(3, shared);
+        js.setZero();
+        js.leftCols(groupCount) = k.dGroups;
+        js.block<3, 3>(0, groupCount + 3 * m) = k.dLocal;
+        hff.noalias() += w2 * k.dTangent.transpose() * k.dTangent;
+        hfs.noalias() += w2 * k.dTangent.transpose() * js;
+        reduced.noalias() += w2 * js.transpose() * js;
+      }
+      const Eigen::LDLT<Eigen::MatrixXd> ldlt(hff + 1e-9 * Eigen::MatrixXd::Identity(hff.rows(), hff.cols()));
+      reduced.noalias() -= hfs.transpose() * ldlt.solve(hfs);
+    }
+    for (int g = 0; g < groupCount; ++g) {
+      const double l = settings.lengthPriorWeight * std::sqrt(double(calibration.size())) * groupLength[g];
+      reduced(g, g) += l * l;
+    }
+    // Markers absent from the calibration frames carry no information: keep them out.
+    for (int i = groupCount; i < shared; ++i) {
+      if (reduced(i, i) <= 0.0) reduced(i, i) = 1.0;
+    }
+    const int parameters = shared + static_cast<int>(calibration.size()) * layout.tangentSize;
+    const double variance = residualCount > parameters ? sumSquares / (residualCount - parameters)
+                                                       : sumSquares / std::max(1, residualCount);
+    const Eigen::MatrixXd covariance =
+        reduced.ldlt().solve(Eigen::MatrixXd::Identity(shared, shared)) * variance;
+    for (int i = 0; i < n; ++i) {
+      const Articulation& a = skeleton.articulation(i);
+      if (group[i] < 0 || a.parent < 0) continue;
+      const double sd = std::sqrt(std::max(0.0, covariance(group[i], group[i]))) *
+                        a.restTranslation.norm();
+      result.boneLengthSd[skeleton.articulation(a.parent).name + "-" + a.name] = sd;
+    }
+  }
+
+  // ---- Stages 2 and 3: every frame's pose, then all-frame linear refinement of the skeleton.
+  auto makeTargets = [&]() {
+    std::vector<PointTarget> targets(markerCount);
+    for (int k = 0; k < markerCount; ++k) {
+      const bool seenEver = result.markerLocal[k].allFinite();
+      targets[k] = PointTarget{markers[k].segment,
+                               seenEver ? result.markerLocal[k] : Eigen::Vector3d::Zero(),
+                               seenEver ? markers[k].weight : 0.0};
+    }
+    return targets;
+  };
+  const auto startMotion = Clock::now();
+  const int rounds = settings.polishIterations + 1;
+  for (int round = 0; round < rounds; ++round) {
+    const double base = double(round) / rounds;
+    if (!solveMotion(skeleton, makeTargets(), trial, markers, settings, threads, &result.poses,
+                     &result.posed, progress, "motion", base, 1.0 / rounds)) {
+      result.cancelled = true;
+      return result;
+    }
+    if (round + 1 == rounds) break;
+    // Linear least squares in (coefficients, marker positions, root positions) with the
+    // rotations of every posed frame fixed; IRLS weights for the Huber loss.
+    const int shared = groupCount + 3 * markerCount;
+    Eigen::MatrixXd normal = Eigen::MatrixXd::Zero(shared, shared);
+    Eigen::VectorXd rhs = Eigen::VectorXd::Zero(shared);
+    std::vector<Eigen::Isometry3d> world;
+    int posedFrames = 0;
+    for (int f = 0; f < frames; ++f) {
+      if (!result.posed[f]) continue;
+      ++posedFrames;
+      forwardKinematics(skeleton, result.poses[f], &world);
+      double totalWeight = 0.0;
+      Eigen::Vector3d weightedObservations = Eigen::Vector3d::Zero();
+      Eigen::Matrix<double, 3, Eigen::Dynamic> sumA = Eigen::MatrixXd::Zero(3, shared);
+      for (int k = 0; k < markerCount; ++k) {
+        if (trial.isMissing(f, markers[k].trialMarker) || markers[k].weight <= 0 ||
+            !result.markerLocal[k].allFinite()) {
+          continue;
+        }
+        const Eigen::Vector3d o = trial.position(f, markers[k].trialMarker);
+        const int s = markers[k].segment;
+        // x = r + sum_j R_parent(j) t_j p_g(j) + R_s m_k
+        Eigen::Matrix<double, 3, Eigen::Dynamic> a = Eigen::MatrixXd::Zero(3, shared);
+        for (int j = s; j >= 0; j = skeleton.articulation(j).parent) {
+          if (group[j] < 0) continue;
+          const int parent = skeleton.articulation(j).parent;
+          const Eigen::Matrix3d parentRotation =
+              parent >= 0 ? world[parent].linear()
+                          : Eigen::Matrix3d(result.poses[f].rootOrientation.normalized());
+          a.col(group[j]) += parentRotation * skeleton.articulation(j).restTranslation;
+        }
+        a.block<3, 3>(0, groupCount + 3 * k) = world[s].linear();
+        const Eigen::Vector3d predicted = world[s] * result.markerLocal[k];
+        const double distance = markers[k].weight * (o - predicted).norm();
+        const double robust =
+            (settings.huberMm > 0 && distance > settings.huberMm) ? settings.huberMm / distance : 1.0;
+        const double c = robust * markers[k].weight * markers[k].weight;
+        normal.noalias() += c * a.transpose() * a;
+        rhs.noalias() += c * a.transpose() * o;
+        sumA += c * a;
+        weightedObservations += c * o;
+        totalWeight += c;
+      }
+      if (totalWeight <= 0) continue;
+      // Eliminate the frame's root position r = (sum c o - sum c A s) / sum c.
+      normal.noalias() -= sumA.transpose() * sumA / totalWeight;
+      rhs.noalias() -= sumA.transpose() * weightedObservations / totalWeight;
+    }
+    for (int g = 0; g < groupCount; ++g) {
+      const double l2 = std::pow(settings.lengthPriorWeight * groupLength[g], 2) * posedFrames;
+      normal(g, g) += l2;
+      rhs[g] += l2 * startScales[g];
+    }
+    for (int i = 0; i < shared; ++i) normal(i, i) += 1e-9;
+    const Eigen::VectorXd solution = normal.ldlt().solve(rhs);
+    if (solution.allFinite()) {
+      for (int g = 0; g < groupCount; ++g) scales[g] = std::clamp(solution[g], 0.5, 2.0);
+      for (int k = 0; k < markerCount; ++k) {
+        if (result.markerLocal[k].allFinite()) {
+          result.markerLocal[k] = solution.segment<3>(groupCount + 3 * k);
+        }
+      }
+      applyScales();
+    } else {
+      result.warnings.push_back("global polish: the linear refinement was singular; skipped");
+    }
+  }
+  result.timings.emplace_back("global_motion", secondsSince(startMotion));
+
+  // Residuals and the fitted skeleton's marker attachments.
+  result.markerRms.assign(markerCount, 0.0);
+  result.frameRms.assign(frames, kNaN);
+  std::vector<int> markerSamples(markerCount, 0);
+  double total = 0.0;
+  int totalSamples = 0;
+  std::vector<Eigen::Isometry3d> world;
+  for (int f = 0; f < frames; ++f) {
+    if (!result.posed[f]) continue;
+    forwardKinematics(skeleton, result.poses[f], &world);
+    double frameSum = 0.0;
+    int frameSamples = 0;
+    for (int k = 0; k < markerCount; ++k) {
+      if (trial.isMissing(f, markers[k].trialMarker) || !result.markerLocal[k].allFinite()) continue;
+      const double d2 = (trial.position(f, markers[k].trialMarker) -
+                         world[markers[k].segment] * result.markerLocal[k])
+                            .squaredNorm();
+      result.markerRms[k] += d2;
+      ++markerSamples[k];
+      frameSum += d2;
+      ++frameSamples;
+    }
+    if (frameSamples > 0) result.frameRms[f] = std::sqrt(frameSum / frameSamples);
+    total += frameSum;
+    totalSamples += frameSamples;
+  }
+  for (int k = 0; k < markerCount; ++k) {
+    result.markerRms[k] = markerSamples[k] ? std::sqrt(result.markerRms[k] / markerSamples[k]) : kNaN;
+  }
+  result.rms = totalSamples ? std::sqrt(total / totalSamples) : kNaN;
+  for (int i = 0; i < n; ++i) skeleton.articulation(i).markers.clear();
+  for (int k = 0; k < markerCount; ++k) {
+    MarkerAttachment attachment;
+    attachment.label = trial.labels()[markers[k].trialMarker];
+    attachment.localPosition = result.markerLocal[k];
+    attachment.weight = markers[k].weight;
+    attachment.noisy = markers[k].noisy;
+    skeleton.articulation(markers[k].segment).markers.push_back(attachment);
+  }
+  result.timings.emplace_back("global", secondsSince(startAll));
+  return result;
+}
+
+}  // namespace skelfit
