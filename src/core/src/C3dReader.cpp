@@ -431,8 +431,9 @@ class C3dParser {
                                     std::to_string(parameterDataStart) + ")");
     }
     if (dataBlock < 2) {
-      fail(ErrorKind::kCorrupt,
-           "data section start (block " + std::to_string(dataBlock) + ") is invalid");
+      fail(ErrorKind::kCorrupt, "data section start is invalid (header block " +
+                                    std::to_string(headerDataStart) + ", POINT:DATA_START " +
+                                    std::to_string(parameterDataStart) + ")");
     }
     const std::uint64_t dataOffset = static_cast<std::uint64_t>(dataBlock - 1) * kC3dBlockSize;
     if (dataOffset >= fileSize()) {
