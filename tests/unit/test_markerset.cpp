@@ -75,7 +75,8 @@ const std::vector<std::string> kTennisTwoPlayers = {
     "Viktor:RTOE", "Viktor:RUPA", "Viktor:RWRA", "Viktor:RWRB", "Viktor:STRN", "Viktor:T10",
 };
 
-// POINT:LABELS of Plug-in Gait Static_trial.c3d (markers, model outputs, unlabelled points), 179 points.
+// POINT:LABELS of Plug-in Gait Static_trial.c3d (markers, model outputs, unlabelled points),
+// 179 points.
 const std::vector<std::string> kPigStatic = {
     "LFHD", "RFHD", "LBHD", "RBHD", "C7", "T10", "CLAV", "STRN", "RBAK", "LSHO", "LUPA", "LELB",
     "LFRM", "LWRA", "LWRB", "LFIN", "RSHO", "RUPA", "RELB", "RFRM", "RWRA", "RWRB", "RFIN", "LASI",
@@ -285,7 +286,9 @@ TEST(MarkerSet, NominalPositionsMirrorAndSitNearTheirBones) {
       // Left markers have a right twin on the mirror segment at the mirrored place, except the
       // upper and lower arm markers, which Plug-in Gait places asymmetrically on purpose.
       if (entry.label[0] == 'L') {
-        const int twin = set.find("R" + entry.label.substr(1));
+        std::string twinLabel = entry.label;
+        twinLabel[0] = 'R';
+        const int twin = set.find(twinLabel);
         ASSERT_GE(twin, 0) << name << " " << entry.label;
         const MarkerSetEntry& right = set.entries()[twin];
         const Articulation& a = humanoid.articulation(humanoid.find(entry.segment));

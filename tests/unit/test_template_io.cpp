@@ -202,7 +202,8 @@ TEST(TemplateIo, RoundTripKeepsEverything) {
   SkeletonTemplate original = loadTemplate("humanoid");
   // Exercise the optional fields the bundled file does not use.
   Articulation& arm = original.articulation(original.find("LeftArm"));
-  arm.restRotation = Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized()));
+  arm.restRotation =
+      Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized()));
   arm.lengthScale = 1.07;
   arm.dofs[2].lowerLimit = -std::numeric_limits<double>::infinity();
   arm.markers.push_back(MarkerAttachment{"LUPA", Eigen::Vector3d(150, 40, -5), 0.8, true});

@@ -141,7 +141,8 @@ std::string asName(const Json& value, const char* key, const Where& where) {
   if (name.empty()) where.fail(inQuotes(key) + " must not be empty");
   if (std::any_of(name.begin(), name.end(),
                   [](unsigned char c) { return std::isspace(c) || std::iscntrl(c); })) {
-    where.fail(inQuotes(key) + " " + inQuotes(name) + " must not contain spaces or control characters");
+    where.fail(inQuotes(key) + " " + inQuotes(name) +
+               " must not contain spaces or control characters");
   }
   return name;
 }
