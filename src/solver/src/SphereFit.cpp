@@ -163,6 +163,34 @@ int geometric(const std::vector<Eigen::Matrix<double, D, 1>>& points,
   return iteration;
 }
 
+// Marginal information of the centre of a D-dimensional fit (see the header).
+template <int D>
+Eigen::Matrix<double, D, D> centreInformation(const std::vector<Eigen::Matrix<double, D, 1>>& points,
+                                              const std::vector<double>& weights,
+                                              const Eigen::Matrix<double, D, 1>& centre,
+                                              double radius) {
+  using Parameters = Eigen::Matrix<double, D + 1, 1>;
+  Eigen::Matrix<double, D + 1, D + 1> h = Eigen::Matrix<double, D + 1, D + 1>::Zero();
+  double squares = 0.0;
+  for (size_t i = 0; i < points.size(); ++i) {
+    const Eigen::Matrix<double, D, 1> d = points[i] - centre;
+    const double norm = d.norm();
+    if (norm < 1e-12) continue;
+    Parameters row;
+    row.template head<D>() = -weights[i] * d / norm;
+    row[D] = -weights[i];
+    h += row * row.transpose();
+    const double r = weights[i] * (norm - radius);
+    squares += r * r;
+  }
+  const double dof = std::max<double>(1.0, static_cast<double>(points.size()) - (D + 1));
+  const double variance = std::max(squares / dof, 1e-6);
+  const Eigen::Matrix<double, D, D> schur =
+      h.template topLeftCorner<D, D>() -
+      h.template topRightCorner<D, 1>() * h.template bottomLeftCorner<1, D>() / std::max(h(D, D), 1e-300);
+  return schur / variance;
+}
+
 double weightedRms(const std::vector<double>& residuals, const std::vector<double>& weights) {
   double sum = 0.0, total = 0.0;
   for (size_t i = 0; i < residuals.size(); ++i) {
@@ -193,7 +221,10 @@ RotationFit fitSphere(const std::vector<Eigen::Vector3d>& points,
   }
   fit.rmsResidual = weightedRms(residuals, weights);
   fit.valid = std::isfinite(fit.centre.squaredNorm()) && std::isfinite(fit.radius);
-  if (fit.valid) measurePrecision(points, &fit);
+  if (fit.valid) {
+    fit.information = centreInformation<3>(points, weights, fit.centre, fit.radius);
+    measurePrecision(points, &fit);
+  }
   return fit;
 }
 
@@ -222,7 +253,13 @@ RotationFit fitCircle(const std::vector<Eigen::Vector3d>& points,
   }
   fit.rmsResidual = weightedRms(residuals, weights);
   fit.valid = std::isfinite(fit.centre.squaredNorm()) && std::isfinite(fit.radius);
-  if (fit.valid) measurePrecision(points, &fit);
+  if (fit.valid) {
+    const Eigen::Matrix2d information = centreInformation<2>(flat, weights, centre, fit.radius);
+    Eigen::Matrix<double, 3, 2> basis;
+    basis << u, v;
+    fit.information = basis * information * basis.transpose();
+    measurePrecision(points, &fit);
+  }
   return fit;
 }
 

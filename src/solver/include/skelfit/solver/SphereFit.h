@@ -18,6 +18,12 @@
 // cells; a point in a cell holding n points weighs 1/n (normalised to mean 1), so that poorly
 // populated regions (the extremes of the motion) count as much as the dwelt-in ones.
 //
+// Information: the inverse covariance of the centre, sigma^-2 (H_cc - H_cr H_rr^-1 H_rc) with
+// H = J^T J of the weighted residuals at the solution and sigma^2 their variance (sum r^2 /
+// (n - p)); for a circle it is the in-plane 2x2 information embedded in 3D (nothing along the
+// axis). It lets centres of differently conditioned trajectories be combined (a marker lying
+// near the joint, which barely moves, tells little).
+//
 // Precision (eq. 10-11): with alpha the arc angle the trajectory covers around the centre and
 // epsilon the largest deviation of the distance to the centre, the centre is known to about
 //
@@ -53,6 +59,8 @@ struct RotationFit {
   double arcDegrees = 0.0;       ///< alpha of eq. 11: the arc the trajectory covers, degrees
   double precision = 0.0;        ///< x of eq. 11, mm (infinity when alpha is zero)
   double planarity = 1.0;        ///< of the trajectory, see fitPlane
+  /// Inverse covariance of the centre (see the header comment), 1/mm^2.
+  Eigen::Matrix3d information = Eigen::Matrix3d::Zero();
   int iterations = 0;
 };
 
