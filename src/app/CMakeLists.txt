@@ -1,0 +1,28 @@
+# skelfit_app: the Qt workstation (main window, models, views) and the skelfit-studio program.
+find_package(Qt5 5.15 REQUIRED COMPONENTS Core Gui Widgets Concurrent)
+find_package(VTK 9.1 REQUIRED COMPONENTS GUISupportQt InteractionWidgets RenderingAnnotation
+  RenderingOpenGL2)
+
+set(CMAKE_AUTOMOC ON)
+set(CMAKE_AUTOUIC ON)
+set(CMAKE_AUTOUIC_SEARCH_PATHS ${CMAKE_SOURCE_DIR}/ui)
+
+file(GLOB SKELFIT_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+# Headers with Q_OBJECT live apart from their sources: list them so that moc sees them.
+file(GLOB SKELFIT_APP_HEADERS CONFIGURE_DEPENDS
+  ${CMAKE_CURRENT_SOURCE_DIR}/include/skelfit/app/*.h)
+# ui/MainWindow.ui is found through CMAKE_AUTOUIC_SEARCH_PATHS from `#include "ui_MainWindow.h"`.
+add_library(skelfit_app STATIC ${SKELFIT_APP_SOURCES} ${SKELFIT_APP_HEADERS})
+target_include_directories(skelfit_app PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(skelfit_app
+  PUBLIC skelfit_core skelfit_viz Qt5::Widgets
+  PRIVATE Qt5::Concurrent VTK::GUISupportQt VTK::InteractionWidgets VTK::RenderingAnnotation
+    VTK::RenderingOpenGL2)
+set_target_properties(skelfit_app PROPERTIES POSITION_INDEPENDENT_CODE ON)
+vtk_module_autoinit(TARGETS skelfit_app MODULES VTK::GUISupportQt VTK::InteractionWidgets
+  VTK::RenderingOpenGL2)
+
+add_executable(skelfit-studio ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)
+target_link_libraries(skelfit-studio PRIVATE skelfit_app)
+target_compile_definitions(skelfit-studio PRIVATE SKELFIT_VERSION="${PROJECT_VERSION}")
+target_compile_definitions(skelfit_app PRIVATE SKELFIT_VERSION="${PROJECT_VERSION}")

@@ -1,0 +1,102 @@
+#pragma once
+// The studio's document: the open trial, the skeleton template and marker set it is seen
+// through, and the navigation state (current frame, selected marker). No widgets here.
+
+#include <QObject>
+#include <QString>
+#include <memory>
+#include <optional>
+#include <vector>
+
+#include "skelfit/core/MarkerSet.h"
+#include "skelfit/core/MarkerTrial.h"
+#include "skelfit/core/SkeletonTemplate.h"
+
+namespace skelfit::app {
+
+/// Holds what the studio works on and tells its views when it changes.
+///
+/// The trial is shared read-only (views keep a reference while they draw it). Every marker of the
+/// trial is assigned to a segment through the marker set when one is set: segmentOfMarker() gives
+/// the articulation index in the template (or, without a template, the index of the segment among
+/// the set's segments in order of first appearance), -1 for markers the set does not know.
+class Document : public QObject {
+  Q_OBJECT
+
+ public:
+  explicit Document(QObject* parent = nullptr);
+  ~Document() override;
+
+  bool hasTrial() const { return trial_ != nullptr; }
+  /// The open trial, or null.
+  const std::shared_ptr<const MarkerTrial>& trial() const { return trial_; }
+  /// The file the trial was read from (empty for a trial made in memory).
+  const QString& trialPath() const { return trialPath_; }
+  /// Replaces the trial (null closes it). Goes to frame 0, clears the selection and the
+  /// modified flag; emits trialChanged, then currentFrameChanged and selectedMarkerChanged when
+  /// they changed.
+  void setTrial(std::shared_ptr<const MarkerTrial> trial, const QString& path = {});
+  /// Closes the trial, the template and the marker set.
+  void clear();
+
+  /// The skeleton template, when one is chosen.
+  const std::optional<SkeletonTemplate>& skeletonTemplate() const { return template_; }
+  void setSkeletonTemplate(std::optional<SkeletonTemplate> skeleton);
+  /// The marker set the trial's labels are matched against, when one is chosen.
+  const std::optional<MarkerSet>& markerSet() const { return markerSet_; }
+  void setMarkerSet(std::optional<MarkerSet> markerSet);
+
+  /// Segment index of a trial marker (see the class comment), or -1 when unassigned.
+  int segmentOfMarker(int marker) const;
+  /// Name of the segment a trial marker rides on, or an empty string.
+  QString segmentNameOfMarker(int marker) const;
+  /// Number of trial markers assigned to a segment.
+  int assignedMarkerCount() const;
+  /// Number of distinct segment indices segmentOfMarker() can return (for colour palettes).
+  int segmentCount() const;
+
+  /// Number of frames of the trial (0 without one).
+  int frameCount() const { return trial_ ? trial_->frameCount() : 0; }
+  /// Current frame index, 0-based (0 without a trial).
+  int currentFrame() const { return currentFrame_; }
+  /// Time of the current frame in seconds from the start of the trial.
+  double currentTime() const;
+  /// Moves to a frame, clamped to the trial; emits currentFrameChanged when it changes.
+  void setCurrentFrame(int frame);
+
+  /// Selected marker index, or -1.
+  int selectedMarker() const { return selectedMarker_; }
+  /// Selects a marker (-1 or an out-of-range index clears the selection).
+  void setSelectedMarker(int marker);
+
+  /// True when the document has changes not saved to a file (shown as "*" in the title).
+  bool isModified() const { return modified_; }
+  void setModified(bool modified);
+
+  /// The trial's file name, or "Untitled" when there is no file.
+  QString displayName() const;
+
+ signals:
+  /// A different trial was set (or the trial was closed).
+  void trialChanged();
+  /// The template or the marker set changed, and so did the segments of the markers.
+  void assignmentChanged();
+  void currentFrameChanged(int frame);
+  void selectedMarkerChanged(int marker);
+  void modifiedChanged(bool modified);
+
+ private:
+  void updateAssignment();
+
+  std::shared_ptr<const MarkerTrial> trial_;
+  QString trialPath_;
+  std::optional<SkeletonTemplate> template_;
+  std::optional<MarkerSet> markerSet_;
+  std::vector<int> segmentOfMarker_;
+  std::vector<QString> segmentNames_;  // indexed by segment index
+  int currentFrame_ = 0;
+  int selectedMarker_ = -1;
+  bool modified_ = false;
+};
+
+}  // namespace skelfit::app

@@ -1,0 +1,18 @@
+#pragma once
+// Colours shared by the 3D view and the Qt widgets, so a marker looks the same everywhere.
+
+#include <QColor>
+
+#include "skelfit/viz/Color.h"
+
+namespace skelfit::app {
+
+class Document;
+
+/// The colour a marker is drawn in: its segment's colour, or grey when unassigned.
+viz::Color markerColor(const Document& document, int marker);
+
+/// Converts a viz colour to a QColor.
+QColor toQColor(const viz::Color& color);
+
+}  // namespace skelfit::app

@@ -1,0 +1,95 @@
+#pragma once
+// The studio's 3D view: the markers of the current frame, the selected marker's trajectory, the
+// floor grid and lab axes, with camera presets. VTK stays inside the implementation.
+
+#include <QImage>
+#include <QWidget>
+#include <QPointF>
+#include <memory>
+#include <optional>
+#include <vector>
+
+#include "skelfit/viz/Camera.h"
+#include "skelfit/viz/LabFrame.h"
+
+namespace skelfit::app {
+
+class Document;
+
+/// A QVTKOpenGLNativeWidget showing a Document. Follows the document's signals; a click on a
+/// marker selects it (markerPicked, and the document's selection when a document is set).
+class SceneView : public QWidget {
+  Q_OBJECT
+
+ public:
+  explicit SceneView(QWidget* parent = nullptr);
+  ~SceneView() override;
+
+  /// The document to show (not owned; may be null).
+  void setDocument(Document* document);
+  Document* document() const { return document_; }
+
+  /// Points the camera along a preset, framing the whole trial (or a standing person).
+  void applyCameraPreset(viz::CameraPreset preset);
+  /// Keeps the direction, frames the whole trial.
+  void fitAll();
+
+  /// The lab's vertical axis (guessed from the data when a trial is opened).
+  void setUpAxis(viz::UpAxis up);
+  viz::UpAxis upAxis() const;
+
+  void setLabelsVisible(bool visible);
+  bool labelsVisible() const;
+  void setTrajectoryVisible(bool visible);
+  bool trajectoryVisible() const;
+  void setGridVisible(bool visible);
+  /// Seconds of trajectory drawn before and after the current frame (default 1.5).
+  void setTrajectoryWindow(double seconds);
+
+  /// Renders the scene now (normally done on the next event-loop pass after a change).
+  void renderNow();
+  /// The last rendered picture of the 3D view, read back from the render window, in device
+  /// pixels.
+  QImage grabView();
+
+  /// The widget VTK draws into (for event filters and tests).
+  QWidget* renderWidget() const;
+  /// Where a marker of the current frame appears in renderWidget() coordinates (logical
+  /// pixels), or nothing when it is missing in this frame or out of range.
+  std::optional<QPointF> projectedMarkerPosition(int marker) const;
+  /// Number of markers drawn in the current frame.
+  int drawnMarkerCount() const;
+  /// Number of trajectory samples drawn.
+  int trajectorySampleCount() const;
+
+  /// Sets the OpenGL surface format VTK needs as the application default. Call before the
+  /// QApplication is created.
+  static void installDefaultSurfaceFormat();
+
+  /// "VTK x.y.z" for the About box.
+  static QString vtkVersionText();
+
+ signals:
+  /// A click landed on a marker (its trial index).
+  void markerPicked(int marker);
+
+ protected:
+  bool eventFilter(QObject* watched, QEvent* event) override;
+
+ private:
+  void onTrialChanged();
+  void onAssignmentChanged();
+  void onFrameChanged();
+  void onSelectionChanged();
+  void updateTrajectory();
+  void updateAnnotation();
+  void scheduleRender();
+  /// What the camera frames: marker positions sampled over the trial.
+  std::vector<Eigen::Vector3d> framedPoints() const;
+
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  Document* document_ = nullptr;
+};
+
+}  // namespace skelfit::app

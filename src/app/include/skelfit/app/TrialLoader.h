@@ -1,0 +1,72 @@
+#pragma once
+// Reading a trial file off the GUI thread, with the bundled marker set that fits it best.
+
+#include <QMetaType>
+#include <QObject>
+#include <QString>
+#include <memory>
+#include <optional>
+
+#include "skelfit/core/MarkerSet.h"
+#include "skelfit/core/MarkerTrial.h"
+#include "skelfit/core/SkeletonTemplate.h"
+
+template <typename T>
+class QFutureWatcher;
+
+namespace skelfit::app {
+
+/// What loading a trial file produced.
+struct LoadedTrial {
+  QString path;
+  std::shared_ptr<const MarkerTrial> trial;
+  /// The bundled marker set matching most of the trial's labels, if any matches well enough.
+  std::optional<MarkerSet> markerSet;
+  /// The template that marker set was written for, when it is bundled and compatible.
+  std::optional<SkeletonTemplate> skeletonTemplate;
+  /// Why loading failed: "FILE: problem". Empty on success.
+  QString error;
+
+  bool ok() const { return error.isEmpty() && trial != nullptr; }
+};
+
+/// The bundled marker set that matches most labels of the trial: at least three entries and a
+/// third of the trial's labelled markers. Unreadable bundled files are skipped.
+std::optional<MarkerSet> bestBundledMarkerSet(const MarkerTrial& trial);
+
+/// Reads a trial (.c3d or .trc) and picks its marker set and template. Never throws: problems
+/// are reported in LoadedTrial::error, naming the file. Safe to call from any thread.
+LoadedTrial loadTrialFile(const QString& path);
+
+/// Runs loadTrialFile() on a worker thread and reports back on the thread the loader lives in.
+/// A new load supersedes one still running: only the latest result is reported.
+class TrialLoader : public QObject {
+  Q_OBJECT
+
+ public:
+  explicit TrialLoader(QObject* parent = nullptr);
+  ~TrialLoader() override;
+
+  /// Starts reading a file in the background.
+  void load(const QString& path);
+  /// True while a load is running.
+  bool isBusy() const;
+  /// Blocks until the running load (if any) has finished; its result is still reported.
+  void waitForFinished();
+
+ signals:
+  /// The latest load finished (successfully or not).
+  void finished(const skelfit::app::LoadedTrial& result);
+  void busyChanged(bool busy);
+
+ private:
+  void onFinished();
+
+  QFutureWatcher<LoadedTrial>* watcher_ = nullptr;
+  QString pendingPath_;
+  bool busy_ = false;
+};
+
+}  // namespace skelfit::app
+
+Q_DECLARE_METATYPE(skelfit::app::LoadedTrial)

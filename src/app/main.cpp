@@ -1,0 +1,185 @@
+// skelfit-studio: the SkelFit workstation. With --screenshot it opens a trial, renders the
+// window once into a PNG and exits, for documentation and tests.
+
+#include <QApplication>
+#include <QCommandLineParser>
+#include <QEventLoop>
+#include <QFileInfo>
+#include <QSaveFile>
+#include <QTimer>
+#include <cstdio>
+#include <optional>
+
+#include "skelfit/app/Document.h"
+#include "skelfit/app/MainWindow.h"
+#include "skelfit/app/SceneView.h"
+#include "skelfit/app/Screenshot.h"
+
+namespace {
+
+// Exit codes, as for the skelfit command-line tool.
+constexpr int kExitOk = 0;
+constexpr int kExitFailed = 1;
+constexpr int kExitBadInput = 2;
+
+int fail(int code, const QString& message) {
+  std::fprintf(stderr, "skelfit-studio: %s\n", message.toLocal8Bit().constData());
+  return code;
+}
+
+void waitMilliseconds(int milliseconds) {
+  QEventLoop loop;
+  QTimer::singleShot(milliseconds, &loop, &QEventLoop::quit);
+  loop.exec();
+}
+
+bool isProjectFile(const QString& path) {
+  return QFileInfo(path).suffix().compare(QLatin1String("skelfit"), Qt::CaseInsensitive) == 0;
+}
+
+// Opens the file (if any), renders one frame and writes the window as a PNG.
+int takeScreenshot(skelfit::app::MainWindow& window, const QString& file,
+                   std::optional<int> frame, const QString& output) {
+  using skelfit::app::Document;
+  if (!file.isEmpty()) {
+    bool ok = false;
+    QString message;
+    QEventLoop loop;
+    QObject::connect(&window, &skelfit::app::MainWindow::loadFinished, &loop,
+                     [&](bool loaded, const QString& error) {
+                       ok = loaded;
+                       message = error;
+                       loop.quit();
+                     });
+    window.openFile(file);
+    if (window.isLoading()) loop.exec();
+    if (!ok) return fail(kExitBadInput, message);
+  }
+  Document* document = window.document();
+  if (frame) {
+    if (!document->hasTrial() || *frame >= document->frameCount()) {
+      return fail(kExitBadInput, QStringLiteral("--frame %1 is out of range: the trial has %2 "
+                                                "frames (0 to %3)")
+                                     .arg(*frame)
+                                     .arg(document->frameCount())
+                                     .arg(document->frameCount() - 1));
+    }
+    document->setCurrentFrame(*frame);
+  }
+  // Let the layout settle at its final size, then frame the data for that size and draw.
+  waitMilliseconds(150);
+  window.sceneView()->applyCameraPreset(skelfit::viz::CameraPreset::kPerspective);
+  window.sceneView()->renderNow();
+  waitMilliseconds(50);
+
+  const QImage image = skelfit::app::captureWindow(&window);
+  QString why;
+  const QRect view = skelfit::app::regionInWindow(window.sceneView()->renderWidget(), image);
+  if (!skelfit::app::looksRendered(image, view, &why)) {
+    return fail(kExitFailed, QStringLiteral("%1; OpenGL rendering needs a display (run under an X "
+                                            "server, for example xvfb-run -a)")
+                                 .arg(why));
+  }
+  QSaveFile out(output);
+  if (!out.open(QIODevice::WriteOnly) || !image.save(&out, "PNG") || !out.commit()) {
+    return fail(kExitFailed, QStringLiteral("%1: cannot write the PNG (%2)")
+                                 .arg(output, out.errorString()));
+  }
+  std::printf("skelfit-studio: wrote %s (%dx%d)\n", output.toLocal8Bit().constData(),
+              image.width(), image.height());
+  return kExitOk;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  skelfit::app::SceneView::installDefaultSurfaceFormat();
+  QApplication application(argc, argv);
+  QApplication::setOrganizationName(QStringLiteral("SkelFit"));
+  QApplication::setApplicationName(QStringLiteral("SkelFit Studio"));
+  QApplication::setApplicationVersion(QStringLiteral(SKELFIT_VERSION));
+
+  QCommandLineParser parser;
+  parser.setApplicationDescription(QStringLiteral(
+      "SkelFit Studio: fits an actor's anatomical skeleton to optical motion-capture marker "
+      "data."));
+  parser.addHelpOption();
+  parser.addVersionOption();
+  parser.addPositionalArgument(
+      QStringLiteral("file"),
+      QStringLiteral("A marker trial (.c3d or .trc) to open. Project files (.skelfit) are not "
+                     "supported by this version yet."),
+      QStringLiteral("[PROJECT|TRIAL]"));
+  const QCommandLineOption screenshotOption(
+      QStringLiteral("screenshot"),
+      QStringLiteral("Render the window into a PNG file and exit (0 on success)."),
+      QStringLiteral("PNG"));
+  const QCommandLineOption frameOption(
+      QStringLiteral("frame"),
+      QStringLiteral("Show frame N, counted from 0 at the first frame of the trial."),
+      QStringLiteral("N"));
+  const QCommandLineOption sizeOption(
+      QStringLiteral("size"), QStringLiteral("Window size for --screenshot (default 1280x800)."),
+      QStringLiteral("WxH"), QStringLiteral("1280x800"));
+  parser.addOption(screenshotOption);
+  parser.addOption(frameOption);
+  parser.addOption(sizeOption);
+  parser.process(application);
+
+  const QStringList files = parser.positionalArguments();
+  if (files.size() > 1) return fail(kExitBadInput, QStringLiteral("give at most one file"));
+  const QString file = files.isEmpty() ? QString() : files.front();
+
+  std::optional<int> frame;
+  if (parser.isSet(frameOption)) {
+    bool ok = false;
+    const int value = parser.value(frameOption).toInt(&ok);
+    if (!ok || value < 0) {
+      return fail(kExitBadInput, QStringLiteral("--frame needs a frame index >= 0, not '%1'")
+                                     .arg(parser.value(frameOption)));
+    }
+    frame = value;
+  }
+  QSize size(1280, 800);
+  {
+    const QStringList parts = parser.value(sizeOption).split(QLatin1Char('x'));
+    bool okWidth = false, okHeight = false;
+    if (parts.size() == 2) size = QSize(parts[0].toInt(&okWidth), parts[1].toInt(&okHeight));
+    if (!okWidth || !okHeight || size.width() < 320 || size.height() < 240 ||
+        size.width() > 8192 || size.height() > 8192) {
+      return fail(kExitBadInput, QStringLiteral("--size needs WIDTHxHEIGHT between 320x240 and "
+                                                "8192x8192, not '%1'")
+                                     .arg(parser.value(sizeOption)));
+    }
+  }
+
+  const bool screenshot = parser.isSet(screenshotOption);
+  if (screenshot && isProjectFile(file)) {
+    return fail(kExitBadInput, QStringLiteral("%1: SkelFit project files (.skelfit) cannot be "
+                                              "opened by this version yet; give a trial (.c3d or "
+                                              ".trc)")
+                                   .arg(file));
+  }
+
+  skelfit::app::MainWindow window;
+  if (screenshot) {
+    window.setInteractive(false);
+    window.setRecordsRecentFiles(false);
+    window.resize(size);
+    window.show();
+    return takeScreenshot(window, file, frame, parser.value(screenshotOption));
+  }
+
+  window.restoreLayout();
+  window.show();
+  if (!file.isEmpty()) {
+    if (frame) {
+      QObject::connect(&window, &skelfit::app::MainWindow::loadFinished, &window,
+                       [&window, frame](bool ok) {
+                         if (ok) window.document()->setCurrentFrame(*frame);
+                       });
+    }
+    window.openFile(file);
+  }
+  return application.exec();
+}

@@ -1,0 +1,321 @@
+#include "skelfit/app/MainWindow.h"
+
+#include <QActionGroup>
+#include <QApplication>
+#include <QCloseEvent>
+#include <QDragEnterEvent>
+#include <QDropEvent>
+#include <QFileDialog>
+#include <QFileInfo>
+#include <QHeaderView>
+#include <QMessageBox>
+#include <QMimeData>
+#include <QSettings>
+#include <QStatusBar>
+#include <QStyle>
+
+#include "skelfit/app/Document.h"
+#include "skelfit/app/MarkerListModel.h"
+#include "skelfit/app/RecentFiles.h"
+#include "skelfit/app/SceneView.h"
+#include "skelfit/app/TimelineWidget.h"
+#include "skelfit/app/TrialLoader.h"
+#include "ui_MainWindow.h"
+
+namespace skelfit::app {
+
+namespace {
+
+const char* const kGeometryKey = "mainWindow/geometry";
+const char* const kStateKey = "mainWindow/state";
+const char* const kLastDirectoryKey = "mainWindow/lastDirectory";
+
+bool isProjectFile(const QString& path) {
+  return QFileInfo(path).suffix().compare(QLatin1String("skelfit"), Qt::CaseInsensitive) == 0;
+}
+
+}  // namespace
+
+MainWindow::MainWindow(QWidget* parent)
+    : QMainWindow(parent),
+      ui_(std::make_unique<Ui::MainWindow>()),
+      document_(new Document(this)),
+      loader_(new TrialLoader(this)),
+      markerModel_(new MarkerListModel(this)) {
+  ui_->setupUi(this);
+  setAcceptDrops(true);
+  ui_->sceneView->setDocument(document_);
+  ui_->timeline->setDocument(document_);
+  setUpMarkerList();
+  setUpActions();
+
+  connect(loader_, &TrialLoader::finished, this, &MainWindow::onLoadFinished);
+  connect(loader_, &TrialLoader::busyChanged, this, [this](bool busy) {
+    if (busy && interactive_) {
+      QApplication::setOverrideCursor(Qt::BusyCursor);
+    } else if (!busy && interactive_) {
+      QApplication::restoreOverrideCursor();
+    }
+  });
+  connect(document_, &Document::trialChanged, this, &MainWindow::updateTitle);
+  connect(document_, &Document::trialChanged, this, &MainWindow::updateUpAxisActions);
+  connect(document_, &Document::modifiedChanged, this, &MainWindow::updateTitle);
+  connect(document_, &Document::selectedMarkerChanged, this, &MainWindow::syncListSelection);
+
+  updateTitle();
+  updateRecentMenu();
+  updateUpAxisActions();
+  statusBar()->showMessage(tr("Open a marker trial (File > Open Trial…) to start."));
+}
+
+MainWindow::~MainWindow() = default;
+
+void MainWindow::restoreLayout() {
+  QSettings settings;
+  restoreGeometry(settings.value(kGeometryKey).toByteArray());
+  restoreState(settings.value(kStateKey).toByteArray());
+}
+
+SceneView* MainWindow::sceneView() const { return ui_->sceneView; }
+TimelineWidget* MainWindow::timeline() const { return ui_->timeline; }
+
+void MainWindow::setUpActions() {
+  ui_->actionOpen->setIcon(style()->standardIcon(QStyle::SP_DialogOpenButton));
+  ui_->actionQuit->setMenuRole(QAction::QuitRole);
+  ui_->actionAbout->setMenuRole(QAction::AboutRole);
+  ui_->actionPlay->setIcon(style()->standardIcon(QStyle::SP_MediaPlay));
+
+  connect(ui_->actionOpen, &QAction::triggered, this, &MainWindow::chooseAndOpenFile);
+  connect(ui_->actionQuit, &QAction::triggered, this, &QWidget::close);
+  connect(ui_->actionClearRecent, &QAction::triggered, this, [this] {
+    RecentFiles::clear();
+    updateRecentMenu();
+  });
+  connect(ui_->menuRecent, &QMenu::aboutToShow, this, &MainWindow::updateRecentMenu);
+
+  SceneView* view = ui_->sceneView;
+  connect(ui_->actionViewPerspective, &QAction::triggered, this,
+          [view] { view->applyCameraPreset(viz::CameraPreset::kPerspective); });
+  connect(ui_->actionViewFront, &QAction::triggered, this,
+          [view] { view->applyCameraPreset(viz::CameraPreset::kFront); });
+  connect(ui_->actionViewSide, &QAction::triggered, this,
+          [view] { view->applyCameraPreset(viz::CameraPreset::kSide); });
+  connect(ui_->actionViewTop, &QAction::triggered, this,
+          [view] { view->applyCameraPreset(viz::CameraPreset::kTop); });
+  connect(ui_->actionFitAll, &QAction::triggered, view, &SceneView::fitAll);
+  connect(ui_->actionShowLabels, &QAction::toggled, view, &SceneView::setLabelsVisible);
+  connect(ui_->actionShowTrajectory, &QAction::toggled, view, &SceneView::setTrajectoryVisible);
+  connect(ui_->actionShowGrid, &QAction::toggled, view, &SceneView::setGridVisible);
+  view->setLabelsVisible(ui_->actionShowLabels->isChecked());
+  view->setTrajectoryVisible(ui_->actionShowTrajectory->isChecked());
+
+  auto* upGroup = new QActionGroup(this);
+  upGroup->addAction(ui_->actionUpY);
+  upGroup->addAction(ui_->actionUpZ);
+  upGroup->setExclusive(true);
+  connect(ui_->actionUpY, &QAction::triggered, this, [view] { view->setUpAxis(viz::UpAxis::kY); });
+  connect(ui_->actionUpZ, &QAction::triggered, this, [view] { view->setUpAxis(viz::UpAxis::kZ); });
+
+  ui_->menuView->addAction(ui_->markersDock->toggleViewAction());
+  ui_->menuView->addAction(ui_->timelineDock->toggleViewAction());
+  ui_->menuView->addAction(ui_->mainToolBar->toggleViewAction());
+
+  TimelineWidget* timeline = ui_->timeline;
+  connect(ui_->actionPlay, &QAction::triggered, timeline, [timeline](bool checked) {
+    if (checked) {
+      timeline->play();
+    } else {
+      timeline->pause();
+    }
+  });
+  connect(timeline, &TimelineWidget::playingChanged, this, [this](bool playing) {
+    ui_->actionPlay->setChecked(playing);
+    ui_->actionPlay->setIcon(
+        style()->standardIcon(playing ? QStyle::SP_MediaPause : QStyle::SP_MediaPlay));
+  });
+  connect(ui_->actionFirstFrame, &QAction::triggered, timeline, &TimelineWidget::goToFirst);
+  connect(ui_->actionPreviousFrame, &QAction::triggered, timeline,
+          &TimelineWidget::stepBackward);
+  connect(ui_->actionNextFrame, &QAction::triggered, timeline, &TimelineWidget::stepForward);
+  connect(ui_->actionLastFrame, &QAction::triggered, timeline, &TimelineWidget::goToLast);
+
+  connect(ui_->actionAbout, &QAction::triggered, this, &MainWindow::showAbout);
+  connect(ui_->actionAboutQt, &QAction::triggered, qApp, &QApplication::aboutQt);
+}
+
+void MainWindow::setUpMarkerList() {
+  markerModel_->setDocument(document_);
+  QTreeView* list = ui_->markerView;
+  list->setModel(markerModel_);
+  list->header()->setStretchLastSection(false);
+  list->header()->setSectionResizeMode(MarkerListModel::kLabelColumn, QHeaderView::Stretch);
+  list->header()->setSectionResizeMode(MarkerListModel::kSegmentColumn,
+                                       QHeaderView::ResizeToContents);
+  list->header()->setSectionResizeMode(MarkerListModel::kSeenColumn,
+                                       QHeaderView::ResizeToContents);
+  connect(list->selectionModel(), &QItemSelectionModel::currentRowChanged, this,
+          [this](const QModelIndex& current) {
+            document_->setSelectedMarker(current.isValid() ? current.row() : -1);
+          });
+}
+
+void MainWindow::syncListSelection(int marker) {
+  QTreeView* list = ui_->markerView;
+  const QModelIndex current = list->selectionModel()->currentIndex();
+  if (current.isValid() && current.row() == marker) return;
+  if (marker < 0) {
+    list->selectionModel()->clear();
+    return;
+  }
+  const QModelIndex index = markerModel_->index(marker, 0);
+  list->selectionModel()->setCurrentIndex(
+      index, QItemSelectionModel::ClearAndSelect | QItemSelectionModel::Rows);
+  list->scrollTo(index);
+}
+
+void MainWindow::chooseAndOpenFile() {
+  QSettings settings;
+  const QString path = QFileDialog::getOpenFileName(
+      this, tr("Open Trial"), settings.value(kLastDirectoryKey).toString(),
+      tr("Marker trials (*.c3d *.C3D *.trc *.TRC);;C3D files (*.c3d *.C3D);;"
+         "TRC files (*.trc *.TRC);;All files (*)"));
+  if (path.isEmpty()) return;
+  settings.setValue(kLastDirectoryKey, QFileInfo(path).absolutePath());
+  openFile(path);
+}
+
+void MainWindow::openFile(const QString& path) {
+  if (isProjectFile(path)) {
+    LoadedTrial refused;
+    refused.path = path;
+    refused.error = path + ": " +
+                    tr("SkelFit project files (.skelfit) cannot be opened by this version yet; "
+                       "open a trial (.c3d or .trc) instead");
+    onLoadFinished(refused);
+    return;
+  }
+  statusBar()->showMessage(tr("Reading %1…").arg(QFileInfo(path).fileName()));
+  loader_->load(path);
+}
+
+bool MainWindow::isLoading() const { return loader_->isBusy(); }
+
+void MainWindow::waitForLoad() { loader_->waitForFinished(); }
+
+void MainWindow::onLoadFinished(const LoadedTrial& result) {
+  if (!result.ok()) {
+    const QString message =
+        result.error.isEmpty() ? result.path + ": " + tr("no trial was read") : result.error;
+    if (!QFileInfo::exists(result.path)) RecentFiles::remove(result.path);
+    statusBar()->showMessage(tr("Could not open %1").arg(QFileInfo(result.path).fileName()));
+    if (interactive_) {
+      QMessageBox box(QMessageBox::Warning, tr("Cannot Open Trial"),
+                      tr("The trial could not be opened."), QMessageBox::Ok, this);
+      box.setInformativeText(message);
+      box.exec();
+    }
+    emit loadFinished(false, message);
+    return;
+  }
+
+  document_->setSkeletonTemplate(result.skeletonTemplate);
+  document_->setMarkerSet(result.markerSet);
+  document_->setTrial(result.trial, result.path);
+  if (recordsRecentFiles_) {
+    RecentFiles::add(result.path);
+    updateRecentMenu();
+  }
+
+  const MarkerTrial& trial = *result.trial;
+  QString message = tr("Opened %1: %2 markers, %3 frames at %4 Hz")
+                        .arg(document_->displayName())
+                        .arg(trial.markerCount())
+                        .arg(trial.frameCount())
+                        .arg(trial.rate());
+  if (result.markerSet) {
+    message += tr("; %1 of %2 markers assigned by marker set %3")
+                   .arg(document_->assignedMarkerCount())
+                   .arg(trial.markerCount())
+                   .arg(QString::fromStdString(result.markerSet->name()));
+  } else {
+    message += tr("; no bundled marker set matches its labels");
+  }
+  statusBar()->showMessage(message);
+  emit loadFinished(true, QString());
+}
+
+void MainWindow::updateTitle() {
+  if (document_->hasTrial()) {
+    setWindowTitle(tr("%1[*] \u2014 SkelFit Studio").arg(document_->displayName()));
+  } else {
+    setWindowTitle(tr("SkelFit Studio[*]"));
+  }
+  setWindowModified(document_->isModified());
+}
+
+void MainWindow::updateRecentMenu() {
+  QMenu* menu = ui_->menuRecent;
+  menu->clear();
+  const QStringList files = RecentFiles::list();
+  int number = 1;
+  for (const QString& file : files) {
+    const QString text = number < 10 ? tr("&%1 %2").arg(number).arg(QFileInfo(file).fileName())
+                                     : QFileInfo(file).fileName();
+    QAction* action = menu->addAction(text);
+    action->setToolTip(file);
+    action->setStatusTip(file);
+    connect(action, &QAction::triggered, this, [this, file] { openFile(file); });
+    ++number;
+  }
+  if (!files.isEmpty()) menu->addSeparator();
+  menu->addAction(ui_->actionClearRecent);
+  ui_->actionClearRecent->setEnabled(!files.isEmpty());
+}
+
+void MainWindow::updateUpAxisActions() {
+  const bool yUp = ui_->sceneView->upAxis() == viz::UpAxis::kY;
+  ui_->actionUpY->setChecked(yUp);
+  ui_->actionUpZ->setChecked(!yUp);
+}
+
+void MainWindow::showAbout() {
+  QMessageBox::about(
+      this, tr("About SkelFit Studio"),
+      tr("<h3>SkelFit Studio %1</h3>"
+         "<p>Fits an actor's anatomical skeleton to optical motion-capture marker data.</p>"
+         "<p>Built with Qt %2 and %3.</p>")
+          .arg(QApplication::applicationVersion(), QString::fromLatin1(qVersion()),
+               SceneView::vtkVersionText()));
+}
+
+void MainWindow::closeEvent(QCloseEvent* event) {
+  if (document_->isModified() && interactive_) {
+    const auto answer = QMessageBox::question(
+        this, tr("Discard Changes?"),
+        tr("%1 has changes that are not saved. Close anyway?").arg(document_->displayName()),
+        QMessageBox::Discard | QMessageBox::Cancel, QMessageBox::Cancel);
+    if (answer != QMessageBox::Discard) {
+      event->ignore();
+      return;
+    }
+  }
+  ui_->timeline->pause();
+  QSettings settings;
+  settings.setValue(kGeometryKey, saveGeometry());
+  settings.setValue(kStateKey, saveState());
+  event->accept();
+}
+
+void MainWindow::dragEnterEvent(QDragEnterEvent* event) {
+  const QList<QUrl> urls = event->mimeData()->urls();
+  if (urls.size() == 1 && urls.front().isLocalFile()) event->acceptProposedAction();
+}
+
+void MainWindow::dropEvent(QDropEvent* event) {
+  const QList<QUrl> urls = event->mimeData()->urls();
+  if (urls.size() != 1 || !urls.front().isLocalFile()) return;
+  event->acceptProposedAction();
+  openFile(urls.front().toLocalFile());
+}
+
+}  // namespace skelfit::app

@@ -1,0 +1,360 @@
+#include "skelfit/app/SceneView.h"
+
+#include <QEvent>
+#include <QFileInfo>
+#include <QMouseEvent>
+#include <QSurfaceFormat>
+#include <QTimer>
+#include <QVBoxLayout>
+#include <QVTKOpenGLNativeWidget.h>
+#include <vtkAxesActor.h>
+#include <vtkCamera.h>
+#include <vtkCornerAnnotation.h>
+#include <vtkGenericOpenGLRenderWindow.h>
+#include <vtkInteractorStyleTrackballCamera.h>
+#include <vtkNew.h>
+#include <vtkOrientationMarkerWidget.h>
+#include <vtkRenderWindowInteractor.h>
+#include <vtkRenderer.h>
+#include <vtkTextProperty.h>
+#include <vtkVersion.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "skelfit/app/Document.h"
+#include "skelfit/app/SceneColors.h"
+#include "skelfit/viz/MarkersActor.h"
+#include "skelfit/viz/SkeletonActor.h"
+#include "skelfit/viz/TrajectoryActor.h"
+
+namespace skelfit::app {
+
+namespace {
+
+// A click selects only if the mouse moved less than this between press and release (pixels);
+// more is a camera drag.
+constexpr int kClickSlop = 4;
+// How far from a marker's centre a click still picks it, in device pixels.
+constexpr double kPickTolerance = 14.0;
+
+}  // namespace
+
+struct SceneView::Impl {
+  QVTKOpenGLNativeWidget* widget = nullptr;
+  vtkNew<vtkGenericOpenGLRenderWindow> window;
+  vtkNew<vtkRenderer> renderer;
+  vtkNew<vtkCornerAnnotation> annotation;
+  vtkNew<vtkAxesActor> orientationAxes;
+  vtkNew<vtkOrientationMarkerWidget> orientation;
+  viz::MarkersActor markers;
+  viz::TrajectoryActor trajectory;
+  viz::LabFrameActor lab;
+  viz::SkeletonActor skeleton;
+  viz::CameraPreset preset = viz::CameraPreset::kPerspective;
+  double trajectoryWindow = 1.5;
+  bool trajectoryVisible = true;
+  bool renderPending = false;
+  QPoint pressPosition;
+  bool pressed = false;
+
+  double aspect() const {
+    return widget->height() > 0 ? static_cast<double>(widget->width()) / widget->height() : 0.0;
+  }
+};
+
+SceneView::SceneView(QWidget* parent) : QWidget(parent), impl_(std::make_unique<Impl>()) {
+  auto* layout = new QVBoxLayout(this);
+  layout->setContentsMargins(0, 0, 0, 0);
+  impl_->widget = new QVTKOpenGLNativeWidget(this);
+  impl_->widget->setObjectName("renderWidget");
+  impl_->widget->setRenderWindow(impl_->window);
+  layout->addWidget(impl_->widget);
+  setMinimumSize(320, 240);
+
+  vtkRenderer* renderer = impl_->renderer;
+  renderer->GradientBackgroundOn();
+  renderer->SetBackground(0.075, 0.082, 0.098);
+  renderer->SetBackground2(0.19, 0.21, 0.25);
+  // No FXAA: with Mesa in software it leaves the 3D layer black in VTK 9.1.
+  impl_->window->AddRenderer(renderer);
+
+  vtkNew<vtkInteractorStyleTrackballCamera> style;
+  impl_->window->GetInteractor()->SetInteractorStyle(style);
+
+  impl_->lab.addTo(renderer);
+  impl_->trajectory.addTo(renderer);
+  impl_->skeleton.addTo(renderer);
+  impl_->skeleton.setVisible(false);
+  impl_->markers.addTo(renderer);
+  impl_->markers.setLabelsVisible(true);
+
+  vtkTextProperty* text = impl_->annotation->GetTextProperty();
+  text->SetFontFamilyToArial();
+  text->SetColor(0.85, 0.87, 0.90);
+  text->ShadowOn();
+  impl_->annotation->SetMaximumFontSize(15);
+  impl_->annotation->SetLinearFontScaleFactor(2);
+  impl_->annotation->SetNonlinearFontScaleFactor(1);
+  renderer->AddViewProp(impl_->annotation);
+
+  impl_->orientation->SetOrientationMarker(impl_->orientationAxes);
+  impl_->orientation->SetInteractor(impl_->window->GetInteractor());
+  impl_->orientation->SetViewport(0.0, 0.0, 0.14, 0.22);
+  impl_->orientation->SetEnabled(1);
+  impl_->orientation->InteractiveOff();
+
+  impl_->widget->installEventFilter(this);
+  viz::applyCameraPreset(renderer, impl_->preset, impl_->lab.upAxis(),
+                         viz::defaultBounds(impl_->lab.upAxis()), 4.0 / 3.0);
+  updateAnnotation();
+}
+
+SceneView::~SceneView() {
+  // The orientation widget holds the interactor; release it before the render window goes.
+  impl_->orientation->SetEnabled(0);
+}
+
+void SceneView::setDocument(Document* document) {
+  if (document_) disconnect(document_, nullptr, this, nullptr);
+  document_ = document;
+  if (document_) {
+    connect(document_, &Document::trialChanged, this, &SceneView::onTrialChanged);
+    connect(document_, &Document::assignmentChanged, this, &SceneView::onAssignmentChanged);
+    connect(document_, &Document::currentFrameChanged, this, &SceneView::onFrameChanged);
+    connect(document_, &Document::selectedMarkerChanged, this, &SceneView::onSelectionChanged);
+    connect(document_, &QObject::destroyed, this, [this] { document_ = nullptr; });
+  }
+  onTrialChanged();
+}
+
+void SceneView::onTrialChanged() {
+  const std::shared_ptr<const MarkerTrial> trial =
+      document_ ? document_->trial() : std::shared_ptr<const MarkerTrial>();
+  impl_->markers.setTrial(trial);
+  impl_->trajectory.setTrial(trial);
+  if (trial) {
+    const viz::UpAxis up = viz::guessUpAxis(*trial);
+    impl_->lab.setUpAxis(up);
+    const Eigen::AlignedBox3d bounds = viz::trialBounds(*trial);
+    if (!bounds.isEmpty()) {
+      const Eigen::Vector3d horizontal = Eigen::Vector3d::Ones() - viz::upVector(up);
+      const double extent = bounds.sizes().cwiseProduct(horizontal).maxCoeff();
+      impl_->lab.setGrid(bounds.center(), std::max(4000.0, 1.6 * extent), 100.0);
+    }
+  }
+  onAssignmentChanged();
+  onFrameChanged();
+  onSelectionChanged();
+  impl_->preset = viz::CameraPreset::kPerspective;
+  applyCameraPreset(impl_->preset);
+}
+
+void SceneView::onAssignmentChanged() {
+  std::vector<viz::Color> colors;
+  if (document_ && document_->hasTrial()) {
+    for (int m = 0; m < document_->trial()->markerCount(); ++m) {
+      colors.push_back(markerColor(*document_, m));
+    }
+  }
+  impl_->markers.setMarkerColors(std::move(colors));
+  onSelectionChanged();
+}
+
+void SceneView::onFrameChanged() {
+  impl_->markers.setFrame(document_ ? document_->currentFrame() : 0);
+  updateTrajectory();
+  updateAnnotation();
+  scheduleRender();
+}
+
+void SceneView::onSelectionChanged() {
+  const int selected = document_ ? document_->selectedMarker() : -1;
+  impl_->markers.setSelectedMarker(selected);
+  impl_->trajectory.setMarker(selected);
+  if (document_ && selected >= 0) {
+    impl_->trajectory.setColor(markerColor(*document_, selected));
+  }
+  updateTrajectory();
+  updateAnnotation();
+  scheduleRender();
+}
+
+void SceneView::updateTrajectory() {
+  if (!document_ || !document_->hasTrial()) {
+    impl_->trajectory.setFrameRange(0, 0);
+    return;
+  }
+  const double rate = document_->trial()->rate() > 0.0 ? document_->trial()->rate() : 100.0;
+  const int half = std::max(1, static_cast<int>(std::lround(impl_->trajectoryWindow * rate)));
+  const int frame = document_->currentFrame();
+  impl_->trajectory.setFrameRange(frame - half, frame + half + 1);
+  impl_->trajectory.setVisible(impl_->trajectoryVisible);
+}
+
+void SceneView::updateAnnotation() {
+  QString upperLeft;
+  if (document_ && document_->hasTrial()) {
+    const MarkerTrial& trial = *document_->trial();
+    const int frame = document_->currentFrame();
+    upperLeft = tr("%1\nFrame %2 of %3   %4 s   %5 of %6 markers seen")
+                    .arg(document_->displayName())
+                    .arg(trial.firstFrame() + frame)
+                    .arg(trial.firstFrame() + trial.frameCount() - 1)
+                    .arg(document_->currentTime(), 0, 'f', 3)
+                    .arg(impl_->markers.drawnCount())
+                    .arg(trial.markerCount());
+    const int selected = document_->selectedMarker();
+    if (selected >= 0) {
+      const QString segment = document_->segmentNameOfMarker(selected);
+      upperLeft += tr("\nSelected: %1").arg(QString::fromStdString(trial.labels()[selected]));
+      if (!segment.isEmpty()) upperLeft += tr(" (%1)").arg(segment);
+      if (trial.isMissing(frame, selected)) upperLeft += tr(", missing in this frame");
+    }
+  } else {
+    upperLeft = tr("No trial open");
+  }
+  impl_->annotation->SetText(vtkCornerAnnotation::UpperLeft, upperLeft.toUtf8().constData());
+  const QString upText = impl_->lab.upAxis() == viz::UpAxis::kY ? tr("Y up") : tr("Z up");
+  impl_->annotation->SetText(vtkCornerAnnotation::LowerRight, upText.toUtf8().constData());
+}
+
+void SceneView::applyCameraPreset(viz::CameraPreset preset) {
+  impl_->preset = preset;
+  const std::vector<Eigen::Vector3d> points = framedPoints();
+  if (points.empty()) {
+    viz::applyCameraPreset(impl_->renderer, preset, impl_->lab.upAxis(),
+                           viz::defaultBounds(impl_->lab.upAxis()), impl_->aspect());
+  } else {
+    viz::applyCameraPreset(impl_->renderer, preset, impl_->lab.upAxis(), points, impl_->aspect());
+  }
+  scheduleRender();
+}
+
+void SceneView::fitAll() {
+  const std::vector<Eigen::Vector3d> points = framedPoints();
+  if (points.empty()) {
+    viz::fitCamera(impl_->renderer, viz::defaultBounds(impl_->lab.upAxis()), impl_->aspect());
+  } else {
+    viz::fitCamera(impl_->renderer, points, impl_->aspect());
+  }
+  scheduleRender();
+}
+
+std::vector<Eigen::Vector3d> SceneView::framedPoints() const {
+  if (!document_ || !document_->hasTrial()) return {};
+  return viz::trialSamplePoints(*document_->trial());
+}
+
+void SceneView::setUpAxis(viz::UpAxis up) {
+  if (up == impl_->lab.upAxis()) return;
+  impl_->lab.setUpAxis(up);
+  updateAnnotation();
+  applyCameraPreset(impl_->preset);
+}
+
+viz::UpAxis SceneView::upAxis() const { return impl_->lab.upAxis(); }
+
+void SceneView::setLabelsVisible(bool visible) {
+  impl_->markers.setLabelsVisible(visible);
+  scheduleRender();
+}
+
+bool SceneView::labelsVisible() const { return impl_->markers.labelsVisible(); }
+
+void SceneView::setTrajectoryVisible(bool visible) {
+  impl_->trajectoryVisible = visible;
+  impl_->trajectory.setVisible(visible);
+  scheduleRender();
+}
+
+bool SceneView::trajectoryVisible() const { return impl_->trajectoryVisible; }
+
+void SceneView::setGridVisible(bool visible) {
+  impl_->lab.setVisible(visible);
+  scheduleRender();
+}
+
+void SceneView::setTrajectoryWindow(double seconds) {
+  impl_->trajectoryWindow = std::max(0.0, seconds);
+  updateTrajectory();
+  scheduleRender();
+}
+
+void SceneView::scheduleRender() {
+  if (impl_->renderPending) return;
+  impl_->renderPending = true;
+  QTimer::singleShot(0, this, [this] {
+    impl_->renderPending = false;
+    renderNow();
+  });
+}
+
+void SceneView::renderNow() {
+  if (!impl_->widget->isVisible()) return;
+  impl_->window->Render();
+  impl_->widget->update();
+}
+
+QImage SceneView::grabView() { return impl_->widget->grabFramebuffer(); }
+
+QWidget* SceneView::renderWidget() const { return impl_->widget; }
+
+std::optional<QPointF> SceneView::projectedMarkerPosition(int marker) const {
+  if (!document_ || !document_->hasTrial()) return std::nullopt;
+  const MarkerTrial& trial = *document_->trial();
+  const int frame = document_->currentFrame();
+  if (marker < 0 || marker >= trial.markerCount() || trial.isMissing(frame, marker)) {
+    return std::nullopt;
+  }
+  const Eigen::Vector3d& p = trial.position(frame, marker);
+  impl_->renderer->SetWorldPoint(p.x(), p.y(), p.z(), 1.0);
+  impl_->renderer->WorldToDisplay();
+  double display[3];
+  impl_->renderer->GetDisplayPoint(display);
+  const double ratio = impl_->widget->devicePixelRatioF();
+  const int* size = impl_->window->GetSize();
+  return QPointF(display[0] / ratio, (size[1] - 1 - display[1]) / ratio);
+}
+
+int SceneView::drawnMarkerCount() const { return impl_->markers.drawnCount(); }
+
+int SceneView::trajectorySampleCount() const {
+  return impl_->trajectory.isVisible() ? impl_->trajectory.sampleCount() : 0;
+}
+
+void SceneView::installDefaultSurfaceFormat() {
+  QSurfaceFormat::setDefaultFormat(QVTKOpenGLNativeWidget::defaultFormat());
+}
+
+QString SceneView::vtkVersionText() {
+  return QStringLiteral("VTK %1").arg(QString::fromLatin1(vtkVersion::GetVTKVersion()));
+}
+
+bool SceneView::eventFilter(QObject* watched, QEvent* event) {
+  if (watched == impl_->widget) {
+    if (event->type() == QEvent::MouseButtonPress) {
+      const auto* mouse = static_cast<QMouseEvent*>(event);
+      impl_->pressed = mouse->button() == Qt::LeftButton;
+      impl_->pressPosition = mouse->pos();
+    } else if (event->type() == QEvent::MouseButtonRelease && impl_->pressed) {
+      const auto* mouse = static_cast<QMouseEvent*>(event);
+      impl_->pressed = false;
+      if ((mouse->pos() - impl_->pressPosition).manhattanLength() <= kClickSlop) {
+        // VTK display coordinates are device pixels from the bottom left.
+        const double ratio = impl_->widget->devicePixelRatioF();
+        const int* size = impl_->window->GetSize();
+        const double x = mouse->pos().x() * ratio;
+        const double y = size[1] - 1 - mouse->pos().y() * ratio;
+        const int marker = impl_->markers.pick(impl_->renderer, x, y, kPickTolerance * ratio);
+        if (marker >= 0) {
+          emit markerPicked(marker);
+          if (document_) document_->setSelectedMarker(marker);
+        }
+      }
+    }
+  }
+  return QWidget::eventFilter(watched, event);
+}
+
+}  // namespace skelfit::app
