@@ -1,0 +1,64 @@
+#include "StudioTestTrials.h"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "skelfit/core/MarkerSet.h"
+#include "skelfit/core/Resources.h"
+#include "skelfit/core/SkeletonTemplate.h"
+#include "skelfit/core/TrialIO.h"
+
+namespace skelfit::test {
+
+MarkerTrial makeStudioTrial(const StudioTrialOptions& options) {
+  SkeletonTemplate skeleton = loadTemplate("humanoid");
+  const MarkerSet markerSet = loadMarkerSet("cmu41");
+
+  std::vector<std::string> labels;
+  for (const MarkerSetEntry& entry : markerSet.entries()) {
+    labels.push_back(options.labelPrefix + entry.label);
+  }
+  MarkerTrial trial(labels, options.frames, options.rate);
+
+  // Template frame (Y up, Z forward, X left) to lab (Z up, X forward, Y left).
+  Eigen::Matrix3d templateToLab;
+  templateToLab << 0, 0, 1,  //
+      1, 0, 0,               //
+      0, 1, 0;
+
+  Pose pose;
+  pose.dofValues = skeleton.restDofValues();
+  std::vector<Eigen::Isometry3d> segmentToLab;
+  for (int f = 0; f < options.frames; ++f) {
+    const double t = f / options.rate;
+    pose.rootPosition = Eigen::Vector3d(0.0, 950.0 + 15.0 * std::sin(4.0 * t), 200.0 * t);
+    int dof = 0;
+    for (const Articulation& articulation : skeleton.articulations()) {
+      for (const Dof& d : articulation.dofs) {
+        const double lower = std::isfinite(d.lowerLimit) ? d.lowerLimit : -0.5;
+        const double upper = std::isfinite(d.upperLimit) ? d.upperLimit : 0.5;
+        const double swing = 0.25 * (upper - lower) * std::sin(1.7 * t + 0.9 * dof);
+        pose.dofValues[dof] = std::clamp(d.restValue + swing, lower, upper);
+        ++dof;
+      }
+    }
+    forwardKinematics(skeleton, pose, &segmentToLab);
+    for (int m = 0; m < markerSet.size(); ++m) {
+      const MarkerSetEntry& entry = markerSet.entries()[m];
+      const int segment = skeleton.find(entry.segment);
+      if (segment < 0 || !entry.localPosition) continue;
+      if (m == options.gapMarker && f >= options.gapBegin && f < options.gapEnd) continue;
+      const Eigen::Vector3d inTemplate = segmentToLab[segment] * *entry.localPosition;
+      trial.setPosition(f, m, templateToLab * inTemplate);
+    }
+  }
+  return trial;
+}
+
+void writeStudioTrial(const std::filesystem::path& file, const StudioTrialOptions& options) {
+  writeC3d(makeStudioTrial(options), file);
+}
+
+}  // namespace skelfit::test

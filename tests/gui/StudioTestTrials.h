@@ -1,0 +1,29 @@
+#pragma once
+// Small trials for the studio's tests, made in code: an actor wearing the cmu41 marker set,
+// swaying and stepping forward, in a Z-up lab.
+
+#include <filesystem>
+
+#include "skelfit/core/MarkerTrial.h"
+
+namespace skelfit::test {
+
+struct StudioTrialOptions {
+  int frames = 120;
+  double rate = 100.0;
+  /// Marker (index into the trial) hidden over frames [gapBegin, gapEnd); -1 for none.
+  int gapMarker = 3;
+  int gapBegin = 30;
+  int gapEnd = 50;
+  /// Labels get this prefix ("Actor:" makes "Actor:LFHD"); empty for none.
+  std::string labelPrefix;
+};
+
+/// The cmu41 markers on the humanoid template, its joints swinging within their limits while the
+/// body drifts forward, expressed in a Z-up lab (X forward, Y to the actor's left), mm.
+MarkerTrial makeStudioTrial(const StudioTrialOptions& options = {});
+
+/// Writes makeStudioTrial(options) as a C3D file.
+void writeStudioTrial(const std::filesystem::path& file, const StudioTrialOptions& options = {});
+
+}  // namespace skelfit::test

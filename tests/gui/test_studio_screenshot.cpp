@@ -1,0 +1,141 @@
+// `skelfit-studio TRIAL --screenshot PNG`: the program renders the window, 3D view included,
+// and exits; the picture must show the markers, not an empty or black view.
+
+#include <QColor>
+#include <QFileInfo>
+#include <QImage>
+#include <QProcess>
+#include <QtTest>
+#include <array>
+
+#include "GuiTestSupport.h"
+#include "StudioTestTrials.h"
+
+namespace {
+
+struct Run {
+  int exitCode = -1;
+  QString standardError;
+};
+
+Run runStudio(const QStringList& arguments) {
+  QProcess process;
+  process.start(QStringLiteral(SKELFIT_STUDIO_PATH), arguments);
+  Run run;
+  if (!process.waitForFinished(120000)) {
+    process.kill();
+    process.waitForFinished();
+    run.standardError = "timed out";
+    return run;
+  }
+  run.exitCode = process.exitStatus() == QProcess::NormalExit ? process.exitCode() : -1;
+  run.standardError = QString::fromLocal8Bit(process.readAllStandardError());
+  return run;
+}
+
+// The middle of the window: inside the 3D view (the marker dock is on the left, the timeline at
+// the bottom).
+QRect viewInterior(const QImage& image) {
+  return QRect(image.width() * 35 / 100, image.height() * 12 / 100, image.width() * 60 / 100,
+               image.height() * 65 / 100);
+}
+
+}  // namespace
+
+class ScreenshotTest : public QObject {
+  Q_OBJECT
+
+ private:
+  QString directory_;
+  QString trialPath_;
+
+ private slots:
+  void initTestCase() {
+    directory_ = skelfit::test::guiScratchDirectory("screenshot");
+    trialPath_ = directory_ + "/sway.c3d";
+    skelfit::test::StudioTrialOptions options;
+    options.frames = 100;
+    skelfit::test::writeStudioTrial(trialPath_.toStdString(), options);
+  }
+
+  void screenshotShowsTheMarkersInTheirSegmentColours() {
+    const QString withTrial = directory_ + "/trial.png";
+    const Run run = runStudio({trialPath_, "--screenshot", withTrial, "--frame", "20"});
+    QVERIFY2(run.exitCode == 0, qPrintable(run.standardError));
+    const QImage image(withTrial);
+    QVERIFY(!image.isNull());
+    QCOMPARE(image.size(), QSize(1280, 800));
+
+    const QString empty = directory_ + "/empty.png";
+    const Run emptyRun = runStudio({"--screenshot", empty});
+    QVERIFY2(emptyRun.exitCode == 0, qPrintable(emptyRun.standardError));
+    const QImage emptyImage(empty);
+    QVERIFY(!emptyImage.isNull());
+
+    const auto counts = skelfit::test::segmentColouredPixels(image, viewInterior(image));
+    const auto emptyCounts = skelfit::test::segmentColouredPixels(emptyImage, viewInterior(emptyImage));
+    int coloured = 0, emptyColoured = 0, segmentsSeen = 0;
+    for (int i = 0; i < 12; ++i) {
+      coloured += counts[i];
+      emptyColoured += emptyCounts[i];
+      if (counts[i] > emptyCounts[i] + 15) ++segmentsSeen;
+    }
+    const QString summary = QStringLiteral("coloured %1 (empty view %2), segments %3")
+                                .arg(coloured)
+                                .arg(emptyColoured)
+                                .arg(segmentsSeen);
+    qInfo().noquote() << summary;
+    // 41 markers of about a dozen pixels across, in the colours of many segments.
+    QVERIFY2(coloured > emptyColoured + 800, qPrintable(summary));
+    QVERIFY2(segmentsSeen >= 6, qPrintable(summary));
+  }
+
+  void differentFramesGiveDifferentPictures() {
+    const QString first = directory_ + "/frame0.png";
+    const QString later = directory_ + "/frame90.png";
+    QCOMPARE(runStudio({trialPath_, "--screenshot", first, "--frame", "0"}).exitCode, 0);
+    QCOMPARE(runStudio({trialPath_, "--screenshot", later, "--frame", "90"}).exitCode, 0);
+    const QImage a(first), b(later);
+    QVERIFY(!a.isNull() && !b.isNull());
+    QCOMPARE(a.size(), b.size());
+    int differing = 0;
+    for (int y = 0; y < a.height(); ++y) {
+      for (int x = 0; x < a.width(); ++x) differing += a.pixel(x, y) != b.pixel(x, y) ? 1 : 0;
+    }
+    QVERIFY2(differing > 500, qPrintable(QString::number(differing)));
+  }
+
+  void aCorruptTrialFailsWithTheFileNamed() {
+    const QString bad = directory_ + "/corrupt.c3d";
+    QFile file(bad);
+    QVERIFY(file.open(QIODevice::WriteOnly));
+    file.write(QByteArray(1024, '\xff'));
+    file.close();
+    const QString output = directory_ + "/never.png";
+    const Run run = runStudio({bad, "--screenshot", output});
+    QCOMPARE(run.exitCode, 2);
+    QVERIFY2(run.standardError.contains("corrupt.c3d"), qPrintable(run.standardError));
+    QVERIFY(!QFileInfo::exists(output));
+  }
+
+  void aProjectFileIsRefusedWithAClearMessage() {
+    const Run run = runStudio({directory_ + "/session.skelfit", "--screenshot",
+                               directory_ + "/project.png"});
+    QCOMPARE(run.exitCode, 2);
+    QVERIFY2(run.standardError.contains(".skelfit") &&
+                 run.standardError.contains("cannot be opened"),
+             qPrintable(run.standardError));
+  }
+
+  void aFrameOutOfRangeFails() {
+    const Run run = runStudio({trialPath_, "--screenshot", directory_ + "/late.png", "--frame",
+                               "100"});
+    QCOMPARE(run.exitCode, 2);
+    QVERIFY2(run.standardError.contains("out of range"), qPrintable(run.standardError));
+    const Run bad = runStudio({trialPath_, "--screenshot", directory_ + "/x.png", "--frame", "x"});
+    QCOMPARE(bad.exitCode, 2);
+  }
+};
+
+QTEST_GUILESS_MAIN(ScreenshotTest)
+#include "test_studio_screenshot.moc"
