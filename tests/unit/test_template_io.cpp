@@ -340,7 +340,8 @@ TEST(TemplateIo, StructuralErrors) {
        [](Json& d) {
          d["articulations"][1]["parent"] = "LeftLeg";
        },
-       "the parent links form a cycle: \"LeftUpLeg\" -> \"LeftLeg\" -> \"LeftUpLeg\""},
+       "articulations[1] \"LeftUpLeg\": the parent links form a cycle (child -> parent): "
+       "\"LeftUpLeg\" -> \"LeftLeg\" -> \"LeftUpLeg\""},
       {"two roots", [](Json& d) { d["articulations"][2]["parent"] = nullptr; },
        "articulations[2] \"RightUpLeg\": a second root (parent null); the root is already "
        "articulations[0] \"Root\""},

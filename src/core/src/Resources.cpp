@@ -447,7 +447,7 @@ std::vector<size_t> parentsFirstOrder(const std::vector<Articulation>& articulat
   cycle += inQuotes(articulations[current].name);
   const Where where(source, "articulations[" + std::to_string(current) + "] " +
                                 inQuotes(articulations[current].name));
-  where.fail("the parent links form a cycle: " + cycle);
+  where.fail("the parent links form a cycle (child -> parent): " + cycle);
 }
 
 }  // namespace
