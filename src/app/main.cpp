@@ -38,8 +38,8 @@ bool isProjectFile(const QString& path) {
 }
 
 // Opens the file (if any), renders one frame and writes the window as a PNG.
-int takeScreenshot(skelfit::app::MainWindow& window, const QString& file,
-                   std::optional<int> frame, const QString& output) {
+int takeScreenshot(skelfit::app::MainWindow& window, const QString& file, std::optional<int> frame,
+                   const QString& output) {
   using skelfit::app::Document;
   if (!file.isEmpty()) {
     bool ok = false;
@@ -82,11 +82,11 @@ int takeScreenshot(skelfit::app::MainWindow& window, const QString& file,
   }
   QSaveFile out(output);
   if (!out.open(QIODevice::WriteOnly) || !image.save(&out, "PNG") || !out.commit()) {
-    return fail(kExitFailed, QStringLiteral("%1: cannot write the PNG (%2)")
-                                 .arg(output, out.errorString()));
+    return fail(kExitFailed,
+                QStringLiteral("%1: cannot write the PNG (%2)").arg(output, out.errorString()));
   }
-  std::printf("skelfit-studio: wrote %s (%dx%d)\n", output.toLocal8Bit().constData(),
-              image.width(), image.height());
+  std::printf("skelfit-studio: wrote %s (%dx%d)\n", output.toLocal8Bit().constData(), image.width(),
+              image.height());
   return kExitOk;
 }
 
@@ -145,8 +145,8 @@ int main(int argc, char** argv) {
     const QStringList parts = parser.value(sizeOption).split(QLatin1Char('x'));
     bool okWidth = false, okHeight = false;
     if (parts.size() == 2) size = QSize(parts[0].toInt(&okWidth), parts[1].toInt(&okHeight));
-    if (!okWidth || !okHeight || size.width() < 320 || size.height() < 240 ||
-        size.width() > 8192 || size.height() > 8192) {
+    if (!okWidth || !okHeight || size.width() < 320 || size.height() < 240 || size.width() > 8192 ||
+        size.height() > 8192) {
       return fail(kExitBadInput, QStringLiteral("--size needs WIDTHxHEIGHT between 320x240 and "
                                                 "8192x8192, not '%1'")
                                      .arg(parser.value(sizeOption)));

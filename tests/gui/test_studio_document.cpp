@@ -39,8 +39,8 @@ std::shared_ptr<const MarkerTrial> smallTrial(int frames = 20) {
 MarkerSet headAndKneeSet() {
   MarkerSet set;
   set.setName("test");
-  for (const auto& [label, segment] : {std::pair{"LFHD", "Head"}, std::pair{"RFHD", "Head"},
-                                       std::pair{"LKNE", "LeftLeg"}}) {
+  for (const auto& [label, segment] :
+       {std::pair{"LFHD", "Head"}, std::pair{"RFHD", "Head"}, std::pair{"LKNE", "LeftLeg"}}) {
     MarkerSetEntry entry;
     entry.label = label;
     entry.segment = segment;

@@ -188,8 +188,7 @@ class MainWindowTest : public QObject {
     const int marker = 0;  // LFHD, on the head: not hidden behind other markers
     const auto position = window->sceneView()->projectedMarkerPosition(marker);
     QVERIFY(position.has_value());
-    QTest::mouseClick(window->sceneView()->renderWidget(), Qt::LeftButton, {},
-                      position->toPoint());
+    QTest::mouseClick(window->sceneView()->renderWidget(), Qt::LeftButton, {}, position->toPoint());
     QTRY_COMPARE(window->document()->selectedMarker(), marker);
   }
 

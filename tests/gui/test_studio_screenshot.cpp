@@ -73,7 +73,8 @@ class ScreenshotTest : public QObject {
     QVERIFY(!emptyImage.isNull());
 
     const auto counts = skelfit::test::segmentColouredPixels(image, viewInterior(image));
-    const auto emptyCounts = skelfit::test::segmentColouredPixels(emptyImage, viewInterior(emptyImage));
+    const auto emptyCounts =
+        skelfit::test::segmentColouredPixels(emptyImage, viewInterior(emptyImage));
     int coloured = 0, emptyColoured = 0, segmentsSeen = 0;
     for (int i = 0; i < 12; ++i) {
       coloured += counts[i];
@@ -119,17 +120,17 @@ class ScreenshotTest : public QObject {
   }
 
   void aProjectFileIsRefusedWithAClearMessage() {
-    const Run run = runStudio({directory_ + "/session.skelfit", "--screenshot",
-                               directory_ + "/project.png"});
+    const Run run =
+        runStudio({directory_ + "/session.skelfit", "--screenshot", directory_ + "/project.png"});
     QCOMPARE(run.exitCode, 2);
-    QVERIFY2(run.standardError.contains(".skelfit") &&
-                 run.standardError.contains("cannot be opened"),
-             qPrintable(run.standardError));
+    QVERIFY2(
+        run.standardError.contains(".skelfit") && run.standardError.contains("cannot be opened"),
+        qPrintable(run.standardError));
   }
 
   void aFrameOutOfRangeFails() {
-    const Run run = runStudio({trialPath_, "--screenshot", directory_ + "/late.png", "--frame",
-                               "100"});
+    const Run run =
+        runStudio({trialPath_, "--screenshot", directory_ + "/late.png", "--frame", "100"});
     QCOMPARE(run.exitCode, 2);
     QVERIFY2(run.standardError.contains("out of range"), qPrintable(run.standardError));
     const Run bad = runStudio({trialPath_, "--screenshot", directory_ + "/x.png", "--frame", "x"});

@@ -86,8 +86,8 @@ QString Document::segmentNameOfMarker(int marker) const {
 }
 
 int Document::assignedMarkerCount() const {
-  return static_cast<int>(
-      std::count_if(segmentOfMarker_.begin(), segmentOfMarker_.end(), [](int s) { return s >= 0; }));
+  return static_cast<int>(std::count_if(segmentOfMarker_.begin(), segmentOfMarker_.end(),
+                                        [](int s) { return s >= 0; }));
 }
 
 int Document::segmentCount() const { return static_cast<int>(segmentNames_.size()); }

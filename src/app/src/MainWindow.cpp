@@ -134,8 +134,7 @@ void MainWindow::setUpActions() {
         style()->standardIcon(playing ? QStyle::SP_MediaPause : QStyle::SP_MediaPlay));
   });
   connect(ui_->actionFirstFrame, &QAction::triggered, timeline, &TimelineWidget::goToFirst);
-  connect(ui_->actionPreviousFrame, &QAction::triggered, timeline,
-          &TimelineWidget::stepBackward);
+  connect(ui_->actionPreviousFrame, &QAction::triggered, timeline, &TimelineWidget::stepBackward);
   connect(ui_->actionNextFrame, &QAction::triggered, timeline, &TimelineWidget::stepForward);
   connect(ui_->actionLastFrame, &QAction::triggered, timeline, &TimelineWidget::goToLast);
 
@@ -151,8 +150,7 @@ void MainWindow::setUpMarkerList() {
   list->header()->setSectionResizeMode(MarkerListModel::kLabelColumn, QHeaderView::Stretch);
   list->header()->setSectionResizeMode(MarkerListModel::kSegmentColumn,
                                        QHeaderView::ResizeToContents);
-  list->header()->setSectionResizeMode(MarkerListModel::kSeenColumn,
-                                       QHeaderView::ResizeToContents);
+  list->header()->setSectionResizeMode(MarkerListModel::kSeenColumn, QHeaderView::ResizeToContents);
   connect(list->selectionModel(), &QItemSelectionModel::currentRowChanged, this,
           [this](const QModelIndex& current) {
             document_->setSelectedMarker(current.isValid() ? current.row() : -1);

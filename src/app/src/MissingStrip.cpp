@@ -85,7 +85,8 @@ void MissingStrip::paintEvent(QPaintEvent*) {
     for (const auto& [first, last] : runs_) {
       const int left = static_cast<int>(std::floor(first * pixelsPerFrame));
       // At least one pixel, so that a one-frame gap in a long trial still shows.
-      const int right = std::max(left + 1, static_cast<int>(std::ceil((last + 1) * pixelsPerFrame)));
+      const int right =
+          std::max(left + 1, static_cast<int>(std::ceil((last + 1) * pixelsPerFrame)));
       painter.fillRect(QRect(QPoint(left, area.top()), QPoint(right - 1, area.bottom())),
                        QColor(220, 70, 60));
     }

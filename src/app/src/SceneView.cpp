@@ -1,11 +1,5 @@
 #include "skelfit/app/SceneView.h"
 
-#include <QEvent>
-#include <QFileInfo>
-#include <QMouseEvent>
-#include <QSurfaceFormat>
-#include <QTimer>
-#include <QVBoxLayout>
 #include <QVTKOpenGLNativeWidget.h>
 #include <vtkAxesActor.h>
 #include <vtkCamera.h>
@@ -19,6 +13,12 @@
 #include <vtkTextProperty.h>
 #include <vtkVersion.h>
 
+#include <QEvent>
+#include <QFileInfo>
+#include <QMouseEvent>
+#include <QSurfaceFormat>
+#include <QTimer>
+#include <QVBoxLayout>
 #include <algorithm>
 #include <cmath>
 

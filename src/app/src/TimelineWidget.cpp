@@ -32,16 +32,15 @@ QToolButton* makeButton(QWidget* parent, QStyle::StandardPixmap icon, const QStr
 }  // namespace
 
 TimelineWidget::TimelineWidget(QWidget* parent) : QWidget(parent) {
-  firstButton_ = makeButton(this, QStyle::SP_MediaSkipBackward, tr("First frame (Home)"),
-                            "firstButton");
-  previousButton_ = makeButton(this, QStyle::SP_MediaSeekBackward, tr("Previous frame (Left)"),
-                               "previousButton");
+  firstButton_ =
+      makeButton(this, QStyle::SP_MediaSkipBackward, tr("First frame (Home)"), "firstButton");
+  previousButton_ =
+      makeButton(this, QStyle::SP_MediaSeekBackward, tr("Previous frame (Left)"), "previousButton");
   playButton_ = makeButton(this, QStyle::SP_MediaPlay, tr("Play / pause (Space)"), "playButton");
   playButton_->setCheckable(true);
-  nextButton_ = makeButton(this, QStyle::SP_MediaSeekForward, tr("Next frame (Right)"),
-                           "nextButton");
-  lastButton_ = makeButton(this, QStyle::SP_MediaSkipForward, tr("Last frame (End)"),
-                           "lastButton");
+  nextButton_ =
+      makeButton(this, QStyle::SP_MediaSeekForward, tr("Next frame (Right)"), "nextButton");
+  lastButton_ = makeButton(this, QStyle::SP_MediaSkipForward, tr("Last frame (End)"), "lastButton");
 
   slider_ = new QSlider(Qt::Horizontal, this);
   slider_->setObjectName("frameSlider");
@@ -137,8 +136,7 @@ void TimelineWidget::setDocument(Document* document) {
   if (document_) {
     connect(document_, &Document::trialChanged, this, &TimelineWidget::onTrialChanged);
     connect(document_, &Document::currentFrameChanged, this, &TimelineWidget::onFrameChanged);
-    connect(document_, &Document::selectedMarkerChanged, this,
-            &TimelineWidget::onSelectionChanged);
+    connect(document_, &Document::selectedMarkerChanged, this, &TimelineWidget::onSelectionChanged);
     connect(document_, &QObject::destroyed, this, [this] { document_ = nullptr; });
   }
   onTrialChanged();
@@ -166,9 +164,9 @@ void TimelineWidget::onTrialChanged() {
   frameSpin_->setRange(first, first + std::max(0, frames - 1));
   updating_ = false;
   strip_->setTrial(hasTrial ? document_->trial() : nullptr);
-  for (QWidget* widget : std::initializer_list<QWidget*>{
-           firstButton_, previousButton_, playButton_, nextButton_, lastButton_, slider_,
-           frameSpin_, speedBox_, strip_}) {
+  for (QWidget* widget :
+       std::initializer_list<QWidget*>{firstButton_, previousButton_, playButton_, nextButton_,
+                                       lastButton_, slider_, frameSpin_, speedBox_, strip_}) {
     widget->setEnabled(hasTrial && (frames > 1 || widget == frameSpin_));
   }
   onSelectionChanged(document_ ? document_->selectedMarker() : -1);
@@ -210,7 +208,8 @@ void TimelineWidget::updateReadout() {
   }
   const MarkerTrial& trial = *document_->trial();
   const double end = trial.rate() > 0.0 ? trial.time(std::max(0, trial.frameCount() - 1)) : 0.0;
-  timeLabel_->setText(tr("%1 s / %2 s").arg(document_->currentTime(), 0, 'f', 3).arg(end, 0, 'f', 3));
+  timeLabel_->setText(
+      tr("%1 s / %2 s").arg(document_->currentTime(), 0, 'f', 3).arg(end, 0, 'f', 3));
 }
 
 void TimelineWidget::play() {

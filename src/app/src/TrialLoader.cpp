@@ -15,7 +15,8 @@ namespace skelfit::app {
 
 std::optional<MarkerSet> bestBundledMarkerSet(const MarkerTrial& trial) {
   int labelled = 0;
-  for (const std::string& label : trial.labels()) labelled += MarkerSet::isUnlabelled(label) ? 0 : 1;
+  for (const std::string& label : trial.labels())
+    labelled += MarkerSet::isUnlabelled(label) ? 0 : 1;
 
   std::optional<MarkerSet> best;
   int bestMatched = 0;
@@ -44,7 +45,8 @@ LoadedTrial loadTrialFile(const QString& path) {
   LoadedTrial result;
   result.path = path;
   try {
-    auto trial = std::make_shared<MarkerTrial>(readTrial(std::filesystem::path(path.toStdString())));
+    auto trial =
+        std::make_shared<MarkerTrial>(readTrial(std::filesystem::path(path.toStdString())));
     try {
       result.markerSet = bestBundledMarkerSet(*trial);
       if (result.markerSet && !result.markerSet->templateName().empty()) {

@@ -31,8 +31,8 @@ std::vector<int> sampledFrames(const MarkerTrial& trial, int maxFrames) {
     return frames;
   }
   for (int i = 0; i < wanted; ++i) {
-    frames.push_back(static_cast<int>(std::llround(static_cast<double>(i) * (count - 1) /
-                                                   (wanted - 1))));
+    frames.push_back(
+        static_cast<int>(std::llround(static_cast<double>(i) * (count - 1) / (wanted - 1))));
   }
   return frames;
 }
@@ -93,10 +93,10 @@ UpAxis guessUpAxis(const MarkerTrial& trial) {
 namespace {
 
 std::vector<Eigen::Vector3d> cornersOf(const Eigen::AlignedBox3d& bounds) {
-  const Eigen::AlignedBox3d box =
-      bounds.isEmpty() ? Eigen::AlignedBox3d(Eigen::Vector3d::Constant(-1000.0),
-                                             Eigen::Vector3d::Constant(1000.0))
-                       : bounds;
+  const Eigen::AlignedBox3d box = bounds.isEmpty()
+                                      ? Eigen::AlignedBox3d(Eigen::Vector3d::Constant(-1000.0),
+                                                            Eigen::Vector3d::Constant(1000.0))
+                                      : bounds;
   std::vector<Eigen::Vector3d> corners;
   for (int corner = 0; corner < 8; ++corner) {
     corners.push_back(box.corner(static_cast<Eigen::AlignedBox3d::CornerType>(corner)));
@@ -107,8 +107,8 @@ std::vector<Eigen::Vector3d> cornersOf(const Eigen::AlignedBox3d& bounds) {
 // Moves the camera along its current direction so that the points, seen in perspective, fill
 // the viewport with a margin. Unlike vtkRenderer::ResetCamera (which fits the bounding sphere)
 // this frames a tall, thin body tightly and respects the viewport's aspect ratio.
-void framePoints(vtkRenderer* renderer, const std::vector<Eigen::Vector3d>& points,
-                 double margin, double aspectRatio) {
+void framePoints(vtkRenderer* renderer, const std::vector<Eigen::Vector3d>& points, double margin,
+                 double aspectRatio) {
   if (points.empty()) {
     framePoints(renderer, cornersOf(Eigen::AlignedBox3d()), margin, aspectRatio);
     return;
@@ -146,8 +146,8 @@ void framePoints(vtkRenderer* renderer, const std::vector<Eigen::Vector3d>& poin
     const double depth = offset.dot(toCamera);
     const double x = std::abs(offset.dot(right));
     const double y = std::abs(offset.dot(up));
-    distance = std::max(distance, depth + margin * std::max(x / tangentHorizontal,
-                                                            y / tangentVertical));
+    distance =
+        std::max(distance, depth + margin * std::max(x / tangentHorizontal, y / tangentVertical));
     distance = std::max(distance, depth + 100.0);  // keep the camera in front of every point
   }
   const Eigen::Vector3d eye = center + distance * toCamera;

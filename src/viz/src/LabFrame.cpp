@@ -1,7 +1,5 @@
 #include "skelfit/viz/LabFrame.h"
 
-#include <Eigen/Geometry>
-
 #include <vtkActor.h>
 #include <vtkAxesActor.h>
 #include <vtkCaptionActor2D.h>
@@ -15,6 +13,7 @@
 #include <vtkTextActor.h>
 #include <vtkTextProperty.h>
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 
@@ -96,8 +95,8 @@ struct LabFrameActor::Impl {
     const int uIndex = 0;
     const int vIndex = up == UpAxis::kY ? 2 : 1;
     const double major = spacing * kMajorEvery;
-    const int halfCells = std::max(1, static_cast<int>(std::ceil(size / 2.0 / major))) *
-                          kMajorEvery;
+    const int halfCells =
+        std::max(1, static_cast<int>(std::ceil(size / 2.0 / major))) * kMajorEvery;
     const double uCenter = std::round(center[uIndex] / major) * major;
     const double vCenter = std::round(center[vIndex] / major) * major;
     const double uMin = uCenter - halfCells * spacing;

@@ -110,7 +110,8 @@ struct MarkersActor::Impl {
         unsigned char bytes[3];
         toBytes(colorOf(m), bytes);
         rgb->InsertNextTypedTuple(bytes);
-        scale->InsertNextValue(static_cast<float>(m == selected ? radius * kSelectedScale : radius));
+        scale->InsertNextValue(
+            static_cast<float>(m == selected ? radius * kSelectedScale : radius));
         names->InsertNextValue(trial->labels()[m]);
         priority->InsertNextValue(m == selected ? 2 : 1);
         markerOfPoint.push_back(m);

@@ -3,8 +3,8 @@
 // floor grid and lab axes, with camera presets. VTK stays inside the implementation.
 
 #include <QImage>
-#include <QWidget>
 #include <QPointF>
+#include <QWidget>
 #include <memory>
 #include <optional>
 #include <vector>
