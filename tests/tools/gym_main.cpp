@@ -2,7 +2,9 @@
 //
 //   skelfit-gym --out FILE.c3d [--seed N] [--seconds S] [--rate HZ] [--noise MM] [--artefact MM]
 //               [--gaps FRACTION] [--range FRACTION] [--motion gym|walk|reach]
-//               [--markerset NAME] [--truth FILE.json] [--bvh FILE.bvh]
+//               [--markerset NAME] [--truth FILE.json] [--bvh FILE.bvh] [--bvh-units mm|cm|m]
+//
+// --bvh writes the true motion of the actor (its skeleton and per-frame poses) as BVH, Y up.
 
 #include <cstdlib>
 #include <exception>
@@ -12,6 +14,7 @@
 #include <vector>
 
 #include "GymGenerator.h"
+#include "skelfit/core/Bvh.h"
 #include "skelfit/core/TrialIO.h"
 
 using skelfit::test::GymMotion;
@@ -22,7 +25,8 @@ namespace {
 void printUsage(std::ostream& out) {
   out << "usage: skelfit-gym --out FILE.c3d [--seed N] [--seconds S] [--rate HZ] [--noise MM]\n"
          "                   [--artefact MM] [--gaps FRACTION] [--range FRACTION]\n"
-         "                   [--motion gym|walk|reach] [--markerset NAME] [--truth FILE.json]\n";
+         "                   [--motion gym|walk|reach] [--markerset NAME] [--truth FILE.json]\n"
+         "                   [--bvh FILE.bvh] [--bvh-units mm|cm|m]\n";
 }
 
 double parseNumber(const std::string& option, const std::string& text) {
@@ -97,7 +101,8 @@ std::string truthJson(const skelfit::test::GymTrial& gym, const GymOptions& opti
 int main(int argc, char** argv) {
   GymOptions options;
   options.durationSeconds = 20.0;
-  std::string out, truthFile, motionName = "gym";
+  std::string out, truthFile, bvhFile, motionName = "gym";
+  skelfit::BvhOptions bvhOptions;
   try {
     std::vector<std::string> args(argv + 1, argv + argc);
     for (size_t i = 0; i < args.size(); ++i) {
@@ -112,6 +117,18 @@ int main(int argc, char** argv) {
         out = value;
       } else if (option == "--truth") {
         truthFile = value;
+      } else if (option == "--bvh") {
+        bvhFile = value;
+      } else if (option == "--bvh-units") {
+        if (value == "mm") {
+          bvhOptions.units = skelfit::BvhUnits::kMillimetres;
+        } else if (value == "cm") {
+          bvhOptions.units = skelfit::BvhUnits::kCentimetres;
+        } else if (value == "m") {
+          bvhOptions.units = skelfit::BvhUnits::kMetres;
+        } else {
+          throw std::invalid_argument("--bvh-units: expected mm, cm or m");
+        }
       } else if (option == "--seed") {
         const double seed = parseNumber(option, value);
         if (seed < 0 || seed > 4294967295.0 ||
@@ -159,6 +176,9 @@ int main(int argc, char** argv) {
     skelfit::writeC3d(gym.trial, out);
     if (!truthFile.empty()) {
       skelfit::writeFileAtomically(truthFile, truthJson(gym, options, motionName));
+    }
+    if (!bvhFile.empty()) {
+      skelfit::writeBvh(gym.truth.skeleton, gym.truth.poses, options.rate, bvhOptions, bvhFile);
     }
   } catch (const std::exception& error) {
     std::cerr << "skelfit-gym: " << error.what() << "\n";
