@@ -37,9 +37,17 @@ bool isProjectFile(const QString& path) {
   return QFileInfo(path).suffix().compare(QLatin1String("skelfit"), Qt::CaseInsensitive) == 0;
 }
 
+// What --screenshot shows.
+struct ScreenshotSettings {
+  std::optional<int> frame;
+  skelfit::viz::CameraPreset view = skelfit::viz::CameraPreset::kPerspective;
+  QString selectedLabel;
+  QString output;
+};
+
 // Opens the file (if any), renders one frame and writes the window as a PNG.
-int takeScreenshot(skelfit::app::MainWindow& window, const QString& file, std::optional<int> frame,
-                   const QString& output) {
+int takeScreenshot(skelfit::app::MainWindow& window, const QString& file,
+                   const ScreenshotSettings& settings) {
   using skelfit::app::Document;
   if (!file.isEmpty()) {
     bool ok = false;
@@ -56,6 +64,7 @@ int takeScreenshot(skelfit::app::MainWindow& window, const QString& file, std::o
     if (!ok) return fail(kExitBadInput, message);
   }
   Document* document = window.document();
+  const std::optional<int>& frame = settings.frame;
   if (frame) {
     if (!document->hasTrial() || *frame >= document->frameCount()) {
       return fail(kExitBadInput, QStringLiteral("--frame %1 is out of range: the trial has %2 "
@@ -66,9 +75,20 @@ int takeScreenshot(skelfit::app::MainWindow& window, const QString& file, std::o
     }
     document->setCurrentFrame(*frame);
   }
+  if (!settings.selectedLabel.isEmpty()) {
+    const int marker = document->hasTrial()
+                           ? document->trial()->markerIndex(settings.selectedLabel.toStdString())
+                           : -1;
+    if (marker < 0) {
+      return fail(kExitBadInput,
+                  QStringLiteral("--select %1: the trial has no marker with that label")
+                      .arg(settings.selectedLabel));
+    }
+    document->setSelectedMarker(marker);
+  }
   // Let the layout settle at its final size, then frame the data for that size and draw.
   waitMilliseconds(150);
-  window.sceneView()->applyCameraPreset(skelfit::viz::CameraPreset::kPerspective);
+  window.sceneView()->applyCameraPreset(settings.view);
   window.sceneView()->renderNow();
   waitMilliseconds(50);
 
@@ -80,6 +100,7 @@ int takeScreenshot(skelfit::app::MainWindow& window, const QString& file, std::o
                                             "server, for example xvfb-run -a)")
                                  .arg(why));
   }
+  const QString& output = settings.output;
   QSaveFile out(output);
   if (!out.open(QIODevice::WriteOnly) || !image.save(&out, "PNG") || !out.commit()) {
     return fail(kExitFailed,
@@ -121,9 +142,19 @@ int main(int argc, char** argv) {
   const QCommandLineOption sizeOption(
       QStringLiteral("size"), QStringLiteral("Window size for --screenshot (default 1280x800)."),
       QStringLiteral("WxH"), QStringLiteral("1280x800"));
+  const QCommandLineOption viewOption(
+      QStringLiteral("view"),
+      QStringLiteral("Camera for --screenshot: perspective (default), front, side or top."),
+      QStringLiteral("VIEW"), QStringLiteral("perspective"));
+  const QCommandLineOption selectOption(
+      QStringLiteral("select"),
+      QStringLiteral("Select the marker with this label (its trajectory and gaps are shown)."),
+      QStringLiteral("LABEL"));
   parser.addOption(screenshotOption);
   parser.addOption(frameOption);
   parser.addOption(sizeOption);
+  parser.addOption(viewOption);
+  parser.addOption(selectOption);
   parser.process(application);
 
   const QStringList files = parser.positionalArguments();
@@ -153,6 +184,27 @@ int main(int argc, char** argv) {
     }
   }
 
+  ScreenshotSettings settings;
+  settings.frame = frame;
+  settings.selectedLabel = parser.value(selectOption);
+  settings.output = parser.value(screenshotOption);
+  {
+    const QString view = parser.value(viewOption).toLower();
+    if (view == QLatin1String("perspective")) {
+      settings.view = skelfit::viz::CameraPreset::kPerspective;
+    } else if (view == QLatin1String("front")) {
+      settings.view = skelfit::viz::CameraPreset::kFront;
+    } else if (view == QLatin1String("side")) {
+      settings.view = skelfit::viz::CameraPreset::kSide;
+    } else if (view == QLatin1String("top")) {
+      settings.view = skelfit::viz::CameraPreset::kTop;
+    } else {
+      return fail(kExitBadInput,
+                  QStringLiteral("--view must be perspective, front, side or top, not '%1'")
+                      .arg(parser.value(viewOption)));
+    }
+  }
+
   const bool screenshot = parser.isSet(screenshotOption);
   if (screenshot && isProjectFile(file)) {
     return fail(kExitBadInput, QStringLiteral("%1: SkelFit project files (.skelfit) cannot be "
@@ -167,18 +219,25 @@ int main(int argc, char** argv) {
     window.setRecordsRecentFiles(false);
     window.resize(size);
     window.show();
-    return takeScreenshot(window, file, frame, parser.value(screenshotOption));
+    return takeScreenshot(window, file, settings);
   }
 
   window.restoreLayout();
   window.show();
   if (!file.isEmpty()) {
-    if (frame) {
-      QObject::connect(&window, &skelfit::app::MainWindow::loadFinished, &window,
-                       [&window, frame](bool ok) {
-                         if (ok) window.document()->setCurrentFrame(*frame);
-                       });
-    }
+    QObject::connect(&window, &skelfit::app::MainWindow::loadFinished, &window,
+                     [&window, settings](bool ok) {
+                       if (!ok) return;
+                       skelfit::app::Document* document = window.document();
+                       if (settings.frame) document->setCurrentFrame(*settings.frame);
+                       if (!settings.selectedLabel.isEmpty()) {
+                         document->setSelectedMarker(
+                             document->trial()->markerIndex(settings.selectedLabel.toStdString()));
+                       }
+                       if (settings.view != skelfit::viz::CameraPreset::kPerspective) {
+                         window.sceneView()->applyCameraPreset(settings.view);
+                       }
+                     });
     window.openFile(file);
   }
   return application.exec();

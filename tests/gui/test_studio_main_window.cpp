@@ -261,6 +261,24 @@ class MainWindowTest : public QObject {
     QCOMPARE(window->sceneView()->trajectorySampleCount(), 0);
   }
 
+  void aSkeletonCanBeShownOverTheMarkers() {
+    auto window = openWindow();
+    QVERIFY(window);
+    QCOMPARE(window->sceneView()->skeletonBoneCount(), 0);
+    const auto& skeleton = window->document()->skeletonTemplate();
+    QVERIFY(skeleton.has_value());
+    skelfit::Pose pose;
+    pose.dofValues = skeleton->restDofValues();
+    std::vector<int> parents;
+    for (const auto& articulation : skeleton->articulations()) {
+      parents.push_back(articulation.parent);
+    }
+    window->sceneView()->showSkeleton(skelfit::jointPositions(*skeleton, pose), parents);
+    QCOMPARE(window->sceneView()->skeletonBoneCount(), skeleton->articulationCount() - 1);
+    window->sceneView()->hideSkeleton();
+    QCOMPARE(window->sceneView()->skeletonBoneCount(), 0);
+  }
+
   void aBadFileIsReportedByNameAndKeepsTheOpenTrial() {
     auto window = openWindow();
     QVERIFY(window);

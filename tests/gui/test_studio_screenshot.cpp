@@ -10,6 +10,7 @@
 
 #include "GuiTestSupport.h"
 #include "StudioTestTrials.h"
+#include "skelfit/viz/Color.h"
 
 namespace {
 
@@ -104,6 +105,42 @@ class ScreenshotTest : public QObject {
       for (int x = 0; x < a.width(); ++x) differing += a.pixel(x, y) != b.pixel(x, y) ? 1 : 0;
     }
     QVERIFY2(differing > 500, qPrintable(QString::number(differing)));
+  }
+
+  void viewAndSelectionOptionsChangeThePicture() {
+    const QString plain = directory_ + "/plain-front.png";
+    const QString selected = directory_ + "/selected-front.png";
+    QCOMPARE(runStudio({trialPath_, "--screenshot", plain, "--view", "front"}).exitCode, 0);
+    const Run run =
+        runStudio({trialPath_, "--screenshot", selected, "--view", "front", "--select", "LWRA"});
+    QVERIFY2(run.exitCode == 0, qPrintable(run.standardError));
+    // The selected marker is drawn in the selection colour, with its trajectory.
+    const QImage a(plain), b(selected);
+    const skelfit::viz::Color highlight = skelfit::viz::selectionColor();
+    const QColor target = QColor::fromRgbF(highlight.red, highlight.green, highlight.blue);
+    const auto countHighlight = [&](const QImage& image) {
+      int count = 0;
+      const QRect area = viewInterior(image);
+      for (int y = area.top(); y <= area.bottom(); ++y) {
+        for (int x = area.left(); x <= area.right(); ++x) {
+          const QColor pixel = image.pixelColor(x, y);
+          int hue = std::abs(pixel.hsvHue() - target.hsvHue());
+          hue = std::min(hue, 360 - hue);
+          if (pixel.hsvSaturation() > 90 && pixel.value() > 150 && hue <= 6) ++count;
+        }
+      }
+      return count;
+    };
+    QVERIFY2(countHighlight(b) > countHighlight(a) + 30,
+             qPrintable(QString("%1 vs %2").arg(countHighlight(b)).arg(countHighlight(a))));
+
+    const Run unknown =
+        runStudio({trialPath_, "--screenshot", directory_ + "/u.png", "--select", "NOPE"});
+    QCOMPARE(unknown.exitCode, 2);
+    QVERIFY2(unknown.standardError.contains("NOPE"), qPrintable(unknown.standardError));
+    const Run badView =
+        runStudio({trialPath_, "--screenshot", directory_ + "/v.png", "--view", "under"});
+    QCOMPARE(badView.exitCode, 2);
   }
 
   void aCorruptTrialFailsWithTheFileNamed() {

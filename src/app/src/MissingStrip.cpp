@@ -59,15 +59,18 @@ int MissingStrip::frameCount() const { return trial_ ? trial_->frameCount() : 0;
 
 int MissingStrip::frameAt(int x) const {
   const int frames = frameCount();
-  if (frames <= 0 || width() <= 0) return 0;
-  const int frame = static_cast<int>(std::floor(static_cast<double>(x) * frames / width()));
+  const QRect area = contentsRect();
+  if (frames <= 0 || area.width() <= 0) return 0;
+  const int frame =
+      static_cast<int>(std::floor(static_cast<double>(x - area.left()) * frames / area.width()));
   return std::clamp(frame, 0, frames - 1);
 }
 
 int MissingStrip::positionOf(int frame) const {
   const int frames = frameCount();
-  if (frames <= 0) return 0;
-  return static_cast<int>(std::lround((frame + 0.5) * width() / frames));
+  const QRect area = contentsRect();
+  if (frames <= 0) return area.left();
+  return area.left() + static_cast<int>(std::lround((frame + 0.5) * area.width() / frames));
 }
 
 QSize MissingStrip::sizeHint() const { return {400, 10}; }
@@ -75,7 +78,8 @@ QSize MissingStrip::minimumSizeHint() const { return {50, 10}; }
 
 void MissingStrip::paintEvent(QPaintEvent*) {
   QPainter painter(this);
-  const QRect area = rect();
+  // The contents rectangle lines up with the timeline slider's groove (see TimelineWidget).
+  const QRect area = contentsRect();
   painter.fillRect(area, QColor(38, 41, 48));
   const int frames = frameCount();
   if (frames <= 0) return;
@@ -83,10 +87,10 @@ void MissingStrip::paintEvent(QPaintEvent*) {
   if (marker_ >= 0 && marker_ < trial_->markerCount()) {
     painter.fillRect(area.adjusted(0, 2, 0, -2), QColor(70, 120, 90));
     for (const auto& [first, last] : runs_) {
-      const int left = static_cast<int>(std::floor(first * pixelsPerFrame));
+      const int left = area.left() + static_cast<int>(std::floor(first * pixelsPerFrame));
       // At least one pixel, so that a one-frame gap in a long trial still shows.
-      const int right =
-          std::max(left + 1, static_cast<int>(std::ceil((last + 1) * pixelsPerFrame)));
+      const int right = std::max(
+          left + 1, area.left() + static_cast<int>(std::ceil((last + 1) * pixelsPerFrame)));
       painter.fillRect(QRect(QPoint(left, area.top()), QPoint(right - 1, area.bottom())),
                        QColor(220, 70, 60));
     }

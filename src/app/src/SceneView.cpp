@@ -281,6 +281,27 @@ void SceneView::setTrajectoryWindow(double seconds) {
   scheduleRender();
 }
 
+void SceneView::showSkeleton(const std::vector<Eigen::Vector3d>& joints,
+                             const std::vector<int>& parents) {
+  impl_->skeleton.setSkeleton(joints, parents);
+  std::vector<viz::Color> colors;
+  for (size_t joint = 0; joint < joints.size(); ++joint) {
+    colors.push_back(viz::segmentColor(static_cast<int>(joint)));
+  }
+  impl_->skeleton.setJointColors(std::move(colors));
+  impl_->skeleton.setVisible(true);
+  scheduleRender();
+}
+
+void SceneView::hideSkeleton() {
+  impl_->skeleton.setVisible(false);
+  scheduleRender();
+}
+
+int SceneView::skeletonBoneCount() const {
+  return impl_->skeleton.isVisible() ? impl_->skeleton.boneCount() : 0;
+}
+
 void SceneView::scheduleRender() {
   if (impl_->renderPending) return;
   impl_->renderPending = true;

@@ -71,6 +71,10 @@ TimelineWidget::TimelineWidget(QWidget* parent) : QWidget(parent) {
 
   strip_ = new MissingStrip(this);
   strip_->setObjectName("missingStrip");
+  // The slider's handle centre never reaches its ends: inset the strip by half a handle so that
+  // a frame sits under the same x in both.
+  const int inset = slider_->style()->pixelMetric(QStyle::PM_SliderLength, nullptr, slider_) / 2;
+  strip_->setContentsMargins(inset, 0, inset, 0);
   gapLabel_ = new QLabel(this);
   gapLabel_->setObjectName("gapLabel");
 
@@ -196,9 +200,14 @@ void TimelineWidget::onSelectionChanged(int marker) {
   int missing = 0;
   for (const auto& [first, last] : strip_->runs()) missing += last - first + 1;
   const double share = trial.frameCount() > 0 ? 100.0 * missing / trial.frameCount() : 0.0;
-  gapLabel_->setText(tr("%1: %n gap(s), %2% missing", "", static_cast<int>(strip_->runs().size()))
-                         .arg(QString::fromStdString(trial.labels()[marker]))
-                         .arg(share, 0, 'f', 1));
+  const QString label = QString::fromStdString(trial.labels()[marker]);
+  const int gaps = static_cast<int>(strip_->runs().size());
+  if (gaps == 0) {
+    gapLabel_->setText(tr("%1: seen in every frame").arg(label));
+  } else {
+    const QString count = gaps == 1 ? tr("1 gap") : tr("%1 gaps").arg(gaps);
+    gapLabel_->setText(tr("%1: %2, %3% missing").arg(label, count).arg(share, 0, 'f', 1));
+  }
 }
 
 void TimelineWidget::updateReadout() {

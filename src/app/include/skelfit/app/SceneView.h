@@ -46,6 +46,14 @@ class SceneView : public QWidget {
   /// Seconds of trajectory drawn before and after the current frame (default 1.5).
   void setTrajectoryWindow(double seconds);
 
+  /// Shows a posed skeleton (joint positions in lab mm, parent indices as in SkeletonTemplate),
+  /// coloured like the markers of each segment. Replaces any skeleton shown.
+  void showSkeleton(const std::vector<Eigen::Vector3d>& joints, const std::vector<int>& parents);
+  /// Hides the skeleton.
+  void hideSkeleton();
+  /// Number of bones drawn (0 when the skeleton is hidden).
+  int skeletonBoneCount() const;
+
   /// Renders the scene now (normally done on the next event-loop pass after a change).
   void renderNow();
   /// The last rendered picture of the 3D view, read back from the render window, in device
