@@ -430,6 +430,7 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   }
 
   // Bone-length uncertainty: Schur complement of J^T J over the calibration frames.
+  const auto startCovariance = Clock::now();
   if (calibration.size() >= 2 && groupCount > 0) {
     const int shared = groupCount + 3 * markerCount;
     Eigen::MatrixXd reduced = Eigen::MatrixXd::Zero(shared, shared);
@@ -488,6 +489,8 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
       result.boneLengthSd[skeleton.articulation(a.parent).name + "-" + a.name] = sd;
     }
   }
+
+  result.timings.emplace_back("global_covariance", secondsSince(startCovariance));
 
   // ---- Stages 2 and 3: every frame's pose, then all-frame linear refinement of the skeleton.
   auto makeTargets = [&]() {

@@ -70,6 +70,7 @@ bool PoseSolverSettings::isValid(std::string* why) const {
   if (!(priorWeight >= 0.0)) return fail("priorWeight must be >= 0");
   if (!(restWeight >= 0.0)) return fail("restWeight must be >= 0");
   if (!(stepTolerance > 0.0)) return fail("stepTolerance must be > 0");
+  if (!(costTolerance >= 0.0)) return fail("costTolerance must be >= 0");
   return true;
 }
 
@@ -304,7 +305,8 @@ PoseFitReport PoseSolver::solve(const Eigen::Vector3d* observed, const std::uint
 
   Eigen::MatrixXd hessian(m, m);
   Eigen::VectorXd gradient(m);
-  Eigen::Matrix<double, 3, Eigen::Dynamic> jacobian(3, m);
+  Eigen::Matrix<double, 3, Eigen::Dynamic> compact(3, m);
+  Eigen::MatrixXd products(m, m);
   std::vector<int> columns;
   columns.reserve(m);
   double lambda = 1e-3;
@@ -321,15 +323,17 @@ PoseFitReport PoseSolver::solve(const Eigen::Vector3d* observed, const std::uint
       const Eigen::Vector3d p = world[target.segment] * target.local;
       const Eigen::Vector3d r = target.weight * (observed[k] - p);
       const double w = robustWeight(r.norm());
-      // Columns touched: root (0..5) and the parameters of the target's ancestors.
+      // Columns touched: root (0..5) and the parameters of the target's ancestors, gathered in
+      // a compact block then scattered into the normal equations.
       columns.clear();
+      int count = 0;
       for (int c = 0; c < 3; ++c) {
-        jacobian.col(c) = Eigen::Vector3d::Unit(c);
+        compact.col(count++) = Eigen::Vector3d::Unit(c);
         columns.push_back(c);
       }
       const Eigen::Vector3d fromRoot = p - state.rootPosition;
       for (int c = 0; c < 3; ++c) {
-        jacobian.col(3 + c) = Eigen::Vector3d::Unit(c).cross(fromRoot);
+        compact.col(count++) = Eigen::Vector3d::Unit(c).cross(fromRoot);
         columns.push_back(3 + c);
       }
       for (int j : ancestors_[target.segment]) {
@@ -338,18 +342,17 @@ PoseFitReport PoseSolver::solve(const Eigen::Vector3d* observed, const std::uint
         const int size = ballJoint_[j] ? 3 : static_cast<int>(skeleton_.articulation(j).dofs.size());
         const Eigen::Vector3d arm = p - world[j].translation();
         for (int c = 0; c < size; ++c) {
-          jacobian.col(t + c) = parameterAxis[t + c].cross(arm);
+          compact.col(count++) = parameterAxis[t + c].cross(arm);
           columns.push_back(t + c);
         }
       }
       const double ww = w * target.weight * target.weight;
-      for (int a : columns) {
-        const Eigen::Vector3d ja = jacobian.col(a);
-        gradient[a] += w * target.weight * ja.dot(r);
-        for (int b : columns) {
-          if (b < a) continue;
-          hessian(a, b) += ww * ja.dot(jacobian.col(b));
-        }
+      const auto block = compact.leftCols(count);
+      products.noalias() = ww * block.transpose() * block;
+      const Eigen::VectorXd g = (w * target.weight) * (block.transpose() * r);
+      for (int a = 0; a < count; ++a) {
+        gradient[columns[a]] += g[a];
+        for (int b = 0; b < count; ++b) hessian(columns[a], columns[b]) += products(a, b);
       }
     }
     // Priors: residual lambda * (x - x0) with unit Jacobian in the tangent.
@@ -381,15 +384,15 @@ PoseFitReport PoseSolver::solve(const Eigen::Vector3d* observed, const std::uint
         }
       }
     }
-    hessian.triangularView<Eigen::StrictlyLower>() = hessian.transpose();
 
     // Levenberg-Marquardt: retry with more damping until the cost decreases.
     bool improved = false;
+    const double costBefore = currentCost;
     Eigen::VectorXd step;
     for (int attempt = 0; attempt < 8 && !improved; ++attempt) {
       Eigen::MatrixXd damped = hessian;
       for (int c = 0; c < m; ++c) damped(c, c) += lambda * (hessian(c, c) + 1e-6);
-      step = damped.ldlt().solve(gradient);
+      step = damped.llt().solve(gradient);
       if (!step.allFinite()) {
         lambda *= 10;
         continue;
@@ -407,7 +410,8 @@ PoseFitReport PoseSolver::solve(const Eigen::Vector3d* observed, const std::uint
       }
     }
     kinematics(state, true);
-    if (!improved || step.lpNorm<Eigen::Infinity>() < settings_.stepTolerance) {
+    if (!improved || step.lpNorm<Eigen::Infinity>() < settings_.stepTolerance ||
+        costBefore - currentCost <= settings_.costTolerance * costBefore) {
       report.converged = true;
       break;
     }

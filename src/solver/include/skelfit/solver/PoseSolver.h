@@ -45,6 +45,8 @@ struct PoseSolverSettings {
   double restWeight = 1.0;
   /// Stop when the step is below this (radians / mm).
   double stepTolerance = 1e-6;
+  /// Stop when an iteration lowers the cost by less than this fraction.
+  double costTolerance = 1e-4;
   /// Clamp one- and two-DOF articulations to their limits.
   bool respectLimits = true;
 
