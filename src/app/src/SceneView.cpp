@@ -37,6 +37,8 @@ namespace {
 constexpr int kClickSlop = 4;
 // How far from a marker's centre a click still picks it, in device pixels.
 constexpr double kPickTolerance = 14.0;
+// Camera presets frame the markers within this many seconds of the current frame.
+constexpr double kPresetWindowSeconds = 1.0;
 
 }  // namespace
 
@@ -140,7 +142,10 @@ void SceneView::onTrialChanged() {
     if (!bounds.isEmpty()) {
       const Eigen::Vector3d horizontal = Eigen::Vector3d::Ones() - viz::upVector(up);
       const double extent = bounds.sizes().cwiseProduct(horizontal).maxCoeff();
-      impl_->lab.setGrid(bounds.center(), std::max(4000.0, 1.6 * extent), 100.0);
+      const double size = std::max(4000.0, 1.6 * extent);
+      // Lines every 10 cm on a room-sized floor; every 50 cm on a long walkway, where 10 cm
+      // lines would blur into a flat grey far from the camera.
+      impl_->lab.setGrid(bounds.center(), size, size > 9000.0 ? 500.0 : 100.0);
     }
   }
   onAssignmentChanged();
@@ -221,7 +226,20 @@ void SceneView::updateAnnotation() {
 
 void SceneView::applyCameraPreset(viz::CameraPreset preset) {
   impl_->preset = preset;
-  const std::vector<Eigen::Vector3d> points = framedPoints();
+  frame(preset, framedPoints(kPresetWindowSeconds));
+}
+
+void SceneView::fitAll() {
+  const std::vector<Eigen::Vector3d> points = framedPoints(-1.0);
+  if (points.empty()) {
+    viz::fitCamera(impl_->renderer, viz::defaultBounds(impl_->lab.upAxis()), impl_->aspect());
+  } else {
+    viz::fitCamera(impl_->renderer, points, impl_->aspect());
+  }
+  scheduleRender();
+}
+
+void SceneView::frame(viz::CameraPreset preset, const std::vector<Eigen::Vector3d>& points) {
   if (points.empty()) {
     viz::applyCameraPreset(impl_->renderer, preset, impl_->lab.upAxis(),
                            viz::defaultBounds(impl_->lab.upAxis()), impl_->aspect());
@@ -231,19 +249,19 @@ void SceneView::applyCameraPreset(viz::CameraPreset preset) {
   scheduleRender();
 }
 
-void SceneView::fitAll() {
-  const std::vector<Eigen::Vector3d> points = framedPoints();
-  if (points.empty()) {
-    viz::fitCamera(impl_->renderer, viz::defaultBounds(impl_->lab.upAxis()), impl_->aspect());
-  } else {
-    viz::fitCamera(impl_->renderer, points, impl_->aspect());
-  }
-  scheduleRender();
-}
-
-std::vector<Eigen::Vector3d> SceneView::framedPoints() const {
+std::vector<Eigen::Vector3d> SceneView::framedPoints(double windowSeconds) const {
   if (!document_ || !document_->hasTrial()) return {};
-  return viz::trialSamplePoints(*document_->trial());
+  const MarkerTrial& trial = *document_->trial();
+  if (windowSeconds < 0.0) return viz::trialSamplePoints(trial);
+  // The frames around the current one: a preset follows the actor where it is now, so that a
+  // walk across the lab does not shrink it to a dot.
+  const double rate = trial.rate() > 0.0 ? trial.rate() : 100.0;
+  const int half = static_cast<int>(std::lround(windowSeconds * rate));
+  const int begin = std::max(0, document_->currentFrame() - half);
+  const int end = std::min(trial.frameCount(), document_->currentFrame() + half + 1);
+  std::vector<Eigen::Vector3d> points = viz::trialSamplePoints(trial.sliceFrames(begin, end));
+  // A window in which nothing is seen falls back to the whole trial.
+  return points.empty() ? viz::trialSamplePoints(trial) : points;
 }
 
 void SceneView::setUpAxis(viz::UpAxis up) {

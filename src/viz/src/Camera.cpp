@@ -157,7 +157,7 @@ void framePoints(vtkRenderer* renderer, const std::vector<Eigen::Vector3d>& poin
   renderer->ResetCameraClippingRange();
 }
 
-constexpr double kMargin = 1.08;
+constexpr double kMargin = 1.12;
 
 }  // namespace
 

@@ -29,7 +29,8 @@ class SceneView : public QWidget {
   void setDocument(Document* document);
   Document* document() const { return document_; }
 
-  /// Points the camera along a preset, framing the whole trial (or a standing person).
+  /// Points the camera along a preset, framing the markers of the frames within a second of the
+  /// current one (or a standing person when there is no trial).
   void applyCameraPreset(viz::CameraPreset preset);
   /// Keeps the direction, frames the whole trial.
   void fitAll();
@@ -92,8 +93,10 @@ class SceneView : public QWidget {
   void updateTrajectory();
   void updateAnnotation();
   void scheduleRender();
-  /// What the camera frames: marker positions sampled over the trial.
-  std::vector<Eigen::Vector3d> framedPoints() const;
+  /// Marker positions sampled over frames within `windowSeconds` of the current frame (the
+  /// whole trial when negative).
+  std::vector<Eigen::Vector3d> framedPoints(double windowSeconds) const;
+  void frame(viz::CameraPreset preset, const std::vector<Eigen::Vector3d>& points);
 
   struct Impl;
   std::unique_ptr<Impl> impl_;
