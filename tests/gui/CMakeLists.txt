@@ -18,6 +18,7 @@ function(skelfit_add_gui_test name)
   target_link_libraries(${name} PRIVATE skelfit_app skelfit_gui_test_trials Qt5::Test)
   target_compile_definitions(${name} PRIVATE
     SKELFIT_GUI_SCRATCH_DIR="${SKELFIT_GUI_SCRATCH_DIR}"
+    SKELFIT_TEST_DATA_DIR="${SKELFIT_TEST_DATA_DIR}"
     SKELFIT_STUDIO_PATH="$<TARGET_FILE:skelfit-studio>")
   add_dependencies(${name} skelfit-studio)
   if(SKELFIT_XVFB_RUN)

@@ -331,6 +331,58 @@ class MainWindowTest : public QObject {
     QVERIFY(finished.front().at(1).toString().contains("cannot be opened"));
   }
 
+  void aYUpTrcWithForeignLabelsOpensUnassignedAndYUp() {
+    MainWindow window;
+    window.setInteractive(false);
+    window.resize(1000, 700);
+    window.show();
+    QVERIFY(QTest::qWaitForWindowExposed(&window));
+    QSignalSpy finished(&window, &MainWindow::loadFinished);
+    window.openFile(QStringLiteral(SKELFIT_TEST_DATA_DIR) +
+                    "/trc/opensim-gait2354/subject01_walk1.trc");
+    window.waitForLoad();
+    QCOMPARE(finished.count(), 1);
+    QVERIFY2(finished.front().at(0).toBool(), qPrintable(finished.front().at(1).toString()));
+    QCOMPARE(window.sceneView()->upAxis(), skelfit::viz::UpAxis::kY);
+    QVERIFY(window.findChild<QAction*>("actionUpY")->isChecked());
+    QCOMPARE(window.document()->assignedMarkerCount(), 0);
+    QVERIFY(window.sceneView()->drawnMarkerCount() > 30);
+  }
+
+  void aRealFileWithDuplicateLabelsIsRefusedByName() {
+    MainWindow window;
+    window.setInteractive(false);
+    QSignalSpy finished(&window, &MainWindow::loadFinished);
+    window.openFile(QStringLiteral(SKELFIT_TEST_DATA_DIR) +
+                    "/c3d/kineticstoolkit/duplicate_labels.c3d");
+    window.waitForLoad();
+    QCOMPARE(finished.count(), 1);
+    QCOMPARE(finished.front().at(0).toBool(), false);
+    const QString message = finished.front().at(1).toString();
+    QVERIFY2(message.contains("duplicate_labels.c3d") && message.contains("duplicate"),
+             qPrintable(message));
+    QVERIFY(!window.document()->hasTrial());
+  }
+
+  void theAboutBoxNamesTheVersionAndToolkits() {
+    MainWindow window;
+    window.show();
+    QVERIFY(QTest::qWaitForWindowExposed(&window));
+    QString text;
+    QTimer closer;
+    closer.setInterval(50);
+    connect(&closer, &QTimer::timeout, [&] {
+      if (auto* box = qobject_cast<QMessageBox*>(QApplication::activeModalWidget())) {
+        text = box->text();
+        box->accept();
+      }
+    });
+    closer.start();
+    window.findChild<QAction*>("actionAbout")->trigger();
+    QVERIFY2(text.contains("SkelFit Studio") && text.contains("VTK") && text.contains("Qt"),
+             qPrintable(text));
+  }
+
   void upAxisIsGuessedFromTheData() {
     auto window = openWindow();
     QVERIFY(window);
