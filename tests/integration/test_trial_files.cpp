@@ -75,10 +75,9 @@ INSTANTIATE_TEST_SUITE_P(
                      0.204983},
         ExpectedInfo{"c3d/cmu/01_01.c3d", 42, 2751, 120, "mm", 40, "RBAC-1", 0.024},
         ExpectedInfo{"c3d/cmu/cmu_dribble_shoot_basketball.c3d", 41, 494, 120, "mm", 187, "", 0.0},
-        ExpectedInfo{"trc/opensim-gait2354/subject01_walk1.trc", 41, 151, 60, "mm", 1,
-                     "Top.Head", 0.0},
-        ExpectedInfo{"trc/opensim-gait2354/subject01_static.trc", 49, 300, 60, "mm", 1, "",
-                     0.0}));
+        ExpectedInfo{"trc/opensim-gait2354/subject01_walk1.trc", 41, 151, 60, "mm", 1, "Top.Head",
+                     0.0},
+        ExpectedInfo{"trc/opensim-gait2354/subject01_static.trc", 49, 300, 60, "mm", 1, "", 0.0}));
 
 /// Largest coordinate difference between two trials with the same samples (mm).
 double largestDifference(const MarkerTrial& a, const MarkerTrial& b) {
@@ -108,7 +107,7 @@ TEST(RealFiles, TheSixSample02EncodingsHoldTheSameData) {
   EXPECT_EQ(largestDifference(pcReal, read("sgi_real.c3d")), 0.0);
   // Integer and float files agree within the integer quantum (POINT:SCALE 0.28 mm).
   EXPECT_LE(largestDifference(pcInt, pcReal), 0.2812);
-  EXPECT_EQ(pcInt.seenCount(3), 89);  // RSK1 is seen throughout (ezc3d agrees)...
+  EXPECT_EQ(pcInt.seenCount(3), 89);              // RSK1 is seen throughout (ezc3d agrees)...
   EXPECT_GT(pcInt.position(0, 3).norm(), 100.0);  // ...at lab coordinates of some 100 mm
 }
 
@@ -120,7 +119,8 @@ TEST(RealFiles, TheSample01AndSample08VariantsHoldTheSameData) {
   EXPECT_EQ(largestDifference(intel, read("Sample01/Eb015vi.c3d")), 0.0);
   EXPECT_EQ(largestDifference(read("Sample01/Eb015pr.c3d"), read("Sample01/Eb015vr.c3d")), 0.0);
   EXPECT_LE(largestDifference(intel, read("Sample01/Eb015pr.c3d")), 0.0834);
-  for (const char* moved : {"Sample08/TESTBPI.c3d", "Sample08/TESTCPI.c3d", "Sample08/TESTDPI.c3d"}) {
+  for (const char* moved :
+       {"Sample08/TESTBPI.c3d", "Sample08/TESTCPI.c3d", "Sample08/TESTDPI.c3d"}) {
     EXPECT_EQ(largestDifference(intel, read(moved)), 0.0) << moved;
   }
 }
@@ -181,9 +181,8 @@ TEST(ConvertCommand, RewritesInEveryEncodingAndBack) {
       for (const std::string units : {"mm", "m"}) {
         const std::string output =
             (directory / (processor + "-" + storage + "-" + units + ".c3d")).string();
-        const CommandResult result =
-            runSkelfit({"convert", input, output, "--processor", processor, "--storage", storage,
-                        "--units", units});
+        const CommandResult result = runSkelfit({"convert", input, output, "--processor", processor,
+                                                 "--storage", storage, "--units", units});
         ASSERT_EQ(result.exitCode, 0) << result.standardError;
         nlohmann::ordered_json converted = info(output);
         EXPECT_EQ(converted["units"], units);
@@ -220,17 +219,20 @@ TEST(ConvertCommand, ReportsBadUsageAndBadFiles) {
     std::string message;
   } cases[] = {
       {{"convert", input}, 2, "usage: skelfit convert"},
-      {{"convert", input, (directory / "o.c3d").string(), "--processor", "vax"}, 2,
+      {{"convert", input, (directory / "o.c3d").string(), "--processor", "vax"},
+       2,
        "--processor must be intel, dec or mips"},
       {{"convert", input, (directory / "o.c3d").string(), "--storage"}, 2, "needs a value"},
-      {{"convert", input, (directory / "o.c3d").string(), "--units", "in"}, 2,
+      {{"convert", input, (directory / "o.c3d").string(), "--units", "in"},
+       2,
        "--units must be mm, cm or m"},
       {{"convert", input, (directory / "o.c3d").string(), "--fast"}, 2, "unknown option"},
       {{"convert", input, (directory / "o.bvh").string()}, 2, "must end in .c3d or .trc"},
       {{"convert", input, (directory / "o.trc").string(), "--units", "m"}, 2, "C3D output only"},
       {{"convert", testDataFile("c3d/kineticstoolkit/duplicate_labels.c3d").string(),
         (directory / "o.trc").string()},
-       2, "duplicate marker label"},
+       2,
+       "duplicate marker label"},
       {{"convert", input, (directory / "missing" / "o.trc").string()}, 1, "missing/o.trc: "},
   };
   for (const auto& c : cases) {

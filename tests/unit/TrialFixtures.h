@@ -18,9 +18,11 @@ namespace skelfit::test {
 
 /// A trial with smooth trajectories (values exact in float: multiples of 1/64 mm) and a
 /// deterministic pattern of missing samples.
-inline MarkerTrial syntheticTrial(int markers, int frames, double rate = 100.0, int firstFrame = 1) {
+inline MarkerTrial syntheticTrial(int markers, int frames, double rate = 100.0,
+                                  int firstFrame = 1) {
   std::vector<std::string> labels;
-  for (int m = 0; m < markers; ++m) labels.push_back(std::string("M").append(std::to_string(m + 1)));
+  for (int m = 0; m < markers; ++m)
+    labels.push_back(std::string("M").append(std::to_string(m + 1)));
   MarkerTrial trial(labels, frames, rate);
   trial.setFirstFrame(firstFrame);
   for (int f = 0; f < frames; ++f) {

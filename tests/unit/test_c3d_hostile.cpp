@@ -54,8 +54,7 @@ TEST_F(C3dHostileTest, TheUncorruptedFilesRead) {
 TEST_F(C3dHostileTest, Truncated) {
   expectError("empty.c3d", "", ErrorKind::kTruncated, "shorter than the 512-byte C3D header");
   expectError("short.c3d", good_.substr(0, 300), ErrorKind::kTruncated, "512-byte C3D header");
-  expectError("header-only.c3d", good_.substr(0, 512), ErrorKind::kTruncated,
-              "parameter section");
+  expectError("header-only.c3d", good_.substr(0, 512), ErrorKind::kTruncated, "parameter section");
   expectError("inside-parameters.c3d", good_.substr(0, 600), ErrorKind::kTruncated,
               "parameter section runs past the end of the file");
   const std::size_t data = dataOffset(good_);
@@ -104,11 +103,11 @@ TEST_F(C3dHostileTest, BadDataStart) {
   bytes = good_;
   setWord(bytes, 16, 1);
   setWord(bytes, findParameter(bytes, "POINT", "DATA_START").data, 0);
-  expectError("data-block-1.c3d", bytes, ErrorKind::kCorrupt, "data section start is invalid (header block 1");
+  expectError("data-block-1.c3d", bytes, ErrorKind::kCorrupt,
+              "data section start is invalid (header block 1");
   bytes = good_;
   setWord(bytes, 16, static_cast<std::uint16_t>(wordAt(bytes, 16) + 1));
-  expectError("data-contradiction.c3d", bytes, ErrorKind::kCorrupt,
-              "contradicts POINT:DATA_START");
+  expectError("data-contradiction.c3d", bytes, ErrorKind::kCorrupt, "contradicts POINT:DATA_START");
 }
 
 TEST_F(C3dHostileTest, AbsurdPointCount) {
@@ -269,8 +268,7 @@ TEST(C3dReaderErrors, MissingFile) {
   const auto directory = scratchDirectory("c3d-missing");
   expectInputError([](const auto& file) { readC3d(file); }, directory / "absent.c3d",
                    ErrorKind::kIo, "cannot open");
-  expectInputError([](const auto& file) { readC3d(file); }, directory, ErrorKind::kIo,
-                   "directory");
+  expectInputError([](const auto& file) { readC3d(file); }, directory, ErrorKind::kIo, "directory");
 }
 
 }  // namespace

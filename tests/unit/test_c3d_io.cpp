@@ -37,8 +37,8 @@ void expectSameTrial(const MarkerTrial& expected, const MarkerTrial& actual, dou
   int mismatches = 0;
   for (int f = 0; f < expected.frameCount(); ++f) {
     for (int m = 0; m < expected.markerCount(); ++m) {
-      ASSERT_EQ(actual.isMissing(f, m), expected.isMissing(f, m)) << "frame " << f << " marker "
-                                                                  << m;
+      ASSERT_EQ(actual.isMissing(f, m), expected.isMissing(f, m))
+          << "frame " << f << " marker " << m;
       if (expected.isMissing(f, m)) continue;
       const double error = (actual.position(f, m) - expected.position(f, m)).cwiseAbs().maxCoeff();
       if (tolerance == 0.0 ? error != 0.0 : error > tolerance) {
@@ -86,15 +86,16 @@ TEST_P(C3dEncodingTest, RoundTripsThroughTheWriter) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    AllEncodings, C3dEncodingTest,
-    ::testing::Combine(::testing::Values(C3dProcessor::kIntel, C3dProcessor::kDec,
-                                         C3dProcessor::kMips),
-                       ::testing::Bool(), ::testing::Values("mm", "cm", "m")),
-    [](const ::testing::TestParamInfo<Encoding>& info) {
-      return std::string(processorName(std::get<0>(info.param))) +
-             (std::get<1>(info.param) ? "_float_" : "_int_") + std::get<2>(info.param);
-    });
+INSTANTIATE_TEST_SUITE_P(AllEncodings, C3dEncodingTest,
+                         ::testing::Combine(::testing::Values(C3dProcessor::kIntel,
+                                                              C3dProcessor::kDec,
+                                                              C3dProcessor::kMips),
+                                            ::testing::Bool(), ::testing::Values("mm", "cm", "m")),
+                         [](const ::testing::TestParamInfo<Encoding>& info) {
+                           return std::string(processorName(std::get<0>(info.param))) +
+                                  (std::get<1>(info.param) ? "_float_" : "_int_") +
+                                  std::get<2>(info.param);
+                         });
 
 TEST(C3dWriter, EncodesTheProcessorTypes) {
   const auto directory = scratchDirectory("c3d-processors");
@@ -178,7 +179,8 @@ TEST(C3dReader, TrimsLabelPadding) {
   ASSERT_EQ(bytes.substr(labels.data + length, length), std::string("A").append(length - 1, ' '));
   bytes.replace(labels.data + length, 3, std::string(" A\0", 3));
   writeFileBytes(directory / "t.c3d", bytes);
-  EXPECT_EQ(readC3d(directory / "t.c3d").labels(), (std::vector<std::string>{"LongLabelName", "A"}));
+  EXPECT_EQ(readC3d(directory / "t.c3d").labels(),
+            (std::vector<std::string>{"LongLabelName", "A"}));
 }
 
 class C3dLongTrialTest : public ::testing::TestWithParam<bool> {};
@@ -312,12 +314,12 @@ TEST(C3dWriter, RefusesWhatC3dCannotHold) {
   C3dWriteOptions options;
   options.floatStorage = false;
   options.integerScale = 1.0;
-  expectInputError([&](const auto& file) { writeC3d(far, file, options); },
-                   directory / "far.c3d", ErrorKind::kUnsupported, "range of integer storage");
+  expectInputError([&](const auto& file) { writeC3d(far, file, options); }, directory / "far.c3d",
+                   ErrorKind::kUnsupported, "range of integer storage");
   C3dWriteOptions inches;
   inches.units = "in";
-  expectInputError([&](const auto& file) { writeC3d(far, file, inches); },
-                   directory / "in.c3d", ErrorKind::kUnsupported, "units 'in'");
+  expectInputError([&](const auto& file) { writeC3d(far, file, inches); }, directory / "in.c3d",
+                   ErrorKind::kUnsupported, "units 'in'");
   EXPECT_FALSE(std::filesystem::exists(directory / "far.c3d"));
 }
 

@@ -70,17 +70,15 @@ class C3dCodec {
   double f32(const unsigned char* p) const {
     switch (processor_) {
       case C3dProcessor::kIntel: {
-        const std::uint32_t bits = static_cast<std::uint32_t>(p[0]) |
-                                   (static_cast<std::uint32_t>(p[1]) << 8) |
-                                   (static_cast<std::uint32_t>(p[2]) << 16) |
-                                   (static_cast<std::uint32_t>(p[3]) << 24);
+        const std::uint32_t bits =
+            static_cast<std::uint32_t>(p[0]) | (static_cast<std::uint32_t>(p[1]) << 8) |
+            (static_cast<std::uint32_t>(p[2]) << 16) | (static_cast<std::uint32_t>(p[3]) << 24);
         return std::bit_cast<float>(bits);
       }
       case C3dProcessor::kMips: {
-        const std::uint32_t bits = (static_cast<std::uint32_t>(p[0]) << 24) |
-                                   (static_cast<std::uint32_t>(p[1]) << 16) |
-                                   (static_cast<std::uint32_t>(p[2]) << 8) |
-                                   static_cast<std::uint32_t>(p[3]);
+        const std::uint32_t bits =
+            (static_cast<std::uint32_t>(p[0]) << 24) | (static_cast<std::uint32_t>(p[1]) << 16) |
+            (static_cast<std::uint32_t>(p[2]) << 8) | static_cast<std::uint32_t>(p[3]);
         return std::bit_cast<float>(bits);
       }
       case C3dProcessor::kDec: {

@@ -138,8 +138,8 @@ class C3dParser {
       if (offsetPosition + 2 > limit) {
         fail(ErrorKind::kTruncated, "parameter section runs past the end of the file");
       }
-      const std::string name = printable(
-          upper(std::string(reinterpret_cast<const char*>(data_ + p + 2), nameLength)));
+      const std::string name =
+          printable(upper(std::string(reinterpret_cast<const char*>(data_ + p + 2), nameLength)));
       const int offset = codec_.i16(data_ + offsetPosition);
       const std::size_t body = offsetPosition + 2;
       std::size_t next = 0;
@@ -172,8 +172,8 @@ class C3dParser {
         }
         const std::size_t elementSize = static_cast<std::size_t>(std::abs(parameter.type));
         const std::size_t dataStart = body + 2 + static_cast<std::size_t>(dimensionCount);
-        const bool knownType = parameter.type == -1 || parameter.type == 1 ||
-                               parameter.type == 2 || parameter.type == 4;
+        const bool knownType = parameter.type == -1 || parameter.type == 1 || parameter.type == 2 ||
+                               parameter.type == 4;
         if (knownType) {
           if (elements > limit || dataStart + elements * elementSize > limit ||
               (next != 0 && dataStart + elements * elementSize > next)) {
@@ -201,8 +201,9 @@ class C3dParser {
     }
     for (auto& entry : pending) {
       const auto group = groupNames.find(entry.group);
-      const std::string groupName =
-          group == groupNames.end() ? std::string("#").append(std::to_string(entry.group)) : group->second;
+      const std::string groupName = group == groupNames.end()
+                                        ? std::string("#").append(std::to_string(entry.group))
+                                        : group->second;
       parameters_.emplace(groupName + ":" + entry.name, std::move(entry.parameter));
     }
   }
@@ -238,8 +239,7 @@ class C3dParser {
       case 1:
         return asUnsigned ? parameter.data[i] : static_cast<std::int8_t>(parameter.data[i]);
       case 2:
-        return asUnsigned ? codec_.u16(parameter.data + 2 * i)
-                          : codec_.i16(parameter.data + 2 * i);
+        return asUnsigned ? codec_.u16(parameter.data + 2 * i) : codec_.i16(parameter.data + 2 * i);
       case 4:
         return codec_.f32(parameter.data + 4 * i);
       default:
@@ -313,8 +313,8 @@ class C3dParser {
         return range;
       }
       fail(ErrorKind::kCorrupt, "header's last frame (" + std::to_string(headerLast) +
-                                    ") is before its first frame (" +
-                                    std::to_string(headerFirst) + ")");
+                                    ") is before its first frame (" + std::to_string(headerFirst) +
+                                    ")");
     }
     range.count = headerLast - headerFirst + 1;
     if (fromParameter && *fromParameter != range.count) {
@@ -399,8 +399,7 @@ class C3dParser {
     } else if (units == "m") {
       toMillimetres = 1000.0;
     } else {
-      fail(ErrorKind::kUnsupported,
-           "POINT:UNITS '" + unitStrings.front() + "' is not mm, cm or m");
+      fail(ErrorKind::kUnsupported, "POINT:UNITS '" + unitStrings.front() + "' is not mm, cm or m");
     }
 
     // Labels: POINT:LABELS, then LABELS2, LABELS3... for more than 255 points.
@@ -457,11 +456,11 @@ class C3dParser {
         analogWordsPerFrame(rate, pointWords, range.count, wordSize, available);
     const std::uint64_t frameBytes = (pointWords + analogWords) * wordSize;
     if (frameBytes != 0 && range.count > available / frameBytes) {
-      fail(ErrorKind::kTruncated,
-           "data section needs " + std::to_string(range.count) + " frames of " +
-               std::to_string(frameBytes) + " bytes (" + std::to_string(points) +
-               " points) but only " + std::to_string(available) +
-               " bytes follow the data start in the file");
+      fail(ErrorKind::kTruncated, "data section needs " + std::to_string(range.count) +
+                                      " frames of " + std::to_string(frameBytes) + " bytes (" +
+                                      std::to_string(points) + " points) but only " +
+                                      std::to_string(available) +
+                                      " bytes follow the data start in the file");
     }
 
     MarkerTrial trial(labels, static_cast<int>(range.count), rate);

@@ -194,8 +194,7 @@ void writeC3d(const MarkerTrial& trial, const std::filesystem::path& file,
   for (int attempt = 0; attempt < 3; ++attempt) {
     ParameterWriter writer(codec, name);
     writer.group(1, "POINT", "3-D point parameters");
-    writer.int16s(1, "USED", {static_cast<std::int16_t>(static_cast<std::uint16_t>(points))},
-                  true);
+    writer.int16s(1, "USED", {static_cast<std::int16_t>(static_cast<std::uint16_t>(points))}, true);
     writer.floats(1, "SCALE", {static_cast<float>(scale)}, true);
     writer.floats(1, "RATE", {rate}, true);
     writer.int16s(1, "DATA_START", {static_cast<std::int16_t>(dataStart)}, true);
@@ -254,7 +253,8 @@ void writeC3d(const MarkerTrial& trial, const std::filesystem::path& file,
   header.push_back(0x50);
   codec.putU16(header, static_cast<std::uint16_t>(points));
   codec.putU16(header, static_cast<std::uint16_t>(analogWords));
-  const std::uint16_t headerFirst = static_cast<std::uint16_t>(std::min<std::uint64_t>(first, 65535));
+  const std::uint16_t headerFirst =
+      static_cast<std::uint16_t>(std::min<std::uint64_t>(first, 65535));
   const std::uint16_t headerLast = static_cast<std::uint16_t>(std::min<std::uint64_t>(last, 65535));
   codec.putU16(header, headerFirst);
   codec.putU16(header, headerLast);
@@ -272,8 +272,8 @@ void writeC3d(const MarkerTrial& trial, const std::filesystem::path& file,
   for (int f = 0; f < frames; ++f) {
     for (int m = 0; m < points; ++m) {
       const bool missing = trial.isMissing(f, m);
-      const bool filled =
-          !options.filledMask.empty() && options.filledMask[static_cast<std::size_t>(f) * points + m];
+      const bool filled = !options.filledMask.empty() &&
+                          options.filledMask[static_cast<std::size_t>(f) * points + m];
       const Eigen::Vector3d p = missing ? Eigen::Vector3d::Zero() : trial.position(f, m);
       const int residual = missing ? -1 : (filled ? 0 : 1);
       if (floatStorage) {

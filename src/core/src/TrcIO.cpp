@@ -63,8 +63,8 @@ class TrcParser {
   MarkerTrial parse() {
     splitLines();
     if (lines_.size() < 5) {
-      fail(ErrorKind::kTruncated, "ends inside the TRC header (" + std::to_string(lines_.size()) +
-                                      " lines)");
+      fail(ErrorKind::kTruncated,
+           "ends inside the TRC header (" + std::to_string(lines_.size()) + " lines)");
     }
     if (!lines_[0].starts_with("PathFileType")) {
       fail(ErrorKind::kCorrupt, "not a TRC file (line 1 does not start with PathFileType)");
@@ -111,8 +111,8 @@ class TrcParser {
       const std::size_t column = 2 + 3 * static_cast<std::size_t>(m);
       if (column >= nameFields.size()) {
         fail(ErrorKind::kCorrupt, "NumMarkers is " + std::to_string(markerCount) +
-                                      " but the name row (line 4) names only " +
-                                      std::to_string(m) + " markers");
+                                      " but the name row (line 4) names only " + std::to_string(m) +
+                                      " markers");
       }
       labels.emplace_back(trim(nameFields[column]));
     }
@@ -168,8 +168,8 @@ class TrcParser {
       }
       double frameNumber = 0;
       if (!parseNumber(fields[0], &frameNumber) || !std::isfinite(frameNumber)) {
-        fail(ErrorKind::kCorrupt, where + ": Frame# '" + std::string(fields[0]) +
-                                      "' is not a number");
+        fail(ErrorKind::kCorrupt,
+             where + ": Frame# '" + std::string(fields[0]) + "' is not a number");
       }
       if (f == 0) {
         if (std::fabs(frameNumber) > 2e9) fail(ErrorKind::kCorrupt, where + ": absurd Frame#");
@@ -258,8 +258,9 @@ void writeTrc(const MarkerTrial& trial, const std::filesystem::path& file) {
   std::string out;
   out.reserve(static_cast<std::size_t>(frames) * (16 + static_cast<std::size_t>(markers) * 36));
   out.append("PathFileType\t4\t(X/Y/Z)\t").append(file.filename().string()).append("\n");
-  out += "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame"
-         "\tOrigNumFrames\n";
+  out +=
+      "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame"
+      "\tOrigNumFrames\n";
   appendNumber(out, trial.rate());
   out += '\t';
   appendNumber(out, trial.rate());

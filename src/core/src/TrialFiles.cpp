@@ -92,9 +92,9 @@ void writeFileAtomically(const std::filesystem::path& file, const std::string& b
           .string();
   const int fd = ::mkstemp(temporary.data());
   if (fd < 0) {
-    throw InputError(ErrorKind::kIo, name,
-                     std::string("cannot create a temporary file beside it: ") +
-                         std::strerror(errno));
+    throw InputError(
+        ErrorKind::kIo, name,
+        std::string("cannot create a temporary file beside it: ") + std::strerror(errno));
   }
   const auto failWith = [&](const std::string& what) {
     const int savedErrno = errno;
