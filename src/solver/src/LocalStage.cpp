@@ -192,6 +192,7 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+
 double secondsSince(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
 }
@@ -419,6 +420,22 @@ class JointEstimator {
       Eigen::Matrix3d normal = Eigen::Matrix3d::Zero();
       Eigen::Vector3d rhs = Eigen::Vector3d::Zero();
       bool anyLine = false, allLines = true;
+      // For a template hinge every constraint is projected on the plane normal to the mean axis,
+      // so that the nearly parallel axes are never intersected.
+      Eigen::Matrix3d projector = Eigen::Matrix3d::Identity();
+      if (hinge) {
+        Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+        for (const CentreFit& fit : direction->fits) {
+          if (fit.weight > 0.0 && fit.fit.circle) {
+            scatter += fit.weight * fit.fit.axis * fit.fit.axis.transpose();
+          }
+        }
+        if (scatter.trace() > 0.0) {
+          const Eigen::Vector3d axis =
+              Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(scatter).eigenvectors().col(2);
+          projector -= axis * axis.transpose();
+        }
+      }
       for (const CentreFit& fit : direction->fits) {
         if (!(fit.weight > 0.0)) continue;
         Eigen::Matrix3d w;
@@ -429,6 +446,7 @@ class JointEstimator {
         } else {
           w = markerWeight(fit.marker) * fit.fit.information;
         }
+        w = projector * w * projector;
         normal += w;
         rhs += w * fit.fit.centre;
         anyLine = anyLine || fit.fit.circle;
@@ -439,14 +457,15 @@ class JointEstimator {
       local.setZero();
       information.setZero();
       gaugeAxis.setZero();
+
       if (!(values[2] > 0.0)) return false;
       // A template hinge always leaves its axis to the gauge; otherwise a direction is
       // undetermined when the lines are too close to parallel (under about 13 degrees apart).
       for (int i = 0; i < 3; ++i) {
         const Eigen::Vector3d v = eigen.eigenvectors().col(i);
-        const bool gauge = (hinge && anyLine && i == 0) ||
-                           (allLines && values[i] <= 0.05 * values[2]) ||
-                           values[i] <= 1e-9 * values[2];
+        const bool gauge = hinge && anyLine ? i == 0
+                                            : (allLines && i == 0 && values[0] <= 0.05 * values[2]) ||
+                                                  values[i] <= 1e-9 * values[2];
         if (!gauge) {
           local += v * (v.dot(rhs) / values[i]);
           information += values[i] * v * v.transpose();

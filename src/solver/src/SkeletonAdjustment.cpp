@@ -1,6 +1,7 @@
 #include "skelfit/solver/SkeletonAdjustment.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <map>
 #include <memory>
@@ -471,6 +472,11 @@ AdjustmentResult adjustSkeleton(const SkeletonTemplate& skeleton, const std::vec
   }
   if (usable.empty()) return result;
 
+  using Clock = std::chrono::steady_clock;
+  auto seconds = [](Clock::time_point t) {
+    return std::chrono::duration<double>(Clock::now() - t).count();
+  };
+  auto clock = Clock::now();
   // 1. Calibration frames: poses with the initial coefficients, warm-started in sequence.
   const int count = std::min<int>(settings.calibrationFrames, static_cast<int>(usable.size()));
   std::vector<int> calibration;
@@ -492,6 +498,8 @@ AdjustmentResult adjustSkeleton(const SkeletonTemplate& skeleton, const std::vec
     if (progress && !progress(poseShare * (k + 1) / calibration.size())) return result;
   }
 
+  result.calibrationPoseSeconds = seconds(clock);
+  clock = Clock::now();
   // 2. Coefficients and calibration poses together.
   {
     ceres::Problem problem;
@@ -524,13 +532,16 @@ AdjustmentResult adjustSkeleton(const SkeletonTemplate& skeleton, const std::vec
     ceres::Solver::Options options;
     options.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
     options.max_num_iterations = settings.maxIterations;
-    options.function_tolerance = 1e-9;
+    options.function_tolerance = 1e-7;
+    options.parameter_tolerance = 1e-7;
     options.logging_type = ceres::SILENT;
     options.num_threads = settings.threads;
     ceres::Solver::Summary summary;
     ceres::Solve(options, &problem, &summary);
   }
   result.calibrationFrameCount = static_cast<int>(calibration.size());
+  result.coefficientSeconds = seconds(clock);
+  clock = Clock::now();
   if (progress && !progress(0.4)) return result;
 
   // Coefficients into the skeleton.
@@ -557,6 +568,7 @@ AdjustmentResult adjustSkeleton(const SkeletonTemplate& skeleton, const std::vec
   poseSettings.priorWeight = 0.0;
   poseSettings.restWeight = settings.dofPriorWeight;
   poseSettings.respectLimits = false;
+  poseSettings.stepTolerance = 1e-5;
   std::vector<Pose> calibrationPoses(calibration.size());
   for (size_t k = 0; k < calibration.size(); ++k) {
     calibrationPoses[k] = adjuster.toPose(states[k], k > 0 ? &calibrationPoses[k - 1] : nullptr);
@@ -602,6 +614,7 @@ AdjustmentResult adjustSkeleton(const SkeletonTemplate& skeleton, const std::vec
     }
   }
   for (auto& w : workers) w.join();
+  result.poseSeconds = seconds(clock);
   if (progress && !progress(0.95)) return result;
 
   // Residuals.

@@ -9,6 +9,10 @@
 
 namespace skelfit {
 
+namespace {
+constexpr double kMaxDensityWeight = 5.0;
+}  // namespace
+
 std::vector<double> densityWeights(const std::vector<Eigen::Vector3d>& points, int cellsPerAxis) {
   const size_t n = points.size();
   std::vector<double> weights(n, 1.0);
@@ -35,6 +39,14 @@ std::vector<double> densityWeights(const std::vector<Eigen::Vector3d>& points, i
   for (size_t i = 0; i < n; ++i) {
     weights[i] = 1.0 / counts[cell[i]];
     sum += weights[i];
+  }
+  for (double& w : weights) w *= static_cast<double>(n) / sum;
+  // A lone point in a cell must not outweigh the whole trajectory: cap at kMaxDensityWeight times
+  // the mean, then normalise again.
+  sum = 0.0;
+  for (double& w : weights) {
+    w = std::min(w, kMaxDensityWeight);
+    sum += w;
   }
   for (double& w : weights) w *= static_cast<double>(n) / sum;
   return weights;

@@ -30,7 +30,8 @@
 //
 // Segments with fewer than three markers use already estimated joint centres of the segment as
 // virtual markers (the hip centre for the thigh, the knee for the shank, the gleno-humeral centre
-// for the upper arm...). Joints are visited parents first; a second pass re-estimates every joint
+// for the upper arm...). Joints are visited parents first; an optional second pass re-estimates
+// every joint
 // with the virtual markers of the first pass available (so that, e.g., the pelvis markers can be
 // fitted in a thigh referential made of the thigh markers and the knee). A referential that needs
 // virtual markers counts virtualReferentialWeight times less, and less again when its virtual
@@ -101,8 +102,9 @@ struct LocalSettings {
   /// A referential is trusted as much as its virtual markers: its directions are further
   /// multiplied by min(1, (virtualPrecisionMm / precision)^2) of its least precise virtual marker.
   double virtualPrecisionMm = 2.0;
-  /// Estimation passes over the tree (2: re-estimate with all virtual markers available).
-  int passes = 2;
+  /// Estimation passes over the tree (2: re-estimate with all virtual markers available; on
+  /// simulated gyms a second pass did not help the knees, hence one by default).
+  int passes = 1;
   /// Fewest frames a marker trajectory needs to be fitted.
   int minFitFrames = 30;
   /// A trajectory is fitted on at most this many frames (evenly spaced); 0: all.

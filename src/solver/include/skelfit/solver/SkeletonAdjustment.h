@@ -37,7 +37,7 @@ struct AdjustmentSettings {
   /// Share coefficients between symmetric articulations.
   bool symmetric = false;
   /// Frames used to solve the coefficients (evenly spaced among frames with joint estimates).
-  int calibrationFrames = 150;
+  int calibrationFrames = 60;
   /// lambda_p of the bone-length prior (per unit of coefficient, relative to the rest length).
   double lengthPriorWeight = 0.02;
   /// lambda_q of the DOF prior, mm per radian.
@@ -47,8 +47,8 @@ struct AdjustmentSettings {
   /// Bounds of the coefficients.
   double minScale = 0.5;
   double maxScale = 2.0;
-  int maxIterations = 100;      ///< of the coefficient solve
-  int poseIterations = 25;      ///< of each per-frame pose solve
+  int maxIterations = 30;       ///< of the coefficient solve
+  int poseIterations = 10;      ///< of each per-frame pose solve
   int threads = 1;              ///< per-frame pose solves run in this many threads
 
   bool isValid(std::string* why) const;
@@ -64,6 +64,8 @@ struct AdjustmentResult {
   std::vector<double> jointRms;
   double rmsResidual = 0.0;     ///< over all joints and solved frames, mm
   int calibrationFrameCount = 0;
+  /// Seconds spent: calibration-frame poses, the coefficient solve, every frame's pose.
+  double calibrationPoseSeconds = 0.0, coefficientSeconds = 0.0, poseSeconds = 0.0;
   /// Articulations whose coefficient no estimate constrains (set to the median).
   std::vector<int> unconstrained;
 };

@@ -16,7 +16,8 @@
 //
 // Density weights (section 3.6): the bounding box of the trajectory is divided into k x k x k
 // cells; a point in a cell holding n points weighs 1/n (normalised to mean 1), so that poorly
-// populated regions (the extremes of the motion) count as much as the dwelt-in ones.
+// populated regions (the extremes of the motion) count as much as the dwelt-in ones. A weight is
+// capped at 5 times the mean so that a few isolated points cannot dominate the fit.
 //
 // Information: the inverse covariance of the centre, sigma^-2 (H_cc - H_cr H_rr^-1 H_rc) with
 // H = J^T J of the weighted residuals at the solution and sigma^2 their variance (sum r^2 /
