@@ -154,6 +154,12 @@ TEST_F(C3dHostileTest, ZeroFrames) {
   setWord(bytes, 8, 0);  // last frame 0 before first frame 1
   setWord(bytes, findParameter(bytes, "POINT", "FRAMES").data, 0);
   expectError("zero-frames.c3d", bytes, ErrorKind::kInvalid, "no frames");
+  // The header alone saying last = first - 1.
+  bytes = good_;
+  setWord(bytes, 6, 10);
+  setWord(bytes, 8, 9);
+  bytes[findParameter(bytes, "POINT", "FRAMES").entry + 1] = 9;  // hide POINT:FRAMES
+  expectError("zero-frames-header.c3d", bytes, ErrorKind::kInvalid, "no frames");
 }
 
 TEST_F(C3dHostileTest, DuplicateLabels) {
@@ -162,6 +168,13 @@ TEST_F(C3dHostileTest, DuplicateLabels) {
   writeC3d(trial, directory_ / "dup.c3d");
   expectInputError([](const auto& file) { readC3d(file); }, directory_ / "dup.c3d",
                    ErrorKind::kInvalid, "duplicate marker label 'LASI'");
+  // The same by corrupting a written file: marker M2's label becomes M1.
+  std::string bytes = good_;
+  const ParameterLocation labels = findParameter(bytes, "POINT", "LABELS");
+  const std::size_t length = static_cast<unsigned char>(bytes[labels.dimensions + 1]);
+  ASSERT_EQ(bytes.substr(labels.data + length, 2), "M2");
+  bytes[labels.data + length + 1] = '1';
+  expectError("dup-bytes.c3d", bytes, ErrorKind::kInvalid, "duplicate marker label 'M1'");
   // Empty labels may repeat.
   MarkerTrial unnamed({"", "", "A"}, 2, 100.0);
   writeC3d(unnamed, directory_ / "unnamed.c3d");

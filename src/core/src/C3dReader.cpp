@@ -312,6 +312,7 @@ class C3dParser {
         range.count = *fromParameter;
         return range;
       }
+      if (headerLast + 1 == headerFirst) return range;  // last = first - 1: no frames
       fail(ErrorKind::kCorrupt, "header's last frame (" + std::to_string(headerLast) +
                                     ") is before its first frame (" + std::to_string(headerFirst) +
                                     ")");
