@@ -6,6 +6,12 @@
 // placed on their segments; soft-tissue artefact (smooth displacement of a marker on its segment,
 // driven by the neighbouring joint angles), measurement noise and occlusion gaps are added.
 // The truth (per-frame poses, joint centres, bone lengths, clean marker positions) is returned.
+//
+// The lab is Z up with the actor standing on the floor z = 0 around the origin. The actor (bone
+// lengths, marker placements, artefact model) depends only on seed, scale, asymmetry and marker
+// set, not on the motion, duration, noise or gaps: trials generated with the same seed are of
+// the same actor (calibrate on kRangeOfMotion, then solve kWalk with the calibrated skeleton).
+// See GymGenerator.cpp for the models.
 
 #include <map>
 #include <string>
@@ -40,6 +46,8 @@ struct GymOptions {
 struct GymTruth {
   /// The actor: the template with its true length scales and marker local positions attached.
   SkeletonTemplate skeleton;
+  /// The marker set with the true local positions (the nominal one is
+  /// loadMarkerSet(GymOptions::markerSet)).
   MarkerSet markerSet;
   std::vector<Pose> poses;  ///< per frame
   /// Joint centres per frame, [frame][articulation], lab mm.
