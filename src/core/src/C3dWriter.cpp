@@ -168,7 +168,8 @@ void writeC3d(const MarkerTrial& trial, const std::filesystem::path& file,
           }
         }
       }
-      scale = largest > 0 ? largest / 32000.0 : 0.1 * toUnits;
+      // Not finer than 1e-6 mm, so that the float scale never underflows.
+      scale = std::max(largest / 32000.0, 1e-6 * toUnits);
     }
     // The scale is stored as a float: quantise with the value readers will see.
     scale = static_cast<float>(scale);
