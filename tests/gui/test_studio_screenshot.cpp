@@ -19,8 +19,10 @@ struct Run {
   QString standardError;
 };
 
-Run runStudio(const QStringList& arguments) {
+Run runStudio(const QStringList& arguments,
+              const QProcessEnvironment& environment = QProcessEnvironment::systemEnvironment()) {
   QProcess process;
+  process.setProcessEnvironment(environment);
   process.start(QStringLiteral(SKELFIT_STUDIO_PATH), arguments);
   Run run;
   if (!process.waitForFinished(120000)) {
@@ -141,6 +143,18 @@ class ScreenshotTest : public QObject {
     const Run badView =
         runStudio({trialPath_, "--screenshot", directory_ + "/v.png", "--view", "under"});
     QCOMPARE(badView.exitCode, 2);
+  }
+
+  void withoutOpenGLTheScreenshotFailsInsteadOfWritingABlackView() {
+    // Qt's offscreen platform has no OpenGL context here: the 3D view cannot draw.
+    QProcessEnvironment environment = QProcessEnvironment::systemEnvironment();
+    environment.insert("QT_QPA_PLATFORM", "offscreen");
+    environment.remove("DISPLAY");
+    const QString output = directory_ + "/offscreen.png";
+    const Run run = runStudio({trialPath_, "--screenshot", output}, environment);
+    QCOMPARE(run.exitCode, 1);
+    QVERIFY2(run.standardError.contains("3D view"), qPrintable(run.standardError));
+    QVERIFY(!QFileInfo::exists(output));
   }
 
   void aCorruptTrialFailsWithTheFileNamed() {
