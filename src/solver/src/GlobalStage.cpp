@@ -155,7 +155,8 @@ bool solveMotion(const SkeletonTemplate& skeleton, const std::vector<PointTarget
                  const MarkerTrial& trial, const std::vector<GlobalMarker>& markers,
                  const GlobalSettings& settings, int threads, std::vector<Pose>* poses,
                  std::vector<std::uint8_t>* posed, const GlobalProgress& progress,
-                 const std::string& stageName, double progressBase, double progressSpan) {
+                 const std::string& stageName, double progressBase, double progressSpan,
+                 bool finalPass) {
   const int frames = trial.frameCount();
   const int markerCount = static_cast<int>(markers.size());
   // A frame is posed when enough markers are seen to fix the root and most limbs.
@@ -184,7 +185,8 @@ bool solveMotion(const SkeletonTemplate& skeleton, const std::vector<PointTarget
   for (int t = 0; t <= threads; ++t) chunkStart[t] = static_cast<int>((long long)frames * t / threads);
   std::atomic<int> done{0};
   std::atomic<bool> cancelled{false};
-  const int sweeps = settings.smoothnessWeight > 0 ? 2 : 1;
+  // The final pass adds a symmetric smoothing sweep (prior: the mean of both neighbours).
+  const int sweeps = (finalPass && settings.smoothnessWeight > 0) ? 2 : 1;
 
   auto work = [&](int chunk, bool reportProgress) {
     PoseSolver solver(skeleton, targets, poseSettings);
@@ -508,7 +510,7 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   for (int round = 0; round < rounds; ++round) {
     const double base = double(round) / rounds;
     if (!solveMotion(skeleton, makeTargets(), trial, markers, settings, threads, &result.poses,
-                     &result.posed, progress, "motion", base, 1.0 / rounds)) {
+                     &result.posed, progress, "motion", base, 1.0 / rounds, round + 1 == rounds)) {
       result.cancelled = true;
       return result;
     }

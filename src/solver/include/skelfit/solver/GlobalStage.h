@@ -51,10 +51,10 @@ struct GlobalSettings {
   double limitWeight = 200.0;      ///< lambda_limit, mm per radian
   double lengthPriorWeight = 0.02; ///< lambda_p
   bool symmetric = false;          ///< left/right coefficients shared
-  int calibrationFrames = 300;     ///< frames of stage 1 (evenly spaced)
+  int calibrationFrames = 100;     ///< frames of stage 1 (evenly spaced)
   int maxIterations = 50;          ///< of stage 1
   int poseIterations = 10;         ///< per frame in stage 2
-  int polishIterations = 2;        ///< rounds of stage 3 (0: none)
+  int polishIterations = 1;        ///< rounds of stage 3 (0: none)
   int threads = 0;                 ///< 0: all hardware threads
   double minSeenShare = 0.5;       ///< calibration frames need this share of markers seen
 

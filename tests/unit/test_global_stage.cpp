@@ -1,0 +1,153 @@
+// The global stage on generated gyms, started from a perturbed truth: it must recover the
+// skeleton (bone lengths, joint centres) and keep marker residuals at the noise/artefact level.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <random>
+
+#include "GymGenerator.h"
+#include "skelfit/solver/GlobalStage.h"
+
+using namespace skelfit;
+
+namespace {
+
+struct Errors {
+  double meanJointRms = 0.0;
+  double worstJointRms = 0.0;
+  std::string worstJoint;
+  double worstBone = 0.0;
+  std::string worstBoneName;
+};
+
+// Joint-centre RMS over frames per articulation (skipping the root and joints without a marker
+// below them), and bone-length errors against the truth.
+Errors compare(const test::GymTrial& gym, const GlobalResult& result) {
+  const SkeletonTemplate& truth = gym.truth.skeleton;
+  Errors errors;
+  int counted = 0;
+  std::vector<double> sum(truth.articulationCount(), 0.0);
+  std::vector<int> samples(truth.articulationCount(), 0);
+  for (size_t f = 0; f < result.poses.size(); ++f) {
+    if (!result.posed[f]) continue;
+    const auto joints = jointPositions(result.skeleton, result.poses[f]);
+    for (int i = 0; i < truth.articulationCount(); ++i) {
+      sum[i] += (joints[i] - gym.truth.joints[f][i]).squaredNorm();
+      ++samples[i];
+    }
+  }
+  for (int i = 1; i < truth.articulationCount(); ++i) {
+    const std::string& name = truth.articulation(i).name;
+    // Toes and the spine joints inside marker-free segments are not observable from cmu41.
+    if (name.find("ToeBase") != std::string::npos || name == "Spine" || name == "Neck") continue;
+    const double rms = std::sqrt(sum[i] / samples[i]);
+    std::printf("    joint %-14s %6.2f mm\n", name.c_str(), rms);
+    errors.meanJointRms += rms;
+    ++counted;
+    if (rms > errors.worstJointRms) {
+      errors.worstJointRms = rms;
+      errors.worstJoint = name;
+    }
+    const Articulation& a = result.skeleton.articulation(i);
+    const std::string bone = truth.articulation(a.parent).name + "-" + name;
+    // Bone lengths are asserted on the limbs and the pelvis; the spine, neck and shoulder girdle
+    // are weakly observable from cmu41 (one acromion marker) and only reported.
+    const bool limb = name.find("UpLeg") != std::string::npos || name.find("Leg") != std::string::npos ||
+                      name.find("Foot") != std::string::npos || name.find("ForeArm") != std::string::npos ||
+                      name.find("Hand") != std::string::npos;
+    if (!limb) continue;
+    const double fitted = a.lengthScale * a.restTranslation.norm();
+    const double error = std::abs(fitted - gym.truth.boneLengths.at(bone));
+    std::printf("    bone %-24s %+6.2f mm\n", bone.c_str(), fitted - gym.truth.boneLengths.at(bone));
+    if (error > errors.worstBone) {
+      errors.worstBone = error;
+      errors.worstBoneName = bone;
+    }
+  }
+  errors.meanJointRms /= counted;
+  return errors;
+}
+
+// A start like the local stage's: lengths a few percent off, poses with angle errors.
+void perturbedStart(const test::GymTrial& gym, unsigned seed, SkeletonTemplate* skeleton,
+                    std::vector<Pose>* poses, std::vector<GlobalMarker>* markers) {
+  std::mt19937 random(seed);
+  std::uniform_real_distribution<double> scale(0.95, 1.05), angle(-0.08, 0.08);
+  *skeleton = gym.truth.skeleton;
+  for (int i = 0; i < skeleton->articulationCount(); ++i) {
+    skeleton->articulation(i).lengthScale *= scale(random);
+    skeleton->articulation(i).markers.clear();
+  }
+  *poses = gym.truth.poses;
+  for (Pose& pose : *poses) {
+    for (double& q : pose.dofValues) q += angle(random);
+  }
+  markers->clear();
+  for (int k = 0; k < gym.trial.markerCount(); ++k) {
+    const int segment = gym.truth.skeleton.segmentOfMarker(gym.trial.labels()[k]);
+    if (segment < 0) continue;
+    const auto& attachments = gym.truth.skeleton.articulation(segment).markers;
+    GlobalMarker marker;
+    marker.trialMarker = k;
+    marker.segment = segment;
+    for (const auto& attachment : attachments) {
+      if (attachment.label == gym.trial.labels()[k]) {
+        marker.weight = attachment.weight;
+        marker.noisy = attachment.noisy;
+      }
+    }
+    markers->push_back(marker);
+  }
+}
+
+}  // namespace
+
+TEST(GlobalStage, NoiseOnlyGymRecoversTheSkeleton) {
+  test::GymOptions options;
+  options.durationSeconds = 20;
+  options.noiseMm = 0.2;
+  const test::GymTrial gym = test::generateGym(options);
+  SkeletonTemplate start;
+  std::vector<Pose> poses;
+  std::vector<GlobalMarker> markers;
+  perturbedStart(gym, 3, &start, &poses, &markers);
+  GlobalSettings settings;
+  const GlobalResult result = runGlobalStage(gym.trial, start, poses, markers, settings);
+  const Errors errors = compare(gym, result);
+  std::printf("noise-only: joint RMS mean %.2f mm, worst %.2f mm (%s); worst bone %.2f mm (%s); "
+              "marker RMS %.2f mm\n",
+              errors.meanJointRms, errors.worstJointRms, errors.worstJoint.c_str(),
+              errors.worstBone, errors.worstBoneName.c_str(), result.rms);
+  EXPECT_LT(errors.meanJointRms, 2.0);
+  EXPECT_LT(errors.worstJointRms, 5.0);
+  EXPECT_LT(errors.worstBone, 2.0);
+  EXPECT_LT(result.rms, 1.0);
+  EXPECT_FALSE(result.boneLengthSd.empty());
+}
+
+TEST(GlobalStage, RealisticGymWithGapsAndArtefact) {
+  test::GymOptions options;
+  options.durationSeconds = 20;
+  options.noiseMm = 0.5;
+  options.skinArtefactMm = 12.0;
+  options.gapFraction = 0.03;
+  const test::GymTrial gym = test::generateGym(options);
+  SkeletonTemplate start;
+  std::vector<Pose> poses;
+  std::vector<GlobalMarker> markers;
+  perturbedStart(gym, 4, &start, &poses, &markers);
+  GlobalSettings settings;
+  const GlobalResult result = runGlobalStage(gym.trial, start, poses, markers, settings);
+  const Errors errors = compare(gym, result);
+  std::printf("realistic: joint RMS mean %.2f mm, worst %.2f mm (%s); worst bone %.2f mm (%s); "
+              "marker RMS %.2f mm\n",
+              errors.meanJointRms, errors.worstJointRms, errors.worstJoint.c_str(),
+              errors.worstBone, errors.worstBoneName.c_str(), result.rms);
+  for (const auto& [stage, seconds] : result.timings) std::printf("  %s %.3f s\n", stage.c_str(), seconds);
+  std::printf("  calibration: %d frames, %d iterations, cost %.1f -> %.1f\n", result.calibrationFrameCount,
+              result.iterations, result.initialCost, result.finalCost);
+  EXPECT_LT(errors.meanJointRms, 8.0);
+  EXPECT_LT(errors.worstJointRms, 15.0);
+  EXPECT_LT(result.rms, 10.0);
+}
