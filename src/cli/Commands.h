@@ -16,6 +16,10 @@ int runInfo(const Arguments& arguments);
 /// skelfit convert IN OUT [--processor intel|dec|mips] [--storage float|int] [--units mm|cm|m]
 int runConvert(const Arguments& arguments);
 
+/// skelfit fit TRIAL [--template T] [--markerset M] [--stage local] [--symmetric]
+/// [--bvh-units mm|cm|m] --out DIR
+int runFit(const Arguments& arguments);
+
 /// Prints "skelfit: <message>" on stderr.
 void printError(const std::string& message);
 

@@ -20,6 +20,12 @@ Commands:
                    markers, labels, frames, rate, units, first_frame, missing_fraction
   convert IN OUT   rewrite a marker trial as .c3d or .trc (by OUT's extension); C3D options:
                    --processor intel|dec|mips, --storage float|int, --units mm|cm|m
+  fit TRIAL --out DIR
+                   fit the template to a trial (local technique) and write DIR/joints.csv
+                   (per-frame joint centres, lab mm), DIR/skeleton.bvh (fitted skeleton and
+                   motion) and DIR/report.json (bones, per-joint precision, warnings, timings);
+                   --template humanoid|FILE, --markerset cmu41|plugin-gait|FILE,
+                   --stage local, --symmetric (left/right bones equal), --bvh-units mm|cm|m
 
 Options:
   --help           show this help and exit
@@ -50,6 +56,7 @@ int main(int argc, char** argv) {
   }
   if (command == "info") return runInfo(rest);
   if (command == "convert") return runConvert(rest);
+  if (command == "fit") return runFit(rest);
   printError("unknown command '" + command + "' (see skelfit --help)");
   return kExitBadInput;
 }

@@ -750,11 +750,28 @@ LocalResult runLocalStage(const MarkerTrial& trial, const SkeletonTemplate& skel
                                 o.segment + "'");
     }
   }
-  for (const SetAssociation& set : result.associations) {
-    for (int m : set.disagreeing) {
-      result.warnings.push_back("marker " + trial.labels()[m] + " is rigid with markers of " +
-                                skeleton.articulation(set.segment).name +
-                                " but labelled for another segment");
+  // A marker whose label disagrees with every rigid set it is in (a marker on a joint axis is
+  // rigid with both segments: no warning for it).
+  for (int m = 0; m < trial.markerCount(); ++m) {
+    const int labelled = result.assignments[m].segment;
+    bool agrees = false, disagrees = false;
+    std::string other;
+    for (const SetAssociation& set : result.associations) {
+      if (set.markers.size() < 2 || set.segment < 0 ||
+          !std::binary_search(set.markers.begin(), set.markers.end(), m)) {
+        continue;
+      }
+      if (set.segment == labelled) {
+        agrees = true;
+      } else {
+        disagrees = true;
+        other = skeleton.articulation(set.segment).name;
+      }
+    }
+    if (labelled >= 0 && disagrees && !agrees) {
+      result.warnings.push_back("marker " + trial.labels()[m] + " is rigid only with markers of " +
+                                other + " but is on " + skeleton.articulation(labelled).name +
+                                " (mislabelled, or theta too large)");
     }
   }
   for (int m = 0; m < trial.markerCount(); ++m) {

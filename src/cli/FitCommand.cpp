@@ -1,0 +1,291 @@
+// skelfit fit TRIAL ... --out DIR: fits the template to a trial and writes joints.csv,
+// skeleton.bvh and report.json into DIR.
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <limits>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "Commands.h"
+#include "skelfit/core/Bvh.h"
+#include "skelfit/core/Error.h"
+#include "skelfit/core/Resources.h"
+#include "skelfit/core/TrialIO.h"
+#include "skelfit/solver/LocalStage.h"
+
+namespace skelfit::cli {
+
+namespace {
+
+constexpr const char* kFitUsage =
+    "usage: skelfit fit TRIAL [--template humanoid|FILE] [--markerset cmu41|plugin-gait|FILE] "
+    "[--stage local] [--symmetric] [--bvh-units mm|cm|m] --out DIR";
+
+struct FitOptions {
+  std::string trial;
+  std::string templateName = "humanoid";
+  std::string markerSet = "cmu41";
+  std::string stage = "local";
+  bool symmetric = false;
+  BvhUnits bvhUnits = BvhUnits::kCentimetres;
+  std::string out;
+};
+
+// Parses the arguments; false and a message on bad usage.
+bool parseArguments(const Arguments& arguments, FitOptions* options, std::string* why) {
+  for (size_t i = 0; i < arguments.size(); ++i) {
+    const std::string& a = arguments[i];
+    auto value = [&](std::string* target) {
+      if (i + 1 >= arguments.size()) {
+        *why = a + " needs a value";
+        return false;
+      }
+      *target = arguments[++i];
+      return true;
+    };
+    if (a == "--template") {
+      if (!value(&options->templateName)) return false;
+    } else if (a == "--markerset") {
+      if (!value(&options->markerSet)) return false;
+    } else if (a == "--stage") {
+      if (!value(&options->stage)) return false;
+      if (options->stage != "local") {
+        *why = "--stage must be 'local' (the only stage available)";
+        return false;
+      }
+    } else if (a == "--symmetric") {
+      options->symmetric = true;
+    } else if (a == "--bvh-units") {
+      std::string units;
+      if (!value(&units)) return false;
+      if (units == "mm") {
+        options->bvhUnits = BvhUnits::kMillimetres;
+      } else if (units == "cm") {
+        options->bvhUnits = BvhUnits::kCentimetres;
+      } else if (units == "m") {
+        options->bvhUnits = BvhUnits::kMetres;
+      } else {
+        *why = "--bvh-units must be mm, cm or m";
+        return false;
+      }
+    } else if (a == "--out") {
+      if (!value(&options->out)) return false;
+    } else if (!a.empty() && a[0] == '-') {
+      *why = "unknown option '" + a + "'";
+      return false;
+    } else if (options->trial.empty()) {
+      options->trial = a;
+    } else {
+      *why = "more than one trial given";
+      return false;
+    }
+  }
+  if (options->trial.empty()) {
+    *why = "no trial given";
+    return false;
+  }
+  if (options->out.empty()) {
+    *why = "--out DIR is required";
+    return false;
+  }
+  return true;
+}
+
+std::string number(double value) {
+  char buffer[64];
+  std::snprintf(buffer, sizeof buffer, "%.3f", value);
+  return buffer;
+}
+
+// A JSON number, or null when not finite.
+nlohmann::ordered_json finite(double value) {
+  return std::isfinite(value) ? nlohmann::ordered_json(value) : nlohmann::ordered_json(nullptr);
+}
+
+std::string jointsCsv(const MarkerTrial& trial, const SkeletonTemplate& skeleton,
+                      const LocalResult& result) {
+  std::string out = "frame,time";
+  for (const Articulation& a : skeleton.articulations()) {
+    out += "," + a.name + ".x," + a.name + ".y," + a.name + ".z";
+  }
+  out += "\n";
+  for (int f = 0; f < trial.frameCount(); ++f) {
+    out += std::to_string(trial.firstFrame() + f);
+    char time[32];
+    std::snprintf(time, sizeof time, ",%.6f", trial.time(f));
+    out += time;
+    for (const JointEstimate& joint : result.joints) {
+      const Eigen::Vector3d& p = joint.positions[f];
+      for (int c = 0; c < 3; ++c) {
+        out += ",";
+        if (isKnown(p)) out += number(p[c]);
+      }
+    }
+    out += "\n";
+  }
+  return out;
+}
+
+nlohmann::ordered_json reportJson(const FitOptions& options, const MarkerTrial& trial,
+                                  const SkeletonTemplate& skeleton, const LocalSettings& settings,
+                                  const LocalResult& result) {
+  nlohmann::ordered_json report;
+  report["stage"] = "local";
+  report["trial"] = options.trial;
+  report["template"] = options.templateName;
+  report["markerset"] = options.markerSet;
+  report["frames"] = trial.frameCount();
+  report["rate"] = trial.rate();
+  report["symmetric"] = options.symmetric;
+  nlohmann::ordered_json bones = nlohmann::ordered_json::object();
+  nlohmann::ordered_json boneDetails = nlohmann::ordered_json::object();
+  for (const BoneEstimate& b : result.bones) {
+    const double length = result.adjustment.done ? b.adjusted : b.mean;
+    if (b.frames > 0) bones[b.name] = length;
+    boneDetails[b.name] = {{"length", length},       {"estimated", b.frames > 0},
+                           {"frames", b.frames},     {"mean", b.mean},
+                           {"median", b.median},     {"deviation", b.deviation},
+                           {"adjusted", b.adjusted}};
+  }
+  report["bones"] = bones;
+  report["bone_details"] = boneDetails;
+  nlohmann::ordered_json joints = nlohmann::ordered_json::object();
+  for (const JointEstimate& j : result.joints) {
+    const double fitRms = result.adjustment.done &&
+                                  j.articulation < static_cast<int>(result.adjustment.jointRms.size())
+                              ? result.adjustment.jointRms[j.articulation]
+                              : 0.0;
+    joints[j.name] = {{"coverage", j.coverage},
+                      {"rms_spread", j.estimated() ? finite(j.rmsSpread) : nullptr},
+                      {"precision", j.estimated() ? finite(j.precision) : nullptr},
+                      {"arc_degrees", j.estimated() ? finite(j.arcDegrees) : nullptr},
+                      {"hinge", j.hinge},
+                      {"method", j.method},
+                      {"skeleton_residual", j.estimated() ? finite(fitRms) : nullptr}};
+  }
+  report["joints"] = joints;
+  nlohmann::ordered_json markers = nlohmann::ordered_json::object();
+  for (const MarkerReport& m : result.markers) {
+    markers[m.label] = {{"segment", m.segment.empty() ? nlohmann::ordered_json(nullptr)
+                                                      : nlohmann::ordered_json(m.segment)},
+                        {"weight", m.weight},
+                        {"noisy", m.noisy},
+                        {"fit_residual", m.fitResidual},
+                        {"deformation", m.deformation},
+                        {"fits", m.fits},
+                        {"source", m.source}};
+  }
+  report["markers"] = markers;
+  nlohmann::ordered_json sets = nlohmann::ordered_json::array();
+  for (const SetAssociation& set : result.associations) {
+    nlohmann::ordered_json labels = nlohmann::ordered_json::array();
+    for (int m : set.markers) labels.push_back(trial.labels()[m]);
+    sets.push_back({{"markers", labels},
+                    {"segment", set.segment >= 0
+                                    ? nlohmann::ordered_json(skeleton.articulation(set.segment).name)
+                                    : nlohmann::ordered_json(nullptr)}});
+  }
+  nlohmann::ordered_json shared = nlohmann::ordered_json::array();
+  for (int m : result.partition.sharedMarkers) shared.push_back(trial.labels()[m]);
+  report["partition"] = {{"threshold", result.partition.threshold},
+                         {"sets", sets},
+                         {"shared_markers", shared}};
+  nlohmann::ordered_json unconstrained = nlohmann::ordered_json::array();
+  for (int a : result.adjustment.unconstrained) {
+    unconstrained.push_back(skeleton.articulation(a).name);
+  }
+  report["adjustment"] = {{"done", result.adjustment.done},
+                          {"rms_residual", result.adjustment.rmsResidual},
+                          {"calibration_frames", result.adjustment.calibrationFrameCount},
+                          {"unconstrained_bones", unconstrained}};
+  report["warnings"] = result.warnings;
+  nlohmann::ordered_json timings = nlohmann::ordered_json::object();
+  double total = 0.0;
+  for (const auto& [stage, seconds] : result.timings) {
+    timings[stage] = seconds;
+    total += seconds;
+  }
+  timings["total"] = total;
+  report["timings"] = timings;
+  report["settings"] = nlohmann::ordered_json::parse(localSettingsToJson(settings));
+  return report;
+}
+
+// The lab axis the fitted skeleton's up (template Y) points along on average.
+LabUpAxis detectLabUp(const LocalResult& result) {
+  Eigen::Vector3d up = Eigen::Vector3d::Zero();
+  for (size_t f = 0; f < result.adjustment.poses.size(); ++f) {
+    if (result.adjustment.posed[f]) up += result.adjustment.poses[f].rootOrientation * Eigen::Vector3d::UnitY();
+  }
+  return std::abs(up.y()) > std::abs(up.z()) ? LabUpAxis::kY : LabUpAxis::kZ;
+}
+
+}  // namespace
+
+int runFit(const Arguments& arguments) {
+  FitOptions options;
+  std::string why;
+  if (!parseArguments(arguments, &options, &why)) {
+    printError(why + " (" + kFitUsage + ")");
+    return kExitBadInput;
+  }
+  std::string context = options.trial;
+  try {
+    const MarkerTrial trial = readTrial(options.trial);
+    context = options.templateName;
+    const SkeletonTemplate skeleton = loadTemplate(options.templateName);
+    context = options.markerSet;
+    const MarkerSet markerSet = loadMarkerSet(options.markerSet);
+    if (!markerSet.isCompatible(skeleton, &why)) {
+      printError(options.markerSet + ": " + why);
+      return kExitBadInput;
+    }
+    context = options.trial;
+    if (trial.frameCount() == 0 || trial.markerCount() == 0) {
+      printError(options.trial + ": the trial has no marker data");
+      return kExitBadInput;
+    }
+    if (markerSet.match(trial.labels()).matchedCount() == 0) {
+      printError(options.trial + ": no marker label matches marker set '" + markerSet.name() + "'");
+      return kExitBadInput;
+    }
+    LocalSettings settings;
+    settings.adjustment.symmetric = options.symmetric;
+    const LocalResult result = runLocalStage(trial, skeleton, markerSet, settings);
+
+    context = options.out;
+    std::error_code error;
+    std::filesystem::create_directories(options.out, error);
+    if (error || !std::filesystem::is_directory(options.out)) {
+      printError(options.out + ": cannot create the output directory");
+      return kExitBadInput;
+    }
+    const std::filesystem::path out(options.out);
+    writeFileAtomically(out / "joints.csv", jointsCsv(trial, skeleton, result));
+    if (result.adjustment.done) {
+      BvhOptions bvh;
+      bvh.units = options.bvhUnits;
+      bvh.labUp = detectLabUp(result);
+      writeBvh(result.adjustment.skeleton, result.adjustment.poses, trial.rate(), bvh,
+               out / "skeleton.bvh");
+    }
+    writeFileAtomically(out / "report.json",
+                        reportJson(options, trial, skeleton, settings, result).dump(2) + "\n");
+    if (!result.adjustment.done) {
+      printError(options.trial + ": no joint could be estimated; skeleton.bvh was not written");
+      return kExitFailed;
+    }
+    return kExitOk;
+  } catch (const InputError& error) {
+    printError(error.file().empty() ? context + ": " + error.problem() : error.what());
+    return kExitBadInput;
+  } catch (const std::exception& error) {
+    printError(context + ": " + error.what());
+    return kExitBadInput;
+  }
+}
+
+}  // namespace skelfit::cli
