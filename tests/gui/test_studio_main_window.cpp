@@ -20,6 +20,7 @@
 #include "skelfit/app/RecentFiles.h"
 #include "skelfit/app/SceneView.h"
 #include "skelfit/app/TimelineWidget.h"
+#include "skelfit/app/TrialLoader.h"
 
 using skelfit::app::Document;
 using skelfit::app::MainWindow;
@@ -381,6 +382,45 @@ class MainWindowTest : public QObject {
     window.findChild<QAction*>("actionAbout")->trigger();
     QVERIFY2(text.contains("SkelFit Studio") && text.contains("VTK") && text.contains("Qt"),
              qPrintable(text));
+  }
+
+  void anotherMarkerSetReassignsTheMarkers() {
+    auto window = openWindow();
+    QVERIFY(window);
+    Document* document = window->document();
+    QCOMPARE(QString::fromStdString(document->markerSet()->name()), QString("cmu41"));
+    QCOMPARE(document->assignedMarkerCount(), 41);
+    const QStringList files = skelfit::app::bundledMarkerSetFiles();
+    QVERIFY(files.size() >= 2);
+
+    QVERIFY(window->applyMarkerSetFile(QString()));
+    QCOMPARE(document->assignedMarkerCount(), 0);
+    QVERIFY(!document->markerSet().has_value());
+
+    const QString cmu = files.filter("cmu41").value(0);
+    QVERIFY(!cmu.isEmpty());
+    QVERIFY(window->applyMarkerSetFile(cmu));
+    QCOMPARE(document->assignedMarkerCount(), 41);
+
+    // The menu lists the bundled sets and checks the one in use.
+    auto* menu = window->findChild<QMenu*>("menuMarkerSet");
+    QVERIFY(menu);
+    emit menu->aboutToShow();
+    QStringList checked;
+    for (QAction* action : menu->actions()) {
+      if (action->isChecked()) checked << action->text();
+    }
+    QCOMPARE(checked, QStringList{"cmu41"});
+
+    const QString bad = skelfit::test::guiScratchDirectory("main-window-set") + "/bad.json";
+    QFile file(bad);
+    QVERIFY(file.open(QIODevice::WriteOnly));
+    file.write("{\"format\": \"skelfit-markerset\", \"markers\": 3}");
+    file.close();
+    QString why;
+    QVERIFY(!window->applyMarkerSetFile(bad, &why));
+    QVERIFY2(why.contains("bad.json"), qPrintable(why));
+    QCOMPARE(document->assignedMarkerCount(), 41);  // unchanged
   }
 
   void upAxisIsGuessedFromTheData() {

@@ -92,6 +92,7 @@ void MainWindow::setUpActions() {
     updateRecentMenu();
   });
   connect(ui_->menuRecent, &QMenu::aboutToShow, this, &MainWindow::updateRecentMenu);
+  connect(ui_->menuMarkerSet, &QMenu::aboutToShow, this, &MainWindow::updateMarkerSetMenu);
 
   SceneView* view = ui_->sceneView;
   connect(ui_->actionViewPerspective, &QAction::triggered, this,
@@ -268,6 +269,61 @@ void MainWindow::updateRecentMenu() {
   if (!files.isEmpty()) menu->addSeparator();
   menu->addAction(ui_->actionClearRecent);
   ui_->actionClearRecent->setEnabled(!files.isEmpty());
+}
+
+void MainWindow::updateMarkerSetMenu() {
+  QMenu* menu = ui_->menuMarkerSet;
+  menu->clear();
+  auto* group = new QActionGroup(menu);
+  const QString current =
+      document_->markerSet() ? QString::fromStdString(document_->markerSet()->name()) : QString();
+  QAction* none = menu->addAction(tr("&None"));
+  none->setCheckable(true);
+  none->setChecked(!document_->markerSet());
+  group->addAction(none);
+  connect(none, &QAction::triggered, this, [this] { applyMarkerSetFile(QString()); });
+  menu->addSeparator();
+  for (const QString& file : bundledMarkerSetFiles()) {
+    const QString name = QFileInfo(file).completeBaseName();
+    QAction* action = menu->addAction(name);
+    action->setCheckable(true);
+    action->setChecked(name == current);
+    action->setStatusTip(file);
+    group->addAction(action);
+    connect(action, &QAction::triggered, this, [this, file] {
+      QString why;
+      if (!applyMarkerSetFile(file, &why) && interactive_) {
+        QMessageBox::warning(this, tr("Cannot Use Marker Set"), why);
+      }
+    });
+  }
+  menu->setEnabled(document_->hasTrial());
+}
+
+bool MainWindow::applyMarkerSetFile(const QString& path, QString* why) {
+  if (path.isEmpty()) {
+    document_->setMarkerSet(std::nullopt);
+    document_->setSkeletonTemplate(std::nullopt);
+    statusBar()->showMessage(tr("No marker set: every marker is unassigned"));
+    return true;
+  }
+  try {
+    auto [markerSet, skeleton] = loadMarkerSetWithTemplate(path);
+    const QString name = QString::fromStdString(markerSet.name());
+    document_->setSkeletonTemplate(std::move(skeleton));
+    document_->setMarkerSet(std::move(markerSet));
+    const int markers = document_->hasTrial() ? document_->trial()->markerCount() : 0;
+    statusBar()->showMessage(tr("%1 of %2 markers assigned by marker set %3")
+                                 .arg(document_->assignedMarkerCount())
+                                 .arg(markers)
+                                 .arg(name));
+    return true;
+  } catch (const std::exception& error) {
+    const QString message = QString::fromLocal8Bit(error.what());
+    statusBar()->showMessage(message);
+    if (why) *why = message;
+    return false;
+  }
 }
 
 void MainWindow::updateUpAxisActions() {

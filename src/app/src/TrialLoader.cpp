@@ -13,6 +13,32 @@
 
 namespace skelfit::app {
 
+QStringList bundledMarkerSetFiles() {
+  QStringList files;
+  std::error_code error;
+  const std::filesystem::path directory = resourceDirectory() / "markersets";
+  for (const auto& item : std::filesystem::directory_iterator(directory, error)) {
+    if (item.path().extension() == ".json") files << QString::fromStdString(item.path().string());
+  }
+  files.sort();
+  return files;
+}
+
+std::pair<MarkerSet, std::optional<SkeletonTemplate>> loadMarkerSetWithTemplate(
+    const QString& path) {
+  MarkerSet markerSet = loadMarkerSet(path.toStdString());
+  std::optional<SkeletonTemplate> skeleton;
+  if (!markerSet.templateName().empty()) {
+    try {
+      SkeletonTemplate candidate = loadTemplate(markerSet.templateName());
+      if (markerSet.isCompatible(candidate, nullptr)) skeleton = std::move(candidate);
+    } catch (const std::exception&) {
+      // Not bundled: the set's own segments colour the markers.
+    }
+  }
+  return {std::move(markerSet), std::move(skeleton)};
+}
+
 std::optional<MarkerSet> bestBundledMarkerSet(const MarkerTrial& trial) {
   int labelled = 0;
   for (const std::string& label : trial.labels())
@@ -20,12 +46,9 @@ std::optional<MarkerSet> bestBundledMarkerSet(const MarkerTrial& trial) {
 
   std::optional<MarkerSet> best;
   int bestMatched = 0;
-  std::error_code error;
-  const std::filesystem::path directory = resourceDirectory() / "markersets";
-  for (const auto& item : std::filesystem::directory_iterator(directory, error)) {
-    if (item.path().extension() != ".json") continue;
+  for (const QString& file : bundledMarkerSetFiles()) {
     try {
-      MarkerSet candidate = loadMarkerSet(item.path().string());
+      MarkerSet candidate = loadMarkerSet(file.toStdString());
       const int matched = candidate.match(trial.labels()).matchedCount();
       // Ties go to the smaller set: it explains the same markers with fewer absent ones.
       const bool better = matched > bestMatched ||

@@ -50,6 +50,10 @@ class MainWindow : public QMainWindow {
   /// When false, opened files are not added to the recent files (batch runs). True by default.
   void setRecordsRecentFiles(bool records) { recordsRecentFiles_ = records; }
 
+  /// Sees the trial through another marker set (a file; an empty path for none), with the
+  /// template it names when that is bundled. False and why when the file cannot be used.
+  bool applyMarkerSetFile(const QString& path, QString* why = nullptr);
+
   /// Restores the window geometry and dock layout saved when the window last closed.
   void restoreLayout();
 
@@ -71,6 +75,7 @@ class MainWindow : public QMainWindow {
   void updateTitle();
   void updateRecentMenu();
   void updateUpAxisActions();
+  void updateMarkerSetMenu();
   void showAbout();
   void syncListSelection(int marker);
 

@@ -4,8 +4,10 @@
 #include <QMetaType>
 #include <QObject>
 #include <QString>
+#include <QStringList>
 #include <memory>
 #include <optional>
+#include <utility>
 
 #include "skelfit/core/MarkerSet.h"
 #include "skelfit/core/MarkerTrial.h"
@@ -33,6 +35,14 @@ struct LoadedTrial {
 /// The bundled marker set that matches most labels of the trial: at least three entries and a
 /// third of the trial's labelled markers. Unreadable bundled files are skipped.
 std::optional<MarkerSet> bestBundledMarkerSet(const MarkerTrial& trial);
+
+/// Paths of the bundled marker-set files, sorted by name.
+QStringList bundledMarkerSetFiles();
+
+/// Loads a marker set file and, when the template it names is bundled and compatible, that
+/// template. Throws InputError naming the file.
+std::pair<MarkerSet, std::optional<SkeletonTemplate>> loadMarkerSetWithTemplate(
+    const QString& path);
 
 /// Reads a trial (.c3d or .trc) and picks its marker set and template. Never throws: problems
 /// are reported in LoadedTrial::error, naming the file. Safe to call from any thread.
