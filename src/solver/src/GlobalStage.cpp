@@ -521,6 +521,10 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     Eigen::MatrixXd normal = Eigen::MatrixXd::Zero(shared, shared);
     Eigen::VectorXd rhs = Eigen::VectorXd::Zero(shared);
     std::vector<Eigen::Isometry3d> world;
+    std::vector<int> columns;
+    Eigen::Matrix<double, 3, Eigen::Dynamic> compact(3, shared);
+    Eigen::MatrixXd products;
+    Eigen::Matrix<double, 3, Eigen::Dynamic> sumA(3, shared);
     int posedFrames = 0;
     for (int f = 0; f < frames; ++f) {
       if (!result.posed[f]) continue;
@@ -528,7 +532,7 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
       forwardKinematics(skeleton, result.poses[f], &world);
       double totalWeight = 0.0;
       Eigen::Vector3d weightedObservations = Eigen::Vector3d::Zero();
-      Eigen::Matrix<double, 3, Eigen::Dynamic> sumA = Eigen::MatrixXd::Zero(3, shared);
+      sumA.setZero();
       for (int k = 0; k < markerCount; ++k) {
         if (trial.isMissing(f, markers[k].trialMarker) || markers[k].weight <= 0 ||
             !result.markerLocal[k].allFinite()) {
@@ -536,25 +540,42 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
         }
         const Eigen::Vector3d o = trial.position(f, markers[k].trialMarker);
         const int s = markers[k].segment;
-        // x = r + sum_j R_parent(j) t_j p_g(j) + R_s m_k
-        Eigen::Matrix<double, 3, Eigen::Dynamic> a = Eigen::MatrixXd::Zero(3, shared);
+        // x = r + sum_j R_parent(j) t_j p_g(j) + R_s m_k: a few group columns and the marker's
+        // own three, gathered compactly.
+        columns.clear();
+        int count = 0;
         for (int j = s; j >= 0; j = skeleton.articulation(j).parent) {
           if (group[j] < 0) continue;
           const int parent = skeleton.articulation(j).parent;
           const Eigen::Matrix3d parentRotation =
               parent >= 0 ? world[parent].linear()
                           : Eigen::Matrix3d(result.poses[f].rootOrientation.normalized());
-          a.col(group[j]) += parentRotation * skeleton.articulation(j).restTranslation;
+          const Eigen::Vector3d column = parentRotation * skeleton.articulation(j).restTranslation;
+          const auto existing = std::find(columns.begin(), columns.end(), group[j]);
+          if (existing != columns.end()) {
+            compact.col(existing - columns.begin()) += column;
+          } else {
+            columns.push_back(group[j]);
+            compact.col(count++) = column;
+          }
         }
-        a.block<3, 3>(0, groupCount + 3 * k) = world[s].linear();
+        for (int c = 0; c < 3; ++c) {
+          columns.push_back(groupCount + 3 * k + c);
+          compact.col(count++) = world[s].linear().col(c);
+        }
         const Eigen::Vector3d predicted = world[s] * result.markerLocal[k];
         const double distance = markers[k].weight * (o - predicted).norm();
         const double robust =
             (settings.huberMm > 0 && distance > settings.huberMm) ? settings.huberMm / distance : 1.0;
         const double c = robust * markers[k].weight * markers[k].weight;
-        normal.noalias() += c * a.transpose() * a;
-        rhs.noalias() += c * a.transpose() * o;
-        sumA += c * a;
+        const auto block = compact.leftCols(count);
+        products.noalias() = c * block.transpose() * block;
+        const Eigen::VectorXd projected = c * (block.transpose() * o);
+        for (int a = 0; a < count; ++a) {
+          rhs[columns[a]] += projected[a];
+          sumA.col(columns[a]) += c * block.col(a);
+          for (int b = 0; b < count; ++b) normal(columns[a], columns[b]) += products(a, b);
+        }
         weightedObservations += c * o;
         totalWeight += c;
       }

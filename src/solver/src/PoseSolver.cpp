@@ -4,11 +4,15 @@
 #include <algorithm>
 #include <cmath>
 
+#include "skelfit/core/Error.h"
+
 namespace skelfit {
 
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
+// Most parameters one target can depend on (root and its chain of articulations).
+constexpr int kMaxColumns = 96;
 // The root orientation's prior acts as if on a point this far from the root (mm).
 constexpr double kRootLeverSquared = 100.0 * 100.0;
 
@@ -141,6 +145,18 @@ PoseSolver::PoseSolver(const SkeletonTemplate& skeleton, std::vector<PointTarget
     }
     tangentOffset_[i] = tangentSize_;
     tangentSize_ += ballJoint_[i] ? 3 : static_cast<int>(a.dofs.size());
+  }
+  for (int i = 0; i < n; ++i) {
+    int columns = 6;
+    for (int j : ancestors_[i]) {
+      if (tangentOffset_[j] >= 0) columns += ballJoint_[j] ? 3 : static_cast<int>(skeleton.articulation(j).dofs.size());
+    }
+    if (columns > kMaxColumns) {
+      throw InputError(ErrorKind::kUnsupported, "",
+                       "template '" + skeleton.name() + "': the chain to '" +
+                           skeleton.articulation(i).name + "' has " + std::to_string(columns) +
+                           " parameters; at most " + std::to_string(kMaxColumns) + " are supported");
+    }
   }
 }
 
@@ -282,8 +298,9 @@ PoseFitReport PoseSolver::solve(const Eigen::Vector3d* observed, const std::uint
     return total;
   };
 
-  auto applyStep = [&](const State& from, const Eigen::VectorXd& step) {
-    State to = from;
+  auto applyStep = [&](const State& from, const Eigen::VectorXd& step, State* result) {
+    State& to = *result;
+    to = from;
     to.rootPosition += step.segment<3>(0);
     to.rootRotation = expMap(step.segment<3>(3)) * from.rootRotation;
     for (int i = 0; i < n; ++i) {
@@ -300,13 +317,16 @@ PoseFitReport PoseSolver::solve(const Eigen::Vector3d* observed, const std::uint
         }
       }
     }
-    return to;
   };
 
   Eigen::MatrixXd hessian(m, m);
   Eigen::VectorXd gradient(m);
   Eigen::Matrix<double, 3, Eigen::Dynamic> compact(3, m);
-  Eigen::MatrixXd products(m, m);
+  // Fixed-capacity blocks: a target touches the root and its chain (checked in the constructor).
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxColumns, kMaxColumns> products;
+  Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxColumns, 1> projected;
+  Eigen::MatrixXd damped(m, m);
+  State candidate = state;
   std::vector<int> columns;
   columns.reserve(m);
   double lambda = 1e-3;
@@ -349,9 +369,9 @@ PoseFitReport PoseSolver::solve(const Eigen::Vector3d* observed, const std::uint
       const double ww = w * target.weight * target.weight;
       const auto block = compact.leftCols(count);
       products.noalias() = ww * block.transpose() * block;
-      const Eigen::VectorXd g = (w * target.weight) * (block.transpose() * r);
+      projected.noalias() = (w * target.weight) * (block.transpose() * r);
       for (int a = 0; a < count; ++a) {
-        gradient[columns[a]] += g[a];
+        gradient[columns[a]] += projected[a];
         for (int b = 0; b < count; ++b) hessian(columns[a], columns[b]) += products(a, b);
       }
     }
@@ -390,14 +410,14 @@ PoseFitReport PoseSolver::solve(const Eigen::Vector3d* observed, const std::uint
     const double costBefore = currentCost;
     Eigen::VectorXd step;
     for (int attempt = 0; attempt < 8 && !improved; ++attempt) {
-      Eigen::MatrixXd damped = hessian;
+      damped = hessian;
       for (int c = 0; c < m; ++c) damped(c, c) += lambda * (hessian(c, c) + 1e-6);
       step = damped.llt().solve(gradient);
       if (!step.allFinite()) {
         lambda *= 10;
         continue;
       }
-      const State candidate = applyStep(state, step);
+      applyStep(state, step, &candidate);
       kinematics(candidate, false);
       const double candidateCost = cost(candidate);
       if (candidateCost <= currentCost) {
