@@ -423,6 +423,30 @@ class MainWindowTest : public QObject {
     QCOMPARE(document->assignedMarkerCount(), 41);  // unchanged
   }
 
+  void emptyTrialsOpenWithoutHarm() {
+    auto window = openWindow();
+    QVERIFY(window);
+    window->document()->setSelectedMarker(2);
+    for (auto trial :
+         {std::make_shared<skelfit::MarkerTrial>(std::vector<std::string>{"A", "B", "C"}, 0, 100.0),
+          std::make_shared<skelfit::MarkerTrial>(std::vector<std::string>{}, 5, 100.0),
+          std::make_shared<skelfit::MarkerTrial>(std::vector<std::string>{"A"}, 1, 100.0)}) {
+      window->document()->setTrial(trial, "/data/empty.c3d");
+      window->sceneView()->renderNow();
+      QCOMPARE(window->sceneView()->drawnMarkerCount(), 0);
+      QCOMPARE(window->timeline()->slider()->isEnabled(), trial->frameCount() > 1);
+      window->timeline()->play();
+      QTest::qWait(50);
+      window->timeline()->pause();
+      window->findChild<QAction*>("actionFitAll")->trigger();
+      window->findChild<QAction*>("actionViewTop")->trigger();
+      window->document()->setSelectedMarker(0);
+      window->document()->setCurrentFrame(3);
+      QCOMPARE(window->document()->currentFrame(),
+               std::max(0, std::min(3, trial->frameCount() - 1)));
+    }
+  }
+
   void upAxisIsGuessedFromTheData() {
     auto window = openWindow();
     QVERIFY(window);

@@ -214,7 +214,9 @@ void SceneView::updateAnnotation() {
       const QString segment = document_->segmentNameOfMarker(selected);
       upperLeft += tr("\nSelected: %1").arg(QString::fromStdString(trial.labels()[selected]));
       if (!segment.isEmpty()) upperLeft += tr(" (%1)").arg(segment);
-      if (trial.isMissing(frame, selected)) upperLeft += tr(", missing in this frame");
+      if (frame < trial.frameCount() && trial.isMissing(frame, selected)) {
+        upperLeft += tr(", missing in this frame");
+      }
     }
   } else {
     upperLeft = tr("No trial open");
@@ -343,7 +345,8 @@ std::optional<QPointF> SceneView::projectedMarkerPosition(int marker) const {
   if (!document_ || !document_->hasTrial()) return std::nullopt;
   const MarkerTrial& trial = *document_->trial();
   const int frame = document_->currentFrame();
-  if (marker < 0 || marker >= trial.markerCount() || trial.isMissing(frame, marker)) {
+  if (marker < 0 || marker >= trial.markerCount() || frame >= trial.frameCount() ||
+      trial.isMissing(frame, marker)) {
     return std::nullopt;
   }
   const Eigen::Vector3d& p = trial.position(frame, marker);
