@@ -648,4 +648,27 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   return result;
 }
 
+MarkerTrial fittedTrial(const MarkerTrial& source, const GlobalResult& result,
+                        const std::vector<GlobalMarker>& markers) {
+  const SkeletonTemplate& skeleton = result.skeleton;
+  std::vector<std::string> labels;
+  for (const Articulation& a : skeleton.articulations()) labels.push_back(a.name);
+  for (const GlobalMarker& m : markers) labels.push_back(source.labels().at(m.trialMarker));
+  MarkerTrial out(labels, source.frameCount(), source.rate());
+  out.setFirstFrame(source.firstFrame());
+  out.setSourceUnits("mm");
+  const int joints = skeleton.articulationCount();
+  std::vector<Eigen::Isometry3d> world;
+  for (int f = 0; f < source.frameCount(); ++f) {
+    if (f >= static_cast<int>(result.posed.size()) || !result.posed[f]) continue;
+    forwardKinematics(skeleton, result.poses[f], &world);
+    for (int j = 0; j < joints; ++j) out.setPosition(f, j, world[j].translation());
+    for (size_t k = 0; k < markers.size(); ++k) {
+      if (!result.markerLocal[k].allFinite()) continue;
+      out.setPosition(f, joints + static_cast<int>(k), world[markers[k].segment] * result.markerLocal[k]);
+    }
+  }
+  return out;
+}
+
 }  // namespace skelfit

@@ -104,6 +104,12 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
                             const std::vector<Pose>& poses, const std::vector<GlobalMarker>& markers,
                             const GlobalSettings& settings, const GlobalProgress& progress = {});
 
+/// The fitted model as a trial: the joint centres (labelled by joint name) then the fitted marker
+/// positions (labelled by marker label) of every posed frame; unposed frames are missing. Rate,
+/// first frame and units follow the source trial.
+MarkerTrial fittedTrial(const MarkerTrial& source, const GlobalResult& result,
+                        const std::vector<GlobalMarker>& markers);
+
 /// Bone groups of a template: per articulation its coefficient group (-1 for a zero-length
 /// bone); symmetric articulations share a group when `symmetric`.
 std::vector<int> boneGroups(const SkeletonTemplate& skeleton, bool symmetric, int* groupCount);
