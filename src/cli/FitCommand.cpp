@@ -145,19 +145,20 @@ nlohmann::ordered_json reportJson(const FitOptions& options, const MarkerTrial& 
   for (const BoneEstimate& b : result.bones) {
     const double length = result.adjustment.done ? b.adjusted : b.mean;
     if (b.frames > 0) bones[b.name] = length;
-    boneDetails[b.name] = {{"length", length},       {"estimated", b.frames > 0},
-                           {"frames", b.frames},     {"mean", b.mean},
-                           {"median", b.median},     {"deviation", b.deviation},
+    boneDetails[b.name] = {{"length", length},      {"estimated", b.frames > 0},
+                           {"frames", b.frames},    {"mean", b.mean},
+                           {"median", b.median},    {"deviation", b.deviation},
                            {"adjusted", b.adjusted}};
   }
   report["bones"] = bones;
   report["bone_details"] = boneDetails;
   nlohmann::ordered_json joints = nlohmann::ordered_json::object();
   for (const JointEstimate& j : result.joints) {
-    const double fitRms = result.adjustment.done &&
-                                  j.articulation < static_cast<int>(result.adjustment.jointRms.size())
-                              ? result.adjustment.jointRms[j.articulation]
-                              : 0.0;
+    const double fitRms =
+        result.adjustment.done &&
+                j.articulation < static_cast<int>(result.adjustment.jointRms.size())
+            ? result.adjustment.jointRms[j.articulation]
+            : 0.0;
     joints[j.name] = {{"coverage", j.coverage},
                       {"rms_spread", j.estimated() ? finite(j.rmsSpread) : nullptr},
                       {"precision", j.estimated() ? finite(j.precision) : nullptr},
@@ -184,15 +185,14 @@ nlohmann::ordered_json reportJson(const FitOptions& options, const MarkerTrial& 
     nlohmann::ordered_json labels = nlohmann::ordered_json::array();
     for (int m : set.markers) labels.push_back(trial.labels()[m]);
     sets.push_back({{"markers", labels},
-                    {"segment", set.segment >= 0
-                                    ? nlohmann::ordered_json(skeleton.articulation(set.segment).name)
-                                    : nlohmann::ordered_json(nullptr)}});
+                    {"segment", set.segment >= 0 ? nlohmann::ordered_json(
+                                                       skeleton.articulation(set.segment).name)
+                                                 : nlohmann::ordered_json(nullptr)}});
   }
   nlohmann::ordered_json shared = nlohmann::ordered_json::array();
   for (int m : result.partition.sharedMarkers) shared.push_back(trial.labels()[m]);
-  report["partition"] = {{"threshold", result.partition.threshold},
-                         {"sets", sets},
-                         {"shared_markers", shared}};
+  report["partition"] = {
+      {"threshold", result.partition.threshold}, {"sets", sets}, {"shared_markers", shared}};
   nlohmann::ordered_json unconstrained = nlohmann::ordered_json::array();
   for (int a : result.adjustment.unconstrained) {
     unconstrained.push_back(skeleton.articulation(a).name);
@@ -218,7 +218,8 @@ nlohmann::ordered_json reportJson(const FitOptions& options, const MarkerTrial& 
 LabUpAxis detectLabUp(const LocalResult& result) {
   Eigen::Vector3d up = Eigen::Vector3d::Zero();
   for (size_t f = 0; f < result.adjustment.poses.size(); ++f) {
-    if (result.adjustment.posed[f]) up += result.adjustment.poses[f].rootOrientation * Eigen::Vector3d::UnitY();
+    if (result.adjustment.posed[f])
+      up += result.adjustment.poses[f].rootOrientation * Eigen::Vector3d::UnitY();
   }
   return std::abs(up.y()) > std::abs(up.z()) ? LabUpAxis::kY : LabUpAxis::kZ;
 }

@@ -133,7 +133,8 @@ TEST(FitLocal, BadInputExitsTwoNamingTheFile) {
   const std::filesystem::path directory = scratchDirectory("fit-local-bad");
   const std::filesystem::path bad = directory / "broken.c3d";
   writeFileBytes(bad, "not a c3d file");
-  const CommandResult result = runSkelfit({"fit", bad.string(), "--out", (directory / "o").string()});
+  const CommandResult result =
+      runSkelfit({"fit", bad.string(), "--out", (directory / "o").string()});
   EXPECT_EQ(result.exitCode, 2);
   EXPECT_EQ(result.standardError.rfind("skelfit: " + bad.string() + ": ", 0), 0u)
       << result.standardError;

@@ -104,7 +104,7 @@ TEST(SphereFit, CircleOfAHingeGivesAxisAndCentre) {
 
 TEST(SphereFit, DensityWeightsFavourSparseRegions) {
   std::vector<Eigen::Vector3d> points;
-  for (int i = 0; i < 90; ++i) points.emplace_back(0.01 * i, 0, 0);  // dense near 0
+  for (int i = 0; i < 90; ++i) points.emplace_back(0.01 * i, 0, 0);         // dense near 0
   for (int i = 0; i < 10; ++i) points.emplace_back(10.0 - 0.01 * i, 1, 1);  // sparse far corner
   const auto weights = densityWeights(points, 5);
   double mean = 0.0;
@@ -152,8 +152,8 @@ TEST(Partition, SpreadsOfRigidAndMovingPairsAndTheThresholdSearch) {
   }
   const SpreadMatrix spreads = computeSpreadMatrix(trial);
   EXPECT_NEAR(spreads.spread(0, 2), 0.0, 1e-9);
-  EXPECT_GT(spreads.spread(0, 1), 5.0);            // the bad frame breaks max - min
-  EXPECT_LT(spreads.robustSpread(0, 1), 1e-9);     // but not the percentile range
+  EXPECT_GT(spreads.spread(0, 1), 5.0);         // the bad frame breaks max - min
+  EXPECT_LT(spreads.robustSpread(0, 1), 1e-9);  // but not the percentile range
   EXPECT_GT(spreads.robustSpread(1, 3), 50.0);
   const PartitionResult partition = partitionMarkers(spreads, 1.0);
   const std::vector<std::vector<int>> expected = {{0, 1, 2}, {0, 3, 4}};
@@ -215,8 +215,9 @@ TEST(Referential, RefusesCollinearPoints) {
 TEST(SkeletonAdjustment, ThreeAxisDecompositionRoundTripsNearNinetyDegrees) {
   const Eigen::Vector3d axes[3] = {Eigen::Vector3d(0, -1, 0), Eigen::Vector3d(0, 0, 1),
                                    Eigen::Vector3d(1, 0, 0)};
-  for (const Eigen::Vector3d& q : {Eigen::Vector3d(0.3, 1.5, -0.4), Eigen::Vector3d(-0.2, -1.2, 1.0),
-                                  Eigen::Vector3d(2.0, 0.1, 0.5)}) {
+  for (const Eigen::Vector3d& q :
+       {Eigen::Vector3d(0.3, 1.5, -0.4), Eigen::Vector3d(-0.2, -1.2, 1.0),
+        Eigen::Vector3d(2.0, 0.1, 0.5)}) {
     const Eigen::Matrix3d r = (Eigen::AngleAxisd(q[0], axes[0]) * Eigen::AngleAxisd(q[1], axes[1]) *
                                Eigen::AngleAxisd(q[2], axes[2]))
                                   .toRotationMatrix();
@@ -251,9 +252,8 @@ TEST(CostFunctors, GradientsOfTheChainJointCostMatchNumericDifferences) {
   Eigen::Quaterniond hip(Eigen::AngleAxisd(1.4, Eigen::Vector3d(0.3, 0.2, 1).normalized()));
   double hipQuaternion[4] = {hip.w(), hip.x(), hip.y(), hip.z()};
   double hipScale = 1.05, knee[2] = {0.8, -0.1}, kneeScale = 0.97, footScale = 1.02;
-  std::vector<const double*> parameters = {rootPosition, rootQuaternion, hipQuaternion,
-                                           &hipScale,    knee,           &kneeScale,
-                                           &footScale};
+  std::vector<const double*> parameters = {rootPosition, rootQuaternion, hipQuaternion, &hipScale,
+                                           knee,         &kneeScale,     &footScale};
   ceres::QuaternionManifold rootManifold, hipManifold;
   std::vector<const ceres::Manifold*> manifolds = {nullptr, &rootManifold, &hipManifold, nullptr,
                                                    nullptr, nullptr,       nullptr};

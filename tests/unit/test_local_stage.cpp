@@ -1,10 +1,10 @@
 // The local technique on generated gyms: joint centres and bone lengths against the truth.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <algorithm>
 #include <map>
 
 #include "GymGenerator.h"
@@ -50,9 +50,10 @@ void printReport(const char* title, const GymTrial& gym, const LocalResult& resu
   for (const JointEstimate& j : result.joints) {
     if (!j.estimated()) continue;
     const JointError e = jointError(gym, result, j.name);
-    std::printf("  joint %-14s rms %7.2f mm  coverage %.3f  spread %6.2f  precision %7.2f  arc %6.1f%s\n",
-                j.name.c_str(), e.rms, e.coverage, j.rmsSpread, j.precision, j.arcDegrees,
-                j.hinge ? "  hinge" : "");
+    std::printf(
+        "  joint %-14s rms %7.2f mm  coverage %.3f  spread %6.2f  precision %7.2f  arc %6.1f%s\n",
+        j.name.c_str(), e.rms, e.coverage, j.rmsSpread, j.precision, j.arcDegrees,
+        j.hinge ? "  hinge" : "");
   }
   if (std::getenv("SKELFIT_TEST_VERBOSE")) {
     for (const JointEstimate& j : result.joints) {
@@ -68,9 +69,10 @@ void printReport(const char* title, const GymTrial& gym, const LocalResult& resu
             radius += (gym.truth.cleanMarkers.position(f, m) - gym.truth.joints[f][a]).norm();
           }
           radius /= gym.trial.frameCount();
-          std::printf("     %-6s %s r %7.1f (true %7.1f) rms %6.2f planarity %.3f arc %6.1f w %.4f\n",
-                      fit.label.c_str(), fit.fit.circle ? "circle" : "sphere", fit.fit.radius, radius,
-                      fit.fit.rmsResidual, fit.fit.planarity, fit.fit.arcDegrees, fit.weight);
+          std::printf(
+              "     %-6s %s r %7.1f (true %7.1f) rms %6.2f planarity %.3f arc %6.1f w %.4f\n",
+              fit.label.c_str(), fit.fit.circle ? "circle" : "sphere", fit.fit.radius, radius,
+              fit.fit.rmsResidual, fit.fit.planarity, fit.fit.arcDegrees, fit.weight);
         }
       }
     }
@@ -83,22 +85,23 @@ void printReport(const char* title, const GymTrial& gym, const LocalResult& resu
                 b.adjusted - truth->second);
   }
   for (const auto& w : result.warnings) std::printf("  warning: %s\n", w.c_str());
-  for (const auto& [stage, seconds] : result.timings) std::printf("  time %s %.3f s\n", stage.c_str(), seconds);
-  std::printf("  adjustment: calibration poses %.3f s, coefficients %.3f s, poses %.3f s, rms %.2f mm\n",
-              result.adjustment.calibrationPoseSeconds, result.adjustment.coefficientSeconds,
-              result.adjustment.poseSeconds, result.adjustment.rmsResidual);
+  for (const auto& [stage, seconds] : result.timings)
+    std::printf("  time %s %.3f s\n", stage.c_str(), seconds);
+  std::printf(
+      "  adjustment: calibration poses %.3f s, coefficients %.3f s, poses %.3f s, rms %.2f mm\n",
+      result.adjustment.calibrationPoseSeconds, result.adjustment.coefficientSeconds,
+      result.adjustment.poseSeconds, result.adjustment.rmsResidual);
 }
 
 }  // namespace
 
 // Joints the local technique must pin on a clean gym, and the bones between them.
-const char* const kAssertedJoints[] = {"LeftUpLeg", "RightUpLeg", "LeftLeg",      "RightLeg",
-                                       "LeftFoot",  "RightFoot",  "LeftForeArm",  "RightForeArm",
+const char* const kAssertedJoints[] = {"LeftUpLeg", "RightUpLeg", "LeftLeg",     "RightLeg",
+                                       "LeftFoot",  "RightFoot",  "LeftForeArm", "RightForeArm",
                                        "LeftHand",  "RightHand"};
-const char* const kAssertedBones[] = {"Hips-LeftUpLeg",        "Hips-RightUpLeg",
-                                      "LeftUpLeg-LeftLeg",     "RightUpLeg-RightLeg",
-                                      "LeftLeg-LeftFoot",      "RightLeg-RightFoot",
-                                      "LeftForeArm-LeftHand",  "RightForeArm-RightHand"};
+const char* const kAssertedBones[] = {
+    "Hips-LeftUpLeg",   "Hips-RightUpLeg",    "LeftUpLeg-LeftLeg",    "RightUpLeg-RightLeg",
+    "LeftLeg-LeftFoot", "RightLeg-RightFoot", "LeftForeArm-LeftHand", "RightForeArm-RightHand"};
 
 LocalSettings testSettings() {
   LocalSettings settings;

@@ -71,12 +71,11 @@ std::string localSettingsToJson(const LocalSettings& s) {
   j["minSetSize"] = s.minSetSize;
   nlohmann::ordered_json overrides = nlohmann::ordered_json::array();
   for (const MarkerOverride& o : s.overrides) {
-    overrides.push_back({{"label", o.label}, {"segment", o.segment}, {"weight", o.weight},
-                         {"noisy", o.noisy}});
+    overrides.push_back(
+        {{"label", o.label}, {"segment", o.segment}, {"weight", o.weight}, {"noisy", o.noisy}});
   }
   j["overrides"] = overrides;
-  j["centreWeighting"] =
-      s.centreWeighting == CentreWeighting::kRadius ? "radius" : "information";
+  j["centreWeighting"] = s.centreWeighting == CentreWeighting::kRadius ? "radius" : "information";
   j["centreOutlierMm"] = s.centreOutlierMm;
   j["maxAxisDeviation"] = s.maxAxisDeviation;
   j["noisyWeight"] = s.noisyWeight;
@@ -171,7 +170,8 @@ LocalSettings localSettingsFromJson(const std::string& text, const std::string& 
       get(a, "threads", t.threads);
     }
   } catch (const nlohmann::json::exception& error) {
-    throw InputError(ErrorKind::kInvalid, source, std::string("bad local settings: ") + error.what());
+    throw InputError(ErrorKind::kInvalid, source,
+                     std::string("bad local settings: ") + error.what());
   }
   std::string why;
   if (!s.isValid(&why)) throw InputError(ErrorKind::kInvalid, source, why);
@@ -191,7 +191,6 @@ const JointEstimate* LocalResult::joint(const std::string& name) const {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-
 
 double secondsSince(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
@@ -309,8 +308,8 @@ class JointEstimator {
           weights.push_back(1.0);
           ref->usesVirtual = true;
           const double precision = virtualPrecision(-1 - p);
-          ref->quality = std::min(ref->quality,
-                                  std::min(1.0, std::pow(settings_.virtualPrecisionMm / precision, 2)));
+          ref->quality = std::min(
+              ref->quality, std::min(1.0, std::pow(settings_.virtualPrecisionMm / precision, 2)));
         }
       }
       if (!ref->frame.calibrate(tracks, weights, nullptr)) ref.reset();
@@ -334,7 +333,8 @@ class JointEstimator {
     if (local.empty()) return false;
     if (settings_.maxFitFrames > 0 && static_cast<int>(local.size()) > settings_.maxFitFrames) {
       std::vector<Eigen::Vector3d> sample(settings_.maxFitFrames);
-      for (size_t k = 0; k < sample.size(); ++k) sample[k] = local[k * local.size() / sample.size()];
+      for (size_t k = 0; k < sample.size(); ++k)
+        sample[k] = local[k * local.size() / sample.size()];
       local.swap(sample);
     }
     const std::vector<double> ones(local.size(), 1.0);
@@ -408,7 +408,7 @@ class JointEstimator {
     Eigen::Vector3d reference = Eigen::Vector3d::Zero();
     const int parentJoint = skeleton_.articulation(j).parent;
     if (!referencePoint(joints_[parentJoint].estimated() ? &joints_[parentJoint].positions
-                                                          : virtualTrack(parentJoint),
+                                                         : virtualTrack(parentJoint),
                         ref, &reference)) {
       reference.setZero();
     }
@@ -440,9 +440,10 @@ class JointEstimator {
         if (!(fit.weight > 0.0)) continue;
         Eigen::Matrix3d w;
         if (settings_.centreWeighting == CentreWeighting::kRadius) {
-          w = fit.weight * (fit.fit.circle ? Eigen::Matrix3d(Eigen::Matrix3d::Identity() -
-                                                             fit.fit.axis * fit.fit.axis.transpose())
-                                           : Eigen::Matrix3d(Eigen::Matrix3d::Identity()));
+          w = fit.weight * (fit.fit.circle
+                                ? Eigen::Matrix3d(Eigen::Matrix3d::Identity() -
+                                                  fit.fit.axis * fit.fit.axis.transpose())
+                                : Eigen::Matrix3d(Eigen::Matrix3d::Identity()));
         } else {
           w = markerWeight(fit.marker) * fit.fit.information;
         }
@@ -463,9 +464,10 @@ class JointEstimator {
       // undetermined when the lines are too close to parallel (under about 13 degrees apart).
       for (int i = 0; i < 3; ++i) {
         const Eigen::Vector3d v = eigen.eigenvectors().col(i);
-        const bool gauge = hinge && anyLine ? i == 0
-                                            : (allLines && i == 0 && values[0] <= 0.05 * values[2]) ||
-                                                  values[i] <= 1e-9 * values[2];
+        const bool gauge = hinge && anyLine
+                               ? i == 0
+                               : (allLines && i == 0 && values[0] <= 0.05 * values[2]) ||
+                                     values[i] <= 1e-9 * values[2];
         if (!gauge) {
           local += v * (v.dot(rhs) / values[i]);
           information += values[i] * v * v.transpose();
@@ -536,7 +538,8 @@ class JointEstimator {
     }
     if (directions.empty()) return;
     bool gaugeFixed = false;
-    for (const JointDirection& d : directions) gaugeFixed = gaugeFixed || d.hingeAxis.squaredNorm() > 0.0;
+    for (const JointDirection& d : directions)
+      gaugeFixed = gaugeFixed || d.hingeAxis.squaredNorm() > 0.0;
     const int count = trial_.frameCount();
     joint.positions.assign(count, unknownPosition());
     int known = 0;
@@ -551,9 +554,9 @@ class JointEstimator {
         // Gauge-fixed directions (hinges) are averaged with scalar weights: their nearly
         // parallel axes must not be intersected.
         const Eigen::Matrix3d w =
-            gaugeFixed ? Eigen::Matrix3d(directions[d].weight * Eigen::Matrix3d::Identity())
-                       : Eigen::Matrix3d(t.linear() * directions[d].information *
-                                         t.linear().transpose());
+            gaugeFixed
+                ? Eigen::Matrix3d(directions[d].weight * Eigen::Matrix3d::Identity())
+                : Eigen::Matrix3d(t.linear() * directions[d].information * t.linear().transpose());
         sum += w * (t * directions[d].local);
         weight += w;
         ++available;
@@ -595,8 +598,8 @@ class JointEstimator {
         }
       }
     }
-    joint.precision = inverse > 0.0 ? 1.0 / std::sqrt(inverse)
-                                    : std::numeric_limits<double>::infinity();
+    joint.precision =
+        inverse > 0.0 ? 1.0 / std::sqrt(inverse) : std::numeric_limits<double>::infinity();
     joint.directions = std::move(directions);
   }
 
@@ -667,7 +670,8 @@ void jointWarnings(const std::vector<JointEstimate>& joints, const LocalSettings
 
 }  // namespace
 
-std::vector<JointEstimate> estimateJoints(const MarkerTrial& trial, const SkeletonTemplate& skeleton,
+std::vector<JointEstimate> estimateJoints(const MarkerTrial& trial,
+                                          const SkeletonTemplate& skeleton,
                                           const std::vector<MarkerAssignment>& assignments,
                                           const LocalSettings& settings,
                                           std::vector<std::string>* warnings) {
@@ -735,12 +739,11 @@ LocalResult runLocalStage(const MarkerTrial& trial, const SkeletonTemplate& skel
   result.spreads = computeSpreadMatrix(trial, settings.spread);
   result.timings.emplace_back("spread", secondsSince(start));
   start = Clock::now();
-  result.partition =
-      settings.expectedSetCount > 0
-          ? searchThreshold(result.spreads, settings.expectedSetCount, settings.robustSpread,
-                            settings.minSetSize)
-          : partitionMarkers(result.spreads, settings.threshold, settings.robustSpread,
-                             settings.minSetSize);
+  result.partition = settings.expectedSetCount > 0
+                         ? searchThreshold(result.spreads, settings.expectedSetCount,
+                                           settings.robustSpread, settings.minSetSize)
+                         : partitionMarkers(result.spreads, settings.threshold,
+                                            settings.robustSpread, settings.minSetSize);
   result.assignments = assignMarkers(trial, markerSet, skeleton, result.partition,
                                      settings.overrides, &result.associations);
   result.timings.emplace_back("partition", secondsSince(start));
@@ -829,7 +832,8 @@ LocalResult runLocalStage(const MarkerTrial& trial, const SkeletonTemplate& skel
     std::vector<int> rootMarkers;
     std::vector<Eigen::Vector3d> nominal;
     for (int m = 0; m < trial.markerCount(); ++m) {
-      const int entry = m < static_cast<int>(match.entryOfMarker.size()) ? match.entryOfMarker[m] : -1;
+      const int entry =
+          m < static_cast<int>(match.entryOfMarker.size()) ? match.entryOfMarker[m] : -1;
       if (entry < 0 || result.assignments[m].segment != 0) continue;
       const auto& position = markerSet.entries()[entry].localPosition;
       if (!position) continue;
@@ -868,7 +872,8 @@ LocalResult runLocalStage(const MarkerTrial& trial, const SkeletonTemplate& skel
                         fitted.articulation(bone.child).restTranslation.norm();
       }
       for (int a : result.adjustment.unconstrained) {
-        result.warnings.push_back("bone " + skeleton.articulation(skeleton.articulation(a).parent).name +
+        result.warnings.push_back("bone " +
+                                  skeleton.articulation(skeleton.articulation(a).parent).name +
                                   "-" + skeleton.articulation(a).name +
                                   ": no estimated joint constrains it; scaled by the median "
                                   "coefficient");

@@ -263,7 +263,8 @@ std::vector<MarkerAssignment> assignMarkers(const MarkerTrial& trial, const Mark
   const MarkerMatch match = markerSet.match(trial.labels());
   std::vector<int> labelSegment(n, -1);
   for (int m = 0; m < n; ++m) {
-    const int entry = m < static_cast<int>(match.entryOfMarker.size()) ? match.entryOfMarker[m] : -1;
+    const int entry =
+        m < static_cast<int>(match.entryOfMarker.size()) ? match.entryOfMarker[m] : -1;
     if (entry < 0) continue;
     const MarkerSetEntry& e = markerSet.entries()[entry];
     labelSegment[m] = skeleton.find(e.segment);

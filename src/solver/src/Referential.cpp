@@ -167,7 +167,8 @@ bool SegmentReferential::calibrate(const std::vector<const Track*>& tracks,
       ++counts[i];
     }
   }
-  for (size_t i = 0; i < n; ++i) deformation_[i] = counts[i] ? std::sqrt(deformation_[i] / counts[i]) : 0.0;
+  for (size_t i = 0; i < n; ++i)
+    deformation_[i] = counts[i] ? std::sqrt(deformation_[i] / counts[i]) : 0.0;
   calibrated_ = true;
   return true;
 }

@@ -71,10 +71,10 @@ namespace {
 
 // How the articulations map to parameter blocks.
 struct Layout {
-  std::vector<int> dofSize;         // 0 when the DOFs are not parameters, 4 for a quaternion
-  std::vector<uint8_t> quaternion;  // the DOF block is a quaternion
-  std::vector<int> scaleIndex;      // index into the coefficient array, -1 when fixed
-  std::vector<int> targets;         // articulations with estimates
+  std::vector<int> dofSize;             // 0 when the DOFs are not parameters, 4 for a quaternion
+  std::vector<uint8_t> quaternion;      // the DOF block is a quaternion
+  std::vector<int> scaleIndex;          // index into the coefficient array, -1 when fixed
+  std::vector<int> targets;             // articulations with estimates
   std::vector<std::vector<int>> chain;  // per target: root ... target
 };
 
@@ -138,9 +138,8 @@ class Adjuster {
     for (int a = 0; a < n; ++a) {
       if (!scaled[a]) continue;
       const Articulation& art = skeleton.articulation(a);
-      const int mirror = settings.symmetric && !art.symmetricWith.empty()
-                             ? skeleton.find(art.symmetricWith)
-                             : -1;
+      const int mirror =
+          settings.symmetric && !art.symmetricWith.empty() ? skeleton.find(art.symmetricWith) : -1;
       if (mirror >= 0 && mirror < a && layout_.scaleIndex[mirror] >= 0) {
         layout_.scaleIndex[a] = layout_.scaleIndex[mirror];
       } else {
@@ -332,11 +331,11 @@ class Adjuster {
         }
       } else if (w > 0.0) {
         if (art.dofs.size() == 1) {
-          problem->AddResidualBlock(AnglePriorCost<1>::Create(Eigen::Matrix<double, 1, 1>(rest[0]), w),
-                                    nullptr, block);
-        } else if (art.dofs.size() == 2) {
           problem->AddResidualBlock(
-              AnglePriorCost<2>::Create(Eigen::Vector2d(rest[0], rest[1]), w), nullptr, block);
+              AnglePriorCost<1>::Create(Eigen::Matrix<double, 1, 1>(rest[0]), w), nullptr, block);
+        } else if (art.dofs.size() == 2) {
+          problem->AddResidualBlock(AnglePriorCost<2>::Create(Eigen::Vector2d(rest[0], rest[1]), w),
+                                    nullptr, block);
         } else if (art.dofs.size() == 3) {
           problem->AddResidualBlock(
               AnglePriorCost<3>::Create(Eigen::Vector3d(rest[0], rest[1], rest[2]), w), nullptr,
@@ -386,8 +385,8 @@ class Adjuster {
 
   Pose toPose(const FrameState& state, const Pose* previous) const {
     Pose pose;
-    pose.rootPosition = Eigen::Vector3d(state.rootPosition[0], state.rootPosition[1],
-                                        state.rootPosition[2]);
+    pose.rootPosition =
+        Eigen::Vector3d(state.rootPosition[0], state.rootPosition[1], state.rootPosition[2]);
     pose.rootOrientation = Eigen::Quaterniond(state.rootQuaternion[0], state.rootQuaternion[1],
                                               state.rootQuaternion[2], state.rootQuaternion[3])
                                .normalized();
@@ -481,8 +480,8 @@ AdjustmentResult adjustSkeleton(const SkeletonTemplate& skeleton, const std::vec
   const int count = std::min<int>(settings.calibrationFrames, static_cast<int>(usable.size()));
   std::vector<int> calibration;
   for (int k = 0; k < count; ++k) {
-    calibration.push_back(usable[static_cast<size_t>(
-        (static_cast<double>(k) + 0.5) * usable.size() / count)]);
+    calibration.push_back(
+        usable[static_cast<size_t>((static_cast<double>(k) + 0.5) * usable.size() / count)]);
   }
   std::vector<FrameState> states(calibration.size());
   FrameState current = adjuster.restState();
@@ -517,7 +516,8 @@ AdjustmentResult adjustSkeleton(const SkeletonTemplate& skeleton, const std::vec
     std::vector<double> restLength(scales.size(), 0.0);
     for (int a = 0; a < n; ++a) {
       const int s = layout.scaleIndex[a];
-      if (s >= 0) restLength[s] = std::max(restLength[s], skeleton.articulation(a).restTranslation.norm());
+      if (s >= 0)
+        restLength[s] = std::max(restLength[s], skeleton.articulation(a).restTranslation.norm());
     }
     for (size_t s = 0; s < scales.size(); ++s) {
       if (!problem.HasParameterBlock(&scales[s])) continue;
@@ -561,7 +561,8 @@ AdjustmentResult adjustSkeleton(const SkeletonTemplate& skeleton, const std::vec
   // ball joints), in chunks (one per thread) that start from the calibration frame nearest their
   // middle and run forward and backward from it, each frame warm-started from its neighbour.
   std::vector<PointTarget> pointTargets;
-  for (int j : layout.targets) pointTargets.push_back(PointTarget{j, Eigen::Vector3d::Zero(), weights[j]});
+  for (int j : layout.targets)
+    pointTargets.push_back(PointTarget{j, Eigen::Vector3d::Zero(), weights[j]});
   PoseSolverSettings poseSettings;
   poseSettings.maxIterations = settings.poseIterations;
   poseSettings.huberMm = 0.0;

@@ -124,8 +124,7 @@ int geometric(const std::vector<Eigen::Matrix<double, D, 1>>& points,
   Parameters p;
   p.template head<D>() = *centre;
   p[D] = *radius;
-  auto cost = [&](const Parameters& q, Eigen::Matrix<double, D + 1, D + 1>* jtj,
-                  Parameters* jtr) {
+  auto cost = [&](const Parameters& q, Eigen::Matrix<double, D + 1, D + 1>* jtj, Parameters* jtr) {
     double sum = 0.0;
     if (jtj) jtj->setZero();
     if (jtr) jtr->setZero();
@@ -177,10 +176,9 @@ int geometric(const std::vector<Eigen::Matrix<double, D, 1>>& points,
 
 // Marginal information of the centre of a D-dimensional fit (see the header).
 template <int D>
-Eigen::Matrix<double, D, D> centreInformation(const std::vector<Eigen::Matrix<double, D, 1>>& points,
-                                              const std::vector<double>& weights,
-                                              const Eigen::Matrix<double, D, 1>& centre,
-                                              double radius) {
+Eigen::Matrix<double, D, D> centreInformation(
+    const std::vector<Eigen::Matrix<double, D, 1>>& points, const std::vector<double>& weights,
+    const Eigen::Matrix<double, D, 1>& centre, double radius) {
   using Parameters = Eigen::Matrix<double, D + 1, 1>;
   Eigen::Matrix<double, D + 1, D + 1> h = Eigen::Matrix<double, D + 1, D + 1>::Zero();
   double squares = 0.0;
@@ -198,8 +196,9 @@ Eigen::Matrix<double, D, D> centreInformation(const std::vector<Eigen::Matrix<do
   const double dof = std::max<double>(1.0, static_cast<double>(points.size()) - (D + 1));
   const double variance = std::max(squares / dof, 1e-6);
   const Eigen::Matrix<double, D, D> schur =
-      h.template topLeftCorner<D, D>() -
-      h.template topRightCorner<D, 1>() * h.template bottomLeftCorner<1, D>() / std::max(h(D, D), 1e-300);
+      h.template topLeftCorner<D, D>() - h.template topRightCorner<D, 1>() *
+                                             h.template bottomLeftCorner<1, D>() /
+                                             std::max(h(D, D), 1e-300);
   return schur / variance;
 }
 

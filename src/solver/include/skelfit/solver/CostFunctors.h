@@ -22,9 +22,9 @@ namespace skelfit {
 
 /// One articulation of a kinematic chain as the functors see it.
 struct ChainLink {
-  Eigen::Vector3d translation = Eigen::Vector3d::Zero();  ///< t_a (mm)
+  Eigen::Vector3d translation = Eigen::Vector3d::Zero();     ///< t_a (mm)
   Eigen::Quaterniond rest = Eigen::Quaterniond::Identity();  ///< R_a
-  std::vector<Eigen::Vector3d> axes;  ///< DOF axes when the DOFs are angles
+  std::vector<Eigen::Vector3d> axes;                         ///< DOF axes when the DOFs are angles
   /// Index of the DOF parameter block in the cost's parameter list; -1 when the link has none.
   int dofBlock = -1;
   bool quaternion = false;  ///< the DOF block is a quaternion (4) rather than angles
@@ -86,7 +86,8 @@ struct ChainJointCost {
 
   /// Builds the cost; blockSizes lists the size of every parameter block after the first two, in
   /// parameter-list order (the indices the links use, minus two).
-  static ceres::CostFunction* Create(std::vector<ChainLink> links, const std::vector<int>& blockSizes,
+  static ceres::CostFunction* Create(std::vector<ChainLink> links,
+                                     const std::vector<int>& blockSizes,
                                      const Eigen::Vector3d* target, const double* weight) {
     auto* functor = new ChainJointCost{std::move(links), target, weight};
     auto* cost = new ceres::DynamicAutoDiffCostFunction<ChainJointCost, 4>(functor);
@@ -108,8 +109,7 @@ struct ScalePriorCost {
     return true;
   }
   static ceres::CostFunction* Create(double prior, double weight) {
-    return new ceres::AutoDiffCostFunction<ScalePriorCost, 1, 1>(
-        new ScalePriorCost{prior, weight});
+    return new ceres::AutoDiffCostFunction<ScalePriorCost, 1, 1>(new ScalePriorCost{prior, weight});
   }
 };
 
@@ -126,8 +126,7 @@ struct AnglePriorCost {
     return true;
   }
   static ceres::CostFunction* Create(const Eigen::Matrix<double, N, 1>& prior, double weight) {
-    return new ceres::AutoDiffCostFunction<AnglePriorCost, N, N>(
-        new AnglePriorCost{prior, weight});
+    return new ceres::AutoDiffCostFunction<AnglePriorCost, N, N>(new AnglePriorCost{prior, weight});
   }
 };
 

@@ -19,14 +19,15 @@
 // give it the largest weight). Noisy-class markers have a_k multiplied by noisyWeight. For a
 // template hinge, circles whose axis strays more than maxAxisDeviation from the weighted mean
 // axis are dropped, and centres farther than centreOutlierMm from the combination are dropped one
-// at a time (a small arc can lead the fit to a wrong minimum). Directions of sum_k W_k with no information (the common axis of parallel
-// lines: a hinge) take the component of a reference point instead: the parent joint's centre
-// expressed in the same referential. Convention: ball joints and joints whose DOF axes meet (hip, ankle, elbow
-// flex + twist, wrist, gleno-humeral) are their centre of rotation; a hinge (knee) is the point
-// of its axis nearest the parent joint's centre (the hip), which fixes the gauge freedom along
-// the axis. Each direction gives a point fixed in its referential, mapped to the lab in every
-// frame where the referential can be had; the per-frame joint is the mean of the directions
-// available in that frame weighted by their matrices sum_k W_k rotated into the lab.
+// at a time (a small arc can lead the fit to a wrong minimum). Directions of sum_k W_k with no
+// information (the common axis of parallel lines: a hinge) take the component of a reference point
+// instead: the parent joint's centre expressed in the same referential. Convention: ball joints and
+// joints whose DOF axes meet (hip, ankle, elbow flex + twist, wrist, gleno-humeral) are their
+// centre of rotation; a hinge (knee) is the point of its axis nearest the parent joint's centre
+// (the hip), which fixes the gauge freedom along the axis. Each direction gives a point fixed in
+// its referential, mapped to the lab in every frame where the referential can be had; the per-frame
+// joint is the mean of the directions available in that frame weighted by their matrices sum_k W_k
+// rotated into the lab.
 //
 // Segments with fewer than three markers use already estimated joint centres of the segment as
 // virtual markers (the hip centre for the thigh, the knee for the shank, the gleno-humeral centre
@@ -126,14 +127,14 @@ LocalSettings localSettingsFromJson(const std::string& json, const std::string& 
 
 /// One marker trajectory fitted around a joint.
 struct CentreFit {
-  int marker = -1;         ///< trial marker, or -1 for a virtual marker
-  std::string label;       ///< marker label
-  int referential = -1;    ///< segment (articulation) whose referential the fit is made in
-  RotationFit fit;         ///< in that referential
+  int marker = -1;       ///< trial marker, or -1 for a virtual marker
+  std::string label;     ///< marker label
+  int referential = -1;  ///< segment (articulation) whose referential the fit is made in
+  RotationFit fit;       ///< in that referential
   /// Scalar weight: a_k / r_k (kRadius) or a_k trace(I_k) / 3 (kInformation); 0 when rejected.
   double weight = 0.0;
-  int frames = 0;          ///< frames used
-  bool rejected = false;   ///< dropped as an outlier of its joint
+  int frames = 0;         ///< frames used
+  bool rejected = false;  ///< dropped as an outlier of its joint
 };
 
 /// The estimate of one joint from one referential.
@@ -141,7 +142,7 @@ struct JointDirection {
   int referential = -1;  ///< segment whose referential is used
   bool usesVirtualMarkers = false;
   Eigen::Vector3d local = Eigen::Vector3d::Zero();  ///< joint in that referential
-  double weight = 0.0;  ///< trace of information / 3
+  double weight = 0.0;                              ///< trace of information / 3
   /// sum_k W_k in the referential (times virtualReferentialWeight), with a small floor along a
   /// gauge-fixed axis.
   Eigen::Matrix3d information = Eigen::Matrix3d::Zero();
@@ -171,11 +172,11 @@ struct BoneEstimate {
   std::string name;  ///< "<Parent>-<Child>"
   int parent = -1;   ///< articulation of the parent joint
   int child = -1;
-  int frames = 0;           ///< frames where both joints are estimated
-  double mean = 0.0;        ///< mean distance; also the least-squares length of the distances
-  double median = 0.0;      ///< robust length
-  double deviation = 0.0;   ///< standard deviation of the distance
-  double adjusted = 0.0;    ///< length of the adjusted template (Fig. 10), 0 when not adjusted
+  int frames = 0;          ///< frames where both joints are estimated
+  double mean = 0.0;       ///< mean distance; also the least-squares length of the distances
+  double median = 0.0;     ///< robust length
+  double deviation = 0.0;  ///< standard deviation of the distance
+  double adjusted = 0.0;   ///< length of the adjusted template (Fig. 10), 0 when not adjusted
 };
 
 /// What the local stage found about one trial marker.
@@ -218,7 +219,8 @@ LocalResult runLocalStage(const MarkerTrial& trial, const SkeletonTemplate& skel
                           const ProgressCallback& progress = {});
 
 /// The joint-estimation part only (no adjustment), for a given marker assignment.
-std::vector<JointEstimate> estimateJoints(const MarkerTrial& trial, const SkeletonTemplate& skeleton,
+std::vector<JointEstimate> estimateJoints(const MarkerTrial& trial,
+                                          const SkeletonTemplate& skeleton,
                                           const std::vector<MarkerAssignment>& assignments,
                                           const LocalSettings& settings,
                                           std::vector<std::string>* warnings);

@@ -144,9 +144,9 @@ struct MarkerAssignment {
 /// A manual association of one marker (by trial label, subject prefix ignored) with a segment.
 struct MarkerOverride {
   std::string label;
-  std::string segment;            ///< articulation name; empty to detach the marker
-  double weight = -1.0;           ///< negative keeps the marker set's weight
-  int noisy = -1;                 ///< -1 keeps the marker set's flag, 0/1 sets it
+  std::string segment;   ///< articulation name; empty to detach the marker
+  double weight = -1.0;  ///< negative keeps the marker set's weight
+  int noisy = -1;        ///< -1 keeps the marker set's flag, 0/1 sets it
 };
 
 /// Associates sets with segments by majority of their labelled members, and assigns every trial

@@ -47,9 +47,9 @@ struct AdjustmentSettings {
   /// Bounds of the coefficients.
   double minScale = 0.5;
   double maxScale = 2.0;
-  int maxIterations = 30;       ///< of the coefficient solve
-  int poseIterations = 10;      ///< of each per-frame pose solve
-  int threads = 1;              ///< per-frame pose solves run in this many threads
+  int maxIterations = 30;   ///< of the coefficient solve
+  int poseIterations = 10;  ///< of each per-frame pose solve
+  int threads = 1;          ///< per-frame pose solves run in this many threads
 
   bool isValid(std::string* why) const;
 };
@@ -57,12 +57,12 @@ struct AdjustmentSettings {
 /// The result of the adjustment.
 struct AdjustmentResult {
   bool done = false;
-  SkeletonTemplate skeleton;  ///< the template with its fitted lengthScale coefficients
-  std::vector<Pose> poses;    ///< per frame (a frame without estimates repeats its neighbour)
+  SkeletonTemplate skeleton;        ///< the template with its fitted lengthScale coefficients
+  std::vector<Pose> poses;          ///< per frame (a frame without estimates repeats its neighbour)
   std::vector<std::uint8_t> posed;  ///< per frame: the pose was solved on estimates
   /// RMS over solved frames of |x_j - y_j| per articulation (0 when it has no estimate), mm.
   std::vector<double> jointRms;
-  double rmsResidual = 0.0;     ///< over all joints and solved frames, mm
+  double rmsResidual = 0.0;  ///< over all joints and solved frames, mm
   int calibrationFrameCount = 0;
   /// Seconds spent: calibration-frame poses, the coefficient solve, every frame's pose.
   double calibrationPoseSeconds = 0.0, coefficientSeconds = 0.0, poseSeconds = 0.0;

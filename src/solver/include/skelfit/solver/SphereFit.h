@@ -51,15 +51,15 @@ PlaneFit fitPlane(const std::vector<Eigen::Vector3d>& points, const std::vector<
 /// Result of a sphere or circle fit.
 struct RotationFit {
   bool valid = false;
-  bool circle = false;                           ///< a circle in its plane (hinge)
+  bool circle = false;  ///< a circle in its plane (hinge)
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();
   Eigen::Vector3d axis = Eigen::Vector3d::Zero();  ///< circle normal (zero for a sphere)
   double radius = 0.0;
-  double rmsResidual = 0.0;      ///< weighted RMS of |x - c| - r (for a circle: in 3D), mm
-  double maxDeviation = 0.0;     ///< epsilon of eq. 10: 99th percentile of ||x - c| - r|, mm
-  double arcDegrees = 0.0;       ///< alpha of eq. 11: the arc the trajectory covers, degrees
-  double precision = 0.0;        ///< x of eq. 11, mm (infinity when alpha is zero)
-  double planarity = 1.0;        ///< of the trajectory, see fitPlane
+  double rmsResidual = 0.0;   ///< weighted RMS of |x - c| - r (for a circle: in 3D), mm
+  double maxDeviation = 0.0;  ///< epsilon of eq. 10: 99th percentile of ||x - c| - r|, mm
+  double arcDegrees = 0.0;    ///< alpha of eq. 11: the arc the trajectory covers, degrees
+  double precision = 0.0;     ///< x of eq. 11, mm (infinity when alpha is zero)
+  double planarity = 1.0;     ///< of the trajectory, see fitPlane
   /// Inverse covariance of the centre (see the header comment), 1/mm^2.
   Eigen::Matrix3d information = Eigen::Matrix3d::Zero();
   int iterations = 0;
