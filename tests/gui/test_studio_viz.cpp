@@ -145,7 +145,7 @@ class VizTest : public QObject {
           reach = std::max({reach, std::abs(ndc.x()), std::abs(ndc.y())});
         }
         // Tight: the farthest point comes close to an edge of the view.
-        QVERIFY2(reach > 0.8, qPrintable(QString::number(reach)));
+        QVERIFY2(reach > 0.75, qPrintable(QString::number(reach)));
       }
     }
   }

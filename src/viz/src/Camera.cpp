@@ -146,8 +146,9 @@ void framePoints(vtkRenderer* renderer, const std::vector<Eigen::Vector3d>& poin
     const double depth = offset.dot(toCamera);
     const double x = std::abs(offset.dot(right));
     const double y = std::abs(offset.dot(up));
-    distance =
-        std::max(distance, depth + margin * std::max(x / tangentHorizontal, y / tangentVertical));
+    // A little more room vertically, for the text overlays at the top and bottom of a view.
+    distance = std::max(
+        distance, depth + margin * std::max(x / tangentHorizontal, 1.1 * y / tangentVertical));
     distance = std::max(distance, depth + 100.0);  // keep the camera in front of every point
   }
   const Eigen::Vector3d eye = center + distance * toCamera;
