@@ -41,6 +41,7 @@ bool LocalSettings::isValid(std::string* why) const {
     return fail("virtualReferentialWeight must be within (0, 1]");
   }
   if (!(virtualPrecisionMm > 0.0)) return fail("virtualPrecisionMm must be positive");
+  if (!(refinePrecisionMm >= 0.0)) return fail("refinePrecisionMm must be >= 0");
   if (passes < 1 || passes > 5) return fail("passes must be within 1..5");
   if (minFitFrames < 5) return fail("minFitFrames must be >= 5");
   if (maxFitFrames != 0 && maxFitFrames < minFitFrames) {
@@ -85,6 +86,7 @@ std::string localSettingsToJson(const LocalSettings& s) {
   j["virtualReferentialWeight"] = s.virtualReferentialWeight;
   j["virtualPrecisionMm"] = s.virtualPrecisionMm;
   j["passes"] = s.passes;
+  j["refinePrecisionMm"] = s.refinePrecisionMm;
   j["minFitFrames"] = s.minFitFrames;
   j["maxFitFrames"] = s.maxFitFrames;
   j["minArcDegrees"] = s.minArcDegrees;
@@ -94,6 +96,7 @@ std::string localSettingsToJson(const LocalSettings& s) {
                      {"symmetric", a.symmetric},
                      {"calibrationFrames", a.calibrationFrames},
                      {"lengthPriorWeight", a.lengthPriorWeight},
+                     {"unobservedPriorFactor", a.unobservedPriorFactor},
                      {"dofPriorWeight", a.dofPriorWeight},
                      {"rootOrientationWeight", a.rootOrientationWeight},
                      {"minScale", a.minScale},
@@ -150,6 +153,7 @@ LocalSettings localSettingsFromJson(const std::string& text, const std::string& 
     get(j, "virtualReferentialWeight", s.virtualReferentialWeight);
     get(j, "virtualPrecisionMm", s.virtualPrecisionMm);
     get(j, "passes", s.passes);
+    get(j, "refinePrecisionMm", s.refinePrecisionMm);
     get(j, "minFitFrames", s.minFitFrames);
     get(j, "maxFitFrames", s.maxFitFrames);
     get(j, "minArcDegrees", s.minArcDegrees);
@@ -161,6 +165,7 @@ LocalSettings localSettingsFromJson(const std::string& text, const std::string& 
       get(a, "symmetric", t.symmetric);
       get(a, "calibrationFrames", t.calibrationFrames);
       get(a, "lengthPriorWeight", t.lengthPriorWeight);
+      get(a, "unobservedPriorFactor", t.unobservedPriorFactor);
       get(a, "dofPriorWeight", t.dofPriorWeight);
       get(a, "rootOrientationWeight", t.rootOrientationWeight);
       get(a, "minScale", t.minScale);
@@ -229,6 +234,11 @@ class JointEstimator {
       if (pass > 0) virtuals_ = joints_;
       for (int j = 0; j < skeleton_.articulationCount(); ++j) {
         if (skeleton_.articulation(j).parent < 0) continue;
+        // Later passes only revisit joints the earlier ones could not pin.
+        if (pass > 0 && virtuals_[j].estimated() &&
+            !(virtuals_[j].precision > settings_.refinePrecisionMm)) {
+          continue;
+        }
         estimate(j);
       }
       estimateRoot();

@@ -17,6 +17,7 @@ bool AdjustmentSettings::isValid(std::string* why) const {
     if (why) *why = message;
     return false;
   };
+  if (!(unobservedPriorFactor >= 1.0)) return fail("adjustment.unobservedPriorFactor must be >= 1");
   if (calibrationFrames < 1) return fail("adjustment.calibrationFrames must be at least 1");
   if (!(lengthPriorWeight >= 0.0) || !(dofPriorWeight >= 0.0) || !(rootOrientationWeight >= 0.0)) {
     return fail("adjustment prior weights must be non-negative");
@@ -156,6 +157,7 @@ class Adjuster {
     const int n = skeleton_.articulationCount();
     scales_.assign(scaleCount_, std::numeric_limits<double>::quiet_NaN());
     priors_.assign(scaleCount_, 1.0);
+    observed_.assign(scaleCount_, 0);
     std::vector<double> sum(scaleCount_, 0.0);
     std::vector<int> count(scaleCount_, 0);
     std::vector<double> observed;
@@ -190,6 +192,7 @@ class Adjuster {
       const double value = count[s] ? sum[s] / count[s] : median;
       scales_[s] = std::clamp(value, settings_.minScale, settings_.maxScale);
       priors_[s] = scales_[s];
+      observed_[s] = count[s] > 0;
     }
   }
 
@@ -379,6 +382,7 @@ class Adjuster {
 
   std::vector<double>& scales() { return scales_; }
   const std::vector<double>& priors() const { return priors_; }
+  bool observed(int s) const { return observed_[s] != 0; }
   double median() const { return median_; }
   const SkeletonTemplate& skeleton() const { return skeleton_; }
   const AdjustmentSettings& settings() const { return settings_; }
@@ -423,6 +427,7 @@ class Adjuster {
   Layout layout_;
   int scaleCount_ = 0;
   std::vector<double> scales_, priors_;
+  std::vector<uint8_t> observed_;  // the bone of the coefficient has a length estimate
   double median_ = 1.0;
 };
 
@@ -524,9 +529,12 @@ AdjustmentResult adjustSkeleton(const SkeletonTemplate& skeleton, const std::vec
       problem.SetParameterLowerBound(&scales[s], 0, settings.minScale);
       problem.SetParameterUpperBound(&scales[s], 0, settings.maxScale);
       if (priorWeight > 0.0) {
-        problem.AddResidualBlock(
-            ScalePriorCost::Create(adjuster.priors()[s], priorWeight * restLength[s]), nullptr,
-            &scales[s]);
+        problem.AddResidualBlock(ScalePriorCost::Create(adjuster.priors()[s],
+                                                        priorWeight * restLength[s] *
+                                                            (adjuster.observed(static_cast<int>(s))
+                                                                 ? 1.0
+                                                                 : settings.unobservedPriorFactor)),
+                                 nullptr, &scales[s]);
       }
     }
     ceres::Solver::Options options;

@@ -103,9 +103,12 @@ struct LocalSettings {
   /// A referential is trusted as much as its virtual markers: its directions are further
   /// multiplied by min(1, (virtualPrecisionMm / precision)^2) of its least precise virtual marker.
   double virtualPrecisionMm = 2.0;
-  /// Estimation passes over the tree (2: re-estimate with all virtual markers available; on
-  /// simulated gyms a second pass did not help the knees, hence one by default).
-  int passes = 1;
+  /// Estimation passes over the tree. Passes after the first re-estimate, with every virtual
+  /// marker of the previous pass available, only the joints whose precision is worse than
+  /// refinePrecisionMm (the gleno-humeral centre, then fitted around the acromion marker in the
+  /// upper arm's referential); re-estimating well pinned joints did not help on simulated gyms.
+  int passes = 2;
+  double refinePrecisionMm = 5.0;
   /// Fewest frames a marker trajectory needs to be fitted.
   int minFitFrames = 30;
   /// A trajectory is fitted on at most this many frames (evenly spaced); 0: all.

@@ -9,10 +9,11 @@
 //               + sum_f (lambda_r angle(Q_root,f, Q0_f))^2              (root orientation prior)
 //
 // with x_j of eq. 12 (see CostFunctors.h), F the number of calibration frames, p0 the initial
-// coefficients (bone means over template lengths) and Q0_f the root orientation of a rigid fit of
-// the root segment's nominal markers. The priors resolve what the joints cannot see (a spine
-// with no estimated joint inside it, a root tilt traded against spine flexion); they are small
-// next to the joint terms. With the symmetric constraint, an articulation and its
+// coefficients (bone means over template lengths; lambda_p is unobservedPriorFactor times larger
+// for bones without a length estimate, whose p0 is the median) and Q0_f the root orientation of a
+// rigid fit of the root segment's nominal markers. The priors resolve what the joints cannot see (a
+// spine with no estimated joint inside it, a root tilt traded against spine flexion); they are
+// small next to the joint terms. With the symmetric constraint, an articulation and its
 // Articulation::symmetricWith mirror share one coefficient.
 //
 // The coefficients are solved on a subsample of the frames (calibrationFrames, evenly spaced),
@@ -40,6 +41,9 @@ struct AdjustmentSettings {
   int calibrationFrames = 60;
   /// lambda_p of the bone-length prior (per unit of coefficient, relative to the rest length).
   double lengthPriorWeight = 0.02;
+  /// Factor on lambda_p for bones whose two joints are not both estimated (inside the spine):
+  /// the joints only constrain their chain as a whole.
+  double unobservedPriorFactor = 10.0;
   /// lambda_q of the DOF prior, mm per radian.
   double dofPriorWeight = 2.0;
   /// lambda_r of the root orientation prior, mm per radian.
