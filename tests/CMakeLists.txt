@@ -25,6 +25,9 @@ target_link_libraries(skelfit_unit_tests PRIVATE skelfit_test_support GTest::gte
 if(TARGET skelfit_solver)
   target_link_libraries(skelfit_unit_tests PRIVATE skelfit_solver)
 endif()
+if(TARGET skelfit_envelope)
+  target_link_libraries(skelfit_unit_tests PRIVATE skelfit_envelope skelfit_tinygltf)
+endif()
 gtest_discover_tests(skelfit_unit_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
 
 # Integration tests: run the skelfit CLI as a process.
