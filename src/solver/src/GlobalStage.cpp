@@ -70,6 +70,7 @@ bool GlobalSettings::isValid(std::string* why) const {
   if (!(restWeight >= 0.0)) return fail("rest_weight must be >= 0");
   if (!(limitWeight >= 0.0)) return fail("limit_weight must be >= 0");
   if (!(lengthPriorWeight >= 0.0)) return fail("length_prior must be >= 0");
+  if (!(weakPriorFactor >= 1.0)) return fail("weak_prior_factor must be >= 1");
   if (calibrationFrames < 2) return fail("calibration_frames must be at least 2");
   if (maxIterations < 0) return fail("max_iterations must be >= 0");
   if (poseIterations < 1) return fail("pose_iterations must be at least 1");
@@ -87,6 +88,7 @@ std::string globalSettingsToJson(const GlobalSettings& s) {
   j["joint_limits"] = s.jointLimits;
   j["limit_weight"] = s.limitWeight;
   j["length_prior"] = s.lengthPriorWeight;
+  j["weak_prior_factor"] = s.weakPriorFactor;
   j["symmetric"] = s.symmetric;
   j["calibration_frames"] = s.calibrationFrames;
   j["max_iterations"] = s.maxIterations;
@@ -113,6 +115,7 @@ GlobalSettings globalSettingsFromJson(const std::string& json, const std::string
     s.jointLimits = j.value("joint_limits", s.jointLimits);
     s.limitWeight = j.value("limit_weight", s.limitWeight);
     s.lengthPriorWeight = j.value("length_prior", s.lengthPriorWeight);
+    s.weakPriorFactor = j.value("weak_prior_factor", s.weakPriorFactor);
     s.symmetric = j.value("symmetric", s.symmetric);
     s.calibrationFrames = j.value("calibration_frames", s.calibrationFrames);
     s.maxIterations = j.value("max_iterations", s.maxIterations);
@@ -292,13 +295,67 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     scales[g] /= groupMembers[g];
     groupLength[g] /= groupMembers[g];
   }
-  const std::vector<double> startScales = scales;
+  // Weakly observable bones (a segment at either end carries fewer than two markers, as the
+  // clavicle with its one acromion marker, or marker-free spine and neck segments) get a prior
+  // weakPriorFactor times stronger, toward the median coefficient of the well observed bones:
+  // the template's proportions scaled to the actor.
+  std::vector<int> markersOnSegment(n, 0);
+  for (const auto& m : markers) ++markersOnSegment[m.segment];
+  std::vector<double> priorWeight(std::max(groupCount, 1), settings.lengthPriorWeight);
+  std::vector<double> startScales = scales;
+  {
+    std::vector<std::uint8_t> weak(std::max(groupCount, 1), 0);
+    for (int i = 0; i < n; ++i) {
+      const Articulation& a = skeleton.articulation(i);
+      if (group[i] < 0 || a.parent < 0) continue;
+      const bool parentWeak = markersOnSegment[a.parent] < 2;
+      const bool childWeak = markersOnSegment[i] < 2 &&
+                             (markersOnSegment[i] == 0 || !skeleton.children(i).empty());
+      if (parentWeak || childWeak) weak[group[i]] = 1;
+    }
+    std::vector<double> strong;
+    for (int g = 0; g < groupCount; ++g) {
+      if (!weak[g]) strong.push_back(scales[g]);
+    }
+    if (!strong.empty()) {
+      std::nth_element(strong.begin(), strong.begin() + strong.size() / 2, strong.end());
+      const double median = strong[strong.size() / 2];
+      for (int g = 0; g < groupCount; ++g) {
+        if (!weak[g]) continue;
+        priorWeight[g] = settings.lengthPriorWeight * settings.weakPriorFactor;
+        startScales[g] = median;
+        scales[g] = median;
+      }
+    }
+  }
   auto applyScales = [&]() {
     for (int i = 0; i < n; ++i) {
       if (group[i] >= 0) skeleton.articulation(i).lengthScale = scales[group[i]];
     }
   };
   applyScales();
+
+  // Stage 0: when nominal placements are known, a first per-frame fit with them gives poses that
+  // are consistent with the markers (orientations of leaf segments included).
+  bool anyNominal = false;
+  for (const auto& m : markers) anyNominal = anyNominal || m.nominal.has_value();
+  if (anyNominal) {
+    const auto startInitial = Clock::now();
+    std::vector<PointTarget> nominalTargets(markerCount);
+    for (int k = 0; k < markerCount; ++k) {
+      nominalTargets[k] = PointTarget{markers[k].segment,
+                                      markers[k].nominal.value_or(Eigen::Vector3d::Zero()),
+                                      markers[k].nominal ? markers[k].weight : 0.0};
+    }
+    GlobalSettings initialSettings = settings;
+    initialSettings.smoothnessWeight = 0.0;
+    if (!solveMotion(skeleton, nominalTargets, trial, markers, initialSettings, threads,
+                     &result.poses, &result.posed, progress, "initialisation", 0.0, 1.0, false)) {
+      result.cancelled = true;
+      return result;
+    }
+    result.timings.emplace_back("global_initialisation", secondsSince(startInitial));
+  }
 
   // Starting marker positions: mean over frames of the observations in the segment frame.
   result.markerLocal.assign(markerCount, Eigen::Vector3d::Zero());
@@ -386,7 +443,7 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     }
     std::vector<double> lambda(groupCount);
     for (int g = 0; g < groupCount; ++g) {
-      lambda[g] = settings.lengthPriorWeight * std::sqrt(double(calibration.size())) * groupLength[g];
+      lambda[g] = priorWeight[g] * std::sqrt(double(calibration.size())) * groupLength[g];
     }
     problem.AddResidualBlock(new global::ScalePriorCost(lambda, startScales), nullptr,
                              scales.data());
@@ -471,7 +528,7 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
       reduced.noalias() -= hfs.transpose() * ldlt.solve(hfs);
     }
     for (int g = 0; g < groupCount; ++g) {
-      const double l = settings.lengthPriorWeight * std::sqrt(double(calibration.size())) * groupLength[g];
+      const double l = priorWeight[g] * std::sqrt(double(calibration.size())) * groupLength[g];
       reduced(g, g) += l * l;
     }
     // Markers absent from the calibration frames carry no information: keep them out.
@@ -585,7 +642,7 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
       rhs.noalias() -= sumA.transpose() * weightedObservations / totalWeight;
     }
     for (int g = 0; g < groupCount; ++g) {
-      const double l2 = std::pow(settings.lengthPriorWeight * groupLength[g], 2) * posedFrames;
+      const double l2 = std::pow(priorWeight[g] * groupLength[g], 2) * posedFrames;
       normal(g, g) += l2;
       rhs[g] += l2 * startScales[g];
     }
@@ -669,6 +726,45 @@ MarkerTrial fittedTrial(const MarkerTrial& source, const GlobalResult& result,
     }
   }
   return out;
+}
+
+std::vector<GlobalMarker> globalMarkers(const MarkerTrial& trial, const LocalResult& local,
+                                        const MarkerSet& markerSet) {
+  const SkeletonTemplate& skeleton = local.adjustment.skeleton;
+  std::vector<GlobalMarker> markers;
+  for (int k = 0; k < trial.markerCount() && k < static_cast<int>(local.assignments.size()); ++k) {
+    const MarkerAssignment& assignment = local.assignments[k];
+    if (assignment.segment < 0 || assignment.weight <= 0.0 || trial.seenCount(k) == 0) continue;
+    GlobalMarker marker{k, assignment.segment, assignment.weight, assignment.noisy, std::nullopt};
+    const int entry = markerSet.find(MarkerSet::stripSubject(trial.labels()[k]));
+    if (entry >= 0 && markerSet.entries()[entry].localPosition &&
+        assignment.segment < skeleton.articulationCount() &&
+        skeleton.find(markerSet.entries()[entry].segment) == assignment.segment) {
+      // A segment's markers scale with its bone: the first child's coefficient, else its own.
+      double scale = skeleton.articulation(assignment.segment).lengthScale;
+      for (int child : skeleton.children(assignment.segment)) {
+        if (skeleton.articulation(child).restTranslation.norm() > 0) {
+          scale = skeleton.articulation(child).lengthScale;
+          break;
+        }
+      }
+      marker.nominal = scale * *markerSet.entries()[entry].localPosition;
+    }
+    markers.push_back(marker);
+  }
+  return markers;
+}
+
+GlobalResult runGlobalStage(const MarkerTrial& trial, const LocalResult& local,
+                            const MarkerSet& markerSet, const GlobalSettings& settings,
+                            const GlobalProgress& progress) {
+  if (!local.adjustment.done ||
+      static_cast<int>(local.adjustment.poses.size()) != trial.frameCount()) {
+    throw InputError(ErrorKind::kInvalid, trial.sourceFile(),
+                     "the local stage produced no skeleton to refine (too few joints estimated)");
+  }
+  return runGlobalStage(trial, local.adjustment.skeleton, local.adjustment.poses,
+                        globalMarkers(trial, local, markerSet), settings, progress);
 }
 
 }  // namespace skelfit

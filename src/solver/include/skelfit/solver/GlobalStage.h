@@ -33,12 +33,14 @@
 #include <cstdint>
 #include <functional>
 #include <map>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "skelfit/core/MarkerTrial.h"
 #include "skelfit/core/SkeletonTemplate.h"
+#include "skelfit/solver/LocalStage.h"
 
 namespace skelfit {
 
@@ -50,6 +52,9 @@ struct GlobalSettings {
   bool jointLimits = false;        ///< penalise DOFs outside the template's limits
   double limitWeight = 200.0;      ///< lambda_limit, mm per radian
   double lengthPriorWeight = 0.02; ///< lambda_p
+  /// lambda_p multiplier for weakly observable bones (a segment at either end with fewer than two
+  /// markers), whose prior pulls toward the template's proportions scaled to the actor.
+  double weakPriorFactor = 10.0;
   bool symmetric = false;          ///< left/right coefficients shared
   int calibrationFrames = 100;     ///< frames of stage 1 (evenly spaced)
   int maxIterations = 50;          ///< of stage 1
@@ -71,6 +76,9 @@ struct GlobalMarker {
   int segment = -1;      ///< articulation
   double weight = 1.0;   ///< attachment weight
   bool noisy = false;
+  /// Nominal position in the segment frame (the marker set's, scaled to the actor), when known:
+  /// used for a first per-frame fit before the positions are estimated from the data.
+  std::optional<Eigen::Vector3d> nominal;
 };
 
 /// Progress of the global stage: stage name ("calibration", "motion", "polish"), fraction 0..1,
@@ -103,6 +111,19 @@ struct GlobalResult {
 GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& initial,
                             const std::vector<Pose>& poses, const std::vector<GlobalMarker>& markers,
                             const GlobalSettings& settings, const GlobalProgress& progress = {});
+
+/// The model markers of a local-stage result: every assigned marker that is seen at least once,
+/// with its segment, attachment weight, noisy flag and nominal position from the marker set
+/// (scaled by the adjusted skeleton's length coefficient of the segment).
+std::vector<GlobalMarker> globalMarkers(const MarkerTrial& trial, const LocalResult& local,
+                                        const MarkerSet& markerSet);
+
+/// The global stage initialised by the local stage: its adjusted skeleton (Fig. 10 coefficients)
+/// and per-frame poses, refined by a first marker fit with the nominal placements. Throws
+/// InputError (kInvalid) when the local stage produced no skeleton.
+GlobalResult runGlobalStage(const MarkerTrial& trial, const LocalResult& local,
+                            const MarkerSet& markerSet, const GlobalSettings& settings,
+                            const GlobalProgress& progress = {});
 
 /// The fitted model as a trial: the joint centres (labelled by joint name) then the fitted marker
 /// positions (labelled by marker label) of every posed frame; unposed frames are missing. Rate,
