@@ -31,10 +31,10 @@
 //
 // Segments with fewer than three markers use already estimated joint centres of the segment as
 // virtual markers (the hip centre for the thigh, the knee for the shank, the gleno-humeral centre
-// for the upper arm...). Joints are visited parents first; an optional second pass re-estimates
-// every joint
-// with the virtual markers of the first pass available (so that, e.g., the pelvis markers can be
-// fitted in a thigh referential made of the thigh markers and the knee). A referential that needs
+// for the upper arm...). Joints are visited parents first; a second pass re-estimates the joints
+// the first could not pin (precision worse than refinePrecisionMm) with every virtual marker of
+// the first pass available (the gleno-humeral centre is then also fitted from the acromion marker
+// in a referential of the upper-arm markers and the elbow). A referential that needs
 // virtual markers counts virtualReferentialWeight times less, and less again when its virtual
 // markers are imprecise (see virtualPrecisionMm). When the parent segment carries
 // markers but cannot have a referential (one acromion marker on the clavicle), the referential of
