@@ -574,3 +574,36 @@ TEST(ProjectHostile, FilesOver64MiBAreRefusedUnread) {
   EXPECT_EQ(error.file(), file.string());
   EXPECT_NE(error.problem().find("too large"), std::string::npos) << error.what();
 }
+
+TEST(ProjectResources, EmbeddedDocumentsKeepTheProjectWhenTheSourceFileChanges) {
+  const fs::path directory = test::scratchDirectory("project-embedded");
+  SkeletonTemplate tall = loadTemplate("humanoid");
+  tall.setName("tall");
+  tall.articulation(1).lengthScale = 1.2;
+  const fs::path source = directory / "templates" / "tall.json";
+  fs::create_directories(source.parent_path());
+  test::writeFileBytes(source, templateToJson(tall));
+
+  Project project;
+  project.skeletonTemplate = templateResource(source.string());
+  EXPECT_EQ(project.skeletonTemplate->origin, ResourceOrigin::kFile);
+  const fs::path file = directory / "projects" / "actor.skelfit";
+  fs::create_directories(file.parent_path());
+  saveProject(project, file);
+  EXPECT_EQ(Json::parse(test::readFileBytes(file))["template"]["file"], "../templates/tall.json");
+
+  test::writeFileBytes(source, "not a template any more");
+  const Project loaded = loadProject(file);
+  ASSERT_TRUE(loaded.skeletonTemplate.has_value());
+  EXPECT_EQ(loaded.skeletonTemplate->file, source);
+  EXPECT_EQ(loaded.skeletonTemplate->value.name(), "tall");
+  EXPECT_EQ(templateToJson(loaded.skeletonTemplate->value), templateToJson(tall));
+
+  // Without the embedded document the file is read, and its errors name the project's field.
+  Json document = Json::parse(test::readFileBytes(file));
+  document["template"].erase("document");
+  test::writeFileBytes(file, document.dump());
+  const InputError error = loadError(file);
+  EXPECT_EQ(error.file(), file.string());
+  EXPECT_EQ(error.problem().rfind("template.file: ", 0), 0u) << error.what();
+}
