@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 #include <tiny_gltf.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <cmath>
@@ -122,6 +123,246 @@ TEST_P(EnvelopeOfGymActor, FittedMarkersLieOnTheSkin) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Seeds, EnvelopeOfGymActor, ::testing::Values(1u, 7u));
+
+TEST(Envelope, RespectsTheFaceBudget) {
+  EXPECT_LE(actor(1).envelope.triangles.size(), 20000u);
+  const test::GymTruth& truth = actor(1).truth;
+  EnvelopeSettings settings;
+  settings.faceBudget = 3000;
+  settings.gridMm = 12.0;
+  const Envelope small = buildEnvelope(truth.skeleton, settings);
+  EXPECT_LE(small.triangles.size(), 3000u);
+  EXPECT_GT(small.triangles.size(), 2500u);
+  const MeshTopology topology = meshTopology(small.vertices, small.triangles);
+  EXPECT_EQ(topology.boundaryEdges + topology.nonManifoldEdges + topology.inconsistentEdges, 0);
+  EXPECT_EQ(topology.eulerCharacteristic, 2);
+}
+
+TEST(Envelope, SkinningWeightsSumToOneOverAtMostFourSegments) {
+  const Envelope& envelope = actor(1).envelope;
+  const int n = actor(1).truth.skeleton.articulationCount();
+  ASSERT_EQ(envelope.influences.size(), envelope.vertices.size());
+  std::vector<int> verticesPerSegment(n, 0);
+  for (const VertexInfluences& influence : envelope.influences) {
+    float sum = 0.f;
+    for (int k = 0; k < 4; ++k) {
+      EXPECT_GE(influence.weights[k], 0.f);
+      ASSERT_GE(influence.joints[k], 0);
+      ASSERT_LT(influence.joints[k], n);
+      sum += influence.weights[k];
+    }
+    EXPECT_NEAR(sum, 1.f, 1e-6f);
+    ++verticesPerSegment[influence.joints[0]];
+  }
+  // Every segment of the humanoid drives some skin.
+  for (int s = 0; s < n; ++s) EXPECT_GT(verticesPerSegment[s], 0) << s;
+}
+
+TEST(Envelope, VerticesNearAHandFollowTheHand) {
+  const test::GymTruth& truth = actor(1).truth;
+  const Envelope& envelope = actor(1).envelope;
+  const int hand = truth.skeleton.find("LeftHand");
+  const Eigen::Vector3d wrist = envelope.bindTransforms[hand].translation();
+  const Eigen::Vector3d fingers = envelope.bindTransforms[hand] * Eigen::Vector3d(120, 0, 0);
+  for (size_t v = 0; v < envelope.vertices.size(); ++v) {
+    if ((envelope.vertices[v].cast<double>() - fingers).norm() > 50.0) continue;
+    EXPECT_EQ(envelope.influences[v].joints[0], hand);
+    EXPECT_GT(envelope.influences[v].weights[0], 0.9f);
+  }
+  (void)wrist;
+}
+
+TEST(Envelope, DeformOfTheRestPoseIsTheRestMesh) {
+  const test::GymTruth& truth = actor(1).truth;
+  const Envelope& envelope = actor(1).envelope;
+  const std::vector<Eigen::Vector3f> moved =
+      deform(envelope, truth.skeleton, restPose(truth.skeleton));
+  ASSERT_EQ(moved.size(), envelope.vertices.size());
+  for (size_t v = 0; v < moved.size(); ++v) {
+    ASSERT_LT((moved[v] - envelope.vertices[v]).norm(), 1e-3f) << v;
+  }
+}
+
+TEST(Envelope, DeformRigidlyCarriesTheWholeBodyWithTheRoot) {
+  const test::GymTruth& truth = actor(1).truth;
+  const Envelope& envelope = actor(1).envelope;
+  Pose pose = restPose(truth.skeleton);
+  pose.rootPosition = Eigen::Vector3d(100, -200, 950);
+  pose.rootOrientation = Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitX());
+  const std::vector<Eigen::Vector3f> moved = deform(envelope, truth.skeleton, pose);
+  const Eigen::Isometry3f root =
+      (Eigen::Translation3d(pose.rootPosition) * pose.rootOrientation).cast<float>();
+  for (size_t v = 0; v < moved.size(); ++v) {
+    ASSERT_LT((moved[v] - root * envelope.vertices[v]).norm(), 1e-2f) << v;
+  }
+}
+
+TEST(Envelope, DeformFollowsAFlexedElbow) {
+  const test::GymTruth& truth = actor(1).truth;
+  const Envelope& envelope = actor(1).envelope;
+  const int forearm = truth.skeleton.find("LeftForeArm");
+  Pose pose = restPose(truth.skeleton);
+  pose.dofValues[truth.skeleton.dofOffset(forearm)] = M_PI / 2;
+  const std::vector<Eigen::Vector3f> moved = deform(envelope, truth.skeleton, pose);
+  const std::vector<Eigen::Isometry3d> transforms =
+      skinningTransforms(envelope, truth.skeleton, pose);
+  int checked = 0;
+  for (size_t v = 0; v < moved.size(); ++v) {
+    const VertexInfluences& influence = envelope.influences[v];
+    // Vertices (almost) only on the forearm move (almost) rigidly with it.
+    if (influence.joints[0] == forearm && influence.weights[0] >= 0.999f) {
+      ++checked;
+      EXPECT_LT(
+          (moved[v] - (transforms[forearm] * envelope.vertices[v].cast<double>()).cast<float>())
+              .norm(),
+          1.0f);
+    }
+  }
+  EXPECT_GT(checked, 50);
+  // The hand moved: its vertices are far from their rest places.
+  const int hand = truth.skeleton.find("LeftHand");
+  for (size_t v = 0; v < moved.size(); ++v) {
+    if (envelope.influences[v].joints[0] == hand && envelope.influences[v].weights[0] > 0.9f) {
+      EXPECT_GT((moved[v] - envelope.vertices[v]).norm(), 100.f);
+    }
+  }
+}
+
+TEST(Envelope, DeformRefusesAnotherSkeleton) {
+  const Envelope& envelope = actor(1).envelope;
+  const SkeletonTemplate other = loadTemplate("humanoid");
+  SkeletonTemplate renamed = other;
+  renamed.articulation(3).name = "Somewhere";
+  EXPECT_THROW(deform(envelope, renamed, restPose(renamed)), InputError);
+  Pose shortPose = restPose(other);
+  shortPose.dofValues.pop_back();
+  EXPECT_THROW(deform(envelope, other, shortPose), InputError);
+}
+
+TEST(EnvelopeSettings, IsValidSaysWhatIsWrong) {
+  EnvelopeSettings settings;
+  std::string why;
+  EXPECT_TRUE(settings.isValid(&why));
+  settings.gridMm = 0.0;
+  EXPECT_FALSE(settings.isValid(&why));
+  EXPECT_NE(why.find("gridMm"), std::string::npos);
+  settings = {};
+  settings.faceBudget = 10;
+  EXPECT_FALSE(settings.isValid(&why));
+  EXPECT_NE(why.find("faceBudget"), std::string::npos);
+  EXPECT_THROW(buildEnvelope(actor(1).truth.skeleton, settings), InputError);
+}
+
+class EnvelopeFiles : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    directory_ =
+        std::filesystem::temp_directory_path() / ("skelfit_envelope_" + std::to_string(::getpid()));
+    std::filesystem::create_directories(directory_);
+  }
+  void TearDown() override { std::filesystem::remove_all(directory_); }
+  std::filesystem::path directory_;
+};
+
+std::string readBytes(const std::filesystem::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  std::ostringstream bytes;
+  bytes << in.rdbuf();
+  return bytes.str();
+}
+
+TEST_F(EnvelopeFiles, WriteMeshByExtension) {
+  const Envelope& envelope = actor(1).envelope;
+  const size_t v = envelope.vertices.size(), f = envelope.triangles.size();
+  writeMesh(envelope, directory_ / "skin.OBJ");
+  const std::string obj = readBytes(directory_ / "skin.OBJ");
+  size_t vertexLines = 0, faceLines = 0;
+  std::istringstream lines(obj);
+  for (std::string line; std::getline(lines, line);) {
+    if (line.rfind("v ", 0) == 0) ++vertexLines;
+    if (line.rfind("f ", 0) == 0) ++faceLines;
+  }
+  EXPECT_EQ(vertexLines, v);
+  EXPECT_EQ(faceLines, f);
+
+  writeMesh(envelope, directory_ / "skin.stl");
+  EXPECT_EQ(std::filesystem::file_size(directory_ / "skin.stl"), 84 + 50 * f);
+  writeMesh(envelope, directory_ / "skin.ply");
+  const std::string ply = readBytes(directory_ / "skin.ply");
+  const size_t header = ply.find("end_header\n") + 11;
+  ASSERT_NE(header, std::string::npos + 11);
+  EXPECT_EQ(ply.size(), header + 12 * v + 13 * f);
+  EXPECT_NE(ply.find("element face " + std::to_string(f)), std::string::npos);
+
+  EXPECT_THROW(writeMesh(envelope, directory_ / "skin.fbx"), InputError);
+  EXPECT_FALSE(std::filesystem::exists(directory_ / "skin.fbx"));
+}
+
+TEST_F(EnvelopeFiles, GlbLoadsBackWithSkeletonSkinAndAnimation) {
+  const Actor& a = actor(1);
+  const Envelope& envelope = a.envelope;
+  const SkeletonTemplate& skeleton = a.truth.skeleton;
+  const std::vector<Pose>& poses = a.truth.poses;
+  ASSERT_EQ(poses.size(), 60u);
+  const std::filesystem::path file = directory_ / "actor.glb";
+  writeGlb(envelope, skeleton, poses, 30.0, file);
+
+  tinygltf::Model model;
+  tinygltf::TinyGLTF loader;
+  std::string error, warning;
+  ASSERT_TRUE(loader.LoadBinaryFromFile(&model, &error, &warning, file.string())) << error;
+  const int n = skeleton.articulationCount();
+  ASSERT_EQ(static_cast<int>(model.nodes.size()), n + 1);
+  for (int i = 0; i < n; ++i) {
+    EXPECT_EQ(model.nodes[i].name, skeleton.articulation(i).name);
+    EXPECT_EQ(model.nodes[i].children, skeleton.children(i));
+  }
+  ASSERT_EQ(model.skins.size(), 1u);
+  EXPECT_EQ(static_cast<int>(model.skins[0].joints.size()), n);
+  const tinygltf::Accessor& inverseBind = model.accessors[model.skins[0].inverseBindMatrices];
+  EXPECT_EQ(static_cast<int>(inverseBind.count), n);
+  EXPECT_EQ(inverseBind.type, TINYGLTF_TYPE_MAT4);
+  ASSERT_EQ(model.meshes.size(), 1u);
+  const tinygltf::Primitive& primitive = model.meshes[0].primitives.at(0);
+  for (const char* attribute : {"POSITION", "NORMAL", "JOINTS_0", "WEIGHTS_0"}) {
+    ASSERT_EQ(primitive.attributes.count(attribute), 1u) << attribute;
+    EXPECT_EQ(model.accessors[primitive.attributes.at(attribute)].count, envelope.vertices.size())
+        << attribute;
+  }
+  EXPECT_EQ(model.accessors[primitive.indices].count, 3 * envelope.triangles.size());
+  // Positions in metres: an adult is 1.5 to 2 m tall.
+  const tinygltf::Accessor& position = model.accessors[primitive.attributes.at("POSITION")];
+  const double height = position.maxValues[1] - position.minValues[1];
+  EXPECT_GT(height, 1.4);
+  EXPECT_LT(height, 2.1);
+  ASSERT_EQ(model.animations.size(), 1u);
+  EXPECT_EQ(static_cast<int>(model.animations[0].samplers.size()), n + 1);
+  EXPECT_EQ(static_cast<int>(model.animations[0].channels.size()), n + 1);
+  const tinygltf::Accessor& times = model.accessors[model.animations[0].samplers[0].input];
+  EXPECT_EQ(times.count, poses.size());
+  EXPECT_NEAR(times.maxValues.at(0), 59.0 / 30.0, 1e-6);
+
+  // The root's translation at frame 0: the lab root position (Z up) in glTF's Y up, metres.
+  for (const tinygltf::AnimationChannel& channel : model.animations[0].channels) {
+    if (channel.target_path != "translation") continue;
+    EXPECT_EQ(channel.target_node, 0);
+    const tinygltf::Accessor& output =
+        model.accessors[model.animations[0].samplers[channel.sampler].output];
+    const tinygltf::BufferView& view = model.bufferViews[output.bufferView];
+    const float* values = reinterpret_cast<const float*>(model.buffers[view.buffer].data.data() +
+                                                         view.byteOffset + output.byteOffset);
+    EXPECT_NEAR(values[0], poses[0].rootPosition.x() * 1e-3, 1e-6);
+    EXPECT_NEAR(values[1], poses[0].rootPosition.z() * 1e-3, 1e-6);
+    EXPECT_NEAR(values[2], -poses[0].rootPosition.y() * 1e-3, 1e-6);
+  }
+
+  Pose shortPose = poses.front();
+  shortPose.dofValues.resize(3);
+  EXPECT_THROW(writeGlb(envelope, skeleton, {shortPose}, 30.0, file), InputError);
+  EXPECT_THROW(writeGlb(envelope, skeleton, poses, 0.0, file), InputError);
+  // The failed writes left the previous file.
+  EXPECT_TRUE(loader.LoadBinaryFromFile(&model, &error, &warning, file.string())) << error;
+}
 
 }  // namespace
 }  // namespace skelfit::envelope
