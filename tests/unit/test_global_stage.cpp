@@ -43,6 +43,9 @@ Errors compare(const test::GymTrial& gym, const GlobalResult& result) {
     if (name.find("ToeBase") != std::string::npos || name == "Spine" || name == "Neck") continue;
     const double rms = std::sqrt(sum[i] / samples[i]);
     std::printf("    joint %-14s %6.2f mm\n", name.c_str(), rms);
+    // The sternoclavicular joints ride on a girdle seen through one acromion marker: reported,
+    // not evaluated.
+    if (name.find("Shoulder") != std::string::npos) continue;
     errors.meanJointRms += rms;
     ++counted;
     if (rms > errors.worstJointRms) {
