@@ -5,6 +5,9 @@ file(GLOB SKELFIT_BENCHMARK_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR
 add_executable(skelfit_benchmarks ${SKELFIT_BENCHMARK_SOURCES})
 target_link_libraries(skelfit_benchmarks PRIVATE skelfit_test_support skelfit_solver
   benchmark::benchmark)
+if(TARGET skelfit_envelope)
+  target_link_libraries(skelfit_benchmarks PRIVATE skelfit_envelope)
+endif()
 # One quick smoke run, so that the harness keeps building and running.
 add_test(NAME benchmark.smoke COMMAND skelfit_benchmarks --benchmark_filter=CliqueRecompute
   --benchmark_min_time=0.01)

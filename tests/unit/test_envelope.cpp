@@ -98,7 +98,9 @@ TEST_P(EnvelopeOfGymActor, IsOneClosedOutwardGenusZeroManifold) {
   EXPECT_LT(topology.signedVolume, 140e6);
   std::cout << "faces " << topology.faces << ", vertices " << topology.vertices << ", volume "
             << topology.signedVolume * 1e-6 << " l, built in " << actor(GetParam()).buildSeconds
-            << " s\n";
+            << " s (fit " << envelope.timings.fit << ", sample " << envelope.timings.sample
+            << ", polygonise " << envelope.timings.polygonise << ", mesh "
+            << envelope.timings.process << ", skinning " << envelope.timings.skinning << ")\n";
 }
 
 TEST_P(EnvelopeOfGymActor, FittedMarkersLieOnTheSkin) {

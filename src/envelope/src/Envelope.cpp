@@ -3,6 +3,7 @@
 #include "skelfit/envelope/Envelope.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <map>
 #include <numeric>
@@ -74,9 +75,17 @@ Envelope buildEnvelope(const SkeletonTemplate& fitted, const EnvelopeSettings& s
     }
   }
 
+  auto clock = std::chrono::steady_clock::now();
+  const auto lap = [&clock]() {
+    const auto now = std::chrono::steady_clock::now();
+    const double seconds = std::chrono::duration<double>(now - clock).count();
+    clock = now;
+    return seconds;
+  };
   std::vector<detail::BodyPrimitive> primitives =
       detail::makeBodyPrimitives(fitted, envelope.bindTransforms);
   detail::fitBodyPrimitives(envelope.markerPositions, weights, settings, &primitives);
+  envelope.timings.fit = lap();
   std::vector<detail::PrimitiveShape> shapes;
   for (const detail::BodyPrimitive& primitive : primitives) {
     const detail::PrimitiveShape s = primitive.shape();
@@ -93,16 +102,20 @@ Envelope buildEnvelope(const SkeletonTemplate& fitted, const EnvelopeSettings& s
 
   const detail::FieldGrid grid =
       detail::sampleUnionField(shapes, settings.gridMm, settings.blendMm);
+  envelope.timings.sample = lap();
   const detail::TriangleMesh soup = detail::polygonise(grid);
+  envelope.timings.polygonise = lap();
   if (soup.triangles.empty()) throw std::runtime_error("envelope: the body field has no surface");
   const detail::TriangleMesh mesh = detail::processMesh(soup, settings);
   if (mesh.triangles.empty()) throw std::runtime_error("envelope: mesh processing left no faces");
 
+  envelope.timings.process = lap();
   envelope.vertices = mesh.vertices;
   envelope.triangles = mesh.triangles;
   envelope.normals = detail::vertexNormals(mesh);
   envelope.influences = skinningWeights(envelope.vertices, envelope.primitives,
                                         fitted.articulationCount(), settings.skinningFalloffMm);
+  envelope.timings.skinning = lap();
   return envelope;
 }
 

@@ -56,7 +56,7 @@ struct EnvelopeSettings {
   /// Largest number of triangles of the final mesh.
   int faceBudget = 20000;
   /// Edge of the sampling grid cells, mm.
-  double gridMm = 8.0;
+  double gridMm = 10.0;
   /// Taubin smoothing iterations (each a lambda and a mu step); 0 disables smoothing.
   int smoothingIterations = 5;
   /// Blend radius k of the smooth union of the primitives, mm.
@@ -107,6 +107,10 @@ struct Envelope {
   /// Rest-pose marker positions the primitives were fitted to, mm, and their labels.
   std::vector<Eigen::Vector3d> markerPositions;
   std::vector<std::string> markerLabels;
+  /// Wall-clock seconds spent in each stage of buildEnvelope.
+  struct Timings {
+    double fit = 0, sample = 0, polygonise = 0, process = 0, skinning = 0;
+  } timings;
 };
 
 /// The rest pose of a skeleton: root at the origin, identity orientation, rest DOF values.
