@@ -1,5 +1,5 @@
 // skelfit fit TRIAL ... --out DIR: fits the template to a trial and writes joints.csv,
-// skeleton.bvh and report.json into DIR.
+// skeleton.bvh and report.json into DIR (and fitted.c3d after the global stage).
 
 #include <cmath>
 #include <cstdio>
@@ -14,6 +14,7 @@
 #include "skelfit/core/Error.h"
 #include "skelfit/core/Resources.h"
 #include "skelfit/core/TrialIO.h"
+#include "skelfit/solver/GlobalStage.h"
 #include "skelfit/solver/LocalStage.h"
 
 namespace skelfit::cli {
@@ -22,13 +23,13 @@ namespace {
 
 constexpr const char* kFitUsage =
     "usage: skelfit fit TRIAL [--template humanoid|FILE] [--markerset cmu41|plugin-gait|FILE] "
-    "[--stage local] [--symmetric] [--bvh-units mm|cm|m] --out DIR";
+    "[--stage local|global] [--symmetric] [--bvh-units mm|cm|m] --out DIR";
 
 struct FitOptions {
   std::string trial;
   std::string templateName = "humanoid";
   std::string markerSet = "cmu41";
-  std::string stage = "local";
+  std::string stage = "global";
   bool symmetric = false;
   BvhUnits bvhUnits = BvhUnits::kCentimetres;
   std::string out;
@@ -52,8 +53,8 @@ bool parseArguments(const Arguments& arguments, FitOptions* options, std::string
       if (!value(&options->markerSet)) return false;
     } else if (a == "--stage") {
       if (!value(&options->stage)) return false;
-      if (options->stage != "local") {
-        *why = "--stage must be 'local' (the only stage available)";
+      if (options->stage != "local" && options->stage != "global") {
+        *why = "--stage must be 'local' or 'global'";
         return false;
       }
     } else if (a == "--symmetric") {
@@ -122,6 +123,34 @@ std::string jointsCsv(const MarkerTrial& trial, const SkeletonTemplate& skeleton
       for (int c = 0; c < 3; ++c) {
         out += ",";
         if (isKnown(p)) out += number(p[c]);
+      }
+    }
+    out += "\n";
+  }
+  return out;
+}
+
+// joints.csv of the global stage: forward kinematics of the solved poses (what skeleton.bvh
+// holds), empty cells in frames that could not be posed.
+std::string globalJointsCsv(const MarkerTrial& trial, const GlobalResult& result) {
+  const SkeletonTemplate& skeleton = result.skeleton;
+  std::string out = "frame,time";
+  for (const Articulation& a : skeleton.articulations()) {
+    out += "," + a.name + ".x," + a.name + ".y," + a.name + ".z";
+  }
+  out += "\n";
+  for (int f = 0; f < trial.frameCount(); ++f) {
+    out += std::to_string(trial.firstFrame() + f);
+    char time[32];
+    std::snprintf(time, sizeof time, ",%.6f", trial.time(f));
+    out += time;
+    const bool posed = f < static_cast<int>(result.posed.size()) && result.posed[f];
+    const std::vector<Eigen::Vector3d> joints =
+        posed ? jointPositions(skeleton, result.poses[f]) : std::vector<Eigen::Vector3d>();
+    for (int j = 0; j < skeleton.articulationCount(); ++j) {
+      for (int c = 0; c < 3; ++c) {
+        out += ",";
+        if (posed) out += number(joints[j][c]);
       }
     }
     out += "\n";
@@ -215,13 +244,86 @@ nlohmann::ordered_json reportJson(const FitOptions& options, const MarkerTrial& 
 }
 
 // The lab axis the fitted skeleton's up (template Y) points along on average.
-LabUpAxis detectLabUp(const LocalResult& result) {
+LabUpAxis detectLabUp(const std::vector<Pose>& poses, const std::vector<std::uint8_t>& posed) {
   Eigen::Vector3d up = Eigen::Vector3d::Zero();
-  for (size_t f = 0; f < result.adjustment.poses.size(); ++f) {
-    if (result.adjustment.posed[f])
-      up += result.adjustment.poses[f].rootOrientation * Eigen::Vector3d::UnitY();
+  for (size_t f = 0; f < poses.size(); ++f) {
+    if (posed[f]) up += poses[f].rootOrientation * Eigen::Vector3d::UnitY();
   }
   return std::abs(up.y()) > std::abs(up.z()) ? LabUpAxis::kY : LabUpAxis::kZ;
+}
+
+// The global stage's part of report.json: its bones (with uncertainty), joints, residuals; the
+// local stage's report moves under "local".
+void addGlobalReport(const MarkerTrial& trial, const GlobalSettings& settings,
+                     const std::vector<GlobalMarker>& markers, const GlobalResult& result,
+                     nlohmann::ordered_json* report) {
+  nlohmann::ordered_json local = nlohmann::ordered_json::object();
+  for (const char* key : {"bones", "bone_details", "joints", "markers", "adjustment"}) {
+    local[key] = (*report)[key];
+  }
+  const SkeletonTemplate& skeleton = result.skeleton;
+  nlohmann::ordered_json bones = nlohmann::ordered_json::object();
+  nlohmann::ordered_json boneDetails = nlohmann::ordered_json::object();
+  for (const Articulation& a : skeleton.articulations()) {
+    if (a.parent < 0) continue;
+    const std::string name = skeleton.articulation(a.parent).name + "-" + a.name;
+    const double length = a.lengthScale * a.restTranslation.norm();
+    bones[name] = length;
+    const auto sd = result.boneLengthSd.find(name);
+    boneDetails[name] = {{"length", length},
+                         {"sd", sd != result.boneLengthSd.end() ? finite(sd->second) : nullptr},
+                         {"coefficient", a.lengthScale},
+                         {"local", local["bones"].contains(name) ? local["bones"][name]
+                                                                 : nlohmann::ordered_json(nullptr)}};
+  }
+  (*report)["stage"] = "global";
+  (*report)["bones"] = bones;
+  (*report)["bone_details"] = boneDetails;
+  // Per joint: coverage of the solved motion (frames posed), beside the local estimate's.
+  int posedFrames = 0;
+  for (auto p : result.posed) posedFrames += p;
+  const double coverage = trial.frameCount() ? double(posedFrames) / trial.frameCount() : 0.0;
+  nlohmann::ordered_json joints = nlohmann::ordered_json::object();
+  for (const Articulation& a : skeleton.articulations()) {
+    joints[a.name] = {{"coverage", coverage},
+                      {"local", local["joints"].contains(a.name)
+                                    ? local["joints"][a.name]
+                                    : nlohmann::ordered_json(nullptr)}};
+  }
+  (*report)["joints"] = joints;
+  nlohmann::ordered_json markerReport = (*report)["markers"];
+  for (size_t k = 0; k < markers.size(); ++k) {
+    const std::string& label = trial.labels()[markers[k].trialMarker];
+    if (!markerReport.contains(label)) markerReport[label] = nlohmann::ordered_json::object();
+    markerReport[label]["residual_rms"] = finite(result.markerRms[k]);
+    if (result.markerLocal[k].allFinite()) {
+      markerReport[label]["local_position"] = {result.markerLocal[k].x(), result.markerLocal[k].y(),
+                                               result.markerLocal[k].z()};
+    }
+  }
+  (*report)["markers"] = markerReport;
+  nlohmann::ordered_json frames = nlohmann::ordered_json::array();
+  for (double rms : result.frameRms) frames.push_back(finite(rms));
+  (*report)["residuals"] = {{"rms", finite(result.rms)},
+                            {"posed_frames", posedFrames},
+                            {"frame_rms", frames}};
+  (*report)["global"] = {{"calibration_frames", result.calibrationFrameCount},
+                         {"iterations", result.iterations},
+                         {"initial_cost", result.initialCost},
+                         {"final_cost", result.finalCost},
+                         {"settings", nlohmann::ordered_json::parse(globalSettingsToJson(settings))}};
+  (*report)["local"] = local;
+  for (const std::string& warning : result.warnings) (*report)["warnings"].push_back(warning);
+  double total = (*report)["timings"]["total"].get<double>();
+  for (const auto& [stage, seconds] : result.timings) {
+    if (stage == "global") {
+      total += seconds;
+    } else {
+      (*report)["timings"][stage] = seconds;
+    }
+  }
+  (*report)["timings"]["global"] = total - (*report)["timings"]["total"].get<double>();
+  (*report)["timings"]["total"] = total;
 }
 
 }  // namespace
@@ -265,16 +367,34 @@ int runFit(const Arguments& arguments) {
       return kExitBadInput;
     }
     const std::filesystem::path out(options.out);
+    nlohmann::ordered_json report = reportJson(options, trial, skeleton, settings, result);
+    if (options.stage == "global" && result.adjustment.done) {
+      GlobalSettings globalSettings;
+      globalSettings.symmetric = options.symmetric;
+      context = options.trial;
+      const std::vector<GlobalMarker> markers = globalMarkers(trial, result, markerSet);
+      const GlobalResult global = runGlobalStage(trial, result.adjustment.skeleton,
+                                                 result.adjustment.poses, markers, globalSettings);
+      context = options.out;
+      addGlobalReport(trial, globalSettings, markers, global, &report);
+      writeFileAtomically(out / "joints.csv", globalJointsCsv(trial, global));
+      BvhOptions bvh;
+      bvh.units = options.bvhUnits;
+      bvh.labUp = detectLabUp(global.poses, global.posed);
+      writeBvh(global.skeleton, global.poses, trial.rate(), bvh, out / "skeleton.bvh");
+      writeC3d(fittedTrial(trial, global, markers), out / "fitted.c3d");
+      writeFileAtomically(out / "report.json", report.dump(2) + "\n");
+      return kExitOk;
+    }
     writeFileAtomically(out / "joints.csv", jointsCsv(trial, skeleton, result));
     if (result.adjustment.done) {
       BvhOptions bvh;
       bvh.units = options.bvhUnits;
-      bvh.labUp = detectLabUp(result);
+      bvh.labUp = detectLabUp(result.adjustment.poses, result.adjustment.posed);
       writeBvh(result.adjustment.skeleton, result.adjustment.poses, trial.rate(), bvh,
                out / "skeleton.bvh");
     }
-    writeFileAtomically(out / "report.json",
-                        reportJson(options, trial, skeleton, settings, result).dump(2) + "\n");
+    writeFileAtomically(out / "report.json", report.dump(2) + "\n");
     if (!result.adjustment.done) {
       printError(options.trial + ": no joint could be estimated; skeleton.bvh was not written");
       return kExitFailed;

@@ -24,6 +24,11 @@ CommandResult runProgram(const std::string& program, const std::vector<std::stri
 /// Runs the skelfit CLI built with the tests.
 CommandResult runSkelfit(const std::vector<std::string>& arguments);
 
+/// Lines of a text (without their line ends).
+std::vector<std::string> splitLines(const std::string& text);
+/// Comma-separated cells of one line; a trailing comma gives a trailing empty cell.
+std::vector<std::string> splitCells(const std::string& line);
+
 /// Reads a whole file as bytes.
 std::string readFileBytes(const std::filesystem::path& file);
 /// Writes bytes to a file (plain write, for test fixtures).
