@@ -21,11 +21,14 @@ Commands:
   convert IN OUT   rewrite a marker trial as .c3d or .trc (by OUT's extension); C3D options:
                    --processor intel|dec|mips, --storage float|int, --units mm|cm|m
   fit TRIAL --out DIR
-                   fit the template to a trial (local technique) and write DIR/joints.csv
-                   (per-frame joint centres, lab mm), DIR/skeleton.bvh (fitted skeleton and
-                   motion) and DIR/report.json (bones, per-joint precision, warnings, timings);
-                   --template humanoid|FILE, --markerset cmu41|plugin-gait|FILE,
-                   --stage local, --symmetric (left/right bones equal), --bvh-units mm|cm|m
+                   fit the template to a trial and write DIR/joints.csv (per-frame joint
+                   centres, lab mm), DIR/skeleton.bvh (fitted skeleton and motion),
+                   DIR/report.json (bones with uncertainty, per-joint precision, residuals,
+                   warnings, timings) and, after the global stage, DIR/fitted.c3d (joint
+                   centres and fitted markers); --template humanoid|FILE,
+                   --markerset cmu41|plugin-gait|FILE, --stage local|global (default global:
+                   the local technique, then the whole-skeleton refinement),
+                   --symmetric (left/right bones equal), --bvh-units mm|cm|m (default cm)
 
 Options:
   --help           show this help and exit
