@@ -22,8 +22,10 @@ bin="$SKELFIT_ROOT/build/bin"
 if [ "$headless" -eq 1 ]; then
   out="$SKELFIT_ROOT/build/demo-output"
   mkdir -p "$out"
-  "$bin/skelfit" info "$demo" | tee "$out/info.json"
-  echo "run: outputs are in $out"
+  "$bin/skelfit" info "$demo" > "$out/info.json"
+  "$bin/skelfit" fit "$demo" --out "$out"
+  echo "run: fitted the demo session $demo"
+  echo "run: outputs are in $out (joints.csv, skeleton.bvh, report.json, fitted.c3d, info.json)"
 else
   exec "$bin/skelfit-studio" "$demo"
 fi
