@@ -12,9 +12,10 @@ namespace skelfit::envelope::detail {
 namespace {
 
 // The template's conventions (humanoid.json): Y up, Z forward, X to the actor's left.
-const Eigen::Vector3d kLeft = Eigen::Vector3d::UnitX();
-const Eigen::Vector3d kUp = Eigen::Vector3d::UnitY();
-const Eigen::Vector3d kForward = Eigen::Vector3d::UnitZ();
+// (Functions, not globals: usable from any static initialiser.)
+Eigen::Vector3d left() { return Eigen::Vector3d::UnitX(); }
+Eigen::Vector3d up() { return Eigen::Vector3d::UnitY(); }
+Eigen::Vector3d forward() { return Eigen::Vector3d::UnitZ(); }
 
 // Body parts, recognised from BVH-style articulation names, each with its proportions.
 enum class BodyPart {
@@ -174,7 +175,7 @@ std::vector<BodyPrimitive> makeBodyPrimitives(const SkeletonTemplate& skeleton,
     // coming into this joint; for the root, with the template's up axis), else the end site.
     double referenceLength = 0.0;
     if (!children.empty()) {
-      Eigen::Vector3d incoming = kUp;
+      Eigen::Vector3d incoming = up();
       if (articulation.parent >= 0) {
         const Eigen::Vector3d bone = joint - segmentToRest[articulation.parent].translation();
         if (bone.norm() > 1e-6) incoming = bone.normalized();
@@ -197,12 +198,12 @@ std::vector<BodyPrimitive> makeBodyPrimitives(const SkeletonTemplate& skeleton,
     }
     const Eigen::Vector3d bone = primitive.boneEnd - primitive.boneStart;
     const double boneLength = bone.norm();
-    primitive.direction = boneLength > 1e-6 ? Eigen::Vector3d(bone / boneLength) : kUp;
+    primitive.direction = boneLength > 1e-6 ? Eigen::Vector3d(bone / boneLength) : up();
     const Eigen::Vector3d& d = primitive.direction;
     primitive.lateral =
-        std::abs(d.dot(kLeft)) < 0.8 ? perpendicularTo(d, kLeft) : perpendicularTo(d, kUp);
+        std::abs(d.dot(left())) < 0.8 ? perpendicularTo(d, left()) : perpendicularTo(d, up());
     primitive.other = d.cross(primitive.lateral);
-    if (primitive.other.dot(kUp + kForward) < 0) primitive.other = -primitive.other;
+    if (primitive.other.dot(up() + forward()) < 0) primitive.other = -primitive.other;
 
     const BodyPart part = classify(articulation.name, articulation.parent<0, children.size()> 1);
     referenceLength = boneLength;
