@@ -82,8 +82,8 @@ Proportions proportionsOf(BodyPart part) {
       return {0.5, 0.4, 0.5, 0.33, 0.1, 0.1, -0.2, -0.35};
     case BodyPart::kNeck:  // neck circumference ~ 3.5 x bone length
       return {0.55, 0.55, 0.55, 0.55, 0.0, 0.0, 0.0, 0.0};
-    case BodyPart::kHead:  // head breadth ~ 1.0 L, length ~ 1.25 L; the end site is the vertex
-      return {0.5, 0.62, 0.5, 0.62, 0.1, 0.1, -0.3, -0.55};
+    case BodyPart::kHead:  // an ellipsoid around mid-bone: breadth ~1.0 L, length ~1.3 L
+      return {0.5, 0.65, 0.5, 0.65, 0.1, 0.1, -0.45, -0.45};
     case BodyPart::kClavicle:  // shoulder girdle, thickening toward the acromion
       return {0.25, 0.25, 0.33, 0.33, 0.0, 0.0, 0.0, 0.0};
     case BodyPart::kUpperArm:  // arm circumference ~ 1.1 L at the top, 0.8 L at the elbow
@@ -110,6 +110,9 @@ Proportions proportionsOf(BodyPart part) {
 constexpr double kLogRadiusSigma = 0.35;
 constexpr double kOffsetSigma = 0.08;
 constexpr double kExtensionSigma = 0.1;
+// Spread of the taper (log of the end radius over the start radius) around the prior's: the
+// fit does not trade a short primitive's shape for a cone.
+constexpr double kTaperSigma = 0.15;
 // A segment without a bone (a leaf without end site) is a ball of this radius, mm.
 constexpr double kPointRadiusMm = 30.0;
 
@@ -248,6 +251,20 @@ double unionField(const std::vector<PrimitiveShape>& shapes, const Eigen::Vector
   return value;
 }
 
+namespace {
+
+// Taper residuals pair the log radii at the end with those at the start.
+constexpr std::array<std::pair<int, int>, 2> kTaperPairs{
+    {{kLogRadiusUEnd, kLogRadiusUStart}, {kLogRadiusVEnd, kLogRadiusVStart}}};
+
+double taperResidual(const BodyPrimitive& primitive, int end, int start) {
+  const double taper = primitive.parameters[end] - primitive.parameters[start];
+  const double priorTaper = primitive.prior[end] - primitive.prior[start];
+  return (taper - priorTaper) / kTaperSigma;
+}
+
+}  // namespace
+
 void fitBodyPrimitives(const std::vector<Eigen::Vector3d>& markers,
                        const std::vector<double>& weights, const EnvelopeSettings& settings,
                        std::vector<BodyPrimitive>* primitives) {
@@ -277,6 +294,9 @@ void fitBodyPrimitives(const std::vector<Eigen::Vector3d>& markers,
     for (const BodyPrimitive& primitive : *primitives) {
       c += ((primitive.parameters - primitive.prior).cwiseQuotient(primitive.priorSigma))
                .squaredNorm();
+      for (const auto& [end, start] : kTaperPairs) {
+        c += std::pow(taperResidual(primitive, end, start), 2);
+      }
     }
     return c;
   };
@@ -314,6 +334,19 @@ void fitBodyPrimitives(const std::vector<Eigen::Vector3d>& markers,
         const double s = 1.0 / primitive.priorSigma[k];
         normal(index, index) += s * s;
         gradient[index] += s * s * (primitive.parameters[k] - primitive.prior[k]);
+      }
+    }
+    for (int p = 0; p < primitiveCount; ++p) {
+      const BodyPrimitive& primitive = (*primitives)[p];
+      for (const auto& [end, start] : kTaperPairs) {
+        const int a = p * kPrimitiveParameters + end, b = p * kPrimitiveParameters + start;
+        const double r = taperResidual(primitive, end, start), s = 1.0 / kTaperSigma;
+        normal(a, a) += s * s;
+        normal(b, b) += s * s;
+        normal(a, b) -= s * s;
+        normal(b, a) -= s * s;
+        gradient[a] += s * r;
+        gradient[b] -= s * r;
       }
     }
     bool improved = false;
