@@ -126,6 +126,27 @@ TEST_P(EnvelopeOfGymActor, FittedMarkersLieOnTheSkin) {
 
 INSTANTIATE_TEST_SUITE_P(Seeds, EnvelopeOfGymActor, ::testing::Values(1u, 7u));
 
+TEST(Envelope, BareTemplateWithoutMarkersGetsItsShapeFromTheProportions) {
+  const SkeletonTemplate humanoid = loadTemplate("humanoid");
+  EnvelopeSettings settings;
+  settings.faceBudget = 5000;
+  const Envelope envelope = buildEnvelope(humanoid, settings);
+  EXPECT_TRUE(envelope.markerPositions.empty());
+  const MeshTopology topology = meshTopology(envelope.vertices, envelope.triangles);
+  EXPECT_EQ(topology.boundaryEdges + topology.nonManifoldEdges + topology.inconsistentEdges, 0);
+  EXPECT_EQ(topology.components, 1);
+  EXPECT_EQ(topology.eulerCharacteristic, 2);
+  EXPECT_GT(topology.signedVolume, 40e6);
+  // Standing height: from the soles to the top of the head, about the template's 1.75 m.
+  float lowest = 1e9f, highest = -1e9f;
+  for (const Eigen::Vector3f& v : envelope.vertices) {
+    lowest = std::min(lowest, v.y());
+    highest = std::max(highest, v.y());
+  }
+  EXPECT_GT(highest - lowest, 1600.f);
+  EXPECT_LT(highest - lowest, 1900.f);
+}
+
 TEST(Envelope, RespectsTheFaceBudget) {
   EXPECT_LE(actor(1).envelope.triangles.size(), 20000u);
   const test::GymTruth& truth = actor(1).truth;
