@@ -276,6 +276,19 @@ TEST(EnvelopeSettings, IsValidSaysWhatIsWrong) {
   EXPECT_THROW(buildEnvelope(actor(1).truth.skeleton, settings), InputError);
 }
 
+TEST(Envelope, RefusesAGridTooFineForTheBodyInsteadOfExhaustingMemory) {
+  SkeletonTemplate giant = actor(1).truth.skeleton;
+  for (int i = 0; i < giant.articulationCount(); ++i) giant.articulation(i).lengthScale *= 5.0;
+  EnvelopeSettings settings;
+  settings.gridMm = 1.0;
+  try {
+    buildEnvelope(giant, settings);
+    FAIL() << "no error";
+  } catch (const InputError& error) {
+    EXPECT_NE(std::string(error.what()).find("gridMm"), std::string::npos) << error.what();
+  }
+}
+
 class EnvelopeFiles : public ::testing::Test {
  protected:
   void SetUp() override {

@@ -15,6 +15,7 @@
 #include <thread>
 
 #include "EnvelopeInternal.h"
+#include "skelfit/core/Error.h"
 
 namespace skelfit::envelope::detail {
 namespace {
@@ -46,9 +47,10 @@ FieldGrid sampleUnionField(const std::vector<PrimitiveShape>& shapes, double spa
     samples *= grid.size[a];
   }
   if (samples > kMaxSamples) {
-    throw std::runtime_error("envelope: the sampling grid would hold " +
-                             std::to_string(static_cast<long long>(samples)) +
-                             " samples; use a coarser grid");
+    throw InputError(ErrorKind::kInvalid, "",
+                     "envelope: the sampling grid would hold " +
+                         std::to_string(static_cast<long long>(samples)) +
+                         " samples; use a coarser grid (gridMm)");
   }
   const int nx = grid.size[0], ny = grid.size[1], nz = grid.size[2];
   const float background = static_cast<float>(margin);

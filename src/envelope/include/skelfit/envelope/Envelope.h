@@ -118,7 +118,8 @@ Pose restPose(const SkeletonTemplate& skeleton);
 
 /// Builds the envelope of a fitted skeleton (length scales and marker local positions set) in
 /// its rest pose. Markers without a local position are ignored. Throws InputError (kInvalid)
-/// for invalid settings or an invalid skeleton, and std::runtime_error when no surface results.
+/// for invalid settings, an invalid skeleton or a sampling grid beyond 120 M samples (too fine
+/// for the body's size), and std::runtime_error when no surface results.
 Envelope buildEnvelope(const SkeletonTemplate& fitted, const EnvelopeSettings& settings = {});
 
 /// Computes the skinning weights of vertices in the rest frame (used by buildEnvelope).
