@@ -12,6 +12,7 @@
 #include "skelfit/solver/LocalStage.h"
 #include "skelfit/solver/Partition.h"
 #include "skelfit/solver/Referential.h"
+#include "skelfit/solver/PoseSolver.h"
 #include "skelfit/solver/SkeletonAdjustment.h"
 #include "skelfit/solver/SphereFit.h"
 
@@ -221,8 +222,8 @@ TEST(SkeletonAdjustment, ThreeAxisDecompositionRoundTripsNearNinetyDegrees) {
     const Eigen::Matrix3d r = (Eigen::AngleAxisd(q[0], axes[0]) * Eigen::AngleAxisd(q[1], axes[1]) *
                                Eigen::AngleAxisd(q[2], axes[2]))
                                   .toRotationMatrix();
-    Eigen::Vector3d angles;
-    ASSERT_TRUE(decomposeThreeAxes(r, axes, q + Eigen::Vector3d::Constant(0.05), &angles));
+    const Eigen::Vector3d near = q + Eigen::Vector3d::Constant(0.05);
+    const Eigen::Vector3d angles = decomposeRotation(r, axes[0], axes[1], axes[2], &near);
     EXPECT_LT((angles - q).norm(), 1e-9);
   }
 }

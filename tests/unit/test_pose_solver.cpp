@@ -150,3 +150,18 @@ TEST(PoseSolver, MissingMarkersAndLimitsAreHonoured) {
   EXPECT_LE(pose.dofValues[3], 2.6 + 1e-12);
   EXPECT_NEAR(pose.dofValues[3], 0.5, 1e-3);
 }
+
+TEST(DecomposeRotation, GimbalLockKeepsTheFirstAngleNearTheHint) {
+  const Eigen::Vector3d a0(0, -1, 0), a1(0, 0, 1), a2(1, 0, 0);
+  const Eigen::Vector3d q(0.4, M_PI / 2, -0.3);
+  const Eigen::Matrix3d r =
+      (Eigen::AngleAxisd(q[0], a0) * Eigen::AngleAxisd(q[1], a1) * Eigen::AngleAxisd(q[2], a2))
+          .toRotationMatrix();
+  const Eigen::Vector3d hint(0.35, 1.5, -0.2);
+  const Eigen::Vector3d got = decomposeRotation(r, a0, a1, a2, &hint);
+  EXPECT_NEAR(got[0], 0.35, 1e-9);
+  const Eigen::Matrix3d back =
+      (Eigen::AngleAxisd(got[0], a0) * Eigen::AngleAxisd(got[1], a1) * Eigen::AngleAxisd(got[2], a2))
+          .toRotationMatrix();
+  EXPECT_LT((back - r).norm(), 1e-9);
+}

@@ -45,14 +45,18 @@ Eigen::Matrix3d composeAngles(const Eigen::Vector3d& a0, const Eigen::Vector3d& 
       .toRotationMatrix();
 }
 
-// R = Rx(a) Ry(b) Rz(c): both solutions (b and pi - b).
-void decomposeXyz(const Eigen::Matrix3d& r, Eigen::Vector3d* first, Eigen::Vector3d* second) {
-  const double sb = std::clamp(r(0, 2), -1.0, 1.0);
-  const double b = std::asin(sb);
-  if (std::abs(sb) > 1.0 - 1e-12) {
-    // Gimbal lock: only a +/- c is defined; put it all in a.
-    const double a = std::atan2(r(2, 1), r(1, 1));
-    *first = Eigen::Vector3d(a, b, 0.0);
+// R = Rx(a) Ry(b) Rz(c): both solutions (b and pi - b). At gimbal lock (cos b = 0) only a + c
+// (or a - c) is defined: a keeps the hint's value (`nearA`) and c takes the rest.
+void decomposeXyz(const Eigen::Matrix3d& r, double nearA, Eigen::Vector3d* first,
+                  Eigen::Vector3d* second) {
+  // cos b from the first row (better conditioned than asin near the lock).
+  const double cb = std::hypot(r(0, 0), r(0, 1));
+  const double b = std::atan2(r(0, 2), cb);
+  if (cb < 1e-6) {
+    const double sum = std::atan2(r(1, 0), r(1, 1));
+    const double a = nearA;
+    const double c = b > 0 ? sum - a : sum + a;
+    *first = Eigen::Vector3d(a, b, c);
     *second = *first;
     return;
   }
@@ -87,7 +91,8 @@ Eigen::Vector3d decomposeRotation(const Eigen::Matrix3d& rotation, const Eigen::
   Eigen::Vector3d candidates[2];
   if (orthogonality < 1e-9) {
     const double sign = basis.determinant() > 0 ? 1.0 : -1.0;
-    decomposeXyz(basis.transpose() * rotation * basis, &candidates[0], &candidates[1]);
+    decomposeXyz(basis.transpose() * rotation * basis, hint ? sign * (*hint)[0] : 0.0,
+                 &candidates[0], &candidates[1]);
     candidates[0] *= sign;
     candidates[1] *= sign;
   } else {

@@ -32,44 +32,6 @@ bool AdjustmentSettings::isValid(std::string* why) const {
 
 namespace {
 
-double wrapAngle(double a) { return std::remainder(a, 2.0 * M_PI); }
-
-}  // namespace
-
-bool decomposeThreeAxes(const Eigen::Matrix3d& rotation, const Eigen::Vector3d axes[3],
-                        const Eigen::Vector3d& near, Eigen::Vector3d* angles) {
-  Eigen::Matrix3d basis;
-  for (int i = 0; i < 3; ++i) basis.col(i) = axes[i];
-  if (!(basis.transpose() * basis).isIdentity(1e-6)) return false;
-  const double sign = basis.determinant() > 0.0 ? 1.0 : -1.0;
-  // Rot(a_i, q) = B Rot(e_i, s q) B^T, so B^T G B = Rx(s q0) Ry(s q1) Rz(s q2).
-  const Eigen::Matrix3d m = basis.transpose() * rotation * basis;
-  const double b = std::asin(std::clamp(m(0, 2), -1.0, 1.0));
-  double a = std::atan2(-m(1, 2), m(2, 2));
-  double c = std::atan2(-m(0, 1), m(0, 0));
-  if (std::abs(std::cos(b)) < 1e-9) {
-    // Gimbal lock: only a + c (or a - c) is defined; keep a near its neighbour.
-    a = sign * near[0];
-    const double sum = std::atan2(m(1, 0), m(1, 1));
-    c = b > 0 ? sum - a : a - sum;
-  }
-  const Eigen::Vector3d first = sign * Eigen::Vector3d(a, b, c);
-  const Eigen::Vector3d second =
-      sign * Eigen::Vector3d(wrapAngle(a + M_PI), wrapAngle(M_PI - b), wrapAngle(c + M_PI));
-  auto distance = [&](const Eigen::Vector3d& q) {
-    double d = 0.0;
-    for (int i = 0; i < 3; ++i) d += std::abs(wrapAngle(q[i] - near[i]));
-    return d;
-  };
-  Eigen::Vector3d chosen = distance(first) <= distance(second) ? first : second;
-  // Unwrap toward the neighbour so that trajectories stay continuous.
-  for (int i = 0; i < 3; ++i) chosen[i] = near[i] + wrapAngle(chosen[i] - near[i]);
-  *angles = chosen;
-  return true;
-}
-
-namespace {
-
 // How the articulations map to parameter blocks.
 struct Layout {
   std::vector<int> dofSize;             // 0 when the DOFs are not parameters, 4 for a quaternion
@@ -412,8 +374,7 @@ class Adjuster {
         near = Eigen::Vector3d(previous->dofValues[offset], previous->dofValues[offset + 1],
                                previous->dofValues[offset + 2]);
       }
-      Eigen::Vector3d angles;
-      decomposeThreeAxes(rotation, axes, near, &angles);
+      const Eigen::Vector3d angles = decomposeRotation(rotation, axes[0], axes[1], axes[2], &near);
       for (int k = 0; k < 3; ++k) pose.dofValues[offset + k] = angles[k];
     }
     return pose;

@@ -86,10 +86,4 @@ AdjustmentResult adjustSkeleton(const SkeletonTemplate& skeleton, const std::vec
                                 const AdjustmentSettings& settings,
                                 const std::function<bool(double)>& progress = {});
 
-/// Converts a three-DOF rotation G = Rot(a0, q0) Rot(a1, q1) Rot(a2, q2) with mutually orthogonal
-/// axes to its angles; of the two solutions, the one nearest `near` (radians). False when the
-/// axes are not orthogonal.
-bool decomposeThreeAxes(const Eigen::Matrix3d& rotation, const Eigen::Vector3d axes[3],
-                        const Eigen::Vector3d& near, Eigen::Vector3d* angles);
-
 }  // namespace skelfit
