@@ -13,6 +13,7 @@ SKELFIT_PACKAGES=(
   nlohmann-json3-dev libtinygltf-dev
   libgtest-dev libbenchmark-dev
   xvfb xauth libgl1-mesa-dri
+  time bc
 )
 
 skelfit_install_packages() {

@@ -14,6 +14,8 @@
 #include "skelfit/core/Error.h"
 #include "skelfit/core/Resources.h"
 #include "skelfit/core/TrialIO.h"
+#include "skelfit/envelope/Envelope.h"
+#include "skelfit/envelope/EnvelopeExport.h"
 #include "skelfit/solver/GlobalStage.h"
 #include "skelfit/solver/LocalStage.h"
 
@@ -23,7 +25,8 @@ namespace {
 
 constexpr const char* kFitUsage =
     "usage: skelfit fit TRIAL [--template humanoid|FILE] [--markerset cmu41|plugin-gait|FILE] "
-    "[--stage local|global] [--symmetric] [--bvh-units mm|cm|m] --out DIR";
+    "[--stage local|global] [--symmetric] [--bvh-units mm|cm|m] "
+    "[--envelope FILE.obj|.ply|.stl|.glb] --out DIR";
 
 struct FitOptions {
   std::string trial;
@@ -33,6 +36,7 @@ struct FitOptions {
   bool symmetric = false;
   BvhUnits bvhUnits = BvhUnits::kCentimetres;
   std::string out;
+  std::string envelope;  ///< mesh (.obj, .ply, .stl) or rigged animated glTF (.glb), or empty
 };
 
 // Parses the arguments; false and a message on bad usage.
@@ -74,6 +78,15 @@ bool parseArguments(const Arguments& arguments, FitOptions* options, std::string
       }
     } else if (a == "--out") {
       if (!value(&options->out)) return false;
+    } else if (a == "--envelope") {
+      if (!value(&options->envelope)) return false;
+      std::string extension = std::filesystem::path(options->envelope).extension().string();
+      for (char& c : extension) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+      if (extension != ".obj" && extension != ".ply" && extension != ".stl" &&
+          extension != ".glb") {
+        *why = "--envelope must name a .obj, .ply, .stl or .glb file";
+        return false;
+      }
     } else if (!a.empty() && a[0] == '-') {
       *why = "unknown option '" + a + "'";
       return false;
@@ -383,6 +396,27 @@ int runFit(const Arguments& arguments) {
       bvh.labUp = detectLabUp(global.poses, global.posed);
       writeBvh(global.skeleton, global.poses, trial.rate(), bvh, out / "skeleton.bvh");
       writeC3d(fittedTrial(trial, global, markers), out / "fitted.c3d");
+      if (!options.envelope.empty()) {
+        // The envelope over the fitted skeleton and markers: a rest-pose mesh, or with .glb the
+        // rigged envelope with the skeleton and the solved motion.
+        const envelope::Envelope skin = envelope::buildEnvelope(global.skeleton);
+        context = options.envelope;
+        std::string extension = std::filesystem::path(options.envelope).extension().string();
+        for (char& c : extension) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+        if (extension == ".glb") {
+          envelope::writeGlb(skin, global.skeleton, global.poses, trial.rate(), options.envelope,
+                             bvh.labUp == LabUpAxis::kY ? envelope::LabUpAxis::kY
+                                                        : envelope::LabUpAxis::kZ);
+        } else {
+          envelope::writeMesh(skin, options.envelope);
+        }
+        const auto& t = skin.timings;
+        report["timings"]["envelope"] = t.fit + t.sample + t.polygonise + t.process + t.skinning;
+        report["envelope"] = {{"file", options.envelope},
+                              {"faces", static_cast<int>(skin.triangles.size())},
+                              {"vertices", static_cast<int>(skin.vertices.size())}};
+        context = options.out;
+      }
       writeFileAtomically(out / "report.json", report.dump(2) + "\n");
       return kExitOk;
     }

@@ -159,7 +159,7 @@ bool solveMotion(const SkeletonTemplate& skeleton, const std::vector<PointTarget
                  const GlobalSettings& settings, int threads, std::vector<Pose>* poses,
                  std::vector<std::uint8_t>* posed, const GlobalProgress& progress,
                  const std::string& stageName, double progressBase, double progressSpan,
-                 bool finalPass) {
+                 bool finalPass, const std::vector<std::uint8_t>* active = nullptr) {
   const int frames = trial.frameCount();
   const int markerCount = static_cast<int>(markers.size());
   // A frame is posed when enough markers are seen to fix the root and most limbs.
@@ -198,6 +198,7 @@ bool solveMotion(const SkeletonTemplate& skeleton, const std::vector<PointTarget
       const Pose* previous = nullptr;
       Pose previousPose;
       for (int f = chunkStart[chunk]; f < chunkStart[chunk + 1]; ++f) {
+        if (active && !(*active)[f]) continue;  // not solved in this pass; keeps its pose
         if (!(*posed)[f]) {
           previous = nullptr;
           continue;
@@ -335,6 +336,28 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   };
   applyScales();
 
+  std::vector<int> candidates;
+  for (int f = 0; f < frames; ++f) {
+    int seen = 0;
+    for (const auto& m : markers) seen += !trial.isMissing(f, m.trialMarker);
+    if (seen >= settings.minSeenShare * markerCount) candidates.push_back(f);
+  }
+  std::vector<int> calibration;
+  const int wanted = std::min<int>(settings.calibrationFrames, static_cast<int>(candidates.size()));
+  for (int i = 0; i < wanted; ++i) {
+    calibration.push_back(candidates[static_cast<size_t>((long long)i * candidates.size() / wanted)]);
+  }
+  result.calibrationFrameCount = static_cast<int>(calibration.size());
+  if (calibration.size() < 2) {
+    result.warnings.push_back("global stage: too few frames with enough markers to calibrate");
+  }
+  // Frames the first fit solves and the marker positions are averaged over: every
+  // `averagingStride`-th frame and the calibration frames.
+  const int averagingStride = std::max(1, frames / 2000);
+  std::vector<std::uint8_t> active(frames, 0);
+  for (int f = 0; f < frames; f += averagingStride) active[f] = 1;
+  for (int f : calibration) active[f] = 1;
+
   // Stage 0: when nominal placements are known, a first per-frame fit with them gives poses that
   // are consistent with the markers (orientations of leaf segments included).
   bool anyNominal = false;
@@ -350,7 +373,8 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     GlobalSettings initialSettings = settings;
     initialSettings.smoothnessWeight = 0.0;
     if (!solveMotion(skeleton, nominalTargets, trial, markers, initialSettings, threads,
-                     &result.poses, &result.posed, progress, "initialisation", 0.0, 1.0, false)) {
+                     &result.poses, &result.posed, progress, "initialisation", 0.0, 1.0, false,
+                     &active)) {
       result.cancelled = true;
       return result;
     }
@@ -362,8 +386,8 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   {
     std::vector<int> counts(markerCount, 0);
     std::vector<Eigen::Isometry3d> world;
-    const int stride = std::max(1, frames / 2000);
-    for (int f = 0; f < frames; f += stride) {
+    for (int f = 0; f < frames; ++f) {
+      if (!active[f]) continue;
       forwardKinematics(skeleton, result.poses[f], &world);
       for (int k = 0; k < markerCount; ++k) {
         if (trial.isMissing(f, markers[k].trialMarker)) continue;
@@ -386,21 +410,6 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   // ---- Stage 1: calibration on evenly spaced frames (Ceres, Schur elimination of the poses).
   const auto startCalibration = Clock::now();
   global::PoseLayout layout(skeleton);
-  std::vector<int> candidates;
-  for (int f = 0; f < frames; ++f) {
-    int seen = 0;
-    for (const auto& m : markers) seen += !trial.isMissing(f, m.trialMarker);
-    if (seen >= settings.minSeenShare * markerCount) candidates.push_back(f);
-  }
-  std::vector<int> calibration;
-  const int wanted = std::min<int>(settings.calibrationFrames, static_cast<int>(candidates.size()));
-  for (int i = 0; i < wanted; ++i) {
-    calibration.push_back(candidates[static_cast<size_t>((long long)i * candidates.size() / wanted)]);
-  }
-  result.calibrationFrameCount = static_cast<int>(calibration.size());
-  if (calibration.size() < 2) {
-    result.warnings.push_back("global stage: too few frames with enough markers to calibrate");
-  }
   std::vector<double> blocks(calibration.size() * layout.ambientSize);
   for (size_t c = 0; c < calibration.size(); ++c) {
     layout.encode(skeleton, result.poses[calibration[c]], &blocks[c * layout.ambientSize]);

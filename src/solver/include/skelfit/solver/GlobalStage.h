@@ -57,7 +57,7 @@ struct GlobalSettings {
   double weakPriorFactor = 10.0;
   bool symmetric = false;          ///< left/right coefficients shared
   int calibrationFrames = 100;     ///< frames of stage 1 (evenly spaced)
-  int maxIterations = 50;          ///< of stage 1
+  int maxIterations = 10;          ///< of stage 1 (the polish refines further with every frame)
   int poseIterations = 10;         ///< per frame in stage 2
   int polishIterations = 1;        ///< rounds of stage 3 (0: none)
   int threads = 0;                 ///< 0: all hardware threads
