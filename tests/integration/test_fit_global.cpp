@@ -42,7 +42,7 @@ const GlobalRun& realisticRun() {
     writeC3d(r.gym.trial, directory / "gym.c3d");
     r.out = directory / "fit";
     r.result = runSkelfit({"fit", (directory / "gym.c3d").string(), "--out", r.out.string(),
-                           "--bvh-units", "mm"});
+                           "--bvh-units", "mm", "--envelope", (r.out / "actor.glb").string()});
     return r;
   }();
   return run;
@@ -161,4 +161,26 @@ TEST(FitGlobal, ReportCarriesLocalAndGlobalFiguresAndFittedC3dReadsBack) {
   const int column = static_cast<int>(std::find(names.begin(), names.end(), "LeftLeg") - names.begin());
   const int frame = run.gym.trial.frameCount() / 3;
   EXPECT_LT((fitted.position(frame, knee) - joints[frame][column]).norm(), 0.01);
+}
+
+TEST(FitGlobal, EnvelopeOptionWritesTheRiggedActor) {
+  const GlobalRun& run = realisticRun();
+  ASSERT_EQ(run.result.exitCode, 0) << run.result.standardError;
+  const std::string glb = readFileBytes(run.out / "actor.glb");
+  ASSERT_GT(glb.size(), 12u);
+  EXPECT_EQ(glb.substr(0, 4), "glTF");
+  const auto report = nlohmann::json::parse(readFileBytes(run.out / "report.json"));
+  EXPECT_GT(report["envelope"]["faces"].get<int>(), 1000);
+  EXPECT_LE(report["envelope"]["faces"].get<int>(), 20000);
+  EXPECT_TRUE(report["timings"].contains("envelope"));
+}
+
+TEST(FitGlobal, EnvelopeWithAnUnknownExtensionIsABadUsage) {
+  const std::filesystem::path directory = scratchDirectory("fit-envelope-bad");
+  const CommandResult result = runSkelfit({"fit", "trial.c3d", "--out", directory.string(),
+                                           "--envelope", (directory / "skin.txt").string()});
+  EXPECT_EQ(result.exitCode, 2);
+  EXPECT_NE(result.standardError.find("--envelope must name a .obj, .ply, .stl or .glb file"),
+            std::string::npos)
+      << result.standardError;
 }
