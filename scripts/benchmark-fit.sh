@@ -2,10 +2,10 @@
 # Timing harness for the whole `skelfit fit` (load, local, global, write) on generated gyms of
 # 60 s and 300 s at 120 Hz with 41 markers: prints the median wall time over several runs, the
 # frames per second of the global stage and the peak memory. Build first (scripts/run.sh or
-# scripts/test.sh). Usage: scripts/benchmark-fit.sh [RUNS]
+# scripts/test.sh). Usage: [SKELFIT_BUILD_DIR=DIR] scripts/benchmark-fit.sh [RUNS]
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
-bin="$root/build/bin"
+bin="${SKELFIT_BUILD_DIR:-$root/build}/bin"
 runs="${1:-3}"
 work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
