@@ -154,3 +154,59 @@ TEST(GlobalStage, RealisticGymWithGapsAndArtefact) {
   EXPECT_LT(errors.worstJointRms, 15.0);
   EXPECT_LT(result.rms, 10.0);
 }
+
+TEST(GlobalStage, ProgressReportsStagesAndCancelStops) {
+  test::GymOptions options;
+  options.durationSeconds = 6;
+  options.noiseMm = 0.5;
+  const test::GymTrial gym = test::generateGym(options);
+  SkeletonTemplate start;
+  std::vector<Pose> poses;
+  std::vector<GlobalMarker> markers;
+  perturbedStart(gym, 5, &start, &poses, &markers);
+  std::vector<std::string> stages;
+  const GlobalResult result = runGlobalStage(
+      gym.trial, start, poses, markers, GlobalSettings{},
+      [&](const std::string& stage, double fraction, double) {
+        EXPECT_GE(fraction, 0.0);
+        EXPECT_LE(fraction, 1.0);
+        if (stages.empty() || stages.back() != stage) stages.push_back(stage);
+        return stage != "motion";  // cancel once the motion stage starts
+      });
+  EXPECT_TRUE(result.cancelled);
+  ASSERT_FALSE(stages.empty());
+  EXPECT_EQ(stages.front(), "calibration");
+  EXPECT_EQ(stages.back(), "motion");
+}
+
+TEST(GlobalStage, HardGymConvergesAndCoversEveryFrameWithEnoughMarkers) {
+  test::GymOptions options;
+  options.seed = 9;
+  options.durationSeconds = 15;
+  options.noiseMm = 0.5;
+  options.skinArtefactMm = 25.0;
+  options.gapFraction = 0.08;
+  options.rangeOfMotion = 0.7;
+  const test::GymTrial gym = test::generateGym(options);
+  SkeletonTemplate start;
+  std::vector<Pose> poses;
+  std::vector<GlobalMarker> markers;
+  perturbedStart(gym, 6, &start, &poses, &markers);
+  const GlobalResult result = runGlobalStage(gym.trial, start, poses, markers, GlobalSettings{});
+  ASSERT_FALSE(result.cancelled);
+  // Every frame where at least a quarter of the markers are seen is solved.
+  for (int f = 0; f < gym.trial.frameCount(); ++f) {
+    int seen = 0;
+    for (const auto& m : markers) seen += !gym.trial.isMissing(f, m.trialMarker);
+    if (seen >= static_cast<int>(markers.size()) / 4) {
+      ASSERT_TRUE(result.posed[f]) << "frame " << f;
+    }
+  }
+  const Errors errors = compare(gym, result);
+  std::printf("hard: joint RMS mean %.2f mm, worst %.2f mm (%s); worst bone %.2f mm (%s); "
+              "marker RMS %.2f mm\n",
+              errors.meanJointRms, errors.worstJointRms, errors.worstJoint.c_str(),
+              errors.worstBone, errors.worstBoneName.c_str(), result.rms);
+  EXPECT_LT(errors.meanJointRms, 15.0);
+  EXPECT_LT(result.rms, 15.0);
+}
