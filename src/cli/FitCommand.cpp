@@ -1,6 +1,7 @@
 // skelfit fit TRIAL ... --out DIR: fits the template to a trial and writes joints.csv,
 // skeleton.bvh and report.json into DIR (and fitted.c3d after the global stage).
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -8,6 +9,7 @@
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <thread>
 
 #include "Commands.h"
 #include "skelfit/core/Bvh.h"
@@ -370,6 +372,8 @@ int runFit(const Arguments& arguments) {
     }
     LocalSettings settings;
     settings.adjustment.symmetric = options.symmetric;
+    settings.adjustment.threads =
+        static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 64u));
     const LocalResult result = runLocalStage(trial, skeleton, markerSet, settings);
 
     context = options.out;
