@@ -14,6 +14,7 @@
 #include "Commands.h"
 #include "skelfit/core/Bvh.h"
 #include "skelfit/core/Error.h"
+#include "skelfit/core/Project.h"
 #include "skelfit/core/Resources.h"
 #include "skelfit/core/TrialIO.h"
 #include "skelfit/envelope/Envelope.h"
@@ -28,7 +29,8 @@ namespace {
 constexpr const char* kFitUsage =
     "usage: skelfit fit TRIAL [--template humanoid|FILE] [--markerset cmu41|plugin-gait|FILE] "
     "[--stage local|global] [--symmetric] [--bvh-units mm|cm|m] "
-    "[--envelope FILE.obj|.ply|.stl|.glb] --out DIR";
+    "[--envelope FILE.obj|.ply|.stl|.glb] [--project FILE.skelfit] --out DIR; "
+    "or: skelfit fit --project FILE.skelfit [options] --out DIR";
 
 struct FitOptions {
   std::string trial;
@@ -39,6 +41,8 @@ struct FitOptions {
   BvhUnits bvhUnits = BvhUnits::kCentimetres;
   std::string out;
   std::string envelope;  ///< mesh (.obj, .ply, .stl) or rigged animated glTF (.glb), or empty
+  std::string project;   ///< .skelfit project read (when it exists) and written, or empty
+  bool templateGiven = false, markerSetGiven = false;
 };
 
 // Parses the arguments; false and a message on bad usage.
@@ -55,8 +59,12 @@ bool parseArguments(const Arguments& arguments, FitOptions* options, std::string
     };
     if (a == "--template") {
       if (!value(&options->templateName)) return false;
+      options->templateGiven = true;
     } else if (a == "--markerset") {
       if (!value(&options->markerSet)) return false;
+      options->markerSetGiven = true;
+    } else if (a == "--project") {
+      if (!value(&options->project)) return false;
     } else if (a == "--stage") {
       if (!value(&options->stage)) return false;
       if (options->stage != "local" && options->stage != "global") {
@@ -99,7 +107,7 @@ bool parseArguments(const Arguments& arguments, FitOptions* options, std::string
       return false;
     }
   }
-  if (options->trial.empty()) {
+  if (options->trial.empty() && options->project.empty()) {
     *why = "no trial given";
     return false;
   }
@@ -341,6 +349,62 @@ void addGlobalReport(const MarkerTrial& trial, const GlobalSettings& settings,
   (*report)["timings"]["total"] = total;
 }
 
+// Records the session's gym, template, marker set, settings and results in the project.
+void recordInProject(const MarkerTrial& trial, const ProjectResource<SkeletonTemplate>& skeleton,
+                     const ProjectResource<MarkerSet>& markerSet, const LocalSettings& local,
+                     const GlobalSettings* globalSettings, const LocalResult& localResult,
+                     const GlobalResult* global, const std::vector<GlobalMarker>* markers,
+                     Project* project) {
+  project->gym = referenceTrialFile(trial.sourceFile());
+  project->skeletonTemplate = skeleton;
+  project->markerSet = markerSet;
+  project->partition.threshold = localResult.partition.threshold;
+  project->partition.robustSpread = local.robustSpread;
+  project->partition.expectedSetCount = local.expectedSetCount;
+  project->partition.sets.clear();
+  for (const SetAssociation& set : localResult.associations) {
+    RigidSetRecord record;
+    for (int m : set.markers) record.labels.push_back(trial.labels().at(m));
+    if (set.segment >= 0) record.segment = skeleton.value.articulation(set.segment).name;
+    project->partition.sets.push_back(record);
+  }
+  project->solver.local = localSettingsToJson(local);
+  if (globalSettings) project->solver.global = globalSettingsToJson(*globalSettings);
+  ProjectResults results;
+  results.stage = global ? "global" : "local";
+  const SkeletonTemplate& fitted = global ? global->skeleton : localResult.adjustment.skeleton;
+  results.skeleton = fitted;
+  for (const Articulation& a : fitted.articulations()) {
+    if (a.parent < 0) continue;
+    const std::string name = fitted.articulation(a.parent).name + "-" + a.name;
+    BoneLengthRecord bone;
+    bone.length = a.lengthScale * a.restTranslation.norm();
+    if (global) {
+      const auto sd = global->boneLengthSd.find(name);
+      if (sd != global->boneLengthSd.end()) bone.standardDeviation = sd->second;
+    }
+    results.bones[name] = bone;
+  }
+  for (const JointEstimate& j : localResult.joints) {
+    JointRecord record;
+    record.coverage = j.coverage;
+    if (j.estimated()) {
+      record.precision = j.precision;
+      record.rmsSpread = j.rmsSpread;
+      record.arcDegrees = j.arcDegrees;
+    }
+    record.hinge = j.hinge;
+    results.joints[j.name] = record;
+  }
+  if (global) {
+    results.residualRms = global->rms;
+    for (size_t k = 0; k < markers->size(); ++k) {
+      results.markerRms[trial.labels().at((*markers)[k].trialMarker)] = global->markerRms[k];
+    }
+  }
+  project->results = results;
+}
+
 }  // namespace
 
 int runFit(const Arguments& arguments) {
@@ -350,13 +414,44 @@ int runFit(const Arguments& arguments) {
     printError(why + " (" + kFitUsage + ")");
     return kExitBadInput;
   }
-  std::string context = options.trial;
+  std::string context = options.project.empty() ? options.trial : options.project;
   try {
+    // A project supplies what the command line leaves out: the gym, template, marker set and
+    // solver settings of the actor's session.
+    Project project;
+    const bool haveProject = !options.project.empty() && std::filesystem::exists(options.project);
+    if (haveProject) project = loadProject(options.project);
+    if (options.trial.empty()) {
+      if (!project.gym) {
+        printError(options.project + (haveProject ? ": the project has no gym trial; give one"
+                                                  : ": no such project; give a trial to start it"));
+        return kExitBadInput;
+      }
+      const TrialCheck check =
+          checkTrial(kGymTrialId, *project.gym, std::filesystem::path(options.project).parent_path());
+      if (check.status == TrialStatus::kMissing || check.status == TrialStatus::kMoved) {
+        printError(options.project + ": " + check.message);
+        return kExitBadInput;
+      }
+      if (check.status == TrialStatus::kChanged) {
+        std::cerr << "skelfit: warning: " << options.project << ": " << check.message << "\n";
+      }
+      options.trial = project.gym->path.string();
+    }
+    context = options.trial;
     const MarkerTrial trial = readTrial(options.trial);
     context = options.templateName;
-    const SkeletonTemplate skeleton = loadTemplate(options.templateName);
+    ProjectResource<SkeletonTemplate> templateRecord =
+        (project.skeletonTemplate && !options.templateGiven) ? *project.skeletonTemplate
+                                                             : templateResource(options.templateName);
+    const SkeletonTemplate& skeleton = templateRecord.value;
     context = options.markerSet;
-    const MarkerSet markerSet = loadMarkerSet(options.markerSet);
+    ProjectResource<MarkerSet> markerSetRecord =
+        (project.markerSet && !options.markerSetGiven) ? *project.markerSet
+                                                       : markerSetResource(options.markerSet);
+    const MarkerSet& markerSet = markerSetRecord.value;
+    options.templateName = skeleton.name();
+    options.markerSet = markerSet.name();
     if (!markerSet.isCompatible(skeleton, &why)) {
       printError(options.markerSet + ": " + why);
       return kExitBadInput;
@@ -371,7 +466,11 @@ int runFit(const Arguments& arguments) {
       return kExitBadInput;
     }
     LocalSettings settings;
-    settings.adjustment.symmetric = options.symmetric;
+    if (!project.solver.local.empty()) {
+      settings = localSettingsFromJson(project.solver.local, options.project);
+    }
+    settings.adjustment.symmetric = options.symmetric || settings.adjustment.symmetric;
+    options.symmetric = settings.adjustment.symmetric;
     settings.adjustment.threads =
         static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 64u));
     const LocalResult result = runLocalStage(trial, skeleton, markerSet, settings);
@@ -387,6 +486,9 @@ int runFit(const Arguments& arguments) {
     nlohmann::ordered_json report = reportJson(options, trial, skeleton, settings, result);
     if (options.stage == "global" && result.adjustment.done) {
       GlobalSettings globalSettings;
+      if (!project.solver.global.empty()) {
+        globalSettings = globalSettingsFromJson(project.solver.global, options.project);
+      }
       globalSettings.symmetric = options.symmetric;
       context = options.trial;
       const std::vector<GlobalMarker> markers = globalMarkers(trial, result, markerSet);
@@ -422,6 +524,12 @@ int runFit(const Arguments& arguments) {
         context = options.out;
       }
       writeFileAtomically(out / "report.json", report.dump(2) + "\n");
+      if (!options.project.empty()) {
+        context = options.project;
+        recordInProject(trial, templateRecord, markerSetRecord, settings, &globalSettings, result,
+                        &global, &markers, &project);
+        saveProject(project, options.project);
+      }
       return kExitOk;
     }
     writeFileAtomically(out / "joints.csv", jointsCsv(trial, skeleton, result));
@@ -433,6 +541,12 @@ int runFit(const Arguments& arguments) {
                out / "skeleton.bvh");
     }
     writeFileAtomically(out / "report.json", report.dump(2) + "\n");
+    if (!options.project.empty() && result.adjustment.done) {
+      context = options.project;
+      recordInProject(trial, templateRecord, markerSetRecord, settings, nullptr, result, nullptr,
+                      nullptr, &project);
+      saveProject(project, options.project);
+    }
     if (!result.adjustment.done) {
       printError(options.trial + ": no joint could be estimated; skeleton.bvh was not written");
       return kExitFailed;

@@ -28,7 +28,9 @@ Commands:
                    centres and fitted markers); --template humanoid|FILE,
                    --markerset cmu41|plugin-gait|FILE, --stage local|global (default global:
                    the local technique, then the whole-skeleton refinement),
-                   --symmetric (left/right bones equal), --bvh-units mm|cm|m (default cm)
+                   --symmetric (left/right bones equal), --bvh-units mm|cm|m (default cm),
+                   --envelope FILE.obj|.ply|.stl|.glb (skin envelope), --project FILE.skelfit
+                   (record the session; with no TRIAL, run it from the project)
 
 Options:
   --help           show this help and exit

@@ -1,0 +1,71 @@
+// `skelfit fit ... --project FILE` records the session in a project file; `skelfit fit --project
+// FILE --out DIR` runs it again from the project alone.
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+#include "GymGenerator.h"
+#include "TestSupport.h"
+#include "skelfit/core/Project.h"
+#include "skelfit/core/Sha256.h"
+#include "skelfit/core/TrialIO.h"
+
+using namespace skelfit;
+using namespace skelfit::test;
+
+TEST(FitProject, RecordsTheSessionAndRunsAgainFromTheProjectAlone) {
+  const std::filesystem::path directory = scratchDirectory("fit-project");
+  std::filesystem::create_directories(directory / "data");
+  GymOptions options;
+  options.seed = 41;
+  options.durationSeconds = 8.0;
+  options.noiseMm = 0.5;
+  const GymTrial gym = generateGym(options);
+  writeC3d(gym.trial, directory / "data" / "gym.c3d");
+  const std::string project = (directory / "actor.skelfit").string();
+
+  const CommandResult first = runSkelfit({"fit", (directory / "data" / "gym.c3d").string(),
+                                          "--symmetric", "--project", project, "--out",
+                                          (directory / "first").string()});
+  ASSERT_EQ(first.exitCode, 0) << first.standardError;
+  const Project saved = loadProject(project);
+  ASSERT_TRUE(saved.gym.has_value());
+  EXPECT_EQ(saved.gym->path, std::filesystem::weakly_canonical(directory / "data" / "gym.c3d"));
+  EXPECT_EQ(saved.gym->sha256, sha256OfFile(directory / "data" / "gym.c3d"));
+  ASSERT_TRUE(saved.results.has_value());
+  EXPECT_EQ(saved.results->stage, "global");
+  EXPECT_TRUE(saved.results->skeleton.has_value());
+  EXPECT_NEAR(saved.results->bones.at("LeftUpLeg-LeftLeg").length,
+              saved.results->bones.at("RightUpLeg-RightLeg").length, 1e-9);  // --symmetric
+  EXPECT_FALSE(saved.solver.local.empty());
+  EXPECT_FALSE(saved.solver.global.empty());
+  // The relative path is what the file stores.
+  const auto json = nlohmann::json::parse(readFileBytes(project));
+  EXPECT_EQ(json["gym"]["path"], "data/gym.c3d");
+
+  // From the project alone: the same trial, settings (symmetric included) and results.
+  const CommandResult again =
+      runSkelfit({"fit", "--project", project, "--out", (directory / "again").string()});
+  ASSERT_EQ(again.exitCode, 0) << again.standardError;
+  EXPECT_EQ(readFileBytes(directory / "first" / "joints.csv"),
+            readFileBytes(directory / "again" / "joints.csv"));
+
+  // A trial that moved away is reported, naming the project.
+  std::filesystem::rename(directory / "data", directory / "elsewhere");
+  const CommandResult missing =
+      runSkelfit({"fit", "--project", project, "--out", (directory / "missing").string()});
+  EXPECT_EQ(missing.exitCode, 2);
+  EXPECT_EQ(missing.standardError.rfind("skelfit: " + project + ": ", 0), 0u)
+      << missing.standardError;
+}
+
+TEST(FitProject, ANewProjectNeedsATrial) {
+  const std::filesystem::path directory = scratchDirectory("fit-project-new");
+  const std::string project = (directory / "none.skelfit").string();
+  const CommandResult result =
+      runSkelfit({"fit", "--project", project, "--out", (directory / "o").string()});
+  EXPECT_EQ(result.exitCode, 2);
+  EXPECT_NE(result.standardError.find("no such project; give a trial to start it"),
+            std::string::npos)
+      << result.standardError;
+}
