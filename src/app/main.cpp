@@ -1,10 +1,9 @@
-// skelfit-studio: the SkelFit workstation. With --screenshot it opens a trial, renders the
-// window once into a PNG and exits, for documentation and tests.
+// skelfit-studio: the SkelFit workstation. With --screenshot it opens a trial or a project,
+// renders the window once into a PNG and exits, for documentation and tests.
 
 #include <QApplication>
 #include <QCommandLineParser>
 #include <QEventLoop>
-#include <QFileInfo>
 #include <QSaveFile>
 #include <QTimer>
 #include <cstdio>
@@ -31,10 +30,6 @@ void waitMilliseconds(int milliseconds) {
   QEventLoop loop;
   QTimer::singleShot(milliseconds, &loop, &QEventLoop::quit);
   loop.exec();
-}
-
-bool isProjectFile(const QString& path) {
-  return QFileInfo(path).suffix().compare(QLatin1String("skelfit"), Qt::CaseInsensitive) == 0;
 }
 
 // What --screenshot shows.
@@ -128,8 +123,8 @@ int main(int argc, char** argv) {
   parser.addVersionOption();
   parser.addPositionalArgument(
       QStringLiteral("file"),
-      QStringLiteral("A marker trial (.c3d or .trc) to open. Project files (.skelfit) are not "
-                     "supported by this version yet."),
+      QStringLiteral("A SkelFit project (.skelfit: its gym trial and fitted skeleton) or a "
+                     "marker trial (.c3d or .trc) to open."),
       QStringLiteral("[PROJECT|TRIAL]"));
   const QCommandLineOption screenshotOption(
       QStringLiteral("screenshot"),
@@ -206,12 +201,6 @@ int main(int argc, char** argv) {
   }
 
   const bool screenshot = parser.isSet(screenshotOption);
-  if (screenshot && isProjectFile(file)) {
-    return fail(kExitBadInput, QStringLiteral("%1: SkelFit project files (.skelfit) cannot be "
-                                              "opened by this version yet; give a trial (.c3d or "
-                                              ".trc)")
-                                   .arg(file));
-  }
 
   skelfit::app::MainWindow window;
   if (screenshot) {

@@ -15,12 +15,14 @@ set(SKELFIT_GUI_SCRATCH_DIR ${CMAKE_CURRENT_BINARY_DIR}/scratch)
 
 function(skelfit_add_gui_test name)
   add_executable(${name} ${name}.cpp)
-  target_link_libraries(${name} PRIVATE skelfit_app skelfit_gui_test_trials Qt5::Test)
+  # skelfit_test_support: the gym generator, and the skelfit CLI to make projects with.
+  target_link_libraries(${name} PRIVATE skelfit_app skelfit_gui_test_trials skelfit_test_support
+    Qt5::Test)
   target_compile_definitions(${name} PRIVATE
     SKELFIT_GUI_SCRATCH_DIR="${SKELFIT_GUI_SCRATCH_DIR}"
     SKELFIT_TEST_DATA_DIR="${SKELFIT_TEST_DATA_DIR}"
     SKELFIT_STUDIO_PATH="$<TARGET_FILE:skelfit-studio>")
-  add_dependencies(${name} skelfit-studio)
+  add_dependencies(${name} skelfit-studio skelfit)
   if(SKELFIT_XVFB_RUN)
     add_test(NAME gui.${name}
       COMMAND ${SKELFIT_XVFB_RUN} -a "--server-args=-screen 0 1920x1200x24"
@@ -41,5 +43,6 @@ endfunction()
 
 skelfit_add_gui_test(test_studio_document)
 skelfit_add_gui_test(test_studio_main_window)
+skelfit_add_gui_test(test_studio_project)
 skelfit_add_gui_test(test_studio_screenshot)
 skelfit_add_gui_test(test_studio_viz)

@@ -321,15 +321,16 @@ class MainWindowTest : public QObject {
     QVERIFY(!window.document()->hasTrial());
   }
 
-  void projectFilesAreRefusedClearly() {
+  void aMissingProjectFileIsReportedByName() {
     MainWindow window;
     window.setInteractive(false);
     QSignalSpy finished(&window, &MainWindow::loadFinished);
-    window.openFile("/tmp/session.skelfit");
-    QCOMPARE(finished.count(), 1);
+    window.openFile("/nonexistent/folder/session.skelfit");
+    QVERIFY(finished.wait(20000));
     QCOMPARE(finished.front().at(0).toBool(), false);
-    QVERIFY(finished.front().at(1).toString().contains(".skelfit"));
-    QVERIFY(finished.front().at(1).toString().contains("cannot be opened"));
+    QVERIFY2(finished.front().at(1).toString().contains("session.skelfit"),
+             qPrintable(finished.front().at(1).toString()));
+    QVERIFY(!window.document()->hasTrial());
   }
 
   void aYUpTrcWithForeignLabelsOpensUnassignedAndYUp() {

@@ -170,13 +170,12 @@ class ScreenshotTest : public QObject {
     QVERIFY(!QFileInfo::exists(output));
   }
 
-  void aProjectFileIsRefusedWithAClearMessage() {
-    const Run run =
-        runStudio({directory_ + "/session.skelfit", "--screenshot", directory_ + "/project.png"});
+  void aMissingProjectFileFailsWithTheFileNamed() {
+    const QString output = directory_ + "/project.png";
+    const Run run = runStudio({directory_ + "/session.skelfit", "--screenshot", output});
     QCOMPARE(run.exitCode, 2);
-    QVERIFY2(
-        run.standardError.contains(".skelfit") && run.standardError.contains("cannot be opened"),
-        qPrintable(run.standardError));
+    QVERIFY2(run.standardError.contains("session.skelfit"), qPrintable(run.standardError));
+    QVERIFY(!QFileInfo::exists(output));
   }
 
   void aFrameOutOfRangeFails() {

@@ -13,10 +13,13 @@ void Document::setTrial(std::shared_ptr<const MarkerTrial> trial, const QString&
   const int oldSelection = selectedMarker_;
   trial_ = std::move(trial);
   trialPath_ = trial_ ? path : QString();
+  const bool hadMotion = motion_ != nullptr;
+  motion_.reset();
   currentFrame_ = 0;
   selectedMarker_ = -1;
   updateAssignment();
   emit trialChanged();
+  if (hadMotion) emit skeletonChanged();
   if (oldFrame != currentFrame_) emit currentFrameChanged(currentFrame_);
   if (oldSelection != selectedMarker_) emit selectedMarkerChanged(selectedMarker_);
   setModified(false);
@@ -25,8 +28,25 @@ void Document::setTrial(std::shared_ptr<const MarkerTrial> trial, const QString&
 void Document::clear() {
   template_.reset();
   markerSet_.reset();
+  setProjectPath(QString());
   setTrial(nullptr);
   emit assignmentChanged();
+}
+
+void Document::setProjectPath(const QString& path) {
+  if (path == projectPath_) return;
+  projectPath_ = path;
+  emit projectChanged();
+}
+
+void Document::setSkeletonMotion(std::shared_ptr<const SkeletonMotion> motion) {
+  motion_ = std::move(motion);
+  emit skeletonChanged();
+}
+
+std::vector<Eigen::Vector3d> Document::skeletonJoints(int frame) const {
+  if (!motion_ || frame < 0 || frame >= static_cast<int>(motion_->joints.size())) return {};
+  return motion_->joints[static_cast<size_t>(frame)];
 }
 
 void Document::setSkeletonTemplate(std::optional<SkeletonTemplate> skeleton) {
@@ -119,6 +139,7 @@ void Document::setModified(bool modified) {
 }
 
 QString Document::displayName() const {
+  if (!projectPath_.isEmpty()) return QFileInfo(projectPath_).fileName();
   if (trialPath_.isEmpty()) return tr("Untitled");
   return QFileInfo(trialPath_).fileName();
 }

@@ -30,10 +30,6 @@ const char* const kGeometryKey = "mainWindow/geometry";
 const char* const kStateKey = "mainWindow/state";
 const char* const kLastDirectoryKey = "mainWindow/lastDirectory";
 
-bool isProjectFile(const QString& path) {
-  return QFileInfo(path).suffix().compare(QLatin1String("skelfit"), Qt::CaseInsensitive) == 0;
-}
-
 }  // namespace
 
 MainWindow::MainWindow(QWidget* parent)
@@ -60,12 +56,14 @@ MainWindow::MainWindow(QWidget* parent)
   connect(document_, &Document::trialChanged, this, &MainWindow::updateTitle);
   connect(document_, &Document::trialChanged, this, &MainWindow::updateUpAxisActions);
   connect(document_, &Document::modifiedChanged, this, &MainWindow::updateTitle);
+  connect(document_, &Document::projectChanged, this, &MainWindow::updateTitle);
   connect(document_, &Document::selectedMarkerChanged, this, &MainWindow::syncListSelection);
 
   updateTitle();
   updateRecentMenu();
   updateUpAxisActions();
-  statusBar()->showMessage(tr("Open a marker trial (File > Open Trial…) to start."));
+  statusBar()->showMessage(
+      tr("Open a marker trial or a project (File > Open Trial or Project…) to start."));
 }
 
 MainWindow::~MainWindow() = default;
@@ -175,24 +173,16 @@ void MainWindow::syncListSelection(int marker) {
 void MainWindow::chooseAndOpenFile() {
   QSettings settings;
   const QString path = QFileDialog::getOpenFileName(
-      this, tr("Open Trial"), settings.value(kLastDirectoryKey).toString(),
-      tr("Marker trials (*.c3d *.C3D *.trc *.TRC);;C3D files (*.c3d *.C3D);;"
-         "TRC files (*.trc *.TRC);;All files (*)"));
+      this, tr("Open Trial or Project"), settings.value(kLastDirectoryKey).toString(),
+      tr("Trials and projects (*.c3d *.C3D *.trc *.TRC *.skelfit);;"
+         "Marker trials (*.c3d *.C3D *.trc *.TRC);;SkelFit projects (*.skelfit);;"
+         "C3D files (*.c3d *.C3D);;TRC files (*.trc *.TRC);;All files (*)"));
   if (path.isEmpty()) return;
   settings.setValue(kLastDirectoryKey, QFileInfo(path).absolutePath());
   openFile(path);
 }
 
 void MainWindow::openFile(const QString& path) {
-  if (isProjectFile(path)) {
-    LoadedTrial refused;
-    refused.path = path;
-    refused.error = path + ": " +
-                    tr("SkelFit project files (.skelfit) cannot be opened by this version yet; "
-                       "open a trial (.c3d or .trc) instead");
-    onLoadFinished(refused);
-    return;
-  }
   statusBar()->showMessage(tr("Reading %1…").arg(QFileInfo(path).fileName()));
   loader_->load(path);
 }
@@ -202,14 +192,18 @@ bool MainWindow::isLoading() const { return loader_->isBusy(); }
 void MainWindow::waitForLoad() { loader_->waitForFinished(); }
 
 void MainWindow::onLoadFinished(const LoadedTrial& result) {
+  const bool project = !result.projectPath.isEmpty();
+  const QString opened = project ? result.projectPath : result.path;
   if (!result.ok()) {
     const QString message =
-        result.error.isEmpty() ? result.path + ": " + tr("no trial was read") : result.error;
-    if (!QFileInfo::exists(result.path)) RecentFiles::remove(result.path);
-    statusBar()->showMessage(tr("Could not open %1").arg(QFileInfo(result.path).fileName()));
+        result.error.isEmpty() ? opened + ": " + tr("no trial was read") : result.error;
+    if (!QFileInfo::exists(opened)) RecentFiles::remove(opened);
+    statusBar()->showMessage(tr("Could not open %1").arg(QFileInfo(opened).fileName()));
     if (interactive_) {
-      QMessageBox box(QMessageBox::Warning, tr("Cannot Open Trial"),
-                      tr("The trial could not be opened."), QMessageBox::Ok, this);
+      QMessageBox box(
+          QMessageBox::Warning, project ? tr("Cannot Open Project") : tr("Cannot Open Trial"),
+          project ? tr("The project could not be opened.") : tr("The trial could not be opened."),
+          QMessageBox::Ok, this);
       box.setInformativeText(message);
       box.exec();
     }
@@ -219,18 +213,23 @@ void MainWindow::onLoadFinished(const LoadedTrial& result) {
 
   document_->setSkeletonTemplate(result.skeletonTemplate);
   document_->setMarkerSet(result.markerSet);
+  document_->setProjectPath(result.projectPath);
   document_->setTrial(result.trial, result.path);
+  document_->setSkeletonMotion(result.skeletonMotion);
   if (recordsRecentFiles_) {
-    RecentFiles::add(result.path);
+    RecentFiles::add(opened);
     updateRecentMenu();
   }
 
   const MarkerTrial& trial = *result.trial;
-  QString message = tr("Opened %1: %2 markers, %3 frames at %4 Hz")
-                        .arg(document_->displayName())
-                        .arg(trial.markerCount())
-                        .arg(trial.frameCount())
-                        .arg(trial.rate());
+  QString message = result.warning.isEmpty() ? QString() : tr("Warning: %1. ").arg(result.warning);
+  message += tr("Opened %1: %2 markers, %3 frames at %4 Hz")
+                 .arg(project ? QFileInfo(opened).fileName() + QStringLiteral(" (") +
+                                    QFileInfo(result.path).fileName() + QStringLiteral(")")
+                              : document_->displayName())
+                 .arg(trial.markerCount())
+                 .arg(trial.frameCount())
+                 .arg(trial.rate());
   if (result.markerSet) {
     message += tr("; %1 of %2 markers assigned by marker set %3")
                    .arg(document_->assignedMarkerCount())
@@ -238,6 +237,13 @@ void MainWindow::onLoadFinished(const LoadedTrial& result) {
                    .arg(QString::fromStdString(result.markerSet->name()));
   } else {
     message += tr("; no bundled marker set matches its labels");
+  }
+  if (result.skeletonMotion) {
+    message += tr("; fitted skeleton posed in %1 of %2 frames")
+                   .arg(result.skeletonMotion->posedFrames)
+                   .arg(trial.frameCount());
+  } else if (project) {
+    message += tr("; the project has no fitted skeleton yet");
   }
   statusBar()->showMessage(message);
   emit loadFinished(true, QString());

@@ -53,6 +53,7 @@ struct SceneView::Impl {
   viz::TrajectoryActor trajectory;
   viz::LabFrameActor lab;
   viz::SkeletonActor skeleton;
+  bool skeletonOfDocument = false;  // the skeleton shown is the document's posed one
   viz::CameraPreset preset = viz::CameraPreset::kPerspective;
   double trajectoryWindow = 1.5;
   bool trajectoryVisible = true;
@@ -125,6 +126,10 @@ void SceneView::setDocument(Document* document) {
     connect(document_, &Document::assignmentChanged, this, &SceneView::onAssignmentChanged);
     connect(document_, &Document::currentFrameChanged, this, &SceneView::onFrameChanged);
     connect(document_, &Document::selectedMarkerChanged, this, &SceneView::onSelectionChanged);
+    connect(document_, &Document::skeletonChanged, this, [this] {
+      updateSkeleton();
+      scheduleRender();
+    });
     connect(document_, &QObject::destroyed, this, [this] { document_ = nullptr; });
   }
   onTrialChanged();
@@ -168,6 +173,7 @@ void SceneView::onAssignmentChanged() {
 
 void SceneView::onFrameChanged() {
   impl_->markers.setFrame(document_ ? document_->currentFrame() : 0);
+  updateSkeleton();
   updateTrajectory();
   updateAnnotation();
   scheduleRender();
@@ -303,6 +309,7 @@ void SceneView::setTrajectoryWindow(double seconds) {
 
 void SceneView::showSkeleton(const std::vector<Eigen::Vector3d>& joints,
                              const std::vector<int>& parents) {
+  impl_->skeletonOfDocument = false;
   impl_->skeleton.setSkeleton(joints, parents);
   std::vector<viz::Color> colors;
   for (size_t joint = 0; joint < joints.size(); ++joint) {
@@ -313,7 +320,28 @@ void SceneView::showSkeleton(const std::vector<Eigen::Vector3d>& joints,
   scheduleRender();
 }
 
+void SceneView::updateSkeleton() {
+  const std::shared_ptr<const SkeletonMotion> motion =
+      document_ ? document_->skeletonMotion() : nullptr;
+  const std::vector<Eigen::Vector3d> joints =
+      motion ? document_->skeletonJoints(document_->currentFrame())
+             : std::vector<Eigen::Vector3d>();
+  if (joints.empty()) {
+    // A skeleton shown through showSkeleton() stays.
+    if (impl_->skeletonOfDocument) hideSkeleton();
+    return;
+  }
+  if (impl_->skeletonOfDocument && impl_->skeleton.isVisible() &&
+      impl_->skeleton.jointCount() == static_cast<int>(joints.size())) {
+    impl_->skeleton.setJointPositions(joints);
+  } else {
+    showSkeleton(joints, motion->parents);
+    impl_->skeletonOfDocument = true;
+  }
+}
+
 void SceneView::hideSkeleton() {
+  impl_->skeletonOfDocument = false;
   impl_->skeleton.setVisible(false);
   scheduleRender();
 }

@@ -1,15 +1,23 @@
 #include "skelfit/app/TrialLoader.h"
 
 #include <QCoreApplication>
+#include <QFileInfo>
 #include <QFutureWatcher>
 #include <QtConcurrent/QtConcurrentRun>
+#include <cstdint>
 #include <exception>
 #include <filesystem>
+#include <limits>
+#include <map>
 #include <new>
 
 #include "skelfit/core/Error.h"
+#include "skelfit/core/Project.h"
 #include "skelfit/core/Resources.h"
 #include "skelfit/core/TrialIO.h"
+#if SKELFIT_APP_HAS_SOLVER
+#include "skelfit/solver/PoseSolver.h"
+#endif
 
 namespace skelfit::app {
 
@@ -94,6 +102,135 @@ LoadedTrial loadTrialFile(const QString& path) {
   return result;
 }
 
+bool isProjectFile(const QString& path) {
+  return QFileInfo(path).suffix().compare(QLatin1String("skelfit"), Qt::CaseInsensitive) == 0;
+}
+
+SkeletonMotion poseSkeleton(const SkeletonTemplate& skeleton, const MarkerTrial& trial) {
+  SkeletonMotion motion;
+  for (const Articulation& articulation : skeleton.articulations()) {
+    motion.parents.push_back(articulation.parent);
+  }
+  const std::vector<Eigen::Vector3d> unposed(
+      static_cast<size_t>(skeleton.articulationCount()),
+      Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN()));
+  motion.joints.assign(static_cast<size_t>(trial.frameCount()), unposed);
+#if SKELFIT_APP_HAS_SOLVER
+  // Trial markers by label without subject prefix.
+  std::map<std::string, int> markerOfLabel;
+  for (int m = 0; m < trial.markerCount(); ++m) {
+    const std::string& label = trial.labels()[static_cast<size_t>(m)];
+    if (!MarkerSet::isUnlabelled(label)) markerOfLabel.emplace(MarkerSet::stripSubject(label), m);
+  }
+  std::vector<PointTarget> targets;
+  std::vector<int> markerOfTarget;
+  for (int segment = 0; segment < skeleton.articulationCount(); ++segment) {
+    for (const MarkerAttachment& attachment : skeleton.articulation(segment).markers) {
+      if (!attachment.localPosition) continue;
+      const auto found = markerOfLabel.find(MarkerSet::stripSubject(attachment.label));
+      if (found == markerOfLabel.end()) continue;
+      targets.push_back({segment, *attachment.localPosition, attachment.weight});
+      markerOfTarget.push_back(found->second);
+    }
+  }
+  if (targets.empty()) return motion;
+
+  const PoseSolver solver(skeleton, targets);
+  std::vector<Eigen::Vector3d> observed(targets.size(), Eigen::Vector3d::Zero());
+  std::vector<std::uint8_t> seen(targets.size(), 0);
+  Pose pose;
+  pose.dofValues = skeleton.restDofValues();
+  bool started = false;
+  for (int frame = 0; frame < trial.frameCount(); ++frame) {
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    int seenCount = 0;
+    for (size_t k = 0; k < targets.size(); ++k) {
+      const int marker = markerOfTarget[k];
+      seen[k] = trial.isMissing(frame, marker) ? 0 : 1;
+      if (seen[k] == 0) continue;
+      observed[k] = trial.position(frame, marker);
+      sum += observed[k];
+      ++seenCount;
+    }
+    if (seenCount == 0) continue;
+    if (!started) {
+      // The first posed frame starts from the rest pose at the markers' centre; a few solves
+      // of the same frame bring it in when one is not enough.
+      pose.rootPosition = sum / seenCount;
+      pose.rootOrientation = Eigen::Quaterniond::Identity();
+      constexpr int kFirstFrameSolves = 5;
+      for (int attempt = 0; attempt < kFirstFrameSolves; ++attempt) {
+        const PoseFitReport report = solver.solve(observed.data(), seen.data(), &pose);
+        if (report.converged && report.rmsMm < 20.0) break;
+      }
+      started = true;
+    } else {
+      solver.solve(observed.data(), seen.data(), &pose);
+    }
+    motion.joints[static_cast<size_t>(frame)] = jointPositions(skeleton, pose);
+    ++motion.posedFrames;
+  }
+#endif
+  return motion;
+}
+
+LoadedTrial loadProjectFile(const QString& path) {
+  LoadedTrial result;
+  result.path = path;
+  result.projectPath = path;
+  try {
+    const Project project = loadProject(std::filesystem::path(path.toStdString()));
+    if (!project.gym) {
+      result.error =
+          path + ": " + QCoreApplication::translate("TrialLoader", "the project has no gym trial");
+      return result;
+    }
+    const TrialCheck check = checkTrial(kGymTrialId, *project.gym, project.file.parent_path());
+    if (check.status == TrialStatus::kMissing || check.status == TrialStatus::kMoved) {
+      result.error = path + ": " + QString::fromStdString(check.message);
+      return result;
+    }
+    if (check.status == TrialStatus::kChanged) {
+      result.warning = path + ": " + QString::fromStdString(check.message);
+    }
+    result.path = QString::fromStdString(project.gym->path.string());
+    auto trial = std::make_shared<MarkerTrial>(readTrial(project.gym->path));
+    if (project.markerSet) {
+      result.markerSet = project.markerSet->value;
+      if (project.skeletonTemplate &&
+          project.markerSet->value.isCompatible(project.skeletonTemplate->value, nullptr)) {
+        result.skeletonTemplate = project.skeletonTemplate->value;
+      }
+    } else {
+      result.markerSet = bestBundledMarkerSet(*trial);
+    }
+    if (project.results && project.results->skeleton) {
+      result.skeletonMotion =
+          std::make_shared<SkeletonMotion>(poseSkeleton(*project.results->skeleton, *trial));
+    }
+    result.trial = std::move(trial);
+  } catch (const InputError& error) {
+    const QString file = error.file().empty() ? path : QString::fromStdString(error.file());
+    // Problems in the gym trial name the project too.
+    const bool inProject = QFileInfo(file).absoluteFilePath() == QFileInfo(path).absoluteFilePath();
+    result.error = (inProject ? QString() : path + ": ") + file + ": " +
+                   QString::fromStdString(error.problem());
+  } catch (const std::bad_alloc&) {
+    result.error = path + ": " + QCoreApplication::translate("TrialLoader", "not enough memory");
+  } catch (const std::exception& error) {
+    result.error = path + ": " + QString::fromLocal8Bit(error.what());
+  }
+  return result;
+}
+
+namespace {
+
+LoadedTrial loadAnyFile(const QString& path) {
+  return isProjectFile(path) ? loadProjectFile(path) : loadTrialFile(path);
+}
+
+}  // namespace
+
 TrialLoader::TrialLoader(QObject* parent)
     : QObject(parent), watcher_(new QFutureWatcher<LoadedTrial>(this)) {
   connect(watcher_, &QFutureWatcher<LoadedTrial>::finished, this, &TrialLoader::onFinished);
@@ -108,7 +245,7 @@ void TrialLoader::load(const QString& path) {
     return;
   }
   pendingPath_.clear();
-  watcher_->setFuture(QtConcurrent::run(loadTrialFile, path));
+  watcher_->setFuture(QtConcurrent::run(loadAnyFile, path));
   if (!busy_) {
     busy_ = true;
     emit busyChanged(true);
@@ -129,7 +266,7 @@ void TrialLoader::onFinished() {
   if (!pendingPath_.isEmpty()) {
     const QString next = pendingPath_;
     pendingPath_.clear();
-    watcher_->setFuture(QtConcurrent::run(loadTrialFile, next));
+    watcher_->setFuture(QtConcurrent::run(loadAnyFile, next));
     return;
   }
   const LoadedTrial result = watcher_->result();

@@ -2,6 +2,7 @@
 // The studio's document: the open trial, the skeleton template and marker set it is seen
 // through, and the navigation state (current frame, selected marker). No widgets here.
 
+#include <Eigen/Core>
 #include <QObject>
 #include <QString>
 #include <memory>
@@ -13,6 +14,14 @@
 #include "skelfit/core/SkeletonTemplate.h"
 
 namespace skelfit::app {
+
+/// A skeleton posed in every frame of a trial: joint positions per frame (lab mm, NaN where a
+/// frame could not be posed), joints indexed and parented as the template's articulations.
+struct SkeletonMotion {
+  std::vector<int> parents;
+  std::vector<std::vector<Eigen::Vector3d>> joints;  ///< [frame][joint]
+  int posedFrames = 0;                               ///< frames with a pose
+};
 
 /// Holds what the studio works on and tells its views when it changes.
 ///
@@ -38,6 +47,18 @@ class Document : public QObject {
   void setTrial(std::shared_ptr<const MarkerTrial> trial, const QString& path = {});
   /// Closes the trial, the template and the marker set.
   void clear();
+
+  /// The project file the trial was opened through (empty when a trial was opened alone).
+  const QString& projectPath() const { return projectPath_; }
+  /// Sets the project file (empty for none); the title shows its name instead of the trial's.
+  void setProjectPath(const QString& path);
+
+  /// The posed skeleton, or null. setTrial() removes it.
+  const std::shared_ptr<const SkeletonMotion>& skeletonMotion() const { return motion_; }
+  /// Sets the posed skeleton of the open trial (null removes it); emits skeletonChanged.
+  void setSkeletonMotion(std::shared_ptr<const SkeletonMotion> motion);
+  /// Joint positions of the posed skeleton in a frame; empty without one.
+  std::vector<Eigen::Vector3d> skeletonJoints(int frame) const;
 
   /// The skeleton template, when one is chosen.
   const std::optional<SkeletonTemplate>& skeletonTemplate() const { return template_; }
@@ -73,7 +94,8 @@ class Document : public QObject {
   bool isModified() const { return modified_; }
   void setModified(bool modified);
 
-  /// The trial's file name, or "Untitled" when there is no file.
+  /// The project's file name when a project is open, else the trial's file name, or "Untitled"
+  /// when there is no file.
   QString displayName() const;
 
  signals:
@@ -81,6 +103,10 @@ class Document : public QObject {
   void trialChanged();
   /// The template or the marker set changed, and so did the segments of the markers.
   void assignmentChanged();
+  /// The posed skeleton was set or removed.
+  void skeletonChanged();
+  /// The project file changed.
+  void projectChanged();
   void currentFrameChanged(int frame);
   void selectedMarkerChanged(int marker);
   void modifiedChanged(bool modified);
@@ -90,6 +116,8 @@ class Document : public QObject {
 
   std::shared_ptr<const MarkerTrial> trial_;
   QString trialPath_;
+  QString projectPath_;
+  std::shared_ptr<const SkeletonMotion> motion_;
   std::optional<SkeletonTemplate> template_;
   std::optional<MarkerSet> markerSet_;
   std::vector<int> segmentOfMarker_;

@@ -21,9 +21,9 @@ struct LoadedTrial;
 
 /// The main window over one Document.
 ///
-/// Trials are read off the GUI thread. A file that cannot be read is reported in a message box
-/// naming the file and the problem (or only through loadFinished when the window is not
-/// interactive); the previous trial stays open.
+/// Trials and projects are read (and a project's fitted skeleton posed) off the GUI thread. A file
+/// that cannot be read is reported in a message box naming the file and the problem (or only
+/// through loadFinished when the window is not interactive); the previous trial stays open.
 class MainWindow : public QMainWindow {
   Q_OBJECT
 
@@ -36,7 +36,7 @@ class MainWindow : public QMainWindow {
   TimelineWidget* timeline() const;
   MarkerListModel* markerListModel() const { return markerModel_; }
 
-  /// Starts reading a trial file (.c3d or .trc) in the background.
+  /// Starts reading a trial file (.c3d or .trc) or a project (.skelfit) in the background.
   void openFile(const QString& path);
   /// True while a file is being read.
   bool isLoading() const;

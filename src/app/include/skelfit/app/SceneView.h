@@ -17,7 +17,8 @@ namespace skelfit::app {
 class Document;
 
 /// A QVTKOpenGLNativeWidget showing a Document. Follows the document's signals; a click on a
-/// marker selects it (markerPicked, and the document's selection when a document is set).
+/// marker selects it (markerPicked, and the document's selection when a document is set). When
+/// the document has a posed skeleton, the skeleton of the current frame is shown.
 class SceneView : public QWidget {
   Q_OBJECT
 
@@ -90,6 +91,8 @@ class SceneView : public QWidget {
   void onAssignmentChanged();
   void onFrameChanged();
   void onSelectionChanged();
+  /// Shows the document's posed skeleton at the current frame, or hides it.
+  void updateSkeleton();
   void updateTrajectory();
   void updateAnnotation();
   void scheduleRender();

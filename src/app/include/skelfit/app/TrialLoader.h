@@ -1,5 +1,7 @@
 #pragma once
-// Reading a trial file off the GUI thread, with the bundled marker set that fits it best.
+// Reading a trial file off the GUI thread, with the bundled marker set that fits it best, or a
+// project file: its gym trial, marker set and template, and the fitted skeleton posed in every
+// frame.
 
 #include <QMetaType>
 #include <QObject>
@@ -9,6 +11,7 @@
 #include <optional>
 #include <utility>
 
+#include "skelfit/app/Document.h"
 #include "skelfit/core/MarkerSet.h"
 #include "skelfit/core/MarkerTrial.h"
 #include "skelfit/core/SkeletonTemplate.h"
@@ -18,16 +21,23 @@ class QFutureWatcher;
 
 namespace skelfit::app {
 
-/// What loading a trial file produced.
+/// What loading a trial or project file produced.
 struct LoadedTrial {
+  /// The trial file (for a project, its gym trial; the file given when loading failed).
   QString path;
+  /// The project file, when a project was opened.
+  QString projectPath;
   std::shared_ptr<const MarkerTrial> trial;
   /// The bundled marker set matching most of the trial's labels, if any matches well enough.
   std::optional<MarkerSet> markerSet;
   /// The template that marker set was written for, when it is bundled and compatible.
   std::optional<SkeletonTemplate> skeletonTemplate;
+  /// The project's fitted skeleton posed in every frame of the trial, when it has results.
+  std::shared_ptr<const SkeletonMotion> skeletonMotion;
   /// Why loading failed: "FILE: problem". Empty on success.
   QString error;
+  /// Something the user should know although loading succeeded (a project's trial changed).
+  QString warning;
 
   bool ok() const { return error.isEmpty() && trial != nullptr; }
 };
@@ -48,8 +58,23 @@ std::pair<MarkerSet, std::optional<SkeletonTemplate>> loadMarkerSetWithTemplate(
 /// are reported in LoadedTrial::error, naming the file. Safe to call from any thread.
 LoadedTrial loadTrialFile(const QString& path);
 
-/// Runs loadTrialFile() on a worker thread and reports back on the thread the loader lives in.
-/// A new load supersedes one still running: only the latest result is reported.
+/// True for a project file name (.skelfit).
+bool isProjectFile(const QString& path);
+
+/// Poses a fitted skeleton in every frame of a trial: its markers (matched to the trial's
+/// labels without subject prefixes) are the targets of a PoseSolver, each frame warm-started
+/// from the previous one. Frames where no marker of the skeleton is seen have NaN joints.
+SkeletonMotion poseSkeleton(const SkeletonTemplate& skeleton, const MarkerTrial& trial);
+
+/// Reads a project: its gym trial (checked against the recorded digest: a missing or moved trial
+/// is an error naming the project and the trial, a changed one a warning), the project's marker
+/// set and template, and, when it has a fitted skeleton, that skeleton posed in every frame.
+/// Never throws; errors start with the project file. Safe to call from any thread.
+LoadedTrial loadProjectFile(const QString& path);
+
+/// Runs loadTrialFile() (or loadProjectFile() for a .skelfit file) on a worker thread and reports
+/// back on the thread the loader lives in. A new load supersedes one still running: only the latest
+/// result is reported.
 class TrialLoader : public QObject {
   Q_OBJECT
 
@@ -57,7 +82,7 @@ class TrialLoader : public QObject {
   explicit TrialLoader(QObject* parent = nullptr);
   ~TrialLoader() override;
 
-  /// Starts reading a file in the background.
+  /// Starts reading a trial or project file in the background.
   void load(const QString& path);
   /// True while a load is running.
   bool isBusy() const;

@@ -1,0 +1,205 @@
+// Opening a SkelFit project (`.skelfit`) made by `skelfit fit --project`: the studio reads its gym
+// trial, poses the fitted skeleton in every frame and draws it over the markers, following the
+// timeline. A project whose gym trial moved away fails, naming the project.
+
+#include <QApplication>
+#include <QDir>
+#include <QFileInfo>
+#include <QImage>
+#include <QProcess>
+#include <QSignalSpy>
+#include <QStatusBar>
+#include <QtTest>
+#include <algorithm>
+#include <filesystem>
+#include <vector>
+
+#include "GuiTestSupport.h"
+#include "GymGenerator.h"
+#include "TestSupport.h"
+#include "skelfit/app/Document.h"
+#include "skelfit/app/MainWindow.h"
+#include "skelfit/app/SceneView.h"
+#include "skelfit/core/TrialIO.h"
+
+using skelfit::app::MainWindow;
+
+namespace {
+
+struct Run {
+  int exitCode = -1;
+  QString standardError;
+};
+
+Run runStudio(const QStringList& arguments) {
+  QProcess process;
+  process.start(QStringLiteral(SKELFIT_STUDIO_PATH), arguments);
+  Run run;
+  if (!process.waitForFinished(120000)) {
+    process.kill();
+    process.waitForFinished();
+    run.standardError = "timed out";
+    return run;
+  }
+  run.exitCode = process.exitStatus() == QProcess::NormalExit ? process.exitCode() : -1;
+  run.standardError = QString::fromLocal8Bit(process.readAllStandardError());
+  return run;
+}
+
+// Inside the 3D view (the marker dock is on the left, the timeline at the bottom).
+QRect viewInterior(const QImage& image) {
+  return QRect(image.width() * 35 / 100, image.height() * 12 / 100, image.width() * 60 / 100,
+               image.height() * 65 / 100);
+}
+
+int colouredPixels(const QImage& image) {
+  const auto counts = skelfit::test::segmentColouredPixels(image, viewInterior(image));
+  int total = 0;
+  for (int count : counts) total += count;
+  return total;
+}
+
+}  // namespace
+
+class ProjectTest : public QObject {
+  Q_OBJECT
+
+ private:
+  QString directory_;
+  QString gymPath_;
+  QString projectPath_;
+  skelfit::test::GymTrial gym_;
+
+ private slots:
+  void initTestCase() {
+    directory_ = skelfit::test::guiScratchDirectory("project");
+    QDir(directory_).mkpath("data");
+    gymPath_ = directory_ + "/data/gym.c3d";
+    projectPath_ = directory_ + "/actor.skelfit";
+    skelfit::test::GymOptions options;
+    options.seed = 23;
+    options.durationSeconds = 8.0;
+    options.noiseMm = 0.5;
+    gym_ = skelfit::test::generateGym(options);
+    skelfit::writeC3d(gym_.trial, gymPath_.toStdString());
+    const skelfit::test::CommandResult fit = skelfit::test::runSkelfit(
+        {"fit", gymPath_.toStdString(), "--project", projectPath_.toStdString(), "--out",
+         (directory_ + "/fit").toStdString()});
+    QVERIFY2(fit.exitCode == 0, fit.standardError.c_str());
+    QVERIFY(QFileInfo::exists(projectPath_));
+  }
+
+  void theWindowPosesTheFittedSkeletonInEveryFrame() {
+    MainWindow window;
+    window.setInteractive(false);
+    window.setRecordsRecentFiles(false);
+    window.resize(1200, 800);
+    window.show();
+    QVERIFY(QTest::qWaitForWindowExposed(&window));
+    QSignalSpy finished(&window, &MainWindow::loadFinished);
+    window.openFile(projectPath_);
+    window.waitForLoad();
+    QCOMPARE(finished.count(), 1);
+    QVERIFY2(finished.front().at(0).toBool(), qPrintable(finished.front().at(1).toString()));
+
+    skelfit::app::Document* document = window.document();
+    QVERIFY(document->hasTrial());
+    QCOMPARE(document->frameCount(), gym_.trial.frameCount());
+    QVERIFY2(window.windowTitle().contains("actor.skelfit"), qPrintable(window.windowTitle()));
+    const QString status = window.statusBar()->currentMessage();
+    QVERIFY2(
+        status.contains(QStringLiteral("posed in %1 of %1 frames").arg(gym_.trial.frameCount())),
+        qPrintable(status));
+    QVERIFY(window.sceneView()->skeletonBoneCount() > 10);
+
+    // The posed joints are where the actor's joints were.
+    const auto motion = document->skeletonMotion();
+    QVERIFY(motion != nullptr);
+    for (int frame : {0, 100, gym_.trial.frameCount() - 1}) {
+      const std::vector<Eigen::Vector3d> joints = document->skeletonJoints(frame);
+      const auto& truth = gym_.truth.joints[static_cast<size_t>(frame)];
+      QCOMPARE(joints.size(), truth.size());
+      std::vector<double> errors;
+      for (size_t j = 0; j < joints.size(); ++j) errors.push_back((joints[j] - truth[j]).norm());
+      std::sort(errors.begin(), errors.end());
+      const double median = errors[errors.size() / 2];
+      QVERIFY2(
+          median < 30.0,
+          qPrintable(QStringLiteral("frame %1: median joint error %2 mm").arg(frame).arg(median)));
+    }
+
+    // The skeleton follows the timeline.
+    document->setCurrentFrame(100);
+    window.sceneView()->renderNow();
+    QVERIFY(window.sceneView()->skeletonBoneCount() > 10);
+
+    // Opening a trial alone removes the skeleton and the project from the title.
+    window.openFile(gymPath_);
+    window.waitForLoad();
+    QCOMPARE(window.sceneView()->skeletonBoneCount(), 0);
+    QVERIFY(document->skeletonMotion() == nullptr);
+    QVERIFY2(window.windowTitle().contains("gym.c3d"), qPrintable(window.windowTitle()));
+  }
+
+  void theScreenshotShowsTheSkeleton() {
+    const QString withProject = directory_ + "/project.png";
+    const Run run = runStudio({projectPath_, "--screenshot", withProject, "--frame", "100"});
+    QVERIFY2(run.exitCode == 0, qPrintable(run.standardError));
+    const QString trialOnly = directory_ + "/trial.png";
+    const Run trialRun = runStudio({gymPath_, "--screenshot", trialOnly, "--frame", "100"});
+    QVERIFY2(trialRun.exitCode == 0, qPrintable(trialRun.standardError));
+    const QImage project(withProject), trial(trialOnly);
+    QVERIFY(!project.isNull() && !trial.isNull());
+    QCOMPARE(project.size(), trial.size());
+    // The markers are drawn in both; the joints and bones, in the same segment colours, add to
+    // the project's picture.
+    const int withSkeleton = colouredPixels(project);
+    const int markersOnly = colouredPixels(trial);
+    const QString summary = QStringLiteral("coloured %1 with the skeleton, %2 without")
+                                .arg(withSkeleton)
+                                .arg(markersOnly);
+    qInfo().noquote() << summary;
+    QVERIFY2(withSkeleton > markersOnly + 1000, qPrintable(summary));
+  }
+
+  void aProjectWhoseGymMovedFailsNamingTheProject() {
+    const QString moved = directory_ + "/moved";
+    QDir(moved).mkpath("data");
+    const QString project = moved + "/actor.skelfit";
+    QVERIFY(QFile::copy(gymPath_, moved + "/data/gym.c3d"));
+    const skelfit::test::CommandResult fit =
+        skelfit::test::runSkelfit({"fit", (moved + "/data/gym.c3d").toStdString(), "--project",
+                                   project.toStdString(), "--out", (moved + "/fit").toStdString()});
+    QVERIFY2(fit.exitCode == 0, fit.standardError.c_str());
+    QVERIFY(QDir(moved).rename("data", "elsewhere"));
+
+    const QString output = moved + "/never.png";
+    const Run run = runStudio({project, "--screenshot", output});
+    QCOMPARE(run.exitCode, 2);
+    QVERIFY2(run.standardError.contains(project) && run.standardError.contains("gym"),
+             qPrintable(run.standardError));
+    QVERIFY(!QFileInfo::exists(output));
+
+    MainWindow window;
+    window.setInteractive(false);
+    window.setRecordsRecentFiles(false);
+    QSignalSpy finished(&window, &MainWindow::loadFinished);
+    window.openFile(project);
+    window.waitForLoad();
+    QCOMPARE(finished.count(), 1);
+    QCOMPARE(finished.front().at(0).toBool(), false);
+    QVERIFY(finished.front().at(1).toString().contains(project));
+    QVERIFY(!window.document()->hasTrial());
+  }
+};
+
+int main(int argc, char** argv) {
+  skelfit::app::SceneView::installDefaultSurfaceFormat();
+  QApplication application(argc, argv);
+  QApplication::setOrganizationName("SkelFitTests");
+  QApplication::setApplicationName("StudioProjectTest");
+  ProjectTest test;
+  return QTest::qExec(&test, argc, argv);
+}
+
+#include "test_studio_project.moc"
