@@ -104,29 +104,45 @@ void perturbedStart(const test::GymTrial& gym, unsigned seed, SkeletonTemplate* 
   }
 }
 
+// Runs the global stage on a gym from a perturbed truth and prints the errors under `name`.
+struct GlobalRun {
+  test::GymTrial gym;
+  std::vector<GlobalMarker> markers;
+  GlobalResult result;
+  Errors errors;
+};
+
+GlobalRun runFromPerturbedTruth(const char* name, const test::GymOptions& options, unsigned seed) {
+  GlobalRun run;
+  run.gym = test::generateGym(options);
+  SkeletonTemplate start;
+  std::vector<Pose> poses;
+  perturbedStart(run.gym, seed, &start, &poses, &run.markers);
+  run.result = runGlobalStage(run.gym.trial, start, poses, run.markers, GlobalSettings{});
+  run.errors = compare(run.gym, run.result);
+  std::printf("%s: joint RMS mean %.2f mm, worst %.2f mm (%s); worst bone %.2f mm (%s); "
+              "marker RMS %.2f mm\n",
+              name, run.errors.meanJointRms, run.errors.worstJointRms,
+              run.errors.worstJoint.c_str(), run.errors.worstBone,
+              run.errors.worstBoneName.c_str(), run.result.rms);
+  for (const auto& [stage, seconds] : run.result.timings) {
+    std::printf("  %s %.3f s\n", stage.c_str(), seconds);
+  }
+  return run;
+}
+
 }  // namespace
 
 TEST(GlobalStage, NoiseOnlyGymRecoversTheSkeleton) {
   test::GymOptions options;
   options.durationSeconds = 20;
   options.noiseMm = 0.2;
-  const test::GymTrial gym = test::generateGym(options);
-  SkeletonTemplate start;
-  std::vector<Pose> poses;
-  std::vector<GlobalMarker> markers;
-  perturbedStart(gym, 3, &start, &poses, &markers);
-  GlobalSettings settings;
-  const GlobalResult result = runGlobalStage(gym.trial, start, poses, markers, settings);
-  const Errors errors = compare(gym, result);
-  std::printf("noise-only: joint RMS mean %.2f mm, worst %.2f mm (%s); worst bone %.2f mm (%s); "
-              "marker RMS %.2f mm\n",
-              errors.meanJointRms, errors.worstJointRms, errors.worstJoint.c_str(),
-              errors.worstBone, errors.worstBoneName.c_str(), result.rms);
-  EXPECT_LT(errors.meanJointRms, 2.0);
-  EXPECT_LT(errors.worstJointRms, 5.0);
-  EXPECT_LT(errors.worstBone, 2.0);
-  EXPECT_LT(result.rms, 1.0);
-  EXPECT_FALSE(result.boneLengthSd.empty());
+  const GlobalRun run = runFromPerturbedTruth("noise-only", options, 3);
+  EXPECT_LT(run.errors.meanJointRms, 2.0);
+  EXPECT_LT(run.errors.worstJointRms, 5.0);
+  EXPECT_LT(run.errors.worstBone, 2.0);
+  EXPECT_LT(run.result.rms, 1.0);
+  EXPECT_FALSE(run.result.boneLengthSd.empty());
 }
 
 TEST(GlobalStage, RealisticGymWithGapsAndArtefact) {
@@ -135,24 +151,13 @@ TEST(GlobalStage, RealisticGymWithGapsAndArtefact) {
   options.noiseMm = 0.5;
   options.skinArtefactMm = 12.0;
   options.gapFraction = 0.03;
-  const test::GymTrial gym = test::generateGym(options);
-  SkeletonTemplate start;
-  std::vector<Pose> poses;
-  std::vector<GlobalMarker> markers;
-  perturbedStart(gym, 4, &start, &poses, &markers);
-  GlobalSettings settings;
-  const GlobalResult result = runGlobalStage(gym.trial, start, poses, markers, settings);
-  const Errors errors = compare(gym, result);
-  std::printf("realistic: joint RMS mean %.2f mm, worst %.2f mm (%s); worst bone %.2f mm (%s); "
-              "marker RMS %.2f mm\n",
-              errors.meanJointRms, errors.worstJointRms, errors.worstJoint.c_str(),
-              errors.worstBone, errors.worstBoneName.c_str(), result.rms);
-  for (const auto& [stage, seconds] : result.timings) std::printf("  %s %.3f s\n", stage.c_str(), seconds);
-  std::printf("  calibration: %d frames, %d iterations, cost %.1f -> %.1f\n", result.calibrationFrameCount,
-              result.iterations, result.initialCost, result.finalCost);
-  EXPECT_LT(errors.meanJointRms, 8.0);
-  EXPECT_LT(errors.worstJointRms, 15.0);
-  EXPECT_LT(result.rms, 10.0);
+  const GlobalRun run = runFromPerturbedTruth("realistic", options, 4);
+  std::printf("  calibration: %d frames, %d iterations, cost %.1f -> %.1f\n",
+              run.result.calibrationFrameCount, run.result.iterations, run.result.initialCost,
+              run.result.finalCost);
+  EXPECT_LT(run.errors.meanJointRms, 8.0);
+  EXPECT_LT(run.errors.worstJointRms, 15.0);
+  EXPECT_LT(run.result.rms, 10.0);
 }
 
 TEST(GlobalStage, ProgressReportsStagesAndCancelStops) {
@@ -187,26 +192,16 @@ TEST(GlobalStage, HardGymConvergesAndCoversEveryFrameWithEnoughMarkers) {
   options.skinArtefactMm = 25.0;
   options.gapFraction = 0.08;
   options.rangeOfMotion = 0.7;
-  const test::GymTrial gym = test::generateGym(options);
-  SkeletonTemplate start;
-  std::vector<Pose> poses;
-  std::vector<GlobalMarker> markers;
-  perturbedStart(gym, 6, &start, &poses, &markers);
-  const GlobalResult result = runGlobalStage(gym.trial, start, poses, markers, GlobalSettings{});
-  ASSERT_FALSE(result.cancelled);
+  const GlobalRun run = runFromPerturbedTruth("hard", options, 6);
+  ASSERT_FALSE(run.result.cancelled);
   // Every frame where at least a quarter of the markers are seen is solved.
-  for (int f = 0; f < gym.trial.frameCount(); ++f) {
+  for (int f = 0; f < run.gym.trial.frameCount(); ++f) {
     int seen = 0;
-    for (const auto& m : markers) seen += !gym.trial.isMissing(f, m.trialMarker);
-    if (seen >= static_cast<int>(markers.size()) / 4) {
-      ASSERT_TRUE(result.posed[f]) << "frame " << f;
+    for (const auto& m : run.markers) seen += !run.gym.trial.isMissing(f, m.trialMarker);
+    if (seen >= static_cast<int>(run.markers.size()) / 4) {
+      ASSERT_TRUE(run.result.posed[f]) << "frame " << f;
     }
   }
-  const Errors errors = compare(gym, result);
-  std::printf("hard: joint RMS mean %.2f mm, worst %.2f mm (%s); worst bone %.2f mm (%s); "
-              "marker RMS %.2f mm\n",
-              errors.meanJointRms, errors.worstJointRms, errors.worstJoint.c_str(),
-              errors.worstBone, errors.worstBoneName.c_str(), result.rms);
-  EXPECT_LT(errors.meanJointRms, 15.0);
-  EXPECT_LT(result.rms, 15.0);
+  EXPECT_LT(run.errors.meanJointRms, 15.0);
+  EXPECT_LT(run.result.rms, 15.0);
 }
