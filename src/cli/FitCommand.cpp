@@ -2,9 +2,11 @@
 // skeleton.bvh and report.json into DIR (and fitted.c3d after the global stage).
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
 #include <iostream>
 #include <limits>
 #include <nlohmann/json.hpp>
@@ -44,6 +46,13 @@ struct FitOptions {
   std::string project;   ///< .skelfit project read (when it exists) and written, or empty
   bool templateGiven = false, markerSetGiven = false;
 };
+
+// A path's extension in lower case (".glb").
+std::string lowerExtension(const std::string& path) {
+  std::string extension = std::filesystem::path(path).extension().string();
+  for (char& c : extension) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return extension;
+}
 
 // Parses the arguments; false and a message on bad usage.
 bool parseArguments(const Arguments& arguments, FitOptions* options, std::string* why) {
@@ -90,8 +99,7 @@ bool parseArguments(const Arguments& arguments, FitOptions* options, std::string
       if (!value(&options->out)) return false;
     } else if (a == "--envelope") {
       if (!value(&options->envelope)) return false;
-      std::string extension = std::filesystem::path(options->envelope).extension().string();
-      for (char& c : extension) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+      const std::string extension = lowerExtension(options->envelope);
       if (extension != ".obj" && extension != ".ply" && extension != ".stl" &&
           extension != ".glb") {
         *why = "--envelope must name a .obj, .ply, .stl or .glb file";
@@ -129,8 +137,11 @@ nlohmann::ordered_json finite(double value) {
   return std::isfinite(value) ? nlohmann::ordered_json(value) : nlohmann::ordered_json(nullptr);
 }
 
+// joints.csv: header `frame,time,<Joint>.x,...`, one row per frame; `jointsOfFrame(f)` gives the
+// frame's joints in template order, or nothing when they are unknown (empty cells). Single
+// unknown joints are NaN (empty cells too).
 std::string jointsCsv(const MarkerTrial& trial, const SkeletonTemplate& skeleton,
-                      const LocalResult& result) {
+                      const std::function<std::vector<Eigen::Vector3d>(int)>& jointsOfFrame) {
   std::string out = "frame,time";
   for (const Articulation& a : skeleton.articulations()) {
     out += "," + a.name + ".x," + a.name + ".y," + a.name + ".z";
@@ -141,11 +152,12 @@ std::string jointsCsv(const MarkerTrial& trial, const SkeletonTemplate& skeleton
     char time[32];
     std::snprintf(time, sizeof time, ",%.6f", trial.time(f));
     out += time;
-    for (const JointEstimate& joint : result.joints) {
-      const Eigen::Vector3d& p = joint.positions[f];
+    const std::vector<Eigen::Vector3d> joints = jointsOfFrame(f);
+    for (int j = 0; j < skeleton.articulationCount(); ++j) {
+      const bool known = j < static_cast<int>(joints.size()) && isKnown(joints[j]);
       for (int c = 0; c < 3; ++c) {
         out += ",";
-        if (isKnown(p)) out += number(p[c]);
+        if (known) out += number(joints[j][c]);
       }
     }
     out += "\n";
@@ -153,32 +165,24 @@ std::string jointsCsv(const MarkerTrial& trial, const SkeletonTemplate& skeleton
   return out;
 }
 
+// joints.csv of the local stage: its per-frame joint estimates.
+std::string localJointsCsv(const MarkerTrial& trial, const SkeletonTemplate& skeleton,
+                           const LocalResult& result) {
+  return jointsCsv(trial, skeleton, [&](int f) {
+    std::vector<Eigen::Vector3d> joints;
+    for (const JointEstimate& joint : result.joints) joints.push_back(joint.positions[f]);
+    return joints;
+  });
+}
+
 // joints.csv of the global stage: forward kinematics of the solved poses (what skeleton.bvh
 // holds), empty cells in frames that could not be posed.
 std::string globalJointsCsv(const MarkerTrial& trial, const GlobalResult& result) {
-  const SkeletonTemplate& skeleton = result.skeleton;
-  std::string out = "frame,time";
-  for (const Articulation& a : skeleton.articulations()) {
-    out += "," + a.name + ".x," + a.name + ".y," + a.name + ".z";
-  }
-  out += "\n";
-  for (int f = 0; f < trial.frameCount(); ++f) {
-    out += std::to_string(trial.firstFrame() + f);
-    char time[32];
-    std::snprintf(time, sizeof time, ",%.6f", trial.time(f));
-    out += time;
+  return jointsCsv(trial, result.skeleton, [&](int f) {
     const bool posed = f < static_cast<int>(result.posed.size()) && result.posed[f];
-    const std::vector<Eigen::Vector3d> joints =
-        posed ? jointPositions(skeleton, result.poses[f]) : std::vector<Eigen::Vector3d>();
-    for (int j = 0; j < skeleton.articulationCount(); ++j) {
-      for (int c = 0; c < 3; ++c) {
-        out += ",";
-        if (posed) out += number(joints[j][c]);
-      }
-    }
-    out += "\n";
-  }
-  return out;
+    return posed ? jointPositions(result.skeleton, result.poses[f])
+                 : std::vector<Eigen::Vector3d>();
+  });
 }
 
 nlohmann::ordered_json reportJson(const FitOptions& options, const MarkerTrial& trial,
@@ -507,9 +511,7 @@ int runFit(const Arguments& arguments) {
         // rigged envelope with the skeleton and the solved motion.
         const envelope::Envelope skin = envelope::buildEnvelope(global.skeleton);
         context = options.envelope;
-        std::string extension = std::filesystem::path(options.envelope).extension().string();
-        for (char& c : extension) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-        if (extension == ".glb") {
+        if (lowerExtension(options.envelope) == ".glb") {
           envelope::writeGlb(skin, global.skeleton, global.poses, trial.rate(), options.envelope,
                              bvh.labUp == LabUpAxis::kY ? envelope::LabUpAxis::kY
                                                         : envelope::LabUpAxis::kZ);
@@ -532,7 +534,7 @@ int runFit(const Arguments& arguments) {
       }
       return kExitOk;
     }
-    writeFileAtomically(out / "joints.csv", jointsCsv(trial, skeleton, result));
+    writeFileAtomically(out / "joints.csv", localJointsCsv(trial, skeleton, result));
     if (result.adjustment.done) {
       BvhOptions bvh;
       bvh.units = options.bvhUnits;

@@ -786,9 +786,13 @@ TrialReference referenceTrialFile(const std::filesystem::path& file) {
   return reference;
 }
 
-ProjectResource<SkeletonTemplate> templateResource(const std::string& nameOrPath) {
-  ProjectResource<SkeletonTemplate> resource;
-  resource.value = loadTemplate(nameOrPath);
+namespace {
+
+// Where a template or marker set named on the command line or in a dialog comes from.
+template <class Resource>
+ProjectResource<Resource> resourceFrom(const std::string& nameOrPath, Resource value) {
+  ProjectResource<Resource> resource;
+  resource.value = std::move(value);
   if (looksLikePath(nameOrPath)) {
     resource.origin = ResourceOrigin::kFile;
     resource.file = normalised(nameOrPath);
@@ -799,17 +803,14 @@ ProjectResource<SkeletonTemplate> templateResource(const std::string& nameOrPath
   return resource;
 }
 
+}  // namespace
+
+ProjectResource<SkeletonTemplate> templateResource(const std::string& nameOrPath) {
+  return resourceFrom(nameOrPath, loadTemplate(nameOrPath));
+}
+
 ProjectResource<MarkerSet> markerSetResource(const std::string& nameOrPath) {
-  ProjectResource<MarkerSet> resource;
-  resource.value = loadMarkerSet(nameOrPath);
-  if (looksLikePath(nameOrPath)) {
-    resource.origin = ResourceOrigin::kFile;
-    resource.file = normalised(nameOrPath);
-  } else {
-    resource.origin = ResourceOrigin::kBundled;
-    resource.bundledName = nameOrPath;
-  }
-  return resource;
+  return resourceFrom(nameOrPath, loadMarkerSet(nameOrPath));
 }
 
 const SessionTrial* Project::findTrial(const std::string& id) const {

@@ -520,8 +520,7 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
         const Eigen::Vector3d r =
             markers[m].weight * (trial.position(f, markers[m].trialMarker) - k.position);
         const double distance = r.norm();
-        const double robust =
-            (settings.huberMm > 0 && distance > settings.huberMm) ? settings.huberMm / distance : 1.0;
+        const double robust = huberWeight(distance, settings.huberMm);
         sumSquares += robust * distance * distance;
         residualCount += 3;
         const double w2 = robust * markers[m].weight * markers[m].weight;
@@ -631,8 +630,7 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
         }
         const Eigen::Vector3d predicted = world[s] * result.markerLocal[k];
         const double distance = markers[k].weight * (o - predicted).norm();
-        const double robust =
-            (settings.huberMm > 0 && distance > settings.huberMm) ? settings.huberMm / distance : 1.0;
+        const double robust = huberWeight(distance, settings.huberMm);
         const double c = robust * markers[k].weight * markers[k].weight;
         const auto block = compact.leftCols(count);
         products.noalias() = c * block.transpose() * block;

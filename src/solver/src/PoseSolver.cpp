@@ -265,9 +265,6 @@ PoseFitReport PoseSolver::solve(const Eigen::Vector3d* observed, const std::uint
   };
 
   const double huber = settings_.huberMm;
-  auto robustWeight = [&](double distance) {
-    return (huber > 0.0 && distance > huber) ? huber / distance : 1.0;
-  };
   // Cost of a state: robust data term + priors (evaluated after kinematics()).
   auto cost = [&](const State& s) {
     double total = 0.0;
@@ -347,7 +344,7 @@ PoseFitReport PoseSolver::solve(const Eigen::Vector3d* observed, const std::uint
       const PointTarget& target = targets_[k];
       const Eigen::Vector3d p = world[target.segment] * target.local;
       const Eigen::Vector3d r = target.weight * (observed[k] - p);
-      const double w = robustWeight(r.norm());
+      const double w = huberWeight(r.norm(), huber);
       // Columns touched: root (0..5) and the parameters of the target's ancestors, gathered in
       // a compact block then scattered into the normal equations.
       columns.clear();

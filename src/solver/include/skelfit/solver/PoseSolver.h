@@ -62,6 +62,12 @@ struct PoseFitReport {
   bool converged = false;
 };
 
+/// Iteratively-reweighted least-squares weight of Huber's loss for a residual of this length:
+/// 1 up to the threshold, threshold / distance beyond (threshold 0: no robust loss).
+inline double huberWeight(double distance, double threshold) {
+  return (threshold > 0.0 && distance > threshold) ? threshold / distance : 1.0;
+}
+
 /// Decomposes a rotation into angles about three axes: R = Rot(a0,q0) Rot(a1,q1) Rot(a2,q2).
 /// Exact for mutually orthogonal axes; otherwise refined numerically from the nearest solution.
 /// Of the two solutions, the one nearest `hint` (if given) is returned, each angle unwrapped to
