@@ -341,16 +341,12 @@ void addGlobalReport(const MarkerTrial& trial, const GlobalSettings& settings,
                          {"settings", nlohmann::ordered_json::parse(globalSettingsToJson(settings))}};
   (*report)["local"] = local;
   for (const std::string& warning : result.warnings) (*report)["warnings"].push_back(warning);
-  double total = (*report)["timings"]["total"].get<double>();
+  // The global stage's parts, and its whole ("global") added to the local stage's total.
+  auto& timings = (*report)["timings"];
   for (const auto& [stage, seconds] : result.timings) {
-    if (stage == "global") {
-      total += seconds;
-    } else {
-      (*report)["timings"][stage] = seconds;
-    }
+    timings[stage] = seconds;
+    if (stage == "global") timings["total"] = timings["total"].get<double>() + seconds;
   }
-  (*report)["timings"]["global"] = total - (*report)["timings"]["total"].get<double>();
-  (*report)["timings"]["total"] = total;
 }
 
 // Records the session's gym, template, marker set, settings and results in the project.
