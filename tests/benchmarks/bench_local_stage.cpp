@@ -84,7 +84,11 @@ void LocalStageWithAdjustment60s(benchmark::State& state) {
   LocalSettings settings;
   settings.adjustment.threads = 1;
   for (auto _ : state) {
-    benchmark::DoNotOptimize(runLocalStage(gym().trial, humanoid(), cmu41(), settings));
+    const LocalResult result = runLocalStage(gym().trial, humanoid(), cmu41(), settings);
+    state.counters["calibration_pose_s"] = result.adjustment.calibrationPoseSeconds;
+    state.counters["coefficient_s"] = result.adjustment.coefficientSeconds;
+    state.counters["pose_s"] = result.adjustment.poseSeconds;
+    benchmark::DoNotOptimize(result);
   }
 }
 BENCHMARK(LocalStageWithAdjustment60s)->Unit(benchmark::kMillisecond)->Iterations(1);

@@ -888,6 +888,16 @@ LocalResult runLocalStage(const MarkerTrial& trial, const SkeletonTemplate& skel
                                   ": no estimated joint constrains it; scaled by the median "
                                   "coefficient");
       }
+      for (int a : result.adjustment.clamped) {
+        result.warnings.push_back("bone " +
+                                  skeleton.articulation(skeleton.articulation(a).parent).name +
+                                  "-" + skeleton.articulation(a).name +
+                                  ": its fitted length is implausible for the template and was "
+                                  "clamped to " +
+                                  std::to_string(settings.adjustment.minScale) + ".." +
+                                  std::to_string(settings.adjustment.maxScale) +
+                                  " times the template length");
+      }
     }
     result.timings.emplace_back("adjustment", secondsSince(start));
   }

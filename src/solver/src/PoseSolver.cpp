@@ -167,6 +167,27 @@ PoseSolver::PoseSolver(const SkeletonTemplate& skeleton, std::vector<PointTarget
 
 namespace {
 
+// Solves A x = b for a symmetric positive definite A given by its lower triangle, which is
+// overwritten by its Cholesky factor. Left-looking, one matrix-vector product per column: at the
+// sizes of a pose (tens of parameters) this is several times faster than a blocked factorisation.
+// Returns false (x unspecified) when A is not numerically positive definite.
+bool solveCholesky(Eigen::MatrixXd* a, const Eigen::VectorXd& b, Eigen::VectorXd* x) {
+  Eigen::MatrixXd& l = *a;
+  const Eigen::Index n = l.rows();
+  for (Eigen::Index j = 0; j < n; ++j) {
+    if (j > 0) {
+      l.col(j).tail(n - j).noalias() -= l.block(j, 0, n - j, j) * l.row(j).head(j).transpose();
+    }
+    const double d = l(j, j);
+    if (!(d > 0.0) || !std::isfinite(d)) return false;
+    l.col(j).tail(n - j) /= std::sqrt(d);
+  }
+  *x = b;
+  l.triangularView<Eigen::Lower>().solveInPlace(*x);
+  l.triangularView<Eigen::Lower>().transpose().solveInPlace(*x);
+  return x->allFinite();
+}
+
 // The solve's working state: root pose, per-articulation local DOF rotation and angles.
 struct State {
   Eigen::Vector3d rootPosition;
@@ -324,9 +345,6 @@ PoseFitReport PoseSolver::solve(const Eigen::Vector3d* observed, const std::uint
   Eigen::MatrixXd hessian(m, m);
   Eigen::VectorXd gradient(m);
   Eigen::Matrix<double, 3, Eigen::Dynamic> compact(3, m);
-  // Fixed-capacity blocks: a target touches the root and its chain (checked in the constructor).
-  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxColumns, kMaxColumns> products;
-  Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxColumns, 1> projected;
   Eigen::MatrixXd damped(m, m);
   State candidate = state;
   std::vector<int> columns;
@@ -368,13 +386,23 @@ PoseFitReport PoseSolver::solve(const Eigen::Vector3d* observed, const std::uint
           columns.push_back(t + c);
         }
       }
+      // Only the lower triangle of the normal equations is formed (the Cholesky reads no more);
+      // with three rows per target, dot products beat a general matrix product.
       const double ww = w * target.weight * target.weight;
-      const auto block = compact.leftCols(count);
-      products.noalias() = ww * block.transpose() * block;
-      projected.noalias() = (w * target.weight) * (block.transpose() * r);
+      const double wr = w * target.weight;
       for (int a = 0; a < count; ++a) {
-        gradient[columns[a]] += projected[a];
-        for (int b = 0; b < count; ++b) hessian(columns[a], columns[b]) += products(a, b);
+        const Eigen::Vector3d ca = compact.col(a);
+        const int ia = columns[a];
+        gradient[ia] += wr * ca.dot(r);
+        for (int b = a; b < count; ++b) {
+          const int ib = columns[b];
+          const double v = ww * ca.dot(compact.col(b));
+          if (ia >= ib) {
+            hessian(ia, ib) += v;
+          } else {
+            hessian(ib, ia) += v;
+          }
+        }
       }
     }
     // Priors: residual lambda * (x - x0) with unit Jacobian in the tangent.
@@ -414,8 +442,7 @@ PoseFitReport PoseSolver::solve(const Eigen::Vector3d* observed, const std::uint
     for (int attempt = 0; attempt < 8 && !improved; ++attempt) {
       damped = hessian;
       for (int c = 0; c < m; ++c) damped(c, c) += lambda * (hessian(c, c) + 1e-6);
-      step = damped.llt().solve(gradient);
-      if (!step.allFinite()) {
+      if (!solveCholesky(&damped, gradient, &step)) {
         lambda *= 10;
         continue;
       }

@@ -487,8 +487,6 @@ AdjustmentResult adjustSkeleton(const SkeletonTemplate& skeleton, const std::vec
     }
     for (size_t s = 0; s < scales.size(); ++s) {
       if (!problem.HasParameterBlock(&scales[s])) continue;
-      problem.SetParameterLowerBound(&scales[s], 0, settings.minScale);
-      problem.SetParameterUpperBound(&scales[s], 0, settings.maxScale);
       if (priorWeight > 0.0) {
         problem.AddResidualBlock(ScalePriorCost::Create(adjuster.priors()[s],
                                                         priorWeight * restLength[s] *
@@ -519,7 +517,8 @@ AdjustmentResult adjustSkeleton(const SkeletonTemplate& skeleton, const std::vec
     Articulation& art = result.skeleton.articulation(a);
     const int s = layout.scaleIndex[a];
     if (s >= 0) {
-      art.lengthScale = scales[s];
+      art.lengthScale = std::clamp(scales[s], settings.minScale, settings.maxScale);
+      if (art.lengthScale != scales[s]) result.clamped.push_back(a);
     } else if (art.restTranslation.norm() > 1e-9) {
       art.lengthScale = adjuster.median();
       result.unconstrained.push_back(a);

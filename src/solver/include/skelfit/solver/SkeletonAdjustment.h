@@ -48,7 +48,9 @@ struct AdjustmentSettings {
   double dofPriorWeight = 2.0;
   /// lambda_r of the root orientation prior, mm per radian.
   double rootOrientationWeight = 20.0;
-  /// Bounds of the coefficients.
+  /// Bounds of the coefficients, applied once the coefficients are solved (a bounded solve
+  /// takes twice as long through its projected line searches, and the length prior keeps the
+  /// coefficients far inside these bounds on any plausible gym).
   double minScale = 0.5;
   double maxScale = 2.0;
   int maxIterations = 30;   ///< of the coefficient solve
@@ -72,6 +74,8 @@ struct AdjustmentResult {
   double calibrationPoseSeconds = 0.0, coefficientSeconds = 0.0, poseSeconds = 0.0;
   /// Articulations whose coefficient no estimate constrains (set to the median).
   std::vector<int> unconstrained;
+  /// Articulations whose solved coefficient fell outside [minScale, maxScale] and was clamped.
+  std::vector<int> clamped;
 };
 
 /// Fits the template to per-frame joint estimates. targets[a] is the track of articulation a's
