@@ -886,6 +886,21 @@ GymTrial generateGym(const GymOptions& options) {
   const int markers = static_cast<int>(labels.size());
   const std::vector<ArtefactModel> artefact =
       makeArtefact(options, skeleton, table, segmentOfMarker);
+  // Sliding markers: the unit axis of the single bone below their segment (zero: fixed).
+  std::vector<Eigen::Vector3d> slideAxis(markers, Eigen::Vector3d::Zero());
+  if (options.slideDegrees > 0.0) {
+    for (int m = 0; m < markers; ++m) {
+      if (!truth.markerSet.entries()[m].noisy || segmentOfMarker[m] < 0) continue;
+      int bones = 0;
+      for (int child : skeleton.children(segmentOfMarker[m])) {
+        const Eigen::Vector3d t = skeleton.articulation(child).restTranslation;
+        if (t.norm() < 1e-9) continue;
+        ++bones;
+        slideAxis[m] = t.normalized();
+      }
+      if (bones != 1) slideAxis[m] = Eigen::Vector3d::Zero();
+    }
+  }
   const std::vector<SolePoints> soles = solePoints(skeleton);
   const Eigen::Matrix3d labRotation = labFromTemplate();
   const double tau = 12.0;  // mm, softness of the floor contact
@@ -932,8 +947,12 @@ GymTrial generateGym(const GymOptions& options) {
     truth.joints[f].resize(n);
     for (int i = 0; i < n; ++i) truth.joints[f][i] = transforms[i].translation();
     for (int m = 0; m < markers; ++m) {
-      const Eigen::Vector3d local =
-          localPosition[m] + artefactDisplacement(artefact[m], table, dofs);
+      Eigen::Vector3d local = localPosition[m] + artefactDisplacement(artefact[m], table, dofs);
+      if (slideAxis[m].squaredNorm() > 0.0) {
+        const double angle = options.slideDegrees * kPi / 180.0 *
+                             std::sin(2.0 * kPi * 0.3 * f / options.rate + m);
+        local = Eigen::AngleAxisd(angle, slideAxis[m]) * local;
+      }
       truth.cleanMarkers.setPosition(f, m, transforms[segmentOfMarker[m]] * local);
     }
   }

@@ -41,6 +41,10 @@ struct GymOptions {
   double asymmetry = 0.02;      ///< relative left/right difference of bone lengths
   double scale = 1.0;           ///< overall size of the actor relative to the template
   std::string markerSet = "cmu41";
+  /// Peak angle (degrees) by which markers flagged noisy on a segment with a single bone below it
+  /// slide around that bone's axis (skin over a twisting limb): angle(t) = peak sin(2 pi 0.3 t +
+  /// m), m the marker's index. 0 (the default) leaves them fixed.
+  double slideDegrees = 0.0;
 };
 
 struct GymTruth {

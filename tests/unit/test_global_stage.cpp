@@ -7,6 +7,7 @@
 #include <random>
 
 #include "GymGenerator.h"
+#include "skelfit/core/Error.h"
 #include "skelfit/solver/GlobalStage.h"
 
 using namespace skelfit;
@@ -112,13 +113,14 @@ struct GlobalRun {
   Errors errors;
 };
 
-GlobalRun runFromPerturbedTruth(const char* name, const test::GymOptions& options, unsigned seed) {
+GlobalRun runFromPerturbedTruth(const char* name, const test::GymOptions& options, unsigned seed,
+                                const GlobalSettings& settings = {}) {
   GlobalRun run;
   run.gym = test::generateGym(options);
   SkeletonTemplate start;
   std::vector<Pose> poses;
   perturbedStart(run.gym, seed, &start, &poses, &run.markers);
-  run.result = runGlobalStage(run.gym.trial, start, poses, run.markers, GlobalSettings{});
+  run.result = runGlobalStage(run.gym.trial, start, poses, run.markers, settings);
   run.errors = compare(run.gym, run.result);
   std::printf("%s: joint RMS mean %.2f mm, worst %.2f mm (%s); worst bone %.2f mm (%s); "
               "marker RMS %.2f mm\n",
@@ -204,4 +206,48 @@ TEST(GlobalStage, HardGymConvergesAndCoversEveryFrameWithEnoughMarkers) {
   }
   EXPECT_LT(run.errors.meanJointRms, 15.0);
   EXPECT_LT(run.result.rms, 15.0);
+}
+
+TEST(GlobalStage, SlidingMarkersOnTheirCirclesFitBetterThanFixedOnes) {
+  // The limb wands and skin markers (flagged noisy) slide up to 10 degrees around their bones.
+  // Measured (seed 12): circles 0.69 mm marker RMS, 4.9 mm mean joint RMS, worst bone 12 mm;
+  // held fixed 2.6 mm, 6.3 mm and 17 mm. The calibration stage still treats every marker as
+  // fixed, so the circles correct the skeleton only through the all-frame polish rounds.
+  test::GymOptions options;
+  options.seed = 12;
+  options.durationSeconds = 15;
+  options.noiseMm = 0.3;
+  options.slideDegrees = 10.0;
+  GlobalSettings sliding;
+  sliding.slidingMarkers = SlidingMarkers::kNoisy;
+  sliding.polishIterations = 2;
+  GlobalSettings fixed = sliding;
+  fixed.slidingMarkers = SlidingMarkers::kNone;
+  const GlobalRun withCircles = runFromPerturbedTruth("sliding on circles", options, 7, sliding);
+  const GlobalRun withFixed = runFromPerturbedTruth("sliding held fixed", options, 7, fixed);
+  int circles = 0;
+  for (const PointTarget& model : withCircles.result.markerModels) {
+    circles += model.model == TargetModel::kCircle;
+  }
+  EXPECT_EQ(circles, 8);  // upper arms, forearms, thighs, shanks
+  EXPECT_LT(withCircles.result.rms, 0.5 * withFixed.result.rms);
+  EXPECT_LT(withCircles.errors.meanJointRms, withFixed.errors.meanJointRms);
+  EXPECT_LT(withCircles.errors.worstBone, withFixed.errors.worstBone);
+  EXPECT_LT(withCircles.errors.meanJointRms, 5.5);
+}
+
+TEST(GlobalStage, SettingsJsonCarriesTheSlidingModelAndRejectsUnknownOnes) {
+  GlobalSettings settings;
+  settings.slidingMarkers = SlidingMarkers::kNoisy;
+  EXPECT_EQ(globalSettingsFromJson(globalSettingsToJson(settings), "p.skelfit").slidingMarkers,
+            SlidingMarkers::kNoisy);
+  EXPECT_EQ(globalSettingsFromJson("{}", "p.skelfit").slidingMarkers, SlidingMarkers::kNone);
+  try {
+    globalSettingsFromJson(R"({"sliding_markers": "all"})", "p.skelfit");
+    FAIL() << "accepted an unknown sliding model";
+  } catch (const InputError& error) {
+    EXPECT_NE(std::string(error.what()).find("p.skelfit"), std::string::npos) << error.what();
+    EXPECT_NE(std::string(error.what()).find("sliding_markers must be"), std::string::npos)
+        << error.what();
+  }
 }

@@ -165,3 +165,75 @@ TEST(DecomposeRotation, GimbalLockKeepsTheFirstAngleNearTheHint) {
           .toRotationMatrix();
   EXPECT_LT((back - r).norm(), 1e-9);
 }
+
+TEST(PointTarget, NearestPointOnCircleAndSphere) {
+  PointTarget circle;
+  circle.model = TargetModel::kCircle;
+  circle.local = {0, -200, 0};
+  circle.axis = {0, -1, 0};
+  circle.radius = 50;
+  circle.reference = {1, 0, 0};
+  // The observation's component along the axis is dropped, its radial direction kept.
+  EXPECT_LT((circle.nearestPoint({0, -260, 80}) - Eigen::Vector3d(0, -200, 50)).norm(), 1e-12);
+  EXPECT_LT((circle.nearestPoint({-30, -100, 0}) - Eigen::Vector3d(-50, -200, 0)).norm(), 1e-12);
+  // On the axis every point is as near: the mean placement is kept.
+  EXPECT_LT((circle.nearestPoint({0, -300, 0}) - Eigen::Vector3d(50, -200, 0)).norm(), 1e-12);
+  EXPECT_LT((circle.restPoint() - Eigen::Vector3d(50, -200, 0)).norm(), 1e-12);
+  PointTarget sphere;
+  sphere.model = TargetModel::kSphere;
+  sphere.radius = 40;
+  EXPECT_LT((sphere.nearestPoint({0, 0, -10}) - Eigen::Vector3d(0, 0, -40)).norm(), 1e-12);
+  PointTarget fixed;
+  fixed.local = {1, 2, 3};
+  EXPECT_EQ(fixed.nearestPoint({9, 9, 9}), fixed.local);
+}
+
+TEST(PoseSolver, ASlidingMarkerOnItsCircleDoesNotBiasThePose) {
+  // The thigh marker at (60, -200, 30) slides around the thigh's axis (skin over a twisting
+  // bone): observed 0.6 rad away from its mean placement.
+  const SkeletonTemplate skeleton = leg();
+  std::vector<PointTarget> targets = markers();
+  PointTarget& sliding = targets[3];
+  const Eigen::Vector3d axis(0, -1, 0);
+  const Eigen::Vector3d radial(60, 0, 30);
+  sliding.model = TargetModel::kCircle;
+  sliding.local = {0, -200, 0};
+  sliding.axis = axis;
+  sliding.radius = radial.norm();
+  sliding.reference = radial.normalized();
+  PoseSolverSettings settings;
+  settings.restWeight = 0.0;
+  settings.huberMm = 0.0;
+
+  Pose truth;
+  truth.rootPosition = {100, 200, 900};
+  truth.rootOrientation = Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitY());
+  truth.dofValues = {0.5, 0.2, -0.3, 0.9, 0.2, -0.1};
+  std::vector<Eigen::Isometry3d> world;
+  forwardKinematics(skeleton, truth, &world);
+  std::vector<Eigen::Vector3d> observed(targets.size());
+  for (size_t k = 0; k < targets.size(); ++k) {
+    observed[k] = world[targets[k].segment] * targets[k].local;
+  }
+  const Eigen::Vector3d slid =
+      sliding.local + Eigen::AngleAxisd(0.6, axis) * (sliding.radius * sliding.reference);
+  observed[3] = world[1] * slid;
+  const std::vector<std::uint8_t> seen(targets.size(), 1);
+
+  auto hipError = [&](const std::vector<PointTarget>& model, double* rms) {
+    const PoseSolver solver(skeleton, model, settings);
+    Pose pose = truth;
+    pose.dofValues = {0.3, 0.0, 0.0, 0.7, 0.0, 0.0};
+    *rms = solver.solve(observed.data(), seen.data(), &pose).rmsMm;
+    return (jointPositions(skeleton, pose)[3] - jointPositions(skeleton, truth)[3]).norm();
+  };
+  double rmsSliding = 0.0, rmsFixed = 0.0;
+  const double errorSliding = hipError(targets, &rmsSliding);
+  std::vector<PointTarget> fixed = markers();
+  const double errorFixed = hipError(fixed, &rmsFixed);
+  EXPECT_LT(rmsSliding, 1e-5);
+  EXPECT_LT(errorSliding, 1e-4);
+  // Held fixed, the same marker pulls the leg by millimetres.
+  EXPECT_GT(rmsFixed, 5.0);
+  EXPECT_GT(errorFixed, 1.0);
+}

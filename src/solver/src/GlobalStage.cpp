@@ -58,6 +58,22 @@ class CeresProgress : public ceres::IterationCallback {
   bool* cancelled_;
 };
 
+// A sliding marker nearer its bone's axis than this stays fixed: its angle would be ill defined.
+constexpr double kMinSlidingRadiusMm = 10.0;
+
+// Unit direction of the bone below a segment (in its frame) when it has exactly one child joint
+// away from its origin; none otherwise (branching or end segments have no single bone axis).
+std::optional<Eigen::Vector3d> boneAxis(const SkeletonTemplate& skeleton, int segment) {
+  std::optional<Eigen::Vector3d> axis;
+  for (int child : skeleton.children(segment)) {
+    const Eigen::Vector3d t = skeleton.articulation(child).restTranslation;
+    if (t.norm() < 1e-9) continue;
+    if (axis) return std::nullopt;
+    axis = t.normalized();
+  }
+  return axis;
+}
+
 }  // namespace
 
 bool GlobalSettings::isValid(std::string* why) const {
@@ -96,6 +112,7 @@ std::string globalSettingsToJson(const GlobalSettings& s) {
   j["polish_iterations"] = s.polishIterations;
   j["threads"] = s.threads;
   j["min_seen_share"] = s.minSeenShare;
+  j["sliding_markers"] = s.slidingMarkers == SlidingMarkers::kNoisy ? "noisy" : "none";
   return j.dump(2);
 }
 
@@ -123,6 +140,14 @@ GlobalSettings globalSettingsFromJson(const std::string& json, const std::string
     s.polishIterations = j.value("polish_iterations", s.polishIterations);
     s.threads = j.value("threads", s.threads);
     s.minSeenShare = j.value("min_seen_share", s.minSeenShare);
+    const std::string sliding = j.value("sliding_markers", std::string("none"));
+    if (sliding == "noisy") {
+      s.slidingMarkers = SlidingMarkers::kNoisy;
+    } else if (sliding != "none") {
+      throw InputError(ErrorKind::kInvalid, source,
+                       "global settings: sliding_markers must be \"none\" or \"noisy\", not \"" +
+                           sliding + "\"");
+    }
   } catch (const nlohmann::json::exception& error) {
     throw InputError(ErrorKind::kInvalid, source, std::string("global settings: ") + error.what());
   }
@@ -560,16 +585,28 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   result.timings.emplace_back("global_covariance", secondsSince(startCovariance));
 
   // ---- Stages 2 and 3: every frame's pose, then all-frame linear refinement of the skeleton.
-  auto makeTargets = [&]() {
-    std::vector<PointTarget> targets(markerCount);
-    for (int k = 0; k < markerCount; ++k) {
-      const bool seenEver = result.markerLocal[k].allFinite();
-      targets[k] = PointTarget{markers[k].segment,
-                               seenEver ? result.markerLocal[k] : Eigen::Vector3d::Zero(),
-                               seenEver ? markers[k].weight : 0.0};
-    }
-    return targets;
-  };
+  // How each marker sits on its segment. Sliding markers start on the circle through their
+  // calibrated position; the polish then refines its centre and radius with every frame.
+  std::vector<PointTarget>& models = result.markerModels;
+  models.resize(markerCount);
+  for (int k = 0; k < markerCount; ++k) {
+    const bool seenEver = result.markerLocal[k].allFinite();
+    models[k] = PointTarget{markers[k].segment,
+                            seenEver ? result.markerLocal[k] : Eigen::Vector3d::Zero(),
+                            seenEver ? markers[k].weight : 0.0};
+    if (!seenEver || !markers[k].noisy || settings.slidingMarkers != SlidingMarkers::kNoisy) continue;
+    const std::optional<Eigen::Vector3d> axis = boneAxis(skeleton, markers[k].segment);
+    if (!axis) continue;
+    const Eigen::Vector3d& m = result.markerLocal[k];
+    const Eigen::Vector3d radial = m - *axis * axis->dot(m);
+    if (radial.norm() < kMinSlidingRadiusMm) continue;
+    models[k].model = TargetModel::kCircle;
+    models[k].axis = *axis;
+    models[k].local = *axis * axis->dot(m);
+    models[k].radius = radial.norm();
+    models[k].reference = radial.normalized();
+  }
+  auto makeTargets = [&]() { return models; };
   const auto startMotion = Clock::now();
   const int rounds = settings.polishIterations + 1;
   for (int round = 0; round < rounds; ++round) {
@@ -582,7 +619,15 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     if (round + 1 == rounds) break;
     // Linear least squares in (coefficients, marker positions, root positions) with the
     // rotations of every posed frame fixed; IRLS weights for the Huber loss.
-    const int shared = groupCount + 3 * markerCount;
+    // Unknowns per marker: a fixed one's position (3), a circle's centre along the bone and
+    // radius (2), with each frame's angle held at its observation's.
+    std::vector<int> markerColumn(markerCount);
+    int shared = groupCount;
+    for (int k = 0; k < markerCount; ++k) {
+      markerColumn[k] = shared;
+      shared += models[k].model == TargetModel::kCircle ? 2 : 3;
+    }
+    std::vector<Eigen::Vector3d> referenceSum(markerCount, Eigen::Vector3d::Zero());
     Eigen::MatrixXd normal = Eigen::MatrixXd::Zero(shared, shared);
     Eigen::VectorXd rhs = Eigen::VectorXd::Zero(shared);
     std::vector<Eigen::Isometry3d> world;
@@ -624,11 +669,25 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
             compact.col(count++) = column;
           }
         }
-        for (int c = 0; c < 3; ++c) {
-          columns.push_back(groupCount + 3 * k + c);
-          compact.col(count++) = world[s].linear().col(c);
+        const PointTarget& model = models[k];
+        const Eigen::Vector3d observedLocal = world[s].inverse() * o;
+        if (model.model == TargetModel::kCircle) {
+          // x = ... + R_s (t a + r n_f), n_f the unit radial direction toward the observation.
+          const Eigen::Vector3d radial = model.nearestPoint(observedLocal) - model.local;
+          if (!(radial.norm() > 1e-9)) continue;
+          const Eigen::Vector3d direction = radial.normalized();
+          referenceSum[k] += direction;
+          columns.push_back(markerColumn[k]);
+          compact.col(count++) = world[s].linear() * model.axis;
+          columns.push_back(markerColumn[k] + 1);
+          compact.col(count++) = world[s].linear() * direction;
+        } else {
+          for (int c = 0; c < 3; ++c) {
+            columns.push_back(markerColumn[k] + c);
+            compact.col(count++) = world[s].linear().col(c);
+          }
         }
-        const Eigen::Vector3d predicted = world[s] * result.markerLocal[k];
+        const Eigen::Vector3d predicted = world[s] * model.nearestPoint(observedLocal);
         const double distance = markers[k].weight * (o - predicted).norm();
         const double robust = huberWeight(distance, settings.huberMm);
         const double c = robust * markers[k].weight * markers[k].weight;
@@ -658,8 +717,21 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     if (solution.allFinite()) {
       for (int g = 0; g < groupCount; ++g) scales[g] = std::clamp(solution[g], 0.5, 2.0);
       for (int k = 0; k < markerCount; ++k) {
-        if (result.markerLocal[k].allFinite()) {
-          result.markerLocal[k] = solution.segment<3>(groupCount + 3 * k);
+        if (!result.markerLocal[k].allFinite()) continue;
+        PointTarget& model = models[k];
+        if (model.model == TargetModel::kCircle) {
+          const double along = solution[markerColumn[k]];
+          const double radius = solution[markerColumn[k] + 1];
+          if (!(radius > 0.0)) continue;  // no frame saw it: keep the circle it had
+          model.local = model.axis * along;
+          model.radius = radius;
+          const Eigen::Vector3d reference =
+              referenceSum[k] - model.axis * model.axis.dot(referenceSum[k]);
+          if (reference.norm() > 1e-9) model.reference = reference.normalized();
+          result.markerLocal[k] = model.restPoint();
+        } else {
+          result.markerLocal[k] = solution.segment<3>(markerColumn[k]);
+          model.local = result.markerLocal[k];
         }
       }
       applyScales();
@@ -683,9 +755,9 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     int frameSamples = 0;
     for (int k = 0; k < markerCount; ++k) {
       if (trial.isMissing(f, markers[k].trialMarker) || !result.markerLocal[k].allFinite()) continue;
-      const double d2 = (trial.position(f, markers[k].trialMarker) -
-                         world[markers[k].segment] * result.markerLocal[k])
-                            .squaredNorm();
+      const Eigen::Vector3d o = trial.position(f, markers[k].trialMarker);
+      const Eigen::Isometry3d& frame = world[markers[k].segment];
+      const double d2 = (o - frame * models[k].nearestPoint(frame.inverse() * o)).squaredNorm();
       result.markerRms[k] += d2;
       ++markerSamples[k];
       frameSum += d2;
@@ -729,7 +801,13 @@ MarkerTrial fittedTrial(const MarkerTrial& source, const GlobalResult& result,
     for (int j = 0; j < joints; ++j) out.setPosition(f, j, world[j].translation());
     for (size_t k = 0; k < markers.size(); ++k) {
       if (!result.markerLocal[k].allFinite()) continue;
-      out.setPosition(f, joints + static_cast<int>(k), world[markers[k].segment] * result.markerLocal[k]);
+      const Eigen::Isometry3d& frame = world[markers[k].segment];
+      Eigen::Vector3d local = result.markerLocal[k];
+      if (k < result.markerModels.size() && !source.isMissing(f, markers[k].trialMarker)) {
+        local = result.markerModels[k].nearestPoint(frame.inverse() *
+                                                    source.position(f, markers[k].trialMarker));
+      }
+      out.setPosition(f, joints + static_cast<int>(k), frame * local);
     }
   }
   return out;

@@ -68,6 +68,20 @@ void decomposeXyz(const Eigen::Matrix3d& r, double nearA, Eigen::Vector3d* first
 
 }  // namespace
 
+Eigen::Vector3d PointTarget::nearestPoint(const Eigen::Vector3d& observedLocal) const {
+  if (model == TargetModel::kFixed) return local;
+  Eigen::Vector3d v = observedLocal - local;
+  if (model == TargetModel::kCircle) v -= axis * axis.dot(v);
+  const double length = v.norm();
+  // An observation on the axis (or at the centre) is equally near every point: keep the mean one.
+  if (!(length > 1e-9)) return restPoint();
+  return local + (radius / length) * v;
+}
+
+Eigen::Vector3d PointTarget::restPoint() const {
+  return model == TargetModel::kFixed ? local : Eigen::Vector3d(local + radius * reference);
+}
+
 bool PoseSolverSettings::isValid(std::string* why) const {
   auto fail = [&](const char* message) {
     if (why) *why = message;
@@ -285,6 +299,15 @@ PoseFitReport PoseSolver::solve(const Eigen::Vector3d* observed, const std::uint
     }
   };
 
+  // Lab position of target k's model point for the current kinematics: a sliding target's
+  // point nearest its observation. Linearising about that point (held fixed in the segment
+  // frame) majorises the distance to the circle or sphere, so each accepted step lowers it.
+  auto modelPoint = [&](size_t k) -> Eigen::Vector3d {
+    const PointTarget& target = targets_[k];
+    const Eigen::Isometry3d& frame = world[target.segment];
+    if (target.model == TargetModel::kFixed) return frame * target.local;
+    return frame * target.nearestPoint(frame.inverse() * observed[k]);
+  };
   const double huber = settings_.huberMm;
   // Cost of a state: robust data term + priors (evaluated after kinematics()).
   auto cost = [&](const State& s) {
@@ -292,7 +315,7 @@ PoseFitReport PoseSolver::solve(const Eigen::Vector3d* observed, const std::uint
     for (size_t k = 0; k < targets_.size(); ++k) {
       if (!seen[k]) continue;
       const PointTarget& target = targets_[k];
-      const double d = target.weight * (observed[k] - world[target.segment] * target.local).norm();
+      const double d = target.weight * (observed[k] - modelPoint(k)).norm();
       total += (huber > 0.0 && d > huber) ? 2.0 * huber * d - huber * huber : d * d;
     }
     const double lp = settings_.priorWeight * settings_.priorWeight;
@@ -360,7 +383,7 @@ PoseFitReport PoseSolver::solve(const Eigen::Vector3d* observed, const std::uint
     for (size_t k = 0; k < targets_.size(); ++k) {
       if (!seen[k]) continue;
       const PointTarget& target = targets_[k];
-      const Eigen::Vector3d p = world[target.segment] * target.local;
+      const Eigen::Vector3d p = modelPoint(k);
       const Eigen::Vector3d r = target.weight * (observed[k] - p);
       const double w = huberWeight(r.norm(), huber);
       // Columns touched: root (0..5) and the parameters of the target's ancestors, gathered in
@@ -486,7 +509,7 @@ PoseFitReport PoseSolver::solve(const Eigen::Vector3d* observed, const std::uint
   double sum = 0.0;
   for (size_t k = 0; k < targets_.size(); ++k) {
     if (!seen[k]) continue;
-    sum += (observed[k] - world[targets_[k].segment] * targets_[k].local).squaredNorm();
+    sum += (observed[k] - modelPoint(k)).squaredNorm();
     ++report.seenTargets;
   }
   report.rmsMm = report.seenTargets ? std::sqrt(sum / report.seenTargets) : 0.0;
@@ -498,7 +521,7 @@ void PoseSolver::predict(const Pose& pose, std::vector<Eigen::Vector3d>* positio
   forwardKinematics(skeleton_, pose, &world);
   positions->resize(targets_.size());
   for (size_t k = 0; k < targets_.size(); ++k) {
-    (*positions)[k] = world[targets_[k].segment] * targets_[k].local;
+    (*positions)[k] = world[targets_[k].segment] * targets_[k].restPoint();
   }
 }
 

@@ -41,8 +41,18 @@
 #include "skelfit/core/MarkerTrial.h"
 #include "skelfit/core/SkeletonTemplate.h"
 #include "skelfit/solver/LocalStage.h"
+#include "skelfit/solver/PoseSolver.h"
 
 namespace skelfit {
+
+/// Which markers the global stage models as sliding (paper section 4.1).
+enum class SlidingMarkers {
+  kNone,   ///< every marker fixed on its segment
+  /// Markers flagged noisy (wands and skin over twisting bones) on a segment with one bone below
+  /// it slide on a circle around that bone: centre on the bone axis and radius global, the
+  /// per-frame angle free.
+  kNoisy,
+};
 
 /// Settings of the global stage (lengths in mm). Stored by the project file.
 struct GlobalSettings {
@@ -62,6 +72,7 @@ struct GlobalSettings {
   int polishIterations = 1;        ///< rounds of stage 3 (0: none)
   int threads = 0;                 ///< 0: all hardware threads
   double minSeenShare = 0.5;       ///< calibration frames need this share of markers seen
+  SlidingMarkers slidingMarkers = SlidingMarkers::kNone;
 
   bool isValid(std::string* why) const;
 };
@@ -92,7 +103,11 @@ struct GlobalResult {
   SkeletonTemplate skeleton;
   std::vector<Pose> poses;               ///< every frame
   std::vector<std::uint8_t> posed;       ///< per frame: enough markers were seen to solve it
-  std::vector<Eigen::Vector3d> markerLocal;  ///< per model marker, in its segment frame
+  /// Per model marker, in its segment frame: its fixed position, or for a sliding marker its
+  /// mean placement on its circle (PointTarget::restPoint()).
+  std::vector<Eigen::Vector3d> markerLocal;
+  /// Per model marker, how it sits on its segment (fixed at markerLocal, or sliding on a circle).
+  std::vector<PointTarget> markerModels;
   std::vector<double> markerRms;         ///< per model marker, mm, over frames where seen
   std::vector<double> frameRms;          ///< per frame, mm (NaN when not posed)
   double rms = 0.0;                      ///< over all seen samples of posed frames, mm
@@ -126,7 +141,9 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const LocalResult& local,
                             const GlobalProgress& progress = {});
 
 /// The fitted model as a trial: the joint centres (labelled by joint name) then the fitted marker
-/// positions (labelled by marker label) of every posed frame; unposed frames are missing. Rate,
+/// positions (labelled by marker label) of every posed frame; unposed frames are missing. A
+/// sliding marker is at the point of its circle nearest its observation, or at its mean placement
+/// where it is not seen. Rate,
 /// first frame and units follow the source trial.
 MarkerTrial fittedTrial(const MarkerTrial& source, const GlobalResult& result,
                         const std::vector<GlobalMarker>& markers);

@@ -27,11 +27,34 @@
 
 namespace skelfit {
 
-/// A point fixed on a segment whose lab position is observed.
+/// How a target sits on its segment (paper section 4.1). A sliding marker's per-frame position
+/// on its circle or sphere is not a parameter of the solve: for a pose it is the point of the
+/// circle or sphere nearest the observation (the per-frame angle eliminated in closed form), so
+/// the data term is the distance from the observation to the circle or sphere.
+enum class TargetModel {
+  kFixed,   ///< a point fixed in the segment frame (`local`)
+  kCircle,  ///< on the circle of centre `local`, normal `axis`, radius `radius` (bone twist)
+  kSphere,  ///< on the sphere of centre `local` and radius `radius` (skin around a joint)
+};
+
+/// A point on a segment whose lab position is observed.
 struct PointTarget {
   int segment = -1;                                ///< articulation index
-  Eigen::Vector3d local = Eigen::Vector3d::Zero();  ///< position in the segment frame, mm
+  Eigen::Vector3d local = Eigen::Vector3d::Zero();  ///< position (or centre) in the segment frame, mm
   double weight = 1.0;                             ///< multiplies the residual
+  TargetModel model = TargetModel::kFixed;
+  Eigen::Vector3d axis = Eigen::Vector3d::UnitX();  ///< kCircle: unit normal, segment frame
+  double radius = 0.0;                              ///< kCircle, kSphere: mm
+  /// kCircle, kSphere: unit direction from the centre (segment frame) used where no observation
+  /// says where the marker is (predict()): the marker's mean placement.
+  Eigen::Vector3d reference = Eigen::Vector3d::UnitY();
+
+  /// The point of the target's model nearest `observedLocal` (both in the segment frame); for a
+  /// fixed target, `local`.
+  Eigen::Vector3d nearestPoint(const Eigen::Vector3d& observedLocal) const;
+  /// Where the target is when nothing is observed (`local`, or the centre plus `radius` along
+  /// `reference`).
+  Eigen::Vector3d restPoint() const;
 };
 
 struct PoseSolverSettings {
@@ -93,7 +116,7 @@ class PoseSolver {
   PoseFitReport solve(const Eigen::Vector3d* observed, const std::uint8_t* seen, Pose* pose,
                       const Pose* prior = nullptr) const;
 
-  /// Lab positions of all targets for a pose.
+  /// Lab positions of all targets for a pose (sliding targets at their restPoint()).
   void predict(const Pose& pose, std::vector<Eigen::Vector3d>* positions) const;
 
  private:
