@@ -5,11 +5,13 @@
 #include <cctype>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <functional>
 #include <iostream>
 #include <limits>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 #include <thread>
 
@@ -31,7 +33,8 @@ namespace {
 constexpr const char* kFitUsage =
     "usage: skelfit fit TRIAL [--template humanoid|FILE] [--markerset cmu41|plugin-gait|FILE] "
     "[--stage local|global] [--symmetric] [--bvh-units mm|cm|m] "
-    "[--envelope FILE.obj|.ply|.stl|.glb] [--project FILE.skelfit] --out DIR; "
+    "[--envelope FILE.obj|.ply|.stl|.glb] [--project FILE.skelfit] [--smoothness W] "
+    "[--huber MM] [--joint-limits] [--sliding-markers none|noisy] --out DIR; "
     "or: skelfit fit --project FILE.skelfit [options] --out DIR";
 
 struct FitOptions {
@@ -45,7 +48,24 @@ struct FitOptions {
   std::string envelope;  ///< mesh (.obj, .ply, .stl) or rigged animated glTF (.glb), or empty
   std::string project;   ///< .skelfit project read (when it exists) and written, or empty
   bool templateGiven = false, markerSetGiven = false;
+  // Global-stage settings given on the command line (override the project's).
+  std::optional<double> smoothness, huberMm;
+  bool jointLimits = false;
+  std::optional<SlidingMarkers> slidingMarkers;
 };
+
+// A finite number >= 0 from an option's value; false and a message otherwise.
+bool parseNonNegative(const std::string& option, const std::string& text, double* value,
+                      std::string* why) {
+  char* end = nullptr;
+  const double parsed = std::strtod(text.c_str(), &end);
+  if (text.empty() || end != text.c_str() + text.size() || !std::isfinite(parsed) || parsed < 0.0) {
+    *why = option + " needs a finite number >= 0, not '" + text + "'";
+    return false;
+  }
+  *value = parsed;
+  return true;
+}
 
 // A path's extension in lower case (".glb").
 std::string lowerExtension(const std::string& path) {
@@ -93,6 +113,24 @@ bool parseArguments(const Arguments& arguments, FitOptions* options, std::string
         options->bvhUnits = BvhUnits::kMetres;
       } else {
         *why = "--bvh-units must be mm, cm or m";
+        return false;
+      }
+    } else if (a == "--smoothness" || a == "--huber") {
+      std::string text;
+      double parsed = 0.0;
+      if (!value(&text) || !parseNonNegative(a, text, &parsed, why)) return false;
+      (a == "--smoothness" ? options->smoothness : options->huberMm) = parsed;
+    } else if (a == "--joint-limits") {
+      options->jointLimits = true;
+    } else if (a == "--sliding-markers") {
+      std::string mode;
+      if (!value(&mode)) return false;
+      if (mode == "none") {
+        options->slidingMarkers = SlidingMarkers::kNone;
+      } else if (mode == "noisy") {
+        options->slidingMarkers = SlidingMarkers::kNoisy;
+      } else {
+        *why = "--sliding-markers must be none or noisy";
         return false;
       }
     } else if (a == "--out") {
@@ -327,6 +365,16 @@ void addGlobalReport(const MarkerTrial& trial, const GlobalSettings& settings,
       markerReport[label]["local_position"] = {result.markerLocal[k].x(), result.markerLocal[k].y(),
                                                result.markerLocal[k].z()};
     }
+    if (k < result.markerModels.size() && result.markerModels[k].model == TargetModel::kCircle) {
+      const PointTarget& circle = result.markerModels[k];
+      markerReport[label]["model"] = "circle";
+      markerReport[label]["circle"] = {
+          {"centre", {circle.local.x(), circle.local.y(), circle.local.z()}},
+          {"axis", {circle.axis.x(), circle.axis.y(), circle.axis.z()}},
+          {"radius", circle.radius}};
+    } else {
+      markerReport[label]["model"] = "fixed";
+    }
   }
   (*report)["markers"] = markerReport;
   nlohmann::ordered_json frames = nlohmann::ordered_json::array();
@@ -490,6 +538,10 @@ int runFit(const Arguments& arguments) {
         globalSettings = globalSettingsFromJson(project.solver.global, options.project);
       }
       globalSettings.symmetric = options.symmetric;
+      if (options.smoothness) globalSettings.smoothnessWeight = *options.smoothness;
+      if (options.huberMm) globalSettings.huberMm = *options.huberMm;
+      if (options.jointLimits) globalSettings.jointLimits = true;
+      if (options.slidingMarkers) globalSettings.slidingMarkers = *options.slidingMarkers;
       context = options.trial;
       const std::vector<GlobalMarker> markers = globalMarkers(trial, result, markerSet);
       const GlobalResult global = runGlobalStage(trial, result.adjustment.skeleton,

@@ -184,3 +184,45 @@ TEST(FitGlobal, EnvelopeWithAnUnknownExtensionIsABadUsage) {
             std::string::npos)
       << result.standardError;
 }
+
+TEST(FitGlobal, GlobalSettingFlagsRejectBadValues) {
+  const std::filesystem::path directory = scratchDirectory("fit-global-flags");
+  const std::vector<std::pair<std::vector<std::string>, std::string>> cases = {
+      {{"--smoothness", "-1"}, "--smoothness needs a finite number >= 0, not '-1'"},
+      {{"--huber", "nan"}, "--huber needs a finite number >= 0, not 'nan'"},
+      {{"--huber", "5mm"}, "--huber needs a finite number >= 0, not '5mm'"},
+      {{"--sliding-markers", "all"}, "--sliding-markers must be none or noisy"},
+      {{"--smoothness"}, "--smoothness needs a value"}};
+  for (const auto& [flags, message] : cases) {
+    std::vector<std::string> arguments = {"fit", "trial.c3d", "--out", directory.string()};
+    arguments.insert(arguments.end(), flags.begin(), flags.end());
+    const CommandResult result = runSkelfit(arguments);
+    EXPECT_EQ(result.exitCode, 2) << message;
+    EXPECT_NE(result.standardError.find(message), std::string::npos) << result.standardError;
+  }
+}
+
+TEST(FitGlobal, GlobalSettingFlagsReachTheSolverAndTheReport) {
+  test::GymOptions options;
+  options.seed = 5;
+  options.durationSeconds = 4.0;
+  options.noiseMm = 0.3;
+  const test::GymTrial gym = test::generateGym(options);
+  const std::filesystem::path directory = scratchDirectory("fit-global-settings");
+  writeC3d(gym.trial, directory / "gym.c3d");
+  const CommandResult result =
+      runSkelfit({"fit", (directory / "gym.c3d").string(), "--out", (directory / "out").string(),
+                  "--smoothness", "0.5", "--huber", "20", "--joint-limits", "--sliding-markers",
+                  "noisy"});
+  ASSERT_EQ(result.exitCode, 0) << result.standardError;
+  const auto report = nlohmann::json::parse(readFileBytes(directory / "out" / "report.json"));
+  const auto& settings = report["global"]["settings"];
+  EXPECT_EQ(settings["smoothness"].get<double>(), 0.5);
+  EXPECT_EQ(settings["huber_mm"].get<double>(), 20.0);
+  EXPECT_TRUE(settings["joint_limits"].get<bool>());
+  EXPECT_EQ(settings["sliding_markers"].get<std::string>(), "noisy");
+  // The thigh wand slides on a circle around the thigh; the knee marker stays fixed.
+  EXPECT_EQ(report["markers"]["LTHI"]["model"].get<std::string>(), "circle");
+  EXPECT_GT(report["markers"]["LTHI"]["circle"]["radius"].get<double>(), 10.0);
+  EXPECT_EQ(report["markers"]["LKNE"]["model"].get<std::string>(), "fixed");
+}
