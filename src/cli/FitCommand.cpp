@@ -21,6 +21,7 @@
 #include "skelfit/core/TrialIO.h"
 #include "skelfit/envelope/Envelope.h"
 #include "skelfit/envelope/EnvelopeExport.h"
+#include "skelfit/solver/FitResults.h"
 #include "skelfit/solver/GlobalStage.h"
 #include "skelfit/solver/LocalStage.h"
 
@@ -270,15 +271,6 @@ nlohmann::ordered_json reportJson(const FitOptions& options, const MarkerTrial& 
   return report;
 }
 
-// The lab axis the fitted skeleton's up (template Y) points along on average.
-LabUpAxis detectLabUp(const std::vector<Pose>& poses, const std::vector<std::uint8_t>& posed) {
-  Eigen::Vector3d up = Eigen::Vector3d::Zero();
-  for (size_t f = 0; f < poses.size(); ++f) {
-    if (posed[f]) up += poses[f].rootOrientation * Eigen::Vector3d::UnitY();
-  }
-  return std::abs(up.y()) > std::abs(up.z()) ? LabUpAxis::kY : LabUpAxis::kZ;
-}
-
 // The global stage's part of report.json: its bones (with uncertainty), joints, residuals; the
 // local stage's report moves under "local".
 void addGlobalReport(const MarkerTrial& trial, const GlobalSettings& settings,
@@ -370,39 +362,7 @@ void recordInProject(const MarkerTrial& trial, const ProjectResource<SkeletonTem
   }
   project->solver.local = localSettingsToJson(local);
   if (globalSettings) project->solver.global = globalSettingsToJson(*globalSettings);
-  ProjectResults results;
-  results.stage = global ? "global" : "local";
-  const SkeletonTemplate& fitted = global ? global->skeleton : localResult.adjustment.skeleton;
-  results.skeleton = fitted;
-  for (const Articulation& a : fitted.articulations()) {
-    if (a.parent < 0) continue;
-    const std::string name = fitted.articulation(a.parent).name + "-" + a.name;
-    BoneLengthRecord bone;
-    bone.length = a.lengthScale * a.restTranslation.norm();
-    if (global) {
-      const auto sd = global->boneLengthSd.find(name);
-      if (sd != global->boneLengthSd.end()) bone.standardDeviation = sd->second;
-    }
-    results.bones[name] = bone;
-  }
-  for (const JointEstimate& j : localResult.joints) {
-    JointRecord record;
-    record.coverage = j.coverage;
-    if (j.estimated()) {
-      record.precision = j.precision;
-      record.rmsSpread = j.rmsSpread;
-      record.arcDegrees = j.arcDegrees;
-    }
-    record.hinge = j.hinge;
-    results.joints[j.name] = record;
-  }
-  if (global) {
-    results.residualRms = global->rms;
-    for (size_t k = 0; k < markers->size(); ++k) {
-      results.markerRms[trial.labels().at((*markers)[k].trialMarker)] = global->markerRms[k];
-    }
-  }
-  project->results = results;
+  project->results = makeProjectResults(trial, localResult, global, markers);
 }
 
 }  // namespace
