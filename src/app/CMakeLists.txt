@@ -1,7 +1,7 @@
 # skelfit_app: the Qt workstation (main window, models, views) and the skelfit-studio program.
 find_package(Qt5 5.15 REQUIRED COMPONENTS Core Gui Widgets Concurrent)
 find_package(VTK 9.1 REQUIRED COMPONENTS GUISupportQt InteractionWidgets RenderingAnnotation
-  RenderingOpenGL2)
+  RenderingOpenGL2 ChartsCore ViewsContext2D RenderingContext2D RenderingContextOpenGL2)
 
 set(CMAKE_AUTOMOC ON)
 set(CMAKE_AUTOUIC ON)
@@ -17,15 +17,15 @@ target_include_directories(skelfit_app PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/includ
 target_link_libraries(skelfit_app
   PUBLIC skelfit_core skelfit_viz Qt5::Widgets
   PRIVATE Qt5::Concurrent VTK::GUISupportQt VTK::InteractionWidgets VTK::RenderingAnnotation
-    VTK::RenderingOpenGL2)
-# The fitted skeleton of a project is posed frame by frame with the solver's PoseSolver.
-if(TARGET skelfit_solver)
-  target_link_libraries(skelfit_app PRIVATE skelfit_solver)
-  target_compile_definitions(skelfit_app PRIVATE SKELFIT_APP_HAS_SOLVER=1)
-endif()
+    VTK::RenderingOpenGL2 VTK::ChartsCore VTK::ViewsContext2D VTK::RenderingContext2D
+    VTK::RenderingContextOpenGL2)
+# The fitted skeleton of a project is posed frame by frame with the solver's PoseSolver; the
+# solver panel runs the local and global stages; the envelope is built, drawn and exported.
+target_link_libraries(skelfit_app PUBLIC skelfit_solver skelfit_envelope)
+target_compile_definitions(skelfit_app PRIVATE SKELFIT_APP_HAS_SOLVER=1)
 set_target_properties(skelfit_app PROPERTIES POSITION_INDEPENDENT_CODE ON)
 vtk_module_autoinit(TARGETS skelfit_app MODULES VTK::GUISupportQt VTK::InteractionWidgets
-  VTK::RenderingOpenGL2)
+  VTK::RenderingOpenGL2 VTK::RenderingContextOpenGL2)
 
 add_executable(skelfit-studio ${CMAKE_CURRENT_SOURCE_DIR}/main.cpp)
 target_link_libraries(skelfit-studio PRIVATE skelfit_app)

@@ -3,6 +3,9 @@
 #include <QFileInfo>
 #include <algorithm>
 
+#include "skelfit/app/FitSolution.h"
+#include "skelfit/envelope/Envelope.h"
+
 namespace skelfit::app {
 
 Document::Document(QObject* parent) : QObject(parent) {}
@@ -15,11 +18,20 @@ void Document::setTrial(std::shared_ptr<const MarkerTrial> trial, const QString&
   trialPath_ = trial_ ? path : QString();
   const bool hadMotion = motion_ != nullptr;
   motion_.reset();
+  const bool hadFit = fit_ != nullptr;
+  const bool hadResults = results_.has_value();
+  const bool hadEnvelope = envelope_ != nullptr;
+  fit_.reset();
+  results_.reset();
+  envelope_.reset();
   currentFrame_ = 0;
   selectedMarker_ = -1;
   updateAssignment();
   emit trialChanged();
   if (hadMotion) emit skeletonChanged();
+  if (hadFit) emit fitSolutionChanged();
+  if (hadResults) emit resultsChanged();
+  if (hadEnvelope) emit envelopeChanged();
   if (oldFrame != currentFrame_) emit currentFrameChanged(currentFrame_);
   if (oldSelection != selectedMarker_) emit selectedMarkerChanged(selectedMarker_);
   setModified(false);
@@ -142,6 +154,36 @@ QString Document::displayName() const {
   if (!projectPath_.isEmpty()) return QFileInfo(projectPath_).fileName();
   if (trialPath_.isEmpty()) return tr("Untitled");
   return QFileInfo(trialPath_).fileName();
+}
+
+// Fit results ------------------------------------------------------------------------------
+
+void Document::setFitSolution(std::shared_ptr<const FitSolution> solution) {
+  fit_ = std::move(solution);
+  envelope_.reset();
+  if (fit_) {
+    motion_ = fit_->motion;
+    results_ = fit_->results;
+  } else {
+    motion_.reset();
+  }
+  emit fitSolutionChanged();
+  emit skeletonChanged();
+  emit envelopeChanged();
+  if (fit_) {
+    emit resultsChanged();
+    setModified(true);
+  }
+}
+
+void Document::setResults(std::optional<ProjectResults> results) {
+  results_ = std::move(results);
+  emit resultsChanged();
+}
+
+void Document::setEnvelope(std::shared_ptr<const envelope::Envelope> envelope) {
+  envelope_ = std::move(envelope);
+  emit envelopeChanged();
 }
 
 }  // namespace skelfit::app

@@ -4,6 +4,7 @@
 #include <QApplication>
 #include <QCloseEvent>
 #include <QDragEnterEvent>
+#include <QDockWidget>
 #include <QDropEvent>
 #include <QFileDialog>
 #include <QFileInfo>
@@ -15,9 +16,13 @@
 #include <QStyle>
 
 #include "skelfit/app/Document.h"
+#include "skelfit/app/EnvelopeToolBar.h"
+#include "skelfit/app/Exporter.h"
 #include "skelfit/app/MarkerListModel.h"
+#include "skelfit/app/PlotsPanel.h"
 #include "skelfit/app/RecentFiles.h"
 #include "skelfit/app/SceneView.h"
+#include "skelfit/app/SolverPanel.h"
 #include "skelfit/app/TimelineWidget.h"
 #include "skelfit/app/TrialLoader.h"
 #include "ui_MainWindow.h"
@@ -44,6 +49,7 @@ MainWindow::MainWindow(QWidget* parent)
   ui_->timeline->setDocument(document_);
   setUpMarkerList();
   setUpActions();
+  setUpFitting();
 
   connect(loader_, &TrialLoader::finished, this, &MainWindow::onLoadFinished);
   connect(loader_, &TrialLoader::busyChanged, this, [this](bool busy) {
@@ -139,6 +145,58 @@ void MainWindow::setUpActions() {
 
   connect(ui_->actionAbout, &QAction::triggered, this, &MainWindow::showAbout);
   connect(ui_->actionAboutQt, &QAction::triggered, qApp, &QApplication::aboutQt);
+}
+
+void MainWindow::setInteractive(bool interactive) {
+  interactive_ = interactive;
+  exporter_->setInteractive(interactive);
+}
+
+// Fitting ------------------------------------------------------------------------------------
+
+void MainWindow::setUpFitting() {
+  solverPanel_ = new SolverPanel(this);
+  solverPanel_->setDocument(document_);
+  auto* solverDock = new QDockWidget(tr("Solver"), this);
+  solverDock->setObjectName("solverDock");
+  solverDock->setWidget(solverPanel_);
+  addDockWidget(Qt::RightDockWidgetArea, solverDock);
+
+  plotsPanel_ = new PlotsPanel(this);
+  plotsPanel_->setDocument(document_);
+  auto* plotsDock = new QDockWidget(tr("Plots"), this);
+  plotsDock->setObjectName("plotsDock");
+  plotsDock->setWidget(plotsPanel_);
+  addDockWidget(Qt::RightDockWidgetArea, plotsDock);
+  tabifyDockWidget(solverDock, plotsDock);
+  solverDock->raise();
+
+  exporter_ = new Exporter(document_, this);
+  exporter_->setInteractive(interactive_);
+  ui_->menuFile->insertMenu(ui_->actionQuit, exporter_->menu());
+  ui_->menuFile->insertSeparator(ui_->actionQuit);
+
+  envelopeToolBar_ = new EnvelopeToolBar(document_, ui_->sceneView, this);
+  addToolBar(Qt::TopToolBarArea, envelopeToolBar_);
+
+  ui_->menuView->addSeparator();
+  QAction* showCentres = ui_->menuView->addAction(tr("Fitted &Centres of Rotation"));
+  showCentres->setObjectName("actionShowCentres");
+  showCentres->setCheckable(true);
+  showCentres->setChecked(true);
+  showCentres->setStatusTip(tr("Show the local stage's joint centres in the current frame"));
+  connect(showCentres, &QAction::toggled, ui_->sceneView, &SceneView::setCentresVisible);
+  ui_->menuView->addAction(envelopeToolBar_->showAction());
+  ui_->menuView->addAction(solverDock->toggleViewAction());
+  ui_->menuView->addAction(plotsDock->toggleViewAction());
+  ui_->menuView->addAction(envelopeToolBar_->toggleViewAction());
+
+  auto showStatus = [this](const QString& message) { statusBar()->showMessage(message); };
+  connect(exporter_, &Exporter::statusMessage, this, showStatus);
+  connect(envelopeToolBar_, &EnvelopeToolBar::statusMessage, this, showStatus);
+  connect(solverPanel_, &SolverPanel::fitFinished, this, [this](bool ok, const QString& message) {
+    statusBar()->showMessage(ok ? tr("Fit done") : tr("Fit not applied: %1").arg(message));
+  });
 }
 
 void MainWindow::setUpMarkerList() {

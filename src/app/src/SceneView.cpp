@@ -15,16 +15,18 @@
 
 #include <QEvent>
 #include <QFileInfo>
-#include <QMouseEvent>
 #include <QSurfaceFormat>
-#include <QTimer>
 #include <QVBoxLayout>
 #include <algorithm>
 #include <cmath>
 
+#include "ViewSupport.h"
 #include "skelfit/app/Document.h"
+#include "skelfit/app/FitSolution.h"
 #include "skelfit/app/SceneColors.h"
+#include "skelfit/envelope/Envelope.h"
 #include "skelfit/viz/MarkersActor.h"
+#include "skelfit/viz/MeshActor.h"
 #include "skelfit/viz/SkeletonActor.h"
 #include "skelfit/viz/TrajectoryActor.h"
 
@@ -53,13 +55,16 @@ struct SceneView::Impl {
   viz::TrajectoryActor trajectory;
   viz::LabFrameActor lab;
   viz::SkeletonActor skeleton;
+  viz::MeshActor envelope;
+  bool envelopeVisible = true;
+  viz::SkeletonActor centres;
+  bool centresVisible = true;
   bool skeletonOfDocument = false;  // the skeleton shown is the document's posed one
   viz::CameraPreset preset = viz::CameraPreset::kPerspective;
   double trajectoryWindow = 1.5;
   bool trajectoryVisible = true;
-  bool renderPending = false;
-  QPoint pressPosition;
-  bool pressed = false;
+  detail::ClickTracker clicks{kClickSlop};
+  std::unique_ptr<detail::RenderScheduler> render;
 
   double aspect() const {
     return widget->height() > 0 ? static_cast<double>(widget->width()) / widget->height() : 0.0;
@@ -89,6 +94,11 @@ SceneView::SceneView(QWidget* parent) : QWidget(parent), impl_(std::make_unique<
   impl_->trajectory.addTo(renderer);
   impl_->skeleton.addTo(renderer);
   impl_->skeleton.setVisible(false);
+  impl_->envelope.addTo(renderer);
+  impl_->centres.addTo(renderer);
+  impl_->centres.setUniformColor({1.0, 1.0, 1.0});
+  impl_->centres.setJointRadius(9.0);
+  impl_->centres.setVisible(false);
   impl_->markers.addTo(renderer);
   impl_->markers.setLabelsVisible(true);
 
@@ -107,6 +117,7 @@ SceneView::SceneView(QWidget* parent) : QWidget(parent), impl_(std::make_unique<
   impl_->orientation->SetEnabled(1);
   impl_->orientation->InteractiveOff();
 
+  impl_->render = std::make_unique<detail::RenderScheduler>(this, [this] { renderNow(); });
   impl_->widget->installEventFilter(this);
   viz::applyCameraPreset(renderer, impl_->preset, impl_->lab.upAxis(),
                          viz::defaultBounds(impl_->lab.upAxis()), 4.0 / 3.0);
@@ -130,9 +141,15 @@ void SceneView::setDocument(Document* document) {
       updateSkeleton();
       scheduleRender();
     });
+    connect(document_, &Document::envelopeChanged, this, &SceneView::onEnvelopeChanged);
+    connect(document_, &Document::fitSolutionChanged, this, [this] {
+      updateCentres();
+      scheduleRender();
+    });
     connect(document_, &QObject::destroyed, this, [this] { document_ = nullptr; });
   }
   onTrialChanged();
+  onEnvelopeChanged();
 }
 
 void SceneView::onTrialChanged() {
@@ -174,6 +191,8 @@ void SceneView::onAssignmentChanged() {
 void SceneView::onFrameChanged() {
   impl_->markers.setFrame(document_ ? document_->currentFrame() : 0);
   updateSkeleton();
+  updateEnvelope();
+  updateCentres();
   updateTrajectory();
   updateAnnotation();
   scheduleRender();
@@ -350,20 +369,95 @@ int SceneView::skeletonBoneCount() const {
   return impl_->skeleton.isVisible() ? impl_->skeleton.boneCount() : 0;
 }
 
-void SceneView::scheduleRender() {
-  if (impl_->renderPending) return;
-  impl_->renderPending = true;
-  QTimer::singleShot(0, this, [this] {
-    impl_->renderPending = false;
-    renderNow();
-  });
+// Envelope -----------------------------------------------------------------------------------
+
+void SceneView::onEnvelopeChanged() {
+  const std::shared_ptr<const envelope::Envelope> skin =
+      document_ ? document_->envelope() : nullptr;
+  if (skin) {
+    impl_->envelope.setMesh(skin->vertices, skin->triangles);
+  } else {
+    impl_->envelope.clear();
+  }
+  updateEnvelope();
+  scheduleRender();
 }
 
-void SceneView::renderNow() {
-  if (!impl_->widget->isVisible()) return;
-  impl_->window->Render();
-  impl_->widget->update();
+void SceneView::updateEnvelope() {
+  const std::shared_ptr<const envelope::Envelope> skin =
+      document_ ? document_->envelope() : nullptr;
+  const std::shared_ptr<const FitSolution> fit = document_ ? document_->fitSolution() : nullptr;
+  const int frame = document_ ? document_->currentFrame() : 0;
+  bool shown = false;
+  if (impl_->envelopeVisible && skin && fit && impl_->envelope.vertexCount() > 0 &&
+      frame < static_cast<int>(fit->poses().size()) &&
+      frame < static_cast<int>(fit->posed().size()) && fit->posed()[frame]) {
+    try {
+      impl_->envelope.setVertexPositions(envelope::deform(*skin, fit->skeleton(), fit->poses()[frame]));
+      shown = true;
+    } catch (const std::exception&) {
+      // An envelope of another skeleton is not drawn.
+      shown = false;
+    }
+  }
+  impl_->envelope.setVisible(shown);
 }
+
+void SceneView::updateCentres() {
+  const std::shared_ptr<const FitSolution> fit = document_ ? document_->fitSolution() : nullptr;
+  const size_t frame = document_ ? static_cast<size_t>(document_->currentFrame()) : 0;
+  std::vector<Eigen::Vector3d> centres;
+  if (impl_->centresVisible && fit) {
+    for (const JointEstimate& joint : fit->local.joints) {
+      if (frame < joint.positions.size() && joint.positions[frame].allFinite()) {
+        centres.push_back(joint.positions[frame]);
+      }
+    }
+  }
+  if (centres.empty()) {
+    impl_->centres.setVisible(false);
+    return;
+  }
+  impl_->centres.setSkeleton(centres, std::vector<int>(centres.size(), -1));
+  impl_->centres.setVisible(true);
+}
+
+void SceneView::setCentresVisible(bool visible) {
+  impl_->centresVisible = visible;
+  updateCentres();
+  scheduleRender();
+}
+
+int SceneView::drawnCentreCount() const {
+  return impl_->centres.isVisible() ? impl_->centres.jointCount() : 0;
+}
+
+void SceneView::setEnvelopeVisible(bool visible) {
+  impl_->envelopeVisible = visible;
+  updateEnvelope();
+  scheduleRender();
+}
+
+bool SceneView::envelopeVisible() const { return impl_->envelopeVisible; }
+
+void SceneView::setEnvelopeOpacity(double opacity) {
+  impl_->envelope.setOpacity(opacity);
+  scheduleRender();
+}
+
+double SceneView::envelopeOpacity() const { return impl_->envelope.opacity(); }
+
+bool SceneView::isEnvelopeShown() const { return impl_->envelope.isVisible(); }
+
+int SceneView::envelopeVertexCount() const { return impl_->envelope.vertexCount(); }
+
+std::vector<Eigen::Vector3f> SceneView::envelopeVertices() const {
+  return isEnvelopeShown() ? impl_->envelope.vertexPositions() : std::vector<Eigen::Vector3f>();
+}
+
+void SceneView::scheduleRender() { impl_->render->schedule(); }
+
+void SceneView::renderNow() { detail::renderVtkWidget(impl_->widget, impl_->window); }
 
 QImage SceneView::grabView() { return impl_->widget->grabFramebuffer(); }
 
@@ -402,26 +496,17 @@ QString SceneView::vtkVersionText() {
 }
 
 bool SceneView::eventFilter(QObject* watched, QEvent* event) {
-  if (watched == impl_->widget) {
-    if (event->type() == QEvent::MouseButtonPress) {
-      const auto* mouse = static_cast<QMouseEvent*>(event);
-      impl_->pressed = mouse->button() == Qt::LeftButton;
-      impl_->pressPosition = mouse->pos();
-    } else if (event->type() == QEvent::MouseButtonRelease && impl_->pressed) {
-      const auto* mouse = static_cast<QMouseEvent*>(event);
-      impl_->pressed = false;
-      if ((mouse->pos() - impl_->pressPosition).manhattanLength() <= kClickSlop) {
-        // VTK display coordinates are device pixels from the bottom left.
-        const double ratio = impl_->widget->devicePixelRatioF();
-        const int* size = impl_->window->GetSize();
-        const double x = mouse->pos().x() * ratio;
-        const double y = size[1] - 1 - mouse->pos().y() * ratio;
-        const int marker = impl_->markers.pick(impl_->renderer, x, y, kPickTolerance * ratio);
-        if (marker >= 0) {
-          emit markerPicked(marker);
-          if (document_) document_->setSelectedMarker(marker);
-        }
-      }
+  QPoint click;
+  if (watched == impl_->widget && impl_->clicks.isClick(event, &click)) {
+    // VTK display coordinates are device pixels from the bottom left.
+    const double ratio = impl_->widget->devicePixelRatioF();
+    const int* size = impl_->window->GetSize();
+    const double x = click.x() * ratio;
+    const double y = size[1] - 1 - click.y() * ratio;
+    const int marker = impl_->markers.pick(impl_->renderer, x, y, kPickTolerance * ratio);
+    if (marker >= 0) {
+      emit markerPicked(marker);
+      if (document_) document_->setSelectedMarker(marker);
     }
   }
   return QWidget::eventFilter(watched, event);

@@ -15,6 +15,7 @@
 #include "skelfit/core/Project.h"
 #include "skelfit/core/Resources.h"
 #include "skelfit/core/TrialIO.h"
+#include "ViewSupport.h"
 #if SKELFIT_APP_HAS_SOLVER
 #include "skelfit/solver/PoseSolver.h"
 #endif
@@ -256,10 +257,7 @@ bool TrialLoader::isBusy() const { return busy_; }
 
 void TrialLoader::waitForFinished() {
   // The result is reported through the event loop; pump it until the last load has reported.
-  while (busy_) {
-    watcher_->waitForFinished();
-    QCoreApplication::processEvents(QEventLoop::AllEvents, 50);
-  }
+  detail::waitForReport(watcher_, busy_);
 }
 
 void TrialLoader::onFinished() {

@@ -11,9 +11,16 @@
 
 #include "skelfit/core/MarkerSet.h"
 #include "skelfit/core/MarkerTrial.h"
+#include "skelfit/core/Project.h"
 #include "skelfit/core/SkeletonTemplate.h"
 
+namespace skelfit::envelope {
+struct Envelope;
+}
+
 namespace skelfit::app {
+
+struct FitSolution;
 
 /// A skeleton posed in every frame of a trial: joint positions per frame (lab mm, NaN where a
 /// frame could not be posed), joints indexed and parented as the template's articulations.
@@ -98,6 +105,25 @@ class Document : public QObject {
   /// when there is no file.
   QString displayName() const;
 
+  // Fit results ----------------------------------------------------------------------------
+
+  /// The last fit of the open trial run in the studio, or null. setTrial() removes it.
+  const std::shared_ptr<const FitSolution>& fitSolution() const { return fit_; }
+  /// Takes a finished fit of the open trial: its results become the document's, its fitted
+  /// skeleton the posed skeleton, the envelope of the previous fit is dropped, and the document
+  /// is modified. Emits fitSolutionChanged, skeletonChanged and envelopeChanged. Null removes
+  /// the fit (and its skeleton and envelope) without touching the results.
+  void setFitSolution(std::shared_ptr<const FitSolution> solution);
+  /// The results the project stores (from the last fit), when there are any.
+  const std::optional<ProjectResults>& results() const { return results_; }
+  void setResults(std::optional<ProjectResults> results);
+
+  /// The envelope over the fitted skeleton, or null. Replaced by setFitSolution().
+  const std::shared_ptr<const envelope::Envelope>& envelope() const { return envelope_; }
+  /// Sets the envelope built over fitSolution()'s skeleton (null removes it); emits
+  /// envelopeChanged.
+  void setEnvelope(std::shared_ptr<const envelope::Envelope> envelope);
+
  signals:
   /// A different trial was set (or the trial was closed).
   void trialChanged();
@@ -110,6 +136,12 @@ class Document : public QObject {
   void currentFrameChanged(int frame);
   void selectedMarkerChanged(int marker);
   void modifiedChanged(bool modified);
+  /// A fit was set or removed.
+  void fitSolutionChanged();
+  /// The results changed.
+  void resultsChanged();
+  /// The envelope was set or removed.
+  void envelopeChanged();
 
  private:
   void updateAssignment();
@@ -125,6 +157,11 @@ class Document : public QObject {
   int currentFrame_ = 0;
   int selectedMarker_ = -1;
   bool modified_ = false;
+
+  // Fit results.
+  std::shared_ptr<const FitSolution> fit_;
+  std::optional<ProjectResults> results_;
+  std::shared_ptr<const envelope::Envelope> envelope_;
 };
 
 }  // namespace skelfit::app

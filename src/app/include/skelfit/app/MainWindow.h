@@ -13,7 +13,11 @@ class MainWindow;
 namespace skelfit::app {
 
 class Document;
+class EnvelopeToolBar;
+class Exporter;
 class MarkerListModel;
+class PlotsPanel;
+class SolverPanel;
 class SceneView;
 class TimelineWidget;
 class TrialLoader;
@@ -45,7 +49,7 @@ class MainWindow : public QMainWindow {
 
   /// When false, errors are not shown in message boxes (batch runs, tests); they are still
   /// reported by loadFinished and in the status bar. True by default.
-  void setInteractive(bool interactive) { interactive_ = interactive; }
+  void setInteractive(bool interactive);
   bool isInteractive() const { return interactive_; }
   /// When false, opened files are not added to the recent files (batch runs). True by default.
   void setRecordsRecentFiles(bool records) { recordsRecentFiles_ = records; }
@@ -56,6 +60,12 @@ class MainWindow : public QMainWindow {
 
   /// Restores the window geometry and dock layout saved when the window last closed.
   void restoreLayout();
+
+  // Fitting: the solver and plots panels, File > Export and the envelope controls.
+  SolverPanel* solverPanel() const { return solverPanel_; }
+  PlotsPanel* plotsPanel() const { return plotsPanel_; }
+  Exporter* exporter() const { return exporter_; }
+  EnvelopeToolBar* envelopeToolBar() const { return envelopeToolBar_; }
 
  signals:
   /// A file finished loading: ok, or the message naming the file and the problem.
@@ -85,6 +95,13 @@ class MainWindow : public QMainWindow {
   MarkerListModel* markerModel_ = nullptr;
   bool interactive_ = true;
   bool recordsRecentFiles_ = true;
+
+  // Fitting.
+  void setUpFitting();
+  SolverPanel* solverPanel_ = nullptr;
+  PlotsPanel* plotsPanel_ = nullptr;
+  Exporter* exporter_ = nullptr;
+  EnvelopeToolBar* envelopeToolBar_ = nullptr;
 };
 
 }  // namespace skelfit::app

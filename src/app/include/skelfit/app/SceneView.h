@@ -56,6 +56,27 @@ class SceneView : public QWidget {
   /// Number of bones drawn (0 when the skeleton is hidden).
   int skeletonBoneCount() const;
 
+  // Envelope ---------------------------------------------------------------------------------
+
+  /// Whether the document's envelope is drawn (when there is one and the frame is solved).
+  void setEnvelopeVisible(bool visible);
+  bool envelopeVisible() const;
+  /// Opacity of the envelope, 0..1 (default 0.6).
+  void setEnvelopeOpacity(double opacity);
+  double envelopeOpacity() const;
+  /// True when the envelope is drawn now.
+  bool isEnvelopeShown() const;
+  /// Number of vertices of the envelope mesh given to VTK (0 without one).
+  int envelopeVertexCount() const;
+  /// The envelope's vertices as drawn in the current frame (lab mm); empty when not shown.
+  std::vector<Eigen::Vector3f> envelopeVertices() const;
+
+  /// Whether the local stage's centres of rotation of the document's fit are drawn (small white
+  /// spheres, the current frame's estimate of every joint; default true).
+  void setCentresVisible(bool visible);
+  /// Number of centres of rotation drawn now.
+  int drawnCentreCount() const;
+
   /// Renders the scene now (normally done on the next event-loop pass after a change).
   void renderNow();
   /// The last rendered picture of the 3D view, read back from the render window, in device
@@ -95,6 +116,12 @@ class SceneView : public QWidget {
   void updateSkeleton();
   void updateTrajectory();
   void updateAnnotation();
+  /// Gives the document's envelope to VTK, then poses it.
+  void onEnvelopeChanged();
+  /// Moves the envelope to the current frame's pose by linear-blend skinning, or hides it.
+  void updateEnvelope();
+  /// Shows the fit's centres of rotation of the current frame, or hides them.
+  void updateCentres();
   void scheduleRender();
   /// Marker positions sampled over frames within `windowSeconds` of the current frame (the
   /// whole trial when negative).
