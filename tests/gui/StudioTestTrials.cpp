@@ -61,4 +61,19 @@ void writeStudioTrial(const std::filesystem::path& file, const StudioTrialOption
   writeC3d(makeStudioTrial(options), file);
 }
 
+GymOptions studioGymOptions() {
+  GymOptions options;
+  options.seed = 31;
+  options.durationSeconds = 8.0;
+  options.rate = 60.0;
+  options.noiseMm = 0.3;
+  return options;
+}
+
+GymTrial writeStudioGym(const std::filesystem::path& file, const GymOptions& options) {
+  GymTrial gym = generateGym(options);
+  writeC3d(gym.trial, file);
+  return gym;
+}
+
 }  // namespace skelfit::test

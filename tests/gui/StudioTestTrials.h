@@ -4,6 +4,7 @@
 
 #include <filesystem>
 
+#include "GymGenerator.h"
 #include "skelfit/core/MarkerTrial.h"
 
 namespace skelfit::test {
@@ -25,5 +26,13 @@ MarkerTrial makeStudioTrial(const StudioTrialOptions& options = {});
 
 /// Writes makeStudioTrial(options) as a C3D file.
 void writeStudioTrial(const std::filesystem::path& file, const StudioTrialOptions& options = {});
+
+/// A short calibration gym for fitting in the studio's tests (GymGenerator: range of motion,
+/// cmu41 markers, light noise, no gaps): small enough to fit in seconds.
+GymOptions studioGymOptions();
+
+/// Generates a gym and writes its trial as a C3D file; returns the gym with its truth.
+GymTrial writeStudioGym(const std::filesystem::path& file,
+                        const GymOptions& options = studioGymOptions());
 
 }  // namespace skelfit::test

@@ -1,0 +1,595 @@
+// The studio's fitting: the solver panel runs the local and global stages on a generated gym off
+// the GUI thread (its results are those of the stages run directly; Cancel leaves the document
+// as it was), the plots show the document's series and follow the timeline, File > Export writes
+// files the readers read back, and the envelope is built, skinned to the motion and drawn.
+
+#include <QAction>
+#include <QApplication>
+#include <QDockWidget>
+#include <QElapsedTimer>
+#include <QFile>
+#include <QFileInfo>
+#include <QImage>
+#include <QProgressBar>
+#include <QPushButton>
+#include <QSignalSpy>
+#include <QSlider>
+#include <QTableWidget>
+#include <QTimer>
+#include <QtTest>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+#include <thread>
+#include <vector>
+
+#include "GuiTestSupport.h"
+#include "StudioTestTrials.h"
+#include "skelfit/app/Document.h"
+#include "skelfit/app/EnvelopeBuilder.h"
+#include "skelfit/app/EnvelopeToolBar.h"
+#include "skelfit/app/Exporter.h"
+#include "skelfit/app/FitSolution.h"
+#include "skelfit/app/MainWindow.h"
+#include "skelfit/app/PlotsPanel.h"
+#include "skelfit/app/SceneView.h"
+#include "skelfit/app/SolverPanel.h"
+#include "skelfit/core/Bvh.h"
+#include "skelfit/core/TrialIO.h"
+#include "skelfit/envelope/Envelope.h"
+#include "skelfit/solver/FitResults.h"
+
+using skelfit::app::Document;
+using skelfit::app::FitSolution;
+using skelfit::app::FitStages;
+using skelfit::app::MainWindow;
+using skelfit::app::PlotKind;
+using skelfit::app::SolverPanel;
+
+namespace {
+
+double median(std::vector<double> values) {
+  if (values.empty()) return 0.0;
+  std::sort(values.begin(), values.end());
+  return values[values.size() / 2];
+}
+
+// Intervals between the ticks of a 10 ms timer on the GUI thread while something runs.
+class TickRecorder {
+ public:
+  TickRecorder() {
+    timer_.setInterval(10);
+    QObject::connect(&timer_, &QTimer::timeout, [this] {
+      const qint64 now = clock_.nsecsElapsed();
+      if (last_ >= 0) {
+        gaps_.push_back((now - last_) / 1e6);
+        if (gaps_.back() >= maxGap_) {
+          maxGap_ = gaps_.back();
+          maxGapEnd_ = now / 1e6;
+        }
+      }
+      last_ = now;
+    });
+    clock_.start();
+    timer_.start();
+  }
+  void stop() { timer_.stop(); }
+  const std::vector<double>& gapsMs() const { return gaps_; }
+  /// When the longest interval ended, ms after the recorder started.
+  double longestGapEndMs() const { return maxGapEnd_; }
+
+ private:
+  QTimer timer_;
+  QElapsedTimer clock_;
+  qint64 last_ = -1;
+  std::vector<double> gaps_;
+  double maxGap_ = 0.0;
+  double maxGapEnd_ = 0.0;
+};
+
+// Reads the vertices and triangles of an OBJ file written by envelope::writeMesh.
+bool readObj(const QString& path, std::vector<Eigen::Vector3f>* vertices,
+             std::vector<std::array<int, 3>>* triangles) {
+  std::ifstream in(path.toStdString());
+  if (!in) return false;
+  std::string line;
+  while (std::getline(in, line)) {
+    std::istringstream fields(line);
+    std::string tag;
+    fields >> tag;
+    if (tag == "v") {
+      Eigen::Vector3f v;
+      fields >> v.x() >> v.y() >> v.z();
+      vertices->push_back(v);
+    } else if (tag == "f") {
+      std::array<int, 3> t{};
+      for (int& corner : t) {
+        std::string token;
+        fields >> token;
+        corner = std::stoi(token.substr(0, token.find('/'))) - 1;
+      }
+      triangles->push_back(t);
+    }
+  }
+  return true;
+}
+
+}  // namespace
+
+class SolverTest : public QObject {
+  Q_OBJECT
+
+ private:
+  QString directory_;
+  QString gymPath_;
+  skelfit::test::GymTrial gym_;
+  std::unique_ptr<MainWindow> window_;
+
+  Document* document() const { return window_->document(); }
+  SolverPanel* panel() const { return window_->solverPanel(); }
+
+  // The value a results table shows in a row named `name` (NaN when absent).
+  static double tableValue(QTableWidget* table, const QString& name, int column) {
+    for (int row = 0; row < table->rowCount(); ++row) {
+      if (table->item(row, 0)->text() == name) {
+        return table->item(row, column)->data(Qt::UserRole).toDouble();
+      }
+    }
+    return std::nan("");
+  }
+
+ private slots:
+  void initTestCase() {
+    directory_ = skelfit::test::guiScratchDirectory("solver");
+    gymPath_ = directory_ + "/gym.c3d";
+    gym_ = skelfit::test::writeStudioGym(gymPath_.toStdString());
+    window_ = std::make_unique<MainWindow>();
+    window_->setInteractive(false);
+    window_->setRecordsRecentFiles(false);
+    window_->resize(1400, 900);
+    window_->show();
+    QVERIFY(QTest::qWaitForWindowExposed(window_.get()));
+    QSignalSpy loaded(window_.get(), &MainWindow::loadFinished);
+    window_->openFile(gymPath_);
+    window_->waitForLoad();
+    QCOMPARE(loaded.count(), 1);
+    QVERIFY2(loaded.front().at(0).toBool(), qPrintable(loaded.front().at(1).toString()));
+    QVERIFY(document()->skeletonTemplate().has_value());
+    QVERIFY(document()->markerSet().has_value());
+  }
+
+  void nothingIsExportableBeforeAFit() {
+    skelfit::app::Exporter* exporter = window_->exporter();
+    QVERIFY(!exporter->bvhAction()->isEnabled());
+    QVERIFY(!exporter->fittedC3dAction()->isEnabled());
+    QVERIFY(!exporter->envelopeMeshAction()->isEnabled());
+    QVERIFY(!exporter->gltfAction()->isEnabled());
+    QString why;
+    QVERIFY(!exporter->exportBvh(directory_ + "/early.bvh", skelfit::BvhUnits::kCentimetres,
+                                 std::nullopt, &why));
+    QVERIFY2(why.contains(directory_ + "/early.bvh"), qPrintable(why));
+    QVERIFY(!QFileInfo::exists(directory_ + "/early.bvh"));
+    // The global stage alone needs a local fit first.
+    panel()->setStages(FitStages::kGlobal);
+    QVERIFY(!panel()->runButton()->isEnabled());
+    QVERIFY(!panel()->run(&why));
+    QVERIFY2(why.contains("local"), qPrintable(why));
+  }
+
+  void cancelStopsTheFitAndLeavesTheDocumentUnchanged() {
+    panel()->setStages(FitStages::kLocalAndGlobal);
+    QSignalSpy finished(panel(), &SolverPanel::fitFinished);
+    QElapsedTimer clock;
+    clock.start();
+    QVERIFY(panel()->run());
+    QVERIFY(panel()->isRunning());
+    QVERIFY(panel()->cancelButton()->isEnabled());
+    QVERIFY(!panel()->runButton()->isEnabled());
+    // Cancel once the fit is under way.
+    QTRY_VERIFY_WITH_TIMEOUT(panel()->progressBar()->value() > 0 || !panel()->isRunning(), 60000);
+    const qint64 cancelledAt = clock.elapsed();
+    QTest::mouseClick(panel()->cancelButton(), Qt::LeftButton);
+    panel()->waitForFinished();
+    const qint64 stoppedAt = clock.elapsed();
+    std::printf("cancel: the fit stopped %lld ms after Cancel (asked %lld ms after the start)\n",
+                static_cast<long long>(stoppedAt - cancelledAt),
+                static_cast<long long>(cancelledAt));
+    QCOMPARE(finished.count(), 1);
+    QCOMPARE(finished.front().at(0).toBool(), false);
+    QCOMPARE(finished.front().at(1).toString(), QStringLiteral("cancelled"));
+    QVERIFY(document()->fitSolution() == nullptr);
+    QVERIFY(!document()->results().has_value());
+    QVERIFY(document()->skeletonMotion() == nullptr);
+    QVERIFY(!document()->isModified());
+    QCOMPARE(panel()->bonesTable()->rowCount(), 0);
+    QVERIFY(panel()->logText().contains("Cancelled"));
+    QVERIFY(panel()->runButton()->isEnabled());
+  }
+
+  void theSolverPanelShowsWhatTheStagesGiveWhenRunDirectly() {
+    panel()->setStages(FitStages::kLocalAndGlobal);
+    QSignalSpy finished(panel(), &SolverPanel::fitFinished);
+    QSignalSpy progress(panel()->progressBar(), &QProgressBar::valueChanged);
+    QElapsedTimer clock;
+    clock.start();
+    TickRecorder ticks;
+    QVERIFY(panel()->run());
+    // Wait in the event loop, as the application does.
+    QVERIFY(finished.wait(300000));
+    ticks.stop();
+    const double seconds = clock.elapsed() / 1000.0;
+    QCOMPARE(finished.count(), 1);
+    QVERIFY2(finished.front().at(0).toBool(), qPrintable(finished.front().at(1).toString()));
+    QVERIFY(progress.count() > 3);
+    const std::vector<double>& gaps = ticks.gapsMs();
+    std::printf("solve: local + global on %d frames x %d markers in %.2f s; GUI timer (10 ms) "
+                "ticked %zu times, interval median %.1f ms, max %.1f ms (ending %.0f ms after "
+                "the start)\n",
+                gym_.trial.frameCount(), gym_.trial.markerCount(), seconds, gaps.size(),
+                median(gaps), gaps.empty() ? 0.0 : *std::max_element(gaps.begin(), gaps.end()),
+                ticks.longestGapEndMs());
+    // The event loop kept running while the fit ran (a fit on the GUI thread would give no tick
+    // at all until it is done).
+    QVERIFY(gaps.size() >= static_cast<size_t>(seconds * 100 / 10));
+
+    const std::shared_ptr<const FitSolution> fit = document()->fitSolution();
+    QVERIFY(fit != nullptr);
+    QVERIFY(fit->global.has_value());
+    QVERIFY(document()->isModified());
+    QVERIFY(document()->results().has_value());
+    QCOMPARE(QString::fromStdString(document()->results()->stage), QStringLiteral("global"));
+
+    // The same stages run directly, as `skelfit fit` runs them.
+    const skelfit::MarkerTrial& trial = *document()->trial();
+    const skelfit::SkeletonTemplate& skeleton = *document()->skeletonTemplate();
+    const skelfit::MarkerSet& markerSet = *document()->markerSet();
+    skelfit::LocalSettings local;
+    local.adjustment.threads =
+        static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 64u));
+    const skelfit::LocalResult localResult =
+        skelfit::runLocalStage(trial, skeleton, markerSet, local);
+    const std::vector<skelfit::GlobalMarker> markers =
+        skelfit::globalMarkers(trial, localResult, markerSet);
+    const skelfit::GlobalResult global =
+        skelfit::runGlobalStage(trial, localResult.adjustment.skeleton,
+                                localResult.adjustment.poses, markers, skelfit::GlobalSettings{});
+    const skelfit::ProjectResults direct =
+        skelfit::makeProjectResults(trial, localResult, &global, &markers);
+
+    // Bones: length and standard deviation.
+    QTableWidget* bones = panel()->bonesTable();
+    QCOMPARE(bones->rowCount(), static_cast<int>(direct.bones.size()));
+    for (const auto& [name, bone] : direct.bones) {
+      const QString label = QString::fromStdString(name);
+      QVERIFY2(std::abs(tableValue(bones, label, SolverPanel::kBoneLength) - bone.length) < 1e-6,
+               qPrintable(label));
+      const double sd = tableValue(bones, label, SolverPanel::kBoneDeviation);
+      QVERIFY2(std::isnan(bone.standardDeviation) ? std::isnan(sd)
+                                                  : std::abs(sd - bone.standardDeviation) < 1e-6,
+               qPrintable(label));
+      QCOMPARE(document()->results()->bones.at(name).length, fit->results.bones.at(name).length);
+    }
+    // Joints: precision and coverage.
+    QTableWidget* joints = panel()->jointsTable();
+    for (const skelfit::JointEstimate& joint : localResult.joints) {
+      const QString label = QString::fromStdString(joint.name);
+      QVERIFY2(std::abs(tableValue(joints, label, SolverPanel::kJointCoverage) -
+                        100.0 * joint.coverage) < 1e-9,
+               qPrintable(label));
+      if (joint.estimated() && std::isfinite(joint.precision)) {
+        QVERIFY2(std::abs(tableValue(joints, label, SolverPanel::kJointPrecision) -
+                          joint.precision) < 1e-6,
+                 qPrintable(label));
+      }
+    }
+    // Residuals per marker.
+    QTableWidget* residuals = panel()->markersTable();
+    for (size_t k = 0; k < markers.size(); ++k) {
+      const QString label = QString::fromStdString(trial.labels()[markers[k].trialMarker]);
+      QVERIFY2(std::abs(tableValue(residuals, label, SolverPanel::kMarkerResidual) -
+                        global.markerRms[k]) < 1e-6,
+               qPrintable(label));
+    }
+    // Against the truth: the global stage finds the actor's thigh within 10 mm.
+    const double thigh = direct.bones.at("LeftUpLeg-LeftLeg").length;
+    QVERIFY2(std::abs(thigh - gym_.truth.boneLengths.at("LeftUpLeg-LeftLeg")) < 10.0,
+             qPrintable(QString::number(thigh)));
+
+    // The fitted skeleton is drawn and follows the timeline, with the local stage's centres of
+    // rotation of the current frame.
+    QVERIFY(window_->sceneView()->skeletonBoneCount() > 10);
+    int estimated = 0;
+    for (const skelfit::JointEstimate& joint : fit->local.joints) {
+      estimated += joint.positions[document()->currentFrame()].allFinite() ? 1 : 0;
+    }
+    QVERIFY(estimated > 10);
+    QCOMPARE(window_->sceneView()->drawnCentreCount(), estimated);
+    window_->sceneView()->setCentresVisible(false);
+    QCOMPARE(window_->sceneView()->drawnCentreCount(), 0);
+    window_->sceneView()->setCentresVisible(true);
+    for (int frame : {0, 120, trial.frameCount() - 1}) {
+      document()->setCurrentFrame(frame);
+      const std::vector<Eigen::Vector3d> drawn = document()->skeletonJoints(frame);
+      const std::vector<Eigen::Vector3d> expected =
+          skelfit::jointPositions(global.skeleton, global.poses[frame]);
+      QCOMPARE(drawn.size(), expected.size());
+      for (size_t j = 0; j < drawn.size(); ++j) QVERIFY((drawn[j] - expected[j]).norm() < 1e-6);
+    }
+  }
+
+  void theGlobalStageAloneStartsFromTheLastLocalFit() {
+    const std::shared_ptr<const FitSolution> before = document()->fitSolution();
+    panel()->setStages(FitStages::kGlobal);
+    QVERIFY(panel()->runButton()->isEnabled());
+    QSignalSpy finished(panel(), &SolverPanel::fitFinished);
+    QVERIFY(panel()->run());
+    panel()->waitForFinished();
+    QCOMPARE(finished.count(), 1);
+    QVERIFY2(finished.front().at(0).toBool(), qPrintable(finished.front().at(1).toString()));
+    const std::shared_ptr<const FitSolution> after = document()->fitSolution();
+    QVERIFY(after != before);
+    QCOMPARE(after->stages, FitStages::kGlobal);
+    // Same start, same settings: the same skeleton.
+    for (const auto& [name, bone] : before->results.bones) {
+      QVERIFY2(std::abs(after->results.bones.at(name).length - bone.length) < 1e-6,
+               name.c_str());
+    }
+    panel()->setStages(FitStages::kLocalAndGlobal);
+  }
+
+  void thePlotsShowTheDocumentsSeriesAndFollowTheTimeline() {
+    window_->findChild<QDockWidget*>("plotsDock")->raise();
+    skelfit::app::PlotsPanel* plots = window_->plotsPanel();
+    const std::shared_ptr<const FitSolution> fit = document()->fitSolution();
+    const skelfit::MarkerTrial& trial = *document()->trial();
+
+    plots->setKind(PlotKind::kResidual);
+    QCOMPARE(plots->data().values.size(), size_t{1});
+    const std::vector<double>& residual = plots->data().values[0];
+    QCOMPARE(residual.size(), fit->global->frameRms.size());
+    for (size_t f = 0; f < residual.size(); ++f) {
+      QVERIFY(residual[f] == fit->global->frameRms[f] ||
+              (std::isnan(residual[f]) && std::isnan(fit->global->frameRms[f])));
+    }
+    QCOMPARE(plots->data().frames.front(), static_cast<double>(trial.firstFrame()));
+
+    plots->setKind(PlotKind::kJointAngles);
+    const int joint = fit->skeleton().find("LeftUpLeg");
+    QVERIFY(joint >= 0);
+    plots->setJoint(joint);
+    QCOMPARE(plots->joint(), joint);
+    const std::vector<std::vector<double>> dofs = skelfit::app::dofSeries(*fit, joint);
+    QCOMPARE(plots->data().values.size(), fit->skeleton().articulation(joint).dofs.size());
+    for (size_t d = 0; d < dofs.size(); ++d) {
+      const int offset = fit->skeleton().dofOffset(joint);
+      for (int f : {0, 100, trial.frameCount() - 1}) {
+        QVERIFY(std::abs(plots->data().values[d][f] -
+                         fit->global->poses[f].dofValues[offset + d] * 180.0 / M_PI) < 1e-9);
+      }
+    }
+
+    plots->setKind(PlotKind::kMarkerDistance);
+    plots->setMarkerPair(0, 5);
+    const std::vector<double>& distance = plots->data().values.at(0);
+    double low = 1e300, high = -1e300;
+    for (int f = 0; f < trial.frameCount(); ++f) {
+      if (trial.isMissing(f, 0) || trial.isMissing(f, 5)) {
+        QVERIFY(std::isnan(distance[f]));
+        continue;
+      }
+      const double expected = (trial.position(f, 0) - trial.position(f, 5)).norm();
+      QCOMPARE(distance[f], expected);
+      low = std::min(low, expected);
+      high = std::max(high, expected);
+    }
+    QCOMPARE(plots->data().minimum, low);
+    QCOMPARE(plots->data().maximum, high);
+    // The series, its minimum and maximum, and the cursor.
+    QCOMPARE(plots->chartPlotCount(), 4);
+
+    // The cursor follows the current frame; a click on the chart moves to a frame.
+    document()->setCurrentFrame(42);
+    QCOMPARE(plots->cursorFrame(), 42);
+    plots->renderNow();
+    QCoreApplication::processEvents();
+    const int target = trial.frameCount() * 3 / 4;
+    const double x = plots->widgetXOfFrame(target);
+    QVERIFY(x > 0.0 && x < plots->renderWidget()->width());
+    QTest::mouseClick(plots->renderWidget(), Qt::LeftButton, {},
+                      QPoint(static_cast<int>(std::lround(x)), plots->renderWidget()->height() / 2));
+    QVERIFY2(std::abs(document()->currentFrame() - target) <= 1,
+             qPrintable(QString::number(document()->currentFrame())));
+    QCOMPARE(plots->cursorFrame(), document()->currentFrame());
+  }
+
+  void theEnvelopeIsBuiltAfterTheFitAndFollowsTheMotion() {
+    skelfit::app::EnvelopeToolBar* bar = window_->envelopeToolBar();
+    QElapsedTimer clock;
+    clock.start();
+    bar->builder()->waitForFinished();
+    std::printf("envelope: ready %lld ms after waiting began\n",
+                static_cast<long long>(clock.elapsed()));
+    QVERIFY(document()->envelope() != nullptr);
+    skelfit::app::SceneView* view = window_->sceneView();
+    QVERIFY(view->isEnvelopeShown());
+    QCOMPARE(view->envelopeVertexCount(),
+             static_cast<int>(document()->envelope()->vertices.size()));
+
+    const std::shared_ptr<const FitSolution> fit = document()->fitSolution();
+    std::vector<Eigen::Vector3f> previous;
+    for (int frame : {10, 200}) {
+      document()->setCurrentFrame(frame);
+      const std::vector<Eigen::Vector3f> drawn = view->envelopeVertices();
+      const std::vector<Eigen::Vector3f> expected =
+          skelfit::envelope::deform(*document()->envelope(), fit->skeleton(), fit->poses()[frame]);
+      QCOMPARE(drawn.size(), expected.size());
+      double worst = 0.0;
+      for (size_t v = 0; v < drawn.size(); ++v) {
+        worst = std::max(worst, static_cast<double>((drawn[v] - expected[v]).norm()));
+      }
+      QVERIFY2(worst < 1e-3, qPrintable(QString::number(worst)));
+      if (!previous.empty()) QVERIFY((drawn[0] - previous[0]).norm() > 1.0);
+      previous = drawn;
+    }
+
+    // The toggle and the opacity act on the actor.
+    bar->showAction()->setChecked(false);
+    QVERIFY(!view->isEnvelopeShown());
+    QVERIFY(view->envelopeVertices().empty());
+    bar->showAction()->setChecked(true);
+    QVERIFY(view->isEnvelopeShown());
+    bar->opacitySlider()->setValue(30);
+    QVERIFY(std::abs(view->envelopeOpacity() - 0.30) < 1e-9);
+    bar->opacitySlider()->setValue(100);
+    QVERIFY(std::abs(view->envelopeOpacity() - 1.0) < 1e-9);
+  }
+
+  void theEnvelopeIsVisibleInTheView() {
+    skelfit::app::SceneView* view = window_->sceneView();
+    skelfit::app::EnvelopeToolBar* bar = window_->envelopeToolBar();
+    document()->setCurrentFrame(150);
+    view->applyCameraPreset(skelfit::viz::CameraPreset::kFront);
+    bar->showAction()->setChecked(false);
+    view->renderNow();
+    const QImage without = view->grabView();
+    bar->showAction()->setChecked(true);
+    view->renderNow();
+    const QImage with = view->grabView();
+    QVERIFY(!with.isNull());
+    QCOMPARE(with.size(), without.size());
+
+    // The body's extent on screen: the markers of this frame.
+    const skelfit::MarkerTrial& trial = *document()->trial();
+    QRectF body;
+    const double ratio = view->renderWidget()->devicePixelRatioF();
+    for (int m = 0; m < trial.markerCount(); ++m) {
+      const auto point = view->projectedMarkerPosition(m);
+      if (!point) continue;
+      const QPointF device = *point * ratio;
+      body = body.isNull() ? QRectF(device, QSizeF(1, 1)) : body.united(QRectF(device, QSizeF(1, 1)));
+    }
+    QVERIFY(body.width() > 20 && body.height() > 50);
+    const QRect region = body.toAlignedRect().intersected(with.rect());
+    int changed = 0;
+    for (int y = region.top(); y <= region.bottom(); ++y) {
+      for (int x = region.left(); x <= region.right(); ++x) {
+        const QColor a = with.pixelColor(x, y), b = without.pixelColor(x, y);
+        const int difference =
+            std::abs(a.red() - b.red()) + std::abs(a.green() - b.green()) + std::abs(a.blue() - b.blue());
+        if (difference > 60) ++changed;
+      }
+    }
+    const double share = double(changed) / (region.width() * region.height());
+    std::printf("screenshot: the envelope changes %.0f%% of the body's %dx%d pixel box\n",
+                100.0 * share, region.width(), region.height());
+    if (share < 0.25) with.save(directory_ + "/envelope-view.png");
+    QVERIFY2(share >= 0.25, qPrintable(QString::number(share)));
+  }
+
+  void exportWritesFilesTheReadersReadBack() {
+    skelfit::app::Exporter* exporter = window_->exporter();
+    QVERIFY(exporter->bvhAction()->isEnabled());
+    QVERIFY(exporter->fittedC3dAction()->isEnabled());
+    QVERIFY(exporter->envelopeMeshAction()->isEnabled());
+    QVERIFY(exporter->gltfAction()->isEnabled());
+    const std::shared_ptr<const FitSolution> fit = document()->fitSolution();
+    const skelfit::MarkerTrial& trial = *document()->trial();
+    QString why;
+
+    // BVH in metres with a Z-up lab: the file's forward kinematics puts the joints where the
+    // fitted skeleton has them.
+    const QString bvhPath = directory_ + "/fitted.bvh";
+    QVERIFY2(exporter->exportBvh(bvhPath, skelfit::BvhUnits::kMetres, skelfit::LabUpAxis::kZ, &why),
+             qPrintable(why));
+    const skelfit::BvhDocument bvh = skelfit::readBvh(bvhPath.toStdString());
+    QCOMPARE(static_cast<int>(bvh.joints.size()), fit->skeleton().articulationCount());
+    QCOMPARE(static_cast<int>(bvh.frames.size()), trial.frameCount());
+    QVERIFY(std::abs(bvh.frameTime - 1.0 / trial.rate()) < 1e-9);
+    const Eigen::Matrix3d toBvh = skelfit::labToBvhRotation(skelfit::LabUpAxis::kZ);
+    for (int frame : {0, 250}) {
+      const std::vector<Eigen::Isometry3d> transforms = skelfit::bvhJointTransforms(bvh, frame);
+      const std::vector<Eigen::Vector3d> joints =
+          skelfit::jointPositions(fit->skeleton(), fit->poses()[frame]);
+      for (size_t j = 0; j < joints.size(); ++j) {
+        const Eigen::Vector3d expected = toBvh * joints[j] / 1000.0;
+        QVERIFY2((transforms[j].translation() - expected).norm() < 1e-4,
+                 bvh.joints[j].name.c_str());
+      }
+    }
+
+    // The fitted C3D: joint centres then fitted markers, as fittedTrial() gives them.
+    const QString c3dPath = directory_ + "/fitted.c3d";
+    QVERIFY2(exporter->exportFittedC3d(c3dPath, &why), qPrintable(why));
+    const skelfit::MarkerTrial read = skelfit::readTrial(c3dPath.toStdString());
+    const skelfit::MarkerTrial expected = skelfit::fittedTrial(trial, *fit->global, fit->markers);
+    QCOMPARE(read.labels(), expected.labels());
+    QCOMPARE(read.frameCount(), expected.frameCount());
+    for (int frame : {0, 300}) {
+      for (int m = 0; m < expected.markerCount(); ++m) {
+        QCOMPARE(read.isMissing(frame, m), expected.isMissing(frame, m));
+        if (!expected.isMissing(frame, m)) {
+          QVERIFY((read.position(frame, m) - expected.position(frame, m)).norm() < 1e-2);
+        }
+      }
+    }
+
+    // The envelope mesh: a closed, consistently oriented 2-manifold.
+    const QString objPath = directory_ + "/envelope.obj";
+    QVERIFY2(exporter->exportEnvelopeMesh(objPath, &why), qPrintable(why));
+    std::vector<Eigen::Vector3f> vertices;
+    std::vector<std::array<int, 3>> triangles;
+    QVERIFY(readObj(objPath, &vertices, &triangles));
+    QCOMPARE(vertices.size(), document()->envelope()->vertices.size());
+    QCOMPARE(triangles.size(), document()->envelope()->triangles.size());
+    const skelfit::envelope::MeshTopology topology =
+        skelfit::envelope::meshTopology(vertices, triangles);
+    QCOMPARE(topology.boundaryEdges, 0);
+    QCOMPARE(topology.nonManifoldEdges, 0);
+    QCOMPARE(topology.inconsistentEdges, 0);
+    QCOMPARE(topology.components, 1);
+    QVERIFY(topology.signedVolume > 0.0);
+    for (const char* extension : {"ply", "stl"}) {
+      const QString path = directory_ + "/envelope." + extension;
+      QVERIFY2(exporter->exportEnvelopeMesh(path, &why), qPrintable(why));
+      QVERIFY(QFileInfo(path).size() > 1000);
+    }
+
+    // glTF binary: the header's magic, version and length.
+    const QString glbPath = directory_ + "/actor.glb";
+    QVERIFY2(exporter->exportGltf(glbPath, &why), qPrintable(why));
+    QFile glb(glbPath);
+    QVERIFY(glb.open(QIODevice::ReadOnly));
+    const QByteArray bytes = glb.readAll();
+    QVERIFY(bytes.size() > 12);
+    QCOMPARE(bytes.left(4), QByteArray("glTF"));
+    quint32 version = 0, length = 0;
+    std::memcpy(&version, bytes.constData() + 4, 4);
+    std::memcpy(&length, bytes.constData() + 8, 4);
+    QCOMPARE(version, 2u);
+    QCOMPARE(static_cast<qint64>(length), static_cast<qint64>(bytes.size()));
+
+    // A failed export names the file.
+    const QString unsupported = directory_ + "/envelope.dae";
+    QVERIFY(!exporter->exportEnvelopeMesh(unsupported, &why));
+    QVERIFY2(why.startsWith(unsupported), qPrintable(why));
+    const QString nowhere = directory_ + "/no/such/directory/fitted.bvh";
+    QVERIFY(!exporter->exportBvh(nowhere, skelfit::BvhUnits::kCentimetres, std::nullopt, &why));
+    QVERIFY2(why.startsWith(nowhere), qPrintable(why));
+  }
+
+  void cleanupTestCase() { window_.reset(); }
+};
+
+int main(int argc, char** argv) {
+  skelfit::app::SceneView::installDefaultSurfaceFormat();
+  QApplication application(argc, argv);
+  QApplication::setOrganizationName("SkelFitTests");
+  QApplication::setApplicationName("StudioSolverTest");
+  SolverTest test;
+  return QTest::qExec(&test, argc, argv);
+}
+
+#include "test_studio_solver.moc"
