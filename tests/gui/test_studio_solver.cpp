@@ -225,12 +225,12 @@ class SolverTest : public QObject {
     QVERIFY2(finished.front().at(0).toBool(), qPrintable(finished.front().at(1).toString()));
     QVERIFY(progress.count() > 3);
     const std::vector<double>& gaps = ticks.gapsMs();
-    std::printf("solve: local + global on %d frames x %d markers in %.2f s; GUI timer (10 ms) "
-                "ticked %zu times, interval median %.1f ms, max %.1f ms (ending %.0f ms after "
-                "the start)\n",
-                gym_.trial.frameCount(), gym_.trial.markerCount(), seconds, gaps.size(),
-                median(gaps), gaps.empty() ? 0.0 : *std::max_element(gaps.begin(), gaps.end()),
-                ticks.longestGapEndMs());
+    std::printf(
+        "solve: local + global on %d frames x %d markers in %.2f s; GUI timer (10 ms) "
+        "ticked %zu times, interval median %.1f ms, max %.1f ms (ending %.0f ms after "
+        "the start)\n",
+        gym_.trial.frameCount(), gym_.trial.markerCount(), seconds, gaps.size(), median(gaps),
+        gaps.empty() ? 0.0 : *std::max_element(gaps.begin(), gaps.end()), ticks.longestGapEndMs());
     // The event loop kept running while the fit ran (a fit on the GUI thread would give no tick
     // at all until it is done).
     QVERIFY(gaps.size() >= static_cast<size_t>(seconds * 100 / 10));
@@ -334,8 +334,7 @@ class SolverTest : public QObject {
     QCOMPARE(after->stages, FitStages::kGlobal);
     // Same start, same settings: the same skeleton.
     for (const auto& [name, bone] : before->results.bones) {
-      QVERIFY2(std::abs(after->results.bones.at(name).length - bone.length) < 1e-6,
-               name.c_str());
+      QVERIFY2(std::abs(after->results.bones.at(name).length - bone.length) < 1e-6, name.c_str());
     }
     panel()->setStages(FitStages::kLocalAndGlobal);
   }
@@ -398,8 +397,9 @@ class SolverTest : public QObject {
     const int target = trial.frameCount() * 3 / 4;
     const double x = plots->widgetXOfFrame(target);
     QVERIFY(x > 0.0 && x < plots->renderWidget()->width());
-    QTest::mouseClick(plots->renderWidget(), Qt::LeftButton, {},
-                      QPoint(static_cast<int>(std::lround(x)), plots->renderWidget()->height() / 2));
+    QTest::mouseClick(
+        plots->renderWidget(), Qt::LeftButton, {},
+        QPoint(static_cast<int>(std::lround(x)), plots->renderWidget()->height() / 2));
     QVERIFY2(std::abs(document()->currentFrame() - target) <= 1,
              qPrintable(QString::number(document()->currentFrame())));
     QCOMPARE(plots->cursorFrame(), document()->currentFrame());
@@ -407,12 +407,27 @@ class SolverTest : public QObject {
 
   void theEnvelopeIsBuiltAfterTheFitAndFollowsTheMotion() {
     skelfit::app::EnvelopeToolBar* bar = window_->envelopeToolBar();
-    QElapsedTimer clock;
-    clock.start();
+    // Built after the fit without asking.
     bar->builder()->waitForFinished();
-    std::printf("envelope: ready %lld ms after waiting began\n",
-                static_cast<long long>(clock.elapsed()));
-    QVERIFY(document()->envelope() != nullptr);
+    const std::shared_ptr<const skelfit::envelope::Envelope> automatic = document()->envelope();
+    QVERIFY(automatic != nullptr);
+    // And on demand, in the background.
+    QVERIFY(bar->buildAction()->isEnabled());
+    QSignalSpy built(bar->builder(), &skelfit::app::EnvelopeBuilder::finished);
+    TickRecorder ticks;
+    bar->buildAction()->trigger();
+    QVERIFY(!bar->buildAction()->isEnabled());
+    QVERIFY(built.wait(120000));
+    ticks.stop();
+    QVERIFY2(built.front().at(0).toBool(), qPrintable(built.front().at(1).toString()));
+    const std::vector<double>& gaps = ticks.gapsMs();
+    std::printf("envelope: %s; GUI timer (10 ms) interval median %.1f ms, max %.1f ms\n",
+                qPrintable(built.front().at(1).toString()), median(gaps),
+                gaps.empty() ? 0.0 : *std::max_element(gaps.begin(), gaps.end()));
+    QVERIFY(document()->envelope() != automatic);
+    QCOMPARE(document()->envelope()->triangles.size(), automatic->triangles.size());
+    QVERIFY(static_cast<int>(automatic->triangles.size()) <=
+            bar->builder()->settings().faceBudget);
     skelfit::app::SceneView* view = window_->sceneView();
     QVERIFY(view->isEnvelopeShown());
     QCOMPARE(view->envelopeVertexCount(),
@@ -469,7 +484,8 @@ class SolverTest : public QObject {
       const auto point = view->projectedMarkerPosition(m);
       if (!point) continue;
       const QPointF device = *point * ratio;
-      body = body.isNull() ? QRectF(device, QSizeF(1, 1)) : body.united(QRectF(device, QSizeF(1, 1)));
+      body =
+          body.isNull() ? QRectF(device, QSizeF(1, 1)) : body.united(QRectF(device, QSizeF(1, 1)));
     }
     QVERIFY(body.width() > 20 && body.height() > 50);
     const QRect region = body.toAlignedRect().intersected(with.rect());
@@ -477,8 +493,8 @@ class SolverTest : public QObject {
     for (int y = region.top(); y <= region.bottom(); ++y) {
       for (int x = region.left(); x <= region.right(); ++x) {
         const QColor a = with.pixelColor(x, y), b = without.pixelColor(x, y);
-        const int difference =
-            std::abs(a.red() - b.red()) + std::abs(a.green() - b.green()) + std::abs(a.blue() - b.blue());
+        const int difference = std::abs(a.red() - b.red()) + std::abs(a.green() - b.green()) +
+                               std::abs(a.blue() - b.blue());
         if (difference > 60) ++changed;
       }
     }

@@ -28,7 +28,9 @@ namespace {
 
 const char* const kExportDirectoryKey = "export/lastDirectory";
 
-std::filesystem::path toPath(const QString& path) { return std::filesystem::path(path.toStdString()); }
+std::filesystem::path toPath(const QString& path) {
+  return std::filesystem::path(path.toStdString());
+}
 
 // Runs a write, turning its exceptions into "FILE: problem".
 bool attempt(const QString& path, QString* why, const std::function<void()>& write) {
@@ -74,15 +76,16 @@ Exporter::Exporter(Document* document, QWidget* window)
     report(exportFittedC3d(path, &why), path, why);
   });
   connect(meshAction_, &QAction::triggered, this, [this] {
-    const QString path = chooseFile(
-        tr("Export Envelope Mesh"),
-        tr("Wavefront OBJ (*.obj);;Stanford PLY (*.ply);;STL (*.stl)"), "obj");
+    const QString path =
+        chooseFile(tr("Export Envelope Mesh"),
+                   tr("Wavefront OBJ (*.obj);;Stanford PLY (*.ply);;STL (*.stl)"), "obj");
     if (path.isEmpty()) return;
     QString why;
     report(exportEnvelopeMesh(path, &why), path, why);
   });
   connect(gltfAction_, &QAction::triggered, this, [this] {
-    const QString path = chooseFile(tr("Export Envelope as glTF"), tr("glTF binary (*.glb)"), "glb");
+    const QString path =
+        chooseFile(tr("Export Envelope as glTF"), tr("glTF binary (*.glb)"), "glb");
     if (path.isEmpty()) return;
     QString why;
     report(exportGltf(path, &why), path, why);

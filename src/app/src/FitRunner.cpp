@@ -64,8 +64,8 @@ bool FitRunner::start(std::shared_ptr<const MarkerTrial> trial, SkeletonTemplate
       }
     } catch (const InputError& error) {
       const QString where = error.file().empty() ? file : QString::fromStdString(error.file());
-      outcome.error = (where.isEmpty() ? QString() : where + ": ") +
-                      QString::fromStdString(error.problem());
+      outcome.error =
+          (where.isEmpty() ? QString() : where + ": ") + QString::fromStdString(error.problem());
     } catch (const std::bad_alloc&) {
       outcome.error = (file.isEmpty() ? QString() : file + ": ") +
                       QCoreApplication::translate("FitRunner", "not enough memory for the fit");

@@ -78,9 +78,9 @@ std::optional<FitSolution> solveFit(const MarkerTrial& trial, const SkeletonTemp
     if (cancelled || global.cancelled) return std::nullopt;
     solution.global = std::move(global);
   }
-  solution.results = makeProjectResults(trial, solution.local,
-                                        solution.global ? &*solution.global : nullptr,
-                                        solution.global ? &solution.markers : nullptr);
+  solution.results =
+      makeProjectResults(trial, solution.local, solution.global ? &*solution.global : nullptr,
+                         solution.global ? &solution.markers : nullptr);
   if (solution.local.adjustment.done || solution.global) {
     solution.motion = std::make_shared<SkeletonMotion>(skeletonMotionOf(solution));
   }

@@ -141,7 +141,9 @@ void PlotsPanel::setKind(PlotKind kind) {
   kindCombo_->setCurrentIndex(kindCombo_->findData(static_cast<int>(kind)));
 }
 
-PlotKind PlotsPanel::kind() const { return static_cast<PlotKind>(kindCombo_->currentData().toInt()); }
+PlotKind PlotsPanel::kind() const {
+  return static_cast<PlotKind>(kindCombo_->currentData().toInt());
+}
 
 void PlotsPanel::setJoint(int articulation) {
   const int index = jointCombo_->findData(articulation);
@@ -223,8 +225,8 @@ void PlotsPanel::updateData() {
         for (size_t d = 0; d < series.size(); ++d) {
           for (double& value : series[d]) value *= kDegreesPerRadian;
           const std::string& name = articulation.dofs[d].name;
-          data_.names.push_back(QString::fromStdString(
-              articulation.name + "." + (name.empty() ? std::to_string(d) : name)));
+          data_.names.push_back(QString::fromStdString(articulation.name + "." +
+                                                       (name.empty() ? std::to_string(d) : name)));
           data_.values.push_back(std::move(series[d]));
         }
         data_.yLabel = tr("degrees");
@@ -236,8 +238,8 @@ void PlotsPanel::updateData() {
           secondMarkerCombo_->currentIndex() >= 0) {
         const int first = firstMarkerCombo_->currentIndex();
         const int second = secondMarkerCombo_->currentIndex();
-        data_.names.push_back(QString::fromStdString(trial->labels()[first] + " - " +
-                                                     trial->labels()[second]));
+        data_.names.push_back(
+            QString::fromStdString(trial->labels()[first] + " - " + trial->labels()[second]));
         data_.values.push_back(markerDistances(*trial, first, second));
         data_.yLabel = tr("mm");
       }
@@ -361,8 +363,8 @@ int PlotsPanel::frameAtWidgetX(double x) const {
   const double right = axis->GetPoint2()[0];
   if (right - left < 1.0) return -1;
   const double sceneX = x * impl_->widget->devicePixelRatioF();
-  const double value =
-      axis->GetMinimum() + (sceneX - left) / (right - left) * (axis->GetMaximum() - axis->GetMinimum());
+  const double value = axis->GetMinimum() +
+                       (sceneX - left) / (right - left) * (axis->GetMaximum() - axis->GetMinimum());
   const int frame = static_cast<int>(std::lround(value - data_.frames.front()));
   return std::clamp(frame, 0, static_cast<int>(data_.frames.size()) - 1);
 }

@@ -393,7 +393,8 @@ void SceneView::updateEnvelope() {
       frame < static_cast<int>(fit->poses().size()) &&
       frame < static_cast<int>(fit->posed().size()) && fit->posed()[frame]) {
     try {
-      impl_->envelope.setVertexPositions(envelope::deform(*skin, fit->skeleton(), fit->poses()[frame]));
+      impl_->envelope.setVertexPositions(
+          envelope::deform(*skin, fit->skeleton(), fit->poses()[frame]));
       shown = true;
     } catch (const std::exception&) {
       // An envelope of another skeleton is not drawn.

@@ -161,8 +161,8 @@ bool SolverPanel::run(QString* why) {
   clock_.start();
   progress_->setValue(0);
   progress_->setFormat(tr("Starting… %p%"));
-  return runner_->start(document_->trial(), *document_->skeletonTemplate(),
-                        *document_->markerSet(), request, document_->fitSolution());
+  return runner_->start(document_->trial(), *document_->skeletonTemplate(), *document_->markerSet(),
+                        request, document_->fitSolution());
 }
 
 void SolverPanel::cancel() {

@@ -1,6 +1,9 @@
 #pragma once
 // Small pieces the studio's views and background jobs share (private to skelfit_app).
 
+#include <QVTKOpenGLNativeWidget.h>
+#include <vtkRenderWindow.h>
+
 #include <QCoreApplication>
 #include <QEvent>
 #include <QFutureWatcher>
@@ -8,10 +11,8 @@
 #include <QObject>
 #include <QPoint>
 #include <QTimer>
-#include <QVTKOpenGLNativeWidget.h>
 #include <functional>
 #include <utility>
-#include <vtkRenderWindow.h>
 
 namespace skelfit::app::detail {
 

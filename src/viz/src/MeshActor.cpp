@@ -75,7 +75,8 @@ void MeshActor::setMesh(const std::vector<Eigen::Vector3f>& vertices,
   vtkNew<vtkPoints> points;
   points->SetDataTypeToFloat();
   points->SetNumberOfPoints(count);
-  for (int i = 0; i < count; ++i) points->SetPoint(i, vertices[i].x(), vertices[i].y(), vertices[i].z());
+  for (int i = 0; i < count; ++i)
+    points->SetPoint(i, vertices[i].x(), vertices[i].y(), vertices[i].z());
   impl_->mesh->Initialize();
   impl_->mesh->SetPoints(points);
   impl_->mesh->SetPolys(cells);
@@ -125,9 +126,7 @@ void MeshActor::setOpacity(double opacity) {
 
 double MeshActor::opacity() const { return impl_->actor->GetProperty()->GetOpacity(); }
 
-int MeshActor::vertexCount() const {
-  return static_cast<int>(impl_->mesh->GetNumberOfPoints());
-}
+int MeshActor::vertexCount() const { return static_cast<int>(impl_->mesh->GetNumberOfPoints()); }
 
 int MeshActor::triangleCount() const { return static_cast<int>(impl_->mesh->GetNumberOfPolys()); }
 
