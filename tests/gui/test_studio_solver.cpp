@@ -32,6 +32,7 @@
 #include "skelfit/app/EnvelopeBuilder.h"
 #include "skelfit/app/EnvelopeToolBar.h"
 #include "skelfit/app/Exporter.h"
+#include "skelfit/app/FitRunner.h"
 #include "skelfit/app/FitSolution.h"
 #include "skelfit/app/MainWindow.h"
 #include "skelfit/app/PlotsPanel.h"
@@ -426,8 +427,7 @@ class SolverTest : public QObject {
                 gaps.empty() ? 0.0 : *std::max_element(gaps.begin(), gaps.end()));
     QVERIFY(document()->envelope() != automatic);
     QCOMPARE(document()->envelope()->triangles.size(), automatic->triangles.size());
-    QVERIFY(static_cast<int>(automatic->triangles.size()) <=
-            bar->builder()->settings().faceBudget);
+    QVERIFY(static_cast<int>(automatic->triangles.size()) <= bar->builder()->settings().faceBudget);
     skelfit::app::SceneView* view = window_->sceneView();
     QVERIFY(view->isEnvelopeShown());
     QCOMPARE(view->envelopeVertexCount(),
@@ -594,6 +594,25 @@ class SolverTest : public QObject {
     const QString nowhere = directory_ + "/no/such/directory/fitted.bvh";
     QVERIFY(!exporter->exportBvh(nowhere, skelfit::BvhUnits::kCentimetres, std::nullopt, &why));
     QVERIFY2(why.startsWith(nowhere), qPrintable(why));
+  }
+
+  void aFitThatCannotRunNamesTheTrialAndReportsNoSolution() {
+    // A trial whose labels the marker set does not know: no segment, no joint, no skeleton.
+    const QString path = directory_ + "/unknown-labels.c3d";
+    skelfit::test::StudioTrialOptions options;
+    options.labelPrefix = "Q";
+    skelfit::test::writeStudioTrial(path.toStdString(), options);
+    auto trial =
+        std::make_shared<const skelfit::MarkerTrial>(skelfit::readTrial(path.toStdString()));
+    skelfit::app::FitRunner runner;
+    QSignalSpy finished(&runner, &skelfit::app::FitRunner::finished);
+    QVERIFY(runner.start(trial, *document()->skeletonTemplate(), *document()->markerSet(),
+                         skelfit::app::FitRequest{}));
+    QVERIFY(finished.wait(120000));
+    const auto outcome = finished.front().at(0).value<skelfit::app::FitOutcome>();
+    QVERIFY(outcome.solution == nullptr);
+    QVERIFY(!outcome.cancelled);
+    QVERIFY2(outcome.error.startsWith(path + ": "), qPrintable(outcome.error));
   }
 
   void cleanupTestCase() { window_.reset(); }

@@ -142,6 +142,16 @@ bool SolverPanel::run(QString* why) {
     problem = tr("no marker set is chosen");
   } else if (stages() == FitStages::kGlobal && !document_->fitSolution()) {
     problem = tr("the global stage starts from a local fit: run the local stage first");
+  } else {
+    // The fit command's checks, with its wording.
+    std::string incompatible;
+    const MarkerSet& markerSet = *document_->markerSet();
+    if (!markerSet.isCompatible(*document_->skeletonTemplate(), &incompatible)) {
+      problem = QString::fromStdString(markerSet.name() + ": " + incompatible);
+    } else if (markerSet.match(document_->trial()->labels()).matchedCount() == 0) {
+      problem = tr("%1: no marker label matches marker set '%2'")
+                    .arg(document_->trialPath(), QString::fromStdString(markerSet.name()));
+    }
   }
   if (!problem.isEmpty()) {
     log(tr("Cannot fit: %1.").arg(problem));
