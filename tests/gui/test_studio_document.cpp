@@ -9,6 +9,7 @@
 #include "GuiTestSupport.h"
 #include "StudioTestTrials.h"
 #include "skelfit/app/Document.h"
+#include "skelfit/app/FitSolution.h"
 #include "skelfit/app/MarkerListModel.h"
 #include "skelfit/app/MissingStrip.h"
 #include "skelfit/app/TrialLoader.h"
@@ -154,6 +155,35 @@ class DocumentTest : public QObject {
     document.setTrial(smallTrial());
     QVERIFY(!document.isModified());
     QCOMPARE(spy.count(), 2);
+  }
+
+  void aFitSetsResultsSkeletonAndModifiedAndANewTrialDropsThem() {
+    Document document;
+    document.setTrial(smallTrial());
+    auto fit = std::make_shared<skelfit::app::FitSolution>();
+    fit->results.stage = "local";
+    fit->results.bones["Hips-Spine"].length = 123.0;
+    auto motion = std::make_shared<skelfit::app::SkeletonMotion>();
+    motion->parents = {-1};
+    motion->joints.assign(static_cast<size_t>(document.frameCount()), {Eigen::Vector3d(1, 2, 3)});
+    fit->motion = motion;
+    QSignalSpy fitChanged(&document, &Document::fitSolutionChanged);
+    QSignalSpy resultsChanged(&document, &Document::resultsChanged);
+    QSignalSpy skeletonChanged(&document, &Document::skeletonChanged);
+    document.setFitSolution(fit);
+    QCOMPARE(fitChanged.count(), 1);
+    QCOMPARE(resultsChanged.count(), 1);
+    QCOMPARE(skeletonChanged.count(), 1);
+    QVERIFY(document.isModified());
+    QCOMPARE(document.results()->bones.at("Hips-Spine").length, 123.0);
+    QCOMPARE(document.skeletonJoints(0).front(), Eigen::Vector3d(1, 2, 3));
+
+    document.setTrial(smallTrial());
+    QVERIFY(document.fitSolution() == nullptr);
+    QVERIFY(!document.results().has_value());
+    QVERIFY(document.skeletonMotion() == nullptr);
+    QCOMPARE(fitChanged.count(), 2);
+    QCOMPARE(resultsChanged.count(), 2);
   }
 
   void loaderReadsAC3dOffTheGuiThreadWithItsMarkerSet() {

@@ -111,6 +111,11 @@ class ProjectTest : public QObject {
         status.contains(QStringLiteral("posed in %1 of %1 frames").arg(gym_.trial.frameCount())),
         qPrintable(status));
     QVERIFY(window.sceneView()->skeletonBoneCount() > 10);
+    // The project's results are the document's, for saving.
+    QVERIFY(document->results().has_value());
+    QCOMPARE(QString::fromStdString(document->results()->stage), QStringLiteral("global"));
+    QVERIFY(document->results()->bones.size() > 10);
+    QVERIFY(!document->isModified());
 
     // The posed joints are where the actor's joints were.
     const auto motion = document->skeletonMotion();

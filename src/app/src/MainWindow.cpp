@@ -274,6 +274,7 @@ void MainWindow::onLoadFinished(const LoadedTrial& result) {
   document_->setProjectPath(result.projectPath);
   document_->setTrial(result.trial, result.path);
   document_->setSkeletonMotion(result.skeletonMotion);
+  document_->setResults(result.results);
   if (recordsRecentFiles_) {
     RecentFiles::add(opened);
     updateRecentMenu();

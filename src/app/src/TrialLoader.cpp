@@ -205,6 +205,7 @@ LoadedTrial loadProjectFile(const QString& path) {
     } else {
       result.markerSet = bestBundledMarkerSet(*trial);
     }
+    result.results = project.results;
     if (project.results && project.results->skeleton) {
       result.skeletonMotion =
           std::make_shared<SkeletonMotion>(poseSkeleton(*project.results->skeleton, *trial));

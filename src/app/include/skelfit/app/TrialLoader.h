@@ -34,6 +34,8 @@ struct LoadedTrial {
   std::optional<SkeletonTemplate> skeletonTemplate;
   /// The project's fitted skeleton posed in every frame of the trial, when it has results.
   std::shared_ptr<const SkeletonMotion> skeletonMotion;
+  /// The project's results, when it has any.
+  std::optional<ProjectResults> results;
   /// Why loading failed: "FILE: problem". Empty on success.
   QString error;
   /// Something the user should know although loading succeeded (a project's trial changed).
