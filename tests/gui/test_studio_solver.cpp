@@ -321,6 +321,24 @@ class SolverTest : public QObject {
     }
   }
 
+  void applyingAFitToTheViewsIsQuick() {
+    // What the GUI thread does when a fit finishes: the document, tables, plots and 3D view.
+    const std::shared_ptr<const FitSolution> fit = document()->fitSolution();
+    std::vector<double> applyMs;
+    for (int run = 0; run < 5; ++run) {
+      QElapsedTimer clock;
+      clock.start();
+      document()->setFitSolution(fit);
+      window_->sceneView()->renderNow();
+      applyMs.push_back(clock.nsecsElapsed() / 1e6);
+    }
+    std::printf(
+        "apply: a finished fit reaches the document and the views in %.1f ms (median of "
+        "5)\n",
+        median(applyMs));
+    QCOMPARE(panel()->bonesTable()->rowCount(), static_cast<int>(fit->results.bones.size()));
+  }
+
   void theGlobalStageAloneStartsFromTheLastLocalFit() {
     const std::shared_ptr<const FitSolution> before = document()->fitSolution();
     panel()->setStages(FitStages::kGlobal);
@@ -449,6 +467,30 @@ class SolverTest : public QObject {
       if (!previous.empty()) QVERIFY((drawn[0] - previous[0]).norm() > 1.0);
       previous = drawn;
     }
+
+    // Playing with the envelope: every frame deforms and draws it.
+    std::vector<double> stepMs;
+    for (int frame = 0; frame < 60; ++frame) {
+      QElapsedTimer step;
+      step.start();
+      document()->setCurrentFrame(frame);
+      view->renderNow();
+      stepMs.push_back(step.nsecsElapsed() / 1e6);
+    }
+    std::vector<double> bareMs;
+    bar->showAction()->setChecked(false);
+    for (int frame = 0; frame < 60; ++frame) {
+      QElapsedTimer step;
+      step.start();
+      document()->setCurrentFrame(frame);
+      view->renderNow();
+      bareMs.push_back(step.nsecsElapsed() / 1e6);
+    }
+    bar->showAction()->setChecked(true);
+    std::printf(
+        "frame step (set frame + render, software GL): median %.1f ms with the envelope, "
+        "%.1f ms without, over 60 frames\n",
+        median(stepMs), median(bareMs));
 
     // The toggle and the opacity act on the actor.
     bar->showAction()->setChecked(false);
