@@ -657,6 +657,23 @@ class SolverTest : public QObject {
     QVERIFY2(outcome.error.startsWith(path + ": "), qPrintable(outcome.error));
   }
 
+  void aFitOfATrialReplacedWhileItRanIsDropped() {
+    panel()->setStages(FitStages::kLocalAndGlobal);
+    QSignalSpy finished(panel(), &SolverPanel::fitFinished);
+    QVERIFY(panel()->run());
+    // The same file opened again while the fit runs: another trial for the document.
+    document()->setTrial(
+        std::make_shared<const skelfit::MarkerTrial>(skelfit::readTrial(gymPath_.toStdString())),
+        gymPath_);
+    QVERIFY(finished.wait(300000));
+    QCOMPARE(finished.front().at(0).toBool(), false);
+    QVERIFY2(finished.front().at(1).toString().contains("another trial"),
+             qPrintable(finished.front().at(1).toString()));
+    QVERIFY(document()->fitSolution() == nullptr);
+    QVERIFY(document()->skeletonMotion() == nullptr);
+    QVERIFY(!document()->isModified());
+  }
+
   void cleanupTestCase() { window_.reset(); }
 };
 

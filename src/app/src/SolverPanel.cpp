@@ -169,6 +169,7 @@ bool SolverPanel::run(QString* why) {
                QString::fromStdString(document_->skeletonTemplate()->name()),
                QString::fromStdString(document_->markerSet()->name())));
   clock_.start();
+  fittedTrial_ = document_->trial();
   progress_->setValue(0);
   progress_->setFormat(tr("Starting… %p%"));
   return runner_->start(document_->trial(), *document_->skeletonTemplate(), *document_->markerSet(),
@@ -195,6 +196,7 @@ void SolverPanel::onProgress(const QString& stage, double fraction) {
 
 void SolverPanel::onFinished(const FitOutcome& outcome) {
   const double seconds = clock_.isValid() ? clock_.elapsed() / 1000.0 : 0.0;
+  if (outcome.cancelled || !outcome.solution) fittedTrial_.reset();
   if (outcome.cancelled) {
     progress_->setValue(0);
     progress_->setFormat(tr("Cancelled"));
@@ -226,13 +228,19 @@ void SolverPanel::onFinished(const FitOutcome& outcome) {
     log(tr("Warning: %1").arg(QString::fromStdString(warning)));
   }
   log(tr("Fit done in %1 s.").arg(solution.seconds, 0, 'f', 2));
-  if (document_ && document_->trial() && solution.motion) {
-    document_->setFitSolution(outcome.solution);
-  } else if (document_) {
-    log(tr("No skeleton could be fitted; the document is unchanged."));
-    emit fitFinished(false, tr("no skeleton could be fitted"));
+  QString problem;
+  if (!document_ || document_->trial() != fittedTrial_) {
+    problem = tr("another trial was opened while the fit ran");
+  } else if (!solution.motion) {
+    problem = tr("no skeleton could be fitted");
+  }
+  fittedTrial_.reset();
+  if (!problem.isEmpty()) {
+    log(tr("The fit is not applied: %1; the document is unchanged.").arg(problem));
+    emit fitFinished(false, problem);
     return;
   }
+  document_->setFitSolution(outcome.solution);
   emit fitFinished(true, QString());
 }
 

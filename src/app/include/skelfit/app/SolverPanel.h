@@ -25,7 +25,8 @@ struct FitOutcome;
 
 /// A view over a Document's fit. Running needs a trial, a template and a marker set; the global
 /// stage alone needs a previous fit's local result. A finished fit goes to the document
-/// (Document::setFitSolution); a cancelled or failed one leaves the document as it was.
+/// (Document::setFitSolution) unless another trial was opened meanwhile; a cancelled or failed
+/// one leaves the document as it was.
 class SolverPanel : public QWidget {
   Q_OBJECT
 
@@ -94,6 +95,8 @@ class SolverPanel : public QWidget {
   QTableWidget* markers_ = nullptr;
   QPlainTextEdit* log_ = nullptr;
   QElapsedTimer clock_;
+  /// The trial of the running fit: its result is dropped if the document's trial changed.
+  std::shared_ptr<const MarkerTrial> fittedTrial_;
 };
 
 }  // namespace skelfit::app
