@@ -22,6 +22,7 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <thread>
 #include <vector>
@@ -628,6 +629,22 @@ class SolverTest : public QObject {
     std::memcpy(&length, bytes.constData() + 8, 4);
     QCOMPARE(version, 2u);
     QCOMPARE(static_cast<qint64>(length), static_cast<qint64>(bytes.size()));
+    // Its JSON chunk: a node per joint of the fitted skeleton, the mesh skinned to them, and the
+    // motion of every frame.
+    quint32 jsonLength = 0;
+    std::memcpy(&jsonLength, bytes.constData() + 12, 4);
+    QCOMPARE(bytes.mid(16, 4), QByteArray("JSON"));
+    const nlohmann::json gltf =
+        nlohmann::json::parse(std::string(bytes.constData() + 20, jsonLength));
+    const skelfit::SkeletonTemplate& fitted = fit->skeleton();
+    QCOMPARE(gltf["skins"][0]["joints"].size(), static_cast<size_t>(fitted.articulationCount()));
+    for (const nlohmann::json& joint : gltf["skins"][0]["joints"]) {
+      const std::string name = gltf["nodes"][joint.get<int>()]["name"];
+      QVERIFY2(fitted.find(name) >= 0, name.c_str());
+    }
+    QCOMPARE(gltf["animations"].size(), size_t{1});
+    const int input = gltf["animations"][0]["samplers"][0]["input"];
+    QCOMPARE(gltf["accessors"][input]["count"].get<int>(), trial.frameCount());
 
     // A failed export names the file.
     const QString unsupported = directory_ + "/envelope.dae";
