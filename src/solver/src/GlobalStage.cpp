@@ -2,13 +2,13 @@
 
 #include <Eigen/Cholesky>
 #include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <nlohmann/json.hpp>
 #include <thread>
 
 #include "GlobalModel.h"
+#include "MotionPass.h"
 #include "skelfit/core/Error.h"
 #include "skelfit/solver/PoseSolver.h"
 
@@ -23,20 +23,6 @@ double secondsSince(Clock::time_point start) {
 }
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-
-// Mean of two poses of the same skeleton (angles averaged, root orientations slerped).
-Pose meanPose(const Pose& a, const Pose& b) {
-  Pose mean = a;
-  mean.rootPosition = 0.5 * (a.rootPosition + b.rootPosition);
-  mean.rootOrientation = a.rootOrientation.slerp(0.5, b.rootOrientation);
-  for (size_t k = 0; k < a.dofValues.size(); ++k) {
-    double other = b.dofValues[k];
-    while (other - a.dofValues[k] > M_PI) other -= 2 * M_PI;
-    while (other - a.dofValues[k] < -M_PI) other += 2 * M_PI;
-    mean.dofValues[k] = 0.5 * (a.dofValues[k] + other);
-  }
-  return mean;
-}
 
 class CeresProgress : public ceres::IterationCallback {
  public:
@@ -150,108 +136,6 @@ std::vector<int> boneGroups(const SkeletonTemplate& skeleton, bool symmetric, in
   *groupCount = count;
   return group;
 }
-
-namespace {
-
-// Per-frame pose pass with a fixed skeleton; returns false when cancelled.
-bool solveMotion(const SkeletonTemplate& skeleton, const std::vector<PointTarget>& targets,
-                 const MarkerTrial& trial, const std::vector<GlobalMarker>& markers,
-                 const GlobalSettings& settings, int threads, std::vector<Pose>* poses,
-                 std::vector<std::uint8_t>* posed, const GlobalProgress& progress,
-                 const std::string& stageName, double progressBase, double progressSpan,
-                 bool finalPass, const std::vector<std::uint8_t>* active = nullptr) {
-  const int frames = trial.frameCount();
-  const int markerCount = static_cast<int>(markers.size());
-  // A frame is posed when enough markers are seen to fix the root and most limbs.
-  const int minimumSeen = std::max(4, markerCount / 4);
-  posed->assign(frames, 0);
-  std::vector<std::uint8_t> seenAll(static_cast<size_t>(frames) * markerCount);
-  std::vector<Eigen::Vector3d> observedAll(static_cast<size_t>(frames) * markerCount);
-  for (int f = 0; f < frames; ++f) {
-    int seen = 0;
-    for (int k = 0; k < markerCount; ++k) {
-      const bool s = !trial.isMissing(f, markers[k].trialMarker);
-      seenAll[f * markerCount + k] = s;
-      observedAll[f * markerCount + k] = trial.position(f, markers[k].trialMarker);
-      seen += s;
-    }
-    (*posed)[f] = seen >= minimumSeen;
-  }
-  PoseSolverSettings poseSettings;
-  poseSettings.maxIterations = settings.poseIterations;
-  poseSettings.huberMm = settings.huberMm;
-  poseSettings.restWeight = settings.restWeight;
-  poseSettings.respectLimits = settings.jointLimits;
-
-  threads = std::max(1, std::min(threads, frames / 50 + 1));
-  std::vector<int> chunkStart(threads + 1);
-  for (int t = 0; t <= threads; ++t) chunkStart[t] = static_cast<int>((long long)frames * t / threads);
-  std::atomic<int> done{0};
-  std::atomic<bool> cancelled{false};
-  // The final pass adds a symmetric smoothing sweep (prior: the mean of both neighbours).
-  const int sweeps = (finalPass && settings.smoothnessWeight > 0) ? 2 : 1;
-
-  auto work = [&](int chunk, bool reportProgress) {
-    PoseSolver solver(skeleton, targets, poseSettings);
-    PoseSolverSettings smooth = poseSettings;
-    for (int sweep = 0; sweep < sweeps && !cancelled; ++sweep) {
-      const Pose* previous = nullptr;
-      Pose previousPose;
-      for (int f = chunkStart[chunk]; f < chunkStart[chunk + 1]; ++f) {
-        if (active && !(*active)[f]) continue;  // not solved in this pass; keeps its pose
-        if (!(*posed)[f]) {
-          previous = nullptr;
-          continue;
-        }
-        Pose& pose = (*poses)[f];
-        if (sweep == 0 && previous) pose = *previous;  // warm start from the neighbour
-        const Pose* prior = nullptr;
-        Pose mean;
-        if (settings.smoothnessWeight > 0) {
-          const bool hasNext = sweep > 0 && f + 1 < chunkStart[chunk + 1] && (*posed)[f + 1];
-          if (previous && hasNext) {
-            mean = meanPose(*previous, (*poses)[f + 1]);
-            prior = &mean;
-            smooth.priorWeight = settings.smoothnessWeight * std::sqrt(2.0);
-          } else if (previous) {
-            prior = previous;
-            smooth.priorWeight = settings.smoothnessWeight;
-          } else if (hasNext) {
-            prior = &(*poses)[f + 1];
-            smooth.priorWeight = settings.smoothnessWeight;
-          }
-          solver.setSettings(smooth);
-        }
-        solver.solve(&observedAll[static_cast<size_t>(f) * markerCount],
-                     &seenAll[static_cast<size_t>(f) * markerCount], &pose, prior);
-        previousPose = pose;
-        previous = &previousPose;
-        const int count = ++done;
-        if (reportProgress && progress && count % 200 == 0) {
-          const double fraction = progressBase + progressSpan * count / double(sweeps * frames);
-          if (!progress(stageName, fraction, 0.0)) cancelled = true;
-        }
-        if (cancelled) return;
-      }
-    }
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < threads; ++t) pool.emplace_back(work, t, false);
-  work(0, true);
-  for (auto& thread : pool) thread.join();
-  // Frames that could not be posed keep the nearest posed neighbour's pose (flagged unposed).
-  int last = -1;
-  for (int f = 0; f < frames; ++f) {
-    if ((*posed)[f]) {
-      last = f;
-    } else if (last >= 0) {
-      (*poses)[f] = (*poses)[last];
-    }
-  }
-  return !cancelled;
-}
-
-}  // namespace
 
 GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& initial,
                             const std::vector<Pose>& initialPoses,
@@ -372,9 +256,11 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     }
     GlobalSettings initialSettings = settings;
     initialSettings.smoothnessWeight = 0.0;
-    if (!solveMotion(skeleton, nominalTargets, trial, markers, initialSettings, threads,
-                     &result.poses, &result.posed, progress, "initialisation", 0.0, 1.0, false,
-                     &active)) {
+    motion::MotionPassOptions pass;
+    pass.stageName = "initialisation";
+    pass.active = &active;
+    if (!motion::solveMotion(skeleton, nominalTargets, trial, markers, initialSettings, threads,
+                             &result.poses, &result.posed, progress, pass)) {
       result.cancelled = true;
       return result;
     }
@@ -574,8 +460,12 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   const int rounds = settings.polishIterations + 1;
   for (int round = 0; round < rounds; ++round) {
     const double base = double(round) / rounds;
-    if (!solveMotion(skeleton, makeTargets(), trial, markers, settings, threads, &result.poses,
-                     &result.posed, progress, "motion", base, 1.0 / rounds, round + 1 == rounds)) {
+    motion::MotionPassOptions pass;
+    pass.progressBase = base;
+    pass.progressSpan = 1.0 / rounds;
+    pass.finalPass = round + 1 == rounds;
+    if (!motion::solveMotion(skeleton, makeTargets(), trial, markers, settings, threads,
+                             &result.poses, &result.posed, progress, pass)) {
       result.cancelled = true;
       return result;
     }
@@ -670,35 +560,8 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   result.timings.emplace_back("global_motion", secondsSince(startMotion));
 
   // Residuals and the fitted skeleton's marker attachments.
-  result.markerRms.assign(markerCount, 0.0);
-  result.frameRms.assign(frames, kNaN);
-  std::vector<int> markerSamples(markerCount, 0);
-  double total = 0.0;
-  int totalSamples = 0;
-  std::vector<Eigen::Isometry3d> world;
-  for (int f = 0; f < frames; ++f) {
-    if (!result.posed[f]) continue;
-    forwardKinematics(skeleton, result.poses[f], &world);
-    double frameSum = 0.0;
-    int frameSamples = 0;
-    for (int k = 0; k < markerCount; ++k) {
-      if (trial.isMissing(f, markers[k].trialMarker) || !result.markerLocal[k].allFinite()) continue;
-      const double d2 = (trial.position(f, markers[k].trialMarker) -
-                         world[markers[k].segment] * result.markerLocal[k])
-                            .squaredNorm();
-      result.markerRms[k] += d2;
-      ++markerSamples[k];
-      frameSum += d2;
-      ++frameSamples;
-    }
-    if (frameSamples > 0) result.frameRms[f] = std::sqrt(frameSum / frameSamples);
-    total += frameSum;
-    totalSamples += frameSamples;
-  }
-  for (int k = 0; k < markerCount; ++k) {
-    result.markerRms[k] = markerSamples[k] ? std::sqrt(result.markerRms[k] / markerSamples[k]) : kNaN;
-  }
-  result.rms = totalSamples ? std::sqrt(total / totalSamples) : kNaN;
+  motion::motionResiduals(skeleton, trial, markers, result.markerLocal, result.poses, result.posed,
+                          &result.markerRms, &result.frameRms, &result.rms);
   for (int i = 0; i < n; ++i) skeleton.articulation(i).markers.clear();
   for (int k = 0; k < markerCount; ++k) {
     MarkerAttachment attachment;

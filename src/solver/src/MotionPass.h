@@ -1,0 +1,70 @@
+#pragma once
+// The per-frame pose pass with a fixed skeleton, shared by the global stage (stages 0 and 2) and
+// the solve of further trials with a calibrated skeleton.
+//
+// Frames are cut into chunks solved independently (in parallel): within a chunk each frame starts
+// from the previous frame's solved pose and, with smoothness, a second sweep pulls every frame
+// toward the mean of both neighbours (more sweeps alternate backward and forward). Either one chunk
+// per thread (the global stage), or chunks of a fixed number of frames with `overlapFrames` solved
+// on either side and discarded, so the result depends on the data only, never on the thread count.
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "skelfit/core/MarkerTrial.h"
+#include "skelfit/core/SkeletonTemplate.h"
+#include "skelfit/solver/GlobalStage.h"
+#include "skelfit/solver/PoseSolver.h"
+
+namespace skelfit::motion {
+
+struct MotionPassOptions {
+  std::string stageName = "motion";  ///< reported to the progress callback
+  double progressBase = 0.0;         ///< progress reported from base to base + span
+  double progressSpan = 1.0;
+  /// Adds the symmetric smoothing sweeps (when the smoothness weight is positive).
+  bool finalPass = false;
+  /// Symmetric smoothing sweeps of the final pass, alternately forward and backward: each is a
+  /// block Gauss-Seidel step on the smoothness objective (every frame pulled toward the mean of
+  /// its neighbours with weight sqrt(2) lambda_s), so more sweeps take away the lag the forward
+  /// sweep leaves in fast motion.
+  int smoothingSweeps = 1;
+  /// The forward sweep pulls each frame toward the previous one. Without, it fits each frame to
+  /// its markers alone (warm-started) and only the symmetric sweeps smooth, from a start that
+  /// does not lag behind fast motion.
+  bool smoothFirstSweep = true;
+  /// Frames solved in this pass (others keep their pose); null: every frame.
+  const std::vector<std::uint8_t>* active = nullptr;
+  /// 0: one chunk per thread; otherwise chunks of this many frames, whatever the thread count.
+  int chunkFrames = 0;
+  /// Frames solved before and after each chunk and discarded (with chunkFrames).
+  int overlapFrames = 0;
+  /// A frame without a solved predecessor in its chunk starts from a rigid fit of its best-seen
+  /// segment (rest DOFs) instead of the pose it holds.
+  bool coldStart = false;
+  /// Markers that must be seen for a frame to be posed; 0: max(4, markers / 4).
+  int minimumSeen = 0;
+};
+
+/// The smallest number of seen markers for a frame to be posed, by the rule of `options`.
+int minimumSeenMarkers(int markerCount, const MotionPassOptions& options);
+
+/// Solves the poses of the frames; `posed` receives which frames had enough markers. Frames that
+/// could not be posed keep the nearest earlier posed frame's pose. Returns false when cancelled.
+bool solveMotion(const SkeletonTemplate& skeleton, const std::vector<PointTarget>& targets,
+                 const MarkerTrial& trial, const std::vector<GlobalMarker>& markers,
+                 const GlobalSettings& settings, int threads, std::vector<Pose>* poses,
+                 std::vector<std::uint8_t>* posed, const GlobalProgress& progress,
+                 const MotionPassOptions& options);
+
+/// Residuals of solved poses: per marker RMS over posed frames where it is seen (NaN: never),
+/// per frame RMS (NaN when not posed) and the overall RMS, in mm. Markers with a non-finite
+/// local position are left out.
+void motionResiduals(const SkeletonTemplate& skeleton, const MarkerTrial& trial,
+                     const std::vector<GlobalMarker>& markers,
+                     const std::vector<Eigen::Vector3d>& markerLocal,
+                     const std::vector<Pose>& poses, const std::vector<std::uint8_t>& posed,
+                     std::vector<double>* markerRms, std::vector<double>* frameRms, double* rms);
+
+}  // namespace skelfit::motion
