@@ -43,9 +43,10 @@
 // upper-arm segments, half of it on shank and forearm, a fifth elsewhere.
 //
 // Random streams. Each aspect (actor, motion, artefact directions, noise, gaps) draws from its own
-// std::mt19937 seeded through std::seed_seq with (seed, aspect), with its own conversion to
-// uniform and Gaussian numbers (Box-Muller), so the actor of a seed is the same whatever the
-// motion, duration or noise, and the numbers do not depend on the standard library.
+// std::mt19937 seeded through std::seed_seq with (seed, aspect) (motion, noise and gaps offset by
+// the take), with its own conversion to uniform and Gaussian numbers (Box-Muller), so the actor of
+// a seed is the same whatever the motion, take, duration or noise, and the numbers do not depend
+// on the standard library.
 
 namespace skelfit::test {
 namespace {
@@ -61,6 +62,9 @@ enum Stream : unsigned {
   kNoiseStream,
   kGapStream
 };
+// Streams of take t (t > 0) are offset by t times this: another motion, noise and gaps of the
+// same actor.
+constexpr unsigned kTakeStride = 256u;
 
 /// Deterministic random numbers from a seeded Mersenne twister.
 class Random {
@@ -855,7 +859,8 @@ GymTrial generateGym(const GymOptions& options) {
   const DofTable table(skeleton);
 
   // Motion.
-  Random motionRandom(options.seed, kMotionStream + 16u * static_cast<unsigned>(options.motion));
+  Random motionRandom(options.seed, kMotionStream + 16u * static_cast<unsigned>(options.motion) +
+                                        kTakeStride * options.take);
   KeyframedMotion keyframed;
   Motion motion;
   switch (options.motion) {
@@ -948,7 +953,7 @@ GymTrial generateGym(const GymOptions& options) {
   MarkerTrial& trial = out.trial;
   trial = truth.cleanMarkers;
   if (options.noiseMm > 0.0) {
-    Random noise(options.seed, kNoiseStream);
+    Random noise(options.seed, kNoiseStream + kTakeStride * options.take);
     for (int f = 0; f < frames; ++f) {
       for (int m = 0; m < markers; ++m) {
         const Eigen::Vector3d e(noise.gaussian(), noise.gaussian(), noise.gaussian());
@@ -959,7 +964,7 @@ GymTrial generateGym(const GymOptions& options) {
 
   // Occlusion gaps of 5-60 frames; a segment with several markers always keeps one in sight.
   if (options.gapFraction > 0.0 && markers > 0) {
-    Random gaps(options.seed, kGapStream);
+    Random gaps(options.seed, kGapStream + kTakeStride * options.take);
     std::vector<std::vector<int>> markersOfSegment(n);
     for (int m = 0; m < markers; ++m) markersOfSegment[segmentOfMarker[m]].push_back(m);
     const long long target =

@@ -31,6 +31,9 @@ enum class GymMotion {
 
 struct GymOptions {
   unsigned seed = 1;
+  /// Another take of the same actor: the motion, noise and gaps are drawn anew for each take;
+  /// the actor (bones, marker placements, artefact model) is the seed's. 0 is the seed's own.
+  unsigned take = 0;
   GymMotion motion = GymMotion::kRangeOfMotion;
   double durationSeconds = 20.0;
   double rate = 120.0;

@@ -1,9 +1,10 @@
 // skelfit-gym: writes a seeded synthetic gym trial (C3D) and its truth (JSON).
 //
-//   skelfit-gym --out FILE.c3d [--seed N] [--seconds S] [--rate HZ] [--noise MM] [--artefact MM]
-//               [--gaps FRACTION] [--range FRACTION] [--motion gym|walk|reach]
+//   skelfit-gym --out FILE.c3d [--seed N] [--take N] [--seconds S] [--rate HZ] [--noise MM]
+//               [--artefact MM] [--gaps FRACTION] [--range FRACTION] [--motion gym|walk|reach]
 //               [--markerset NAME] [--truth FILE.json] [--bvh FILE.bvh] [--bvh-units mm|cm|m]
 //
+// --take N gives another take (motion, noise, gaps) of the seed's actor.
 // --bvh writes the true motion of the actor (its skeleton and per-frame poses) as BVH, Y up.
 
 #include <cstdlib>
@@ -23,8 +24,8 @@ using skelfit::test::GymOptions;
 namespace {
 
 void printUsage(std::ostream& out) {
-  out << "usage: skelfit-gym --out FILE.c3d [--seed N] [--seconds S] [--rate HZ] [--noise MM]\n"
-         "                   [--artefact MM] [--gaps FRACTION] [--range FRACTION]\n"
+  out << "usage: skelfit-gym --out FILE.c3d [--seed N] [--take N] [--seconds S] [--rate HZ]\n"
+         "                   [--noise MM] [--artefact MM] [--gaps FRACTION] [--range FRACTION]\n"
          "                   [--motion gym|walk|reach] [--markerset NAME] [--truth FILE.json]\n"
          "                   [--bvh FILE.bvh] [--bvh-units mm|cm|m]\n";
 }
@@ -53,6 +54,7 @@ std::string truthJson(const skelfit::test::GymTrial& gym, const GymOptions& opti
   document["units"] = "mm";
   document["lab"] = "Z up";
   document["seed"] = options.seed;
+  document["take"] = options.take;
   document["motion"] = motionName;
   document["rate"] = options.rate;
   document["frames"] = truth.poses.size();
@@ -129,13 +131,13 @@ int main(int argc, char** argv) {
         } else {
           throw std::invalid_argument("--bvh-units: expected mm, cm or m");
         }
-      } else if (option == "--seed") {
-        const double seed = parseNumber(option, value);
-        if (seed < 0 || seed > 4294967295.0 ||
-            seed != static_cast<double>(static_cast<long long>(seed))) {
-          throw std::invalid_argument("--seed: expected a non-negative integer");
+      } else if (option == "--seed" || option == "--take") {
+        const double number = parseNumber(option, value);
+        if (number < 0 || number > 4294967295.0 ||
+            number != static_cast<double>(static_cast<long long>(number))) {
+          throw std::invalid_argument(option + ": expected a non-negative integer");
         }
-        options.seed = static_cast<unsigned>(seed);
+        (option == "--seed" ? options.seed : options.take) = static_cast<unsigned>(number);
       } else if (option == "--seconds") {
         options.durationSeconds = parseNumber(option, value);
       } else if (option == "--rate") {

@@ -90,6 +90,30 @@ TEST(GymGenerator, ActorDependsOnSeedOnlyNotOnMotionOrNoise) {
   }
 }
 
+TEST(GymGenerator, AnotherTakeIsTheSameActorWithOtherMotionNoiseAndGaps) {
+  GymOptions first = cleanOptions(GymMotion::kWalk);
+  first.durationSeconds = 2.0;
+  first.noiseMm = 0.5;
+  first.gapFraction = 0.03;
+  GymOptions second = first;
+  second.take = 1;
+  const GymTrial a = generateGym(first);
+  const GymTrial b = generateGym(second);
+  EXPECT_EQ(a.truth.boneLengths, b.truth.boneLengths);
+  for (size_t i = 0; i < a.truth.markerSet.entries().size(); ++i) {
+    EXPECT_EQ(*a.truth.markerSet.entries()[i].localPosition,
+              *b.truth.markerSet.entries()[i].localPosition);
+  }
+  EXPECT_NE(a.truth.poses[100].dofValues, b.truth.poses[100].dofValues);
+  int differentGaps = 0;
+  for (int f = 0; f < a.trial.frameCount(); ++f) {
+    for (int m = 0; m < a.trial.markerCount(); ++m) {
+      differentGaps += a.trial.isMissing(f, m) != b.trial.isMissing(f, m);
+    }
+  }
+  EXPECT_GT(differentGaps, 0);
+}
+
 TEST(GymGenerator, TrialCarriesLabelsRateAndUnits) {
   GymOptions options = cleanOptions();
   options.durationSeconds = 2.0;
