@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "CommandSupport.h"
 #include "Commands.h"
 #include "skelfit/core/Error.h"
 #include "skelfit/core/TrialIO.h"
@@ -16,12 +17,6 @@ namespace {
 constexpr const char* kConvertUsage =
     "usage: skelfit convert IN OUT [--processor intel|dec|mips] [--storage float|int] "
     "[--units mm|cm|m]";
-
-std::string lowerExtension(const std::string& file) {
-  std::string extension = std::filesystem::path(file).extension().string();
-  for (char& c : extension) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return extension;
-}
 
 }  // namespace
 
@@ -102,11 +97,8 @@ int runConvert(const Arguments& arguments) {
       writeTrc(trial, output);
     }
     return kExitOk;
-  } catch (const InputError& error) {
-    printError(error.file().empty() ? output + ": " + error.problem() : error.what());
-    return kExitFailed;
   } catch (const std::exception& error) {
-    printError(output + ": " + error.what());
+    printError(errorMessage(error, output));
     return kExitFailed;
   }
 }

@@ -14,6 +14,7 @@
 #include <thread>
 
 #include "Commands.h"
+#include "CommandSupport.h"
 #include "skelfit/core/Bvh.h"
 #include "skelfit/core/Error.h"
 #include "skelfit/core/Project.h"
@@ -47,25 +48,11 @@ struct FitOptions {
   bool templateGiven = false, markerSetGiven = false;
 };
 
-// A path's extension in lower case (".glb").
-std::string lowerExtension(const std::string& path) {
-  std::string extension = std::filesystem::path(path).extension().string();
-  for (char& c : extension) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return extension;
-}
-
 // Parses the arguments; false and a message on bad usage.
 bool parseArguments(const Arguments& arguments, FitOptions* options, std::string* why) {
   for (size_t i = 0; i < arguments.size(); ++i) {
     const std::string& a = arguments[i];
-    auto value = [&](std::string* target) {
-      if (i + 1 >= arguments.size()) {
-        *why = a + " needs a value";
-        return false;
-      }
-      *target = arguments[++i];
-      return true;
-    };
+    auto value = [&](std::string* target) { return optionValue(arguments, &i, target, why); };
     if (a == "--template") {
       if (!value(&options->templateName)) return false;
       options->templateGiven = true;
@@ -85,13 +72,7 @@ bool parseArguments(const Arguments& arguments, FitOptions* options, std::string
     } else if (a == "--bvh-units") {
       std::string units;
       if (!value(&units)) return false;
-      if (units == "mm") {
-        options->bvhUnits = BvhUnits::kMillimetres;
-      } else if (units == "cm") {
-        options->bvhUnits = BvhUnits::kCentimetres;
-      } else if (units == "m") {
-        options->bvhUnits = BvhUnits::kMetres;
-      } else {
+      if (!parseBvhUnits(units, &options->bvhUnits)) {
         *why = "--bvh-units must be mm, cm or m";
         return false;
       }
@@ -126,45 +107,6 @@ bool parseArguments(const Arguments& arguments, FitOptions* options, std::string
   return true;
 }
 
-std::string number(double value) {
-  char buffer[64];
-  std::snprintf(buffer, sizeof buffer, "%.3f", value);
-  return buffer;
-}
-
-// A JSON number, or null when not finite.
-nlohmann::ordered_json finite(double value) {
-  return std::isfinite(value) ? nlohmann::ordered_json(value) : nlohmann::ordered_json(nullptr);
-}
-
-// joints.csv: header `frame,time,<Joint>.x,...`, one row per frame; `jointsOfFrame(f)` gives the
-// frame's joints in template order, or nothing when they are unknown (empty cells). Single
-// unknown joints are NaN (empty cells too).
-std::string jointsCsv(const MarkerTrial& trial, const SkeletonTemplate& skeleton,
-                      const std::function<std::vector<Eigen::Vector3d>(int)>& jointsOfFrame) {
-  std::string out = "frame,time";
-  for (const Articulation& a : skeleton.articulations()) {
-    out += "," + a.name + ".x," + a.name + ".y," + a.name + ".z";
-  }
-  out += "\n";
-  for (int f = 0; f < trial.frameCount(); ++f) {
-    out += std::to_string(trial.firstFrame() + f);
-    char time[32];
-    std::snprintf(time, sizeof time, ",%.6f", trial.time(f));
-    out += time;
-    const std::vector<Eigen::Vector3d> joints = jointsOfFrame(f);
-    for (int j = 0; j < skeleton.articulationCount(); ++j) {
-      const bool known = j < static_cast<int>(joints.size()) && isKnown(joints[j]);
-      for (int c = 0; c < 3; ++c) {
-        out += ",";
-        if (known) out += number(joints[j][c]);
-      }
-    }
-    out += "\n";
-  }
-  return out;
-}
-
 // joints.csv of the local stage: its per-frame joint estimates.
 std::string localJointsCsv(const MarkerTrial& trial, const SkeletonTemplate& skeleton,
                            const LocalResult& result) {
@@ -172,16 +114,6 @@ std::string localJointsCsv(const MarkerTrial& trial, const SkeletonTemplate& ske
     std::vector<Eigen::Vector3d> joints;
     for (const JointEstimate& joint : result.joints) joints.push_back(joint.positions[f]);
     return joints;
-  });
-}
-
-// joints.csv of the global stage: forward kinematics of the solved poses (what skeleton.bvh
-// holds), empty cells in frames that could not be posed.
-std::string globalJointsCsv(const MarkerTrial& trial, const GlobalResult& result) {
-  return jointsCsv(trial, result.skeleton, [&](int f) {
-    const bool posed = f < static_cast<int>(result.posed.size()) && result.posed[f];
-    return posed ? jointPositions(result.skeleton, result.poses[f])
-                 : std::vector<Eigen::Vector3d>();
   });
 }
 
@@ -268,15 +200,6 @@ nlohmann::ordered_json reportJson(const FitOptions& options, const MarkerTrial& 
   report["timings"] = timings;
   report["settings"] = nlohmann::ordered_json::parse(localSettingsToJson(settings));
   return report;
-}
-
-// The lab axis the fitted skeleton's up (template Y) points along on average.
-LabUpAxis detectLabUp(const std::vector<Pose>& poses, const std::vector<std::uint8_t>& posed) {
-  Eigen::Vector3d up = Eigen::Vector3d::Zero();
-  for (size_t f = 0; f < poses.size(); ++f) {
-    if (posed[f]) up += poses[f].rootOrientation * Eigen::Vector3d::UnitY();
-  }
-  return std::abs(up.y()) > std::abs(up.z()) ? LabUpAxis::kY : LabUpAxis::kZ;
 }
 
 // The global stage's part of report.json: its bones (with uncertainty), joints, residuals; the
@@ -496,7 +419,7 @@ int runFit(const Arguments& arguments) {
                                                  result.adjustment.poses, markers, globalSettings);
       context = options.out;
       addGlobalReport(trial, globalSettings, markers, global, &report);
-      writeFileAtomically(out / "joints.csv", globalJointsCsv(trial, global));
+      writeFileAtomically(out / "joints.csv", posedJointsCsv(trial, global));
       BvhOptions bvh;
       bvh.units = options.bvhUnits;
       bvh.labUp = detectLabUp(global.poses, global.posed);
@@ -550,11 +473,8 @@ int runFit(const Arguments& arguments) {
       return kExitFailed;
     }
     return kExitOk;
-  } catch (const InputError& error) {
-    printError(error.file().empty() ? context + ": " + error.problem() : error.what());
-    return kExitBadInput;
   } catch (const std::exception& error) {
-    printError(context + ": " + error.what());
+    printError(errorMessage(error, context));
     return kExitBadInput;
   }
 }

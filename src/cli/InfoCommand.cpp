@@ -3,6 +3,7 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 
+#include "CommandSupport.h"
 #include "Commands.h"
 #include "skelfit/core/Error.h"
 #include "skelfit/core/TrialIO.h"
@@ -27,11 +28,8 @@ int runInfo(const Arguments& arguments) {
     out["missing_fraction"] = trial.missingFraction();
     std::cout << out.dump() << "\n";
     return kExitOk;
-  } catch (const InputError& error) {
-    printError(error.file().empty() ? file + ": " + error.problem() : error.what());
-    return kExitBadInput;
   } catch (const std::exception& error) {
-    printError(file + ": " + error.what());
+    printError(errorMessage(error, file));
     return kExitBadInput;
   }
 }

@@ -1,0 +1,53 @@
+#pragma once
+// Pieces shared by the commands: option values, error messages, and the output files of
+// `skelfit fit` and `skelfit solve` (joints.csv, the BVH options, JSON numbers).
+
+#include <exception>
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "Commands.h"
+#include "skelfit/core/Bvh.h"
+#include "skelfit/core/MarkerTrial.h"
+#include "skelfit/core/SkeletonTemplate.h"
+#include "skelfit/solver/GlobalStage.h"
+
+namespace skelfit::cli {
+
+/// The value of the option at arguments[*i], advancing *i to it; false and `why` ("--out needs a
+/// value") when the option is the last argument.
+bool optionValue(const Arguments& arguments, size_t* i, std::string* value, std::string* why);
+
+/// The one line for an error caught at the command-line boundary: an InputError's own text
+/// ("FILE: problem"), or "context: what" when it names no file.
+std::string errorMessage(const std::exception& error, const std::string& context);
+
+/// A name usable as a directory: letters, digits, '-' and '_' kept, other characters '-'; "trial"
+/// when nothing is left.
+std::string safeName(const std::string& text);
+
+/// A path's extension in lower case (".glb").
+std::string lowerExtension(const std::string& path);
+
+/// A JSON number, or null when not finite.
+nlohmann::ordered_json finite(double value);
+
+/// Parses a --bvh-units value (mm, cm, m); false when it is none of them.
+bool parseBvhUnits(const std::string& text, BvhUnits* units);
+
+/// joints.csv: header `frame,time,<Joint>.x,...`, one row per frame; `jointsOfFrame(f)` gives the
+/// frame's joints in template order, or nothing when they are unknown (empty cells). Single
+/// unknown joints are NaN (empty cells too).
+std::string jointsCsv(const MarkerTrial& trial, const SkeletonTemplate& skeleton,
+                      const std::function<std::vector<Eigen::Vector3d>(int)>& jointsOfFrame);
+
+/// joints.csv of solved poses: forward kinematics of result.poses (what skeleton.bvh holds),
+/// empty cells in frames that could not be posed.
+std::string posedJointsCsv(const MarkerTrial& trial, const GlobalResult& result);
+
+/// The lab axis the fitted skeleton's up (template Y) points along on average.
+LabUpAxis detectLabUp(const std::vector<Pose>& poses, const std::vector<std::uint8_t>& posed);
+
+}  // namespace skelfit::cli
