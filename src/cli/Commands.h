@@ -20,6 +20,13 @@ int runConvert(const Arguments& arguments);
 /// [--bvh-units mm|cm|m] --out DIR
 int runFit(const Arguments& arguments);
 
+/// skelfit solve --project FILE [TRIAL...] [--bvh-units mm|cm|m] [--threads N]
+/// [--update-project] --out DIR
+int runSolve(const Arguments& arguments);
+
+/// skelfit project list|add-trial|remove-trial|relink-trial FILE ...
+int runProject(const Arguments& arguments);
+
 /// Prints "skelfit: <message>" on stderr.
 void printError(const std::string& message);
 

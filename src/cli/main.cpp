@@ -31,6 +31,23 @@ Commands:
                    --symmetric (left/right bones equal), --bvh-units mm|cm|m (default cm),
                    --envelope FILE.obj|.ply|.stl|.glb (skin envelope), --project FILE.skelfit
                    (record the session; with no TRIAL, run it from the project)
+  solve --project FILE.skelfit [TRIAL...] --out DIR
+                   solve session trials with the project's fitted skeleton (all of them when
+                   no TRIAL is named; TRIAL is a trial id, "gym", the path of a project trial
+                   or another trial file); per trial DIR/<id>/ receives skeleton.bvh,
+                   joints.csv, report.json (per-frame residuals, flagged frames, per-marker
+                   RMS, timings) and filled.c3d (gaps filled from the skeleton, flagged with
+                   residual 0, joint centres added); --bvh-units mm|cm|m (default cm),
+                   --threads N, --update-project (record each trial's solve state); exit 1
+                   naming the trials that failed
+  project list FILE.skelfit
+                   one line per session trial: id, state (not-solved, solved, failed,
+                   stale), file (ok, missing, moved, changed), path, name; tab-separated
+  project add-trial FILE.skelfit TRIAL [--id ID] [--name NAME]
+                   add a session trial (by relative path and SHA-256); prints its id
+  project remove-trial FILE.skelfit ID
+  project relink-trial FILE.skelfit ID TRIAL
+                   point a trial (or "gym") at another file
 
 Options:
   --help           show this help and exit
@@ -62,6 +79,8 @@ int main(int argc, char** argv) {
   if (command == "info") return runInfo(rest);
   if (command == "convert") return runConvert(rest);
   if (command == "fit") return runFit(rest);
+  if (command == "solve") return runSolve(rest);
+  if (command == "project") return runProject(rest);
   printError("unknown command '" + command + "' (see skelfit --help)");
   return kExitBadInput;
 }
