@@ -5,6 +5,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
@@ -89,6 +90,24 @@ CommandResult runProgram(const std::string& program, const std::vector<std::stri
 
 CommandResult runSkelfit(const std::vector<std::string>& arguments) {
   return runProgram(SKELFIT_CLI_PATH, arguments);
+}
+
+std::vector<std::vector<Eigen::Vector3d>> readJointsCsv(const std::filesystem::path& file,
+                                                        std::vector<std::string>* names) {
+  const auto lines = splitLines(readFileBytes(file));
+  const auto header = splitCells(lines.at(0));
+  for (size_t c = 2; c < header.size(); c += 3) names->push_back(header[c].substr(0, header[c].size() - 2));
+  std::vector<std::vector<Eigen::Vector3d>> joints;
+  for (size_t l = 1; l < lines.size(); ++l) {
+    const auto cells = splitCells(lines[l]);
+    std::vector<Eigen::Vector3d> row(names->size(), Eigen::Vector3d::Constant(NAN));
+    for (size_t j = 0; j < names->size(); ++j) {
+      if (cells.at(2 + 3 * j).empty()) continue;
+      for (int c = 0; c < 3; ++c) row[j][c] = std::stod(cells.at(2 + 3 * j + c));
+    }
+    joints.push_back(row);
+  }
+  return joints;
 }
 
 }  // namespace skelfit::test

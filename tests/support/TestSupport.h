@@ -1,6 +1,7 @@
 #pragma once
 // Small helpers shared by the tests: scratch directories and running the CLI as a process.
 
+#include <Eigen/Core>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -28,6 +29,11 @@ CommandResult runSkelfit(const std::vector<std::string>& arguments);
 std::vector<std::string> splitLines(const std::string& text);
 /// Comma-separated cells of one line; a trailing comma gives a trailing empty cell.
 std::vector<std::string> splitCells(const std::string& line);
+
+/// joints.csv (of `skelfit fit` or `skelfit solve`) as [frame][joint], NaN for empty cells;
+/// `names` receives the header's joint names.
+std::vector<std::vector<Eigen::Vector3d>> readJointsCsv(const std::filesystem::path& file,
+                                                        std::vector<std::string>* names);
 
 /// Reads a whole file as bytes.
 std::string readFileBytes(const std::filesystem::path& file);
