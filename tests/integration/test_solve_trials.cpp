@@ -151,7 +151,7 @@ TEST(SolveTrials, SolvesEverySessionTrialIntoItsOwnDirectory) {
             splitLines(readFileBytes(s.directory / "fit" / "joints.csv")).at(0));
 }
 
-TEST(SolveTrials, OtherTrialsMatchTheTruthAtLeastAsWellAsTheGym) {
+TEST(SolveTrials, OtherTrialsMatchTheTruthAsWellAsTheGymWithinFivePercent) {
   const Session& s = session();
   ASSERT_EQ(s.solve.exitCode, 0) << s.solve.standardError;
   const double gym = jointRms(s.directory / "fit" / "joints.csv", s.gym);
@@ -420,4 +420,25 @@ TEST(SolveTrials, AProjectWithoutAFittedSkeletonIsABadInput) {
       missing.standardError.rfind("skelfit: " + (directory / "none.skelfit").string() + ": ", 0),
       0u)
       << missing.standardError;
+}
+
+TEST(SolveTrials, ARecalibrationMarksTheSolvedTrialsStale) {
+  const Session& s = session();
+  ASSERT_EQ(s.solve.exitCode, 0) << s.solve.standardError;
+  const fs::path project = s.directory / "recalibrated.skelfit";
+  fs::copy_file(s.project, project, fs::copy_options::overwrite_existing);
+  // Another skeleton from the same gym: left and right bones shared.
+  const CommandResult fit = runSkelfit({"fit", "--project", project.string(), "--symmetric",
+                                        "--out", (s.directory / "refit").string()});
+  ASSERT_EQ(fit.exitCode, 0) << fit.standardError;
+  const CommandResult list = runSkelfit({"project", "list", project.string()});
+  EXPECT_EQ(list.standardOutput,
+            "walk\tstale\tok\tdata/walk.c3d\twalk\n"
+            "squat\tstale\tok\tdata/squat.c3d\tReach and squat\n");
+  const CommandResult solve = runSkelfit({"solve", "--project", project.string(), "walk", "--out",
+                                          (s.directory / "resolved").string(), "--update-project"});
+  ASSERT_EQ(solve.exitCode, 0) << solve.standardError;
+  const Project saved = loadProject(project);
+  EXPECT_EQ(trialState(saved, *saved.findTrial("walk")), TrialState::kSolved);
+  EXPECT_EQ(trialState(saved, *saved.findTrial("squat")), TrialState::kStale);
 }
