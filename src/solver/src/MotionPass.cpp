@@ -90,12 +90,6 @@ constexpr double kRestartGainMm = 0.1;
 // Frames between two restarts of warm-started frames.
 constexpr int kRestartSpacing = 30;
 
-// After a cold start, an articulation whose segment still has a target farther than kMisfitMm
-// (or the nearest ancestor with DOFs, when it has none) is restarted from a grid of its DOF values
-// (-180, -90, 0 and 90 degrees for each), the whole pose solved again from each, and the best
-// kept. This finds the calibration's configuration of segments that few markers determine (a
-// shoulder girdle with one marker may have been calibrated turned by half a turn).
-// The restarts solve with `solver`'s settings (no prior).
 // Per articulation: 1 when a seen target of its segment (or of a DOF-less descendant segment) is
 // farther than kMisfitMm from its prediction. False when there is none.
 bool findMisfits(const SkeletonTemplate& skeleton, const std::vector<PointTarget>& targets,
@@ -118,6 +112,13 @@ bool findMisfits(const SkeletonTemplate& skeleton, const std::vector<PointTarget
   return any;
 }
 
+// After a cold start (or a warm-started frame that shows a misfit), an articulation whose
+// segment still has a target farther than kMisfitMm
+// (or the nearest ancestor with DOFs, when it has none) is restarted from a grid of its DOF values
+// (-180, -90, 0 and 90 degrees for each), the whole pose solved again from each, and the best
+// kept. This finds the calibration's configuration of segments that few markers determine (a
+// shoulder girdle with one marker may have been calibrated turned by half a turn).
+// The restarts solve with `solver`'s settings (no prior).
 void restartMisfitJoints(const SkeletonTemplate& skeleton, const std::vector<PointTarget>& targets,
                          const PoseSolver& solver, const Eigen::Vector3d* observed,
                          const std::uint8_t* seen, Pose* pose) {

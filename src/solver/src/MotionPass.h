@@ -41,7 +41,8 @@ struct MotionPassOptions {
   /// Frames solved before and after each chunk and discarded (with chunkFrames).
   int overlapFrames = 0;
   /// A frame without a solved predecessor in its chunk starts from a rigid fit of its best-seen
-  /// segment (rest DOFs) instead of the pose it holds.
+  /// segment (rest DOFs) instead of the pose it holds; an articulation whose markers are left far
+  /// off (then, or later in the forward sweep) is restarted from a grid of its DOF values.
   bool coldStart = false;
   /// Markers that must be seen for a frame to be posed; 0: max(4, markers / 4).
   int minimumSeen = 0;
