@@ -76,6 +76,19 @@ TEST(GymGenerator, SameSeedGivesIdenticalDataAndOtherSeedDiffers) {
             c.truth.boneLengths.at("LeftUpLeg-LeftLeg"));
 }
 
+namespace {
+
+// The same actor: bone lengths and marker placements.
+void expectSameActor(const GymTrial& a, const GymTrial& b) {
+  EXPECT_EQ(a.truth.boneLengths, b.truth.boneLengths);
+  for (size_t i = 0; i < a.truth.markerSet.entries().size(); ++i) {
+    EXPECT_EQ(*a.truth.markerSet.entries()[i].localPosition,
+              *b.truth.markerSet.entries()[i].localPosition);
+  }
+}
+
+}  // namespace
+
 TEST(GymGenerator, ActorDependsOnSeedOnlyNotOnMotionOrNoise) {
   GymOptions gym = cleanOptions();
   GymOptions walk = cleanOptions(GymMotion::kWalk);
@@ -83,11 +96,7 @@ TEST(GymGenerator, ActorDependsOnSeedOnlyNotOnMotionOrNoise) {
   walk.durationSeconds = 3.0;
   const GymTrial a = generateGym(gym);
   const GymTrial b = generateGym(walk);
-  EXPECT_EQ(a.truth.boneLengths, b.truth.boneLengths);
-  for (size_t i = 0; i < a.truth.markerSet.entries().size(); ++i) {
-    EXPECT_EQ(*a.truth.markerSet.entries()[i].localPosition,
-              *b.truth.markerSet.entries()[i].localPosition);
-  }
+  expectSameActor(a, b);
 }
 
 TEST(GymGenerator, AnotherTakeIsTheSameActorWithOtherMotionNoiseAndGaps) {
@@ -99,11 +108,7 @@ TEST(GymGenerator, AnotherTakeIsTheSameActorWithOtherMotionNoiseAndGaps) {
   second.take = 1;
   const GymTrial a = generateGym(first);
   const GymTrial b = generateGym(second);
-  EXPECT_EQ(a.truth.boneLengths, b.truth.boneLengths);
-  for (size_t i = 0; i < a.truth.markerSet.entries().size(); ++i) {
-    EXPECT_EQ(*a.truth.markerSet.entries()[i].localPosition,
-              *b.truth.markerSet.entries()[i].localPosition);
-  }
+  expectSameActor(a, b);
   EXPECT_NE(a.truth.poses[100].dofValues, b.truth.poses[100].dofValues);
   int differentGaps = 0;
   for (int f = 0; f < a.trial.frameCount(); ++f) {
