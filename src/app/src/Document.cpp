@@ -1,11 +1,14 @@
 #include "skelfit/app/Document.h"
 
 #include <QFileInfo>
+#include <QUndoStack>
 #include <algorithm>
 
 namespace skelfit::app {
 
-Document::Document(QObject* parent) : QObject(parent) {}
+Document::Document(QObject* parent) : QObject(parent), undoStack_(new QUndoStack(this)) {
+  connect(undoStack_, &QUndoStack::cleanChanged, this, &Document::reportModified);
+}
 Document::~Document() = default;
 
 void Document::setTrial(std::shared_ptr<const MarkerTrial> trial, const QString& path) {
@@ -17,8 +20,15 @@ void Document::setTrial(std::shared_ptr<const MarkerTrial> trial, const QString&
   motion_.reset();
   currentFrame_ = 0;
   selectedMarker_ = -1;
+  // Edits of the previous trial cannot be undone on this one.
+  undoStack_->clear();
+  partition_ = {};
+  associations_.clear();
+  project_ = {};
   updateAssignment();
   emit trialChanged();
+  emit partitionChanged();
+  emit associationsChanged();
   if (hadMotion) emit skeletonChanged();
   if (oldFrame != currentFrame_) emit currentFrameChanged(currentFrame_);
   if (oldSelection != selectedMarker_) emit selectedMarkerChanged(selectedMarker_);
@@ -64,6 +74,7 @@ void Document::setMarkerSet(std::optional<MarkerSet> markerSet) {
 void Document::updateAssignment() {
   segmentOfMarker_.clear();
   segmentNames_.clear();
+  entryOfMarker_.clear();
   if (!trial_) return;
   segmentOfMarker_.assign(static_cast<size_t>(trial_->markerCount()), -1);
   if (!markerSet_) return;
@@ -85,10 +96,15 @@ void Document::updateAssignment() {
   for (const std::string& name : names) segmentNames_.push_back(QString::fromStdString(name));
 
   const MarkerMatch match = markerSet_->match(trial_->labels());
-  for (size_t m = 0; m < segmentOfMarker_.size() && m < match.entryOfMarker.size(); ++m) {
-    const int entry = match.entryOfMarker[m];
-    if (entry < 0) continue;
-    const std::string& segment = markerSet_->entries()[static_cast<size_t>(entry)].segment;
+  entryOfMarker_ = match.entryOfMarker;
+  entryOfMarker_.resize(segmentOfMarker_.size(), -1);
+  for (size_t m = 0; m < segmentOfMarker_.size(); ++m) {
+    const MarkerAssociation* association = associationOfMarker(static_cast<int>(m));
+    const int entry = entryOfMarker_[m];
+    if (!association && entry < 0) continue;
+    const std::string& segment = association
+                                     ? association->segment
+                                     : markerSet_->entries()[static_cast<size_t>(entry)].segment;
     const auto found = std::find(names.begin(), names.end(), segment);
     if (found != names.end()) segmentOfMarker_[m] = static_cast<int>(found - names.begin());
   }
@@ -132,10 +148,114 @@ void Document::setSelectedMarker(int marker) {
   emit selectedMarkerChanged(selectedMarker_);
 }
 
+bool Document::isModified() const { return modified_ || !undoStack_->isClean(); }
+
 void Document::setModified(bool modified) {
-  if (modified == modified_) return;
   modified_ = modified;
-  emit modifiedChanged(modified_);
+  if (!modified) undoStack_->setClean();
+  reportModified();
+}
+
+void Document::reportModified() {
+  const bool modified = isModified();
+  if (modified == wasModified_) return;
+  wasModified_ = modified;
+  emit modifiedChanged(modified);
+}
+
+void Document::setPartition(PartitionRecord partition) {
+  partition_ = std::move(partition);
+  emit partitionChanged();
+}
+
+int Document::markerOfLabel(const std::string& label) const {
+  if (!trial_) return -1;
+  const std::string wanted = MarkerSet::stripSubject(label);
+  const std::vector<std::string>& labels = trial_->labels();
+  for (size_t m = 0; m < labels.size(); ++m) {
+    if (MarkerSet::stripSubject(labels[m]) == wanted) return static_cast<int>(m);
+  }
+  return -1;
+}
+
+std::vector<int> Document::rigidSetsOfMarker(int marker) const {
+  std::vector<int> sets;
+  if (!trial_ || marker < 0 || marker >= trial_->markerCount()) return sets;
+  const std::string label = MarkerSet::stripSubject(trial_->labels()[static_cast<size_t>(marker)]);
+  for (size_t s = 0; s < partition_.sets.size(); ++s) {
+    for (const std::string& member : partition_.sets[s].labels) {
+      if (MarkerSet::stripSubject(member) == label) {
+        sets.push_back(static_cast<int>(s));
+        break;
+      }
+    }
+  }
+  return sets;
+}
+
+void Document::setAssociations(std::vector<MarkerAssociation> associations) {
+  associations_ = std::move(associations);
+  updateAssignment();
+  emit associationsChanged();
+  emit assignmentChanged();
+}
+
+const MarkerAssociation* Document::associationOfMarker(int marker) const {
+  if (!trial_ || marker < 0 || marker >= trial_->markerCount()) return nullptr;
+  const std::string label = MarkerSet::stripSubject(trial_->labels()[static_cast<size_t>(marker)]);
+  for (const MarkerAssociation& association : associations_) {
+    if (association.label == label) return &association;
+  }
+  return nullptr;
+}
+
+const MarkerSetEntry* Document::markerSetEntryOfMarker(int marker) const {
+  if (!markerSet_ || marker < 0 || marker >= static_cast<int>(entryOfMarker_.size())) {
+    return nullptr;
+  }
+  const int entry = entryOfMarker_[static_cast<size_t>(marker)];
+  return entry >= 0 ? &markerSet_->entries()[static_cast<size_t>(entry)] : nullptr;
+}
+
+double Document::weightOfMarker(int marker) const {
+  const MarkerAssociation* association = associationOfMarker(marker);
+  if (association && association->weight) return *association->weight;
+  const MarkerSetEntry* entry = markerSetEntryOfMarker(marker);
+  return entry ? entry->weight : 1.0;
+}
+
+bool Document::isMarkerNoisy(int marker) const {
+  const MarkerAssociation* association = associationOfMarker(marker);
+  if (association && association->noisy) return *association->noisy;
+  const MarkerSetEntry* entry = markerSetEntryOfMarker(marker);
+  return entry && entry->noisy;
+}
+
+void Document::setProjectRecord(Project project) { project_ = std::move(project); }
+
+void Document::setGymReference(TrialReference reference) {
+  project_.gym = std::move(reference);
+  setModified(true);
+}
+
+Project Document::projectForSaving() const {
+  Project project = project_;
+  project.file = projectPath_.toStdString();
+  if (template_) {
+    if (!project.skeletonTemplate) project.skeletonTemplate.emplace();
+    project.skeletonTemplate->value = *template_;
+  } else {
+    project.skeletonTemplate.reset();
+  }
+  if (markerSet_) {
+    if (!project.markerSet) project.markerSet.emplace();
+    project.markerSet->value = *markerSet_;
+  } else {
+    project.markerSet.reset();
+  }
+  project.partition = partition_;
+  project.associations = associations_;
+  return project;
 }
 
 QString Document::displayName() const {

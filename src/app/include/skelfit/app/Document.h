@@ -11,7 +11,10 @@
 
 #include "skelfit/core/MarkerSet.h"
 #include "skelfit/core/MarkerTrial.h"
+#include "skelfit/core/Project.h"
 #include "skelfit/core/SkeletonTemplate.h"
+
+class QUndoStack;
 
 namespace skelfit::app {
 
@@ -90,9 +93,53 @@ class Document : public QObject {
   /// Selects a marker (-1 or an out-of-range index clears the selection).
   void setSelectedMarker(int marker);
 
-  /// True when the document has changes not saved to a file (shown as "*" in the title).
-  bool isModified() const { return modified_; }
+  /// True when the document has changes not saved to a file (shown as "*" in the title): the
+  /// undo stack is away from its clean state, or setModified(true) was called (a relinked trial).
+  bool isModified() const;
+  /// setModified(false) also marks the undo stack's current state as the saved one.
   void setModified(bool modified);
+
+  // --- Editing: the undo stack, the partition, manual associations, the project record ---
+
+  /// Every edit of the document goes through this stack (see DocumentCommands.h). setTrial()
+  /// clears it.
+  QUndoStack* undoStack() const { return undoStack_; }
+
+  /// The accepted partition (its settings and sets, by marker label).
+  const PartitionRecord& partition() const { return partition_; }
+  /// Replaces the partition; emits partitionChanged. Use a PartitionEditCommand to edit.
+  void setPartition(PartitionRecord partition);
+  /// Rigid sets (indices into partition().sets) a trial marker belongs to.
+  std::vector<int> rigidSetsOfMarker(int marker) const;
+  /// Trial marker with this label (subject prefix ignored), or -1.
+  int markerOfLabel(const std::string& label) const;
+
+  /// Manual associations overriding the marker set (segment, weight, noisy flag), unique labels
+  /// without subject prefix. A non-empty segment that the template (or marker set) knows
+  /// reassigns the marker; an empty one detaches it.
+  const std::vector<MarkerAssociation>& associations() const { return associations_; }
+  /// Replaces the associations; emits associationsChanged (and assignmentChanged). Use an
+  /// AssociationsEditCommand to edit.
+  void setAssociations(std::vector<MarkerAssociation> associations);
+  /// The marker-set entry a trial marker matched, or null.
+  const MarkerSetEntry* markerSetEntryOfMarker(int marker) const;
+  /// The association of a trial marker, or null.
+  const MarkerAssociation* associationOfMarker(int marker) const;
+  /// Attachment weight of a trial marker: its association's, else its marker-set entry's, else 1.
+  double weightOfMarker(int marker) const;
+  /// Noisy-class flag of a trial marker: its association's, else its marker-set entry's.
+  bool isMarkerNoisy(int marker) const;
+
+  /// What the open project holds besides the edited parts (gym reference, session trials,
+  /// solver settings, results, notes, where the template and marker set came from). A trial
+  /// opened alone gets a record with only its gym reference.
+  const Project& projectRecord() const { return project_; }
+  void setProjectRecord(Project project);
+  /// Points the project's gym at another file (kept until saved; marks the document modified).
+  void setGymReference(TrialReference reference);
+  /// The project to save: the record with the document's template, marker set, partition and
+  /// associations; `file` is projectPath().
+  Project projectForSaving() const;
 
   /// The project's file name when a project is open, else the trial's file name, or "Untitled"
   /// when there is no file.
@@ -110,6 +157,10 @@ class Document : public QObject {
   void currentFrameChanged(int frame);
   void selectedMarkerChanged(int marker);
   void modifiedChanged(bool modified);
+  /// The partition (settings or sets) changed.
+  void partitionChanged();
+  /// The manual associations changed (weights, noisy flags, segments).
+  void associationsChanged();
 
  private:
   void updateAssignment();
@@ -122,9 +173,18 @@ class Document : public QObject {
   std::optional<MarkerSet> markerSet_;
   std::vector<int> segmentOfMarker_;
   std::vector<QString> segmentNames_;  // indexed by segment index
+  std::vector<int> entryOfMarker_;     // marker-set entry of each trial marker, or -1
   int currentFrame_ = 0;
   int selectedMarker_ = -1;
   bool modified_ = false;
+  bool wasModified_ = false;  // last state reported by modifiedChanged
+
+  void reportModified();
+
+  QUndoStack* undoStack_ = nullptr;
+  PartitionRecord partition_;
+  std::vector<MarkerAssociation> associations_;
+  Project project_;
 };
 
 }  // namespace skelfit::app
