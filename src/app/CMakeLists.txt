@@ -18,9 +18,10 @@ target_link_libraries(skelfit_app
   PUBLIC skelfit_core skelfit_viz Qt5::Widgets
   PRIVATE Qt5::Concurrent VTK::GUISupportQt VTK::InteractionWidgets VTK::RenderingAnnotation
     VTK::RenderingOpenGL2)
-# The fitted skeleton of a project is posed frame by frame with the solver's PoseSolver.
+# The fitted skeleton of a project is posed frame by frame with the solver's PoseSolver; the
+# partition panel's rigid sets come from the solver's Partition (in public headers).
 if(TARGET skelfit_solver)
-  target_link_libraries(skelfit_app PRIVATE skelfit_solver)
+  target_link_libraries(skelfit_app PUBLIC skelfit_solver)
   target_compile_definitions(skelfit_app PRIVATE SKELFIT_APP_HAS_SOLVER=1)
 endif()
 set_target_properties(skelfit_app PROPERTIES POSITION_INDEPENDENT_CODE ON)

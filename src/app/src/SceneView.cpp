@@ -55,6 +55,7 @@ struct SceneView::Impl {
   viz::SkeletonActor skeleton;
   bool skeletonOfDocument = false;  // the skeleton shown is the document's posed one
   viz::CameraPreset preset = viz::CameraPreset::kPerspective;
+  MarkerColouring colouring = MarkerColouring::kBySegment;
   double trajectoryWindow = 1.5;
   bool trajectoryVisible = true;
   bool renderPending = false;
@@ -124,6 +125,7 @@ void SceneView::setDocument(Document* document) {
   if (document_) {
     connect(document_, &Document::trialChanged, this, &SceneView::onTrialChanged);
     connect(document_, &Document::assignmentChanged, this, &SceneView::onAssignmentChanged);
+    connect(document_, &Document::partitionChanged, this, &SceneView::onAssignmentChanged);
     connect(document_, &Document::currentFrameChanged, this, &SceneView::onFrameChanged);
     connect(document_, &Document::selectedMarkerChanged, this, &SceneView::onSelectionChanged);
     connect(document_, &Document::skeletonChanged, this, [this] {
@@ -164,12 +166,25 @@ void SceneView::onAssignmentChanged() {
   std::vector<viz::Color> colors;
   if (document_ && document_->hasTrial()) {
     for (int m = 0; m < document_->trial()->markerCount(); ++m) {
-      colors.push_back(markerColor(*document_, m));
+      colors.push_back(impl_->colouring == MarkerColouring::kByRigidSet
+                           ? rigidSetColor(*document_, m)
+                           : markerColor(*document_, m));
     }
   }
   impl_->markers.setMarkerColors(std::move(colors));
   onSelectionChanged();
 }
+
+void SceneView::setMarkerColouring(MarkerColouring colouring) {
+  if (colouring == impl_->colouring) return;
+  impl_->colouring = colouring;
+  onAssignmentChanged();
+  scheduleRender();
+}
+
+MarkerColouring SceneView::markerColouring() const { return impl_->colouring; }
+
+std::vector<viz::Color> SceneView::markerColors() const { return impl_->markers.markerColors(); }
 
 void SceneView::onFrameChanged() {
   impl_->markers.setFrame(document_ ? document_->currentFrame() : 0);

@@ -12,6 +12,13 @@ class Document;
 /// The colour a marker is drawn in: its segment's colour, or grey when unassigned.
 viz::Color markerColor(const Document& document, int marker);
 
+/// The colour of a marker by rigid set: the colour of the partition's set it belongs to (the
+/// set index picks the palette entry), sharedSetColor() when it belongs to several, grey when to
+/// none.
+viz::Color rigidSetColor(const Document& document, int marker);
+/// Markers that belong to several rigid sets (white).
+viz::Color sharedSetColor();
+
 /// Converts a viz colour to a QColor.
 QColor toQColor(const viz::Color& color);
 

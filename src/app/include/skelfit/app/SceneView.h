@@ -10,11 +10,18 @@
 #include <vector>
 
 #include "skelfit/viz/Camera.h"
+#include "skelfit/viz/Color.h"
 #include "skelfit/viz/LabFrame.h"
 
 namespace skelfit::app {
 
 class Document;
+
+/// What the colour of a marker in the 3D view tells.
+enum class MarkerColouring {
+  kBySegment,   ///< the segment the marker rides on (markerColor())
+  kByRigidSet,  ///< the partition's rigid set it belongs to (rigidSetColor())
+};
 
 /// A QVTKOpenGLNativeWidget showing a Document. Follows the document's signals; a click on a
 /// marker selects it (markerPicked, and the document's selection when a document is set). When
@@ -45,6 +52,11 @@ class SceneView : public QWidget {
   void setTrajectoryVisible(bool visible);
   bool trajectoryVisible() const;
   void setGridVisible(bool visible);
+  /// Colours the markers by segment (the default) or by rigid set.
+  void setMarkerColouring(MarkerColouring colouring);
+  MarkerColouring markerColouring() const;
+  /// The colour of every trial marker as drawn now.
+  std::vector<viz::Color> markerColors() const;
   /// Seconds of trajectory drawn before and after the current frame (default 1.5).
   void setTrajectoryWindow(double seconds);
 
