@@ -3,23 +3,36 @@
 #include <QActionGroup>
 #include <QApplication>
 #include <QCloseEvent>
+#include <QDockWidget>
 #include <QDragEnterEvent>
 #include <QDropEvent>
 #include <QFileDialog>
 #include <QFileInfo>
 #include <QHeaderView>
+#include <QMenuBar>
 #include <QMessageBox>
 #include <QMimeData>
+#include <QPushButton>
+#include <QScrollArea>
 #include <QSettings>
 #include <QStatusBar>
 #include <QStyle>
+#include <QTimer>
+#include <QUndoStack>
+#include <filesystem>
 
 #include "skelfit/app/Document.h"
+#include "skelfit/app/DocumentCommands.h"
 #include "skelfit/app/MarkerListModel.h"
+#include "skelfit/app/MarkerWeightsPanel.h"
+#include "skelfit/app/PartitionPanel.h"
 #include "skelfit/app/RecentFiles.h"
 #include "skelfit/app/SceneView.h"
+#include "skelfit/app/TemplatePanel.h"
 #include "skelfit/app/TimelineWidget.h"
 #include "skelfit/app/TrialLoader.h"
+#include "skelfit/app/ViewSupport.h"
+#include "skelfit/core/Error.h"
 #include "ui_MainWindow.h"
 
 namespace skelfit::app {
@@ -44,6 +57,7 @@ MainWindow::MainWindow(QWidget* parent)
   ui_->timeline->setDocument(document_);
   setUpMarkerList();
   setUpActions();
+  setUpEditing();
 
   connect(loader_, &TrialLoader::finished, this, &MainWindow::onLoadFinished);
   connect(loader_, &TrialLoader::busyChanged, this, [this](bool busy) {
@@ -160,14 +174,7 @@ void MainWindow::syncListSelection(int marker) {
   QTreeView* list = ui_->markerView;
   const QModelIndex current = list->selectionModel()->currentIndex();
   if (current.isValid() && current.row() == marker) return;
-  if (marker < 0) {
-    list->selectionModel()->clear();
-    return;
-  }
-  const QModelIndex index = markerModel_->index(marker, 0);
-  list->selectionModel()->setCurrentIndex(
-      index, QItemSelectionModel::ClearAndSelect | QItemSelectionModel::Rows);
-  list->scrollTo(index);
+  showCurrentRow(list, markerModel_->index(marker, 0));
 }
 
 void MainWindow::chooseAndOpenFile() {
@@ -198,6 +205,7 @@ void MainWindow::onLoadFinished(const LoadedTrial& result) {
     const QString message =
         result.error.isEmpty() ? opened + ": " + tr("no trial was read") : result.error;
     if (!QFileInfo::exists(opened)) RecentFiles::remove(opened);
+    if (project && offerToLocateTrial(result)) return;
     statusBar()->showMessage(tr("Could not open %1").arg(QFileInfo(opened).fileName()));
     if (interactive_) {
       QMessageBox box(
@@ -216,6 +224,7 @@ void MainWindow::onLoadFinished(const LoadedTrial& result) {
   document_->setProjectPath(result.projectPath);
   document_->setTrial(result.trial, result.path);
   document_->setSkeletonMotion(result.skeletonMotion);
+  applyProjectRecord(result);
   if (recordsRecentFiles_) {
     RecentFiles::add(opened);
     updateRecentMenu();
@@ -245,7 +254,15 @@ void MainWindow::onLoadFinished(const LoadedTrial& result) {
   } else if (project) {
     message += tr("; the project has no fitted skeleton yet");
   }
+  if (!result.relinkedTrial.isEmpty()) {
+    message += tr("; its gym trial was relinked to %1 (save the project to keep it)")
+                   .arg(result.relinkedTrial);
+  }
   statusBar()->showMessage(message);
+  if (project) {
+    offerRecovery(result.projectPath);
+    if (result.trialStatus == TrialStatus::kChanged && interactive_) offerToLocateTrial(result);
+  }
   emit loadFinished(true, QString());
 }
 
@@ -349,15 +366,9 @@ void MainWindow::showAbout() {
 }
 
 void MainWindow::closeEvent(QCloseEvent* event) {
-  if (document_->isModified() && interactive_) {
-    const auto answer = QMessageBox::question(
-        this, tr("Discard Changes?"),
-        tr("%1 has changes that are not saved. Close anyway?").arg(document_->displayName()),
-        QMessageBox::Discard | QMessageBox::Cancel, QMessageBox::Cancel);
-    if (answer != QMessageBox::Discard) {
-      event->ignore();
-      return;
-    }
+  if (!maybeSave()) {
+    event->ignore();
+    return;
   }
   ui_->timeline->pause();
   QSettings settings;
@@ -376,6 +387,278 @@ void MainWindow::dropEvent(QDropEvent* event) {
   if (urls.size() != 1 || !urls.front().isLocalFile()) return;
   event->acceptProposedAction();
   openFile(urls.front().toLocalFile());
+}
+
+// --- Editing and saving ---------------------------------------------------------------------
+
+namespace {
+
+const char* const kProjectFilter = QT_TRANSLATE_NOOP("MainWindow", "SkelFit projects (*.skelfit)");
+
+// A dock holding a panel, named for the saved layout, tabbed behind `beside`. The panel scrolls
+// inside its dock, so that its size does not widen the dock area (and shrink the 3D view).
+QDockWidget* addPanelDock(QMainWindow* window, QWidget* panel, const QString& title,
+                          const QString& objectName, QDockWidget* beside) {
+  auto* dock = new QDockWidget(title, window);
+  dock->setObjectName(objectName);
+  auto* scroll = new QScrollArea(dock);
+  scroll->setWidgetResizable(true);
+  scroll->setFrameShape(QFrame::NoFrame);
+  scroll->setWidget(panel);
+  dock->setWidget(scroll);
+  window->addDockWidget(window->dockWidgetArea(beside), dock);
+  window->tabifyDockWidget(beside, dock);
+  return dock;
+}
+
+}  // namespace
+
+void MainWindow::setUpEditing() {
+  QUndoStack* stack = document_->undoStack();
+  QAction* undo = stack->createUndoAction(this, tr("&Undo"));
+  undo->setShortcuts(QKeySequence::Undo);
+  QAction* redo = stack->createRedoAction(this, tr("&Redo"));
+  redo->setShortcuts(QKeySequence::Redo);
+  auto* edit = new QMenu(tr("&Edit"), this);
+  edit->setObjectName(QStringLiteral("menuEdit"));
+  edit->addAction(undo);
+  edit->addAction(redo);
+  menuBar()->insertMenu(ui_->menuView->menuAction(), edit);
+
+  auto* save = new QAction(tr("&Save Project"), this);
+  save->setObjectName(QStringLiteral("actionSave"));
+  save->setShortcuts(QKeySequence::Save);
+  save->setIcon(style()->standardIcon(QStyle::SP_DialogSaveButton));
+  auto* saveAsAction = new QAction(tr("Save Project &As\u2026"), this);
+  saveAsAction->setObjectName(QStringLiteral("actionSaveAs"));
+  saveAsAction->setShortcuts(QKeySequence::SaveAs);
+  ui_->menuFile->insertAction(ui_->menuRecent->menuAction(), save);
+  ui_->menuFile->insertAction(ui_->menuRecent->menuAction(), saveAsAction);
+  ui_->menuFile->insertSeparator(ui_->menuRecent->menuAction());
+  connect(save, &QAction::triggered, this, &MainWindow::save);
+  connect(saveAsAction, &QAction::triggered, this, &MainWindow::chooseAndSaveAs);
+  auto updateSaveActions = [this, save, saveAsAction] {
+    save->setEnabled(document_->hasTrial());
+    saveAsAction->setEnabled(document_->hasTrial());
+  };
+  connect(document_, &Document::trialChanged, this, updateSaveActions);
+  updateSaveActions();
+
+  templatePanel_ = new TemplatePanel(this);
+  partitionPanel_ = new PartitionPanel(this);
+  markerWeightsPanel_ = new MarkerWeightsPanel(this);
+  templatePanel_->setDocument(document_);
+  partitionPanel_->setDocument(document_);
+  partitionPanel_->setSceneView(ui_->sceneView);
+  markerWeightsPanel_->setDocument(document_);
+  // Tabbed with the marker list, which stays in front.
+  QDockWidget* templateDock = addPanelDock(this, templatePanel_, tr("Skeleton Template"),
+                                           QStringLiteral("templateDock"), ui_->markersDock);
+  QDockWidget* partitionDock = addPanelDock(this, partitionPanel_, tr("Partition"),
+                                            QStringLiteral("partitionDock"), templateDock);
+  QDockWidget* weightsDock = addPanelDock(this, markerWeightsPanel_, tr("Marker Weights"),
+                                          QStringLiteral("markerWeightsDock"), partitionDock);
+  ui_->markersDock->raise();
+  for (QDockWidget* dock : {templateDock, partitionDock, weightsDock}) {
+    ui_->menuView->addAction(dock->toggleViewAction());
+  }
+  auto show = [this](const QString& text) { statusBar()->showMessage(text); };
+  connect(templatePanel_, &TemplatePanel::message, this, show);
+  connect(partitionPanel_, &PartitionPanel::message, this, show);
+  connect(markerWeightsPanel_, &MarkerWeightsPanel::message, this, show);
+
+  autosaveTimer_ = new QTimer(this);
+  connect(autosaveTimer_, &QTimer::timeout, this, [this] {
+    QString why;
+    if (!autosaveNow(&why)) statusBar()->showMessage(tr("Autosave failed: %1").arg(why));
+  });
+  setAutosaveInterval(60000);
+}
+
+void MainWindow::setAutosaveInterval(int milliseconds) {
+  autosaveTimer_->stop();
+  if (milliseconds > 0) autosaveTimer_->start(milliseconds);
+}
+
+void MainWindow::applyProjectRecord(const LoadedTrial& result) {
+  if (!result.project) return;
+  document_->setProjectRecord(*result.project);
+  document_->setPartition(result.project->partition);
+  document_->setAssociations(result.project->associations);
+  // A relinked gym is an unsaved change of the project.
+  if (!result.relinkedTrial.isEmpty()) document_->setModified(true);
+}
+
+bool MainWindow::offerToLocateTrial(const LoadedTrial& result) {
+  const QString project = result.projectPath;
+  // Without a user to ask nothing is relinked: a batch run must not change what a project points
+  // at (the error names the candidate; openProjectWithTrial() relinks on request).
+  if (!interactive_) return false;
+  QMessageBox box(QMessageBox::Warning, tr("Gym Trial Not Found"),
+                  result.trialStatus == TrialStatus::kChanged
+                      ? tr("The gym trial of %1 has changed since the project was saved.")
+                            .arg(QFileInfo(project).fileName())
+                      : tr("The gym trial of %1 is not where the project says.")
+                            .arg(QFileInfo(project).fileName()),
+                  QMessageBox::NoButton, this);
+  box.setInformativeText(result.trialStatus == TrialStatus::kChanged ? result.warning
+                                                                     : result.error);
+  QPushButton* locate = box.addButton(tr("Locate\u2026"), QMessageBox::AcceptRole);
+  box.addButton(result.trialStatus == TrialStatus::kChanged ? tr("Keep This File") : tr("Cancel"),
+                QMessageBox::RejectRole);
+  box.exec();
+  if (box.clickedButton() != locate) return false;
+  const QString start = result.trialCandidates.isEmpty() ? QFileInfo(project).absolutePath()
+                                                         : result.trialCandidates.front();
+  const QString chosen = QFileDialog::getOpenFileName(
+      this, tr("Locate the Gym Trial"), start, tr("Marker trials (*.c3d *.C3D *.trc *.TRC)"));
+  if (chosen.isEmpty()) return false;
+  openProjectWithTrial(project, chosen);
+  return true;
+}
+
+void MainWindow::openProjectWithTrial(const QString& project, const QString& trial) {
+  statusBar()->showMessage(tr("Reading %1 with %2\u2026")
+                               .arg(QFileInfo(project).fileName(), QFileInfo(trial).fileName()));
+  loader_->load(project, trial);
+}
+
+void MainWindow::offerRecovery(const QString& projectPath) {
+  const std::filesystem::path file = projectPath.toStdString();
+  if (!findRecovery(file)) return;
+  RecoveryChoice choice = recoveryDefault_;
+  if (interactive_) {
+    QMessageBox box(QMessageBox::Question, tr("Restore Autosaved Changes?"),
+                    tr("%1 has autosaved changes newer than the file (the studio may have "
+                       "stopped before they were saved).")
+                        .arg(QFileInfo(projectPath).fileName()),
+                    QMessageBox::NoButton, this);
+    QPushButton* restore = box.addButton(tr("Restore"), QMessageBox::AcceptRole);
+    QPushButton* discard = box.addButton(tr("Discard"), QMessageBox::DestructiveRole);
+    box.addButton(tr("Not Now"), QMessageBox::RejectRole);
+    box.setDefaultButton(restore);
+    box.exec();
+    choice = box.clickedButton() == restore   ? RecoveryChoice::kRestore
+             : box.clickedButton() == discard ? RecoveryChoice::kDiscard
+                                              : RecoveryChoice::kKeep;
+  }
+  switch (choice) {
+    case RecoveryChoice::kRestore:
+      try {
+        const Project recovered = loadRecovery(file);
+        document_->undoStack()->push(
+            makeRestoreCommand(document_, recovered, tr("Restore autosaved changes")).release());
+        statusBar()->showMessage(tr("Autosaved changes of %1 restored (not saved yet)")
+                                     .arg(QFileInfo(projectPath).fileName()));
+      } catch (const std::exception& error) {
+        const QString message = QString::fromLocal8Bit(error.what());
+        statusBar()->showMessage(message);
+        if (interactive_) QMessageBox::warning(this, tr("Cannot Restore"), message);
+      }
+      break;
+    case RecoveryChoice::kDiscard:
+      discardRecovery(file);
+      break;
+    case RecoveryChoice::kKeep:
+      break;
+  }
+}
+
+bool MainWindow::save() {
+  if (!document_->projectPath().isEmpty()) {
+    QString why;
+    if (saveAs(document_->projectPath(), &why)) return true;
+    if (interactive_) QMessageBox::warning(this, tr("Cannot Save Project"), why);
+    return false;
+  }
+  if (!interactive_) return false;
+  chooseAndSaveAs();
+  return !document_->isModified() && !document_->projectPath().isEmpty();
+}
+
+void MainWindow::chooseAndSaveAs() {
+  if (!document_->hasTrial()) return;
+  QSettings settings;
+  QString start = document_->projectPath();
+  if (start.isEmpty()) {
+    const QFileInfo trial(document_->trialPath());
+    start = trial.absolutePath() + QLatin1Char('/') + trial.completeBaseName() +
+            QStringLiteral(".skelfit");
+  }
+  QString path = QFileDialog::getSaveFileName(this, tr("Save Project"), start, tr(kProjectFilter));
+  if (path.isEmpty()) return;
+  if (QFileInfo(path).suffix().isEmpty()) path += QStringLiteral(".skelfit");
+  QString why;
+  if (!saveAs(path, &why)) QMessageBox::warning(this, tr("Cannot Save Project"), why);
+}
+
+bool MainWindow::saveAs(const QString& path, QString* why) {
+  if (!document_->hasTrial()) {
+    if (why) *why = tr("There is nothing to save: no trial is open.");
+    return false;
+  }
+  try {
+    Project project = document_->projectForSaving();
+    if (!project.gym && !document_->trialPath().isEmpty()) {
+      project.gym = referenceTrialFile(document_->trialPath().toStdString());
+    }
+    const std::filesystem::path file = path.toStdString();
+    saveProject(project, file);
+    const QString previous = document_->projectPath();
+    project.file = std::filesystem::absolute(file).lexically_normal();
+    document_->setProjectRecord(project);
+    document_->setProjectPath(QString::fromStdString(project.file.string()));
+    document_->setModified(false);
+    discardRecovery(file);
+    if (previous != document_->projectPath()) discardRecovery(previous.toStdString());
+    if (recordsRecentFiles_) {
+      RecentFiles::add(document_->projectPath());
+      updateRecentMenu();
+    }
+    statusBar()->showMessage(tr("Saved %1").arg(document_->projectPath()));
+    return true;
+  } catch (const std::exception& error) {
+    const QString message = QString::fromLocal8Bit(error.what());
+    statusBar()->showMessage(tr("Could not save %1").arg(path));
+    if (why) *why = message;
+    return false;
+  }
+}
+
+bool MainWindow::autosaveNow(QString* why) {
+  if (!document_->hasTrial() || !document_->isModified()) return true;
+  try {
+    Project project = document_->projectForSaving();
+    if (!project.gym && !document_->trialPath().isEmpty()) {
+      project.gym = referenceTrialFile(document_->trialPath().toStdString());
+      // Referenced once: later autosaves and the save reuse the digest.
+      Project record = document_->projectRecord();
+      record.gym = project.gym;
+      document_->setProjectRecord(std::move(record));
+    }
+    saveRecovery(project);
+    statusBar()->showMessage(
+        tr("Autosaved to %1").arg(QString::fromStdString(recoveryPathFor(project.file).string())),
+        3000);
+    return true;
+  } catch (const std::exception& error) {
+    if (why) *why = QString::fromLocal8Bit(error.what());
+    return false;
+  }
+}
+
+bool MainWindow::maybeSave() {
+  if (!document_->isModified() || !interactive_) return true;
+  const auto answer = QMessageBox::warning(
+      this, tr("Save Changes?"),
+      tr("%1 has changes that are not saved. Save them before closing?")
+          .arg(document_->displayName()),
+      QMessageBox::Save | QMessageBox::Discard | QMessageBox::Cancel, QMessageBox::Save);
+  if (answer == QMessageBox::Cancel) return false;
+  if (answer == QMessageBox::Save) return save();
+  // Discarded on purpose: the autosave of these changes is not offered back.
+  discardRecovery(document_->projectPath().toStdString());
+  return true;
 }
 
 }  // namespace skelfit::app

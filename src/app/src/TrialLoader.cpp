@@ -174,25 +174,62 @@ SkeletonMotion poseSkeleton(const SkeletonTemplate& skeleton, const MarkerTrial&
   return motion;
 }
 
-LoadedTrial loadProjectFile(const QString& path) {
+namespace {
+
+// Files named like the gym near the project, and the first one when it is the recorded file.
+void findGymCandidates(const Project& project, const TrialCheck& check, LoadedTrial* result) {
+  std::vector<std::filesystem::path> candidates = check.candidates;
+  if (candidates.empty()) {
+    candidates = findTrialCandidates(*project.gym, project.file.parent_path());
+  }
+  for (const std::filesystem::path& candidate : candidates) {
+    const QString file = QString::fromStdString(candidate.string());
+    if (candidate != project.gym->path) result->trialCandidates << file;
+  }
+  if (result->trialCandidates.isEmpty() || project.gym->sha256.empty()) return;
+  try {
+    const std::filesystem::path first = result->trialCandidates.front().toStdString();
+    if (referenceTrialFile(first).sha256 == project.gym->sha256) {
+      result->matchingCandidate = result->trialCandidates.front();
+    }
+  } catch (const InputError&) {
+    // An unreadable candidate is offered, not matched.
+  }
+}
+
+}  // namespace
+
+LoadedTrial loadProjectFile(const QString& path, const QString& relinkTo) {
   LoadedTrial result;
   result.path = path;
   result.projectPath = path;
   try {
-    const Project project = loadProject(std::filesystem::path(path.toStdString()));
+    auto record = std::make_shared<Project>(loadProject(std::filesystem::path(path.toStdString())));
+    const Project& project = *record;
     if (!project.gym) {
       result.error =
           path + ": " + QCoreApplication::translate("TrialLoader", "the project has no gym trial");
       return result;
     }
+    if (!relinkTo.isEmpty()) {
+      relinkTrial(record.get(), kGymTrialId, relinkTo.toStdString());
+      result.relinkedTrial = QString::fromStdString(project.gym->path.string());
+    }
     const TrialCheck check = checkTrial(kGymTrialId, *project.gym, project.file.parent_path());
+    result.trialStatus = check.status;
+    if (check.status != TrialStatus::kOk) findGymCandidates(project, check, &result);
     if (check.status == TrialStatus::kMissing || check.status == TrialStatus::kMoved) {
       result.error = path + ": " + QString::fromStdString(check.message);
+      if (!result.matchingCandidate.isEmpty()) {
+        result.error += QCoreApplication::translate("TrialLoader", " (the same file is at %1)")
+                            .arg(result.matchingCandidate);
+      }
       return result;
     }
     if (check.status == TrialStatus::kChanged) {
       result.warning = path + ": " + QString::fromStdString(check.message);
     }
+    result.project = record;
     result.path = QString::fromStdString(project.gym->path.string());
     auto trial = std::make_shared<MarkerTrial>(readTrial(project.gym->path));
     if (project.markerSet) {
@@ -225,8 +262,8 @@ LoadedTrial loadProjectFile(const QString& path) {
 
 namespace {
 
-LoadedTrial loadAnyFile(const QString& path) {
-  return isProjectFile(path) ? loadProjectFile(path) : loadTrialFile(path);
+LoadedTrial loadAnyFile(const QString& path, const QString& relinkTo) {
+  return isProjectFile(path) ? loadProjectFile(path, relinkTo) : loadTrialFile(path);
 }
 
 }  // namespace
@@ -238,14 +275,16 @@ TrialLoader::TrialLoader(QObject* parent)
 
 TrialLoader::~TrialLoader() { watcher_->waitForFinished(); }
 
-void TrialLoader::load(const QString& path) {
+void TrialLoader::load(const QString& path, const QString& relinkTo) {
   if (watcher_->isRunning()) {
     // The running read cannot be interrupted; the new file is read once it is done.
     pendingPath_ = path;
+    pendingRelink_ = relinkTo;
     return;
   }
   pendingPath_.clear();
-  watcher_->setFuture(QtConcurrent::run(loadAnyFile, path));
+  pendingRelink_.clear();
+  watcher_->setFuture(QtConcurrent::run(loadAnyFile, path, relinkTo));
   if (!busy_) {
     busy_ = true;
     emit busyChanged(true);
@@ -265,8 +304,10 @@ void TrialLoader::waitForFinished() {
 void TrialLoader::onFinished() {
   if (!pendingPath_.isEmpty()) {
     const QString next = pendingPath_;
+    const QString relink = pendingRelink_;
     pendingPath_.clear();
-    watcher_->setFuture(QtConcurrent::run(loadAnyFile, next));
+    pendingRelink_.clear();
+    watcher_->setFuture(QtConcurrent::run(loadAnyFile, next, relink));
     return;
   }
   const LoadedTrial result = watcher_->result();

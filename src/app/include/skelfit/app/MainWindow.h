@@ -6,6 +6,8 @@
 #include <QString>
 #include <memory>
 
+class QTimer;
+
 namespace Ui {
 class MainWindow;
 }
@@ -14,6 +16,9 @@ namespace skelfit::app {
 
 class Document;
 class MarkerListModel;
+class MarkerWeightsPanel;
+class PartitionPanel;
+class TemplatePanel;
 class SceneView;
 class TimelineWidget;
 class TrialLoader;
@@ -57,6 +62,39 @@ class MainWindow : public QMainWindow {
   /// Restores the window geometry and dock layout saved when the window last closed.
   void restoreLayout();
 
+  // --- Editing and saving ---
+
+  TemplatePanel* templatePanel() const { return templatePanel_; }
+  PartitionPanel* partitionPanel() const { return partitionPanel_; }
+  MarkerWeightsPanel* markerWeightsPanel() const { return markerWeightsPanel_; }
+
+  /// What to do with a project's autosaved recovery file (newer than the project) when the
+  /// project is opened.
+  enum class RecoveryChoice {
+    kRestore,  ///< apply the autosaved edits (one undoable edit; the document is then modified)
+    kKeep,     ///< open the saved project and keep the recovery file for later
+    kDiscard,  ///< open the saved project and delete the recovery file
+  };
+  /// The choice taken without asking when the window is not interactive. The default, kKeep,
+  /// loses nothing: the saved project is opened and the autosave stays offered.
+  void setRecoveryDefault(RecoveryChoice choice) { recoveryDefault_ = choice; }
+
+  /// File > Save: to the project file, or Save As when untitled (not interactive: false).
+  bool save();
+  /// Saves the document as a project file (atomically; the previous file survives a failure),
+  /// makes it the document's project, marks the document unmodified and removes the recovery
+  /// file. False and why when it cannot be saved.
+  bool saveAs(const QString& path, QString* why = nullptr);
+  /// Writes the recovery file when the document is modified (what the autosave timer does). False
+  /// and why when it fails; true without writing when there is nothing to save.
+  bool autosaveNow(QString* why = nullptr);
+  /// Autosave period in milliseconds (default 60000; 0 stops autosaving).
+  void setAutosaveInterval(int milliseconds);
+
+  /// Opens a project whose gym trial is now at `trial` (as after locating a moved trial): the
+  /// gym is relinked (digest recorded anew) and the document marked modified until saved.
+  void openProjectWithTrial(const QString& project, const QString& trial);
+
  signals:
   /// A file finished loading: ok, or the message naming the file and the problem.
   void loadFinished(bool ok, const QString& message);
@@ -79,12 +117,32 @@ class MainWindow : public QMainWindow {
   void showAbout();
   void syncListSelection(int marker);
 
+  // Editing and saving.
+  void setUpEditing();
+  void chooseAndSaveAs();
+  /// Applies a loaded project's record, partition and associations to the document.
+  void applyProjectRecord(const LoadedTrial& result);
+  /// A project whose gym is missing, moved or changed: asks whether to locate it, and reopens the
+  /// project with the file chosen. Never relinks when not interactive. True when another load
+  /// was started.
+  bool offerToLocateTrial(const LoadedTrial& result);
+  /// A project with a newer recovery file: restore, keep or discard it.
+  void offerRecovery(const QString& projectPath);
+  /// Asks whether to save unsaved changes; false when the user cancels (or saving failed).
+  bool maybeSave();
+
   std::unique_ptr<Ui::MainWindow> ui_;
   Document* document_ = nullptr;
   TrialLoader* loader_ = nullptr;
   MarkerListModel* markerModel_ = nullptr;
   bool interactive_ = true;
   bool recordsRecentFiles_ = true;
+
+  TemplatePanel* templatePanel_ = nullptr;
+  PartitionPanel* partitionPanel_ = nullptr;
+  MarkerWeightsPanel* markerWeightsPanel_ = nullptr;
+  QTimer* autosaveTimer_ = nullptr;
+  RecoveryChoice recoveryDefault_ = RecoveryChoice::kKeep;
 };
 
 }  // namespace skelfit::app

@@ -14,6 +14,7 @@
 #include "skelfit/app/Document.h"
 #include "skelfit/core/MarkerSet.h"
 #include "skelfit/core/MarkerTrial.h"
+#include "skelfit/core/Project.h"
 #include "skelfit/core/SkeletonTemplate.h"
 
 template <typename T>
@@ -38,6 +39,21 @@ struct LoadedTrial {
   QString error;
   /// Something the user should know although loading succeeded (a project's trial changed).
   QString warning;
+
+  // --- Projects: the record, and what became of its gym trial ---
+
+  /// The project as read (with its gym relinked when asked), for a project.
+  std::shared_ptr<const Project> project;
+  /// State of the project's gym trial when it was checked (before a relink was applied: kOk).
+  TrialStatus trialStatus = TrialStatus::kOk;
+  /// For a missing, moved or changed gym: files of the same name near the project, those with the
+  /// recorded digest first.
+  QStringList trialCandidates;
+  /// The first of trialCandidates when its content has the recorded digest (the trial itself,
+  /// moved), else empty.
+  QString matchingCandidate;
+  /// The file the gym was relinked to on request (empty when it was not).
+  QString relinkedTrial;
 
   bool ok() const { return error.isEmpty() && trial != nullptr; }
 };
@@ -70,7 +86,10 @@ SkeletonMotion poseSkeleton(const SkeletonTemplate& skeleton, const MarkerTrial&
 /// is an error naming the project and the trial, a changed one a warning), the project's marker
 /// set and template, and, when it has a fitted skeleton, that skeleton posed in every frame.
 /// Never throws; errors start with the project file. Safe to call from any thread.
-LoadedTrial loadProjectFile(const QString& path);
+///
+/// With `relinkTo`, the gym is first pointed at that file (relinkTrial(): its digest recorded
+/// anew), as when the user located a moved trial.
+LoadedTrial loadProjectFile(const QString& path, const QString& relinkTo = {});
 
 /// Runs loadTrialFile() (or loadProjectFile() for a .skelfit file) on a worker thread and reports
 /// back on the thread the loader lives in. A new load supersedes one still running: only the latest
@@ -82,8 +101,9 @@ class TrialLoader : public QObject {
   explicit TrialLoader(QObject* parent = nullptr);
   ~TrialLoader() override;
 
-  /// Starts reading a trial or project file in the background.
-  void load(const QString& path);
+  /// Starts reading a trial or project file in the background; for a project, `relinkTo` as in
+  /// loadProjectFile().
+  void load(const QString& path, const QString& relinkTo = {});
   /// True while a load is running.
   bool isBusy() const;
   /// Blocks until the running load (if any) has finished; its result is still reported.
@@ -99,6 +119,7 @@ class TrialLoader : public QObject {
 
   QFutureWatcher<LoadedTrial>* watcher_ = nullptr;
   QString pendingPath_;
+  QString pendingRelink_;
   bool busy_ = false;
 };
 
