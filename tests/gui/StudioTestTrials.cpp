@@ -57,6 +57,43 @@ MarkerTrial makeStudioTrial(const StudioTrialOptions& options) {
   return trial;
 }
 
+std::vector<StudioRigidSet> studioTrialRigidSets(const StudioTrialOptions& options) {
+  const SkeletonTemplate skeleton = loadTemplate("humanoid");
+  const MarkerSet markerSet = loadMarkerSet("cmu41");
+  std::vector<StudioRigidSet> sets;  // in order of first mention
+  auto join = [&](int segment, const std::string& label) {
+    const std::string& name = skeleton.articulation(segment).name;
+    const auto found = std::find_if(sets.begin(), sets.end(),
+                                    [&name](const StudioRigidSet& s) { return s.segment == name; });
+    if (found == sets.end()) {
+      sets.push_back({name, {label}});
+    } else {
+      found->labels.push_back(label);
+    }
+  };
+  for (const MarkerSetEntry& entry : markerSet.entries()) {
+    const int segment = skeleton.find(entry.segment);
+    if (segment < 0 || !entry.localPosition) continue;
+    join(segment, options.labelPrefix + entry.label);
+  }
+  // A marker on the axis of a hinge below its segment keeps its distances to the child's markers
+  // too: it belongs to the child's set as well.
+  for (const MarkerSetEntry& entry : markerSet.entries()) {
+    const int segment = skeleton.find(entry.segment);
+    if (segment < 0 || !entry.localPosition) continue;
+    for (int child : skeleton.children(segment)) {
+      const Articulation& hinge = skeleton.articulation(child);
+      if (hinge.dofs.size() != 1) continue;
+      const Eigen::Vector3d axis = hinge.restRotation * hinge.dofs[0].axis;
+      const Eigen::Vector3d offset = *entry.localPosition - hinge.restTranslation;
+      if ((offset - offset.dot(axis) * axis).norm() < 0.5) {
+        join(child, options.labelPrefix + entry.label);
+      }
+    }
+  }
+  return sets;
+}
+
 void writeStudioTrial(const std::filesystem::path& file, const StudioTrialOptions& options) {
   writeC3d(makeStudioTrial(options), file);
 }

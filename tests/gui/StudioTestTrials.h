@@ -3,6 +3,8 @@
 // swaying and stepping forward, in a Z-up lab.
 
 #include <filesystem>
+#include <string>
+#include <vector>
 
 #include "skelfit/core/MarkerTrial.h"
 
@@ -22,6 +24,18 @@ struct StudioTrialOptions {
 /// The cmu41 markers on the humanoid template, its joints swinging within their limits while the
 /// body drifts forward, expressed in a Z-up lab (X forward, Y to the actor's left), mm.
 MarkerTrial makeStudioTrial(const StudioTrialOptions& options = {});
+
+/// A rigid set of markers and the segment it moves with.
+struct StudioRigidSet {
+  std::string segment;
+  std::vector<std::string> labels;
+};
+
+/// The maximal rigid sets of makeStudioTrial() (every joint moves): the labels (with
+/// options.labelPrefix) of the markers of each segment of the humanoid that carries markers, in
+/// the marker set's order of first mention; a marker on the axis of a hinge below its segment
+/// (the knee markers) is in the child's set too.
+std::vector<StudioRigidSet> studioTrialRigidSets(const StudioTrialOptions& options = {});
 
 /// Writes makeStudioTrial(options) as a C3D file.
 void writeStudioTrial(const std::filesystem::path& file, const StudioTrialOptions& options = {});
