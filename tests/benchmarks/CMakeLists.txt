@@ -5,6 +5,11 @@ file(GLOB SKELFIT_BENCHMARK_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR
 add_executable(skelfit_benchmarks ${SKELFIT_BENCHMARK_SOURCES})
 target_link_libraries(skelfit_benchmarks PRIVATE skelfit_test_support skelfit_solver
   benchmark::benchmark)
+# The studio's theta-slider recomputation (its partition record) lives in the app library.
+if(TARGET skelfit_app)
+  target_link_libraries(skelfit_benchmarks PRIVATE skelfit_app)
+  target_compile_definitions(skelfit_benchmarks PRIVATE SKELFIT_BENCHMARKS_HAVE_APP=1)
+endif()
 if(TARGET skelfit_envelope)
   target_link_libraries(skelfit_benchmarks PRIVATE skelfit_envelope)
 endif()

@@ -1,11 +1,22 @@
 // Benchmarks of the local stage on a 60 s, 120 Hz, 41-marker gym: the spread matrix, the rigid
-// sets for a new threshold (what the studio recomputes while theta is dragged), the joint
-// estimation and the whole stage with the skeleton adjustment.
+// sets for a new threshold (what the studio recomputes while theta is dragged, alone and as a
+// whole move of the studio's slider), the joint estimation and the whole stage with the skeleton
+// adjustment.
 #include <benchmark/benchmark.h>
 
 #include "GymGenerator.h"
 #include "skelfit/core/Resources.h"
 #include "skelfit/solver/LocalStage.h"
+#if SKELFIT_BENCHMARKS_HAVE_APP
+#include <QApplication>
+#include <QSlider>
+#include <QUndoStack>
+#include <memory>
+
+#include "skelfit/app/Document.h"
+#include "skelfit/app/PartitionEditing.h"
+#include "skelfit/app/PartitionPanel.h"
+#endif
 
 using namespace skelfit;
 
@@ -52,6 +63,57 @@ void CliqueRecompute(benchmark::State& state) {
   }
 }
 BENCHMARK(CliqueRecompute)->Unit(benchmark::kMillisecond);
+
+#if SKELFIT_BENCHMARKS_HAVE_APP
+// What the studio's partition panel does on every move of the theta slider: the sets for the new
+// threshold, each associated with its segment, as the record the document stores.
+void StudioThetaRecompute60s(benchmark::State& state) {
+  const MarkerTrial& trial = gym().trial;
+  const SpreadMatrix spreads = computeSpreadMatrix(trial);
+  double threshold = 5.0;
+  for (auto _ : state) {
+    threshold = threshold > 40.0 ? 5.0 : threshold * 1.1;
+    benchmark::DoNotOptimize(
+        app::recomputePartition(trial, spreads, threshold, true, &cmu41(), &humanoid()));
+  }
+  state.SetLabel(std::to_string(trial.markerCount()) + " markers, " +
+                 std::to_string(trial.frameCount()) + " frames");
+}
+BENCHMARK(StudioThetaRecompute60s)->Unit(benchmark::kMillisecond);
+
+// A whole move of the partition panel's theta slider within one drag, as the user sees it: the
+// sets recomputed, the undo command merged, the document's signals, the set list rebuilt with its
+// conflicts and the panel's readout (no 3D view: widgets on Qt's offscreen platform).
+void StudioThetaSliderMove60s(benchmark::State& state) {
+  static int argc = 1;
+  static char name[] = "skelfit_benchmarks";
+  static char* argv[] = {name, nullptr};
+  if (!QApplication::instance()) {
+    qputenv("QT_QPA_PLATFORM", "offscreen");
+    new QApplication(argc, argv);  // lives until the program ends
+  }
+  app::Document document;
+  document.setSkeletonTemplate(humanoid());
+  document.setMarkerSet(cmu41());
+  document.setTrial(std::make_shared<const MarkerTrial>(gym().trial));
+  app::PartitionPanel panel;
+  panel.setDocument(&document);
+  panel.waitForSpreads();
+  QSlider* slider = panel.thresholdSlider();
+  slider->setSliderDown(true);  // one drag: the moves merge into one undo command
+  const int low = app::PartitionPanel::sliderPosition(5.0);
+  const int high = app::PartitionPanel::sliderPosition(40.0);
+  int position = low;
+  for (auto _ : state) {
+    position = position >= high ? low : position + 7;
+    slider->setValue(position);
+  }
+  slider->setSliderDown(false);
+  state.SetLabel(std::to_string(document.undoStack()->count()) + " undo command(s), " +
+                 std::to_string(document.partition().sets.size()) + " sets at the end");
+}
+BENCHMARK(StudioThetaSliderMove60s)->Unit(benchmark::kMillisecond);
+#endif
 
 void ThresholdSearch(benchmark::State& state) {
   const SpreadMatrix spreads = computeSpreadMatrix(gym().trial);
