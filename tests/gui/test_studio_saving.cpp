@@ -307,6 +307,14 @@ class SavingTest : public QObject {
     redo->trigger();
     QCOMPARE(weightOf(window.get(), "LFHD"), 0.6);
     QVERIFY(window->isWindowModified());
+    // Choosing another marker set (Trial > Marker Set) is an edit too.
+    QVERIFY(window->applyMarkerSetFile(QString()));
+    QVERIFY(!window->document()->markerSet() && !window->document()->skeletonTemplate());
+    QCOMPARE(undo->text(), QStringLiteral("&Undo Use no marker set"));
+    undo->trigger();
+    QCOMPARE(window->document()->markerSet()->name(), std::string("cmu41"));
+    QVERIFY(window->document()->skeletonTemplate().has_value());
+    QCOMPARE(weightOf(window.get(), "LFHD"), 0.6);
     auto* save = window->findChild<QAction*>("actionSave");
     QVERIFY(save && save->shortcuts().contains(QKeySequence(QKeySequence::Save)));
   }

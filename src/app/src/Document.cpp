@@ -238,21 +238,30 @@ void Document::setGymReference(TrialReference reference) {
   setModified(true);
 }
 
+namespace {
+
+// Puts the document's template or marker set into the project's resource. The recorded origin is
+// kept while the resource still has the name it came with; another one is recorded as embedded.
+template <class Resource>
+void storeResource(const std::optional<Resource>& value,
+                   std::optional<ProjectResource<Resource>>* resource) {
+  if (!value) {
+    resource->reset();
+    return;
+  }
+  if (!*resource || (*resource)->value.name() != value->name()) {
+    *resource = ProjectResource<Resource>{};
+  }
+  (*resource)->value = *value;
+}
+
+}  // namespace
+
 Project Document::projectForSaving() const {
   Project project = project_;
   project.file = projectPath_.toStdString();
-  if (template_) {
-    if (!project.skeletonTemplate) project.skeletonTemplate.emplace();
-    project.skeletonTemplate->value = *template_;
-  } else {
-    project.skeletonTemplate.reset();
-  }
-  if (markerSet_) {
-    if (!project.markerSet) project.markerSet.emplace();
-    project.markerSet->value = *markerSet_;
-  } else {
-    project.markerSet.reset();
-  }
+  storeResource(template_, &project.skeletonTemplate);
+  storeResource(markerSet_, &project.markerSet);
   project.partition = partition_;
   project.associations = associations_;
   return project;

@@ -324,17 +324,23 @@ void MainWindow::updateMarkerSetMenu() {
 }
 
 bool MainWindow::applyMarkerSetFile(const QString& path, QString* why) {
+  // One undoable edit: the marker set and the template it names.
+  auto replace = [this](std::optional<MarkerSet> markerSet,
+                        std::optional<SkeletonTemplate> skeleton, const QString& text) {
+    auto command = std::make_unique<QUndoCommand>(text);
+    new MarkerSetEditCommand(document_, std::move(markerSet), text, command.get());
+    new TemplateEditCommand(document_, std::move(skeleton), text, command.get());
+    document_->undoStack()->push(command.release());
+  };
   if (path.isEmpty()) {
-    document_->setMarkerSet(std::nullopt);
-    document_->setSkeletonTemplate(std::nullopt);
+    replace(std::nullopt, std::nullopt, tr("Use no marker set"));
     statusBar()->showMessage(tr("No marker set: every marker is unassigned"));
     return true;
   }
   try {
     auto [markerSet, skeleton] = loadMarkerSetWithTemplate(path);
     const QString name = QString::fromStdString(markerSet.name());
-    document_->setSkeletonTemplate(std::move(skeleton));
-    document_->setMarkerSet(std::move(markerSet));
+    replace(std::move(markerSet), std::move(skeleton), tr("Use marker set %1").arg(name));
     const int markers = document_->hasTrial() ? document_->trial()->markerCount() : 0;
     statusBar()->showMessage(tr("%1 of %2 markers assigned by marker set %3")
                                  .arg(document_->assignedMarkerCount())
