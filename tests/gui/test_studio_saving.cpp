@@ -7,6 +7,7 @@
 #include <QApplication>
 #include <QDir>
 #include <QFile>
+#include <QFileDialog>
 #include <QFileInfo>
 #include <QMenu>
 #include <QMessageBox>
@@ -71,6 +72,40 @@ void setWeight(MainWindow* window, const std::string& label, double weight) {
 double weightOf(MainWindow* window, const std::string& label) {
   return window->document()->weightOfMarker(window->document()->markerOfLabel(label));
 }
+
+// Answers the dialogs an interactive window opens, in order: for a message box, the button with
+// the given text; for a file dialog, the given file. Records the message boxes' texts.
+class DialogAnswers : public QObject {
+ public:
+  explicit DialogAnswers(QStringList answers) : answers_(std::move(answers)) {
+    connect(&timer_, &QTimer::timeout, this, &DialogAnswers::poll);
+    timer_.start(50);
+  }
+  const QStringList& questions() const { return questions_; }
+  bool done() const { return answers_.isEmpty(); }
+
+ private:
+  void poll() {
+    QWidget* modal = QApplication::activeModalWidget();
+    if (!modal || answers_.isEmpty()) return;
+    if (auto* box = qobject_cast<QMessageBox*>(modal)) {
+      for (QAbstractButton* button : box->buttons()) {
+        if (button->text() != answers_.front()) continue;
+        questions_ << box->text();
+        answers_.removeFirst();
+        button->click();
+        return;
+      }
+    } else if (auto* dialog = qobject_cast<QFileDialog*>(modal)) {
+      dialog->selectFile(answers_.takeFirst());
+      static_cast<QDialog*>(dialog)->accept();
+    }
+  }
+
+  QStringList answers_;
+  QStringList questions_;
+  QTimer timer_;
+};
 
 }  // namespace
 
@@ -283,6 +318,47 @@ class SavingTest : public QObject {
     QVERIFY(missing.trialCandidates.isEmpty());
     QVERIFY2(missing.error.startsWith(path) && missing.error.contains("missing"),
              qPrintable(missing.error));
+  }
+
+  void anInteractiveWindowAsksToRestoreAndToLocate() {
+    const QString base = directory_ + "/asking";
+    QDir(base).mkpath("data");
+    const QString gym = base + "/data/gym.c3d";
+    QVERIFY(QFile::copy(trialPath_, gym));
+    const QString path = base + "/asking.skelfit";
+    {
+      auto window = quietWindow();
+      QCOMPARE(open(window.get(), gym), QString());
+      QString why;
+      QVERIFY2(window->saveAs(path, &why), qPrintable(why));
+      QTest::qWait(20);
+      setWeight(window.get(), "RANK", 0.7);
+      QVERIFY(window->autosaveNow(&why));
+    }
+    QVERIFY(QDir(base).rename("data", "moved"));
+    const QString moved = QFileInfo(base + "/moved/gym.c3d").absoluteFilePath();
+
+    auto window = quietWindow();
+    window->setInteractive(true);
+    window->show();
+    QVERIFY(QTest::qWaitForWindowExposed(window.get()));
+    DialogAnswers answers({QStringLiteral("Locate\u2026"), moved, QStringLiteral("Restore")});
+    QSignalSpy finished(window.get(), &MainWindow::loadFinished);
+    window->openFile(path);
+    QVERIFY(QTest::qWaitFor([&] { return !finished.isEmpty(); }, 20000));
+    window->waitForLoad();
+    QVERIFY2(answers.done(), qPrintable(answers.questions().join('|')));
+    QCOMPARE(answers.questions().size(), 2);
+    QVERIFY2(answers.questions()[0].contains("not where the project says"),
+             qPrintable(answers.questions()[0]));
+    QVERIFY2(answers.questions()[1].contains("autosaved changes"),
+             qPrintable(answers.questions()[1]));
+    QCOMPARE(finished.count(), 1);
+    QVERIFY(finished.front().at(0).toBool());
+    QCOMPARE(window->document()->trialPath(), moved);
+    QCOMPARE(weightOf(window.get(), "RANK"), 0.7);
+    QVERIFY(window->isWindowModified());
+    window->setInteractive(false);
   }
 
   void theEditMenuUndoesAndRedoesWithTheStandardShortcuts() {
