@@ -176,6 +176,8 @@ class EditingTest : public QObject {
              std::string("an articulation is already named 'Head'"));
     QCOMPARE(refusal([&] { withArticulationName(humanoid, leftArm, ""); }),
              std::string("an articulation needs a name"));
+    QCOMPARE(refusal([&] { withArticulationName(humanoid, leftArm, "Left Arm"); }),
+             std::string("'Left Arm': names cannot contain spaces"));
     QCOMPARE(refusal([&] { withoutArticulation(humanoid, 0); }),
              std::string("the root articulation cannot be removed"));
     Dof zero = humanoid.articulation(leftArm).dofs[0];
@@ -187,6 +189,10 @@ class EditingTest : public QObject {
     crossed.upperLimit = -1.0;
     QCOMPARE(refusal([&] { withDof(humanoid, leftArm, 0, crossed); }),
              std::string("DOF 'flex': the lower limit must not exceed the upper limit"));
+    Dof outside = humanoid.articulation(leftArm).dofs[0];
+    outside.restValue = outside.upperLimit + 0.1;
+    QCOMPARE(refusal([&] { withDof(humanoid, leftArm, 0, outside); }),
+             std::string("DOF 'flex': the rest value must lie within the limits"));
     QCOMPARE(refusal([&] {
                withRestTranslation(humanoid, leftArm, Eigen::Vector3d(0, std::nan(""), 0));
              }),

@@ -1,5 +1,7 @@
 #include "skelfit/app/TemplateEditing.h"
 
+#include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <functional>
 #include <vector>
@@ -18,8 +20,15 @@ void checkIndex(const SkeletonTemplate& skeleton, int index) {
   if (index < 0 || index >= skeleton.articulationCount()) refuse("no such articulation");
 }
 
+// Template files take names without spaces or control characters.
+bool isPlainName(const std::string& name) {
+  return std::none_of(name.begin(), name.end(),
+                      [](unsigned char c) { return std::isspace(c) != 0 || std::iscntrl(c) != 0; });
+}
+
 void checkName(const SkeletonTemplate& skeleton, const std::string& name, int except) {
   if (name.empty()) refuse("an articulation needs a name");
+  if (!isPlainName(name)) refuse("'" + name + "': names cannot contain spaces");
   const int other = skeleton.find(name);
   if (other >= 0 && other != except) refuse("an articulation is already named '" + name + "'");
 }
@@ -57,6 +66,7 @@ SkeletonTemplate storedParentsFirst(const std::string& name,
 
 void checkDof(const Articulation& articulation, int except, const Dof& value) {
   if (value.name.empty()) refuse("a DOF needs a name");
+  if (!isPlainName(value.name)) refuse("'" + value.name + "': names cannot contain spaces");
   for (size_t k = 0; k < articulation.dofs.size(); ++k) {
     if (static_cast<int>(k) != except && articulation.dofs[k].name == value.name) {
       refuse("articulation '" + articulation.name + "' already has a DOF named '" + value.name +
@@ -70,6 +80,9 @@ void checkDof(const Articulation& articulation, int except, const Dof& value) {
     refuse("DOF '" + value.name + "': the lower limit must not exceed the upper limit");
   }
   if (!std::isfinite(value.restValue)) refuse("DOF '" + value.name + "' needs a finite rest value");
+  if (value.restValue < value.lowerLimit || value.restValue > value.upperLimit) {
+    refuse("DOF '" + value.name + "': the rest value must lie within the limits");
+  }
 }
 
 // Template files require mirrors to have as many DOFs as each other.

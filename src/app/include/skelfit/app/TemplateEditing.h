@@ -11,7 +11,8 @@
 namespace skelfit::app {
 
 /// Adds an articulation without DOFs at the parent's joint (zero rest translation) under
-/// `parent`. Names must be unique and not empty.
+/// `parent`. Names (of articulations and DOFs) must be unique, not empty and without spaces, as
+/// template files require.
 SkeletonTemplate withChildArticulation(const SkeletonTemplate& skeleton, int parent,
                                        const std::string& name);
 
@@ -35,7 +36,8 @@ SkeletonTemplate withRestTranslation(const SkeletonTemplate& skeleton, int index
                                      const Eigen::Vector3d& translation);
 
 /// Replaces DOF `dof` of an articulation. The axis is normalised (a zero or non-finite axis is
-/// refused), limits must be ordered, the name not empty and unique within the articulation.
+/// refused), limits must be ordered with the rest value between them, the name not empty and
+/// unique within the articulation.
 SkeletonTemplate withDof(const SkeletonTemplate& skeleton, int index, int dof, const Dof& value);
 /// Appends a DOF (checked as withDof()). Refused for an articulation with a mirror (template
 /// files require mirrors to have the same number of DOFs), as is withoutDof().
