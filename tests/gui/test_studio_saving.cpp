@@ -5,6 +5,7 @@
 
 #include <QAction>
 #include <QApplication>
+#include <QCheckBox>
 #include <QDir>
 #include <QFile>
 #include <QFileDialog>
@@ -26,6 +27,7 @@
 #include "skelfit/app/MarkerWeightsModel.h"
 #include "skelfit/app/MarkerWeightsPanel.h"
 #include "skelfit/app/PartitionPanel.h"
+#include "skelfit/app/SceneColors.h"
 #include "skelfit/app/SceneView.h"
 #include "skelfit/app/TemplatePanel.h"
 #include "skelfit/app/TemplateTreeModel.h"
@@ -137,6 +139,21 @@ class SavingTest : public QObject {
 
     setWeight(window.get(), "LKNE", 0.35);
     QVERIFY(window->partitionPanel()->applyThreshold(1.0));
+    // The 3D view colours by rigid set on request: the knee markers (on the knee's axis, in the
+    // thigh's and the shank's sets) in white, the others in their set's colour.
+    app::Document* edited = window->document();
+    const int knee = edited->markerOfLabel("LKNE");
+    const int shoulder = edited->markerOfLabel("LSHO");
+    QCOMPARE(edited->rigidSetsOfMarker(knee).size(), size_t{2});
+    QCOMPARE(edited->rigidSetsOfMarker(shoulder).size(), size_t{1});
+    window->partitionPanel()->colourBySetBox()->setChecked(true);
+    QCOMPARE(window->sceneView()->markerColouring(), app::MarkerColouring::kByRigidSet);
+    QVERIFY(window->sceneView()->markerColors()[knee] == app::sharedSetColor());
+    QVERIFY(window->sceneView()->markerColors()[shoulder] ==
+            viz::segmentColor(edited->rigidSetsOfMarker(shoulder).front()));
+    window->partitionPanel()->colourBySetBox()->setChecked(false);
+    QVERIFY(window->sceneView()->markerColors()[shoulder] ==
+            viz::segmentColor(edited->segmentOfMarker(shoulder)));
     app::TemplateTreeModel* tree = window->templatePanel()->model();
     const int head = window->document()->skeletonTemplate()->find("Head");
     QVERIFY(tree->setData(tree->indexOfArticulation(head), QStringLiteral("Skull")));
