@@ -428,6 +428,14 @@ class SavingTest : public QObject {
         box->button(button)->click();
       });
     };
+    // Opening another file asks first; Cancel keeps the document as it is.
+    answer(QMessageBox::Cancel);
+    window->openFile(directory_ + "/session.skelfit");
+    QVERIFY(!window->isLoading());
+    QVERIFY2(question.contains("not saved"), qPrintable(question));
+    QCOMPARE(window->document()->trialPath(), trialPath_);
+    QCOMPARE(weightOf(window.get(), "LFHD"), 0.6);
+    question.clear();
     answer(QMessageBox::Cancel);
     QVERIFY(!window->close());
     QVERIFY2(question.contains("not saved"), qPrintable(question));

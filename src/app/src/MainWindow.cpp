@@ -190,6 +190,8 @@ void MainWindow::chooseAndOpenFile() {
 }
 
 void MainWindow::openFile(const QString& path) {
+  // The open document's unsaved changes are saved or given up first (asked when interactive).
+  if (!maybeSave()) return;
   statusBar()->showMessage(tr("Reading %1…").arg(QFileInfo(path).fileName()));
   loader_->load(path);
 }
@@ -372,10 +374,13 @@ void MainWindow::showAbout() {
 }
 
 void MainWindow::closeEvent(QCloseEvent* event) {
-  if (!maybeSave()) {
+  bool discarded = false;
+  if (!maybeSave(&discarded)) {
     event->ignore();
     return;
   }
+  // Discarded on purpose: the autosave of these changes is not offered back.
+  if (discarded) discardRecovery(document_->projectPath().toStdString());
   ui_->timeline->pause();
   QSettings settings;
   settings.setValue(kGeometryKey, saveGeometry());
@@ -653,7 +658,8 @@ bool MainWindow::autosaveNow(QString* why) {
   }
 }
 
-bool MainWindow::maybeSave() {
+bool MainWindow::maybeSave(bool* discarded) {
+  if (discarded) *discarded = false;
   if (!document_->isModified() || !interactive_) return true;
   const auto answer = QMessageBox::warning(
       this, tr("Save Changes?"),
@@ -662,8 +668,7 @@ bool MainWindow::maybeSave() {
       QMessageBox::Save | QMessageBox::Discard | QMessageBox::Cancel, QMessageBox::Save);
   if (answer == QMessageBox::Cancel) return false;
   if (answer == QMessageBox::Save) return save();
-  // Discarded on purpose: the autosave of these changes is not offered back.
-  discardRecovery(document_->projectPath().toStdString());
+  if (discarded) *discarded = true;
   return true;
 }
 

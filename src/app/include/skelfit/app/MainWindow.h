@@ -41,7 +41,9 @@ class MainWindow : public QMainWindow {
   TimelineWidget* timeline() const;
   MarkerListModel* markerListModel() const { return markerModel_; }
 
-  /// Starts reading a trial file (.c3d or .trc) or a project (.skelfit) in the background.
+  /// Starts reading a trial file (.c3d or .trc) or a project (.skelfit) in the background. When
+  /// interactive and the document has unsaved changes, first asks to save them (Cancel opens
+  /// nothing).
   void openFile(const QString& path);
   /// True while a file is being read.
   bool isLoading() const;
@@ -128,8 +130,9 @@ class MainWindow : public QMainWindow {
   bool offerToLocateTrial(const LoadedTrial& result);
   /// A project with a newer recovery file: restore, keep or discard it.
   void offerRecovery(const QString& projectPath);
-  /// Asks whether to save unsaved changes; false when the user cancels (or saving failed).
-  bool maybeSave();
+  /// Asks whether to save unsaved changes (when interactive); false when the user cancels (or
+  /// saving failed). `discarded` tells whether the user chose to discard them.
+  bool maybeSave(bool* discarded = nullptr);
 
   std::unique_ptr<Ui::MainWindow> ui_;
   Document* document_ = nullptr;
