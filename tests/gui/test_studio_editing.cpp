@@ -387,6 +387,17 @@ class EditingTest : public QObject {
                  ->articulation(document.skeletonTemplate()->find("LeftArm_child1"))
                  .restTranslation,
              Eigen::Vector3d(10.0, -20.0, 30.5));
+    // Rest rotation in degrees about X, then Y, then Z.
+    QVERIFY(panel.setRestRotation(0.0, 90.0, 0.0));
+    const Eigen::Quaterniond turned =
+        document.skeletonTemplate()
+            ->articulation(document.skeletonTemplate()->find("LeftArm_child1"))
+            .restRotation;
+    QVERIFY(turned.angularDistance(Eigen::Quaterniond(
+                Eigen::AngleAxisd(3.14159265358979 / 2, Eigen::Vector3d::UnitY()))) < 1e-12);
+    const Eigen::Vector3d angles(0.3, -0.4, 1.2);
+    QVERIFY((restRotationAngles(rotationFromAngles(angles)) - angles).norm() < 1e-12);
+    QVERIFY(!panel.setRestRotation(0.0, 90.0, 0.0));  // no change, no edit
     QVERIFY(panel.dofModel()->addDof());
     QCOMPARE(panel.dofModel()->rowCount(), 1);
     DofTableModel* dofs = panel.dofModel();

@@ -186,6 +186,30 @@ SkeletonTemplate withRestTranslation(const SkeletonTemplate& skeleton, int index
   return result;
 }
 
+SkeletonTemplate withRestRotation(const SkeletonTemplate& skeleton, int index,
+                                  const Eigen::Quaterniond& rotation) {
+  checkIndex(skeleton, index);
+  const double norm = rotation.norm();
+  if (!rotation.coeffs().allFinite() || !(norm > 1e-9)) {
+    refuse("the rest rotation must be a finite, non-zero quaternion");
+  }
+  SkeletonTemplate result = skeleton;
+  result.articulation(index).restRotation = rotation.normalized();
+  return result;
+}
+
+Eigen::Vector3d restRotationAngles(const Eigen::Quaterniond& rotation) {
+  // eulerAngles(2, 1, 0) gives (z, y, x) with R = Rz Ry Rx.
+  const Eigen::Vector3d zyx = rotation.toRotationMatrix().eulerAngles(2, 1, 0);
+  return {zyx[2], zyx[1], zyx[0]};
+}
+
+Eigen::Quaterniond rotationFromAngles(const Eigen::Vector3d& angles) {
+  return Eigen::Quaterniond(Eigen::AngleAxisd(angles.z(), Eigen::Vector3d::UnitZ()) *
+                            Eigen::AngleAxisd(angles.y(), Eigen::Vector3d::UnitY()) *
+                            Eigen::AngleAxisd(angles.x(), Eigen::Vector3d::UnitX()));
+}
+
 SkeletonTemplate withDof(const SkeletonTemplate& skeleton, int index, int dof, const Dof& value) {
   checkIndex(skeleton, index);
   const Articulation& articulation = skeleton.articulation(index);

@@ -16,6 +16,7 @@
 #include <QTreeView>
 #include <QUndoStack>
 #include <QVBoxLayout>
+#include <cmath>
 
 #include "skelfit/app/Document.h"
 #include "skelfit/app/DocumentCommands.h"
@@ -59,17 +60,25 @@ TemplatePanel::TemplatePanel(QWidget* parent)
   auto* form = new QFormLayout(editor);
   form->addRow(tr("Name:"), name_);
   form->addRow(tr("Parent:"), parentLabel_);
-  auto* translationRow = new QHBoxLayout;
-  for (QDoubleSpinBox*& box : translation_) {
-    box = new QDoubleSpinBox(editor);
-    box->setRange(-5000.0, 5000.0);
-    box->setDecimals(2);
-    box->setSuffix(tr(" mm"));
-    box->setKeyboardTracking(false);
-    translationRow->addWidget(box);
-    connect(box, &QDoubleSpinBox::editingFinished, this, &TemplatePanel::commitTranslation);
-  }
-  form->addRow(tr("Rest offset:"), translationRow);
+  // Three spin boxes in a row, committed when editing finishes.
+  auto spinRow = [this, editor](QDoubleSpinBox*(&boxes)[3], double limit, const QString& suffix,
+                                void (TemplatePanel::*commit)()) {
+    auto* row = new QHBoxLayout;
+    for (QDoubleSpinBox*& box : boxes) {
+      box = new QDoubleSpinBox(editor);
+      box->setRange(-limit, limit);
+      box->setDecimals(2);
+      box->setSuffix(suffix);
+      box->setKeyboardTracking(false);
+      row->addWidget(box);
+      connect(box, &QDoubleSpinBox::editingFinished, this, commit);
+    }
+    return row;
+  };
+  form->addRow(tr("Rest offset:"),
+               spinRow(translation_, 5000.0, tr(" mm"), &TemplatePanel::commitTranslation));
+  form->addRow(tr("Rest rotation (X, Y, Z):"),
+               spinRow(rotation_, 180.0, tr("\u00b0"), &TemplatePanel::commitRotation));
   form->addRow(tr("Mirror:"), symmetric_);
   form->addRow(dofView_);
   auto* dofButtons = new QHBoxLayout;
@@ -168,9 +177,9 @@ void TemplatePanel::updateEditor() {
   const bool has =
       skeleton && selectedIndex_ >= 0 && selectedIndex_ < skeleton->articulationCount();
   dofModel_->setArticulation(has ? selected_ : std::string());
-  for (QWidget* widget :
-       std::initializer_list<QWidget*>{name_, translation_[0], translation_[1], translation_[2],
-                                       symmetric_, addButton_, addDofButton_, removeDofButton_}) {
+  for (QWidget* widget : std::initializer_list<QWidget*>{
+           name_, translation_[0], translation_[1], translation_[2], rotation_[0], rotation_[1],
+           rotation_[2], symmetric_, addButton_, addDofButton_, removeDofButton_}) {
     widget->setEnabled(has);
   }
   removeButton_->setEnabled(has && skeleton->articulation(selectedIndex_).parent >= 0);
@@ -191,6 +200,11 @@ void TemplatePanel::updateEditor() {
   for (int k = 0; k < 3; ++k) {
     const QSignalBlocker block(translation_[k]);
     translation_[k]->setValue(articulation.restTranslation[k]);
+  }
+  const Eigen::Vector3d angles = restRotationAngles(articulation.restRotation) * 180.0 / M_PI;
+  for (int k = 0; k < 3; ++k) {
+    const QSignalBlocker block(rotation_[k]);
+    rotation_[k]->setValue(angles[k]);
   }
   symmetric_->addItem(tr("(none)"), QString());
   for (const Articulation& other : skeleton->articulations()) {
@@ -265,6 +279,23 @@ bool TemplatePanel::setRestTranslation(double x, double y, double z) {
   return pushEdit(
       tr("Move the joint of %1").arg(QString::fromStdString(selected_)),
       [&](const SkeletonTemplate& t) { return withRestTranslation(t, index, translation); });
+}
+
+bool TemplatePanel::setRestRotation(double xDegrees, double yDegrees, double zDegrees) {
+  const int index = selectedIndex_;
+  const Eigen::Quaterniond rotation =
+      rotationFromAngles(Eigen::Vector3d(xDegrees, yDegrees, zDegrees) * M_PI / 180.0);
+  if (document_ && document_->skeletonTemplate() && index >= 0 &&
+      document_->skeletonTemplate()->articulation(index).restRotation.angularDistance(rotation) <
+          1e-12) {
+    return false;
+  }
+  return pushEdit(tr("Turn the rest of %1").arg(QString::fromStdString(selected_)),
+                  [&](const SkeletonTemplate& t) { return withRestRotation(t, index, rotation); });
+}
+
+void TemplatePanel::commitRotation() {
+  setRestRotation(rotation_[0]->value(), rotation_[1]->value(), rotation_[2]->value());
 }
 
 void TemplatePanel::commitTranslation() {

@@ -35,6 +35,15 @@ SkeletonTemplate withParent(const SkeletonTemplate& skeleton, int index, int par
 SkeletonTemplate withRestTranslation(const SkeletonTemplate& skeleton, int index,
                                      const Eigen::Vector3d& translation);
 
+/// Sets the rest rotation (normalised; a zero or non-finite quaternion is refused).
+SkeletonTemplate withRestRotation(const SkeletonTemplate& skeleton, int index,
+                                  const Eigen::Quaterniond& rotation);
+
+/// The rest rotation as angles about the parent's X, then Y, then Z axes (radians): R = Rz Ry Rx.
+Eigen::Vector3d restRotationAngles(const Eigen::Quaterniond& rotation);
+/// The rotation of restRotationAngles() angles.
+Eigen::Quaterniond rotationFromAngles(const Eigen::Vector3d& angles);
+
 /// Replaces DOF `dof` of an articulation. The axis is normalised (a zero or non-finite axis is
 /// refused), limits must be ordered with the rest value between them, the name not empty and
 /// unique within the articulation.

@@ -50,8 +50,10 @@ class TemplatePanel : public QWidget {
   /// Adds a child "<parent>_child<N>" under the selected articulation; removes the selected one.
   bool addChild();
   bool removeSelected();
-  /// Sets the selected articulation's rest translation, symmetric partner (empty: none).
+  /// Sets the selected articulation's rest translation, rest rotation (degrees about the
+  /// parent's X, then Y, then Z axes), symmetric partner (empty: none).
   bool setRestTranslation(double x, double y, double z);
+  bool setRestRotation(double xDegrees, double yDegrees, double zDegrees);
   bool setSymmetricPartner(const QString& partner);
 
  signals:
@@ -63,6 +65,7 @@ class TemplatePanel : public QWidget {
   void chooseAndLoad();
   void chooseAndSave();
   void commitTranslation();
+  void commitRotation();
   /// Pushes a template edit made by `edit` on the current template; reports a refusal.
   template <class Edit>
   bool pushEdit(const QString& text, Edit edit);
@@ -75,6 +78,7 @@ class TemplatePanel : public QWidget {
   QLineEdit* name_ = nullptr;
   QLabel* parentLabel_ = nullptr;
   QDoubleSpinBox* translation_[3] = {nullptr, nullptr, nullptr};
+  QDoubleSpinBox* rotation_[3] = {nullptr, nullptr, nullptr};  // degrees about X, Y, Z
   QComboBox* symmetric_ = nullptr;
   QPushButton* addButton_ = nullptr;
   QPushButton* removeButton_ = nullptr;
