@@ -118,6 +118,19 @@ class SavingTest : public QObject {
   QString directory_;
   QString trialPath_;
 
+  // A project in `base` (actor.skelfit) on a copy of the session trial in base/data, with one
+  // weight edited; empty when it could not be made.
+  QString projectWithWeight(const QString& base, const std::string& label, double weight) {
+    QDir(base).mkpath("data");
+    const QString gym = base + "/data/gym.c3d";
+    const QString path = base + "/actor.skelfit";
+    auto window = quietWindow();
+    QString why;
+    if (!QFile::copy(trialPath_, gym) || !open(window.get(), gym).isEmpty()) return {};
+    setWeight(window.get(), label, weight);
+    return window->saveAs(path, &why) ? path : QString();
+  }
+
  private slots:
   void initTestCase() {
     directory_ = test::guiScratchDirectory("saving");
@@ -267,17 +280,8 @@ class SavingTest : public QObject {
 
   void aMovedGymIsNamedAndRelinkedOnRequest() {
     const QString base = directory_ + "/relink";
-    QDir(base).mkpath("data");
-    const QString gym = base + "/data/gym.c3d";
-    QVERIFY(QFile::copy(trialPath_, gym));
-    const QString path = base + "/actor.skelfit";
-    {
-      auto window = quietWindow();
-      QCOMPARE(open(window.get(), gym), QString());
-      setWeight(window.get(), "LKNE", 0.2);
-      QString why;
-      QVERIFY2(window->saveAs(path, &why), qPrintable(why));
-    }
+    const QString path = projectWithWeight(base, "LKNE", 0.2);
+    QVERIFY(!path.isEmpty());
     QVERIFY(QDir(base).rename("data", "elsewhere"));
     const QString moved = QFileInfo(base + "/elsewhere/gym.c3d").absoluteFilePath();
 
@@ -339,15 +343,12 @@ class SavingTest : public QObject {
 
   void anInteractiveWindowAsksToRestoreAndToLocate() {
     const QString base = directory_ + "/asking";
-    QDir(base).mkpath("data");
-    const QString gym = base + "/data/gym.c3d";
-    QVERIFY(QFile::copy(trialPath_, gym));
-    const QString path = base + "/asking.skelfit";
+    const QString path = projectWithWeight(base, "LFHD", 0.9);
+    QVERIFY(!path.isEmpty());
     {
       auto window = quietWindow();
-      QCOMPARE(open(window.get(), gym), QString());
+      QCOMPARE(open(window.get(), path), QString());
       QString why;
-      QVERIFY2(window->saveAs(path, &why), qPrintable(why));
       QTest::qWait(20);
       setWeight(window.get(), "RANK", 0.7);
       QVERIFY(window->autosaveNow(&why));
