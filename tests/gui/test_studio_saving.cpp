@@ -278,6 +278,33 @@ class SavingTest : public QObject {
     }
   }
 
+  void anUntitledAutosaveIsOfferedWhenItsTrialOpens() {
+    const std::filesystem::path recovery = recoveryPathFor({});
+    std::filesystem::remove(recovery);
+    {
+      auto window = quietWindow();
+      QCOMPARE(open(window.get(), trialPath_), QString());
+      setWeight(window.get(), "LHEE", 0.4);
+      QString why;
+      QVERIFY2(window->autosaveNow(&why), qPrintable(why));
+      QVERIFY(std::filesystem::exists(recovery));
+      QVERIFY2(recovery.string().rfind((directory_ + "/state/").toStdString(), 0) == 0,
+               recovery.c_str());
+    }
+    const QString other = directory_ + "/other.c3d";
+    test::writeStudioTrial(other.toStdString());
+    auto window = quietWindow();
+    window->setRecoveryDefault(MainWindow::RecoveryChoice::kRestore);
+    QCOMPARE(open(window.get(), other), QString());  // another trial: not offered
+    QCOMPARE(weightOf(window.get(), "LHEE"), 1.0);
+    QCOMPARE(open(window.get(), trialPath_), QString());
+    QCOMPARE(weightOf(window.get(), "LHEE"), 0.4);
+    QVERIFY(window->isWindowModified());
+    QString why;
+    QVERIFY2(window->saveAs(directory_ + "/untitled-restored.skelfit", &why), qPrintable(why));
+    QVERIFY(!std::filesystem::exists(recovery));
+  }
+
   void aMovedGymIsNamedAndRelinkedOnRequest() {
     const QString base = directory_ + "/relink";
     const QString path = projectWithWeight(base, "LKNE", 0.2);

@@ -261,9 +261,9 @@ void MainWindow::onLoadFinished(const LoadedTrial& result) {
                    .arg(result.relinkedTrial);
   }
   statusBar()->showMessage(message);
-  if (project) {
-    offerRecovery(result.projectPath);
-    if (result.trialStatus == TrialStatus::kChanged && interactive_) offerToLocateTrial(result);
+  offerRecovery(result.projectPath);
+  if (project && result.trialStatus == TrialStatus::kChanged && interactive_) {
+    offerToLocateTrial(result);
   }
   emit loadFinished(true, QString());
 }
@@ -537,12 +537,26 @@ void MainWindow::openProjectWithTrial(const QString& project, const QString& tri
 void MainWindow::offerRecovery(const QString& projectPath) {
   const std::filesystem::path file = projectPath.toStdString();
   if (!findRecovery(file)) return;
+  if (projectPath.isEmpty()) {
+    // The autosave of an untitled document belongs to the trial it was made on.
+    try {
+      const Project recovered = loadRecovery(file);
+      std::error_code error;
+      if (!recovered.gym || !std::filesystem::equivalent(
+                                recovered.gym->path, document_->trialPath().toStdString(), error)) {
+        return;
+      }
+    } catch (const std::exception&) {
+      return;  // an unreadable untitled autosave is not offered
+    }
+  }
+  const QString name = document_->displayName();
   RecoveryChoice choice = recoveryDefault_;
   if (interactive_) {
     QMessageBox box(QMessageBox::Question, tr("Restore Autosaved Changes?"),
-                    tr("%1 has autosaved changes newer than the file (the studio may have "
+                    tr("%1 has autosaved changes that were not saved (the studio may have "
                        "stopped before they were saved).")
-                        .arg(QFileInfo(projectPath).fileName()),
+                        .arg(name),
                     QMessageBox::NoButton, this);
     QPushButton* restore = box.addButton(tr("Restore"), QMessageBox::AcceptRole);
     QPushButton* discard = box.addButton(tr("Discard"), QMessageBox::DestructiveRole);
@@ -559,8 +573,7 @@ void MainWindow::offerRecovery(const QString& projectPath) {
         const Project recovered = loadRecovery(file);
         document_->undoStack()->push(
             makeRestoreCommand(document_, recovered, tr("Restore autosaved changes")).release());
-        statusBar()->showMessage(tr("Autosaved changes of %1 restored (not saved yet)")
-                                     .arg(QFileInfo(projectPath).fileName()));
+        statusBar()->showMessage(tr("Autosaved changes of %1 restored (not saved yet)").arg(name));
       } catch (const std::exception& error) {
         const QString message = QString::fromLocal8Bit(error.what());
         statusBar()->showMessage(message);

@@ -71,7 +71,7 @@ class MainWindow : public QMainWindow {
   MarkerWeightsPanel* markerWeightsPanel() const { return markerWeightsPanel_; }
 
   /// What to do with a project's autosaved recovery file (newer than the project) when the
-  /// project is opened.
+  /// project is opened, or with the autosave of an untitled document when its trial is opened.
   enum class RecoveryChoice {
     kRestore,  ///< apply the autosaved edits (one undoable edit; the document is then modified)
     kKeep,     ///< open the saved project and keep the recovery file for later
@@ -128,7 +128,8 @@ class MainWindow : public QMainWindow {
   /// project with the file chosen. Never relinks when not interactive. True when another load
   /// was started.
   bool offerToLocateTrial(const LoadedTrial& result);
-  /// A project with a newer recovery file: restore, keep or discard it.
+  /// A project with a newer recovery file, or a trial opened alone whose untitled autosave was
+  /// made on it: restore, keep or discard the autosave.
   void offerRecovery(const QString& projectPath);
   /// Asks whether to save unsaved changes (when interactive); false when the user cancels (or
   /// saving failed). `discarded` tells whether the user chose to discard them.
