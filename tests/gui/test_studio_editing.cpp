@@ -316,6 +316,9 @@ class EditingTest : public QObject {
     const QModelIndex hips = model.index(0, 0);
     QCOMPARE(hips.data().toString(), QStringLiteral("Hips"));
     QCOMPARE(model.rowCount(hips), 3);  // Spine, LeftUpLeg, RightUpLeg
+    const QModelIndex markers = model.index(0, TemplateTreeModel::kMarkerColumn);
+    QCOMPARE(markers.data().toInt(), 4);  // LFWT RFWT LBWT RBWT
+    QCOMPARE(markers.data(Qt::ToolTipRole).toString(), QStringLiteral("LFWT, RFWT, LBWT, RBWT"));
 
     // Rename in place.
     QModelIndex head = findArticulation(model, "Head");

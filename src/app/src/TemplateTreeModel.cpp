@@ -47,6 +47,18 @@ int TemplateTreeModel::rowOf(int articulation) const {
                           siblings.begin());
 }
 
+QStringList TemplateTreeModel::markersOn(int articulation) const {
+  // With a template, the document's segment indices are articulation indices.
+  QStringList labels;
+  if (!document_->hasTrial()) return labels;
+  for (int m = 0; m < document_->trial()->markerCount(); ++m) {
+    if (document_->segmentOfMarker(m) == articulation) {
+      labels << QString::fromStdString(document_->trial()->labels()[static_cast<size_t>(m)]);
+    }
+  }
+  return labels;
+}
+
 int TemplateTreeModel::articulationOf(const QModelIndex& index) {
   return index.isValid() ? static_cast<int>(index.internalId()) : -1;
 }
@@ -96,10 +108,13 @@ QVariant TemplateTreeModel::data(const QModelIndex& index, int role) const {
         return names.join(QStringLiteral(", "));
       }
       case kMarkerColumn:
-        return static_cast<int>(articulation.markers.size());
+        return static_cast<int>(markersOn(i).size());
       default:
         return {};
     }
+  }
+  if (role == Qt::ToolTipRole && index.column() == kMarkerColumn) {
+    return markersOn(i).join(QStringLiteral(", "));
   }
   if (role == Qt::ToolTipRole && index.column() == kNameColumn) {
     QString tip = QString::fromStdString(articulation.name);

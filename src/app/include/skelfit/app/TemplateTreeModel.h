@@ -12,11 +12,11 @@ class Document;
 /// (internalId); the model resets whenever the template changes, since an edit may renumber the
 /// articulations.
 ///
-/// Columns: name (editable: renames), DOFs (their names), markers (how many ride on the
-/// segment). Articulations other than the root can be dragged onto another articulation to
-/// reparent them (MIME type kMimeType: the dragged articulation's name); drops that would make a
-/// cycle are refused. Every edit goes through the document's undo stack; a refused edit is
-/// reported by editRefused.
+/// Columns: name (editable: renames), DOFs (their names), markers (how many trial markers the
+/// document assigns to the segment; their labels as tooltip). Articulations other than the root can
+/// be dragged onto another articulation to reparent them (MIME type kMimeType: the dragged
+/// articulation's name); drops that would make a cycle are refused. Every edit goes through the
+/// document's undo stack; a refused edit is reported by editRefused.
 class TemplateTreeModel : public QAbstractItemModel {
   Q_OBJECT
 
@@ -68,6 +68,8 @@ class TemplateTreeModel : public QAbstractItemModel {
   /// Row of an articulation among its siblings.
   int rowOf(int articulation) const;
   std::vector<int> childrenOf(int articulation) const;
+  /// Labels of the trial markers the document assigns to an articulation's segment.
+  QStringList markersOn(int articulation) const;
 
   Document* document_ = nullptr;
 };
