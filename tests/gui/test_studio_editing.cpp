@@ -457,13 +457,23 @@ class EditingTest : public QObject {
     const QString file = directory + "/edited.json";
     QString problem;
     QVERIFY2(panel.saveTemplateFile(file, &problem), qPrintable(problem));
-    const std::string edited = exactTemplateText(document.skeletonTemplate());
+    const SkeletonTemplate saved = *document.skeletonTemplate();
     while (document.undoStack()->canUndo()) document.undoStack()->undo();
+    QVERIFY(document.skeletonTemplate()->find("LeftArm_child1") < 0);
     QVERIFY2(panel.loadTemplateFile(file, &problem), qPrintable(problem));
-    QCOMPARE(document.skeletonTemplate()->find("LeftArm_child1") >= 0, true);
-    QCOMPARE(document.skeletonTemplate()->articulationCount(),
-             loadTemplate(file.toStdString()).articulationCount());
-    (void)edited;
+    // The file gives back the edited tree, its mirrors and its offsets.
+    const SkeletonTemplate& loaded = *document.skeletonTemplate();
+    QCOMPARE(loaded.articulationCount(), saved.articulationCount());
+    for (int i = 0; i < saved.articulationCount(); ++i) {
+      const Articulation& a = saved.articulation(i);
+      const Articulation& b = loaded.articulation(i);
+      QCOMPARE(b.name, a.name);
+      QCOMPARE(b.parent, a.parent);
+      QCOMPARE(b.symmetricWith, a.symmetricWith);
+      QCOMPARE(b.dofs.size(), a.dofs.size());
+      QVERIFY((b.restTranslation - a.restTranslation).norm() < 1e-9);
+    }
+    QVERIFY(document.undoStack()->canUndo());  // loading is an edit
     QVERIFY(!panel.loadTemplateFile(directory + "/absent.json", &problem));
     QVERIFY2(problem.contains("absent.json"), qPrintable(problem));
   }
