@@ -20,7 +20,8 @@ target_link_libraries(skelfit_app
     VTK::RenderingOpenGL2 VTK::ChartsCore VTK::ViewsContext2D VTK::RenderingContext2D
     VTK::RenderingContextOpenGL2)
 # The fitted skeleton of a project is posed frame by frame with the solver's PoseSolver; the
-# solver panel runs the local and global stages; the envelope is built, drawn and exported.
+# solver panel runs the local and global stages; the partition panel's rigid sets come from the
+# solver's Partition; the envelope is built, drawn and exported.
 target_link_libraries(skelfit_app PUBLIC skelfit_solver skelfit_envelope)
 target_compile_definitions(skelfit_app PRIVATE SKELFIT_APP_HAS_SOLVER=1)
 set_target_properties(skelfit_app PROPERTIES POSITION_INDEPENDENT_CODE ON)

@@ -50,6 +50,7 @@ std::optional<FitSolution> solveFit(const MarkerTrial& trial, const SkeletonTemp
 
   FitSolution solution;
   solution.stages = request.stages;
+  solution.request = request;
   if (runLocal) {
     solution.local = runLocalStage(trial, skeleton, markerSet, request.local,
                                    [&](const std::string& stage, double fraction) {

@@ -36,6 +36,8 @@ struct FitRequest {
 /// Everything a fit produced, as the CLI's `skelfit fit` would (same calls, same order).
 struct FitSolution {
   FitStages stages = FitStages::kLocalAndGlobal;
+  /// What was run (the settings a project records beside the results).
+  FitRequest request;
   LocalResult local;
   /// Set when the global stage ran.
   std::optional<GlobalResult> global;

@@ -6,6 +6,8 @@
 #include <QString>
 #include <memory>
 
+class QTimer;
+
 namespace Ui {
 class MainWindow;
 }
@@ -18,6 +20,9 @@ class Exporter;
 class MarkerListModel;
 class PlotsPanel;
 class SolverPanel;
+class MarkerWeightsPanel;
+class PartitionPanel;
+class TemplatePanel;
 class SceneView;
 class TimelineWidget;
 class TrialLoader;
@@ -40,7 +45,9 @@ class MainWindow : public QMainWindow {
   TimelineWidget* timeline() const;
   MarkerListModel* markerListModel() const { return markerModel_; }
 
-  /// Starts reading a trial file (.c3d or .trc) or a project (.skelfit) in the background.
+  /// Starts reading a trial file (.c3d or .trc) or a project (.skelfit) in the background. When
+  /// interactive and the document has unsaved changes, first asks to save them (Cancel opens
+  /// nothing).
   void openFile(const QString& path);
   /// True while a file is being read.
   bool isLoading() const;
@@ -66,6 +73,38 @@ class MainWindow : public QMainWindow {
   PlotsPanel* plotsPanel() const { return plotsPanel_; }
   Exporter* exporter() const { return exporter_; }
   EnvelopeToolBar* envelopeToolBar() const { return envelopeToolBar_; }
+  // --- Editing and saving ---
+
+  TemplatePanel* templatePanel() const { return templatePanel_; }
+  PartitionPanel* partitionPanel() const { return partitionPanel_; }
+  MarkerWeightsPanel* markerWeightsPanel() const { return markerWeightsPanel_; }
+
+  /// What to do with a project's autosaved recovery file (newer than the project) when the
+  /// project is opened, or with the autosave of an untitled document when its trial is opened.
+  enum class RecoveryChoice {
+    kRestore,  ///< apply the autosaved edits (one undoable edit; the document is then modified)
+    kKeep,     ///< open the saved project and keep the recovery file for later
+    kDiscard,  ///< open the saved project and delete the recovery file
+  };
+  /// The choice taken without asking when the window is not interactive. The default, kKeep,
+  /// loses nothing: the saved project is opened and the autosave stays offered.
+  void setRecoveryDefault(RecoveryChoice choice) { recoveryDefault_ = choice; }
+
+  /// File > Save: to the project file, or Save As when untitled (not interactive: false).
+  bool save();
+  /// Saves the document as a project file (atomically; the previous file survives a failure),
+  /// makes it the document's project, marks the document unmodified and removes the recovery
+  /// file. False and why when it cannot be saved.
+  bool saveAs(const QString& path, QString* why = nullptr);
+  /// Writes the recovery file when the document is modified (what the autosave timer does). False
+  /// and why when it fails; true without writing when there is nothing to save.
+  bool autosaveNow(QString* why = nullptr);
+  /// Autosave period in milliseconds (default 60000; 0 stops autosaving).
+  void setAutosaveInterval(int milliseconds);
+
+  /// Opens a project whose gym trial is now at `trial` (as after locating a moved trial): the
+  /// gym is relinked (digest recorded anew) and the document marked modified until saved.
+  void openProjectWithTrial(const QString& project, const QString& trial);
 
  signals:
   /// A file finished loading: ok, or the message naming the file and the problem.
@@ -89,6 +128,22 @@ class MainWindow : public QMainWindow {
   void showAbout();
   void syncListSelection(int marker);
 
+  // Editing and saving.
+  void setUpEditing();
+  void chooseAndSaveAs();
+  /// Applies a loaded project's record, partition and associations to the document.
+  void applyProjectRecord(const LoadedTrial& result);
+  /// A project whose gym is missing, moved or changed: asks whether to locate it, and reopens the
+  /// project with the file chosen. Never relinks when not interactive. True when another load
+  /// was started.
+  bool offerToLocateTrial(const LoadedTrial& result);
+  /// A project with a newer recovery file, or a trial opened alone whose untitled autosave was
+  /// made on it: restore, keep or discard the autosave.
+  void offerRecovery(const QString& projectPath);
+  /// Asks whether to save unsaved changes (when interactive); false when the user cancels (or
+  /// saving failed). `discarded` tells whether the user chose to discard them.
+  bool maybeSave(bool* discarded = nullptr);
+
   std::unique_ptr<Ui::MainWindow> ui_;
   Document* document_ = nullptr;
   TrialLoader* loader_ = nullptr;
@@ -102,6 +157,11 @@ class MainWindow : public QMainWindow {
   PlotsPanel* plotsPanel_ = nullptr;
   Exporter* exporter_ = nullptr;
   EnvelopeToolBar* envelopeToolBar_ = nullptr;
+  TemplatePanel* templatePanel_ = nullptr;
+  PartitionPanel* partitionPanel_ = nullptr;
+  MarkerWeightsPanel* markerWeightsPanel_ = nullptr;
+  QTimer* autosaveTimer_ = nullptr;
+  RecoveryChoice recoveryDefault_ = RecoveryChoice::kKeep;
 };
 
 }  // namespace skelfit::app
