@@ -7,19 +7,8 @@
 #include <filesystem>
 
 #include "skelfit/core/Error.h"
-#include "skelfit/solver/Referential.h"
 
 namespace skelfit::cli {
-
-namespace {
-
-std::string number(double value) {
-  char buffer[64];
-  std::snprintf(buffer, sizeof buffer, "%.3f", value);
-  return buffer;
-}
-
-}  // namespace
 
 bool optionValue(const Arguments& arguments, size_t* i, std::string* value, std::string* why) {
   if (*i + 1 >= arguments.size()) {
@@ -78,39 +67,6 @@ bool parseBvhUnits(const std::string& text, BvhUnits* units) {
     return false;
   }
   return true;
-}
-
-std::string jointsCsv(const MarkerTrial& trial, const SkeletonTemplate& skeleton,
-                      const std::function<std::vector<Eigen::Vector3d>(int)>& jointsOfFrame) {
-  std::string out = "frame,time";
-  for (const Articulation& a : skeleton.articulations()) {
-    out += "," + a.name + ".x," + a.name + ".y," + a.name + ".z";
-  }
-  out += "\n";
-  for (int f = 0; f < trial.frameCount(); ++f) {
-    out += std::to_string(trial.firstFrame() + f);
-    char time[32];
-    std::snprintf(time, sizeof time, ",%.6f", trial.time(f));
-    out += time;
-    const std::vector<Eigen::Vector3d> joints = jointsOfFrame(f);
-    for (int j = 0; j < skeleton.articulationCount(); ++j) {
-      const bool known = j < static_cast<int>(joints.size()) && isKnown(joints[j]);
-      for (int c = 0; c < 3; ++c) {
-        out += ",";
-        if (known) out += number(joints[j][c]);
-      }
-    }
-    out += "\n";
-  }
-  return out;
-}
-
-std::string posedJointsCsv(const MarkerTrial& trial, const GlobalResult& result) {
-  return jointsCsv(trial, result.skeleton, [&](int f) {
-    const bool posed = f < static_cast<int>(result.posed.size()) && result.posed[f];
-    return posed ? jointPositions(result.skeleton, result.poses[f])
-                 : std::vector<Eigen::Vector3d>();
-  });
 }
 
 }  // namespace skelfit::cli

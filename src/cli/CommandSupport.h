@@ -1,6 +1,6 @@
 #pragma once
-// Pieces shared by the commands: option values, error messages, and the output files of
-// `skelfit fit` and `skelfit solve` (joints.csv, the BVH options, JSON numbers).
+// Pieces shared by the commands: option values, error messages, the BVH options and JSON numbers
+// (joints.csv and the other output files of a solved trial: skelfit/solver/TrialOutputs.h).
 
 #include <exception>
 #include <functional>
@@ -13,6 +13,7 @@
 #include "skelfit/core/MarkerTrial.h"
 #include "skelfit/core/SkeletonTemplate.h"
 #include "skelfit/solver/GlobalStage.h"
+#include "skelfit/solver/TrialOutputs.h"
 
 namespace skelfit::cli {
 
@@ -41,15 +42,5 @@ bool parseBvhUnits(const std::string& text, BvhUnits* units);
 /// finite number >= 0, not 'x'") otherwise.
 bool parseNonNegative(const std::string& option, const std::string& text, double* value,
                       std::string* why);
-
-/// joints.csv: header `frame,time,<Joint>.x,...`, one row per frame; `jointsOfFrame(f)` gives the
-/// frame's joints in template order, or nothing when they are unknown (empty cells). Single
-/// unknown joints are NaN (empty cells too).
-std::string jointsCsv(const MarkerTrial& trial, const SkeletonTemplate& skeleton,
-                      const std::function<std::vector<Eigen::Vector3d>(int)>& jointsOfFrame);
-
-/// joints.csv of solved poses: forward kinematics of result.poses (what skeleton.bvh holds),
-/// empty cells in frames that could not be posed.
-std::string posedJointsCsv(const MarkerTrial& trial, const GlobalResult& result);
 
 }  // namespace skelfit::cli

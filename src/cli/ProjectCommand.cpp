@@ -33,15 +33,6 @@ bool validId(const std::string& id) {
   return true;
 }
 
-// An id from a file name: its stem made safe (safeName), made unique.
-std::string idFromFile(const Project& project, const fs::path& file) {
-  std::string base = safeName(file.stem().string());
-  if (base == kGymTrialId) base = "trial-" + base;
-  std::string id = base;
-  for (int n = 2; project.findTrial(id); ++n) id = base + "-" + std::to_string(n);
-  return id;
-}
-
 const char* stateName(TrialState state) {
   switch (state) {
     case TrialState::kNotSolved:
@@ -145,7 +136,7 @@ int runProject(const Arguments& arguments) {
         }
       }
       if (id.empty()) {
-        id = idFromFile(project, absolute);
+        id = newSessionTrialId(project, absolute);
       } else if (!validId(id)) {
         printError("--id " + id +
                    ": an id is letters, digits, '-', '_' and '.' (not first), and not \"gym\"");

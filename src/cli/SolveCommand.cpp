@@ -7,17 +7,16 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
-#include <nlohmann/json.hpp>
 #include <optional>
 
 #include "CommandSupport.h"
 #include "Commands.h"
-#include "skelfit/core/Bvh.h"
 #include "skelfit/core/Error.h"
 #include "skelfit/core/Project.h"
 #include "skelfit/core/Sha256.h"
 #include "skelfit/core/TrialIO.h"
 #include "skelfit/solver/FitResults.h"
+#include "skelfit/solver/TrialOutputs.h"
 #include "skelfit/solver/TrialSolve.h"
 
 namespace skelfit::cli {
@@ -163,58 +162,6 @@ double secondsSince(Clock::time_point start) {
   return std::chrono::duration<double>(Clock::now() - start).count();
 }
 
-nlohmann::ordered_json reportJson(const Job& job, const SolveOptions& options,
-                                  const std::string& fileSha256, const std::string& skeletonDigest,
-                                  const MarkerTrial& trial, const TrialSolution& solution,
-                                  const FilledTrial& filled, const TrialSolveSettings& settings) {
-  const GlobalResult& motion = solution.motion;
-  nlohmann::ordered_json report;
-  report["trial"] = job.id;
-  report["name"] = job.name;
-  report["file"] = job.file.string();
-  report["sha256"] = fileSha256;
-  report["project"] = options.project;
-  report["skeleton_sha256"] = skeletonDigest;
-  report["frames"] = trial.frameCount();
-  report["rate"] = trial.rate();
-  report["first_frame"] = trial.firstFrame();
-  report["model_markers"] = static_cast<int>(solution.markers.size());
-  report["unknown_labels"] = solution.unknownLabels;
-  report["absent_markers"] = solution.absentMarkers;
-  report["minimum_seen_markers"] = solution.minimumSeen;
-  nlohmann::ordered_json flagged = nlohmann::ordered_json::array();
-  for (int f : solution.flaggedFrames()) flagged.push_back(trial.firstFrame() + f);
-  nlohmann::ordered_json frameRms = nlohmann::ordered_json::array();
-  for (double rms : motion.frameRms) frameRms.push_back(finite(rms));
-  const int posedFrames = trial.frameCount() - static_cast<int>(flagged.size());
-  report["residuals"] = {{"rms", finite(motion.rms)},
-                         {"posed_frames", posedFrames},
-                         {"flagged_frames", flagged},
-                         {"frame_rms", frameRms},
-                         {"seen_markers", solution.seenMarkers}};
-  nlohmann::ordered_json markers = nlohmann::ordered_json::object();
-  int filledTotal = 0;
-  for (size_t m = 0; m < solution.markers.size(); ++m) {
-    const int k = solution.markers[m].trialMarker;
-    markers[trial.labels()[k]] = {
-        {"segment", motion.skeleton.articulation(solution.markers[m].segment).name},
-        {"weight", solution.markers[m].weight},
-        {"residual_rms", finite(motion.markerRms[m])},
-        {"missing_samples", trial.frameCount() - trial.seenCount(k)},
-        {"filled_samples", filled.filledSamples[k]}};
-    filledTotal += filled.filledSamples[k];
-  }
-  report["markers"] = markers;
-  report["filled"] = {{"file", "filled.c3d"},
-                      {"samples", filledTotal},
-                      {"flag",
-                       "POINT residual 0 marks filled samples and joint centres; "
-                       "measured samples keep a positive residual"}};
-  report["settings"] = nlohmann::ordered_json::parse(globalSettingsToJson(settings.motion));
-  report["settings"]["threads"] = settings.motion.threads;
-  return report;
-}
-
 // Solves one job into DIR/<id>; an empty string on success, else why it failed.
 std::string solveJob(const Job& job, const Project& project, const SolveOptions& options,
                      const TrialSolveSettings& settings, const fs::path& projectDirectory) {
@@ -246,37 +193,20 @@ std::string solveJob(const Job& job, const Project& project, const SolveOptions&
     if (trial.frameCount() == 0 || trial.markerCount() == 0) return what + ": no marker data";
     const SkeletonTemplate& fitted = *project.results->skeleton;
     const TrialSolution solution = solveTrial(trial, fitted, settings);
+    const std::string problem = unsolvedTrialProblem(trial, solution);
+    if (!problem.empty()) return what + ": " + problem;
     const std::vector<int> flagged = solution.flaggedFrames();
-    if (static_cast<int>(flagged.size()) == trial.frameCount()) {
-      return what + ": no frame has enough markers seen (at least " +
-             std::to_string(solution.minimumSeen) + " of the skeleton's) to be solved";
-    }
     const double solveSeconds = solution.motion.timings.back().second;
-    const auto startWrite = Clock::now();
     const fs::path directory = fs::path(options.out) / job.id;
     context = directory.string();
     std::error_code error;
     fs::create_directories(directory, error);
     if (error || !fs::is_directory(directory)) return directory.string() + ": cannot create it";
-    const FilledTrial filled = gapFilledTrial(trial, solution);
-    writeFileAtomically(directory / "joints.csv", posedJointsCsv(trial, solution.motion));
-    BvhOptions bvh;
-    bvh.units = options.bvhUnits;
-    bvh.labUp = detectLabUp(solution.motion.poses, solution.motion.posed);
-    writeBvh(fitted, solution.motion.poses, trial.rate(), bvh, directory / "skeleton.bvh");
-    C3dWriteOptions c3d;
-    c3d.filledMask = filled.filledMask;
-    writeC3d(filled.trial, directory / "filled.c3d", c3d);
-    nlohmann::ordered_json report = reportJson(job, options, fileSha256, skeletonSha256(fitted),
-                                               trial, solution, filled, settings);
-    const double writeSeconds = secondsSince(startWrite);
-    report["timings"] = {
-        {"read", readSeconds},
-        {"solve", solveSeconds},
-        {"write", writeSeconds},
-        {"total", secondsSince(start)},
-        {"frames_per_second", solveSeconds > 0 ? trial.frameCount() / solveSeconds : 0.0}};
-    writeFileAtomically(directory / "report.json", report.dump(2) + "\n");
+    TrialOutputTimings timings;
+    timings.start = start;
+    timings.readSeconds = readSeconds;
+    writeTrialOutputs(directory, {job.id, job.name, job.file, fileSha256, options.project}, trial,
+                      solution, settings, options.bvhUnits, timings);
     char line[512];
     std::snprintf(line, sizeof line,
                   "%s: solved %d frames (%d flagged), residual RMS %.2f mm, %.2f s (%.0f frames/s) "

@@ -998,6 +998,18 @@ std::vector<TrialCheck> checkTrials(const Project& project) {
   return checks;
 }
 
+std::string newSessionTrialId(const Project& project, const std::filesystem::path& file) {
+  std::string base;
+  for (char c : file.stem().string()) {
+    base += (std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_') ? c : '-';
+  }
+  if (base.empty()) base = "trial";
+  if (base == kGymTrialId) base = "trial-" + base;
+  std::string id = base;
+  for (int n = 2; project.findTrial(id); ++n) id = base + "-" + std::to_string(n);
+  return id;
+}
+
 void relinkTrial(Project* project, const std::string& id, const std::filesystem::path& file) {
   TrialReference* target = nullptr;
   if (id == kGymTrialId) {

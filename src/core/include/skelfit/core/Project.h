@@ -231,6 +231,11 @@ std::vector<std::filesystem::path> findTrialCandidates(const TrialReference& ref
 /// and size. InputError kInvalid for an unknown id, kIo when the file cannot be read.
 void relinkTrial(Project* project, const std::string& id, const std::filesystem::path& file);
 
+/// An id for a new session trial from its file name: the stem with characters other than
+/// letters, digits, '-' and '_' made '-' ("trial" when nothing is left, "trial-gym" for "gym"),
+/// then "-2", "-3"... until no trial of the project has it.
+std::string newSessionTrialId(const Project& project, const std::filesystem::path& file);
+
 /// Identifies a skeleton for stale detection: SHA-256 of templateToJson(skeleton).
 std::string skeletonSha256(const SkeletonTemplate& skeleton);
 
