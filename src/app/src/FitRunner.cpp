@@ -1,59 +1,32 @@
 #include "skelfit/app/FitRunner.h"
 
 #include <QCoreApplication>
-#include <QFutureWatcher>
-#include <QPointer>
-#include <QtConcurrent/QtConcurrentRun>
-#include <cmath>
 #include <exception>
-#include <new>
 
-#include "ViewSupport.h"
-#include "skelfit/core/Error.h"
+#include "skelfit/app/BackgroundRunner.h"
 
 namespace skelfit::app {
 
-namespace {
-
-// Progress is passed to the GUI thread when it moved by at least this much (or the stage changed).
-constexpr double kProgressStep = 0.005;
-
-}  // namespace
-
-FitRunner::FitRunner(QObject* parent)
-    : QObject(parent), watcher_(new QFutureWatcher<FitOutcome>(this)) {
+FitRunner::FitRunner(QObject* parent) : QObject(parent), runner_(new BackgroundRunner(this)) {
   qRegisterMetaType<FitOutcome>();
-  connect(watcher_, &QFutureWatcher<FitOutcome>::finished, this, &FitRunner::onFinished);
+  connect(runner_, &BackgroundRunner::progressChanged, this, &FitRunner::progressChanged);
+  connect(runner_, &BackgroundRunner::runningChanged, this, &FitRunner::runningChanged);
+  connect(runner_, &BackgroundRunner::finished, this,
+          [this](const QVariant& result) { emit finished(result.value<FitOutcome>()); });
 }
 
-FitRunner::~FitRunner() {
-  if (cancelRequested_) *cancelRequested_ = true;
-  watcher_->waitForFinished();
-}
+FitRunner::~FitRunner() = default;
 
 bool FitRunner::start(std::shared_ptr<const MarkerTrial> trial, SkeletonTemplate skeleton,
                       MarkerSet markerSet, FitRequest request,
                       std::shared_ptr<const FitSolution> previous) {
-  if (running_ || !trial) return false;
-  cancelRequested_ = std::make_shared<std::atomic<bool>>(false);
-  const std::shared_ptr<std::atomic<bool>> cancelled = cancelRequested_;
-  // Progress signals are queued to this object's thread; the runner outlives the job (its
-  // destructor waits), so `this` is valid while the job runs.
-  auto job = [this, cancelled, trial, skeleton = std::move(skeleton),
-              markerSet = std::move(markerSet), request = std::move(request), previous]() {
+  if (!trial) return false;
+  auto job = [trial, skeleton = std::move(skeleton), markerSet = std::move(markerSet),
+              request = std::move(request), previous](const JobProgress& report) {
     FitOutcome outcome;
-    QString lastStage;
-    double lastFraction = -1.0;
-    const FitProgress progress = [&](const std::string& stage, double fraction) {
-      const QString name = QString::fromStdString(stage);
-      if (name != lastStage || std::abs(fraction - lastFraction) >= kProgressStep) {
-        lastStage = name;
-        lastFraction = fraction;
-        emit progressChanged(name, fraction);
-      }
-      return !*cancelled;
+    const FitProgress progress = [&report](const std::string& stage, double fraction) {
+      return report(QString::fromStdString(stage), fraction);
     };
-    const QString file = QString::fromStdString(trial->sourceFile());
     try {
       std::optional<FitSolution> solution = solveFit(
           *trial, skeleton, markerSet, request, previous ? &previous->local : nullptr, progress);
@@ -62,36 +35,20 @@ bool FitRunner::start(std::shared_ptr<const MarkerTrial> trial, SkeletonTemplate
       } else {
         outcome.cancelled = true;
       }
-    } catch (const InputError& error) {
-      const QString where = error.file().empty() ? file : QString::fromStdString(error.file());
-      outcome.error =
-          (where.isEmpty() ? QString() : where + ": ") + QString::fromStdString(error.problem());
-    } catch (const std::bad_alloc&) {
-      outcome.error = (file.isEmpty() ? QString() : file + ": ") +
-                      QCoreApplication::translate("FitRunner", "not enough memory for the fit");
     } catch (const std::exception& error) {
-      outcome.error =
-          (file.isEmpty() ? QString() : file + ": ") + QString::fromLocal8Bit(error.what());
+      outcome.error = jobErrorMessage(
+          error, QString::fromStdString(trial->sourceFile()),
+          QCoreApplication::translate("FitRunner", "not enough memory for the fit"));
     }
-    return outcome;
+    return QVariant::fromValue(outcome);
   };
-  running_ = true;
-  emit runningChanged(true);
-  watcher_->setFuture(QtConcurrent::run(job));
-  return true;
+  return runner_->start(std::move(job));
 }
 
-void FitRunner::cancel() {
-  if (cancelRequested_) *cancelRequested_ = true;
-}
+void FitRunner::cancel() { runner_->cancel(); }
 
-void FitRunner::waitForFinished() { detail::waitForReport(watcher_, running_); }
+bool FitRunner::isRunning() const { return runner_->isRunning(); }
 
-void FitRunner::onFinished() {
-  const FitOutcome outcome = watcher_->result();
-  running_ = false;
-  emit runningChanged(false);
-  emit finished(outcome);
-}
+void FitRunner::waitForFinished() { runner_->waitForFinished(); }
 
 }  // namespace skelfit::app

@@ -91,13 +91,15 @@ std::optional<FitSolution> solveFit(const MarkerTrial& trial, const SkeletonTemp
 }
 
 SkeletonMotion skeletonMotionOf(const FitSolution& solution) {
+  return posedSkeletonMotion(solution.skeleton(), solution.poses(), solution.posed());
+}
+
+SkeletonMotion posedSkeletonMotion(const SkeletonTemplate& skeleton, const std::vector<Pose>& poses,
+                                   const std::vector<std::uint8_t>& posed) {
   SkeletonMotion motion;
-  const SkeletonTemplate& skeleton = solution.skeleton();
   for (const Articulation& articulation : skeleton.articulations()) {
     motion.parents.push_back(articulation.parent);
   }
-  const std::vector<Pose>& poses = solution.poses();
-  const std::vector<std::uint8_t>& posed = solution.posed();
   const std::vector<Eigen::Vector3d> unposed(static_cast<size_t>(skeleton.articulationCount()),
                                              Eigen::Vector3d::Constant(kNaN));
   motion.joints.assign(poses.size(), unposed);

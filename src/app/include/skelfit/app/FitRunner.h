@@ -3,15 +3,13 @@
 
 #include <QObject>
 #include <QString>
-#include <atomic>
 #include <memory>
 
 #include "skelfit/app/FitSolution.h"
 
-template <typename T>
-class QFutureWatcher;
-
 namespace skelfit::app {
+
+class BackgroundRunner;
 
 /// How a fit ended.
 struct FitOutcome {
@@ -22,7 +20,8 @@ struct FitOutcome {
   QString error;
 };
 
-/// Runs solveFit() on a worker thread, one fit at a time, and reports on the thread it lives in.
+/// Runs solveFit() on a worker thread (a BackgroundRunner), one fit at a time, and reports on the
+/// thread it lives in.
 /// The inputs are copied when the fit starts, so the document may change while it runs.
 class FitRunner : public QObject {
   Q_OBJECT
@@ -38,7 +37,7 @@ class FitRunner : public QObject {
              std::shared_ptr<const FitSolution> previous = nullptr);
   /// Asks the running fit to stop at its next progress report.
   void cancel();
-  bool isRunning() const { return running_; }
+  bool isRunning() const;
   /// Blocks until the running fit (if any) has finished and reported.
   void waitForFinished();
 
@@ -49,11 +48,7 @@ class FitRunner : public QObject {
   void finished(const skelfit::app::FitOutcome& outcome);
 
  private:
-  void onFinished();
-
-  QFutureWatcher<FitOutcome>* watcher_ = nullptr;
-  std::shared_ptr<std::atomic<bool>> cancelRequested_;
-  bool running_ = false;
+  BackgroundRunner* runner_ = nullptr;
 };
 
 }  // namespace skelfit::app

@@ -76,6 +76,10 @@ std::optional<FitSolution> solveFit(const MarkerTrial& trial, const SkeletonTemp
 /// Joint positions of the fitted skeleton in every frame (NaN where a frame was not solved).
 SkeletonMotion skeletonMotionOf(const FitSolution& solution);
 
+/// Joint positions of `skeleton` posed by `poses` (NaN in the frames `posed` does not mark).
+SkeletonMotion posedSkeletonMotion(const SkeletonTemplate& skeleton, const std::vector<Pose>& poses,
+                                   const std::vector<std::uint8_t>& posed);
+
 /// Residual per frame, mm, NaN where unknown: after the global stage, the RMS distance of the
 /// fitted markers to the observed ones (GlobalResult::frameRms); after the local stage only, the
 /// RMS distance of the adjusted skeleton's joints to the local joint estimates.
