@@ -15,6 +15,10 @@ Document::Document(QObject* parent) : QObject(parent), undoStack_(new QUndoStack
 Document::~Document() = default;
 
 void Document::setTrial(std::shared_ptr<const MarkerTrial> trial, const QString& path) {
+  const bool wasViewing = gymView_.has_value();
+  gymView_.reset();
+  viewedTrial_.clear();
+  if (wasViewing) emit viewedTrialChanged();
   const int oldFrame = currentFrame_;
   const int oldSelection = selectedMarker_;
   trial_ = std::move(trial);
@@ -38,6 +42,7 @@ void Document::setTrial(std::shared_ptr<const MarkerTrial> trial, const QString&
   emit trialChanged();
   emit partitionChanged();
   emit associationsChanged();
+  emit sessionTrialsChanged();
   if (hadMotion) emit skeletonChanged();
   if (hadFit) emit fitSolutionChanged();
   if (hadResults) emit resultsChanged();
@@ -243,7 +248,10 @@ bool Document::isMarkerNoisy(int marker) const {
   return entry && entry->noisy;
 }
 
-void Document::setProjectRecord(Project project) { project_ = std::move(project); }
+void Document::setProjectRecord(Project project) {
+  project_ = std::move(project);
+  emit sessionTrialsChanged();
+}
 
 void Document::setGymReference(TrialReference reference) {
   project_.gym = std::move(reference);
@@ -278,9 +286,10 @@ Project Document::projectForSaving() const {
   project.associations = associations_;
   // A fit run in the studio replaces the results (and the settings that produced them).
   if (results_) project.results = results_;
-  if (fit_) {
-    project.solver.local = localSettingsToJson(fit_->request.local);
-    if (fit_->global) project.solver.global = globalSettingsToJson(fit_->request.global);
+  const std::shared_ptr<const FitSolution>& fit = gymView_ ? gymView_->fit : fit_;
+  if (fit) {
+    project.solver.local = localSettingsToJson(fit->request.local);
+    if (fit->global) project.solver.global = globalSettingsToJson(fit->request.global);
   }
   return project;
 }
@@ -294,6 +303,8 @@ QString Document::displayName() const {
 // Fit results ------------------------------------------------------------------------------
 
 void Document::setFitSolution(std::shared_ptr<const FitSolution> solution) {
+  // A fit is the gym's.
+  viewGym();
   fit_ = std::move(solution);
   envelope_.reset();
   if (fit_) {
@@ -314,6 +325,72 @@ void Document::setFitSolution(std::shared_ptr<const FitSolution> solution) {
 void Document::setResults(std::optional<ProjectResults> results) {
   results_ = std::move(results);
   emit resultsChanged();
+}
+
+// Session trials ---------------------------------------------------------------------------
+
+void Document::setSessionTrials(std::vector<SessionTrial> trials) {
+  project_.trials = std::move(trials);
+  emit sessionTrialsChanged();
+}
+
+bool Document::setSessionTrialSolve(const std::string& id, TrialSolveState state) {
+  SessionTrial* trial = project_.findTrial(id);
+  if (!trial) return false;
+  trial->solve = std::move(state);
+  emit sessionTrialsChanged();
+  setModified(true);
+  return true;
+}
+
+const SkeletonTemplate* Document::fittedSkeleton() const {
+  return results_ && results_->skeleton ? &*results_->skeleton : nullptr;
+}
+
+TrialState Document::sessionTrialState(const SessionTrial& trial) const {
+  Project current;
+  current.results = results_;
+  return trialState(current, trial);
+}
+
+void Document::viewSessionTrial(const std::string& id, std::shared_ptr<const MarkerTrial> trial,
+                                std::shared_ptr<const SkeletonMotion> motion, const QString& path) {
+  if (!trial || id.empty()) return;
+  if (!gymView_) {
+    gymView_ =
+        GymView{trial_, trialPath_, motion_, fit_, envelope_, currentFrame_, selectedMarker_};
+  }
+  viewedTrial_ = id;
+  showView(GymView{std::move(trial), path, std::move(motion), nullptr, nullptr, 0, -1});
+}
+
+void Document::viewGym() {
+  if (!gymView_) return;
+  GymView gym = std::move(*gymView_);
+  gymView_.reset();
+  viewedTrial_.clear();
+  showView(std::move(gym));
+}
+
+void Document::showView(GymView view) {
+  const int oldFrame = currentFrame_;
+  const int oldSelection = selectedMarker_;
+  trial_ = std::move(view.trial);
+  trialPath_ = view.path;
+  motion_ = std::move(view.motion);
+  fit_ = std::move(view.fit);
+  envelope_ = std::move(view.envelope);
+  currentFrame_ = trial_ ? std::clamp(view.frame, 0, std::max(0, trial_->frameCount() - 1)) : 0;
+  selectedMarker_ =
+      trial_ && view.selectedMarker < trial_->markerCount() ? view.selectedMarker : -1;
+  updateAssignment();
+  emit trialChanged();
+  emit skeletonChanged();
+  emit fitSolutionChanged();
+  emit envelopeChanged();
+  emit viewedTrialChanged();
+  if (oldFrame != currentFrame_) emit currentFrameChanged(currentFrame_);
+  if (oldSelection != selectedMarker_) emit selectedMarkerChanged(selectedMarker_);
 }
 
 void Document::setEnvelope(std::shared_ptr<const envelope::Envelope> envelope) {

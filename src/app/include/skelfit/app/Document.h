@@ -163,6 +163,35 @@ class Document : public QObject {
   const std::optional<ProjectResults>& results() const { return results_; }
   void setResults(std::optional<ProjectResults> results);
 
+  // Session trials ---------------------------------------------------------------------------
+
+  /// The project's further trials (walks, dances...) solved with the fitted skeleton, in the
+  /// order the project lists them. Use the commands of TrialsEditing.h to edit them.
+  const std::vector<SessionTrial>& sessionTrials() const { return project_.trials; }
+  /// Replaces the session trials; emits sessionTrialsChanged.
+  void setSessionTrials(std::vector<SessionTrial> trials);
+  /// Records what a solve of a session trial gave (not an undoable edit: the solve happened);
+  /// marks the document modified and emits sessionTrialsChanged. False for an unknown id.
+  bool setSessionTrialSolve(const std::string& id, TrialSolveState state);
+  /// The current results' fitted skeleton, or null when there is none.
+  const SkeletonTemplate* fittedSkeleton() const;
+  /// A session trial's state against the current results (trialState()).
+  TrialState sessionTrialState(const SessionTrial& trial) const;
+
+  /// Shows a solved session trial in place of the document's own trial (the gym): trial(),
+  /// trialPath() and skeletonMotion() become its markers, file and solved motion; fitSolution()
+  /// and envelope() are null while it is shown (they belong to the gym). The edits, results,
+  /// undo stack and modified flag stay. Emits trialChanged, skeletonChanged, fitSolutionChanged,
+  /// envelopeChanged and viewedTrialChanged (and currentFrameChanged when the frame changed).
+  void viewSessionTrial(const std::string& id, std::shared_ptr<const MarkerTrial> trial,
+                        std::shared_ptr<const SkeletonMotion> motion, const QString& path);
+  /// Shows the gym again as it was (same frame and selection). Nothing when it is shown.
+  void viewGym();
+  /// The file of the document's own trial (the gym), also while a session trial is shown.
+  const QString& gymTrialPath() const { return gymView_ ? gymView_->path : trialPath_; }
+  /// The id of the session trial shown, or an empty string while the gym is shown.
+  const std::string& viewedSessionTrial() const { return viewedTrial_; }
+
   /// The envelope over the fitted skeleton, or null. Replaced by setFitSolution().
   const std::shared_ptr<const envelope::Envelope>& envelope() const { return envelope_; }
   /// Sets the envelope built over fitSolution()'s skeleton (null removes it); emits
@@ -191,6 +220,10 @@ class Document : public QObject {
   void partitionChanged();
   /// The manual associations changed (weights, noisy flags, segments).
   void associationsChanged();
+  /// The session trials (their list, files or solve states) changed.
+  void sessionTrialsChanged();
+  /// viewSessionTrial() or viewGym() switched the trial shown.
+  void viewedTrialChanged();
 
  private:
   void updateAssignment();
@@ -220,6 +253,20 @@ class Document : public QObject {
   PartitionRecord partition_;
   std::vector<MarkerAssociation> associations_;
   Project project_;
+
+  // The gym's view while a session trial is shown in its place.
+  struct GymView {
+    std::shared_ptr<const MarkerTrial> trial;
+    QString path;
+    std::shared_ptr<const SkeletonMotion> motion;
+    std::shared_ptr<const FitSolution> fit;
+    std::shared_ptr<const envelope::Envelope> envelope;
+    int frame = 0;
+    int selectedMarker = -1;
+  };
+  std::optional<GymView> gymView_;
+  std::string viewedTrial_;
+  void showView(GymView view);
 };
 
 }  // namespace skelfit::app
