@@ -36,6 +36,7 @@
 #include "skelfit/app/TemplatePanel.h"
 #include "skelfit/app/TimelineWidget.h"
 #include "skelfit/app/TrialLoader.h"
+#include "skelfit/app/TrialsPanel.h"
 #include "skelfit/app/ViewSupport.h"
 #include "skelfit/core/Error.h"
 #include "ui_MainWindow.h"
@@ -63,6 +64,7 @@ MainWindow::MainWindow(QWidget* parent)
   setUpMarkerList();
   setUpActions();
   setUpFitting();
+  setUpTrials();
   setUpEditing();
 
   connect(loader_, &TrialLoader::finished, this, &MainWindow::onLoadFinished);
@@ -164,6 +166,7 @@ void MainWindow::setUpActions() {
 void MainWindow::setInteractive(bool interactive) {
   interactive_ = interactive;
   exporter_->setInteractive(interactive);
+  trialsPanel_->setInteractive(interactive);
 }
 
 // Fitting ------------------------------------------------------------------------------------
@@ -212,6 +215,30 @@ void MainWindow::setUpFitting() {
   connect(envelopeToolBar_, &EnvelopeToolBar::statusMessage, this, showStatus);
   connect(solverPanel_, &SolverPanel::fitFinished, this, [this](bool ok, const QString& message) {
     statusBar()->showMessage(ok ? tr("Fit done") : tr("Fit not applied: %1").arg(message));
+  });
+}
+
+// Session trials -----------------------------------------------------------------------------
+
+void MainWindow::setUpTrials() {
+  trialsPanel_ = new TrialsPanel(this);
+  trialsPanel_->setDocument(document_);
+  trialsPanel_->setInteractive(interactive_);
+  auto* trialsDock = new QDockWidget(tr("Trials"), this);
+  trialsDock->setObjectName("trialsDock");
+  trialsDock->setWidget(trialsPanel_);
+  // Tabbed with the solver, so the 3D view keeps the window's width.
+  QDockWidget* solverDock = findChild<QDockWidget*>("solverDock");
+  addDockWidget(dockWidgetArea(solverDock), trialsDock);
+  tabifyDockWidget(solverDock, trialsDock);
+  ui_->markersDock->raise();
+  ui_->menuView->addAction(trialsDock->toggleViewAction());
+  connect(trialsPanel_, &TrialsPanel::statusMessage, this,
+          [this](const QString& message) { statusBar()->showMessage(message); });
+  // A fit runs on the gym: not while a session trial is shown in its place.
+  connect(document_, &Document::viewedTrialChanged, this, [this] {
+    solverPanel_->setEnabled(document_->viewedSessionTrial().empty());
+    updateTitle();
   });
 }
 
@@ -666,7 +693,7 @@ void MainWindow::chooseAndSaveAs() {
   QSettings settings;
   QString start = document_->projectPath();
   if (start.isEmpty()) {
-    const QFileInfo trial(document_->trialPath());
+    const QFileInfo trial(document_->gymTrialPath());
     start = trial.absolutePath() + QLatin1Char('/') + trial.completeBaseName() +
             QStringLiteral(".skelfit");
   }
@@ -684,8 +711,8 @@ bool MainWindow::saveAs(const QString& path, QString* why) {
   }
   try {
     Project project = document_->projectForSaving();
-    if (!project.gym && !document_->trialPath().isEmpty()) {
-      project.gym = referenceTrialFile(document_->trialPath().toStdString());
+    if (!project.gym && !document_->gymTrialPath().isEmpty()) {
+      project.gym = referenceTrialFile(document_->gymTrialPath().toStdString());
     }
     const std::filesystem::path file = path.toStdString();
     saveProject(project, file);
@@ -714,8 +741,8 @@ bool MainWindow::autosaveNow(QString* why) {
   if (!document_->hasTrial() || !document_->isModified()) return true;
   try {
     Project project = document_->projectForSaving();
-    if (!project.gym && !document_->trialPath().isEmpty()) {
-      project.gym = referenceTrialFile(document_->trialPath().toStdString());
+    if (!project.gym && !document_->gymTrialPath().isEmpty()) {
+      project.gym = referenceTrialFile(document_->gymTrialPath().toStdString());
       // Referenced once: later autosaves and the save reuse the digest.
       Project record = document_->projectRecord();
       record.gym = project.gym;

@@ -26,6 +26,7 @@ class TemplatePanel;
 class SceneView;
 class TimelineWidget;
 class TrialLoader;
+class TrialsPanel;
 struct LoadedTrial;
 
 /// The main window over one Document.
@@ -70,6 +71,8 @@ class MainWindow : public QMainWindow {
 
   // Fitting: the solver and plots panels, File > Export and the envelope controls.
   SolverPanel* solverPanel() const { return solverPanel_; }
+  /// The Trials panel (the session trials solved with the fitted skeleton).
+  TrialsPanel* trialsPanel() const { return trialsPanel_; }
   PlotsPanel* plotsPanel() const { return plotsPanel_; }
   Exporter* exporter() const { return exporter_; }
   EnvelopeToolBar* envelopeToolBar() const { return envelopeToolBar_; }
@@ -154,6 +157,10 @@ class MainWindow : public QMainWindow {
   // Fitting.
   void setUpFitting();
   SolverPanel* solverPanel_ = nullptr;
+
+  // The session trials.
+  void setUpTrials();
+  TrialsPanel* trialsPanel_ = nullptr;
   PlotsPanel* plotsPanel_ = nullptr;
   Exporter* exporter_ = nullptr;
   EnvelopeToolBar* envelopeToolBar_ = nullptr;
