@@ -7,6 +7,7 @@
 
 #include <QAbstractItemModelTester>
 #include <QDir>
+#include <QElapsedTimer>
 #include <QFile>
 #include <QProgressBar>
 #include <QPushButton>
@@ -215,7 +216,10 @@ class TrialsTest : public QObject {
   void solvingAllGivesWhatSolveTrialGivesAndTheTruth() {
     QSignalSpy progress(panel()->progressBar(), &QProgressBar::valueChanged);
     QString message;
+    QElapsedTimer clock;
+    clock.start();
     QVERIFY2(solveAllAndWait(&message), qPrintable(message));
+    const double seconds = clock.elapsed() / 1000.0;
     QVERIFY(progress.count() > 2);
     QCOMPARE(state("walk"), TrialState::kSolved);
     QCOMPARE(state("squat"), TrialState::kSolved);
@@ -252,6 +256,12 @@ class TrialsTest : public QObject {
     const double walk = jointRms(solved->motion->joints, *document()->fittedSkeleton(), walk_);
     const double squat = jointRms(panel()->solvedTrial("squat")->motion->joints,
                                   *document()->fittedSkeleton(), squat_);
+    const int frames = walk_.trial.frameCount() + squat_.trial.frameCount();
+    std::printf(
+        "solve all: %d frames of 2 trials in %.2f s from Solve All to the states shown "
+        "(%.0f frames/s; solveTrial alone: walk %.0f frames/s)\n",
+        frames, seconds, frames / seconds,
+        walk_.trial.frameCount() / solved->solution.motion.timings.back().second);
     std::printf("joint-centre RMS (mean of %zu joints): gym %.2f mm, walk %.2f mm, squat %.2f mm\n",
                 std::size(kEvaluatedJoints), gym, walk, squat);
     QVERIFY(walk <= 1.05 * gym);
