@@ -10,6 +10,9 @@
 #include <vtkRenderer.h>
 
 #include <algorithm>
+#include <cmath>
+
+#include "BrokenPolyline.h"
 
 namespace skelfit::viz {
 
@@ -47,25 +50,13 @@ struct TrajectoryActor::Impl {
     if (trial && marker >= 0 && marker < trial->markerCount()) {
       const int first = std::clamp(begin, 0, trial->frameCount());
       const int last = std::clamp(end, first, trial->frameCount());
-      std::vector<vtkIdType> run;
-      const auto flush = [&] {
-        // A single seen sample between gaps has no extent; it is not a line.
-        if (run.size() >= 2) {
-          lines->InsertNextCell(static_cast<vtkIdType>(run.size()), run.data());
-          ++pieces;
-        }
-        run.clear();
-      };
+      std::vector<Eigen::Vector3d> positions;
+      positions.reserve(static_cast<size_t>(last - first));
       for (int f = first; f < last; ++f) {
-        if (trial->isMissing(f, marker)) {
-          flush();
-          continue;
-        }
-        const Eigen::Vector3d& p = trial->position(f, marker);
-        run.push_back(points->InsertNextPoint(p.x(), p.y(), p.z()));
-        ++samples;
+        positions.push_back(trial->isMissing(f, marker) ? Eigen::Vector3d::Constant(std::nan(""))
+                                                        : trial->position(f, marker));
       }
-      flush();
+      pieces = detail::appendBrokenPolyline(positions, points, lines, &samples);
     }
     path->Initialize();
     path->SetPoints(points);
