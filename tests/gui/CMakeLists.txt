@@ -41,6 +41,7 @@ function(skelfit_add_gui_test name)
     ENVIRONMENT "${platform};LIBGL_ALWAYS_SOFTWARE=1;XDG_CONFIG_HOME=${CMAKE_CURRENT_BINARY_DIR}/config;SKELFIT_RESOURCES=${SKELFIT_RESOURCE_DIR}")
 endfunction()
 
+skelfit_add_gui_test(test_studio_analysis)
 skelfit_add_gui_test(test_studio_document)
 skelfit_add_gui_test(test_studio_editing)
 skelfit_add_gui_test(test_studio_main_window)

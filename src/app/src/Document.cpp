@@ -34,10 +34,12 @@ void Document::setTrial(std::shared_ptr<const MarkerTrial> trial, const QString&
   partition_ = {};
   associations_.clear();
   project_ = {};
+  solverSettings_ = {};
   updateAssignment();
   emit trialChanged();
   emit partitionChanged();
   emit associationsChanged();
+  emit solverSettingsChanged();
   if (hadMotion) emit skeletonChanged();
   if (hadFit) emit fitSolutionChanged();
   if (hadResults) emit resultsChanged();
@@ -276,12 +278,11 @@ Project Document::projectForSaving() const {
   storeResource(markerSet_, &project.markerSet);
   project.partition = partition_;
   project.associations = associations_;
-  // A fit run in the studio replaces the results (and the settings that produced them).
+  // A fit run in the studio replaces the results.
   if (results_) project.results = results_;
-  if (fit_) {
-    project.solver.local = localSettingsToJson(fit_->request.local);
-    if (fit_->global) project.solver.global = globalSettingsToJson(fit_->request.global);
-  }
+  // The settings the next fit runs with, which are the last fit's unless edited since.
+  storeSolverSettings(effectiveLocalSettings(solverSettings_.local, partition_, associations_),
+                      solverSettings_.global, &project);
   return project;
 }
 
@@ -319,6 +320,17 @@ void Document::setResults(std::optional<ProjectResults> results) {
 void Document::setEnvelope(std::shared_ptr<const envelope::Envelope> envelope) {
   envelope_ = std::move(envelope);
   emit envelopeChanged();
+}
+
+// Solver settings --------------------------------------------------------------------------
+
+void Document::setSolverSettings(SolverSettings settings) {
+  solverSettings_ = std::move(settings);
+  emit solverSettingsChanged();
+}
+
+void Document::loadSolverSettings(const Project& project) {
+  setSolverSettings(solverSettingsOf(project));
 }
 
 }  // namespace skelfit::app

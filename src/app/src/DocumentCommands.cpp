@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "skelfit/app/Document.h"
+#include "skelfit/app/SolverSettings.h"
 
 namespace skelfit::app {
 
@@ -128,6 +129,7 @@ std::unique_ptr<QUndoCommand> makeRestoreCommand(Document* document, const Proje
   new MarkerSetEditCommand(document, std::move(markerSet), text, command.get());
   new PartitionEditCommand(document, project.partition, text, 0, command.get());
   new AssociationsEditCommand(document, project.associations, text, command.get());
+  new SolverSettingsEditCommand(document, solverSettingsOf(project), text, command.get());
   return command;
 }
 

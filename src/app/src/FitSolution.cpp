@@ -1,8 +1,10 @@
 #include "skelfit/app/FitSolution.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <thread>
 
 #include "skelfit/core/Error.h"
 #include "skelfit/solver/FitResults.h"
@@ -16,6 +18,18 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kLocalShare = 0.4;
 
 }  // namespace
+
+FitRequest fitRequestOf(const Document& document, FitStages stages) {
+  const SolverSettings& settings = document.solverSettings();
+  FitRequest request;
+  request.stages = stages;
+  request.local =
+      effectiveLocalSettings(settings.local, document.partition(), document.associations());
+  request.local.adjustment.threads =
+      static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 64u));
+  request.global = settings.global;
+  return request;
+}
 
 const SkeletonTemplate& FitSolution::skeleton() const {
   return global ? global->skeleton : local.adjustment.skeleton;

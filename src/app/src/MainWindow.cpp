@@ -3,22 +3,25 @@
 #include <QActionGroup>
 #include <QApplication>
 #include <QCloseEvent>
+#include <QComboBox>
 #include <QDockWidget>
 #include <QDragEnterEvent>
-#include <QDockWidget>
 #include <QDropEvent>
 #include <QFileDialog>
 #include <QFileInfo>
 #include <QHeaderView>
+#include <QLabel>
 #include <QMenuBar>
 #include <QMessageBox>
 #include <QMimeData>
 #include <QPushButton>
 #include <QScrollArea>
 #include <QSettings>
+#include <QSignalBlocker>
 #include <QStatusBar>
 #include <QStyle>
 #include <QTimer>
+#include <QToolBar>
 #include <QUndoStack>
 #include <filesystem>
 
@@ -26,6 +29,7 @@
 #include "skelfit/app/DocumentCommands.h"
 #include "skelfit/app/EnvelopeToolBar.h"
 #include "skelfit/app/Exporter.h"
+#include "skelfit/app/JointPreview.h"
 #include "skelfit/app/MarkerListModel.h"
 #include "skelfit/app/MarkerWeightsPanel.h"
 #include "skelfit/app/PartitionPanel.h"
@@ -33,6 +37,7 @@
 #include "skelfit/app/RecentFiles.h"
 #include "skelfit/app/SceneView.h"
 #include "skelfit/app/SolverPanel.h"
+#include "skelfit/app/SolverSettingsPanel.h"
 #include "skelfit/app/TemplatePanel.h"
 #include "skelfit/app/TimelineWidget.h"
 #include "skelfit/app/TrialLoader.h"
@@ -64,6 +69,7 @@ MainWindow::MainWindow(QWidget* parent)
   setUpActions();
   setUpFitting();
   setUpEditing();
+  setUpAnalysis();
 
   connect(loader_, &TrialLoader::finished, this, &MainWindow::onLoadFinished);
   connect(loader_, &TrialLoader::busyChanged, this, [this](bool busy) {
@@ -547,6 +553,64 @@ void MainWindow::setUpEditing() {
   setAutosaveInterval(60000);
 }
 
+// Analysis: solver settings ------------------------------------------------------------------
+
+void MainWindow::setUpAnalysis() {
+  solverSettingsPanel_ = new SolverSettingsPanel(this);
+  solverSettingsPanel_->setDocument(document_);
+  QDockWidget* settingsDock =
+      addPanelDock(this, solverSettingsPanel_, tr("Solver Settings"),
+                   QStringLiteral("solverSettingsDock"), findChild<QDockWidget*>("solverDock"));
+  ui_->markersDock->raise();
+  ui_->menuView->addAction(settingsDock->toggleViewAction());
+  connect(solverSettingsPanel_, &SolverSettingsPanel::message, this,
+          [this](const QString& text) { statusBar()->showMessage(text); });
+
+  // The selected marker's trajectory in the lab or in a segment's referential.
+  auto* trajectoryBar = addToolBar(tr("Trajectory"));
+  trajectoryBar->setObjectName(QStringLiteral("trajectoryToolBar"));
+  trajectoryBar->addWidget(new QLabel(tr(" Trajectory in: "), trajectoryBar));
+  referentialCombo_ = new QComboBox(trajectoryBar);
+  referentialCombo_->setObjectName(QStringLiteral("trajectoryReferentialCombo"));
+  referentialCombo_->setToolTip(
+      tr("Draw the selected marker's trajectory in the lab, or in a segment's referential "
+         "carried by the segment, with the sphere or circle the last local fit fitted to it"));
+  referentialCombo_->setSizeAdjustPolicy(QComboBox::AdjustToContents);
+  trajectoryBar->addWidget(referentialCombo_);
+  ui_->menuView->addAction(trajectoryBar->toggleViewAction());
+  connect(referentialCombo_, qOverload<int>(&QComboBox::currentIndexChanged), this, [this] {
+    ui_->sceneView->setTrajectoryReferential(referentialCombo_->currentData().toInt());
+    const QString problem = ui_->sceneView->referentialProblem();
+    if (!problem.isEmpty()) statusBar()->showMessage(tr("Trajectory not drawn: %1").arg(problem));
+  });
+  connect(document_, &Document::assignmentChanged, this, &MainWindow::updateReferentialChoices);
+  connect(document_, &Document::trialChanged, this, &MainWindow::updateReferentialChoices);
+  updateReferentialChoices();
+
+  // The joints re-estimated when a weight or noisy flag is edited, drawn as the centres.
+  jointPreview_ = new JointPreview(this);
+  jointPreview_->setDocument(document_);
+  connect(jointPreview_, &JointPreview::previewChanged, this,
+          [this] { ui_->sceneView->setPreviewJoints(jointPreview_->joints()); });
+}
+
+void MainWindow::updateReferentialChoices() {
+  const int current =
+      referentialCombo_->currentData().isValid() ? referentialCombo_->currentData().toInt() : -1;
+  QSignalBlocker blocker(referentialCombo_);
+  referentialCombo_->clear();
+  referentialCombo_->addItem(tr("World"), -1);
+  if (document_->skeletonTemplate()) {
+    const SkeletonTemplate& skeleton = *document_->skeletonTemplate();
+    for (int a = 0; a < skeleton.articulationCount(); ++a) {
+      referentialCombo_->addItem(QString::fromStdString(skeleton.articulation(a).name), a);
+    }
+  }
+  const int index = std::max(0, referentialCombo_->findData(current));
+  referentialCombo_->setCurrentIndex(index);
+  ui_->sceneView->setTrajectoryReferential(referentialCombo_->currentData().toInt());
+}
+
 void MainWindow::setAutosaveInterval(int milliseconds) {
   autosaveTimer_->stop();
   if (milliseconds > 0) autosaveTimer_->start(milliseconds);
@@ -557,6 +621,12 @@ void MainWindow::applyProjectRecord(const LoadedTrial& result) {
   document_->setProjectRecord(*result.project);
   document_->setPartition(result.project->partition);
   document_->setAssociations(result.project->associations);
+  try {
+    document_->loadSolverSettings(*result.project);
+  } catch (const std::exception& error) {
+    statusBar()->showMessage(
+        tr("%1; the solver settings are the defaults").arg(QString::fromLocal8Bit(error.what())));
+  }
   // A relinked gym is an unsaved change of the project.
   if (!result.relinkedTrial.isEmpty()) document_->setModified(true);
 }

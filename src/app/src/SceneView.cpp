@@ -23,6 +23,7 @@
 #include "ViewSupport.h"
 #include "skelfit/app/Document.h"
 #include "skelfit/app/FitSolution.h"
+#include "skelfit/app/ReferentialTrajectory.h"
 #include "skelfit/app/SceneColors.h"
 #include "skelfit/envelope/Envelope.h"
 #include "skelfit/viz/MarkersActor.h"
@@ -64,6 +65,13 @@ struct SceneView::Impl {
   MarkerColouring colouring = MarkerColouring::kBySegment;
   double trajectoryWindow = 1.5;
   bool trajectoryVisible = true;
+  // The trajectory in a segment's referential.
+  int referentialSegment = -1;
+  std::optional<ReferentialTrajectory> referential;
+  QString referentialProblem;
+  viz::RotationFitActor referentialActor;
+  std::shared_ptr<const std::vector<JointEstimate>> previewJoints;
+  std::vector<Eigen::Vector3d> drawnCentres;
   detail::ClickTracker clicks{kClickSlop};
   std::unique_ptr<detail::RenderScheduler> render;
 
@@ -100,6 +108,8 @@ SceneView::SceneView(QWidget* parent) : QWidget(parent), impl_(std::make_unique<
   impl_->centres.setUniformColor({1.0, 1.0, 1.0});
   impl_->centres.setJointRadius(9.0);
   impl_->centres.setVisible(false);
+  impl_->referentialActor.addTo(renderer);
+  impl_->referentialActor.setVisible(false);
   impl_->markers.addTo(renderer);
   impl_->markers.setLabelsVisible(true);
 
@@ -145,7 +155,9 @@ void SceneView::setDocument(Document* document) {
     });
     connect(document_, &Document::envelopeChanged, this, &SceneView::onEnvelopeChanged);
     connect(document_, &Document::fitSolutionChanged, this, [this] {
+      impl_->previewJoints.reset();
       updateCentres();
+      updateReferential();
       scheduleRender();
     });
     connect(document_, &QObject::destroyed, this, [this] { document_ = nullptr; });
@@ -159,6 +171,7 @@ void SceneView::onTrialChanged() {
       document_ ? document_->trial() : std::shared_ptr<const MarkerTrial>();
   impl_->markers.setTrial(trial);
   impl_->trajectory.setTrial(trial);
+  impl_->previewJoints.reset();
   if (trial) {
     const viz::UpAxis up = viz::guessUpAxis(*trial);
     impl_->lab.setUpAxis(up);
@@ -190,6 +203,7 @@ void SceneView::onAssignmentChanged() {
   }
   impl_->markers.setMarkerColors(std::move(colors));
   onSelectionChanged();
+  updateReferential();
 }
 
 void SceneView::setMarkerColouring(MarkerColouring colouring) {
@@ -209,6 +223,7 @@ void SceneView::onFrameChanged() {
   updateEnvelope();
   updateCentres();
   updateTrajectory();
+  placeReferential();
   updateAnnotation();
   scheduleRender();
 }
@@ -219,7 +234,9 @@ void SceneView::onSelectionChanged() {
   impl_->trajectory.setMarker(selected);
   if (document_ && selected >= 0) {
     impl_->trajectory.setColor(markerColor(*document_, selected));
+    impl_->referentialActor.setPathColor(markerColor(*document_, selected));
   }
+  updateReferential();
   updateTrajectory();
   updateAnnotation();
   scheduleRender();
@@ -234,7 +251,7 @@ void SceneView::updateTrajectory() {
   const int half = std::max(1, static_cast<int>(std::lround(impl_->trajectoryWindow * rate)));
   const int frame = document_->currentFrame();
   impl_->trajectory.setFrameRange(frame - half, frame + half + 1);
-  impl_->trajectory.setVisible(impl_->trajectoryVisible);
+  impl_->trajectory.setVisible(impl_->trajectoryVisible && impl_->referentialSegment < 0);
 }
 
 void SceneView::updateAnnotation() {
@@ -324,7 +341,8 @@ bool SceneView::labelsVisible() const { return impl_->markers.labelsVisible(); }
 
 void SceneView::setTrajectoryVisible(bool visible) {
   impl_->trajectoryVisible = visible;
-  impl_->trajectory.setVisible(visible);
+  impl_->trajectory.setVisible(visible && impl_->referentialSegment < 0);
+  placeReferential();
   scheduleRender();
 }
 
@@ -424,12 +442,15 @@ void SceneView::updateCentres() {
   const size_t frame = document_ ? static_cast<size_t>(document_->currentFrame()) : 0;
   std::vector<Eigen::Vector3d> centres;
   if (impl_->centresVisible && fit) {
-    for (const JointEstimate& joint : fit->local.joints) {
+    const std::vector<JointEstimate>& joints =
+        impl_->previewJoints ? *impl_->previewJoints : fit->local.joints;
+    for (const JointEstimate& joint : joints) {
       if (frame < joint.positions.size() && joint.positions[frame].allFinite()) {
         centres.push_back(joint.positions[frame]);
       }
     }
   }
+  impl_->drawnCentres = centres;
   if (centres.empty()) {
     impl_->centres.setVisible(false);
     return;
@@ -443,6 +464,71 @@ void SceneView::setCentresVisible(bool visible) {
   updateCentres();
   scheduleRender();
 }
+
+// Trajectories in a segment's referential and live joint estimates -------------------------
+
+void SceneView::setTrajectoryReferential(int segment) {
+  impl_->referentialSegment = std::max(-1, segment);
+  updateReferential();
+  updateTrajectory();
+  scheduleRender();
+}
+
+int SceneView::trajectoryReferential() const { return impl_->referentialSegment; }
+
+QString SceneView::referentialProblem() const { return impl_->referentialProblem; }
+
+const viz::RotationFitActor& SceneView::referentialActor() const { return impl_->referentialActor; }
+
+void SceneView::updateReferential() {
+  impl_->referential.reset();
+  impl_->referentialProblem.clear();
+  const int marker = document_ ? document_->selectedMarker() : -1;
+  if (impl_->referentialSegment >= 0 && marker >= 0) {
+    std::string why;
+    impl_->referential = referentialTrajectory(*document_, marker, impl_->referentialSegment, &why);
+    if (!impl_->referential) impl_->referentialProblem = QString::fromStdString(why);
+  } else if (impl_->referentialSegment >= 0) {
+    impl_->referentialProblem = tr("no marker is selected");
+  }
+  placeReferential();
+}
+
+void SceneView::placeReferential() {
+  viz::RotationFitActor& actor = impl_->referentialActor;
+  const int frame = document_ ? document_->currentFrame() : 0;
+  const std::optional<Eigen::Isometry3d> pose =
+      impl_->referential ? impl_->referential->poseAt(frame) : std::nullopt;
+  if (!pose) {
+    actor.setPath({});
+    actor.clearFit();
+    actor.setJoint(std::nullopt);
+    actor.setVisible(false);
+    return;
+  }
+  const ReferentialTrajectory& referential = *impl_->referential;
+  actor.setPath(referential.placedAt(frame));
+  if (referential.fit && referential.fit->circle) {
+    actor.setCircle(*pose * referential.fit->centre, pose->linear() * referential.fit->axis,
+                    referential.fit->radius);
+  } else if (referential.fit) {
+    actor.setSphere(*pose * referential.fit->centre, referential.fit->radius);
+  } else {
+    actor.clearFit();
+  }
+  actor.setJoint(referential.jointLocal
+                     ? std::optional<Eigen::Vector3d>(*pose * *referential.jointLocal)
+                     : std::nullopt);
+  actor.setVisible(impl_->trajectoryVisible);
+}
+
+void SceneView::setPreviewJoints(std::shared_ptr<const std::vector<JointEstimate>> joints) {
+  impl_->previewJoints = std::move(joints);
+  updateCentres();
+  scheduleRender();
+}
+
+std::vector<Eigen::Vector3d> SceneView::drawnCentres() const { return impl_->drawnCentres; }
 
 int SceneView::drawnCentreCount() const {
   return impl_->centres.isVisible() ? impl_->centres.jointCount() : 0;

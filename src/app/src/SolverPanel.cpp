@@ -1,6 +1,5 @@
 #include "skelfit/app/SolverPanel.h"
 
-#include <QCheckBox>
 #include <QComboBox>
 #include <QHBoxLayout>
 #include <QHeaderView>
@@ -14,7 +13,6 @@
 #include <QVBoxLayout>
 #include <algorithm>
 #include <cmath>
-#include <thread>
 
 #include "skelfit/app/Document.h"
 #include "skelfit/app/FitRunner.h"
@@ -58,14 +56,11 @@ SolverPanel::SolverPanel(QWidget* parent) : QWidget(parent), runner_(new FitRunn
   stagesCombo_->addItem(tr("Global stage (from the last local fit)"),
                         static_cast<int>(FitStages::kGlobal));
   stagesCombo_->setToolTip(tr("Which stages of the fit to run"));
-  symmetric_ = new QCheckBox(tr("Symmetric"), this);
-  symmetric_->setToolTip(tr("Left and right bones share one length"));
   runButton_ = new QPushButton(tr("&Run"), this);
   runButton_->setObjectName("runButton");
   cancelButton_ = new QPushButton(tr("Cancel"), this);
   cancelButton_->setObjectName("cancelButton");
   controls->addWidget(stagesCombo_, 1);
-  controls->addWidget(symmetric_);
   controls->addWidget(runButton_);
   controls->addWidget(cancelButton_);
   layout->addLayout(controls);
@@ -115,6 +110,7 @@ void SolverPanel::setDocument(Document* document) {
   document_ = document;
   if (document_) {
     connect(document_, &Document::fitSolutionChanged, this, &SolverPanel::updateResults);
+    connect(document_, &Document::resultsChanged, this, &SolverPanel::updateResults);
     connect(document_, &Document::trialChanged, this, &SolverPanel::updateActions);
     connect(document_, &Document::assignmentChanged, this, &SolverPanel::updateActions);
     connect(document_, &QObject::destroyed, this, [this] { document_ = nullptr; });
@@ -158,12 +154,8 @@ bool SolverPanel::run(QString* why) {
     if (why) *why = problem;
     return false;
   }
-  FitRequest request;
-  request.stages = stages();
-  request.local.adjustment.symmetric = symmetric_->isChecked();
-  request.local.adjustment.threads =
-      static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 64u));
-  request.global.symmetric = symmetric_->isChecked();
+  // The document's settings, edited in the solver settings panel.
+  const FitRequest request = fitRequestOf(*document_, stages());
   log(tr("Fitting %1 (%2) with template %3 and marker set %4…")
           .arg(document_->displayName(), stagesCombo_->currentText(),
                QString::fromStdString(document_->skeletonTemplate()->name()),
@@ -252,7 +244,6 @@ void SolverPanel::updateActions() {
   runButton_->setEnabled(!running && canRun);
   cancelButton_->setEnabled(running);
   stagesCombo_->setEnabled(!running);
-  symmetric_->setEnabled(!running);
 }
 
 void SolverPanel::updateResults() {
@@ -262,40 +253,51 @@ void SolverPanel::updateResults() {
   updateActions();
   const std::shared_ptr<const FitSolution> solution =
       document_ ? document_->fitSolution() : nullptr;
-  if (!solution) {
+  // Without a fit run here, the results an opened project stores.
+  const ProjectResults* stored =
+      document_ && document_->results() ? &*document_->results() : nullptr;
+  if (!solution && !stored) {
     summary_->setText(tr("No fit yet."));
     return;
   }
-  const ProjectResults& results = solution->results;
-  const SkeletonTemplate& skeleton = solution->skeleton();
+  const ProjectResults& results = solution ? solution->results : *stored;
+  const SkeletonTemplate* skeleton =
+      solution ? &solution->skeleton() : (results.skeleton ? &*results.skeleton : nullptr);
 
-  // Bones, in template order.
-  for (const Articulation& a : skeleton.articulations()) {
-    if (a.parent < 0) continue;
-    const std::string name = skeleton.articulation(a.parent).name + "-" + a.name;
-    const auto found = results.bones.find(name);
-    if (found == results.bones.end()) continue;
-    double deviation = found->second.standardDeviation;
-    if (!solution->global) {
-      for (const BoneEstimate& bone : solution->local.bones) {
-        if (bone.name == name && bone.frames > 0) deviation = bone.deviation;
-      }
-    }
+  // Bones, in template order (in name order without a skeleton).
+  auto addBone = [this](const std::string& name, double length, double deviation) {
     const int row = bones_->rowCount();
     bones_->insertRow(row);
     bones_->setItem(row, kBoneName, textItem(QString::fromStdString(name)));
-    bones_->setItem(row, kBoneLength, numberItem(found->second.length, 1));
+    bones_->setItem(row, kBoneLength, numberItem(length, 1));
     bones_->setItem(row, kBoneDeviation, numberItem(deviation, 2));
+  };
+  if (skeleton) {
+    for (const Articulation& a : skeleton->articulations()) {
+      if (a.parent < 0) continue;
+      const std::string name = skeleton->articulation(a.parent).name + "-" + a.name;
+      const auto found = results.bones.find(name);
+      if (found == results.bones.end()) continue;
+      double deviation = found->second.standardDeviation;
+      if (solution && !solution->global) {
+        for (const BoneEstimate& bone : solution->local.bones) {
+          if (bone.name == name && bone.frames > 0) deviation = bone.deviation;
+        }
+      }
+      addBone(name, found->second.length, deviation);
+    }
+  } else {
+    for (const auto& [name, bone] : results.bones) {
+      addBone(name, bone.length, bone.standardDeviation);
+    }
   }
 
-  // Joints, with the warnings about them.
-  const std::vector<std::string> warnings = solution->warnings();
-  for (const JointEstimate& joint : solution->local.joints) {
-    const auto found = results.joints.find(joint.name);
-    if (found == results.joints.end()) continue;
-    const JointRecord& record = found->second;
+  // Joints, with the warnings about them (a fit's; a project does not store them).
+  const std::vector<std::string> warnings =
+      solution ? solution->warnings() : std::vector<std::string>();
+  auto addJoint = [&](const std::string& name, const JointRecord& record) {
     QStringList jointWarnings;
-    const std::string prefix = "joint " + joint.name + ":";
+    const std::string prefix = "joint " + name + ":";
     for (const std::string& warning : warnings) {
       if (warning.rfind(prefix, 0) == 0) {
         jointWarnings << QString::fromStdString(warning.substr(prefix.size() + 1));
@@ -303,7 +305,7 @@ void SolverPanel::updateResults() {
     }
     const int row = joints_->rowCount();
     joints_->insertRow(row);
-    joints_->setItem(row, kJointName, textItem(QString::fromStdString(joint.name)));
+    joints_->setItem(row, kJointName, textItem(QString::fromStdString(name)));
     joints_->setItem(row, kJointCoverage, numberItem(100.0 * record.coverage, 1));
     joints_->setItem(row, kJointPrecision, numberItem(record.precision, 2));
     joints_->setItem(row, kJointSpread, numberItem(record.rmsSpread, 2));
@@ -315,32 +317,60 @@ void SolverPanel::updateResults() {
         joints_->item(row, c)->setForeground(QColor(200, 120, 0));
       }
     }
+  };
+  std::vector<std::string> jointNames;
+  if (solution) {
+    for (const JointEstimate& joint : solution->local.joints) jointNames.push_back(joint.name);
+  } else if (skeleton) {
+    for (const Articulation& a : skeleton->articulations()) jointNames.push_back(a.name);
+  } else {
+    for (const auto& [name, record] : results.joints) jointNames.push_back(name);
+  }
+  for (const std::string& name : jointNames) {
+    const auto found = results.joints.find(name);
+    if (found != results.joints.end()) addJoint(name, found->second);
   }
 
   // Markers with their residuals (the global stage's), in trial order.
-  for (const MarkerReport& marker : solution->local.markers) {
-    const auto found = results.markerRms.find(marker.label);
+  auto addMarker = [this, &results](const std::string& label, const QString& segment) {
+    const auto found = results.markerRms.find(label);
     const double rms = found != results.markerRms.end() ? found->second : std::nan("");
     const int row = markers_->rowCount();
     markers_->insertRow(row);
-    markers_->setItem(row, kMarkerLabel, textItem(QString::fromStdString(marker.label)));
-    markers_->setItem(row, kMarkerSegment, textItem(QString::fromStdString(marker.segment)));
+    markers_->setItem(row, kMarkerLabel, textItem(QString::fromStdString(label)));
+    markers_->setItem(row, kMarkerSegment, textItem(segment));
     markers_->setItem(row, kMarkerResidual, numberItem(rms, 2));
+  };
+  if (solution) {
+    for (const MarkerReport& marker : solution->local.markers) {
+      addMarker(marker.label, QString::fromStdString(marker.segment));
+    }
+  } else {
+    for (const auto& [label, rms] : results.markerRms) {
+      addMarker(label, document_->segmentNameOfMarker(document_->markerOfLabel(label)));
+    }
   }
   for (QTableWidget* table : {bones_, joints_, markers_}) table->resizeColumnsToContents();
 
-  const int frames = static_cast<int>(solution->poses().size());
-  const int posed = solution->motion ? solution->motion->posedFrames : 0;
-  QString text = tr("%1 stage: %2 of %3 frames solved")
-                     .arg(solution->global ? tr("Global") : tr("Local"))
-                     .arg(posed)
-                     .arg(frames);
+  QString text;
+  const bool global = solution ? solution->global.has_value() : results.stage == "global";
+  if (solution) {
+    const int frames = static_cast<int>(solution->poses().size());
+    const int posed = solution->motion ? solution->motion->posedFrames : 0;
+    text = tr("%1 stage: %2 of %3 frames solved")
+               .arg(global ? tr("Global") : tr("Local"))
+               .arg(posed)
+               .arg(frames);
+  } else {
+    text = tr("Saved results of the %1 stage").arg(global ? tr("global") : tr("local"));
+  }
   if (std::isfinite(results.residualRms)) {
     text += tr(", marker residual %1 mm RMS").arg(results.residualRms, 0, 'f', 2);
-  } else if (solution->local.adjustment.done) {
+  } else if (solution && solution->local.adjustment.done) {
     text += tr(", joint residual %1 mm RMS").arg(solution->local.adjustment.rmsResidual, 0, 'f', 2);
   }
-  text += tr(", %n warning(s).", nullptr, static_cast<int>(warnings.size()));
+  text += solution ? tr(", %n warning(s).", nullptr, static_cast<int>(warnings.size()))
+                   : QStringLiteral(".");
   summary_->setText(text);
 }
 

@@ -9,6 +9,7 @@
 #include <optional>
 #include <vector>
 
+#include "skelfit/app/SolverSettings.h"
 #include "skelfit/core/MarkerSet.h"
 #include "skelfit/core/MarkerTrial.h"
 #include "skelfit/core/Project.h"
@@ -169,6 +170,18 @@ class Document : public QObject {
   /// envelopeChanged.
   void setEnvelope(std::shared_ptr<const envelope::Envelope> envelope);
 
+  // Solver settings --------------------------------------------------------------------------
+
+  /// The settings the next fit runs with (the partition's threshold, spread kind and expected
+  /// count and the manual associations are added to the local ones: see fitRequestOf()). A new
+  /// trial starts from the defaults; an opened project's come from loadSolverSettings().
+  const SolverSettings& solverSettings() const { return solverSettings_; }
+  /// Replaces the settings; emits solverSettingsChanged. Use a SolverSettingsEditCommand to edit.
+  void setSolverSettings(SolverSettings settings);
+  /// Takes a project's settings (solverSettingsOf). Throws InputError naming the project's file
+  /// when they are not valid settings; the document's settings are then left as they were.
+  void loadSolverSettings(const Project& project);
+
  signals:
   /// A different trial was set (or the trial was closed).
   void trialChanged();
@@ -191,6 +204,8 @@ class Document : public QObject {
   void partitionChanged();
   /// The manual associations changed (weights, noisy flags, segments).
   void associationsChanged();
+  /// The solver settings changed.
+  void solverSettingsChanged();
 
  private:
   void updateAssignment();
@@ -220,6 +235,8 @@ class Document : public QObject {
   PartitionRecord partition_;
   std::vector<MarkerAssociation> associations_;
   Project project_;
+
+  SolverSettings solverSettings_;
 };
 
 }  // namespace skelfit::app

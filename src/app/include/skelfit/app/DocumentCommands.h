@@ -114,8 +114,9 @@ std::unique_ptr<QUndoCommand> makeSegmentEditCommand(Document* document, Skeleto
 std::vector<MarkerAssociation> associationsWith(
     const Document& document, int marker, const std::function<void(MarkerAssociation*)>& edit);
 
-/// Replaces the template, marker set, partition and associations with those of a project (an
-/// autosaved one being restored), as one command.
+/// Replaces the template, marker set, partition, associations and solver settings with those of
+/// a project (an autosaved one being restored), as one command. Throws InputError when the
+/// project's solver settings are not valid.
 std::unique_ptr<QUndoCommand> makeRestoreCommand(Document* document, const Project& project,
                                                  const QString& text);
 

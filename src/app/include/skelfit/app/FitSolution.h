@@ -33,6 +33,12 @@ struct FitRequest {
   GlobalSettings global;
 };
 
+/// The fit of a document's trial with the document's settings (Document::solverSettings): the
+/// local ones with the document's partition settings and manual associations
+/// (effectiveLocalSettings), the skeleton adjustment on every hardware thread; the global ones as
+/// they are.
+FitRequest fitRequestOf(const Document& document, FitStages stages);
+
 /// Everything a fit produced, as the CLI's `skelfit fit` would (same calls, same order).
 struct FitSolution {
   FitStages stages = FitStages::kLocalAndGlobal;

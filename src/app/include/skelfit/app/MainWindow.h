@@ -6,6 +6,7 @@
 #include <QString>
 #include <memory>
 
+class QComboBox;
 class QTimer;
 
 namespace Ui {
@@ -23,6 +24,8 @@ class SolverPanel;
 class MarkerWeightsPanel;
 class PartitionPanel;
 class TemplatePanel;
+class SolverSettingsPanel;
+class JointPreview;
 class SceneView;
 class TimelineWidget;
 class TrialLoader;
@@ -78,6 +81,15 @@ class MainWindow : public QMainWindow {
   TemplatePanel* templatePanel() const { return templatePanel_; }
   PartitionPanel* partitionPanel() const { return partitionPanel_; }
   MarkerWeightsPanel* markerWeightsPanel() const { return markerWeightsPanel_; }
+
+  // --- Analysis: solver settings, trajectories in a segment's referential, live joints ---
+
+  SolverSettingsPanel* solverSettingsPanel() const { return solverSettingsPanel_; }
+  /// The "Trajectory in" choice of the view toolbar: World (-1) or a template segment (its
+  /// articulation index as item data).
+  QComboBox* trajectoryReferentialCombo() const { return referentialCombo_; }
+  /// Re-estimates the joints when a marker weight or noisy flag is edited.
+  JointPreview* jointPreview() const { return jointPreview_; }
 
   /// What to do with a project's autosaved recovery file (newer than the project) when the
   /// project is opened, or with the autosave of an untitled document when its trial is opened.
@@ -162,6 +174,13 @@ class MainWindow : public QMainWindow {
   MarkerWeightsPanel* markerWeightsPanel_ = nullptr;
   QTimer* autosaveTimer_ = nullptr;
   RecoveryChoice recoveryDefault_ = RecoveryChoice::kKeep;
+
+  // Analysis: solver settings, trajectories in a segment's referential, live joints.
+  void setUpAnalysis();
+  void updateReferentialChoices();
+  SolverSettingsPanel* solverSettingsPanel_ = nullptr;
+  QComboBox* referentialCombo_ = nullptr;
+  JointPreview* jointPreview_ = nullptr;
 };
 
 }  // namespace skelfit::app

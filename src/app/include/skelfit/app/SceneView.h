@@ -12,6 +12,11 @@
 #include "skelfit/viz/Camera.h"
 #include "skelfit/viz/Color.h"
 #include "skelfit/viz/LabFrame.h"
+#include "skelfit/viz/RotationFitActor.h"
+
+namespace skelfit {
+struct JointEstimate;
+}
 
 namespace skelfit::app {
 
@@ -89,6 +94,26 @@ class SceneView : public QWidget {
   /// Number of centres of rotation drawn now.
   int drawnCentreCount() const;
 
+  // Trajectories in a segment's referential and live joint estimates ---------------------
+
+  /// Draws the selected marker's trajectory in the referential of a template segment (an
+  /// articulation index), carried by the segment as it stands in the current frame, with the
+  /// sphere or circle the last local fit fitted to it there, that fit's centre and the joint
+  /// centre (see ReferentialTrajectory); -1 draws the trajectory in the lab (the default).
+  void setTrajectoryReferential(int segment);
+  int trajectoryReferential() const;
+  /// Why the trajectory in the chosen referential is not drawn now (empty when it is, or when
+  /// the trajectory is drawn in the lab).
+  QString referentialProblem() const;
+  /// What is drawn of the trajectory in a segment's referential.
+  const viz::RotationFitActor& referentialActor() const;
+
+  /// Joint estimates to draw as the centres of rotation instead of the fit's (the effect of an
+  /// edited weight, see JointPreview); null goes back to the fit's. A new fit or trial drops them.
+  void setPreviewJoints(std::shared_ptr<const std::vector<JointEstimate>> joints);
+  /// The centres of rotation drawn now, lab mm, in template order of the joints that have one.
+  std::vector<Eigen::Vector3d> drawnCentres() const;
+
   /// Renders the scene now (normally done on the next event-loop pass after a change).
   void renderNow();
   /// The last rendered picture of the 3D view, read back from the render window, in device
@@ -134,6 +159,10 @@ class SceneView : public QWidget {
   void updateEnvelope();
   /// Shows the fit's centres of rotation of the current frame, or hides them.
   void updateCentres();
+  /// Recomputes the trajectory in the chosen referential (selection, segment, fit changed).
+  void updateReferential();
+  /// Places the trajectory in the chosen referential at the current frame.
+  void placeReferential();
   void scheduleRender();
   /// Marker positions sampled over frames within `windowSeconds` of the current frame (the
   /// whole trial when negative).

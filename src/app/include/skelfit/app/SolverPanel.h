@@ -1,7 +1,8 @@
 #pragma once
 // The solver panel: runs the local stage, the global stage or both on the open trial in the
-// background, with a progress bar, Cancel, the log, and the results of the document's last fit
-// (bone lengths with their uncertainty, per-joint precision and warnings, per-marker residuals).
+// background with the document's solver settings, with a progress bar, Cancel, the log, and the
+// results of the document's last fit (bone lengths with their uncertainty, per-joint precision
+// and warnings, per-marker residuals).
 
 #include <QElapsedTimer>
 #include <QString>
@@ -9,7 +10,6 @@
 
 #include "skelfit/app/FitSolution.h"
 
-class QCheckBox;
 class QComboBox;
 class QLabel;
 class QPlainTextEdit;
@@ -23,10 +23,11 @@ class Document;
 class FitRunner;
 struct FitOutcome;
 
-/// A view over a Document's fit. Running needs a trial, a template and a marker set; the global
-/// stage alone needs a previous fit's local result. A finished fit goes to the document
-/// (Document::setFitSolution) unless another trial was opened meanwhile; a cancelled or failed
-/// one leaves the document as it was.
+/// A view over a Document's fit (or, without a fit run in the studio, over the results an opened
+/// project stores: its bones, joints and marker residuals). Running needs a trial, a template and a
+/// marker set; the global stage alone needs a previous fit's local result. A finished fit goes to
+/// the document (Document::setFitSolution) unless another trial was opened meanwhile; a cancelled
+/// or failed one leaves the document as it was.
 class SolverPanel : public QWidget {
   Q_OBJECT
 
@@ -85,7 +86,6 @@ class SolverPanel : public QWidget {
   Document* document_ = nullptr;
   FitRunner* runner_ = nullptr;
   QComboBox* stagesCombo_ = nullptr;
-  QCheckBox* symmetric_ = nullptr;
   QPushButton* runButton_ = nullptr;
   QPushButton* cancelButton_ = nullptr;
   QProgressBar* progress_ = nullptr;
