@@ -29,6 +29,7 @@
 #include "skelfit/app/MainWindow.h"
 #include "skelfit/app/MarkerWeightsModel.h"
 #include "skelfit/app/MarkerWeightsPanel.h"
+#include "skelfit/app/ReferentialTrajectory.h"
 #include "skelfit/app/SceneView.h"
 #include "skelfit/app/SolverPanel.h"
 #include "skelfit/app/SolverSettingsPanel.h"
@@ -398,6 +399,24 @@ class AnalysisTest : public QObject {
                       fitted.joint) != preview->affectedJoints().end());
     const std::vector<skelfit::JointEstimate> quarter = estimated(0.25);
     QVERIFY(view->drawnCentres() == centresAt(quarter));
+    // The joint of the trajectory in the segment's referential moves too.
+    QComboBox* combo = window_->trajectoryReferentialCombo();
+    document()->setSelectedMarker(fitted.marker);
+    combo->setCurrentIndex(combo->findData(fitted.segment));
+    const skelfit::viz::RotationFitActor& actor = view->referentialActor();
+    QVERIFY(actor.joint().has_value());
+    const std::optional<skelfit::app::ReferentialTrajectory> referential =
+        skelfit::app::referentialTrajectory(*document(), fitted.marker, fitted.segment, nullptr);
+    QVERIFY(referential && referential->poseAt(frame));
+    bool compared = false;
+    for (const skelfit::JointDirection& direction : quarter[fitted.joint].directions) {
+      if (direction.referential != fitted.segment) continue;
+      QVERIFY(*actor.joint() == *referential->poseAt(frame) * direction.local);
+      QVERIFY(!(direction.local == fitted.jointLocal));
+      compared = true;
+    }
+    QVERIFY(compared);
+    combo->setCurrentIndex(combo->findData(-1));
     const double moved =
         (quarter[fitted.joint].positions[frame] - fit->local.joints[fitted.joint].positions[frame])
             .norm();

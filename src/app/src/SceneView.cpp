@@ -516,15 +516,22 @@ void SceneView::placeReferential() {
   } else {
     actor.clearFit();
   }
-  actor.setJoint(referential.jointLocal
-                     ? std::optional<Eigen::Vector3d>(*pose * *referential.jointLocal)
-                     : std::nullopt);
+  // The joint as last estimated: the re-estimate for edited weights when there is one.
+  std::optional<Eigen::Vector3d> joint = referential.jointLocal;
+  if (joint && impl_->previewJoints &&
+      referential.joint < static_cast<int>(impl_->previewJoints->size())) {
+    for (const JointDirection& direction : (*impl_->previewJoints)[referential.joint].directions) {
+      if (direction.referential == referential.segment) joint = direction.local;
+    }
+  }
+  actor.setJoint(joint ? std::optional<Eigen::Vector3d>(*pose * *joint) : std::nullopt);
   actor.setVisible(impl_->trajectoryVisible);
 }
 
 void SceneView::setPreviewJoints(std::shared_ptr<const std::vector<JointEstimate>> joints) {
   impl_->previewJoints = std::move(joints);
   updateCentres();
+  placeReferential();
   scheduleRender();
 }
 

@@ -109,7 +109,8 @@ class SceneView : public QWidget {
   const viz::RotationFitActor& referentialActor() const;
 
   /// Joint estimates to draw as the centres of rotation instead of the fit's (the effect of an
-  /// edited weight, see JointPreview); null goes back to the fit's. A new fit or trial drops them.
+  /// edited weight, see JointPreview), also as the joint of the trajectory in a segment's
+  /// referential; null goes back to the fit's. A new fit or trial drops them.
   void setPreviewJoints(std::shared_ptr<const std::vector<JointEstimate>> joints);
   /// The centres of rotation drawn now, lab mm, in template order of the joints that have one.
   std::vector<Eigen::Vector3d> drawnCentres() const;
