@@ -345,6 +345,10 @@ class AnalysisTest : public QObject {
     }
     QVERIFY2(worst < 15.0, qPrintable(QString::number(worst)));
 
+    // Kept for inspection beside the test's other files.
+    view->renderNow();
+    QVERIFY(view->grabView().save(directory_ + "/referential.png"));
+
     // The path follows the segment from frame to frame.
     QVERIFY(referential.has(frame + 10));
     document()->setCurrentFrame(frame + 10);
