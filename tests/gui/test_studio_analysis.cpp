@@ -9,14 +9,17 @@
 #include <QComboBox>
 #include <QDoubleSpinBox>
 #include <QElapsedTimer>
+#include <QFile>
 #include <QSignalSpy>
 #include <QSpinBox>
+#include <QStatusBar>
 #include <QTableWidget>
 #include <QUndoStack>
 #include <QtTest>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <nlohmann/json.hpp>
 #include <thread>
 #include <vector>
 
@@ -281,6 +284,32 @@ class AnalysisTest : public QObject {
     }
     QCOMPARE(reopened->solverPanel()->jointsTable()->rowCount(),
              static_cast<int>(fit->results.joints.size()));
+  }
+
+  void aProjectWithBadSolverSettingsOpensWithTheDefaultsAndSaysWhy() {
+    // The saved project with a Huber scale the global stage refuses.
+    QFile file(directory_ + "/actor.skelfit");
+    QVERIFY(file.open(QIODevice::ReadOnly));
+    nlohmann::json json = nlohmann::json::parse(file.readAll().toStdString());
+    file.close();
+    QVERIFY(json["solver"]["global"].contains("huber_mm"));
+    json["solver"]["global"]["huber_mm"] = -5.0;
+    const QString bad = directory_ + "/bad-settings.skelfit";
+    QFile out(bad);
+    QVERIFY(out.open(QIODevice::WriteOnly));
+    out.write(QByteArray::fromStdString(json.dump(2)));
+    out.close();
+
+    std::unique_ptr<MainWindow> opened = openWindow(bad);
+    QVERIFY(opened != nullptr);
+    QVERIFY(opened->document()->hasTrial());
+    const QString message = opened->statusBar()->currentMessage();
+    QVERIFY2(message.contains(QStringLiteral("bad-settings.skelfit")), qPrintable(message));
+    QVERIFY2(message.contains(QStringLiteral("huber_mm must be >= 0")), qPrintable(message));
+    QVERIFY2(message.contains(QStringLiteral("the solver settings are the defaults")),
+             qPrintable(message));
+    QCOMPARE(skelfit::globalSettingsToJson(opened->document()->solverSettings().global),
+             skelfit::globalSettingsToJson(skelfit::GlobalSettings{}));
   }
 
   void theTrajectoryInASegmentsReferentialIsDrawnWithItsFittedSphere() {

@@ -292,7 +292,7 @@ void MainWindow::onLoadFinished(const LoadedTrial& result) {
   document_->setProjectPath(result.projectPath);
   document_->setTrial(result.trial, result.path);
   document_->setSkeletonMotion(result.skeletonMotion);
-  applyProjectRecord(result);
+  const QString recordProblem = applyProjectRecord(result);
   document_->setResults(result.results);
   if (recordsRecentFiles_) {
     RecentFiles::add(opened);
@@ -301,6 +301,7 @@ void MainWindow::onLoadFinished(const LoadedTrial& result) {
 
   const MarkerTrial& trial = *result.trial;
   QString message = result.warning.isEmpty() ? QString() : tr("Warning: %1. ").arg(result.warning);
+  if (!recordProblem.isEmpty()) message += tr("Warning: %1. ").arg(recordProblem);
   message += tr("Opened %1: %2 markers, %3 frames at %4 Hz")
                  .arg(project ? QFileInfo(opened).fileName() + QStringLiteral(" (") +
                                     QFileInfo(result.path).fileName() + QStringLiteral(")")
@@ -616,19 +617,21 @@ void MainWindow::setAutosaveInterval(int milliseconds) {
   if (milliseconds > 0) autosaveTimer_->start(milliseconds);
 }
 
-void MainWindow::applyProjectRecord(const LoadedTrial& result) {
-  if (!result.project) return;
+QString MainWindow::applyProjectRecord(const LoadedTrial& result) {
+  if (!result.project) return {};
   document_->setProjectRecord(*result.project);
   document_->setPartition(result.project->partition);
   document_->setAssociations(result.project->associations);
+  QString problem;
   try {
     document_->loadSolverSettings(*result.project);
   } catch (const std::exception& error) {
-    statusBar()->showMessage(
-        tr("%1; the solver settings are the defaults").arg(QString::fromLocal8Bit(error.what())));
+    problem =
+        tr("%1; the solver settings are the defaults").arg(QString::fromLocal8Bit(error.what()));
   }
   // A relinked gym is an unsaved change of the project.
   if (!result.relinkedTrial.isEmpty()) document_->setModified(true);
+  return problem;
 }
 
 bool MainWindow::offerToLocateTrial(const LoadedTrial& result) {

@@ -143,8 +143,9 @@ class MainWindow : public QMainWindow {
   // Editing and saving.
   void setUpEditing();
   void chooseAndSaveAs();
-  /// Applies a loaded project's record, partition and associations to the document.
-  void applyProjectRecord(const LoadedTrial& result);
+  /// Applies a loaded project's record, partition, associations and solver settings to the
+  /// document. Returns what could not be applied ("FILE: problem"), or an empty string.
+  QString applyProjectRecord(const LoadedTrial& result);
   /// A project whose gym is missing, moved or changed: asks whether to locate it, and reopens the
   /// project with the file chosen. Never relinks when not interactive. True when another load
   /// was started.
