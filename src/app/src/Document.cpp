@@ -38,11 +38,13 @@ void Document::setTrial(std::shared_ptr<const MarkerTrial> trial, const QString&
   partition_ = {};
   associations_.clear();
   project_ = {};
+  solverSettings_ = {};
   updateAssignment();
   emit trialChanged();
   emit partitionChanged();
   emit associationsChanged();
   emit sessionTrialsChanged();
+  emit solverSettingsChanged();
   if (hadMotion) emit skeletonChanged();
   if (hadFit) emit fitSolutionChanged();
   if (hadResults) emit resultsChanged();
@@ -284,13 +286,11 @@ Project Document::projectForSaving() const {
   storeResource(markerSet_, &project.markerSet);
   project.partition = partition_;
   project.associations = associations_;
-  // A fit run in the studio replaces the results (and the settings that produced them).
+  // A fit run in the studio replaces the results.
   if (results_) project.results = results_;
-  const std::shared_ptr<const FitSolution>& fit = gymView_ ? gymView_->fit : fit_;
-  if (fit) {
-    project.solver.local = localSettingsToJson(fit->request.local);
-    if (fit->global) project.solver.global = globalSettingsToJson(fit->request.global);
-  }
+  // The settings the next fit runs with, which are the last fit's unless edited since.
+  storeSolverSettings(effectiveLocalSettings(solverSettings_.local, partition_, associations_),
+                      solverSettings_.global, &project);
   return project;
 }
 
@@ -396,6 +396,17 @@ void Document::showView(GymView view) {
 void Document::setEnvelope(std::shared_ptr<const envelope::Envelope> envelope) {
   envelope_ = std::move(envelope);
   emit envelopeChanged();
+}
+
+// Solver settings --------------------------------------------------------------------------
+
+void Document::setSolverSettings(SolverSettings settings) {
+  solverSettings_ = std::move(settings);
+  emit solverSettingsChanged();
+}
+
+void Document::loadSolverSettings(const Project& project) {
+  setSolverSettings(solverSettingsOf(project));
 }
 
 }  // namespace skelfit::app

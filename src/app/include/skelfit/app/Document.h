@@ -9,6 +9,7 @@
 #include <optional>
 #include <vector>
 
+#include "skelfit/app/SolverSettings.h"
 #include "skelfit/core/MarkerSet.h"
 #include "skelfit/core/MarkerTrial.h"
 #include "skelfit/core/Project.h"
@@ -198,6 +199,18 @@ class Document : public QObject {
   /// envelopeChanged.
   void setEnvelope(std::shared_ptr<const envelope::Envelope> envelope);
 
+  // Solver settings --------------------------------------------------------------------------
+
+  /// The settings the next fit runs with (the partition's threshold, spread kind and expected
+  /// count and the manual associations are added to the local ones: see fitRequestOf()). A new
+  /// trial starts from the defaults; an opened project's come from loadSolverSettings().
+  const SolverSettings& solverSettings() const { return solverSettings_; }
+  /// Replaces the settings; emits solverSettingsChanged. Use a SolverSettingsEditCommand to edit.
+  void setSolverSettings(SolverSettings settings);
+  /// Takes a project's settings (solverSettingsOf). Throws InputError naming the project's file
+  /// when they are not valid settings; the document's settings are then left as they were.
+  void loadSolverSettings(const Project& project);
+
  signals:
   /// A different trial was set (or the trial was closed).
   void trialChanged();
@@ -224,6 +237,8 @@ class Document : public QObject {
   void sessionTrialsChanged();
   /// viewSessionTrial() or viewGym() switched the trial shown.
   void viewedTrialChanged();
+  /// The solver settings changed.
+  void solverSettingsChanged();
 
  private:
   void updateAssignment();
@@ -267,6 +282,7 @@ class Document : public QObject {
   std::optional<GymView> gymView_;
   std::string viewedTrial_;
   void showView(GymView view);
+  SolverSettings solverSettings_;
 };
 
 }  // namespace skelfit::app
