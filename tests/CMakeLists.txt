@@ -63,3 +63,8 @@ endif()
 # skelfit-gym: writes seeded synthetic trials and their truth (build/bin/skelfit-gym).
 add_executable(skelfit-gym ${CMAKE_CURRENT_SOURCE_DIR}/tools/gym_main.cpp)
 target_link_libraries(skelfit-gym PRIVATE skelfit_test_support nlohmann_json::nlohmann_json)
+
+# skelfit-bone-accuracy: bone-length and joint-centre accuracy of the whole fit over seeded
+# realistic gyms, one table row per seed (build/bin/skelfit-bone-accuracy).
+add_executable(skelfit-bone-accuracy ${CMAKE_CURRENT_SOURCE_DIR}/tools/bone_accuracy_main.cpp)
+target_link_libraries(skelfit-bone-accuracy PRIVATE skelfit_test_support)
