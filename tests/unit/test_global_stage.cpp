@@ -162,6 +162,22 @@ TEST(GlobalStage, RealisticGymWithGapsAndArtefact) {
   EXPECT_LT(run.result.rms, 10.0);
 }
 
+TEST(GlobalStage, SoftTissueModelExplainsPartOfTheArtefact) {
+  test::GymOptions options;
+  options.durationSeconds = 10;
+  options.noiseMm = 0.5;
+  options.skinArtefactMm = 12.0;
+  const GlobalRun rigid = runFromPerturbedTruth("rigid markers", options, 6);
+  GlobalSettings settings;
+  settings.softTissueWeight = 0.1;
+  const GlobalRun soft = runFromPerturbedTruth("soft tissue", options, 6, settings);
+  // The displacement that follows the joint angles is modelled: a clearly lower residual, with
+  // joint centres as good as with rigid markers.
+  EXPECT_LT(soft.result.rms, 0.8 * rigid.result.rms);
+  EXPECT_LT(soft.errors.meanJointRms, rigid.errors.meanJointRms + 0.2);
+  EXPECT_LT(soft.errors.worstBone, rigid.errors.worstBone + 0.5);
+}
+
 TEST(GlobalStage, ProgressReportsStagesAndCancelStops) {
   test::GymOptions options;
   options.durationSeconds = 6;
@@ -242,6 +258,15 @@ TEST(GlobalStage, SettingsJsonCarriesTheSlidingModelAndRejectsUnknownOnes) {
   EXPECT_EQ(globalSettingsFromJson(globalSettingsToJson(settings), "p.skelfit").slidingMarkers,
             SlidingMarkers::kNoisy);
   EXPECT_EQ(globalSettingsFromJson("{}", "p.skelfit").slidingMarkers, SlidingMarkers::kNone);
+  settings.softTissueWeight = 0.25;
+  settings.markerPriorWeight = 0.5;
+  const GlobalSettings back = globalSettingsFromJson(globalSettingsToJson(settings), "p.skelfit");
+  EXPECT_EQ(back.softTissueWeight, 0.25);
+  EXPECT_EQ(back.markerPriorWeight, 0.5);
+  EXPECT_EQ(globalSettingsFromJson("{}", "p.skelfit").markerPriorWeight, 0.1);
+  for (const char* bad : {R"({"soft_tissue_weight": -1})", R"({"marker_prior": -0.5})"}) {
+    EXPECT_THROW(globalSettingsFromJson(bad, "p.skelfit"), InputError) << bad;
+  }
   try {
     globalSettingsFromJson(R"({"sliding_markers": "all"})", "p.skelfit");
     FAIL() << "accepted an unknown sliding model";

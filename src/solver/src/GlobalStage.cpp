@@ -60,6 +60,124 @@ std::optional<Eigen::Vector3d> boneAxis(const SkeletonTemplate& skeleton, int se
   return axis;
 }
 
+// Soft-tissue artefact as a linear function of the adjacent joint angles: a fixed marker k on
+// segment s is modelled at m_k + B_k (phi_k(f) - mean phi_k) in its segment frame, where phi_k(f)
+// are the DOF values of the segment's own articulation (not the root's) and of its child
+// articulations in frame f. B_k is estimated by ridge regression of the marker's observed
+// position in its segment frame, less m_k, on the centred angles over the posed frames where it
+// is seen, with the ridge term lambda_st^2 |B_k|^2 per frame (lambda_st in radians: the gain
+// shrinks where the angles vary less than that); sliding markers are left out.
+class SoftTissueModel {
+ public:
+  SoftTissueModel(const SkeletonTemplate& skeleton, const std::vector<GlobalMarker>& markers,
+                  const std::vector<PointTarget>& models)
+      : skeleton_(skeleton),
+        markers_(markers),
+        models_(models),
+        dofs_(markers.size()),
+        mean_(markers.size()),
+        gain_(markers.size()) {
+    for (size_t k = 0; k < markers.size(); ++k) {
+      const int s = markers[k].segment;
+      auto add = [&](int articulation) {
+        const int offset = skeleton.dofOffset(articulation);
+        for (size_t d = 0; d < skeleton.articulation(articulation).dofs.size(); ++d) {
+          dofs_[k].push_back(offset + static_cast<int>(d));
+        }
+      };
+      if (skeleton.articulation(s).parent >= 0) add(s);
+      for (int child : skeleton.children(s)) add(child);
+    }
+  }
+
+  void estimate(const MarkerTrial& trial, const std::vector<Pose>& poses,
+                const std::vector<std::uint8_t>& posed, double ridge) {
+    const int markerCount = static_cast<int>(markers_.size());
+    std::vector<Eigen::MatrixXd> normal(markerCount), moments(markerCount);
+    std::vector<Eigen::VectorXd> sumPhi(markerCount);
+    std::vector<Eigen::Vector3d> sumY(markerCount, Eigen::Vector3d::Zero());
+    std::vector<int> count(markerCount, 0);
+    for (int k = 0; k < markerCount; ++k) {
+      const int d = featureCount(k);
+      normal[k] = Eigen::MatrixXd::Zero(d, d);
+      moments[k] = Eigen::MatrixXd::Zero(d, 3);
+      sumPhi[k] = Eigen::VectorXd::Zero(d);
+    }
+    std::vector<Eigen::Isometry3d> world;
+    Eigen::VectorXd phi;
+    for (size_t f = 0; f < poses.size(); ++f) {
+      if (!posed[f]) continue;
+      forwardKinematics(skeleton_, poses[f], &world);
+      for (int k = 0; k < markerCount; ++k) {
+        if (!active(k) || trial.isMissing(static_cast<int>(f), markers_[k].trialMarker)) continue;
+        features(k, poses[f], &phi);
+        const Eigen::Vector3d y = world[markers_[k].segment].inverse() *
+                                      trial.position(static_cast<int>(f), markers_[k].trialMarker) -
+                                  models_[k].local;
+        normal[k].noalias() += phi * phi.transpose();
+        moments[k].noalias() += phi * y.transpose();
+        sumPhi[k] += phi;
+        sumY[k] += y;
+        ++count[k];
+      }
+    }
+    for (int k = 0; k < markerCount; ++k) {
+      const int d = featureCount(k);
+      gain_[k] = Eigen::MatrixXd::Zero(3, d);
+      mean_[k] = Eigen::VectorXd::Zero(d);
+      if (count[k] < 2 || d == 0) continue;
+      mean_[k] = sumPhi[k] / count[k];
+      // Centred: sum (phi - mean)(phi - mean)^T and sum (phi - mean)(y - mean y)^T.
+      const Eigen::MatrixXd centred = normal[k] - sumPhi[k] * sumPhi[k].transpose() / count[k];
+      const Eigen::MatrixXd cross = moments[k] - sumPhi[k] * sumY[k].transpose() / count[k];
+      const Eigen::MatrixXd regularised =
+          centred + ridge * ridge * count[k] * Eigen::MatrixXd::Identity(d, d);
+      gain_[k] = regularised.ldlt().solve(cross).transpose();
+      if (!gain_[k].allFinite()) gain_[k].setZero();
+    }
+  }
+
+  /// The trial with each fixed marker's modelled displacement (for the solved pose of its frame)
+  /// taken away.
+  MarkerTrial corrected(const MarkerTrial& trial, const std::vector<Pose>& poses,
+                        const std::vector<std::uint8_t>& posed) const {
+    MarkerTrial out = trial;
+    std::vector<Eigen::Isometry3d> world;
+    Eigen::VectorXd phi;
+    for (size_t f = 0; f < poses.size(); ++f) {
+      if (!posed[f]) continue;
+      forwardKinematics(skeleton_, poses[f], &world);
+      for (size_t k = 0; k < markers_.size(); ++k) {
+        const int m = markers_[k].trialMarker;
+        if (!active(k) || gain_[k].size() == 0 || trial.isMissing(static_cast<int>(f), m)) continue;
+        features(k, poses[f], &phi);
+        const Eigen::Vector3d shift =
+            world[markers_[k].segment].linear() * (gain_[k] * (phi - mean_[k]));
+        out.setPosition(static_cast<int>(f), m, trial.position(static_cast<int>(f), m) - shift);
+      }
+    }
+    return out;
+  }
+
+ private:
+  bool active(size_t k) const {
+    return models_[k].model == TargetModel::kFixed && models_[k].weight > 0 &&
+           models_[k].local.allFinite();
+  }
+  void features(size_t k, const Pose& pose, Eigen::VectorXd* phi) const {
+    phi->resize(static_cast<int>(dofs_[k].size()));
+    for (size_t d = 0; d < dofs_[k].size(); ++d) (*phi)[d] = pose.dofValues[dofs_[k][d]];
+  }
+  int featureCount(size_t k) const { return static_cast<int>(dofs_[k].size()); }
+
+  const SkeletonTemplate& skeleton_;
+  const std::vector<GlobalMarker>& markers_;
+  const std::vector<PointTarget>& models_;
+  std::vector<std::vector<int>> dofs_;
+  std::vector<Eigen::VectorXd> mean_;
+  std::vector<Eigen::MatrixXd> gain_;
+};
+
 }  // namespace
 
 bool GlobalSettings::isValid(std::string* why) const {
@@ -79,6 +197,8 @@ bool GlobalSettings::isValid(std::string* why) const {
   if (polishIterations < 0) return fail("polish_iterations must be >= 0");
   if (threads < 0) return fail("threads must be >= 0");
   if (!(minSeenShare >= 0.0 && minSeenShare <= 1.0)) return fail("min_seen_share must be in [0, 1]");
+  if (!(softTissueWeight >= 0.0)) return fail("soft_tissue_weight must be >= 0");
+  if (!(markerPriorWeight >= 0.0)) return fail("marker_prior must be >= 0");
   return true;
 }
 
@@ -99,6 +219,8 @@ std::string globalSettingsToJson(const GlobalSettings& s) {
   j["threads"] = s.threads;
   j["min_seen_share"] = s.minSeenShare;
   j["sliding_markers"] = s.slidingMarkers == SlidingMarkers::kNoisy ? "noisy" : "none";
+  j["soft_tissue_weight"] = s.softTissueWeight;
+  j["marker_prior"] = s.markerPriorWeight;
   return j.dump(2);
 }
 
@@ -126,6 +248,8 @@ GlobalSettings globalSettingsFromJson(const std::string& json, const std::string
     s.polishIterations = j.value("polish_iterations", s.polishIterations);
     s.threads = j.value("threads", s.threads);
     s.minSeenShare = j.value("min_seen_share", s.minSeenShare);
+    s.softTissueWeight = j.value("soft_tissue_weight", s.softTissueWeight);
+    s.markerPriorWeight = j.value("marker_prior", s.markerPriorWeight);
     const std::string sliding = j.value("sliding_markers", std::string("none"));
     if (sliding == "noisy") {
       s.slidingMarkers = SlidingMarkers::kNoisy;
@@ -493,6 +617,32 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     models[k].reference = radial.normalized();
   }
   auto makeTargets = [&]() { return models; };
+  // Per fixed marker with a nominal placement on a segment with a single bone below it: that
+  // placement at unit coefficient, the bone's direction and coefficient group.
+  struct PlacementPrior {
+    Eigen::Vector3d nominal, axis;
+    int group = -1;
+  };
+  std::vector<std::optional<PlacementPrior>> placementPrior(markerCount);
+  for (int k = 0; k < markerCount; ++k) {
+    const int s = markers[k].segment;
+    const std::optional<Eigen::Vector3d> axis = boneAxis(skeleton, s);
+    if (!markers[k].nominal || !axis) continue;
+    for (int child : skeleton.children(s)) {
+      const double scale = initial.articulation(child).lengthScale;
+      if (skeleton.articulation(child).restTranslation.norm() < 1e-9 || group[child] < 0 ||
+          !(scale > 0)) {
+        continue;
+      }
+      placementPrior[k] = PlacementPrior{*markers[k].nominal / scale, *axis, group[child]};
+      break;
+    }
+  }
+  // Soft tissue: the observations with each marker's modelled displacement taken away (the trial
+  // itself until the first estimate).
+  SoftTissueModel softTissue(skeleton, markers, models);
+  MarkerTrial corrected;
+  const MarkerTrial* observations = &trial;
   const auto startMotion = Clock::now();
   const int rounds = settings.polishIterations + 1;
   for (int round = 0; round < rounds; ++round) {
@@ -501,12 +651,17 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     pass.progressBase = base;
     pass.progressSpan = 1.0 / rounds;
     pass.finalPass = round + 1 == rounds;
-    if (!motion::solveMotion(skeleton, makeTargets(), trial, markers, settings, threads,
+    if (!motion::solveMotion(skeleton, makeTargets(), *observations, markers, settings, threads,
                              &result.poses, &result.posed, progress, pass)) {
       result.cancelled = true;
       return result;
     }
     if (round + 1 == rounds) break;
+    if (settings.softTissueWeight > 0.0) {
+      softTissue.estimate(trial, result.poses, result.posed, settings.softTissueWeight);
+      corrected = softTissue.corrected(trial, result.poses, result.posed);
+      observations = &corrected;
+    }
     // Linear least squares in (coefficients, marker positions, root positions) with the
     // rotations of every posed frame fixed; IRLS weights for the Huber loss.
     // Unknowns per marker: a fixed one's position (3), a circle's centre along the bone and
@@ -534,11 +689,11 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
       Eigen::Vector3d weightedObservations = Eigen::Vector3d::Zero();
       sumA.setZero();
       for (int k = 0; k < markerCount; ++k) {
-        if (trial.isMissing(f, markers[k].trialMarker) || markers[k].weight <= 0 ||
+        if (observations->isMissing(f, markers[k].trialMarker) || models[k].weight <= 0 ||
             !result.markerLocal[k].allFinite()) {
           continue;
         }
-        const Eigen::Vector3d o = trial.position(f, markers[k].trialMarker);
+        const Eigen::Vector3d o = observations->position(f, markers[k].trialMarker);
         const int s = markers[k].segment;
         // x = r + sum_j R_parent(j) t_j p_g(j) + R_s m_k: a few group columns and the marker's
         // own three, gathered compactly.
@@ -578,9 +733,9 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
           }
         }
         const Eigen::Vector3d predicted = world[s] * model.nearestPoint(observedLocal);
-        const double distance = markers[k].weight * (o - predicted).norm();
+        const double distance = models[k].weight * (o - predicted).norm();
         const double robust = huberWeight(distance, settings.huberMm);
-        const double c = robust * markers[k].weight * markers[k].weight;
+        const double c = robust * models[k].weight * models[k].weight;
         const auto block = compact.leftCols(count);
         products.noalias() = c * block.transpose() * block;
         const Eigen::VectorXd projected = c * (block.transpose() * o);
@@ -601,6 +756,30 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
       const double l2 = std::pow(priorWeight[g] * groupLength[g], 2) * posedFrames;
       normal(g, g) += l2;
       rhs[g] += l2 * startScales[g];
+    }
+    // Placement prior along the bone: on a segment with a single bone below it, a fixed marker's
+    // position along that bone (the direction the data determine least, the distal joint sliding
+    // along the bone with every marker) stays near its nominal placement scaled by the bone's
+    // coefficient: (lambda_m sqrt(F) a^T (m_k - p_g n_k))^2, a the bone's unit direction, linear
+    // in (m_k, p_g).
+    if (settings.markerPriorWeight > 0.0) {
+      const double w2 = settings.markerPriorWeight * settings.markerPriorWeight * posedFrames;
+      for (int k = 0; k < markerCount; ++k) {
+        if (!placementPrior[k] || models[k].model != TargetModel::kFixed ||
+            !result.markerLocal[k].allFinite() || models[k].weight <= 0) {
+          continue;
+        }
+        const Eigen::Vector3d& a = placementPrior[k]->axis;
+        const double along = a.dot(placementPrior[k]->nominal);
+        const int g = placementPrior[k]->group;
+        const int m = markerColumn[k];
+        normal.block<3, 3>(m, m) += w2 * a * a.transpose();
+        for (int c = 0; c < 3; ++c) {
+          normal(m + c, g) -= w2 * a[c] * along;
+          normal(g, m + c) -= w2 * a[c] * along;
+        }
+        normal(g, g) += w2 * along * along;
+      }
     }
     for (int i = 0; i < shared; ++i) normal(i, i) += 1e-9;
     const Eigen::VectorXd solution = normal.ldlt().solve(rhs);
@@ -632,7 +811,7 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   result.timings.emplace_back("global_motion", secondsSince(startMotion));
 
   // Residuals and the fitted skeleton's marker attachments.
-  motion::motionResiduals(skeleton, trial, markers, models, result.poses, result.posed,
+  motion::motionResiduals(skeleton, *observations, markers, models, result.poses, result.posed,
                           &result.markerRms, &result.frameRms, &result.rms);
   for (int i = 0; i < n; ++i) skeleton.articulation(i).markers.clear();
   for (int k = 0; k < markerCount; ++k) {

@@ -14,9 +14,33 @@
 // + sum_f sum_j (lambda_limit excess(q_j(f), limits_j))^2                  (optional limits)
 // + sum_g (lambda_p sqrt(F) |t_g| (p_g - p_g^0))^2                         (bone-length prior)
 // + sum_f sum_j (lambda_s |q_j(f) (-) q_j(f-1)|)^2                         (smoothness)
+// + sum_k (lambda_m sqrt(F) a_k^T (m_k - p_g(k) n_k))^2                    (placement prior)
 //
 // where rho_H is Huber's loss (scale huberMm) so that a swapped or ghost marker in a few frames
 // cannot pull the skeleton, missing samples have no residual, w_k is the attachment weight.
+//
+// Placement prior: with free marker positions the distal joint of a limb segment can slide along
+// the bone with all its markers, and skin artefact that follows the joint angles moves it there
+// (the knee or elbow shifted along the limb, one bone too long and the next too short by 5-8 mm on
+// the realistic gym). For a fixed marker on a segment with a single bone below it, a_k is that
+// bone's direction and n_k the marker set's nominal placement at unit coefficient (scaled by the
+// bone's p_g): the landmark's position along the bone, which the data determine least, is held
+// near where the marker set puts it (lambda_m = markerPriorWeight; applied in the polish). The
+// nominal placements are themselves a few mm off, so the weight is a compromise: 0.1 lowers the
+// joint-centre and bone errors under skin artefact and costs about 0.02 mm without it; 0.3 helps
+// the shank and forearm more under artefact but biases them by up to 2 mm on clean data.
+//
+// Soft tissue (softTissueWeight > 0, applied in the polish): a fixed marker's position in its
+// segment frame is m_k + B_k (phi_k(f) - mean phi_k), phi_k(f) the DOF values of the segment's
+// own articulation and of its children in frame f (a linear soft-tissue-artefact model). B_k is
+// estimated by ridge regression (lambda_st^2 |B_k|^2 per frame) of the marker's segment-frame
+// residuals on the centred angles, and the modelled displacement is taken off the observations
+// of the following pose pass and polish. The marker residuals are those of this model; fitted
+// marker positions (fittedTrial) are the rigid m_k. Off by default: on the realistic gym (0.1)
+// it lowers the marker residual by a third and the joint-centre errors slightly but leaves the
+// bone lengths as they are (the displacement it can tell from a pose change is the non-rigid
+// part; the rigid part that biases the bones stays in the poses), and it does not help the
+// noise-only or hard gyms.
 //
 // Solving, in stages that each lower the same objective:
 //  1. calibration: Ceres on evenly spaced calibration frames: the frame poses are the eliminated
@@ -26,7 +50,8 @@
 //     smoothing sweep, warm-started from the neighbouring frame, in parallel chunks;
 //  3. polish: with every frame's rotations fixed the model is linear in (p, m, root positions),
 //     so one exact linear least-squares step over all frames refines the skeleton with every
-//     frame (iteratively reweighted for the Huber loss), followed by stage 2 again.
+//     frame (iteratively reweighted for the Huber loss, with the placement prior), followed by
+//     stage 2 again on the observations less the soft-tissue displacement estimated before it.
 // The bone-length uncertainty is the covariance of the coefficients marginalised over the
 // calibration poses (inverse of the Schur complement of J^T J), scaled by the residual variance.
 
@@ -73,6 +98,12 @@ struct GlobalSettings {
   int threads = 0;                 ///< 0: all hardware threads
   double minSeenShare = 0.5;       ///< calibration frames need this share of markers seen
   SlidingMarkers slidingMarkers = SlidingMarkers::kNone;
+  /// lambda_st, radians: ridge weight of the soft-tissue model of fixed markers (0, the default:
+  /// rigid). 0.1 is a sensible value.
+  double softTissueWeight = 0.0;
+  /// lambda_m: weight of the prior keeping a fixed marker's position along its segment's bone
+  /// near its nominal placement (0: none).
+  double markerPriorWeight = 0.1;
 
   bool isValid(std::string* why) const;
 };
