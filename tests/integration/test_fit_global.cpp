@@ -64,10 +64,10 @@ const GlobalRun& realisticRun() {
 }
 
 // The signed errors of the limb bones the targets speak of, printed, against the gym's truth.
-const char* kEvaluatedBones[] = {"LeftUpLeg-LeftLeg",     "RightUpLeg-RightLeg",
-                                 "LeftLeg-LeftFoot",      "RightLeg-RightFoot",
-                                 "LeftArm-LeftForeArm",   "RightArm-RightForeArm",
-                                 "LeftForeArm-LeftHand",  "RightForeArm-RightHand"};
+const char* kEvaluatedBones[] = {"LeftUpLeg-LeftLeg",    "RightUpLeg-RightLeg",
+                                 "LeftLeg-LeftFoot",     "RightLeg-RightFoot",
+                                 "LeftArm-LeftForeArm",  "RightArm-RightForeArm",
+                                 "LeftForeArm-LeftHand", "RightForeArm-RightHand"};
 
 std::map<std::string, double> boneErrors(const GlobalRun& run) {
   const auto report = nlohmann::json::parse(readFileBytes(run.out / "report.json"));

@@ -1,6 +1,6 @@
 // skelfit-bone-accuracy: measures the accuracy of the whole fit (local then global stage, as
-// `skelfit fit` runs them, on the trial read back from a C3D file) on generated realistic gyms over several seeds, against the
-// generator's truth, and prints one table row per seed:
+// `skelfit fit` runs them, on the trial read back from a C3D file) on generated realistic gyms over
+// several seeds, against the generator's truth, and prints one table row per seed:
 //   the signed error of the 8 evaluated limb bones (mm), the worst of them, the joint-centre
 //   RMS over frames (mean and worst over the 12 evaluated joints: hips, knees, ankles,
 //   gleno-humeral, elbows, wrists), the marker residual RMS and the global stage's time.
@@ -31,12 +31,14 @@ using namespace skelfit;
 
 namespace {
 
-const char* kJoints[] = {"LeftUpLeg", "RightUpLeg", "LeftLeg",     "RightLeg",     "LeftFoot", "RightFoot",
-                         "LeftArm",   "RightArm",   "LeftForeArm", "RightForeArm", "LeftHand", "RightHand"};
-const char* kBones[] = {"LeftUpLeg-LeftLeg",     "RightUpLeg-RightLeg",   "LeftLeg-LeftFoot",
-                        "RightLeg-RightFoot",    "LeftArm-LeftForeArm",   "RightArm-RightForeArm",
-                        "LeftForeArm-LeftHand",  "RightForeArm-RightHand"};
-const char* kBoneColumns[] = {"LThigh", "RThigh", "LShank", "RShank", "LUpArm", "RUpArm", "LFore", "RFore"};
+const char* kJoints[] = {"LeftUpLeg",   "RightUpLeg",   "LeftLeg",  "RightLeg",
+                         "LeftFoot",    "RightFoot",    "LeftArm",  "RightArm",
+                         "LeftForeArm", "RightForeArm", "LeftHand", "RightHand"};
+const char* kBones[] = {"LeftUpLeg-LeftLeg",    "RightUpLeg-RightLeg",   "LeftLeg-LeftFoot",
+                        "RightLeg-RightFoot",   "LeftArm-LeftForeArm",   "RightArm-RightForeArm",
+                        "LeftForeArm-LeftHand", "RightForeArm-RightHand"};
+const char* kBoneColumns[] = {"LThigh", "RThigh", "LShank", "RShank",
+                              "LUpArm", "RUpArm", "LFore",  "RFore"};
 
 double number(const std::string& option, const std::string& text) {
   size_t used = 0;
@@ -70,7 +72,8 @@ int main(int argc, char** argv) {
         seeds.clear();
         std::stringstream list(value);
         std::string item;
-        while (std::getline(list, item, ',')) seeds.push_back(static_cast<unsigned>(number(option, item)));
+        while (std::getline(list, item, ','))
+          seeds.push_back(static_cast<unsigned>(number(option, item)));
       } else if (option == "--seconds") {
         options.durationSeconds = number(option, value);
       } else if (option == "--noise") {
@@ -120,7 +123,8 @@ int main(int argc, char** argv) {
       const std::string name(bone);
       const int child = fitted.find(name.substr(name.find('-') + 1));
       const Articulation& a = fitted.articulation(child);
-      const double error = a.lengthScale * a.restTranslation.norm() - gym.truth.boneLengths.at(name);
+      const double error =
+          a.lengthScale * a.restTranslation.norm() - gym.truth.boneLengths.at(name);
       std::printf(" %+7.2f", error);
       seedBone = std::max(seedBone, std::abs(error));
     }
@@ -146,15 +150,17 @@ int main(int argc, char** argv) {
     for (const auto& [stage, seconds] : result.timings) {
       if (stage == "global") globalSeconds = seconds;
     }
-    std::printf(" %7.2f %7.2f %7.2f %7.2f %7.2f\n", seedBone, mean, seedWorst, result.rms, globalSeconds);
+    std::printf(" %7.2f %7.2f %7.2f %7.2f %7.2f\n", seedBone, mean, seedWorst, result.rms,
+                globalSeconds);
     std::fflush(stdout);
     worstBone = std::max(worstBone, seedBone);
     worstMean = std::max(worstMean, mean);
     worstJoint = std::max(worstJoint, seedWorst);
     worstResidual = std::max(worstResidual, result.rms);
   }
-  std::printf("over seeds: worst bone %.2f mm, worst joint mean %.2f mm, worst joint %.2f mm, "
-              "worst residual %.2f mm\n",
-              worstBone, worstMean, worstJoint, worstResidual);
+  std::printf(
+      "over seeds: worst bone %.2f mm, worst joint mean %.2f mm, worst joint %.2f mm, "
+      "worst residual %.2f mm\n",
+      worstBone, worstMean, worstJoint, worstResidual);
   return 0;
 }
