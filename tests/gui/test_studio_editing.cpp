@@ -27,6 +27,7 @@
 #include "skelfit/app/PartitionEditing.h"
 #include "skelfit/app/PartitionPanel.h"
 #include "skelfit/app/RigidSetModel.h"
+#include "skelfit/app/SolverSettings.h"
 #include "skelfit/app/SceneColors.h"
 #include "skelfit/app/TemplateEditing.h"
 #include "skelfit/app/TemplatePanel.h"
@@ -643,7 +644,35 @@ class EditingTest : public QObject {
              qPrintable(conflicts.join('|')));
     QVERIFY(!model->index(first, 0).data(RigidSetModel::kConflictRole).toStringList().isEmpty());
     QVERIFY(model->index(second, 0).data(Qt::BackgroundRole).isValid());
+    // The association reaches the set's markers that are in no other set (not the knee markers,
+    // shared with the thigh's set), in the document and in what the next fit runs with.
+    auto memberships = [&](const std::string& label) {
+      int count = 0;
+      for (const RigidSetRecord& set : document.partition().sets) {
+        count += static_cast<int>(std::count(set.labels.begin(), set.labels.end(), label));
+      }
+      return count;
+    };
+    int attached = 0;
+    for (const std::string& label : initial.sets[second].labels) {
+      const int marker = document.markerOfLabel(label);
+      if (memberships(label) != 1) continue;
+      QCOMPARE(document.segmentNameOfMarker(marker), segment);
+      ++attached;
+    }
+    QVERIFY(attached > 0);
+    const LocalSettings fitSettings =
+        effectiveLocalSettings({}, document.partition(), document.associations());
+    QCOMPARE(static_cast<int>(fitSettings.overrides.size()), attached);
+    for (const MarkerOverride& override : fitSettings.overrides) {
+      QCOMPARE(QString::fromStdString(override.segment), segment);
+    }
     document.undoStack()->undo();
+    QVERIFY(document.associations().empty());
+    for (const std::string& label : initial.sets[second].labels) {
+      QCOMPARE(document.segmentNameOfMarker(document.markerOfLabel(label)).toStdString(),
+               cmu41.entries()[cmu41.find(label)].segment);
+    }
 
     // Moving a marker to another set: it leaves its set, the target mixes two segments.
     const std::string moved = initial.sets[first].labels.front();
@@ -659,8 +688,12 @@ class EditingTest : public QObject {
     QVERIFY2(!mixed.isEmpty() && mixed.front().startsWith("the marker set puts its markers on "
                                                           "different segments"),
              qPrintable(mixed.join('|')));
+    // The moved marker now goes with its new set's segment; undo takes both back.
+    QCOMPARE(document.segmentNameOfMarker(document.markerOfLabel(moved)).toStdString(),
+             initial.sets[second].segment);
     document.undoStack()->undo();
     QVERIFY(samePartition(document.partition(), initial));
+    QVERIFY(document.associations().empty());
 
     // The same by drag and drop of a marker item onto another set.
     const QModelIndex markerItem = model->index(0, 0, model->index(first, 0));

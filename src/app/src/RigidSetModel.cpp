@@ -1,6 +1,7 @@
 #include "skelfit/app/RigidSetModel.h"
 
 #include <QBrush>
+#include <algorithm>
 #include <QColor>
 #include <QFont>
 #include <QMimeData>
@@ -153,6 +154,50 @@ QVariant RigidSetModel::data(const QModelIndex& index, int role) const {
   }
 }
 
+namespace {
+
+// A partition edit together with what it means for the markers: each marker of the sets in
+// `sets` that belongs to no other set (markers over a joint, in two sets, keep their assignment)
+// is attached to its set's segment by a manual association, so the display and the next fit
+// follow the set. A set without a segment changes no marker.
+QUndoCommand* partitionEditWithMarkers(Document* document, PartitionRecord partition,
+                                       const std::vector<int>& sets, const QString& text) {
+  std::vector<MarkerAssociation> associations = document->associations();
+  bool changed = false;
+  for (int set : sets) {
+    if (set < 0 || set >= static_cast<int>(partition.sets.size())) continue;
+    const RigidSetRecord& record = partition.sets[static_cast<size_t>(set)];
+    if (record.segment.empty() || !document->hasTrial()) continue;
+    for (const std::string& label : record.labels) {
+      int memberships = 0;
+      for (const RigidSetRecord& other : partition.sets) {
+        memberships += static_cast<int>(std::count(other.labels.begin(), other.labels.end(), label));
+      }
+      const int marker = document->trial()->markerIndex(label);
+      if (memberships != 1 || marker < 0 ||
+          document->segmentNameOfMarker(marker).toStdString() == record.segment) {
+        continue;
+      }
+      const std::string name = MarkerSet::stripSubject(label);
+      auto found = std::find_if(associations.begin(), associations.end(),
+                                [&name](const MarkerAssociation& a) { return a.label == name; });
+      if (found == associations.end()) {
+        associations.push_back(MarkerAssociation{name, record.segment, std::nullopt, std::nullopt});
+      } else {
+        found->segment = record.segment;
+      }
+      changed = true;
+    }
+  }
+  if (!changed) return new PartitionEditCommand(document, std::move(partition), text);
+  auto* command = new QUndoCommand(text);
+  new PartitionEditCommand(document, std::move(partition), text, 0, command);
+  new AssociationsEditCommand(document, std::move(associations), text, command);
+  return command;
+}
+
+}  // namespace
+
 bool RigidSetModel::setData(const QModelIndex& index, const QVariant& value, int role) {
   if (!index.isValid() || !document_ || role != Qt::EditRole || index.internalId() != 0 ||
       index.column() != kSegmentColumn) {
@@ -164,8 +209,8 @@ bool RigidSetModel::setData(const QModelIndex& index, const QVariant& value, int
   const QString text = segment.empty()
                            ? tr("Detach set %1").arg(set + 1)
                            : tr("Associate set %1 with %2").arg(set + 1).arg(value.toString());
-  document_->undoStack()->push(new PartitionEditCommand(
-      document_, withSetSegment(document_->partition(), set, segment), text));
+  document_->undoStack()->push(partitionEditWithMarkers(
+      document_, withSetSegment(document_->partition(), set, segment), {set}, text));
   return true;
 }
 
@@ -179,7 +224,19 @@ bool RigidSetModel::moveMarker(const std::string& label, int from, int to) {
     }
     if (same) return false;
   }
-  document_->undoStack()->push(new PartitionEditCommand(document_, std::move(moved),
+  // The marker's new set, found by its members (emptied sets are dropped, indices shift).
+  std::vector<int> target;
+  const auto& wanted = document_->partition().sets[static_cast<size_t>(to)].labels;
+  for (size_t s = 0; s < moved.sets.size(); ++s) {
+    const auto& labels = moved.sets[s].labels;
+    if (std::find(labels.begin(), labels.end(), label) != labels.end() &&
+        std::all_of(wanted.begin(), wanted.end(), [&labels](const std::string& l) {
+          return std::find(labels.begin(), labels.end(), l) != labels.end();
+        })) {
+      target.push_back(static_cast<int>(s));
+    }
+  }
+  document_->undoStack()->push(partitionEditWithMarkers(document_, std::move(moved), target,
                                                         tr("Move %1 from set %2 to set %3")
                                                             .arg(QString::fromStdString(label))
                                                             .arg(from + 1)
