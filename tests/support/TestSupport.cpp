@@ -110,4 +110,16 @@ std::vector<std::vector<Eigen::Vector3d>> readJointsCsv(const std::filesystem::p
   return joints;
 }
 
+double parseNumberOption(const std::string& option, const std::string& text) {
+  size_t used = 0;
+  double value = 0.0;
+  try {
+    value = std::stod(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != text.size()) throw std::invalid_argument(option + ": not a number: '" + text + "'");
+  return value;
+}
+
 }  // namespace skelfit::test

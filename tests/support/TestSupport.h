@@ -40,4 +40,8 @@ std::string readFileBytes(const std::filesystem::path& file);
 /// Writes bytes to a file (plain write, for test fixtures).
 void writeFileBytes(const std::filesystem::path& file, const std::string& bytes);
 
+/// A test tool's numeric option value: the whole text must be a number, else
+/// std::invalid_argument("OPTION: not a number: 'TEXT'").
+double parseNumberOption(const std::string& option, const std::string& text);
+
 }  // namespace skelfit::test

@@ -40,18 +40,6 @@ const char* kBones[] = {"LeftUpLeg-LeftLeg",    "RightUpLeg-RightLeg",   "LeftLe
 const char* kBoneColumns[] = {"LThigh", "RThigh", "LShank", "RShank",
                               "LUpArm", "RUpArm", "LFore",  "RFore"};
 
-double number(const std::string& option, const std::string& text) {
-  size_t used = 0;
-  double value = 0.0;
-  try {
-    value = std::stod(text, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used != text.size()) throw std::invalid_argument(option + ": not a number: '" + text + "'");
-  return value;
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -73,17 +61,17 @@ int main(int argc, char** argv) {
         std::stringstream list(value);
         std::string item;
         while (std::getline(list, item, ','))
-          seeds.push_back(static_cast<unsigned>(number(option, item)));
+          seeds.push_back(static_cast<unsigned>(skelfit::test::parseNumberOption(option, item)));
       } else if (option == "--seconds") {
-        options.durationSeconds = number(option, value);
+        options.durationSeconds = skelfit::test::parseNumberOption(option, value);
       } else if (option == "--noise") {
-        options.noiseMm = number(option, value);
+        options.noiseMm = skelfit::test::parseNumberOption(option, value);
       } else if (option == "--artefact") {
-        options.skinArtefactMm = number(option, value);
+        options.skinArtefactMm = skelfit::test::parseNumberOption(option, value);
       } else if (option == "--gaps") {
-        options.gapFraction = number(option, value);
+        options.gapFraction = skelfit::test::parseNumberOption(option, value);
       } else if (option == "--range") {
-        options.rangeOfMotion = number(option, value);
+        options.rangeOfMotion = skelfit::test::parseNumberOption(option, value);
       } else if (option == "--global") {
         settings = globalSettingsFromJson(value, "--global");
       } else {

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "GymGenerator.h"
+#include "TestSupport.h"
 #include "skelfit/core/Bvh.h"
 #include "skelfit/core/TrialIO.h"
 
@@ -28,18 +29,6 @@ void printUsage(std::ostream& out) {
          "                   [--noise MM] [--artefact MM] [--gaps FRACTION] [--range FRACTION]\n"
          "                   [--motion gym|walk|reach] [--markerset NAME] [--truth FILE.json]\n"
          "                   [--bvh FILE.bvh] [--bvh-units mm|cm|m]\n";
-}
-
-double parseNumber(const std::string& option, const std::string& text) {
-  size_t used = 0;
-  double value = 0.0;
-  try {
-    value = std::stod(text, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used != text.size()) throw std::invalid_argument(option + ": not a number: '" + text + "'");
-  return value;
 }
 
 nlohmann::json vectorJson(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
@@ -132,24 +121,24 @@ int main(int argc, char** argv) {
           throw std::invalid_argument("--bvh-units: expected mm, cm or m");
         }
       } else if (option == "--seed" || option == "--take") {
-        const double number = parseNumber(option, value);
+        const double number = skelfit::test::parseNumberOption(option, value);
         if (number < 0 || number > 4294967295.0 ||
             number != static_cast<double>(static_cast<long long>(number))) {
           throw std::invalid_argument(option + ": expected a non-negative integer");
         }
         (option == "--seed" ? options.seed : options.take) = static_cast<unsigned>(number);
       } else if (option == "--seconds") {
-        options.durationSeconds = parseNumber(option, value);
+        options.durationSeconds = skelfit::test::parseNumberOption(option, value);
       } else if (option == "--rate") {
-        options.rate = parseNumber(option, value);
+        options.rate = skelfit::test::parseNumberOption(option, value);
       } else if (option == "--noise") {
-        options.noiseMm = parseNumber(option, value);
+        options.noiseMm = skelfit::test::parseNumberOption(option, value);
       } else if (option == "--artefact") {
-        options.skinArtefactMm = parseNumber(option, value);
+        options.skinArtefactMm = skelfit::test::parseNumberOption(option, value);
       } else if (option == "--gaps") {
-        options.gapFraction = parseNumber(option, value);
+        options.gapFraction = skelfit::test::parseNumberOption(option, value);
       } else if (option == "--range") {
-        options.rangeOfMotion = parseNumber(option, value);
+        options.rangeOfMotion = skelfit::test::parseNumberOption(option, value);
       } else if (option == "--markerset") {
         options.markerSet = value;
       } else if (option == "--motion") {
