@@ -1,5 +1,7 @@
 #include "GymGenerator.h"
 
+#include "TestSupport.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -1018,6 +1020,18 @@ GymTrial generateGym(const GymOptions& options) {
     }
   }
   return out;
+}
+
+bool applyGymOption(const std::string& option, const std::string& value, GymOptions* options) {
+  double* target = option == "--seconds"    ? &options->durationSeconds
+                   : option == "--noise"    ? &options->noiseMm
+                   : option == "--artefact" ? &options->skinArtefactMm
+                   : option == "--gaps"     ? &options->gapFraction
+                   : option == "--range"    ? &options->rangeOfMotion
+                                            : nullptr;
+  if (!target) return false;
+  *target = parseNumberOption(option, value);
+  return true;
 }
 
 }  // namespace skelfit::test

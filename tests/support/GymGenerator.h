@@ -50,6 +50,11 @@ struct GymOptions {
   double slideDegrees = 0.0;
 };
 
+/// Applies one of the command-line options the test tools share for a trial's duration and
+/// quality (--seconds, --noise, --artefact, --gaps, --range) to `options`. False when `option` is
+/// none of them; std::invalid_argument when its value is not a number.
+bool applyGymOption(const std::string& option, const std::string& value, GymOptions* options);
+
 struct GymTruth {
   /// The actor: the template with its true length scales and marker local positions attached.
   SkeletonTemplate skeleton;

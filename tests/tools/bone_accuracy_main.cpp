@@ -56,22 +56,13 @@ int main(int argc, char** argv) {
       const std::string& option = args[i];
       if (i + 1 >= args.size()) throw std::invalid_argument(option + ": missing value");
       const std::string value = args[++i];
+      if (test::applyGymOption(option, value, &options)) continue;
       if (option == "--seeds") {
         seeds.clear();
         std::stringstream list(value);
         std::string item;
         while (std::getline(list, item, ','))
           seeds.push_back(static_cast<unsigned>(skelfit::test::parseNumberOption(option, item)));
-      } else if (option == "--seconds") {
-        options.durationSeconds = skelfit::test::parseNumberOption(option, value);
-      } else if (option == "--noise") {
-        options.noiseMm = skelfit::test::parseNumberOption(option, value);
-      } else if (option == "--artefact") {
-        options.skinArtefactMm = skelfit::test::parseNumberOption(option, value);
-      } else if (option == "--gaps") {
-        options.gapFraction = skelfit::test::parseNumberOption(option, value);
-      } else if (option == "--range") {
-        options.rangeOfMotion = skelfit::test::parseNumberOption(option, value);
       } else if (option == "--global") {
         settings = globalSettingsFromJson(value, "--global");
       } else {

@@ -104,6 +104,7 @@ int main(int argc, char** argv) {
       }
       if (i + 1 >= args.size()) throw std::invalid_argument(option + ": missing value");
       const std::string value = args[++i];
+      if (skelfit::test::applyGymOption(option, value, &options)) continue;
       if (option == "--out") {
         out = value;
       } else if (option == "--truth") {
@@ -127,18 +128,8 @@ int main(int argc, char** argv) {
           throw std::invalid_argument(option + ": expected a non-negative integer");
         }
         (option == "--seed" ? options.seed : options.take) = static_cast<unsigned>(number);
-      } else if (option == "--seconds") {
-        options.durationSeconds = skelfit::test::parseNumberOption(option, value);
       } else if (option == "--rate") {
         options.rate = skelfit::test::parseNumberOption(option, value);
-      } else if (option == "--noise") {
-        options.noiseMm = skelfit::test::parseNumberOption(option, value);
-      } else if (option == "--artefact") {
-        options.skinArtefactMm = skelfit::test::parseNumberOption(option, value);
-      } else if (option == "--gaps") {
-        options.gapFraction = skelfit::test::parseNumberOption(option, value);
-      } else if (option == "--range") {
-        options.rangeOfMotion = skelfit::test::parseNumberOption(option, value);
       } else if (option == "--markerset") {
         options.markerSet = value;
       } else if (option == "--motion") {
