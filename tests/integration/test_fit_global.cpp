@@ -24,10 +24,12 @@ const char* kEvaluatedJoints[] = {"LeftUpLeg",  "RightUpLeg",  "LeftLeg",      "
                                   "LeftForeArm", "RightForeArm", "LeftHand",   "RightHand"};
 
 // Limb bone lengths against the truth on the realistic gyms. The target is 5 mm; skin artefact
-// that follows the joint angles still shifts a knee or elbow along the limb (one bone too long,
-// the next too short) by up to about 7 mm on seed 31 and 8 mm on seed 77.
-constexpr double kBoneToleranceMm = 7.5;
-constexpr double kFurtherSeedsBoneToleranceMm = 8.5;
+// that follows the joint angles still shifts a knee, elbow or gleno-humeral centre along the limb
+// (one bone too long, the next too short): on seed 31 the worst bone is 4.9 mm off; over seeds 4,
+// 12, 77 and 8 the worst bones are 2.8, 8.4, 5.3 and 4.6 mm.
+constexpr double kBoneToleranceMm = 6.0;
+constexpr double kFurtherSeedsBoneToleranceMm = 10.0;
+constexpr double kFurtherSeedsMeanWorstBoneMm = 6.5;
 
 struct GlobalRun {
   GymTrial gym;
@@ -122,21 +124,27 @@ TEST(FitGlobal, RealisticGymMeetsTheJointAndResidualTargets) {
   }
 }
 
-// Seed 4 is left out: one of its upper arms comes out about 30 mm long, with a joint centre more
-// than 30 mm off (the left arm without skin artefact, the right one with it), a failure of
-// another kind than the artefact bias checked here.
+// Further seeds, among them 4 and 8, whose shoulder girdle a warm start from the local stage's
+// poses once left in another basin (an upper arm 30 mm long): every limb bone within 10 mm, and
+// the worst bone of a seed 6.5 mm on average.
 TEST(FitGlobal, LimbBonesStayCloseOnFurtherSeeds) {
-  for (unsigned seed : {12u, 77u}) {
+  double sumWorst = 0.0;
+  const unsigned seeds[] = {4u, 12u, 77u, 8u};
+  for (unsigned seed : seeds) {
     SCOPED_TRACE("seed " + std::to_string(seed));
-    std::printf("seed %u\n", seed);
     const GlobalRun run = fitRealisticGym(seed, "fit-global-seed-" + std::to_string(seed), {});
     ASSERT_EQ(run.result.exitCode, 0) << run.result.standardError;
+    double worst = 0.0;
     for (const auto& [bone, error] : boneErrors(run)) {
       EXPECT_LE(std::abs(error), kFurtherSeedsBoneToleranceMm) << bone;
+      worst = std::max(worst, std::abs(error));
     }
+    std::printf("seed %u: worst limb bone %.2f mm\n", seed, worst);
+    sumWorst += worst;
     const auto report = nlohmann::json::parse(readFileBytes(run.out / "report.json"));
     EXPECT_LE(report["residuals"]["rms"].get<double>(), 10.0);
   }
+  EXPECT_LE(sumWorst / std::size(seeds), kFurtherSeedsMeanWorstBoneMm);
 }
 
 TEST(FitGlobal, BvhForwardKinematicsReproducesJointsCsv) {

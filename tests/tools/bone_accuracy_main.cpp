@@ -3,7 +3,8 @@
 // several seeds, against the generator's truth, and prints one table row per seed:
 //   the signed error of the 8 evaluated limb bones (mm), the worst of them, the joint-centre
 //   RMS over frames (mean and worst over the 12 evaluated joints: hips, knees, ankles,
-//   gleno-humeral, elbows, wrists), the marker residual RMS and the global stage's time.
+//   gleno-humeral, elbows, wrists), the marker residual RMS, the global stage's time and the
+//   name of the worst joint.
 //
 //   skelfit-bone-accuracy [--seeds 31,4,12,77] [--seconds S] [--noise MM] [--artefact MM]
 //                         [--gaps FRACTION] [--range FRACTION] [--global JSON]
@@ -78,7 +79,8 @@ int main(int argc, char** argv) {
   const MarkerSet markerSet = loadMarkerSet(options.markerSet);
   std::printf("%5s", "seed");
   for (const char* column : kBoneColumns) std::printf(" %7s", column);
-  std::printf(" %7s %7s %7s %7s %7s\n", "|bone|", "jMean", "jWorst", "resid", "globalS");
+  std::printf(" %7s %7s %7s %7s %7s  %s\n", "|bone|", "jMean", "jWorst", "resid", "globalS",
+              "worst joint");
   double worstBone = 0.0, worstMean = 0.0, worstJoint = 0.0, worstResidual = 0.0;
   for (unsigned seed : seeds) {
     options.seed = seed;
@@ -119,18 +121,22 @@ int main(int argc, char** argv) {
       ++posedFrames;
     }
     double sum = 0.0, seedWorst = 0.0;
-    for (double s : squares) {
-      const double rms = std::sqrt(s / std::max(1, posedFrames));
+    const char* worstName = "";
+    for (size_t i = 0; i < squares.size(); ++i) {
+      const double rms = std::sqrt(squares[i] / std::max(1, posedFrames));
       sum += rms;
-      seedWorst = std::max(seedWorst, rms);
+      if (rms > seedWorst) {
+        seedWorst = rms;
+        worstName = kJoints[i];
+      }
     }
     const double mean = sum / std::size(kJoints);
     double globalSeconds = 0.0;
     for (const auto& [stage, seconds] : result.timings) {
       if (stage == "global") globalSeconds = seconds;
     }
-    std::printf(" %7.2f %7.2f %7.2f %7.2f %7.2f\n", seedBone, mean, seedWorst, result.rms,
-                globalSeconds);
+    std::printf(" %7.2f %7.2f %7.2f %7.2f %7.2f  %s\n", seedBone, mean, seedWorst, result.rms,
+                globalSeconds, worstName);
     std::fflush(stdout);
     worstBone = std::max(worstBone, seedBone);
     worstMean = std::max(worstMean, mean);

@@ -337,8 +337,8 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   for (const auto& m : markers) ++markersOnSegment[m.segment];
   std::vector<double> priorWeight(std::max(groupCount, 1), settings.lengthPriorWeight);
   std::vector<double> startScales = scales;
+  std::vector<std::uint8_t> weak(std::max(groupCount, 1), 0);
   {
-    std::vector<std::uint8_t> weak(std::max(groupCount, 1), 0);
     for (int i = 0; i < n; ++i) {
       const Articulation& a = skeleton.articulation(i);
       if (group[i] < 0 || a.parent < 0) continue;
@@ -392,7 +392,12 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   for (int f : calibration) active[f] = 1;
 
   // Stage 0: when nominal placements are known, a first per-frame fit with them gives poses that
-  // are consistent with the markers (orientations of leaf segments included).
+  // are consistent with the markers (orientations of leaf segments included). It tracks the
+  // markers from a cold start (rigid start, continuation, restarts of misfit joints) rather than
+  // from the local stage's poses: a segment that few markers determine (a shoulder girdle with
+  // one acromion marker) may be in another basin there, and warm starts would carry it through
+  // every frame into the calibration (seen as a 30 mm long upper arm on two of eight generated
+  // gyms).
   bool anyNominal = false;
   for (const auto& m : markers) anyNominal = anyNominal || m.nominal.has_value();
   if (anyNominal) {
@@ -408,6 +413,7 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     motion::MotionPassOptions pass;
     pass.stageName = "initialisation";
     pass.active = &active;
+    pass.coldStart = true;
     if (!motion::solveMotion(skeleton, nominalTargets, trial, markers, initialSettings, threads,
                              &result.poses, &result.posed, progress, pass)) {
       result.cancelled = true;
@@ -634,6 +640,9 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
           !(scale > 0)) {
         continue;
       }
+      // A weakly observable bone (the toes, a clavicle) takes its coefficient from the prior
+      // toward the median: landmarks held to it would move the joint instead.
+      if (weak[group[child]]) break;
       placementPrior[k] = PlacementPrior{*markers[k].nominal / scale, *axis, group[child]};
       break;
     }

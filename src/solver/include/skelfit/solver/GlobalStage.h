@@ -25,10 +25,13 @@
 // the realistic gym). For a fixed marker on a segment with a single bone below it, a_k is that
 // bone's direction and n_k the marker set's nominal placement at unit coefficient (scaled by the
 // bone's p_g): the landmark's position along the bone, which the data determine least, is held
-// near where the marker set puts it (lambda_m = markerPriorWeight; applied in the polish). The
-// nominal placements are themselves a few mm off, so the weight is a compromise: 0.1 lowers the
-// joint-centre and bone errors under skin artefact and costs about 0.02 mm without it; 0.3 helps
-// the shank and forearm more under artefact but biases them by up to 2 mm on clean data.
+// near where the marker set puts it (lambda_m = markerPriorWeight; applied in the polish). Markers
+// above a weakly observable bone (one whose coefficient comes from the median prior: the toes, a
+// clavicle) get no such prior. The nominal placements are themselves a few mm off, so the weight
+// is a compromise. On eight seeded realistic gyms (20 s, 12 mm artefact, 3 % gaps), with three
+// polish rounds, 0.3 brings the mean over seeds of the worst limb bone from 5.9 mm (0.1) to
+// 5.3 mm and the mean joint-centre error from 4.7 to 4.5 mm; on gyms without artefact it moves
+// the bones by up to 1 mm (worst 4.1 mm against 3.5 mm on four seeds).
 //
 // Soft tissue (softTissueWeight > 0, applied in the polish): a fixed marker's position in its
 // segment frame is m_k + B_k (phi_k(f) - mean phi_k), phi_k(f) the DOF values of the segment's
@@ -38,11 +41,15 @@
 // of the following pose pass and polish. The marker residuals are those of this model; fitted
 // marker positions (fittedTrial) are the rigid m_k. Off by default: on the realistic gym (0.1)
 // it lowers the marker residual by a third and the joint-centre errors slightly but leaves the
-// bone lengths as they are (the displacement it can tell from a pose change is the non-rigid
-// part; the rigid part that biases the bones stays in the poses), and it does not help the
-// noise-only or hard gyms.
+// bone lengths as they are to within a millimetre (the displacement it can tell from a pose
+// change is the non-rigid part; the rigid part that biases the bones stays in the poses), and it
+// does not help the noise-only or hard gyms.
 //
-// Solving, in stages that each lower the same objective:
+// Solving, in stages that each lower the same objective, after an initialisation: with the
+// local stage's skeleton and the marker set's nominal placements, every frame's pose is tracked
+// from a cold start (the local stage's poses may hold a shoulder girdle that one marker
+// determines in another basin), and each marker's starting position is its mean observed
+// position in its segment's frame.
 //  1. calibration: Ceres on evenly spaced calibration frames: the frame poses are the eliminated
 //     blocks of a Schur-complement solver (as in bundle adjustment), the coefficients and marker
 //     positions the shared ones; analytic Jacobians; multithreaded;
@@ -94,7 +101,7 @@ struct GlobalSettings {
   int calibrationFrames = 100;     ///< frames of stage 1 (evenly spaced)
   int maxIterations = 10;          ///< of stage 1 (the polish refines further with every frame)
   int poseIterations = 10;         ///< per frame in stage 2
-  int polishIterations = 1;        ///< rounds of stage 3 (0: none)
+  int polishIterations = 3;        ///< rounds of stage 3 (0: none)
   int threads = 0;                 ///< 0: all hardware threads
   double minSeenShare = 0.5;       ///< calibration frames need this share of markers seen
   SlidingMarkers slidingMarkers = SlidingMarkers::kNone;
@@ -103,7 +110,7 @@ struct GlobalSettings {
   double softTissueWeight = 0.0;
   /// lambda_m: weight of the prior keeping a fixed marker's position along its segment's bone
   /// near its nominal placement (0: none).
-  double markerPriorWeight = 0.1;
+  double markerPriorWeight = 0.3;
 
   bool isValid(std::string* why) const;
 };
