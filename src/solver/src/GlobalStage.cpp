@@ -654,12 +654,19 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   const MarkerTrial* observations = &trial;
   const auto startMotion = Clock::now();
   const int rounds = settings.polishIterations + 1;
+  // The rounds before the last solve and refine on every `polishStride`-th frame (about 3000
+  // frames whatever the trial's length; every frame with the soft-tissue model, whose estimate
+  // needs each frame's current pose); the last pass solves every frame.
+  const int polishStride = settings.softTissueWeight > 0.0 ? 1 : std::max(1, frames / 3000);
+  std::vector<std::uint8_t> polishActive(frames, 0);
+  for (int f = 0; f < frames; f += polishStride) polishActive[f] = 1;
   for (int round = 0; round < rounds; ++round) {
     const double base = double(round) / rounds;
     motion::MotionPassOptions pass;
     pass.progressBase = base;
     pass.progressSpan = 1.0 / rounds;
     pass.finalPass = round + 1 == rounds;
+    if (!pass.finalPass && polishStride > 1) pass.active = &polishActive;
     if (!motion::solveMotion(skeleton, makeTargets(), *observations, markers, settings, threads,
                              &result.poses, &result.posed, progress, pass)) {
       result.cancelled = true;
@@ -691,7 +698,7 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     Eigen::Matrix<double, 3, Eigen::Dynamic> sumA(3, shared);
     int posedFrames = 0;
     for (int f = 0; f < frames; ++f) {
-      if (!result.posed[f]) continue;
+      if (!result.posed[f] || !polishActive[f]) continue;
       ++posedFrames;
       forwardKinematics(skeleton, result.poses[f], &world);
       double totalWeight = 0.0;
