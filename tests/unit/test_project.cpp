@@ -67,6 +67,12 @@ Project fullProject(const fs::path& directory) {
   fitted.articulation(1).lengthScale = 1.0734;
   fitted.articulation(fitted.find("LeftLeg")).markers.at(0).localPosition =
       Eigen::Vector3d(12.25, -301.5, 40.125);
+  for (MarkerAttachment& marker : fitted.articulation(fitted.find("LeftUpLeg")).markers) {
+    if (marker.label != "LTHI") continue;
+    marker.circle = SlidingCircle{Eigen::Vector3d(0, -1, 0), Eigen::Vector3d(0, -187.5, 0), 65.0,
+                                  Eigen::Vector3d(0.8, 0, 0.6)};
+    marker.localPosition = marker.circle->restPoint();
+  }
   results.skeleton = fitted;
   results.bones["Hips-LeftUpLeg"] = {91.25, 0.75};
   results.bones["LeftUpLeg-LeftLeg"] = {431.0, std::numeric_limits<double>::quiet_NaN()};
@@ -165,6 +171,21 @@ TEST(ProjectRoundTrip, EverySectionSurvivesSaveAndLoad) {
                 .markers.at(0)
                 .localPosition->y(),
             -301.5);
+  // The sliding marker keeps its circle; the others have none.
+  int circles = 0;
+  for (const Articulation& a : results.skeleton->articulations()) {
+    for (const MarkerAttachment& m : a.markers) {
+      if (!m.circle) continue;
+      ++circles;
+      EXPECT_EQ(m.label, "LTHI");
+      EXPECT_EQ(m.circle->axis, Eigen::Vector3d(0, -1, 0));
+      EXPECT_EQ(m.circle->centre, Eigen::Vector3d(0, -187.5, 0));
+      EXPECT_EQ(m.circle->radius, 65.0);
+      EXPECT_EQ(m.circle->reference, Eigen::Vector3d(0.8, 0, 0.6));
+      EXPECT_EQ(*m.localPosition, Eigen::Vector3d(52.0, -187.5, 39.0));
+    }
+  }
+  EXPECT_EQ(circles, 1);
   EXPECT_EQ(results.bones.at("Hips-LeftUpLeg").length, 91.25);
   EXPECT_EQ(results.bones.at("Hips-LeftUpLeg").standardDeviation, 0.75);
   EXPECT_TRUE(std::isnan(results.bones.at("LeftUpLeg-LeftLeg").standardDeviation));
@@ -177,6 +198,49 @@ TEST(ProjectRoundTrip, EverySectionSurvivesSaveAndLoad) {
   // Saving what was loaded writes the same document.
   EXPECT_EQ(projectToJson(loaded), projectToJson(original, file));
   EXPECT_EQ(projectToJson(loaded), test::readFileBytes(file));
+}
+
+TEST(ProjectRoundTrip, AFittedSkeletonWithoutCirclesLoadsWithFixedMarkers) {
+  // A project saved before sliding circles were stored: no marker of its skeleton has one.
+  const fs::path directory = test::scratchDirectory("project-no-circles");
+  Json document = Json::parse(projectToJson(fullProject(directory), directory / "old.skelfit"));
+  int erased = 0;
+  for (Json& articulation : document["results"]["skeleton"]["articulations"]) {
+    if (!articulation.contains("markers")) continue;
+    for (Json& marker : articulation["markers"]) erased += marker.erase("circle");
+  }
+  ASSERT_EQ(erased, 1);
+  test::writeFileBytes(directory / "old.skelfit", document.dump(2));
+  const Project loaded = loadProject(directory / "old.skelfit");
+  ASSERT_TRUE(loaded.results && loaded.results->skeleton);
+  const SkeletonTemplate& skeleton = *loaded.results->skeleton;
+  for (const Articulation& a : skeleton.articulations()) {
+    for (const MarkerAttachment& m : a.markers) EXPECT_FALSE(m.circle.has_value()) << m.label;
+  }
+  const int thigh = skeleton.segmentOfMarker("LTHI");
+  ASSERT_GE(thigh, 0);
+  for (const MarkerAttachment& m : skeleton.articulation(thigh).markers) {
+    if (m.label == "LTHI") {
+      EXPECT_EQ(*m.localPosition, Eigen::Vector3d(52.0, -187.5, 39.0));
+    }
+  }
+}
+
+TEST(ProjectHostile, ABadCircleNamesTheProjectAndTheMarker) {
+  const fs::path directory = test::scratchDirectory("project-bad-circle");
+  Json document = Json::parse(projectToJson(fullProject(directory), directory / "bad.skelfit"));
+  for (Json& articulation : document["results"]["skeleton"]["articulations"]) {
+    if (!articulation.contains("markers")) continue;
+    for (Json& marker : articulation["markers"]) {
+      if (marker.contains("circle")) marker["circle"]["radius"] = -65.0;
+    }
+  }
+  const InputError error = documentError(directory / "bad.skelfit", document);
+  EXPECT_EQ(error.kind(), ErrorKind::kInvalid);
+  EXPECT_EQ(error.file(), (directory / "bad.skelfit").string());
+  EXPECT_EQ(error.problem(),
+            "results.skeleton: articulations[13] \"LeftUpLeg\": markers[0] \"LTHI\": "
+            "\"circle\": \"radius\" must be positive");
 }
 
 TEST(ProjectRoundTrip, UnknownNumbersAreWrittenAsNull) {

@@ -60,6 +60,31 @@ InputError parseTextError(const std::string& text) {
   return InputError(ErrorKind::kIo, "", "");
 }
 
+/// A change to a valid document and the problem it must raise.
+struct ErrorCase {
+  std::string what;
+  std::function<void(Json&)> change;
+  std::string message;
+};
+
+/// Applies each case to a copy of `base` and checks the error it raises: invalid, naming
+/// small.json, its problem holding the case's message (equal to it when `exact`).
+void expectErrors(const Json& base, const std::vector<ErrorCase>& cases, bool exact = false) {
+  for (const ErrorCase& c : cases) {
+    Json document = base;
+    c.change(document);
+    const InputError error = parseError(document);
+    EXPECT_EQ(error.kind(), ErrorKind::kInvalid) << c.what;
+    EXPECT_EQ(error.file(), "small.json") << c.what;
+    if (exact) {
+      EXPECT_EQ(error.problem(), c.message) << c.what;
+    } else {
+      EXPECT_NE(error.problem().find(c.message), std::string::npos)
+          << c.what << ": got \"" << error.problem() << "\"";
+    }
+  }
+}
+
 std::string humanoidText() {
   return readTextFile(std::filesystem::path(SKELFIT_SOURCE_DIR) / "resources" / "templates" /
                       "humanoid.json");
@@ -330,12 +355,7 @@ TEST(TemplateIo, MisspeltParentInTheBundledFileNamesItsIndex) {
 }
 
 TEST(TemplateIo, StructuralErrors) {
-  struct Case {
-    std::string what;
-    std::function<void(Json&)> change;
-    std::string message;
-  };
-  const std::vector<Case> cases = {
+  const std::vector<ErrorCase> cases = {
       {"cycle",
        [](Json& d) {
          d["articulations"][1]["parent"] = "LeftLeg";
@@ -397,24 +417,11 @@ TEST(TemplateIo, StructuralErrors) {
       {"empty list", [](Json& d) { d["articulations"] = Json::array(); },
        "\"articulations\" is empty"},
   };
-  for (const Case& c : cases) {
-    Json document = smallTemplate();
-    c.change(document);
-    const InputError error = parseError(document);
-    EXPECT_EQ(error.kind(), ErrorKind::kInvalid) << c.what;
-    EXPECT_EQ(error.file(), "small.json") << c.what;
-    EXPECT_NE(error.problem().find(c.message), std::string::npos)
-        << c.what << ": got \"" << error.problem() << "\"";
-  }
+  expectErrors(smallTemplate(), cases);
 }
 
 TEST(TemplateIo, TypeAndMissingFieldErrors) {
-  struct Case {
-    std::string what;
-    std::function<void(Json&)> change;
-    std::string message;
-  };
-  const std::vector<Case> cases = {
+  const std::vector<ErrorCase> cases = {
       {"missing name", [](Json& d) { d["articulations"][3].erase("name"); },
        "articulations[3]: missing field \"name\""},
       {"name not a string", [](Json& d) { d["articulations"][3]["name"] = 12; },
@@ -451,14 +458,7 @@ TEST(TemplateIo, TypeAndMissingFieldErrors) {
        },
        "\"noisy\" must be true or false, not a number"},
   };
-  for (const Case& c : cases) {
-    Json document = smallTemplate();
-    c.change(document);
-    const InputError error = parseError(document);
-    EXPECT_EQ(error.kind(), ErrorKind::kInvalid) << c.what;
-    EXPECT_NE(error.problem().find(c.message), std::string::npos)
-        << c.what << ": got \"" << error.problem() << "\"";
-  }
+  expectErrors(smallTemplate(), cases);
 }
 
 TEST(TemplateIo, HeaderErrors) {
@@ -594,4 +594,146 @@ TEST(TemplateIo, ReadTextFileLimits) {
   } catch (const InputError& error) {
     EXPECT_EQ(error.kind(), ErrorKind::kIo);
   }
+}
+
+namespace {
+
+/// The small template with a sliding marker on LeftUpLeg (its bone along -Y) and a fixed one.
+Json templateWithCircle() {
+  Json document = smallTemplate();
+  document["articulations"][1]["markers"] = Json::parse(R"([
+    {"label": "LTHI", "position": [62.5, -210.0, 12.0], "weight": 1, "noisy": true,
+     "circle": {"axis": [0, -1, 0], "centre": [0, -210.0, 0], "radius": 63.641574462,
+                "reference": [0.9820624415, 0, 0.1885559888]}},
+    {"label": "LKNE", "position": [50, -420, 0], "weight": 0.5}])");
+  return document;
+}
+
+}  // namespace
+
+TEST(TemplateIo, SlidingCircleOfAMarkerRoundTripsExactly) {
+  SkeletonTemplate skeleton = parseTemplate(smallTemplate().dump(), "small.json");
+  MarkerAttachment sliding{"LTHI", Eigen::Vector3d(56.25, -187.5, 33.0), 0.75, true};
+  sliding.circle = SlidingCircle{Eigen::Vector3d(0, -1, 0), Eigen::Vector3d(0, -187.5, 0), 65.0,
+                                 Eigen::Vector3d(0.8, 0, 0.6)};
+  ASSERT_EQ(sliding.circle->restPoint(), Eigen::Vector3d(52.0, -187.5, 39.0));
+  sliding.localPosition = sliding.circle->restPoint();
+  skeleton.articulation(skeleton.find("LeftUpLeg")).markers.push_back(sliding);
+  skeleton.articulation(skeleton.find("LeftLeg"))
+      .markers.push_back(MarkerAttachment{"LANK", Eigen::Vector3d(40, -400, 5), 0.5, false});
+
+  const std::string text = templateToJson(skeleton);
+  const Json document = Json::parse(text);
+  const Json& marker = document["articulations"][1]["markers"][0];
+  EXPECT_EQ(marker.dump(),
+            R"({"label":"LTHI","position":[52.0,-187.5,39.0],"weight":0.75,"noisy":true,)"
+            R"("circle":{"axis":[0.0,-1.0,0.0],"centre":[0.0,-187.5,0.0],"radius":65.0,)"
+            R"("reference":[0.8,0.0,0.6]}})");
+  EXPECT_FALSE(document["articulations"][3]["markers"][0].contains("circle"));
+
+  const SkeletonTemplate copy = parseTemplate(text, "copy.json");
+  const MarkerAttachment& back = copy.articulation(copy.find("LeftUpLeg")).markers.at(0);
+  ASSERT_TRUE(back.circle.has_value());
+  EXPECT_EQ(back.circle->axis, Eigen::Vector3d(0, -1, 0));
+  EXPECT_EQ(back.circle->centre, Eigen::Vector3d(0, -187.5, 0));
+  EXPECT_EQ(back.circle->radius, 65.0);
+  EXPECT_EQ(back.circle->reference, Eigen::Vector3d(0.8, 0, 0.6));
+  EXPECT_EQ(*back.localPosition, Eigen::Vector3d(52.0, -187.5, 39.0));
+  EXPECT_TRUE(back.noisy);
+  EXPECT_EQ(back.weight, 0.75);
+  EXPECT_FALSE(copy.articulation(copy.find("LeftLeg")).markers.at(0).circle.has_value());
+  EXPECT_EQ(templateToJson(copy), text);
+
+  // Unit directions that are not short decimals read back bit for bit too, so a fitted
+  // skeleton's digest is the same after a save and a load.
+  MarkerAttachment& fitted = skeleton.articulation(skeleton.find("LeftUpLeg")).markers.at(0);
+  fitted.circle->axis = Eigen::Vector3d(0.1, -1, 0.05).normalized();
+  fitted.circle->reference =
+      (Eigen::Vector3d(1, 0, 0.3) -
+       fitted.circle->axis * fitted.circle->axis.dot(Eigen::Vector3d(1, 0, 0.3)))
+          .normalized();
+  fitted.circle->radius = 61.123456789;
+  fitted.localPosition = fitted.circle->restPoint();
+  const std::string fittedText = templateToJson(skeleton);
+  const SkeletonTemplate fittedCopy = parseTemplate(fittedText, "fitted.json");
+  const MarkerAttachment& fittedBack =
+      fittedCopy.articulation(fittedCopy.find("LeftUpLeg")).markers.at(0);
+  EXPECT_EQ(fittedBack.circle->axis, fitted.circle->axis);
+  EXPECT_EQ(fittedBack.circle->reference, fitted.circle->reference);
+  EXPECT_EQ(templateToJson(fittedCopy), fittedText);
+}
+
+TEST(TemplateIo, SlidingCircleIsNormalisedAndGivesThePositionWhenItIsLeftOut) {
+  // The example of docs/file-formats.md.
+  const SkeletonTemplate documented = parseTemplate(templateWithCircle().dump(), "small.json");
+  const MarkerAttachment& thigh = documented.articulation(1).markers.at(0);
+  ASSERT_TRUE(thigh.circle.has_value());
+  EXPECT_NEAR((*thigh.localPosition - Eigen::Vector3d(62.5, -210, 12)).norm(), 0.0, 1e-12);
+  EXPECT_NEAR(thigh.circle->reference.norm(), 1.0, 1e-15);
+  EXPECT_NEAR((thigh.circle->restPoint() - Eigen::Vector3d(62.5, -210, 12)).norm(), 0.0, 1e-6);
+  EXPECT_FALSE(documented.articulation(1).markers.at(1).circle.has_value());
+
+  // Axis and reference of any length, the reference a little off perpendicular, no position.
+  Json document = templateWithCircle();
+  Json& marker = document["articulations"][1]["markers"][0];
+  marker.erase("position");
+  marker["circle"] = Json::parse(
+      R"({"axis": [0, -2, 0], "centre": [0, -200, 0], "radius": 50, "reference": [3, 0.1, 4]})");
+  const SkeletonTemplate skeleton = parseTemplate(document.dump(), "small.json");
+  const SlidingCircle& circle = *skeleton.articulation(1).markers.at(0).circle;
+  EXPECT_EQ(circle.axis, Eigen::Vector3d(0, -1, 0));
+  EXPECT_NEAR((circle.reference - Eigen::Vector3d(0.6, 0, 0.8)).norm(), 0.0, 1e-15);
+  EXPECT_NEAR(
+      (*skeleton.articulation(1).markers.at(0).localPosition - Eigen::Vector3d(30, -200, 40))
+          .norm(),
+      0.0, 1e-12);
+}
+
+TEST(TemplateIo, SlidingCircleErrorsNameTheMarkerAndTheField) {
+  const std::string at = "articulations[1] \"LeftUpLeg\": markers[0] \"LTHI\": \"circle\": ";
+  auto circle = [](Json& d) -> Json& { return d["articulations"][1]["markers"][0]["circle"]; };
+  // A change setting one field of the circle.
+  auto set = [&](const std::string& key, const Json& value) {
+    return [=](Json& d) { circle(d)[key] = value; };
+  };
+  const std::vector<ErrorCase> cases = {
+      {"not an object", [&](Json& d) { circle(d) = 63.6; }, at + "must be an object, not a number"},
+      {"missing radius", [&](Json& d) { circle(d).erase("radius"); },
+       at + "missing field \"radius\""},
+      {"missing axis", [&](Json& d) { circle(d).erase("axis"); }, at + "missing field \"axis\""},
+      {"unknown field", set("center", {0, 0, 0}),
+       at + "unknown field \"center\" (expected axis, centre, radius, reference)"},
+      {"axis of 2", set("axis", {0, 1}), at + "\"axis\" must be an array of 3 numbers"},
+      {"centre with null", set("centre", {0, nullptr, 0}),
+       at + "\"centre\" must be an array of 3 numbers"},
+      {"zero axis", set("axis", {0, 0, 0}), at + "\"axis\" must not be zero"},
+      {"zero reference", set("reference", {0, 0, 0}), at + "\"reference\" must not be zero"},
+      {"radius a string", set("radius", "63"), at + "\"radius\" must be a number, not a string"},
+      {"zero radius", set("radius", 0), at + "\"radius\" must be positive"},
+      {"negative radius", set("radius", -5), at + "\"radius\" must be positive"},
+      {"absurd radius", set("radius", 2500),
+       at + "\"radius\" 2500 mm is above the limit of 1000 mm"},
+      {"reference along the axis", set("reference", {0, -1, 1}),
+       at + "\"reference\" is 45 degrees from \"axis\"; it must be within 5 degrees of "
+            "perpendicular"},
+      {"position off the circle",
+       [&](Json& d) { d["articulations"][1]["markers"][0]["position"] = {60, -210, 12}; },
+       "articulations[1] \"LeftUpLeg\": markers[0] \"LTHI\": \"position\" is 2.5 mm from the "
+       "circle's rest point (centre + radius * reference)"},
+  };
+  expectErrors(templateWithCircle(), cases, /*exact=*/true);
+}
+
+TEST(TemplateIo, MarkersWithoutACircleAreFixedAsBefore) {
+  // A template written before circles were stored: markers with a position only.
+  Json document = smallTemplate();
+  document["articulations"][1]["markers"] = Json::parse(
+      R"([{"label": "LTHI", "position": [62.5, -210.0, 12.0], "weight": 1, "noisy": true}])");
+  const SkeletonTemplate skeleton = parseTemplate(document.dump(), "old.json");
+  const MarkerAttachment& marker = skeleton.articulation(1).markers.at(0);
+  EXPECT_FALSE(marker.circle.has_value());
+  EXPECT_EQ(*marker.localPosition, Eigen::Vector3d(62.5, -210.0, 12.0));
+  EXPECT_TRUE(marker.noisy);
+  // Written again, it has no circle either: the document is unchanged for old skeletons.
+  EXPECT_EQ(templateToJson(skeleton).find("circle"), std::string::npos);
 }

@@ -218,6 +218,16 @@ void checkHeader(const Json& document, const std::string& source, const char* fo
   }
 }
 
+/// A non-zero direction, scaled to unit length unless it already is (so that a file SkelFit wrote
+/// reads back bit for bit).
+Eigen::Vector3d asDirection(const Json& value, const char* key, const Where& where) {
+  Eigen::Vector3d v = asVector3(value, key, where);
+  const double norm = v.norm();
+  if (!(norm > 1e-9) || !std::isfinite(norm)) where.fail(inQuotes(key) + " must not be zero");
+  if (std::abs(norm - 1.0) > 1e-12) v /= norm;
+  return v;
+}
+
 /// Limits in the file: [lo, hi] in degrees, null for an unbounded side.
 void parseLimits(const Json& value, const Where& where, Dof* dof) {
   if (!value.is_array() || value.size() != 2) {
@@ -250,10 +260,7 @@ Dof parseDof(const Json& value, const Where& where, size_t index) {
   dof.name = asName(requiredField(value, "name", bare), "name", bare);
   const Where here = where.element("dofs", index, dof.name);
   checkAllowedKeys(value, here, {"name", "axis", "limits", "rest", "description"});
-  dof.axis = asVector3(requiredField(value, "axis", here), "axis", here);
-  const double norm = dof.axis.norm();
-  if (!(norm > 1e-9) || !std::isfinite(norm)) here.fail("\"axis\" must not be zero");
-  dof.axis /= norm;
+  dof.axis = asDirection(requiredField(value, "axis", here), "axis", here);
   if (const Json* limits = optionalField(value, "limits")) parseLimits(*limits, here, &dof);
   double restDegrees = 0.0;
   if (const Json* rest = optionalField(value, "rest")) restDegrees = asNumber(*rest, "rest", here);
@@ -298,6 +305,46 @@ Eigen::Quaterniond parseRotation(const Json& value, const Where& where) {
   where.fail("\"rotation\" must be a quaternion [w, x, y, z] or {\"axis\", \"angle\"}");
 }
 
+/// A sliding marker's circle is refused when its radius is above this (mm): no marker sits a
+/// metre from its bone.
+constexpr double kMaxCircleRadiusMm = 1000.0;
+/// A circle's reference direction must be within this of perpendicular to its axis (degrees);
+/// it is then projected onto the circle's plane.
+constexpr double kCirclePerpendicularToleranceDegrees = 5.0;
+/// A marker's "position" must be this close to its circle's rest point (mm).
+constexpr double kCircleRestPointToleranceMm = 0.01;
+
+/// A marker's "circle": {"axis", "centre", "radius", "reference"}; `where` is the marker.
+SlidingCircle parseCircle(const Json& value, const Where& where) {
+  const Where here = where.child("\"circle\"");
+  asObject(value, here);
+  checkAllowedKeys(value, here, {"axis", "centre", "radius", "reference"});
+  SlidingCircle circle;
+  circle.axis = asDirection(requiredField(value, "axis", here), "axis", here);
+  circle.centre = asVector3(requiredField(value, "centre", here), "centre", here);
+  circle.radius = asNumber(requiredField(value, "radius", here), "radius", here);
+  if (!(circle.radius > 0.0)) here.fail("\"radius\" must be positive");
+  if (circle.radius > kMaxCircleRadiusMm) {
+    std::ostringstream out;
+    out << "\"radius\" " << circle.radius << " mm is above the limit of " << kMaxCircleRadiusMm
+        << " mm";
+    here.fail(out.str());
+  }
+  Eigen::Vector3d reference =
+      asDirection(requiredField(value, "reference", here), "reference", here);
+  const double cosine = circle.axis.dot(reference);
+  if (std::abs(cosine) > std::sin(kCirclePerpendicularToleranceDegrees * kDegree)) {
+    std::ostringstream out;
+    out << "\"reference\" is " << std::acos(std::clamp(cosine, -1.0, 1.0)) / kDegree
+        << " degrees from \"axis\"; it must be within " << kCirclePerpendicularToleranceDegrees
+        << " degrees of perpendicular";
+    here.fail(out.str());
+  }
+  if (std::abs(cosine) > 1e-12) reference = (reference - circle.axis * cosine).normalized();
+  circle.reference = reference;
+  return circle;
+}
+
 /// One marker of an articulation; `where` is the articulation, `index` its place in "markers".
 MarkerAttachment parseTemplateMarker(const Json& value, const Where& where, size_t index) {
   const Where bare = where.element("markers", index);
@@ -305,9 +352,21 @@ MarkerAttachment parseTemplateMarker(const Json& value, const Where& where, size
   MarkerAttachment marker;
   marker.label = asName(requiredField(value, "label", bare), "label", bare);
   const Where here = where.element("markers", index, marker.label);
-  checkAllowedKeys(value, here, {"label", "position", "weight", "noisy", "description"});
+  checkAllowedKeys(value, here, {"label", "position", "weight", "noisy", "circle", "description"});
   if (const Json* position = optionalField(value, "position")) {
     marker.localPosition = asVector3(*position, "position", here);
+  }
+  if (const Json* circle = optionalField(value, "circle")) {
+    marker.circle = parseCircle(*circle, here);
+    const Eigen::Vector3d rest = marker.circle->restPoint();
+    if (!marker.localPosition) {
+      marker.localPosition = rest;
+    } else if ((*marker.localPosition - rest).norm() > kCircleRestPointToleranceMm) {
+      std::ostringstream out;
+      out << "\"position\" is " << (*marker.localPosition - rest).norm()
+          << " mm from the circle's rest point (centre + radius * reference)";
+      here.fail(out.str());
+    }
   }
   if (const Json* weight = optionalField(value, "weight")) {
     marker.weight = asNumber(*weight, "weight", here);
@@ -327,6 +386,15 @@ double tidyDegrees(double radians) {
 }
 
 Json vectorJson(const Eigen::Vector3d& v) { return Json::array({v.x(), v.y(), v.z()}); }
+
+Json circleJson(const SlidingCircle& circle) {
+  Json item = Json::object();
+  item["axis"] = vectorJson(circle.axis);
+  item["centre"] = vectorJson(circle.centre);
+  item["radius"] = circle.radius;
+  item["reference"] = vectorJson(circle.reference);
+  return item;
+}
 
 /// Indented JSON text with arrays of plain values (vectors, limits) kept on one line.
 std::string dumpDocument(const Json& document) {
@@ -684,6 +752,7 @@ std::string templateToJson(const SkeletonTemplate& skeleton) {
         if (m.localPosition) mj["position"] = vectorJson(*m.localPosition);
         mj["weight"] = m.weight;
         mj["noisy"] = m.noisy;
+        if (m.circle) mj["circle"] = circleJson(*m.circle);
         markers.push_back(std::move(mj));
       }
       item["markers"] = std::move(markers);

@@ -30,6 +30,20 @@ struct Dof {
   double restValue = 0.0;                                         ///< radians
 };
 
+/// How a sliding marker sits on its segment (paper section 4.1): on the circle of centre `centre`
+/// and radius `radius` in the plane normal to `axis` (a bone's twist axis), at a per-frame angle
+/// that the data decide. `reference` is the radial direction of its mean placement, so the
+/// marker's rest point is centre + radius * reference. All in the segment frame, mm.
+struct SlidingCircle {
+  Eigen::Vector3d axis = Eigen::Vector3d::UnitY();       ///< unit normal of the circle's plane
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();      ///< mm
+  double radius = 0.0;                                   ///< mm, > 0
+  Eigen::Vector3d reference = Eigen::Vector3d::UnitX();  ///< unit, perpendicular to `axis`
+
+  /// Where the marker is when nothing says otherwise: centre + radius * reference.
+  Eigen::Vector3d restPoint() const { return centre + radius * reference; }
+};
+
 /// A marker riding on a segment.
 struct MarkerAttachment {
   std::string label;
@@ -39,6 +53,9 @@ struct MarkerAttachment {
   double weight = 1.0;
   /// Marker known to slide on its bone (skin, muscle, joint proximity).
   bool noisy = false;
+  /// The circle the marker slides on, when the fit modelled it so (then `localPosition` is the
+  /// circle's rest point); none for a marker fixed at `localPosition`.
+  std::optional<SlidingCircle> circle = std::nullopt;
 };
 
 /// A node of the template tree: a joint and the segment it moves.
