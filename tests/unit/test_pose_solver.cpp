@@ -188,6 +188,37 @@ TEST(PointTarget, NearestPointOnCircleAndSphere) {
   EXPECT_EQ(fixed.nearestPoint({9, 9, 9}), fixed.local);
 }
 
+TEST(PointTarget, AnAttachmentsCircleBecomesACircleTargetAndBack) {
+  MarkerAttachment attachment{"LTHI", Eigen::Vector3d(52, -187.5, 39), 0.75, true};
+  const PointTarget fixed = attachmentTarget(2, attachment);
+  EXPECT_EQ(fixed.model, TargetModel::kFixed);
+  EXPECT_EQ(fixed.segment, 2);
+  EXPECT_EQ(fixed.local, Eigen::Vector3d(52, -187.5, 39));
+  EXPECT_EQ(fixed.weight, 0.75);
+  EXPECT_FALSE(slidingCircle(fixed).has_value());
+
+  attachment.circle = SlidingCircle{Eigen::Vector3d(0, -1, 0), Eigen::Vector3d(0, -187.5, 0),
+                                    65.0, Eigen::Vector3d(0.8, 0, 0.6)};
+  const PointTarget circle = attachmentTarget(2, attachment);
+  EXPECT_EQ(circle.model, TargetModel::kCircle);
+  EXPECT_EQ(circle.segment, 2);
+  EXPECT_EQ(circle.weight, 0.75);
+  EXPECT_EQ(circle.local, Eigen::Vector3d(0, -187.5, 0));
+  EXPECT_EQ(circle.axis, Eigen::Vector3d(0, -1, 0));
+  EXPECT_EQ(circle.radius, 65.0);
+  EXPECT_EQ(circle.reference, Eigen::Vector3d(0.8, 0, 0.6));
+  EXPECT_EQ(circle.restPoint(), attachment.circle->restPoint());
+  // Observed a quarter turn away, the marker is on its circle there, not at its placement.
+  EXPECT_LT((circle.nearestPoint({-60, -150, 80}) - Eigen::Vector3d(-39, -187.5, 52)).norm(),
+            1e-12);
+  const std::optional<SlidingCircle> back = slidingCircle(circle);
+  ASSERT_TRUE(back.has_value());
+  EXPECT_EQ(back->axis, attachment.circle->axis);
+  EXPECT_EQ(back->centre, attachment.circle->centre);
+  EXPECT_EQ(back->radius, attachment.circle->radius);
+  EXPECT_EQ(back->reference, attachment.circle->reference);
+}
+
 TEST(PoseSolver, ASlidingMarkerOnItsCircleDoesNotBiasThePose) {
   // The thigh marker at (60, -200, 30) slides around the thigh's axis (skin over a twisting
   // bone): observed 0.6 rad away from its mean placement.

@@ -130,7 +130,7 @@ SkeletonMotion poseSkeleton(const SkeletonTemplate& skeleton, const MarkerTrial&
       if (!attachment.localPosition) continue;
       const auto found = markerOfLabel.find(MarkerSet::stripSubject(attachment.label));
       if (found == markerOfLabel.end()) continue;
-      targets.push_back({segment, *attachment.localPosition, attachment.weight});
+      targets.push_back(attachmentTarget(segment, attachment));
       markerOfTarget.push_back(found->second);
     }
   }

@@ -820,6 +820,7 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     attachment.localPosition = result.markerLocal[k];
     attachment.weight = markers[k].weight;
     attachment.noisy = markers[k].noisy;
+    attachment.circle = slidingCircle(models[k]);
     skeleton.articulation(markers[k].segment).markers.push_back(attachment);
   }
   result.timings.emplace_back("global", secondsSince(startAll));

@@ -82,6 +82,21 @@ Eigen::Vector3d PointTarget::restPoint() const {
   return model == TargetModel::kFixed ? local : Eigen::Vector3d(local + radius * reference);
 }
 
+PointTarget attachmentTarget(int segment, const MarkerAttachment& attachment) {
+  if (!attachment.circle) return PointTarget{segment, *attachment.localPosition, attachment.weight};
+  const SlidingCircle& circle = *attachment.circle;
+  PointTarget target{segment, circle.centre, attachment.weight, TargetModel::kCircle};
+  target.axis = circle.axis;
+  target.radius = circle.radius;
+  target.reference = circle.reference;
+  return target;
+}
+
+std::optional<SlidingCircle> slidingCircle(const PointTarget& target) {
+  if (target.model != TargetModel::kCircle) return std::nullopt;
+  return SlidingCircle{target.axis, target.local, target.radius, target.reference};
+}
+
 bool PoseSolverSettings::isValid(std::string* why) const {
   auto fail = [&](const char* message) {
     if (why) *why = message;

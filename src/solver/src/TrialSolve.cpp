@@ -91,9 +91,13 @@ std::vector<int> TrialSolution::flaggedFrames() const {
   return flagged;
 }
 
-std::vector<GlobalMarker> skeletonMarkers(const MarkerTrial& trial, const SkeletonTemplate& fitted,
-                                          std::vector<std::string>* unknownLabels,
-                                          std::vector<std::string>* absentMarkers) {
+namespace {
+
+// skeletonMarkers, and per model marker the attachment it matched (when `attachments` is set).
+std::vector<GlobalMarker> matchMarkers(const MarkerTrial& trial, const SkeletonTemplate& fitted,
+                                       std::vector<std::string>* unknownLabels,
+                                       std::vector<std::string>* absentMarkers,
+                                       std::vector<const MarkerAttachment*>* attachments) {
   std::vector<GlobalMarker> markers;
   std::set<std::string> used;
   for (int k = 0; k < trial.markerCount(); ++k) {
@@ -115,6 +119,7 @@ std::vector<GlobalMarker> skeletonMarkers(const MarkerTrial& trial, const Skelet
     }
     used.insert(found->label);
     markers.push_back(GlobalMarker{k, segment, found->weight, found->noisy, found->localPosition});
+    if (attachments) attachments->push_back(found);
   }
   if (absentMarkers) {
     for (const Articulation& a : fitted.articulations()) {
@@ -128,6 +133,14 @@ std::vector<GlobalMarker> skeletonMarkers(const MarkerTrial& trial, const Skelet
   return markers;
 }
 
+}  // namespace
+
+std::vector<GlobalMarker> skeletonMarkers(const MarkerTrial& trial, const SkeletonTemplate& fitted,
+                                          std::vector<std::string>* unknownLabels,
+                                          std::vector<std::string>* absentMarkers) {
+  return matchMarkers(trial, fitted, unknownLabels, absentMarkers, nullptr);
+}
+
 TrialSolution solveTrial(const MarkerTrial& trial, const SkeletonTemplate& fitted,
                          const TrialSolveSettings& settings, const GlobalProgress& progress) {
   const auto start = std::chrono::steady_clock::now();
@@ -136,8 +149,9 @@ TrialSolution solveTrial(const MarkerTrial& trial, const SkeletonTemplate& fitte
     throw InputError(ErrorKind::kInvalid, trial.sourceFile(), "trial solve settings: " + why);
   }
   TrialSolution solution;
+  std::vector<const MarkerAttachment*> attachments;
   solution.markers =
-      skeletonMarkers(trial, fitted, &solution.unknownLabels, &solution.absentMarkers);
+      matchMarkers(trial, fitted, &solution.unknownLabels, &solution.absentMarkers, &attachments);
   if (solution.markers.empty()) {
     throw InputError(ErrorKind::kInvalid, trial.sourceFile(),
                      "none of the trial's markers is placed on the fitted skeleton");
@@ -150,8 +164,9 @@ TrialSolution solveTrial(const MarkerTrial& trial, const SkeletonTemplate& fitte
   rest.dofValues = fitted.restDofValues();
   result.poses.assign(frames, rest);
   std::vector<PointTarget> targets;
-  for (const GlobalMarker& m : solution.markers) {
-    targets.push_back(PointTarget{m.segment, *m.nominal, m.weight});
+  for (size_t k = 0; k < solution.markers.size(); ++k) {
+    const GlobalMarker& m = solution.markers[k];
+    targets.push_back(attachmentTarget(m.segment, *attachments[k]));
     result.markerLocal.push_back(*m.nominal);
   }
   motion::MotionPassOptions pass;

@@ -20,6 +20,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -56,6 +57,14 @@ struct PointTarget {
   /// `reference`).
   Eigen::Vector3d restPoint() const;
 };
+
+/// The target of a marker attached to `segment`: on its circle when the attachment carries one
+/// (kCircle), else fixed at its localPosition (which must be set).
+PointTarget attachmentTarget(int segment, const MarkerAttachment& attachment);
+
+/// The circle of a kCircle target, as a fitted skeleton's attachment stores it; none for other
+/// models.
+std::optional<SlidingCircle> slidingCircle(const PointTarget& target);
 
 struct PoseSolverSettings {
   int maxIterations = 20;

@@ -10,6 +10,10 @@
 //   sum_k rho_H( (w_k |o_k(f) - W_{s_k}(P_f) m_k|)^2 ) + (lambda_rest |q(f) (-) q^rest|)^2
 //   + (lambda_s |P_f (-) P_{f-1}|)^2                                     (then both neighbours)
 //
+// where m_k is the marker's placement, or, for a marker the calibration modelled as sliding on a
+// circle around its bone (MarkerAttachment::circle), the point of that circle nearest the
+// observation (the per-frame angle eliminated, as in the global stage; PointTarget kCircle).
+//
 // with the same pass as the global stage (PoseSolver, warm-started from the previous frame, then
 // symmetric smoothing sweeps). Frames are solved in chunks of kTrialChunkFrames with
 // kTrialOverlapFrames solved on either side and discarded; a chunk's first frame starts from a
