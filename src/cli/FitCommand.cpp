@@ -27,6 +27,7 @@
 #include "skelfit/solver/FitResults.h"
 #include "skelfit/solver/GlobalStage.h"
 #include "skelfit/solver/LocalStage.h"
+#include "skelfit/solver/TrialOutputs.h"
 
 namespace skelfit::cli {
 
@@ -276,16 +277,8 @@ void addGlobalReport(const MarkerTrial& trial, const GlobalSettings& settings,
       markerReport[label]["local_position"] = {result.markerLocal[k].x(), result.markerLocal[k].y(),
                                                result.markerLocal[k].z()};
     }
-    if (k < result.markerModels.size() && result.markerModels[k].model == TargetModel::kCircle) {
-      const PointTarget& circle = result.markerModels[k];
-      markerReport[label]["model"] = "circle";
-      markerReport[label]["circle"] = {
-          {"centre", {circle.local.x(), circle.local.y(), circle.local.z()}},
-          {"axis", {circle.axis.x(), circle.axis.y(), circle.axis.z()}},
-          {"radius", circle.radius}};
-    } else {
-      markerReport[label]["model"] = "fixed";
-    }
+    markerReport[label].update(nlohmann::ordered_json::parse(
+        markerModelJson(k < result.markerModels.size() ? result.markerModels[k] : PointTarget{})));
   }
   (*report)["markers"] = markerReport;
   nlohmann::ordered_json frames = nlohmann::ordered_json::array();

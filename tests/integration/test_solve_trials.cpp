@@ -442,3 +442,89 @@ TEST(SolveTrials, ARecalibrationMarksTheSolvedTrialsStale) {
   EXPECT_EQ(trialState(saved, *saved.findTrial("walk")), TrialState::kSolved);
   EXPECT_EQ(trialState(saved, *saved.findTrial("squat")), TrialState::kStale);
 }
+
+TEST(SolveTrials, TheProjectsSlidingCirclesLetThoseMarkersSlideInAnotherTake) {
+  // An actor whose limb markers (flagged noisy) slide up to 10 degrees around their bones,
+  // calibrated with circles; another take (a walk) solved with the project, then with the same
+  // project with its circles taken out (the markers fixed at the circles' rest points).
+  // Measured (seed 12): 0.73 mm marker RMS and 5.15 mm mean joint RMS with the circles against
+  // 2.67 mm and 5.95 mm held fixed (seeds 5, 31, 53 and 77: marker RMS 0.22-0.27 times the fixed
+  // one, joints 0.75-0.8 mm nearer the truth).
+  const fs::path directory = scratchDirectory("solve-sliding");
+  GymOptions options;
+  options.seed = 12;
+  options.durationSeconds = 15.0;
+  options.noiseMm = 0.3;
+  options.slideDegrees = 10.0;
+  const GymTrial gym = generateGym(options);
+  options.take = 1;
+  options.motion = GymMotion::kWalk;
+  options.durationSeconds = 10.0;
+  const GymTrial walk = generateGym(options);
+  writeC3d(gym.trial, directory / "gym.c3d");
+  writeC3d(walk.trial, directory / "walk.c3d");
+  const fs::path project = directory / "actor.skelfit";
+  const CommandResult fit =
+      runSkelfit({"fit", (directory / "gym.c3d").string(), "--sliding-markers", "noisy",
+                  "--project", project.string(), "--out", (directory / "fit").string()});
+  ASSERT_EQ(fit.exitCode, 0) << fit.standardError;
+
+  // The fitted skeleton in the project keeps the circles the fit reports.
+  const auto fitReport = nlohmann::json::parse(readFileBytes(directory / "fit" / "report.json"));
+  std::set<std::string> fitCircles;
+  for (const auto& [label, marker] : fitReport["markers"].items()) {
+    if (marker["model"] == "circle") fitCircles.insert(label);
+  }
+  EXPECT_EQ(fitCircles, (std::set<std::string>{"LTHI", "RTHI", "LSHN", "RSHN", "LUPA", "RUPA",
+                                               "LFRM", "RFRM"}));
+  Project stripped = loadProject(project);
+  ASSERT_TRUE(stripped.results && stripped.results->skeleton);
+  std::set<std::string> projectCircles;
+  SkeletonTemplate& skeleton = *stripped.results->skeleton;
+  for (int i = 0; i < skeleton.articulationCount(); ++i) {
+    for (MarkerAttachment& m : skeleton.articulation(i).markers) {
+      if (!m.circle) continue;
+      projectCircles.insert(m.label);
+      const auto& circle = fitReport["markers"][m.label]["circle"];
+      EXPECT_NEAR(m.circle->radius, circle["radius"].get<double>(), 1e-9) << m.label;
+      for (int c = 0; c < 3; ++c) {
+        EXPECT_NEAR(m.circle->centre[c], circle["centre"][c].get<double>(), 1e-9) << m.label;
+        EXPECT_NEAR(m.circle->axis[c], circle["axis"][c].get<double>(), 1e-12) << m.label;
+      }
+      EXPECT_LT((m.circle->restPoint() - *m.localPosition).norm(), 1e-9) << m.label;
+      m.circle.reset();
+    }
+  }
+  EXPECT_EQ(projectCircles, fitCircles);
+  saveProject(stripped, directory / "stripped.skelfit");
+
+  const CommandResult withCircles =
+      runSkelfit({"solve", "--project", project.string(), (directory / "walk.c3d").string(),
+                  "--out", (directory / "circles").string()});
+  ASSERT_EQ(withCircles.exitCode, 0) << withCircles.standardError;
+  const CommandResult withFixed =
+      runSkelfit({"solve", "--project", (directory / "stripped.skelfit").string(),
+                  (directory / "walk.c3d").string(), "--out", (directory / "fixed").string()});
+  ASSERT_EQ(withFixed.exitCode, 0) << withFixed.standardError;
+  const auto circles =
+      nlohmann::json::parse(readFileBytes(directory / "circles" / "walk" / "report.json"));
+  const auto fixed =
+      nlohmann::json::parse(readFileBytes(directory / "fixed" / "walk" / "report.json"));
+  for (const auto& [label, marker] : circles["markers"].items()) {
+    EXPECT_EQ(marker["model"], fitCircles.count(label) ? "circle" : "fixed") << label;
+    EXPECT_EQ(fixed["markers"][label]["model"], "fixed") << label;
+    if (fitCircles.count(label)) {
+      EXPECT_EQ(marker["circle"], fitReport["markers"][label]["circle"]) << label;
+    }
+  }
+  const double circleRms = circles["residuals"]["rms"].get<double>();
+  const double fixedRms = fixed["residuals"]["rms"].get<double>();
+  const double circleJoints = jointRms(directory / "circles" / "walk" / "joints.csv", walk);
+  const double fixedJoints = jointRms(directory / "fixed" / "walk" / "joints.csv", walk);
+  std::printf(
+      "walk with circles: marker RMS %.3f mm, joint RMS %.3f mm; held fixed: %.3f mm, "
+      "%.3f mm\n",
+      circleRms, circleJoints, fixedRms, fixedJoints);
+  EXPECT_LT(circleRms, 0.4 * fixedRms);
+  EXPECT_LT(circleJoints, fixedJoints - 0.4);
+}

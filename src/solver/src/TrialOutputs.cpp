@@ -68,6 +68,10 @@ nlohmann::ordered_json reportJson(const TrialOutputSource& source, const MarkerT
         {"residual_rms", finiteOrNull(motion.markerRms[m])},
         {"missing_samples", trial.frameCount() - trial.seenCount(k)},
         {"filled_samples", filled.filledSamples[k]}};
+    if (m < motion.markerModels.size()) {
+      markers[trial.labels()[k]].update(
+          nlohmann::ordered_json::parse(markerModelJson(motion.markerModels[m])));
+    }
     filledTotal += filled.filledSamples[k];
   }
   report["markers"] = markers;
@@ -106,6 +110,19 @@ std::string jointsCsv(const MarkerTrial& trial, const SkeletonTemplate& skeleton
     out += "\n";
   }
   return out;
+}
+
+std::string markerModelJson(const PointTarget& model) {
+  nlohmann::ordered_json entry = nlohmann::ordered_json::object();
+  if (model.model != TargetModel::kCircle) {
+    entry["model"] = "fixed";
+    return entry.dump();
+  }
+  entry["model"] = "circle";
+  entry["circle"] = {{"centre", {model.local.x(), model.local.y(), model.local.z()}},
+                     {"axis", {model.axis.x(), model.axis.y(), model.axis.z()}},
+                     {"radius", model.radius}};
+  return entry.dump();
 }
 
 std::string posedJointsCsv(const MarkerTrial& trial, const GlobalResult& result) {

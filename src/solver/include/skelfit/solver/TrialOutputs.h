@@ -3,7 +3,7 @@
 // Trials panel (docs/file-formats.md): skeleton.bvh (the solved poses), joints.csv (their joint
 // centres), filled.c3d (the trial's markers with gaps filled from the skeleton and the joint
 // centres added) and report.json (residuals, flagged frames, per-marker figures, settings,
-// timings). Also the joints.csv writer `skelfit fit` shares.
+// timings). Also the joints.csv writer and the marker model entry `skelfit fit` shares.
 
 #include <Eigen/Core>
 #include <chrono>
@@ -25,6 +25,12 @@ namespace skelfit {
 /// unknown joints are NaN (empty cells too).
 std::string jointsCsv(const MarkerTrial& trial, const SkeletonTemplate& skeleton,
                       const std::function<std::vector<Eigen::Vector3d>(int)>& jointsOfFrame);
+
+/// How a model marker sits on its segment, as the reports of `skelfit fit` and `skelfit solve`
+/// give it: the JSON object text `{"model": "fixed"}`, or `{"model": "circle", "circle":
+/// {"centre": [..], "axis": [..], "radius": r}}` (segment frame, mm), to merge into the marker's
+/// entry.
+std::string markerModelJson(const PointTarget& model);
 
 /// joints.csv of solved poses: forward kinematics of result.poses (what skeleton.bvh holds),
 /// empty cells in frames that could not be posed.
