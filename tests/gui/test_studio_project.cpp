@@ -1,6 +1,7 @@
 // Opening a SkelFit project (`.skelfit`) made by `skelfit fit --project`: the studio reads its gym
 // trial, poses the fitted skeleton in every frame and draws it over the markers, following the
-// timeline. A project whose gym trial moved away fails, naming the project.
+// timeline, its sliding markers on their circles. A project whose gym trial moved away fails,
+// naming the project.
 
 #include <QApplication>
 #include <QDir>
@@ -20,6 +21,8 @@
 #include "skelfit/app/Document.h"
 #include "skelfit/app/MainWindow.h"
 #include "skelfit/app/SceneView.h"
+#include "skelfit/app/TrialLoader.h"
+#include "skelfit/core/Project.h"
 #include "skelfit/core/TrialIO.h"
 
 using skelfit::app::MainWindow;
@@ -195,6 +198,64 @@ class ProjectTest : public QObject {
     QCOMPARE(finished.front().at(0).toBool(), false);
     QVERIFY(finished.front().at(1).toString().contains(project));
     QVERIFY(!window.document()->hasTrial());
+  }
+
+  void aSlidingActorsMarkersSlideOnTheProjectsCircles() {
+    // Limb markers sliding up to 10 degrees around their bones, fitted with circles: the studio
+    // poses the skeleton with those markers on their circles, nearer the actor's joints than
+    // with the same skeleton's markers held at the circles' rest points (measured: 8.05 mm
+    // against 8.99 mm mean limb joint error).
+    const QString sliding = directory_ + "/sliding";
+    QDir(sliding).mkpath(".");
+    skelfit::test::GymOptions options;
+    options.seed = 12;
+    options.durationSeconds = 10.0;
+    options.noiseMm = 0.3;
+    options.slideDegrees = 10.0;
+    const skelfit::test::GymTrial gym = skelfit::test::generateGym(options);
+    const std::string gymPath = (sliding + "/gym.c3d").toStdString();
+    const std::string project = (sliding + "/actor.skelfit").toStdString();
+    skelfit::writeC3d(gym.trial, gymPath);
+    const skelfit::test::CommandResult fit =
+        skelfit::test::runSkelfit({"fit", gymPath, "--sliding-markers", "noisy", "--project",
+                                   project, "--out", (sliding + "/fit").toStdString()});
+    QVERIFY2(fit.exitCode == 0, fit.standardError.c_str());
+    const skelfit::Project saved = skelfit::loadProject(project);
+    QVERIFY(saved.results && saved.results->skeleton);
+    skelfit::SkeletonTemplate fixed = *saved.results->skeleton;
+    int circles = 0;
+    for (int i = 0; i < fixed.articulationCount(); ++i) {
+      for (skelfit::MarkerAttachment& marker : fixed.articulation(i).markers) {
+        circles += marker.circle.has_value();
+        marker.circle.reset();
+      }
+    }
+    QCOMPARE(circles, 8);
+    // Mean over frames and the limb joints of the distance to the actor's joints (mm).
+    auto meanError = [&](const skelfit::app::SkeletonMotion& motion) {
+      double sum = 0.0;
+      int count = 0;
+      for (const char* name : {"LeftLeg", "RightLeg", "LeftFoot", "RightFoot", "LeftForeArm",
+                               "RightForeArm", "LeftHand", "RightHand"}) {
+        const int j = fixed.find(name);
+        for (size_t f = 0; f < motion.joints.size(); ++f) {
+          if (!motion.joints[f][j].allFinite()) continue;
+          sum += (motion.joints[f][j] - gym.truth.joints[f][j]).norm();
+          ++count;
+        }
+      }
+      return count > 0 ? sum / count : 1e9;
+    };
+    const skelfit::app::SkeletonMotion onCircles =
+        skelfit::app::poseSkeleton(*saved.results->skeleton, gym.trial);
+    const skelfit::app::SkeletonMotion heldFixed = skelfit::app::poseSkeleton(fixed, gym.trial);
+    QCOMPARE(onCircles.posedFrames, gym.trial.frameCount());
+    const double circleError = meanError(onCircles), fixedError = meanError(heldFixed);
+    const QString summary = QStringLiteral("mean limb joint error %1 mm on circles, %2 mm fixed")
+                                .arg(circleError, 0, 'f', 2)
+                                .arg(fixedError, 0, 'f', 2);
+    qInfo().noquote() << summary;
+    QVERIFY2(circleError < fixedError - 0.5, qPrintable(summary));
   }
 };
 
