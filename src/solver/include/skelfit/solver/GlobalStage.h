@@ -130,7 +130,8 @@ using GlobalProgress = std::function<bool(const std::string& stage, double fract
 /// Everything the global stage produces.
 struct GlobalResult {
   bool cancelled = false;
-  /// The fitted skeleton: length coefficients set, markers attached at their fitted positions.
+  /// The fitted skeleton: length coefficients set, markers attached at their fitted positions
+  /// (a sliding marker's attachment also carries its circle, MarkerAttachment::circle).
   SkeletonTemplate skeleton;
   std::vector<Pose> poses;               ///< every frame
   std::vector<std::uint8_t> posed;       ///< per frame: enough markers were seen to solve it
