@@ -447,9 +447,9 @@ TEST(SolveTrials, TheProjectsSlidingCirclesLetThoseMarkersSlideInAnotherTake) {
   // An actor whose limb markers (flagged noisy) slide up to 10 degrees around their bones,
   // calibrated with circles; another take (a walk) solved with the project, then with the same
   // project with its circles taken out (the markers fixed at the circles' rest points).
-  // Measured (seed 12): 0.73 mm marker RMS and 5.15 mm mean joint RMS with the circles against
-  // 2.67 mm and 5.95 mm held fixed (seeds 5, 31, 53 and 77: marker RMS 0.22-0.27 times the fixed
-  // one, joints 0.75-0.8 mm nearer the truth).
+  // Measured (seed 12): 0.71 mm marker RMS and 5.18 mm mean joint RMS with the circles against
+  // 2.67 mm and 5.95 mm held fixed (seeds 5, 31, 53 and 77: marker RMS 0.23-0.26 times the fixed
+  // one, joints 0.75-0.81 mm nearer the truth).
   const fs::path directory = scratchDirectory("solve-sliding");
   GymOptions options;
   options.seed = 12;

@@ -226,7 +226,7 @@ TEST(GlobalStage, HardGymConvergesAndCoversEveryFrameWithEnoughMarkers) {
 
 TEST(GlobalStage, SlidingMarkersOnTheirCirclesFitBetterThanFixedOnes) {
   // The limb wands and skin markers (flagged noisy) slide up to 10 degrees around their bones.
-  // Measured (seed 12): circles 0.69 mm marker RMS, 4.9 mm mean joint RMS, worst bone 12 mm;
+  // Measured (seed 12): circles 0.68 mm marker RMS, 4.9 mm mean joint RMS, worst bone 12 mm;
   // held fixed 2.6 mm, 6.3 mm and 17 mm. The calibration stage still treats every marker as
   // fixed, so the circles correct the skeleton only through the all-frame polish rounds.
   test::GymOptions options;

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 #include "skelfit/core/SkeletonTemplate.h"
@@ -267,4 +268,65 @@ TEST(PoseSolver, ASlidingMarkerOnItsCircleDoesNotBiasThePose) {
   // Held fixed, the same marker pulls the leg by millimetres.
   EXPECT_GT(rmsFixed, 5.0);
   EXPECT_GT(errorFixed, 1.0);
+}
+
+TEST(PoseSolver, SlidingMarkersConvergeAboutAsFastAsFixedOnes) {
+  // Every marker of the thigh and shank slides on a circle around its bone and is observed
+  // 0.3 rad from its mean placement; from a start 0.2 rad off in every DOF the circles converge
+  // about as fast as the same skeleton with fixed markers on unslid observations (measured: 7
+  // iterations against 6; without the circle's tangent taken out of the Jacobian, the limit of
+  // 10 and not converged).
+  const SkeletonTemplate skeleton = leg();
+  const std::vector<PointTarget> fixed = markers();
+  std::vector<PointTarget> sliding = fixed;
+  for (PointTarget& target : sliding) {
+    if (target.segment != 1 && target.segment != 2) continue;
+    const Eigen::Vector3d axis(0, -1, 0);
+    const Eigen::Vector3d centre = axis * axis.dot(target.local);
+    const Eigen::Vector3d radial = target.local - centre;
+    target.model = TargetModel::kCircle;
+    target.axis = axis;
+    target.local = centre;
+    target.radius = radial.norm();
+    target.reference = radial.normalized();
+  }
+  PoseSolverSettings settings;
+  settings.huberMm = 0.0;
+  settings.restWeight = 0.0;
+  settings.maxIterations = 10;
+  Pose truth;
+  truth.rootPosition = {100, 200, 900};
+  truth.rootOrientation = Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitY());
+  truth.dofValues = {0.5, 0.2, -0.3, 0.9, 0.2, -0.1};
+  std::vector<Eigen::Isometry3d> world;
+  forwardKinematics(skeleton, truth, &world);
+  std::vector<Eigen::Vector3d> unslid(fixed.size()), slid(fixed.size());
+  for (size_t k = 0; k < fixed.size(); ++k) {
+    unslid[k] = world[fixed[k].segment] * fixed[k].local;
+    slid[k] =
+        sliding[k].model == TargetModel::kCircle
+            ? world[sliding[k].segment] *
+                  Eigen::Vector3d(sliding[k].local + Eigen::AngleAxisd(0.3, sliding[k].axis) *
+                                                         (sliding[k].radius * sliding[k].reference))
+            : unslid[k];
+  }
+  const std::vector<std::uint8_t> seen(fixed.size(), 1);
+  auto solveFrom = [&](const std::vector<PointTarget>& targets,
+                       const std::vector<Eigen::Vector3d>& observed, Pose* pose) {
+    const PoseSolver solver(skeleton, targets, settings);
+    *pose = truth;
+    for (double& q : pose->dofValues) q += 0.2;
+    return solver.solve(observed.data(), seen.data(), pose);
+  };
+  Pose onCircles, heldFixed;
+  const PoseFitReport circles = solveFrom(sliding, slid, &onCircles);
+  const PoseFitReport points = solveFrom(fixed, unslid, &heldFixed);
+  std::printf("iterations: %d on circles, %d fixed\n", circles.iterations, points.iterations);
+  EXPECT_TRUE(points.converged);
+  EXPECT_TRUE(circles.converged);
+  EXPECT_LT(circles.rmsMm, 1e-3);
+  EXPECT_LE(circles.iterations, points.iterations + 1)
+      << circles.iterations << " against " << points.iterations;
+  EXPECT_LT((jointPositions(skeleton, onCircles)[3] - jointPositions(skeleton, truth)[3]).norm(),
+            1e-2);
 }

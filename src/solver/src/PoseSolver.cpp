@@ -316,7 +316,8 @@ PoseFitReport PoseSolver::solve(const Eigen::Vector3d* observed, const std::uint
 
   // Lab position of target k's model point for the current kinematics: a sliding target's
   // point nearest its observation. Linearising about that point (held fixed in the segment
-  // frame) majorises the distance to the circle or sphere, so each accepted step lowers it.
+  // frame) majorises the distance to the circle or sphere; each step is accepted only when it
+  // lowers the cost.
   auto modelPoint = [&](size_t k) -> Eigen::Vector3d {
     const PointTarget& target = targets_[k];
     const Eigen::Isometry3d& frame = world[target.segment];
@@ -422,6 +423,20 @@ PoseFitReport PoseSolver::solve(const Eigen::Vector3d* observed, const std::uint
         for (int c = 0; c < size; ++c) {
           compact.col(count++) = parameterAxis[t + c].cross(arm);
           columns.push_back(t + c);
+        }
+      }
+      // On a circle, the distance does not change to first order as the nearest point slides
+      // along the circle's tangent u (the angle is free per frame): the Gauss-Newton Jacobian of
+      // the distance is the point's with its component along u taken out, (I - u u^T) J. Without
+      // it every step also turns the segment to drag the point along the circle, and the solve
+      // converges several times more slowly.
+      if (target.model == TargetModel::kCircle) {
+        const Eigen::Isometry3d& frame = world[target.segment];
+        const Eigen::Vector3d radial = frame.inverse() * p - target.local;
+        const Eigen::Vector3d tangent = frame.linear() * target.axis.cross(radial);
+        if (tangent.norm() > 1e-9) {
+          const Eigen::Vector3d u = tangent.normalized();
+          for (int a = 0; a < count; ++a) compact.col(a) -= u * u.dot(compact.col(a));
         }
       }
       // Only the lower triangle of the normal equations is formed (the Cholesky reads no more);
