@@ -46,6 +46,27 @@ std::vector<PointTarget> markers() {
           {3, {0, -40, -60}, 1}, {3, {40, -50, 110}, 1}, {3, {-20, -50, 120}, 1}};
 }
 
+// The pose the sliding-marker tests observe.
+Pose slidingTruth() {
+  Pose truth;
+  truth.rootPosition = {100, 200, 900};
+  truth.rootOrientation = Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitY());
+  truth.dofValues = {0.5, 0.2, -0.3, 0.9, 0.2, -0.1};
+  return truth;
+}
+
+// Makes a fixed target slide on the circle around `axis` (through its segment's origin) that
+// passes through its position, its mean placement there.
+void slideAround(const Eigen::Vector3d& axis, PointTarget* target) {
+  const Eigen::Vector3d centre = axis * axis.dot(target->local);
+  const Eigen::Vector3d radial = target->local - centre;
+  target->model = TargetModel::kCircle;
+  target->axis = axis;
+  target->local = centre;
+  target->radius = radial.norm();
+  target->reference = radial.normalized();
+}
+
 }  // namespace
 
 TEST(DecomposeRotation, RecoversAnglesForOrthogonalAndMirroredAxes) {
@@ -227,20 +248,12 @@ TEST(PoseSolver, ASlidingMarkerOnItsCircleDoesNotBiasThePose) {
   std::vector<PointTarget> targets = markers();
   PointTarget& sliding = targets[3];
   const Eigen::Vector3d axis(0, -1, 0);
-  const Eigen::Vector3d radial(60, 0, 30);
-  sliding.model = TargetModel::kCircle;
-  sliding.local = {0, -200, 0};
-  sliding.axis = axis;
-  sliding.radius = radial.norm();
-  sliding.reference = radial.normalized();
+  slideAround(axis, &sliding);  // centre (0, -200, 0), radial (60, 0, 30)
   PoseSolverSettings settings;
   settings.restWeight = 0.0;
   settings.huberMm = 0.0;
 
-  Pose truth;
-  truth.rootPosition = {100, 200, 900};
-  truth.rootOrientation = Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitY());
-  truth.dofValues = {0.5, 0.2, -0.3, 0.9, 0.2, -0.1};
+  const Pose truth = slidingTruth();
   std::vector<Eigen::Isometry3d> world;
   forwardKinematics(skeleton, truth, &world);
   std::vector<Eigen::Vector3d> observed(targets.size());
@@ -280,24 +293,13 @@ TEST(PoseSolver, SlidingMarkersConvergeAboutAsFastAsFixedOnes) {
   const std::vector<PointTarget> fixed = markers();
   std::vector<PointTarget> sliding = fixed;
   for (PointTarget& target : sliding) {
-    if (target.segment != 1 && target.segment != 2) continue;
-    const Eigen::Vector3d axis(0, -1, 0);
-    const Eigen::Vector3d centre = axis * axis.dot(target.local);
-    const Eigen::Vector3d radial = target.local - centre;
-    target.model = TargetModel::kCircle;
-    target.axis = axis;
-    target.local = centre;
-    target.radius = radial.norm();
-    target.reference = radial.normalized();
+    if (target.segment == 1 || target.segment == 2) slideAround({0, -1, 0}, &target);
   }
   PoseSolverSettings settings;
   settings.huberMm = 0.0;
   settings.restWeight = 0.0;
   settings.maxIterations = 10;
-  Pose truth;
-  truth.rootPosition = {100, 200, 900};
-  truth.rootOrientation = Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitY());
-  truth.dofValues = {0.5, 0.2, -0.3, 0.9, 0.2, -0.1};
+  const Pose truth = slidingTruth();
   std::vector<Eigen::Isometry3d> world;
   forwardKinematics(skeleton, truth, &world);
   std::vector<Eigen::Vector3d> unslid(fixed.size()), slid(fixed.size());
