@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 #include "skelfit/core/SkeletonTemplate.h"
@@ -43,6 +44,27 @@ std::vector<PointTarget> markers() {
           {1, {60, -200, 30}, 1}, {1, {50, -400, 0}, 1}, {1, {-30, -150, 50}, 1},
           {2, {30, -200, 40}, 1}, {2, {40, -400, -5}, 1}, {2, {-30, -100, 30}, 1},
           {3, {0, -40, -60}, 1}, {3, {40, -50, 110}, 1}, {3, {-20, -50, 120}, 1}};
+}
+
+// The pose the sliding-marker tests observe.
+Pose slidingTruth() {
+  Pose truth;
+  truth.rootPosition = {100, 200, 900};
+  truth.rootOrientation = Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitY());
+  truth.dofValues = {0.5, 0.2, -0.3, 0.9, 0.2, -0.1};
+  return truth;
+}
+
+// Makes a fixed target slide on the circle around `axis` (through its segment's origin) that
+// passes through its position, its mean placement there.
+void slideAround(const Eigen::Vector3d& axis, PointTarget* target) {
+  const Eigen::Vector3d centre = axis * axis.dot(target->local);
+  const Eigen::Vector3d radial = target->local - centre;
+  target->model = TargetModel::kCircle;
+  target->axis = axis;
+  target->local = centre;
+  target->radius = radial.norm();
+  target->reference = radial.normalized();
 }
 
 }  // namespace
@@ -188,6 +210,37 @@ TEST(PointTarget, NearestPointOnCircleAndSphere) {
   EXPECT_EQ(fixed.nearestPoint({9, 9, 9}), fixed.local);
 }
 
+TEST(PointTarget, AnAttachmentsCircleBecomesACircleTargetAndBack) {
+  MarkerAttachment attachment{"LTHI", Eigen::Vector3d(52, -187.5, 39), 0.75, true};
+  const PointTarget fixed = attachmentTarget(2, attachment);
+  EXPECT_EQ(fixed.model, TargetModel::kFixed);
+  EXPECT_EQ(fixed.segment, 2);
+  EXPECT_EQ(fixed.local, Eigen::Vector3d(52, -187.5, 39));
+  EXPECT_EQ(fixed.weight, 0.75);
+  EXPECT_FALSE(slidingCircle(fixed).has_value());
+
+  attachment.circle = SlidingCircle{Eigen::Vector3d(0, -1, 0), Eigen::Vector3d(0, -187.5, 0),
+                                    65.0, Eigen::Vector3d(0.8, 0, 0.6)};
+  const PointTarget circle = attachmentTarget(2, attachment);
+  EXPECT_EQ(circle.model, TargetModel::kCircle);
+  EXPECT_EQ(circle.segment, 2);
+  EXPECT_EQ(circle.weight, 0.75);
+  EXPECT_EQ(circle.local, Eigen::Vector3d(0, -187.5, 0));
+  EXPECT_EQ(circle.axis, Eigen::Vector3d(0, -1, 0));
+  EXPECT_EQ(circle.radius, 65.0);
+  EXPECT_EQ(circle.reference, Eigen::Vector3d(0.8, 0, 0.6));
+  EXPECT_EQ(circle.restPoint(), attachment.circle->restPoint());
+  // Observed a quarter turn away, the marker is on its circle there, not at its placement.
+  EXPECT_LT((circle.nearestPoint({-60, -150, 80}) - Eigen::Vector3d(-39, -187.5, 52)).norm(),
+            1e-12);
+  const std::optional<SlidingCircle> back = slidingCircle(circle);
+  ASSERT_TRUE(back.has_value());
+  EXPECT_EQ(back->axis, attachment.circle->axis);
+  EXPECT_EQ(back->centre, attachment.circle->centre);
+  EXPECT_EQ(back->radius, attachment.circle->radius);
+  EXPECT_EQ(back->reference, attachment.circle->reference);
+}
+
 TEST(PoseSolver, ASlidingMarkerOnItsCircleDoesNotBiasThePose) {
   // The thigh marker at (60, -200, 30) slides around the thigh's axis (skin over a twisting
   // bone): observed 0.6 rad away from its mean placement.
@@ -195,20 +248,12 @@ TEST(PoseSolver, ASlidingMarkerOnItsCircleDoesNotBiasThePose) {
   std::vector<PointTarget> targets = markers();
   PointTarget& sliding = targets[3];
   const Eigen::Vector3d axis(0, -1, 0);
-  const Eigen::Vector3d radial(60, 0, 30);
-  sliding.model = TargetModel::kCircle;
-  sliding.local = {0, -200, 0};
-  sliding.axis = axis;
-  sliding.radius = radial.norm();
-  sliding.reference = radial.normalized();
+  slideAround(axis, &sliding);  // centre (0, -200, 0), radial (60, 0, 30)
   PoseSolverSettings settings;
   settings.restWeight = 0.0;
   settings.huberMm = 0.0;
 
-  Pose truth;
-  truth.rootPosition = {100, 200, 900};
-  truth.rootOrientation = Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitY());
-  truth.dofValues = {0.5, 0.2, -0.3, 0.9, 0.2, -0.1};
+  const Pose truth = slidingTruth();
   std::vector<Eigen::Isometry3d> world;
   forwardKinematics(skeleton, truth, &world);
   std::vector<Eigen::Vector3d> observed(targets.size());
@@ -236,4 +281,54 @@ TEST(PoseSolver, ASlidingMarkerOnItsCircleDoesNotBiasThePose) {
   // Held fixed, the same marker pulls the leg by millimetres.
   EXPECT_GT(rmsFixed, 5.0);
   EXPECT_GT(errorFixed, 1.0);
+}
+
+TEST(PoseSolver, SlidingMarkersConvergeAboutAsFastAsFixedOnes) {
+  // Every marker of the thigh and shank slides on a circle around its bone and is observed
+  // 0.3 rad from its mean placement; from a start 0.2 rad off in every DOF the circles converge
+  // about as fast as the same skeleton with fixed markers on unslid observations (measured: 7
+  // iterations against 6; without the circle's tangent taken out of the Jacobian, the limit of
+  // 10 and not converged).
+  const SkeletonTemplate skeleton = leg();
+  const std::vector<PointTarget> fixed = markers();
+  std::vector<PointTarget> sliding = fixed;
+  for (PointTarget& target : sliding) {
+    if (target.segment == 1 || target.segment == 2) slideAround({0, -1, 0}, &target);
+  }
+  PoseSolverSettings settings;
+  settings.huberMm = 0.0;
+  settings.restWeight = 0.0;
+  settings.maxIterations = 10;
+  const Pose truth = slidingTruth();
+  std::vector<Eigen::Isometry3d> world;
+  forwardKinematics(skeleton, truth, &world);
+  std::vector<Eigen::Vector3d> unslid(fixed.size()), slid(fixed.size());
+  for (size_t k = 0; k < fixed.size(); ++k) {
+    unslid[k] = world[fixed[k].segment] * fixed[k].local;
+    slid[k] =
+        sliding[k].model == TargetModel::kCircle
+            ? world[sliding[k].segment] *
+                  Eigen::Vector3d(sliding[k].local + Eigen::AngleAxisd(0.3, sliding[k].axis) *
+                                                         (sliding[k].radius * sliding[k].reference))
+            : unslid[k];
+  }
+  const std::vector<std::uint8_t> seen(fixed.size(), 1);
+  auto solveFrom = [&](const std::vector<PointTarget>& targets,
+                       const std::vector<Eigen::Vector3d>& observed, Pose* pose) {
+    const PoseSolver solver(skeleton, targets, settings);
+    *pose = truth;
+    for (double& q : pose->dofValues) q += 0.2;
+    return solver.solve(observed.data(), seen.data(), pose);
+  };
+  Pose onCircles, heldFixed;
+  const PoseFitReport circles = solveFrom(sliding, slid, &onCircles);
+  const PoseFitReport points = solveFrom(fixed, unslid, &heldFixed);
+  std::printf("iterations: %d on circles, %d fixed\n", circles.iterations, points.iterations);
+  EXPECT_TRUE(points.converged);
+  EXPECT_TRUE(circles.converged);
+  EXPECT_LT(circles.rmsMm, 1e-3);
+  EXPECT_LE(circles.iterations, points.iterations + 1)
+      << circles.iterations << " against " << points.iterations;
+  EXPECT_LT((jointPositions(skeleton, onCircles)[3] - jointPositions(skeleton, truth)[3]).norm(),
+            1e-2);
 }
