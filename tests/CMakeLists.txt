@@ -68,3 +68,8 @@ target_link_libraries(skelfit-gym PRIVATE skelfit_test_support nlohmann_json::nl
 # realistic gyms, one table row per seed (build/bin/skelfit-bone-accuracy).
 add_executable(skelfit-bone-accuracy ${CMAKE_CURRENT_SOURCE_DIR}/tools/bone_accuracy_main.cpp)
 target_link_libraries(skelfit-bone-accuracy PRIVATE skelfit_test_support)
+
+# skelfit-repeatability: largest differences between fits of one generated gym with different
+# thread counts and on repeats, per stage (build/bin/skelfit-repeatability).
+add_executable(skelfit-repeatability ${CMAKE_CURRENT_SOURCE_DIR}/tools/repeatability_main.cpp)
+target_link_libraries(skelfit-repeatability PRIVATE skelfit_test_support)
