@@ -408,6 +408,11 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     motion::MotionPassOptions pass;
     pass.stageName = "initialisation";
     pass.active = &active;
+    // Each chunk starts from a rigid fit, not from the local stage's pose of its first frame: the
+    // local stage fits joints, not markers, and a chunk warm-started from its pose can keep a
+    // wrong configuration over all its frames, calibration frames included.
+    pass.coldStart = true;
+    pass.restartWarmFrames = false;
     if (!motion::solveMotion(skeleton, nominalTargets, trial, markers, initialSettings, threads,
                              &result.poses, &result.posed, progress, pass)) {
       result.cancelled = true;

@@ -216,19 +216,17 @@ bool solveMotion(const SkeletonTemplate& skeleton, const std::vector<PointTarget
     coldStages.push_back(stage);
   }
 
-  // Chunks [chunkStart[c], chunkStart[c + 1]).
+  // Chunks [chunkStart[c], chunkStart[c + 1]), the same for any thread count.
   std::vector<int> chunkStart;
-  if (options.chunkFrames > 0) {
-    for (int f = 0; f < frames; f += options.chunkFrames) chunkStart.push_back(f);
-    chunkStart.push_back(frames);
-  } else {
-    threads = std::max(1, std::min(threads, frames / 50 + 1));
-    for (int t = 0; t <= threads; ++t) {
-      chunkStart.push_back(static_cast<int>((long long)frames * t / threads));
-    }
-  }
+  const int chunkFrames = options.chunkFrames > 0 ? options.chunkFrames : std::max(1, frames);
+  for (int f = 0; f < frames; f += chunkFrames) chunkStart.push_back(f);
+  chunkStart.push_back(frames);
   const int chunks = static_cast<int>(chunkStart.size()) - 1;
   const int overlap = options.chunkFrames > 0 ? std::max(0, options.overlapFrames) : 0;
+  // Every chunk starts from the poses before the pass: a chunk's overlap must not see the poses
+  // its neighbour has already written back.
+  const std::vector<Pose> startPoses = overlap > 0 ? *poses : std::vector<Pose>();
+  const std::vector<Pose>& start = overlap > 0 ? startPoses : *poses;
   threads = std::max(1, std::min(threads, chunks));
   std::atomic<int> nextChunk{0};
   std::atomic<long long> done{0};
@@ -255,7 +253,7 @@ bool solveMotion(const SkeletonTemplate& skeleton, const std::vector<PointTarget
       // The chunk's frames with their overlap, solved in a buffer of their own.
       const int begin = std::max(0, chunkStart[chunk] - overlap);
       const int end = std::min(frames, chunkStart[chunk + 1] + overlap);
-      local.assign(poses->begin() + begin, poses->begin() + end);
+      local.assign(start.begin() + begin, start.begin() + end);
       for (int sweep = 0; sweep < sweeps && !cancelled; ++sweep) {
         const Pose* previous = nullptr;
         Pose previousPose;
@@ -305,7 +303,8 @@ bool solveMotion(const SkeletonTemplate& skeleton, const std::vector<PointTarget
           // A warm-started frame whose markers show an articulation in another basin (a marker
           // of a segment hidden at the cold start reappears far off) is restarted, at most every
           // kRestartSpacing frames.
-          if (sweep == 0 && options.coldStart && f - lastRestart >= kRestartSpacing &&
+          if (sweep == 0 && options.coldStart && options.restartWarmFrames &&
+              f - lastRestart >= kRestartSpacing &&
               findMisfits(skeleton, targets, solver, observed, seen, pose, &misfit)) {
             coldSolver.setSettings(coldStages.back());
             restartMisfitJoints(skeleton, targets, coldSolver, observed, seen, &pose);

@@ -4,9 +4,10 @@
 //
 // Frames are cut into chunks solved independently (in parallel): within a chunk each frame starts
 // from the previous frame's solved pose and, with smoothness, a second sweep pulls every frame
-// toward the mean of both neighbours (more sweeps alternate backward and forward). Either one chunk
-// per thread (the global stage), or chunks of a fixed number of frames with `overlapFrames` solved
-// on either side and discarded, so the result depends on the data only, never on the thread count.
+// toward the mean of both neighbours (more sweeps alternate backward and forward). The chunks have
+// a fixed number of frames, with `overlapFrames` solved on either side and discarded, and every
+// chunk starts from the poses as they were before the pass, so the result depends on the data
+// only, never on the thread count or on the order in which the threads finish.
 
 #include <cstdint>
 #include <string>
@@ -36,14 +37,19 @@ struct MotionPassOptions {
   bool smoothFirstSweep = true;
   /// Frames solved in this pass (others keep their pose); null: every frame.
   const std::vector<std::uint8_t>* active = nullptr;
-  /// 0: one chunk per thread; otherwise chunks of this many frames, whatever the thread count.
-  int chunkFrames = 0;
-  /// Frames solved before and after each chunk and discarded (with chunkFrames).
-  int overlapFrames = 0;
+  /// Frames per chunk (10 s at 120 Hz), whatever the thread count; 0: the whole trial in one.
+  int chunkFrames = 1200;
+  /// Frames solved before and after each chunk and discarded, so that each chunk's first kept
+  /// frame is warm-started like any other.
+  int overlapFrames = 60;
   /// A frame without a solved predecessor in its chunk starts from a rigid fit of its best-seen
   /// segment (rest DOFs) instead of the pose it holds; an articulation whose markers are left far
   /// off (then, or later in the forward sweep) is restarted from a grid of its DOF values.
   bool coldStart = false;
+  /// With coldStart: a warm-started frame whose markers show an articulation far off is
+  /// restarted from the grid too (at most every 30 frames). Without, only the cold-started frames
+  /// are.
+  bool restartWarmFrames = true;
   /// Markers that must be seen for a frame to be posed; 0: max(4, markers / 4).
   int minimumSeen = 0;
 };
