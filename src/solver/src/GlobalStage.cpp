@@ -496,9 +496,14 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     }
     problem.AddResidualBlock(new global::ScalePriorCost(lambda, startScales), nullptr,
                              scales.data());
+    // The shared blocks each in a group of its own: Ceres orders the blocks of one group by
+    // address, which would make the order of the reduced system (and its rounding) depend on
+    // where the allocator put `scales` and `local`.
     ordering->AddElementToGroup(scales.data(), 1);
     for (int k = 0; k < markerCount; ++k) {
-      if (problem.HasParameterBlock(&local[k * 3])) ordering->AddElementToGroup(&local[k * 3], 1);
+      if (problem.HasParameterBlock(&local[k * 3])) {
+        ordering->AddElementToGroup(&local[k * 3], 2 + k);
+      }
     }
     for (int g = 0; g < groupCount; ++g) {
       problem.SetParameterLowerBound(scales.data(), g, 0.5);
@@ -508,7 +513,10 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     options.linear_solver_type = ceres::DENSE_SCHUR;
     options.linear_solver_ordering.reset(ordering);
     options.max_num_iterations = settings.maxIterations;
-    options.num_threads = threads;
+    // One thread: Ceres 2.1 sums the cost, the gradient and the Schur complement in the order
+    // its threads happen to take the residual blocks, so more threads change the result's last
+    // bits from run to run.
+    options.num_threads = 1;
     options.function_tolerance = 1e-7;
     CeresProgress callback(progress, settings.maxIterations, &cancelled);
     options.callbacks.push_back(&callback);

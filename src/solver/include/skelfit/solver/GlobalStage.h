@@ -45,15 +45,20 @@
 // Solving, in stages that each lower the same objective:
 //  1. calibration: Ceres on evenly spaced calibration frames: the frame poses are the eliminated
 //     blocks of a Schur-complement solver (as in bundle adjustment), the coefficients and marker
-//     positions the shared ones; analytic Jacobians; multithreaded;
+//     positions the shared ones; analytic Jacobians; on one thread (Ceres' threads sum in the
+//     order they take the residual blocks);
 //  2. motion: every frame's pose with the skeleton fixed (PoseSolver), forward then a symmetric
-//     smoothing sweep, warm-started from the neighbouring frame, in parallel chunks;
+//     smoothing sweep, warm-started from the neighbouring frame, in parallel chunks of 10 s (the
+//     same for any thread count; the first fit with the nominal placements starts each chunk from
+//     a rigid fit of its best-seen segment);
 //  3. polish: with every frame's rotations fixed the model is linear in (p, m, root positions),
 //     so one exact linear least-squares step over all frames refines the skeleton with every
 //     frame (iteratively reweighted for the Huber loss, with the placement prior), followed by
 //     stage 2 again on the observations less the soft-tissue displacement estimated before it.
 // The bone-length uncertainty is the covariance of the coefficients marginalised over the
 // calibration poses (inverse of the Schur complement of J^T J), scaled by the residual variance.
+// The result depends on the trial and the settings only: any thread count, and any run, gives the
+// same bits.
 
 #include <cstdint>
 #include <functional>
@@ -95,7 +100,7 @@ struct GlobalSettings {
   int maxIterations = 10;          ///< of stage 1 (the polish refines further with every frame)
   int poseIterations = 10;         ///< per frame in stage 2
   int polishIterations = 1;        ///< rounds of stage 3 (0: none)
-  int threads = 0;                 ///< 0: all hardware threads
+  int threads = 0;                 ///< 0: all hardware threads (the result is the same)
   double minSeenShare = 0.5;       ///< calibration frames need this share of markers seen
   SlidingMarkers slidingMarkers = SlidingMarkers::kNone;
   /// lambda_st, radians: ridge weight of the soft-tissue model of fixed markers (0, the default:
