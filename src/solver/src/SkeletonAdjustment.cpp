@@ -1,6 +1,7 @@
 #include "skelfit/solver/SkeletonAdjustment.h"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <map>
@@ -31,6 +32,9 @@ bool AdjustmentSettings::isValid(std::string* why) const {
 }
 
 namespace {
+
+// Frames per chunk of the per-frame pose solves (10 s at 120 Hz).
+constexpr int kPoseChunkFrames = 1200;
 
 // How the articulations map to parameter blocks.
 struct Layout {
@@ -502,7 +506,9 @@ AdjustmentResult adjustSkeleton(const SkeletonTemplate& skeleton, const std::vec
     options.function_tolerance = 1e-7;
     options.parameter_tolerance = 1e-7;
     options.logging_type = ceres::SILENT;
-    options.num_threads = settings.threads;
+    // One thread: with more, Ceres 2.1 sums the cost and gradient in the order its threads take
+    // the residual blocks, and the coefficients would differ in their last bits from run to run.
+    options.num_threads = 1;
     ceres::Solver::Summary summary;
     ceres::Solve(options, &problem, &summary);
   }
@@ -526,8 +532,10 @@ AdjustmentResult adjustSkeleton(const SkeletonTemplate& skeleton, const std::vec
   }
 
   // 3. Every frame with the coefficients fixed (PoseSolver: analytic Jacobians, rotation-matrix
-  // ball joints), in chunks (one per thread) that start from the calibration frame nearest their
-  // middle and run forward and backward from it, each frame warm-started from its neighbour.
+  // ball joints), in chunks of about kPoseChunkFrames (at most one per calibration frame, the
+  // same for any thread count) that start from the calibration frame nearest their middle and run
+  // forward and backward from it, each frame warm-started from its neighbour; the threads take
+  // the chunks in turn.
   std::vector<PointTarget> pointTargets;
   for (int j : layout.targets)
     pointTargets.push_back(PointTarget{j, Eigen::Vector3d::Zero(), weights[j]});
@@ -564,24 +572,26 @@ AdjustmentResult adjustSkeleton(const SkeletonTemplate& skeleton, const std::vec
       }
     }
   };
-  const int threads = std::max(1, std::min(settings.threads, static_cast<int>(calibration.size())));
-  std::vector<std::thread> workers;
-  for (int t = 0; t < threads; ++t) {
-    const int begin = static_cast<int>(static_cast<long>(frames) * t / threads);
-    const int end = static_cast<int>(static_cast<long>(frames) * (t + 1) / threads);
-    size_t best = 0;
-    for (size_t k = 0; k < calibration.size(); ++k) {
-      if (std::abs(calibration[k] - (begin + end) / 2) <
-          std::abs(calibration[best] - (begin + end) / 2)) {
-        best = k;
+  const int chunks = std::clamp((frames + kPoseChunkFrames / 2) / kPoseChunkFrames, 1,
+                                static_cast<int>(calibration.size()));
+  std::atomic<int> nextChunk{0};
+  auto solveChunks = [&]() {
+    for (int chunk = nextChunk++; chunk < chunks; chunk = nextChunk++) {
+      const int begin = static_cast<int>(static_cast<long>(frames) * chunk / chunks);
+      const int end = static_cast<int>(static_cast<long>(frames) * (chunk + 1) / chunks);
+      size_t best = 0;
+      for (size_t k = 0; k < calibration.size(); ++k) {
+        if (std::abs(calibration[k] - (begin + end) / 2) <
+            std::abs(calibration[best] - (begin + end) / 2)) {
+          best = k;
+        }
       }
-    }
-    if (threads == 1) {
       solveRange(best, begin, end);
-    } else {
-      workers.emplace_back(solveRange, best, begin, end);
     }
-  }
+  };
+  std::vector<std::thread> workers;
+  for (int t = 1; t < std::min(settings.threads, chunks); ++t) workers.emplace_back(solveChunks);
+  solveChunks();
   for (auto& w : workers) w.join();
   result.poseSeconds = seconds(clock);
   if (progress && !progress(0.95)) return result;

@@ -55,7 +55,8 @@ struct AdjustmentSettings {
   double maxScale = 2.0;
   int maxIterations = 30;   ///< of the coefficient solve
   int poseIterations = 10;  ///< of each per-frame pose solve
-  int threads = 1;          ///< per-frame pose solves run in this many threads
+  /// Per-frame pose solves run in this many threads; the result is the same for any count.
+  int threads = 1;
 
   bool isValid(std::string* why) const;
 };
