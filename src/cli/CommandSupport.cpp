@@ -56,6 +56,19 @@ bool parseNonNegative(const std::string& option, const std::string& text, double
   return true;
 }
 
+bool parseThreads(const std::string& text, int* threads, std::string* why) {
+  try {
+    size_t used = 0;
+    const int parsed = std::stoi(text, &used);
+    if (used != text.size() || parsed < 1 || parsed > 256) throw 0;
+    *threads = parsed;
+    return true;
+  } catch (...) {
+    *why = "--threads must be a whole number from 1 to 256";
+    return false;
+  }
+}
+
 bool parseBvhUnits(const std::string& text, BvhUnits* units) {
   if (text == "mm") {
     *units = BvhUnits::kMillimetres;

@@ -43,4 +43,7 @@ bool parseBvhUnits(const std::string& text, BvhUnits* units);
 bool parseNonNegative(const std::string& option, const std::string& text, double* value,
                       std::string* why);
 
+/// A --threads value: a whole number from 1 to 256; false and a message otherwise.
+bool parseThreads(const std::string& text, int* threads, std::string* why);
+
 }  // namespace skelfit::cli

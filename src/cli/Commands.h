@@ -17,7 +17,7 @@ int runInfo(const Arguments& arguments);
 int runConvert(const Arguments& arguments);
 
 /// skelfit fit TRIAL [--template T] [--markerset M] [--stage local] [--symmetric]
-/// [--bvh-units mm|cm|m] --out DIR
+/// [--bvh-units mm|cm|m] [--threads N] --out DIR
 int runFit(const Arguments& arguments);
 
 /// skelfit solve --project FILE [TRIAL...] [--bvh-units mm|cm|m] [--threads N]

@@ -36,7 +36,7 @@ constexpr const char* kFitUsage =
     "usage: skelfit fit TRIAL [--template humanoid|FILE] [--markerset cmu41|plugin-gait|FILE] "
     "[--stage local|global] [--symmetric] [--bvh-units mm|cm|m] "
     "[--envelope FILE.obj|.ply|.stl|.glb] [--project FILE.skelfit] [--smoothness W] "
-    "[--huber MM] [--joint-limits] [--sliding-markers none|noisy] --out DIR; "
+    "[--huber MM] [--joint-limits] [--sliding-markers none|noisy] [--threads N] --out DIR; "
     "or: skelfit fit --project FILE.skelfit [options] --out DIR";
 
 struct FitOptions {
@@ -54,6 +54,7 @@ struct FitOptions {
   std::optional<double> smoothness, huberMm;
   bool jointLimits = false;
   std::optional<SlidingMarkers> slidingMarkers;
+  int threads = 0;  ///< 0: all cores (the result is the same for any count)
 };
 
 // Parses the arguments; false and a message on bad usage.
@@ -102,6 +103,9 @@ bool parseArguments(const Arguments& arguments, FitOptions* options, std::string
         *why = "--sliding-markers must be none or noisy";
         return false;
       }
+    } else if (a == "--threads") {
+      std::string text;
+      if (!value(&text) || !parseThreads(text, &options->threads, why)) return false;
     } else if (a == "--out") {
       if (!value(&options->out)) return false;
     } else if (a == "--envelope") {
@@ -399,7 +403,9 @@ int runFit(const Arguments& arguments) {
     settings.adjustment.symmetric = options.symmetric || settings.adjustment.symmetric;
     options.symmetric = settings.adjustment.symmetric;
     settings.adjustment.threads =
-        static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 64u));
+        options.threads > 0
+            ? std::min(options.threads, 64)
+            : static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 64u));
     const LocalResult result = runLocalStage(trial, skeleton, markerSet, settings);
 
     context = options.out;
@@ -421,6 +427,7 @@ int runFit(const Arguments& arguments) {
       if (options.huberMm) globalSettings.huberMm = *options.huberMm;
       if (options.jointLimits) globalSettings.jointLimits = true;
       if (options.slidingMarkers) globalSettings.slidingMarkers = *options.slidingMarkers;
+      if (options.threads > 0) globalSettings.threads = options.threads;
       context = options.trial;
       const std::vector<GlobalMarker> markers = globalMarkers(trial, result, markerSet);
       const GlobalResult global = runGlobalStage(trial, result.adjustment.skeleton,

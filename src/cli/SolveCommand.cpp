@@ -56,15 +56,7 @@ bool parseArguments(const Arguments& arguments, SolveOptions* options, std::stri
       }
     } else if (a == "--threads") {
       std::string text;
-      if (!value(&text)) return false;
-      try {
-        size_t used = 0;
-        options->threads = std::stoi(text, &used);
-        if (used != text.size() || options->threads < 1 || options->threads > 256) throw 0;
-      } catch (...) {
-        *why = "--threads must be a whole number from 1 to 256";
-        return false;
-      }
+      if (!value(&text) || !parseThreads(text, &options->threads, why)) return false;
     } else if (a == "--update-project") {
       options->updateProject = true;
     } else if (!a.empty() && a[0] == '-') {

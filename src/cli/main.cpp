@@ -30,7 +30,8 @@ Commands:
                    the local technique, then the whole-skeleton refinement),
                    --symmetric (left/right bones equal), --bvh-units mm|cm|m (default cm),
                    --envelope FILE.obj|.ply|.stl|.glb (skin envelope), --project FILE.skelfit
-                   (record the session; with no TRIAL, run it from the project)
+                   (record the session; with no TRIAL, run it from the project), --threads N
+                   (default all cores; the outputs are the same for any N)
   solve --project FILE.skelfit [TRIAL...] --out DIR
                    solve session trials with the project's fitted skeleton (all of them when
                    no TRIAL is named; TRIAL is a trial id, "gym", the path of a project trial

@@ -215,6 +215,9 @@ TEST(FitGlobal, GlobalSettingFlagsRejectBadValues) {
       {{"--huber", "nan"}, "--huber needs a finite number >= 0, not 'nan'"},
       {{"--huber", "5mm"}, "--huber needs a finite number >= 0, not '5mm'"},
       {{"--sliding-markers", "all"}, "--sliding-markers must be none or noisy"},
+      {{"--threads", "0"}, "--threads must be a whole number from 1 to 256"},
+      {{"--threads", "257"}, "--threads must be a whole number from 1 to 256"},
+      {{"--threads", "2x"}, "--threads must be a whole number from 1 to 256"},
       {{"--smoothness"}, "--smoothness needs a value"}};
   for (const auto& [flags, message] : cases) {
     std::vector<std::string> arguments = {"fit", "trial.c3d", "--out", directory.string()};
@@ -248,4 +251,30 @@ TEST(FitGlobal, GlobalSettingFlagsReachTheSolverAndTheReport) {
   EXPECT_EQ(report["markers"]["LTHI"]["model"].get<std::string>(), "circle");
   EXPECT_GT(report["markers"]["LTHI"]["circle"]["radius"].get<double>(), 10.0);
   EXPECT_EQ(report["markers"]["LKNE"]["model"].get<std::string>(), "fixed");
+}
+
+TEST(FitGlobal, OutputsAreByteIdenticalForAnyThreadCountAndOnRepeat) {
+  // 15 s: the pose passes of both stages cross a chunk boundary (chunks of 10 s).
+  const GymTrial gym = generateGym(GymOptions{.seed = 31,
+                                              .durationSeconds = 15.0,
+                                              .noiseMm = 0.5,
+                                              .skinArtefactMm = 12.0,
+                                              .gapFraction = 0.03});
+  const std::filesystem::path directory = scratchDirectory("fit-global-threads");
+  writeC3d(gym.trial, directory / "gym.c3d");
+  const std::vector<std::pair<std::string, std::string>> runs = {
+      {"1", "one"}, {"2", "two"}, {"2", "two-again"}};
+  for (const auto& [threads, name] : runs) {
+    const CommandResult result = runSkelfit({"fit", (directory / "gym.c3d").string(), "--threads",
+                                             threads, "--out", (directory / name).string()});
+    ASSERT_EQ(result.exitCode, 0) << result.standardError;
+    const auto report = nlohmann::json::parse(readFileBytes(directory / name / "report.json"));
+    EXPECT_EQ(report["global"]["settings"]["threads"].get<int>(), std::stoi(threads));
+  }
+  for (const char* file : {"joints.csv", "skeleton.bvh", "fitted.c3d"}) {
+    const std::string bytes = readFileBytes(directory / "one" / file);
+    EXPECT_GT(bytes.size(), 100000u) << file;
+    EXPECT_TRUE(bytes == readFileBytes(directory / "two" / file)) << file << ": 1 vs 2 threads";
+    EXPECT_TRUE(bytes == readFileBytes(directory / "two-again" / file)) << file << ": repeat";
+  }
 }
