@@ -8,7 +8,9 @@
 
 #include "GymGenerator.h"
 #include "skelfit/core/Error.h"
+#include "skelfit/core/Resources.h"
 #include "skelfit/solver/GlobalStage.h"
+#include "skelfit/solver/LocalStage.h"
 
 using namespace skelfit;
 
@@ -274,5 +276,81 @@ TEST(GlobalStage, SettingsJsonCarriesTheSlidingModelAndRejectsUnknownOnes) {
     EXPECT_NE(std::string(error.what()).find("p.skelfit"), std::string::npos) << error.what();
     EXPECT_NE(std::string(error.what()).find("sliding_markers must be"), std::string::npos)
         << error.what();
+  }
+}
+
+namespace {
+
+// Every pose bit for bit the same.
+void expectSamePoses(const std::vector<Pose>& a, const std::vector<Pose>& b, const char* what) {
+  ASSERT_EQ(a.size(), b.size()) << what;
+  for (size_t f = 0; f < a.size(); ++f) {
+    ASSERT_EQ(a[f].rootPosition, b[f].rootPosition) << what << " frame " << f;
+    ASSERT_EQ(a[f].rootOrientation.coeffs(), b[f].rootOrientation.coeffs())
+        << what << " frame " << f;
+    ASSERT_EQ(a[f].dofValues, b[f].dofValues) << what << " frame " << f;
+  }
+}
+
+void expectSameScales(const SkeletonTemplate& a, const SkeletonTemplate& b, const char* what) {
+  ASSERT_EQ(a.articulationCount(), b.articulationCount());
+  for (int i = 0; i < a.articulationCount(); ++i) {
+    EXPECT_EQ(a.articulation(i).lengthScale, b.articulation(i).lengthScale)
+        << what << " " << a.articulation(i).name;
+  }
+}
+
+}  // namespace
+
+TEST(GlobalStage, WholeFitIsBitIdenticalForAnyThreadCountAndOnRepeat) {
+  // 15 s: the pose passes of both stages cross a chunk boundary (chunks of 10 s).
+  test::GymOptions options;
+  options.seed = 31;
+  options.durationSeconds = 15;
+  options.noiseMm = 0.5;
+  options.skinArtefactMm = 12.0;
+  options.gapFraction = 0.03;
+  const test::GymTrial gym = test::generateGym(options);
+  const SkeletonTemplate humanoid = loadTemplate("humanoid");
+  const MarkerSet markerSet = loadMarkerSet(options.markerSet);
+  struct Fit {
+    LocalResult local;
+    GlobalResult global;
+  };
+  auto fit = [&](int threads) {
+    Fit f;
+    LocalSettings local;
+    local.adjustment.threads = threads;
+    f.local = runLocalStage(gym.trial, humanoid, markerSet, local);
+    GlobalSettings global;
+    global.threads = threads;
+    f.global = runGlobalStage(gym.trial, f.local, markerSet, global);
+    return f;
+  };
+  const Fit one = fit(1), two = fit(2), again = fit(2);
+  for (const Fit* other : {&two, &again}) {
+    const char* what = other == &two ? "1 vs 2 threads" : "repeat with 2 threads";
+    expectSameScales(one.local.adjustment.skeleton, other->local.adjustment.skeleton, what);
+    expectSamePoses(one.local.adjustment.poses, other->local.adjustment.poses, what);
+    expectSameScales(one.global.skeleton, other->global.skeleton, what);
+    expectSamePoses(one.global.poses, other->global.poses, what);
+    EXPECT_EQ(one.global.posed, other->global.posed) << what;
+    ASSERT_EQ(one.global.markerLocal.size(), other->global.markerLocal.size()) << what;
+    for (size_t k = 0; k < one.global.markerLocal.size(); ++k) {
+      EXPECT_EQ(one.global.markerLocal[k], other->global.markerLocal[k]) << what << " " << k;
+    }
+    EXPECT_EQ(one.global.rms, other->global.rms) << what;
+    EXPECT_EQ(one.global.boneLengthSd, other->global.boneLengthSd) << what;
+  }
+  // And a fit worth repeating: limb bones within 8 mm of the truth.
+  const SkeletonTemplate& fitted = one.global.skeleton;
+  for (const char* bone : {"LeftUpLeg-LeftLeg", "RightUpLeg-RightLeg", "LeftLeg-LeftFoot",
+                           "RightLeg-RightFoot", "LeftArm-LeftForeArm", "RightArm-RightForeArm",
+                           "LeftForeArm-LeftHand", "RightForeArm-RightHand"}) {
+    const std::string name(bone);
+    const Articulation& a = fitted.articulation(fitted.find(name.substr(name.find('-') + 1)));
+    const double error = a.lengthScale * a.restTranslation.norm() - gym.truth.boneLengths.at(name);
+    std::printf("  bone %-24s %+6.2f mm\n", bone, error);
+    EXPECT_LT(std::abs(error), 8.0) << bone;
   }
 }
