@@ -410,9 +410,11 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     pass.active = &active;
     // Each chunk starts from a rigid fit, not from the local stage's pose of its first frame: the
     // local stage fits joints, not markers, and a chunk warm-started from its pose can keep a
-    // wrong configuration over all its frames, calibration frames included.
+    // wrong configuration over all its frames, calibration frames included. Without the grid
+    // restarts: they cost a second on a 300 s gym, and on one generated 60 s gym they left the
+    // worst limb bone 11 mm further off.
     pass.coldStart = true;
-    pass.restartWarmFrames = false;
+    pass.restartMisfits = false;
     if (!motion::solveMotion(skeleton, nominalTargets, trial, markers, initialSettings, threads,
                              &result.poses, &result.posed, progress, pass)) {
       result.cancelled = true;

@@ -277,7 +277,9 @@ bool solveMotion(const SkeletonTemplate& skeleton, const std::vector<PointTarget
               coldSolver.setSettings(stage);
               coldSolver.solve(observed, seen, &pose);
             }
-            restartMisfitJoints(skeleton, targets, coldSolver, observed, seen, &pose);
+            if (options.restartMisfits) {
+              restartMisfitJoints(skeleton, targets, coldSolver, observed, seen, &pose);
+            }
           }
           const Pose* prior = nullptr;
           Pose mean;
@@ -303,7 +305,7 @@ bool solveMotion(const SkeletonTemplate& skeleton, const std::vector<PointTarget
           // A warm-started frame whose markers show an articulation in another basin (a marker
           // of a segment hidden at the cold start reappears far off) is restarted, at most every
           // kRestartSpacing frames.
-          if (sweep == 0 && options.coldStart && options.restartWarmFrames &&
+          if (sweep == 0 && options.coldStart && options.restartMisfits &&
               f - lastRestart >= kRestartSpacing &&
               findMisfits(skeleton, targets, solver, observed, seen, pose, &misfit)) {
             coldSolver.setSettings(coldStages.back());

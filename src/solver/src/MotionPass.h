@@ -43,13 +43,14 @@ struct MotionPassOptions {
   /// frame is warm-started like any other.
   int overlapFrames = 60;
   /// A frame without a solved predecessor in its chunk starts from a rigid fit of its best-seen
-  /// segment (rest DOFs) instead of the pose it holds; an articulation whose markers are left far
-  /// off (then, or later in the forward sweep) is restarted from a grid of its DOF values.
+  /// segment (rest DOFs) instead of the pose it holds; with restartMisfits, an articulation whose
+  /// markers are left far off (then, or later in the forward sweep) is restarted from a grid of
+  /// its DOF values.
   bool coldStart = false;
-  /// With coldStart: a warm-started frame whose markers show an articulation far off is
-  /// restarted from the grid too (at most every 30 frames). Without, only the cold-started frames
-  /// are.
-  bool restartWarmFrames = true;
+  /// With coldStart: the grid restarts of articulations left far off, after a cold start and in
+  /// warm-started frames (at most every 30 frames). Without, a cold start is the rigid fit and
+  /// its continuation solve only.
+  bool restartMisfits = true;
   /// Markers that must be seen for a frame to be posed; 0: max(4, markers / 4).
   int minimumSeen = 0;
 };
