@@ -30,8 +30,9 @@
 // clavicle) get no such prior. The nominal placements are themselves a few mm off, so the weight
 // is a compromise. On eight seeded realistic gyms (20 s, 12 mm artefact, 3 % gaps), with three
 // polish rounds, 0.3 brings the mean over seeds of the worst limb bone from 5.9 mm (0.1) to
-// 5.3 mm and the mean joint-centre error from 4.7 to 4.5 mm; on gyms without artefact it moves
-// the bones by up to 1 mm (worst 4.1 mm against 3.5 mm on four seeds).
+// 5.3 mm and the mean joint-centre error from 4.7 to 4.5 mm (measured with grid restarts in the
+// initialisation); on gyms without artefact it moves the bones by up to 1 mm (worst 4.1 mm
+// against 3.5 mm on four seeds).
 //
 // Soft tissue (softTissueWeight > 0, applied in the polish): a fixed marker's position in its
 // segment frame is m_k + B_k (phi_k(f) - mean phi_k), phi_k(f) the DOF values of the segment's
@@ -46,21 +47,26 @@
 // does not help the noise-only or hard gyms.
 //
 // Solving, in stages that each lower the same objective, after an initialisation: with the
-// local stage's skeleton and the marker set's nominal placements, every frame's pose is tracked
-// from a cold start (the local stage's poses may hold a shoulder girdle that one marker
-// determines in another basin), and each marker's starting position is its mean observed
+// local stage's skeleton and the marker set's nominal placements, every frame's pose is tracked,
+// each chunk from a rigid start (the local stage's poses may hold a shoulder girdle that one
+// marker determines in another basin), and each marker's starting position is its mean observed
 // position in its segment's frame.
 //  1. calibration: Ceres on evenly spaced calibration frames: the frame poses are the eliminated
 //     blocks of a Schur-complement solver (as in bundle adjustment), the coefficients and marker
-//     positions the shared ones; analytic Jacobians; multithreaded;
+//     positions the shared ones; analytic Jacobians; on one thread (Ceres' threads sum in the
+//     order they take the residual blocks);
 //  2. motion: every frame's pose with the skeleton fixed (PoseSolver), forward then a symmetric
-//     smoothing sweep, warm-started from the neighbouring frame, in parallel chunks;
+//     smoothing sweep, warm-started from the neighbouring frame, in parallel chunks of 10 s (the
+//     same for any thread count; the first fit with the nominal placements starts each chunk from
+//     a rigid fit of its best-seen segment);
 //  3. polish: with every frame's rotations fixed the model is linear in (p, m, root positions),
 //     so one exact linear least-squares step over all frames refines the skeleton with every
 //     frame (iteratively reweighted for the Huber loss, with the placement prior), followed by
 //     stage 2 again on the observations less the soft-tissue displacement estimated before it.
 // The bone-length uncertainty is the covariance of the coefficients marginalised over the
 // calibration poses (inverse of the Schur complement of J^T J), scaled by the residual variance.
+// The result depends on the trial and the settings only: any thread count, and any run, gives the
+// same bits.
 
 #include <cstdint>
 #include <functional>
@@ -102,7 +108,7 @@ struct GlobalSettings {
   int maxIterations = 10;          ///< of stage 1 (the polish refines further with every frame)
   int poseIterations = 10;         ///< per frame in stage 2
   int polishIterations = 3;        ///< rounds of stage 3 (0: none)
-  int threads = 0;                 ///< 0: all hardware threads
+  int threads = 0;                 ///< 0: all hardware threads (the result is the same)
   double minSeenShare = 0.5;       ///< calibration frames need this share of markers seen
   SlidingMarkers slidingMarkers = SlidingMarkers::kNone;
   /// lambda_st, radians: ridge weight of the soft-tissue model of fixed markers (0, the default:
