@@ -21,13 +21,7 @@ struct Prepared {
 const Prepared& prepared() {
   static const Prepared data = [] {
     Prepared p;
-    test::GymOptions options;
-    options.seed = 7;
-    options.durationSeconds = 60.0;
-    options.noiseMm = 0.5;
-    options.skinArtefactMm = 12.0;
-    options.gapFraction = 0.03;
-    p.gym = test::generateGym(options);
+    p.gym = test::generateGym(test::realisticGymOptions(7, 60.0));
     p.markerSet = loadMarkerSet("cmu41");
     p.local = runLocalStage(p.gym.trial, loadTemplate("humanoid"), p.markerSet, LocalSettings{});
     return p;

@@ -24,14 +24,7 @@ namespace {
 
 const test::GymTrial& gym() {
   static const test::GymTrial trial = [] {
-    test::GymOptions options;
-    options.seed = 5;
-    options.durationSeconds = 60.0;
-    options.rate = 120.0;
-    options.noiseMm = 0.5;
-    options.skinArtefactMm = 12.0;
-    options.gapFraction = 0.03;
-    return test::generateGym(options);
+    return test::generateGym(test::realisticGymOptions(5, 60.0));
   }();
   return trial;
 }

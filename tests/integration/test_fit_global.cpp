@@ -41,11 +41,7 @@ struct GlobalRun {
 GlobalRun fitRealisticGym(unsigned seed, const std::string& scratch,
                           const std::vector<std::string>& extraArguments) {
   GlobalRun r;
-  r.gym = generateGym(GymOptions{.seed = seed,
-                                 .durationSeconds = 20.0,
-                                 .noiseMm = 0.5,
-                                 .skinArtefactMm = 12.0,
-                                 .gapFraction = 0.03});
+  r.gym = generateGym(realisticGymOptions(seed));
   const std::filesystem::path directory = scratchDirectory(scratch);
   writeC3d(r.gym.trial, directory / "gym.c3d");
   r.out = directory / "fit";
@@ -263,11 +259,7 @@ TEST(FitGlobal, GlobalSettingFlagsReachTheSolverAndTheReport) {
 
 TEST(FitGlobal, OutputsAreByteIdenticalForAnyThreadCountAndOnRepeat) {
   // 15 s: the pose passes of both stages cross a chunk boundary (chunks of 10 s).
-  const GymTrial gym = generateGym(GymOptions{.seed = 31,
-                                              .durationSeconds = 15.0,
-                                              .noiseMm = 0.5,
-                                              .skinArtefactMm = 12.0,
-                                              .gapFraction = 0.03});
+  const GymTrial gym = generateGym(realisticGymOptions(31, 15.0));
   const std::filesystem::path directory = scratchDirectory("fit-global-threads");
   writeC3d(gym.trial, directory / "gym.c3d");
   const std::vector<std::pair<std::string, std::string>> runs = {

@@ -11,6 +11,7 @@
 #include <stdexcept>
 
 #include "skelfit/core/Resources.h"
+#include "skelfit/core/TrialIO.h"
 
 // How a gym trial is made.
 //
@@ -1032,6 +1033,34 @@ bool applyGymOption(const std::string& option, const std::string& value, GymOpti
   if (!target) return false;
   *target = parseNumberOption(option, value);
   return true;
+}
+
+void parseToolArguments(int argc, char** argv, GymOptions* options,
+                        const std::function<bool(const std::string&, const std::string&)>& other) {
+  const std::vector<std::string> args(argv + 1, argv + argc);
+  for (size_t i = 0; i < args.size(); ++i) {
+    const std::string& option = args[i];
+    if (i + 1 >= args.size()) throw std::invalid_argument(option + ": missing value");
+    const std::string& value = args[++i];
+    if (applyGymOption(option, value, options)) continue;
+    if (!other(option, value)) throw std::invalid_argument("unknown option " + option);
+  }
+}
+
+MarkerTrial throughC3dFile(const MarkerTrial& trial, const std::string& scratch) {
+  const std::filesystem::path file = scratchDirectory(scratch) / "gym.c3d";
+  writeC3d(trial, file);
+  return readC3d(file);
+}
+
+GymOptions realisticGymOptions(unsigned seed, double seconds) {
+  GymOptions options;
+  options.seed = seed;
+  options.durationSeconds = seconds;
+  options.noiseMm = 0.5;
+  options.skinArtefactMm = 12.0;
+  options.gapFraction = 0.03;
+  return options;
 }
 
 }  // namespace skelfit::test

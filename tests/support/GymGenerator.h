@@ -13,6 +13,7 @@
 // the same actor (calibrate on kRangeOfMotion, then solve kWalk with the calibrated skeleton).
 // See GymGenerator.cpp for the models.
 
+#include <functional>
 #include <map>
 #include <string>
 #include <vector>
@@ -54,6 +55,19 @@ struct GymOptions {
 /// quality (--seconds, --noise, --artefact, --gaps, --range) to `options`. False when `option` is
 /// none of them; std::invalid_argument when its value is not a number.
 bool applyGymOption(const std::string& option, const std::string& value, GymOptions* options);
+
+/// Reads a test tool's "--option value" pairs: the options of applyGymOption into `options`, the
+/// others through `other(option, value)`, which returns false for an option it does not know.
+/// std::invalid_argument for a missing value, an unknown option or a bad number.
+void parseToolArguments(int argc, char** argv, GymOptions* options,
+                        const std::function<bool(const std::string&, const std::string&)>& other);
+
+/// The trial written to a C3D file in the scratch directory `scratch` and read back, as
+/// `skelfit fit` reads it (the file stores single precision).
+MarkerTrial throughC3dFile(const MarkerTrial& trial, const std::string& scratch);
+
+/// The realistic gym of the accuracy targets: 0.5 mm noise, 12 mm skin artefact, 3 % gaps.
+GymOptions realisticGymOptions(unsigned seed, double seconds = 20.0);
 
 struct GymTruth {
   /// The actor: the template with its true length scales and marker local positions attached.

@@ -122,4 +122,13 @@ double parseNumberOption(const std::string& option, const std::string& text) {
   return value;
 }
 
+std::vector<double> parseNumberListOption(const std::string& option, const std::string& text) {
+  std::vector<double> values;
+  std::stringstream list(text);
+  std::string item;
+  while (std::getline(list, item, ',')) values.push_back(parseNumberOption(option, item));
+  if (values.empty()) throw std::invalid_argument(option + ": no value given");
+  return values;
+}
+
 }  // namespace skelfit::test

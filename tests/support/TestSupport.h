@@ -44,4 +44,8 @@ void writeFileBytes(const std::filesystem::path& file, const std::string& bytes)
 /// std::invalid_argument("OPTION: not a number: 'TEXT'").
 double parseNumberOption(const std::string& option, const std::string& text);
 
+/// A test tool's comma-separated list of numbers ("1,2,2,4"), each parsed as parseNumberOption;
+/// std::invalid_argument("OPTION: no value given") when empty.
+std::vector<double> parseNumberListOption(const std::string& option, const std::string& text);
+
 }  // namespace skelfit::test

@@ -16,7 +16,6 @@
 #include <cstdio>
 #include <exception>
 #include <iostream>
-#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -44,32 +43,24 @@ const char* kBoneColumns[] = {"LThigh", "RThigh", "LShank", "RShank",
 }  // namespace
 
 int main(int argc, char** argv) {
-  test::GymOptions options;
-  options.durationSeconds = 20.0;
-  options.noiseMm = 0.5;
-  options.skinArtefactMm = 12.0;
-  options.gapFraction = 0.03;
+  test::GymOptions options = test::realisticGymOptions(31);
   std::vector<unsigned> seeds = {31, 4, 12, 77};
   GlobalSettings settings;
   try {
-    std::vector<std::string> args(argv + 1, argv + argc);
-    for (size_t i = 0; i < args.size(); ++i) {
-      const std::string& option = args[i];
-      if (i + 1 >= args.size()) throw std::invalid_argument(option + ": missing value");
-      const std::string value = args[++i];
-      if (test::applyGymOption(option, value, &options)) continue;
+    test::parseToolArguments(argc, argv, &options, [&](const std::string& option,
+                                                       const std::string& value) {
       if (option == "--seeds") {
         seeds.clear();
-        std::stringstream list(value);
-        std::string item;
-        while (std::getline(list, item, ','))
-          seeds.push_back(static_cast<unsigned>(skelfit::test::parseNumberOption(option, item)));
+        for (double seed : test::parseNumberListOption(option, value)) {
+          seeds.push_back(static_cast<unsigned>(seed));
+        }
       } else if (option == "--global") {
         settings = globalSettingsFromJson(value, "--global");
       } else {
-        throw std::invalid_argument("unknown option " + option);
+        return false;
       }
-    }
+      return true;
+    });
   } catch (const std::exception& error) {
     std::cerr << "skelfit-bone-accuracy: " << error.what() << "\n";
     return 2;
@@ -85,10 +76,7 @@ int main(int argc, char** argv) {
   for (unsigned seed : seeds) {
     options.seed = seed;
     test::GymTrial gym = test::generateGym(options);
-    // Through a C3D file, as `skelfit fit` reads it (the file stores single precision).
-    const std::filesystem::path file = test::scratchDirectory("bone-accuracy") / "gym.c3d";
-    writeC3d(gym.trial, file);
-    gym.trial = readC3d(file);
+    gym.trial = test::throughC3dFile(gym.trial, "bone-accuracy");
     LocalSettings local;
     local.adjustment.threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
     const LocalResult localResult = runLocalStage(gym.trial, humanoid, markerSet, local);

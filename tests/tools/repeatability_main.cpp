@@ -19,7 +19,6 @@
 #include <cstdio>
 #include <exception>
 #include <iostream>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -175,38 +174,26 @@ double secondsSince(std::chrono::steady_clock::time_point start) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  test::GymOptions options;
-  options.seed = 31;
-  options.durationSeconds = 20.0;
-  options.noiseMm = 0.5;
-  options.skinArtefactMm = 12.0;
-  options.gapFraction = 0.03;
+  test::GymOptions options = test::realisticGymOptions(31);
   std::vector<int> threadCounts = {1, 2, 2, 4};
   try {
-    std::vector<std::string> args(argv + 1, argv + argc);
-    for (size_t i = 0; i < args.size(); ++i) {
-      const std::string& option = args[i];
-      if (i + 1 >= args.size()) throw std::invalid_argument(option + ": missing value");
-      const std::string value = args[++i];
-      if (test::applyGymOption(option, value, &options)) continue;
+    test::parseToolArguments(argc, argv, &options, [&](const std::string& option,
+                                                       const std::string& value) {
       if (option == "--seed") {
         options.seed = static_cast<unsigned>(test::parseNumberOption(option, value));
       } else if (option == "--threads") {
         threadCounts.clear();
-        std::stringstream list(value);
-        std::string item;
-        while (std::getline(list, item, ',')) {
-          const double threads = test::parseNumberOption(option, item);
+        for (double threads : test::parseNumberListOption(option, value)) {
           if (!(threads >= 1 && threads <= 64)) {
             throw std::invalid_argument("--threads: counts must be within 1..64");
           }
           threadCounts.push_back(static_cast<int>(threads));
         }
-        if (threadCounts.empty()) throw std::invalid_argument("--threads: no count given");
       } else {
-        throw std::invalid_argument("unknown option " + option);
+        return false;
       }
-    }
+      return true;
+    });
   } catch (const std::exception& error) {
     std::cerr << "skelfit-repeatability: " << error.what() << "\n";
     return 2;
@@ -215,10 +202,7 @@ int main(int argc, char** argv) {
   const SkeletonTemplate humanoid = loadTemplate("humanoid");
   const MarkerSet markerSet = loadMarkerSet(options.markerSet);
   test::GymTrial gym = test::generateGym(options);
-  // Through a C3D file, as `skelfit fit` reads it (the file stores single precision).
-  const std::filesystem::path file = test::scratchDirectory("repeatability") / "gym.c3d";
-  writeC3d(gym.trial, file);
-  const MarkerTrial trial = readC3d(file);
+  const MarkerTrial trial = test::throughC3dFile(gym.trial, "repeatability");
   std::printf("seed %u, %.0f s, %d frames; largest difference from the first run, mm\n",
               options.seed, options.durationSeconds, trial.frameCount());
 

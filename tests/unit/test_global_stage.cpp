@@ -150,11 +150,7 @@ TEST(GlobalStage, NoiseOnlyGymRecoversTheSkeleton) {
 }
 
 TEST(GlobalStage, RealisticGymWithGapsAndArtefact) {
-  test::GymOptions options;
-  options.durationSeconds = 20;
-  options.noiseMm = 0.5;
-  options.skinArtefactMm = 12.0;
-  options.gapFraction = 0.03;
+  const test::GymOptions options = test::realisticGymOptions(1);
   const GlobalRun run = runFromPerturbedTruth("realistic", options, 4);
   std::printf("  calibration: %d frames, %d iterations, cost %.1f -> %.1f\n",
               run.result.calibrationFrameCount, run.result.iterations, run.result.initialCost,
@@ -305,12 +301,7 @@ void expectSameScales(const SkeletonTemplate& a, const SkeletonTemplate& b, cons
 
 TEST(GlobalStage, WholeFitIsBitIdenticalForAnyThreadCountAndOnRepeat) {
   // 15 s: the pose passes of both stages cross a chunk boundary (chunks of 10 s).
-  test::GymOptions options;
-  options.seed = 31;
-  options.durationSeconds = 15;
-  options.noiseMm = 0.5;
-  options.skinArtefactMm = 12.0;
-  options.gapFraction = 0.03;
+  const test::GymOptions options = test::realisticGymOptions(31, 15.0);
   const test::GymTrial gym = test::generateGym(options);
   const SkeletonTemplate humanoid = loadTemplate("humanoid");
   const MarkerSet markerSet = loadMarkerSet(options.markerSet);

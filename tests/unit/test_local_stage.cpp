@@ -139,13 +139,7 @@ TEST(LocalStage, NoiseOnlyGymRecoversJointCentresAndBones) {
 }
 
 TEST(LocalStage, RealisticGymStaysWithinSanityBounds) {
-  GymOptions options;
-  options.seed = 12;
-  options.durationSeconds = 20.0;
-  options.noiseMm = 0.5;
-  options.skinArtefactMm = 12.0;
-  options.gapFraction = 0.03;
-  const GymTrial gym = generateGym(options);
+  const GymTrial gym = generateGym(realisticGymOptions(12));
   const LocalResult result =
       runLocalStage(gym.trial, loadTemplate("humanoid"), loadMarkerSet("cmu41"), testSettings());
   printReport("realistic gym (12 mm artefact, 0.5 mm noise, 3 % gaps)", gym, result);
