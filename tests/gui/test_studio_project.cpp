@@ -203,8 +203,8 @@ class ProjectTest : public QObject {
   void aSlidingActorsMarkersSlideOnTheProjectsCircles() {
     // Limb markers sliding up to 10 degrees around their bones, fitted with circles: the studio
     // poses the skeleton with those markers on their circles, nearer the actor's joints than
-    // with the same skeleton's markers held at the circles' rest points (measured: 4.84 mm
-    // against 5.93 mm mean limb joint error).
+    // with the same skeleton's markers held at the circles' rest points (measured: 3.65 mm
+    // against 4.77 mm mean limb joint error).
     const QString sliding = directory_ + "/sliding";
     QDir(sliding).mkpath(".");
     skelfit::test::GymOptions options;

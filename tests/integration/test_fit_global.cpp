@@ -23,13 +23,13 @@ const char* kEvaluatedJoints[] = {"LeftUpLeg",  "RightUpLeg",  "LeftLeg",      "
                                   "LeftFoot",   "RightFoot",   "LeftArm",      "RightArm",
                                   "LeftForeArm", "RightForeArm", "LeftHand",   "RightHand"};
 
-// Limb bone lengths against the truth on the realistic gyms. The target is 5 mm; skin artefact
-// that follows the joint angles still shifts a knee, elbow or gleno-humeral centre along the limb
-// (one bone too long, the next too short): on seed 31 the worst bone is 4.8 mm off; over seeds 4,
-// 12, 77 and 8 the worst bones are 2.8, 6.7, 6.7 and 5.3 mm.
-constexpr double kBoneToleranceMm = 6.0;
-constexpr double kFurtherSeedsBoneToleranceMm = 10.0;
-constexpr double kFurtherSeedsMeanWorstBoneMm = 6.5;
+// Limb bone lengths against the truth on the realistic gyms. The target is 5 mm: seed 31 meets it
+// (worst bone 4.0 mm). Skin artefact that follows the joint angles still shifts a knee, elbow or
+// gleno-humeral centre along the limb (one bone too long, the next too short): over seeds 4, 12,
+// 77 and 8 the worst bones are 6.5, 4.0, 6.0 and 4.5 mm.
+constexpr double kBoneToleranceMm = 5.0;
+constexpr double kFurtherSeedsBoneToleranceMm = 8.0;
+constexpr double kFurtherSeedsMeanWorstBoneMm = 6.0;
 
 struct GlobalRun {
   GymTrial gym;
@@ -121,8 +121,8 @@ TEST(FitGlobal, RealisticGymMeetsTheJointAndResidualTargets) {
 }
 
 // Further seeds, among them 4 and 8, whose shoulder girdle a warm start from the local stage's
-// poses once left in another basin (an upper arm 30 mm long): every limb bone within 10 mm, and
-// the worst bone of a seed 6.5 mm on average.
+// poses once left in another basin (an upper arm 30 mm long): every limb bone within 8 mm, and
+// the worst bone of a seed 6 mm on average.
 TEST(FitGlobal, LimbBonesStayCloseOnFurtherSeeds) {
   double sumWorst = 0.0;
   const unsigned seeds[] = {4u, 12u, 77u, 8u};

@@ -435,4 +435,27 @@ bool ScalePriorCost::Evaluate(double const* const* parameters, double* residuals
   return true;
 }
 
+PlacementPriorCost::PlacementPriorCost(int groupCount, int group, const Eigen::Vector3d& axis,
+                                       double nominalAlong, double lambda)
+    : groupCount_(groupCount), group_(group), axis_(axis), nominalAlong_(nominalAlong),
+      lambda_(lambda) {
+  set_num_residuals(1);
+  mutable_parameter_block_sizes()->push_back(groupCount);
+  mutable_parameter_block_sizes()->push_back(3);
+}
+
+bool PlacementPriorCost::Evaluate(double const* const* parameters, double* residuals,
+                                  double** jacobians) const {
+  const Eigen::Map<const Eigen::Vector3d> m(parameters[1]);
+  residuals[0] = lambda_ * (axis_.dot(m) - parameters[0][group_] * nominalAlong_);
+  if (jacobians && jacobians[0]) {
+    for (int g = 0; g < groupCount_; ++g) jacobians[0][g] = 0.0;
+    jacobians[0][group_] = -lambda_ * nominalAlong_;
+  }
+  if (jacobians && jacobians[1]) {
+    for (int c = 0; c < 3; ++c) jacobians[1][c] = lambda_ * axis_[c];
+  }
+  return true;
+}
+
 }  // namespace skelfit::global

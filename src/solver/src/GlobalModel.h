@@ -129,4 +129,21 @@ class ScalePriorCost : public ceres::CostFunction {
   std::vector<double> lambda_, start_;
 };
 
+/// Placement prior of one marker along its segment's bone: the single residual
+/// lambda (a^T m - p_g a^T n), with m the marker's position (parameter block 1, size 3), p_g the
+/// coefficient `group` of the scales (parameter block 0), a the bone's unit direction and n the
+/// marker's nominal placement at unit coefficient.
+class PlacementPriorCost : public ceres::CostFunction {
+ public:
+  PlacementPriorCost(int groupCount, int group, const Eigen::Vector3d& axis, double nominalAlong,
+                     double lambda);
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override;
+
+ private:
+  int groupCount_, group_;
+  Eigen::Vector3d axis_;
+  double nominalAlong_, lambda_;
+};
+
 }  // namespace skelfit::global

@@ -454,6 +454,30 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     }
   }
 
+  // Per fixed marker with a nominal placement on a segment with a single bone below it: that
+  // placement at unit coefficient, the bone's direction and coefficient group.
+  struct PlacementPrior {
+    Eigen::Vector3d nominal, axis;
+    int group = -1;
+  };
+  std::vector<std::optional<PlacementPrior>> placementPrior(markerCount);
+  for (int k = 0; k < markerCount; ++k) {
+    const int s = markers[k].segment;
+    const std::optional<Eigen::Vector3d> axis = boneAxis(skeleton, s);
+    if (!markers[k].nominal || !axis) continue;
+    for (int child : skeleton.children(s)) {
+      const double scale = initial.articulation(child).lengthScale;
+      if (skeleton.articulation(child).restTranslation.norm() < 1e-9 || group[child] < 0 ||
+          !(scale > 0)) {
+        continue;
+      }
+      // A weakly observable bone (the toes, a clavicle) takes its coefficient from the prior
+      // toward the median: landmarks held to it would move the joint instead.
+      if (weak[group[child]]) break;
+      placementPrior[k] = PlacementPrior{*markers[k].nominal / scale, *axis, group[child]};
+      break;
+    }
+  }
   // ---- Stage 1: calibration on evenly spaced frames (Ceres, Schur elimination of the poses).
   const auto startCalibration = Clock::now();
   global::PoseLayout layout(skeleton);
@@ -503,6 +527,18 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     }
     problem.AddResidualBlock(new global::ScalePriorCost(lambda, startScales), nullptr,
                              scales.data());
+    // The placement prior, as in the polish (lambda_m^2 per frame).
+    if (settings.markerPriorWeight > 0.0) {
+      const double w = settings.markerPriorWeight * std::sqrt(double(calibration.size()));
+      for (int k = 0; k < markerCount; ++k) {
+        if (!placementPrior[k] || !problem.HasParameterBlock(&local[k * 3])) continue;
+        const Eigen::Vector3d& a = placementPrior[k]->axis;
+        problem.AddResidualBlock(
+            new global::PlacementPriorCost(groupCount, placementPrior[k]->group, a,
+                                           a.dot(placementPrior[k]->nominal), w),
+            nullptr, {scales.data(), &local[k * 3]});
+      }
+    }
     // The shared blocks each in a group of its own: Ceres orders the blocks of one group by
     // address, which would make the order of the reduced system (and its rounding) depend on
     // where the allocator put `scales` and `local`.
@@ -637,30 +673,6 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     models[k].reference = radial.normalized();
   }
   auto makeTargets = [&]() { return models; };
-  // Per fixed marker with a nominal placement on a segment with a single bone below it: that
-  // placement at unit coefficient, the bone's direction and coefficient group.
-  struct PlacementPrior {
-    Eigen::Vector3d nominal, axis;
-    int group = -1;
-  };
-  std::vector<std::optional<PlacementPrior>> placementPrior(markerCount);
-  for (int k = 0; k < markerCount; ++k) {
-    const int s = markers[k].segment;
-    const std::optional<Eigen::Vector3d> axis = boneAxis(skeleton, s);
-    if (!markers[k].nominal || !axis) continue;
-    for (int child : skeleton.children(s)) {
-      const double scale = initial.articulation(child).lengthScale;
-      if (skeleton.articulation(child).restTranslation.norm() < 1e-9 || group[child] < 0 ||
-          !(scale > 0)) {
-        continue;
-      }
-      // A weakly observable bone (the toes, a clavicle) takes its coefficient from the prior
-      // toward the median: landmarks held to it would move the joint instead.
-      if (weak[group[child]]) break;
-      placementPrior[k] = PlacementPrior{*markers[k].nominal / scale, *axis, group[child]};
-      break;
-    }
-  }
   // Soft tissue: the observations with each marker's modelled displacement taken away (the trial
   // itself until the first estimate).
   SoftTissueModel softTissue(skeleton, markers, models);

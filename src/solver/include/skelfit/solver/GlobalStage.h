@@ -25,14 +25,15 @@
 // the realistic gym). For a fixed marker on a segment with a single bone below it, a_k is that
 // bone's direction and n_k the marker set's nominal placement at unit coefficient (scaled by the
 // bone's p_g): the landmark's position along the bone, which the data determine least, is held
-// near where the marker set puts it (lambda_m = markerPriorWeight; applied in the polish). Markers
-// above a weakly observable bone (one whose coefficient comes from the median prior: the toes, a
-// clavicle) get no such prior. The nominal placements are themselves a few mm off, so the weight
-// is a compromise. On eight seeded realistic gyms (20 s, 12 mm artefact, 3 % gaps), with three
-// polish rounds, 0.3 brings the mean over seeds of the worst limb bone from 5.9 mm (0.1) to
-// 5.3 mm and the mean joint-centre error from 4.7 to 4.5 mm (measured with grid restarts in the
-// initialisation); on gyms without artefact it moves the bones by up to 1 mm (worst 4.1 mm
-// against 3.5 mm on four seeds).
+// near where the marker set puts it (lambda_m = markerPriorWeight; in the calibration and the
+// polish alike). Markers above a weakly observable bone (one whose coefficient comes from the
+// median prior: the toes, a clavicle) get no such prior. The nominal placements are themselves a
+// few mm off, so the weight is a compromise. On eight seeded realistic gyms (20 s, 12 mm
+// artefact, 3 % gaps) with three polish rounds, 0.3 brings the mean over seeds of the worst limb
+// bone to 4.7 mm (6.2 mm with the prior in the polish only, 13.8 mm before the cold-started
+// initialisation) and the mean joint-centre error to 4.5 mm (4.7 mm); on four gyms without
+// artefact it costs accuracy: worst bone 7.0 mm against 4.1 mm, mean joint-centre error 2.1 mm
+// against 1.6 mm.
 //
 // Soft tissue (softTissueWeight > 0, applied in the polish): a fixed marker's position in its
 // segment frame is m_k + B_k (phi_k(f) - mean phi_k), phi_k(f) the DOF values of the segment's
