@@ -392,12 +392,7 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   for (int f : calibration) active[f] = 1;
 
   // Stage 0: when nominal placements are known, a first per-frame fit with them gives poses that
-  // are consistent with the markers (orientations of leaf segments included). It tracks the
-  // markers from a cold start (rigid start, continuation, restarts of misfit joints) rather than
-  // from the local stage's poses: a segment that few markers determine (a shoulder girdle with
-  // one acromion marker) may be in another basin there, and warm starts would carry it through
-  // every frame into the calibration (seen as a 30 mm long upper arm on two of eight generated
-  // gyms).
+  // are consistent with the markers (orientations of leaf segments included).
   bool anyNominal = false;
   for (const auto& m : markers) anyNominal = anyNominal || m.nominal.has_value();
   if (anyNominal) {
@@ -415,9 +410,10 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     pass.active = &active;
     // Each chunk starts from a rigid fit, not from the local stage's pose of its first frame: the
     // local stage fits joints, not markers, and a chunk warm-started from its pose can keep a
-    // wrong configuration over all its frames, calibration frames included. Without the grid
-    // restarts: on eight seeded 20 s gyms they bring the mean worst limb bone from 6.2 to 5.7 mm,
-    // but they cost about a second per 20 s of trial, and on 60 s gyms they do not help.
+    // wrong configuration over all its frames, calibration frames included (a shoulder girdle
+    // with one acromion marker: an upper arm 30 mm long on two of eight generated gyms). Without
+    // the grid restarts: on eight seeded 20 s gyms they bring the mean worst limb bone from 6.2 to
+    // 5.7 mm, but they cost about a second per 20 s of trial, and on 60 s gyms they do not help.
     pass.coldStart = true;
     pass.restartMisfits = false;
     if (!motion::solveMotion(skeleton, nominalTargets, trial, markers, initialSettings, threads,
@@ -629,6 +625,18 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     for (int g = 0; g < groupCount; ++g) {
       const double l = priorWeight[g] * std::sqrt(double(calibration.size())) * groupLength[g];
       reduced(g, g) += l * l;
+    }
+    // The placement prior's rows (the calibration's weights).
+    if (settings.markerPriorWeight > 0.0) {
+      const double w = settings.markerPriorWeight * std::sqrt(double(calibration.size()));
+      for (int k = 0; k < markerCount; ++k) {
+        if (!placementPrior[k] || !result.markerLocal[k].allFinite()) continue;
+        Eigen::VectorXd row = Eigen::VectorXd::Zero(shared);
+        const PlacementPrior& prior = *placementPrior[k];
+        row[prior.group] = -w * prior.axis.dot(prior.nominal);
+        row.segment<3>(groupCount + 3 * k) = w * prior.axis;
+        reduced.noalias() += row * row.transpose();
+      }
     }
     // Markers absent from the calibration frames carry no information: keep them out.
     for (int i = groupCount; i < shared; ++i) {
