@@ -20,6 +20,11 @@
 
 namespace skelfit::motion {
 
+/// Frames per chunk of the per-frame pose passes (10 s at 120 Hz), whatever the thread count.
+inline constexpr int kChunkFrames = 1200;
+/// Frames solved on either side of a chunk and discarded, so that chunk boundaries are warm.
+inline constexpr int kOverlapFrames = 60;
+
 struct MotionPassOptions {
   std::string stageName = "motion";  ///< reported to the progress callback
   double progressBase = 0.0;         ///< progress reported from base to base + span
@@ -37,11 +42,11 @@ struct MotionPassOptions {
   bool smoothFirstSweep = true;
   /// Frames solved in this pass (others keep their pose); null: every frame.
   const std::vector<std::uint8_t>* active = nullptr;
-  /// Frames per chunk (10 s at 120 Hz), whatever the thread count; 0: the whole trial in one.
-  int chunkFrames = 1200;
+  /// Frames per chunk, whatever the thread count; 0: the whole trial in one.
+  int chunkFrames = kChunkFrames;
   /// Frames solved before and after each chunk and discarded, so that each chunk's first kept
   /// frame is warm-started like any other.
-  int overlapFrames = 60;
+  int overlapFrames = kOverlapFrames;
   /// A frame without a solved predecessor in its chunk starts from a rigid fit of its best-seen
   /// segment (rest DOFs) instead of the pose it holds; with restartMisfits, an articulation whose
   /// markers are left far off (then, or later in the forward sweep) is restarted from a grid of

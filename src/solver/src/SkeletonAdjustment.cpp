@@ -8,6 +8,7 @@
 #include <memory>
 #include <thread>
 
+#include "MotionPass.h"
 #include "skelfit/solver/CostFunctors.h"
 #include "skelfit/solver/PoseSolver.h"
 
@@ -32,9 +33,6 @@ bool AdjustmentSettings::isValid(std::string* why) const {
 }
 
 namespace {
-
-// Frames per chunk of the per-frame pose solves (10 s at 120 Hz).
-constexpr int kPoseChunkFrames = 1200;
 
 // How the articulations map to parameter blocks.
 struct Layout {
@@ -532,7 +530,7 @@ AdjustmentResult adjustSkeleton(const SkeletonTemplate& skeleton, const std::vec
   }
 
   // 3. Every frame with the coefficients fixed (PoseSolver: analytic Jacobians, rotation-matrix
-  // ball joints), in chunks of about kPoseChunkFrames (at most one per calibration frame, the
+  // ball joints), in chunks of about motion::kChunkFrames (at most one per calibration frame, the
   // same for any thread count) that start from the calibration frame nearest their middle and run
   // forward and backward from it, each frame warm-started from its neighbour; the threads take
   // the chunks in turn.
@@ -572,7 +570,7 @@ AdjustmentResult adjustSkeleton(const SkeletonTemplate& skeleton, const std::vec
       }
     }
   };
-  const int chunks = std::clamp((frames + kPoseChunkFrames / 2) / kPoseChunkFrames, 1,
+  const int chunks = std::clamp((frames + motion::kChunkFrames / 2) / motion::kChunkFrames, 1,
                                 static_cast<int>(calibration.size()));
   std::atomic<int> nextChunk{0};
   auto solveChunks = [&]() {

@@ -172,8 +172,6 @@ TrialSolution solveTrial(const MarkerTrial& trial, const SkeletonTemplate& fitte
   motion::MotionPassOptions pass;
   pass.stageName = "trial";
   pass.finalPass = true;
-  pass.chunkFrames = kTrialChunkFrames;
-  pass.overlapFrames = kTrialOverlapFrames;
   pass.coldStart = true;
   pass.smoothingSweeps = kTrialSmoothingSweeps;
   pass.smoothFirstSweep = false;

@@ -15,8 +15,8 @@
 // observation (the per-frame angle eliminated, as in the global stage; PointTarget kCircle).
 //
 // with the same pass as the global stage (PoseSolver, warm-started from the previous frame, then
-// symmetric smoothing sweeps). Frames are solved in chunks of kTrialChunkFrames with
-// kTrialOverlapFrames solved on either side and discarded; a chunk's first frame starts from a
+// symmetric smoothing sweeps). Frames are solved in chunks of 10 s (1200 frames) with 0.5 s
+// (60 frames) solved on either side and discarded; a chunk's first frame starts from a
 // rigid fit of its best-seen segment. The chunks depend only on the frame count, so the result is
 // the same, bit for bit, for any thread count. Where no marker of an articulation's subtree is seen
 // (a hand whose only marker is hidden) the data say nothing about its DOFs: they are interpolated
@@ -37,10 +37,6 @@
 
 namespace skelfit {
 
-/// Frames per chunk of the trial solve (10 s at 120 Hz).
-inline constexpr int kTrialChunkFrames = 1200;
-/// Frames solved on either side of a chunk and discarded, so that chunk boundaries are warm.
-inline constexpr int kTrialOverlapFrames = 60;
 /// Symmetric smoothing sweeps after the forward one, alternately backward and forward: block
 /// Gauss-Seidel steps toward the minimum of the smoothness objective over the whole trial, which
 /// removes the lag a single forward sweep leaves in fast motion (a walk's root trails the
