@@ -5,12 +5,11 @@ set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/setup.sh"
 
 skelfit_install_packages
-# Independent readers used by the tests to cross-check ours (test-side only).
-if ! python3 -c "import ezc3d, bvhio, numpy" >/dev/null 2>&1; then
-  python3 -m pip install -q --disable-pip-version-check ezc3d bvhio numpy \
-    || echo "test: could not install the Python cross-check readers; those tests will fail"
-fi
-skelfit_build
+skelfit_install_packages "${SKELFIT_TEST_PACKAGES[@]}"
+# Independent readers used by the tests to cross-check ours (test-side only), in a virtual
+# environment of the build tree; the Python tests run with its interpreter.
+python="$(skelfit_python_env)"
+skelfit_build -DSKELFIT_TEST_PYTHON="$python"
 
 cd "$SKELFIT_ROOT/build"
 export QT_QPA_PLATFORM="${QT_QPA_PLATFORM:-offscreen}"

@@ -42,13 +42,25 @@ if(SKELFIT_INTEGRATION_SOURCES)
     DISCOVERY_TIMEOUT 60)
 endif()
 
-# Cross-checks against independent Python readers (ezc3d, bvhio), test-side only.
+# Cross-checks against independent Python readers (ezc3d, bvhio), test-side only. They run with
+# SKELFIT_TEST_PYTHON: scripts/test.sh passes the interpreter of the virtual environment it makes
+# in build/python (tests/python-requirements.txt); by default that one when it exists, else the
+# Python 3 found on the system.
 file(GLOB SKELFIT_PYTHON_CHECKS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/integration/*.py)
-find_package(Python3 COMPONENTS Interpreter)
+if(NOT SKELFIT_TEST_PYTHON)
+  if(EXISTS ${CMAKE_BINARY_DIR}/python/bin/python)
+    set(SKELFIT_TEST_PYTHON ${CMAKE_BINARY_DIR}/python/bin/python)
+  else()
+    find_package(Python3 COMPONENTS Interpreter)
+    set(SKELFIT_TEST_PYTHON ${Python3_EXECUTABLE})
+  endif()
+endif()
+set(SKELFIT_TEST_PYTHON ${SKELFIT_TEST_PYTHON} CACHE FILEPATH
+  "Python interpreter of the cross-check tests (with tests/python-requirements.txt installed)")
 foreach(check ${SKELFIT_PYTHON_CHECKS})
   get_filename_component(check_name ${check} NAME_WE)
   add_test(NAME python.${check_name}
-    COMMAND ${Python3_EXECUTABLE} ${check} --skelfit $<TARGET_FILE:skelfit>
+    COMMAND ${SKELFIT_TEST_PYTHON} ${check} --skelfit $<TARGET_FILE:skelfit>
       --data ${SKELFIT_TEST_DATA_DIR} --work ${CMAKE_CURRENT_BINARY_DIR}/python-${check_name})
   set_tests_properties(python.${check_name} PROPERTIES LABELS integration)
 endforeach()
