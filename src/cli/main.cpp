@@ -4,10 +4,18 @@
 #include <string>
 
 #include "Commands.h"
+#include "skelfit/core/JsonDocument.h"
 
 namespace skelfit::cli {
 
-void printError(const std::string& message) { std::cerr << "skelfit: " << message << "\n"; }
+// Characters of a message after "skelfit: " (with "..." when cut, the line stays under 300).
+constexpr size_t kMaxErrorCharacters = 280;
+
+// One line, under 300 characters whatever the input put into the message (control characters
+// and bytes that are not UTF-8 escaped, long messages cut).
+void printError(const std::string& message) {
+  std::cerr << "skelfit: " << skelfit::shortenedForMessage(message, kMaxErrorCharacters) << "\n";
+}
 
 namespace {
 

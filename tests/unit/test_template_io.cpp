@@ -536,7 +536,7 @@ TEST(TemplateIo, LoadByNameOrPath) {
     FAIL() << "no error";
   } catch (const InputError& error) {
     EXPECT_EQ(error.file(), (directory / "broken.json").string());
-    EXPECT_EQ(error.kind(), ErrorKind::kCorrupt);
+    EXPECT_EQ(error.kind(), ErrorKind::kTruncated);  // the document ends early
   }
   // An unknown bundled name lists the bundled ones.
   try {

@@ -9,6 +9,7 @@
 #include <system_error>
 
 #include "skelfit/core/Error.h"
+#include "skelfit/core/JsonDocument.h"
 #include "skelfit/core/Resources.h"
 #include "skelfit/core/Sha256.h"
 #include "skelfit/core/TrialIO.h"
@@ -25,12 +26,12 @@ using Json = nlohmann::ordered_json;
 namespace fs = std::filesystem;
 
 constexpr const char* kFormat = "skelfit-project";
-constexpr int kMaxDepth = 64;
 constexpr int kMaxSearchDepth = 8;
 constexpr int kMaxSearchEntries = 20000;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-std::string inQuotes(const std::string& text) { return "\"" + text + "\""; }
+/// User text in an error message, quoted and bounded.
+std::string inQuotes(const std::string& text) { return quotedForMessage(text, 80); }
 
 std::string describe(const Json& value) {
   if (value.is_null()) return "null";
@@ -53,7 +54,8 @@ class Location {
   Location(const std::string& file, std::string path) : file_(file), path_(std::move(path)) {}
 
   Location field(const std::string& key) const {
-    return Location(file_, path_.empty() ? key : path_ + "." + key);
+    const std::string part = shortenedForMessage(key, 80);
+    return Location(file_, path_.empty() ? part : path_ + "." + part);
   }
   Location element(size_t index) const {
     return Location(file_, path_ + "[" + std::to_string(index) + "]");
@@ -70,43 +72,10 @@ class Location {
   std::string path_;
 };
 
-/// Parses JSON, refusing duplicate keys and deep nesting; a document that ends early is
-/// kTruncated, other syntax errors kCorrupt.
+/// Parses JSON: the shared parse (nesting limit, duplicate keys refused, bounded messages); a
+/// document that ends early is kTruncated, other syntax errors kCorrupt.
 Json parseJson(const std::string& text, const std::string& file) {
-  std::vector<std::set<std::string>> keys;
-  auto callback = [&](int depth, Json::parse_event_t event, Json& parsed) {
-    if (depth > kMaxDepth) {
-      throw InputError(ErrorKind::kCorrupt, file,
-                       "JSON nested deeper than " + std::to_string(kMaxDepth) + " levels");
-    }
-    if (event == Json::parse_event_t::object_start) {
-      keys.emplace_back();
-    } else if (event == Json::parse_event_t::object_end) {
-      if (!keys.empty()) keys.pop_back();
-    } else if (event == Json::parse_event_t::key) {
-      const std::string key = parsed.get<std::string>();
-      if (!keys.empty() && !keys.back().insert(key).second) {
-        throw InputError(ErrorKind::kCorrupt, file,
-                         "duplicate key " + inQuotes(key) + " in a JSON object");
-      }
-    }
-    return true;
-  };
-  try {
-    return Json::parse(text, callback);
-  } catch (const Json::parse_error& error) {
-    std::string message = error.what();
-    const size_t bracket = message.find("] ");
-    if (bracket != std::string::npos) message = message.substr(bracket + 2);
-    // A document cut short fails at the end of the input.
-    const bool atEnd =
-        error.byte >= text.size() && message.find("end of input") != std::string::npos;
-    throw InputError(
-        atEnd ? ErrorKind::kTruncated : ErrorKind::kCorrupt, file,
-        (atEnd ? "the document ends early (truncated?): " : "not valid JSON: ") + message);
-  } catch (const Json::exception& error) {
-    throw InputError(ErrorKind::kCorrupt, file, std::string("not valid JSON: ") + error.what());
-  }
+  return parseJsonDocument(text, file);
 }
 
 // ---- typed access with locations ------------------------------------------------------------
@@ -528,7 +497,7 @@ Project parseText(const std::string& text, const std::string& source, const fs::
   const Json* format = find(document, "format");
   if (format == nullptr) top.fail("missing field \"format\" (expected \"skelfit-project\")");
   if (!format->is_string() || format->get<std::string>() != kFormat) {
-    top.field("format").fail("is " + format->dump() + ", expected \"skelfit-project\"");
+    top.field("format").fail("is " + describeForMessage(*format) + ", expected \"skelfit-project\"");
   }
   const Json& versionValue = require(document, "version", top);
   if (!versionValue.is_number_integer()) {

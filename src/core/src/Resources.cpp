@@ -15,6 +15,7 @@
 #include <system_error>
 
 #include "skelfit/core/Error.h"
+#include "skelfit/core/JsonDocument.h"
 
 #ifndef SKELFIT_SOURCE_RESOURCE_DIR
 #define SKELFIT_SOURCE_RESOURCE_DIR ""
@@ -33,7 +34,8 @@ constexpr const char* kTemplateFormat = "skelfit-template";
 constexpr const char* kMarkerSetFormat = "skelfit-markerset";
 constexpr double kDegree = std::numbers::pi / 180.0;
 
-std::string inQuotes(const std::string& text) { return "\"" + text + "\""; }
+/// User text in an error message, quoted and bounded.
+std::string inQuotes(const std::string& text) { return quotedForMessage(text, 80); }
 
 std::string typeName(const Json& value) {
   if (value.is_number()) return "a number";
@@ -69,41 +71,9 @@ class Where {
   std::string path_;
 };
 
-/// Parses JSON text, refusing duplicate keys in an object (the last one would silently win).
+/// Parses JSON text: the shared parse (nesting limit, duplicate keys refused, bounded messages).
 Json parseDocument(const std::string& text, const std::string& source) {
-  std::vector<std::set<std::string>> keysPerObject;
-  auto callback = [&](int /*depth*/, Json::parse_event_t event, Json& parsed) {
-    switch (event) {
-      case Json::parse_event_t::object_start:
-        keysPerObject.emplace_back();
-        break;
-      case Json::parse_event_t::object_end:
-        if (!keysPerObject.empty()) keysPerObject.pop_back();
-        break;
-      case Json::parse_event_t::key: {
-        const std::string key = parsed.get<std::string>();
-        if (!keysPerObject.empty() && !keysPerObject.back().insert(key).second) {
-          throw InputError(ErrorKind::kCorrupt, source,
-                           "duplicate key " + inQuotes(key) + " in a JSON object");
-        }
-        break;
-      }
-      default:
-        break;
-    }
-    return true;
-  };
-  try {
-    return Json::parse(text, callback);
-  } catch (const Json::exception& error) {
-    // Syntax errors and number overflow. The library's message reads
-    // "[json.exception.parse_error.101] parse error at line L, column C: ..."; keep what follows
-    // the bracketed id.
-    std::string message = error.what();
-    const size_t bracket = message.find("] ");
-    if (bracket != std::string::npos) message = message.substr(bracket + 2);
-    throw InputError(ErrorKind::kCorrupt, source, "not valid JSON: " + message);
-  }
+  return parseJsonDocument(text, source);
 }
 
 void checkAllowedKeys(const Json& object, const Where& where,
@@ -196,7 +166,7 @@ void checkHeader(const Json& document, const std::string& source, const char* fo
     top.fail(std::string("missing field \"format\" (expected \"") + format + "\")");
   }
   if (!formatValue->is_string() || formatValue->get<std::string>() != format) {
-    top.fail(std::string("\"format\" is ") + formatValue->dump() + ", expected \"" + format +
+    top.fail(std::string("\"format\" is ") + describeForMessage(*formatValue) + ", expected \"" + format +
              "\"");
   }
   const Json& versionValue = requiredField(document, "version", top);

@@ -10,6 +10,7 @@
 #include "GlobalModel.h"
 #include "MotionPass.h"
 #include "skelfit/core/Error.h"
+#include "skelfit/core/JsonDocument.h"
 #include "skelfit/solver/PoseSolver.h"
 
 namespace skelfit {
@@ -226,11 +227,11 @@ std::string globalSettingsToJson(const GlobalSettings& s) {
 
 GlobalSettings globalSettingsFromJson(const std::string& json, const std::string& source) {
   GlobalSettings s;
-  nlohmann::json j;
+  nlohmann::ordered_json j;
   try {
-    j = nlohmann::json::parse(json);
-  } catch (const nlohmann::json::exception& error) {
-    throw InputError(ErrorKind::kInvalid, source, std::string("global settings: ") + error.what());
+    j = parseJsonDocument(json, source);
+  } catch (const InputError& error) {
+    throw InputError(error.kind(), source, "global settings: " + error.problem());
   }
   if (!j.is_object()) throw InputError(ErrorKind::kInvalid, source, "global settings: not an object");
   try {

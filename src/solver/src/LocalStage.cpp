@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "skelfit/core/Error.h"
+#include "skelfit/core/JsonDocument.h"
 
 namespace skelfit {
 
@@ -110,7 +111,12 @@ std::string localSettingsToJson(const LocalSettings& s) {
 LocalSettings localSettingsFromJson(const std::string& text, const std::string& source) {
   LocalSettings s;
   try {
-    const nlohmann::json j = nlohmann::json::parse(text);
+    nlohmann::ordered_json j;
+    try {
+      j = parseJsonDocument(text, source);
+    } catch (const InputError& error) {
+      throw InputError(error.kind(), source, "local settings: " + error.problem());
+    }
     auto get = [](const nlohmann::json& object, const char* key, auto& value) {
       if (object.contains(key)) value = object.at(key).get<std::decay_t<decltype(value)>>();
     };
