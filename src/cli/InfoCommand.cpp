@@ -26,6 +26,7 @@ int runInfo(const Arguments& arguments) {
     out["units"] = trial.sourceUnits();
     out["first_frame"] = trial.firstFrame();
     out["missing_fraction"] = trial.missingFraction();
+    out["warnings"] = trial.warnings();
     std::cout << out.dump() << "\n";
     return kExitOk;
   } catch (const std::exception& error) {

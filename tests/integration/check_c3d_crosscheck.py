@@ -20,12 +20,10 @@ import subprocess
 import sys
 import warnings
 
-# Files that must be rejected, with a piece of the expected message.
-EXPECTED_ERRORS = {
-    "duplicate_labels.c3d": "duplicate marker label",
-    # Header and POINT:FRAMES announce 1149 frames; the data section holds 29.
-    "Optotrak.c3d": "data section needs 1149 frames",
-}
+# Files that must be rejected, with a piece of the expected message (none at present: the two
+# that once were, Optotrak.c3d with a data section cut short and duplicate_labels.c3d, are read
+# as ezc3d reads them, with warnings).
+EXPECTED_ERRORS = {}
 
 # ezc3d cannot read MIPS (SGI) files: name fragments mapping them to their Intel twin.
 MIPS_TWINS = [("sgi_", "pc_"), ("Eb015si", "Eb015pi"), ("Eb015sr", "Eb015pr")]
@@ -79,6 +77,23 @@ def skelfit_reading(skelfit, path, work):
     return summary, labels, first, frames
 
 
+def unique_labels(labels):
+    """Repeated non-empty labels renamed as SkelFit does: the first free suffix _2, _3..."""
+    used = set(labels)
+    seen = set()
+    out = []
+    for label in labels:
+        if label and label in seen:
+            suffix = 2
+            while f"{label}_{suffix}" in used:
+                suffix += 1
+            label = f"{label}_{suffix}"
+            used.add(label)
+        seen.add(label)
+        out.append(label)
+    return out
+
+
 def ezc3d_reading(path):
     """The same quantities from ezc3d: (summary dict, frames of per-marker positions in mm)."""
     import ezc3d  # pylint: disable=import-outside-toplevel
@@ -93,6 +108,7 @@ def ezc3d_reading(path):
     while len(labels) < int(point["USED"]["value"][0]) and f"LABELS{extra}" in point:
         labels += [str(label).strip() for label in point[f"LABELS{extra}"]["value"]]
         extra += 1
+    labels = unique_labels(labels)
     units = point.get("UNITS", {}).get("value", [])
     scale = UNIT_TO_MM[str(units[0]).strip().lower()] if len(units) else 1.0
     points = c3d["data"]["points"]  # 4 x markers x frames, NaN when missing

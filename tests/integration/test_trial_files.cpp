@@ -155,8 +155,6 @@ TEST(RealFiles, InfoRejectsBadFilesWithOneLine) {
     std::string file;
     std::string problem;
   } cases[] = {
-      {"c3d/kineticstoolkit/duplicate_labels.c3d", "duplicate marker label 'MTTETE'"},
-      {"c3d/ezc3d/Optotrak.c3d", "data section needs 1149 frames"},
       {"c3d/does_not_exist.c3d", "cannot open for reading"},
       {"c3d/ezc3d/LICENSE", "unrecognised file format"},
   };
@@ -229,10 +227,6 @@ TEST(ConvertCommand, ReportsBadUsageAndBadFiles) {
       {{"convert", input, (directory / "o.c3d").string(), "--fast"}, 2, "unknown option"},
       {{"convert", input, (directory / "o.bvh").string()}, 2, "must end in .c3d or .trc"},
       {{"convert", input, (directory / "o.trc").string(), "--units", "m"}, 2, "C3D output only"},
-      {{"convert", testDataFile("c3d/kineticstoolkit/duplicate_labels.c3d").string(),
-        (directory / "o.trc").string()},
-       2,
-       "duplicate marker label"},
       {{"convert", input, (directory / "missing" / "o.trc").string()}, 1, "missing/o.trc: "},
   };
   for (const auto& c : cases) {

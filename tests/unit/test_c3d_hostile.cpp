@@ -58,10 +58,29 @@ TEST_F(C3dHostileTest, Truncated) {
   expectError("inside-parameters.c3d", good_.substr(0, 600), ErrorKind::kTruncated,
               "parameter section runs past the end of the file");
   const std::size_t data = dataOffset(good_);
-  expectError("inside-data.c3d", good_.substr(0, data + 1000), ErrorKind::kTruncated,
-              "data section needs 40 frames");
   expectError("no-data.c3d", good_.substr(0, data), ErrorKind::kTruncated,
               "starts beyond the end of the file");
+  // Less than one frame of data (6 points and 2 analog channels: 26 floats, 104 bytes).
+  expectError("inside-first-frame.c3d", good_.substr(0, data + 100), ErrorKind::kTruncated,
+              "data section needs 40 frames of 104 bytes (6 points) but only 100 bytes follow");
+}
+
+TEST_F(C3dHostileTest, ADataSectionCutShortIsReadUpToItsLastWholeFrame) {
+  const std::size_t data = dataOffset(good_);
+  const MarkerTrial whole = readC3d(write("whole.c3d", good_));
+  EXPECT_TRUE(whole.warnings().empty());
+  const MarkerTrial cut = readC3d(write("inside-data.c3d", good_.substr(0, data + 1000)));
+  ASSERT_EQ(cut.frameCount(), 9);  // 1000 bytes hold 9 frames of 104 bytes
+  EXPECT_EQ(cut.warnings(), (std::vector<std::string>{
+                                "data section holds 9 whole frames of the 40 announced; read 9 "
+                                "frames"}));
+  EXPECT_EQ(cut.labels(), whole.labels());
+  for (int f = 0; f < 9; ++f) {
+    for (int m = 0; m < whole.markerCount(); ++m) {
+      ASSERT_EQ(cut.isMissing(f, m), whole.isMissing(f, m));
+      if (!cut.isMissing(f, m)) EXPECT_EQ(cut.position(f, m), whole.position(f, m));
+    }
+  }
 }
 
 TEST_F(C3dHostileTest, EveryTruncationIsAnInputError) {
@@ -69,9 +88,11 @@ TEST_F(C3dHostileTest, EveryTruncationIsAnInputError) {
     const auto file = write("cut.c3d", good_.substr(0, size));
     try {
       const MarkerTrial trial = readC3d(file);
-      // Only a cut in the final padding block may still read.
-      EXPECT_GE(size + 512, good_.size()) << "cut at " << size << " read without error";
-      EXPECT_EQ(trial.frameCount(), 40);
+      // A cut in the data section reads its whole frames, with a warning when frames are lost.
+      const std::size_t frames = (size - dataOffset(good_)) / 104;
+      EXPECT_EQ(trial.frameCount(), static_cast<int>(std::min<std::size_t>(frames, 40)))
+          << "cut at " << size;
+      EXPECT_EQ(trial.warnings().size(), frames < 40 ? 1u : 0u) << "cut at " << size;
     } catch (const InputError& error) {
       EXPECT_EQ(error.file(), file.string());
       EXPECT_FALSE(error.problem().empty());
@@ -125,7 +146,12 @@ TEST_F(C3dHostileTest, AbsurdFrameCounts) {
   std::string bytes = good_;
   setWord(bytes, 8, 65000);
   setWord(bytes, findParameter(bytes, "POINT", "FRAMES").data, 65000);
-  expectError("frames.c3d", bytes, ErrorKind::kTruncated, "data section needs 65000 frames");
+  // The 40 frames are read, not the zero padding of the last block after them.
+  const MarkerTrial read = readC3d(write("frames.c3d", bytes));
+  EXPECT_EQ(read.frameCount(), 40);
+  EXPECT_EQ(read.warnings(), (std::vector<std::string>{
+                                 "data section holds 40 whole frames of the 65000 announced; "
+                                 "read 40 frames"}));
   bytes = good_;
   setWord(bytes, 6, 30);  // first frame after the last (40)
   setWord(bytes, 8, 20);
@@ -138,7 +164,11 @@ TEST_F(C3dHostileTest, AbsurdFrameCounts) {
   writeC3d(longTrial, directory_ / "long.c3d");
   bytes = readFileBytes(directory_ / "long.c3d");
   setWord(bytes, findParameter(bytes, "TRIAL", "ACTUAL_END_FIELD").data + 2, 0x4000);
-  expectError("trial-fields.c3d", bytes, ErrorKind::kTruncated, "data section needs");
+  const MarkerTrial longRead = readC3d(write("trial-fields.c3d", bytes));
+  EXPECT_EQ(longRead.frameCount(), 65600);
+  EXPECT_EQ(longRead.warnings(), (std::vector<std::string>{
+                                     "data section holds 65600 whole frames of the 1073741888 "
+                                     "announced; read 65600 frames"}));
   // A float POINT:FRAMES that is not finite.
   C3dWriteOptions floatFrames;
   floatFrames.useTrialFieldsForLongTrials = false;
@@ -162,19 +192,39 @@ TEST_F(C3dHostileTest, ZeroFrames) {
   expectError("zero-frames-header.c3d", bytes, ErrorKind::kInvalid, "no frames");
 }
 
-TEST_F(C3dHostileTest, DuplicateLabels) {
-  MarkerTrial trial({"LASI", "RASI", "LASI", ""}, 3, 100.0);
-  trial.setPosition(0, 0, Eigen::Vector3d(1, 2, 3));
+TEST_F(C3dHostileTest, DuplicateLabelsAreKeptAndMadeUnique) {
+  MarkerTrial trial({"LASI", "RASI", "LASI", "", "LASI_2", "LASI"}, 3, 100.0);
+  trial.setPosition(0, 2, Eigen::Vector3d(1, 2, 3));
   writeC3d(trial, directory_ / "dup.c3d");
-  expectInputError([](const auto& file) { readC3d(file); }, directory_ / "dup.c3d",
-                   ErrorKind::kInvalid, "duplicate marker label 'LASI'");
+  const MarkerTrial read = readC3d(directory_ / "dup.c3d");
+  // The first free suffix: LASI_2 is taken by marker 5, so marker 3 becomes LASI_3.
+  EXPECT_EQ(read.labels(),
+            (std::vector<std::string>{"LASI", "RASI", "LASI_3", "", "LASI_2", "LASI_4"}));
+  EXPECT_EQ(read.warnings(), (std::vector<std::string>{
+                                 "label 'LASI' repeats: marker 3 renamed 'LASI_3'",
+                                 "label 'LASI' repeats: marker 6 renamed 'LASI_4'"}));
+  EXPECT_EQ(read.position(0, 2), Eigen::Vector3d(1, 2, 3));
   // The same by corrupting a written file: marker M2's label becomes M1.
   std::string bytes = good_;
   const ParameterLocation labels = findParameter(bytes, "POINT", "LABELS");
   const std::size_t length = static_cast<unsigned char>(bytes[labels.dimensions + 1]);
   ASSERT_EQ(bytes.substr(labels.data + length, 2), "M2");
   bytes[labels.data + length + 1] = '1';
-  expectError("dup-bytes.c3d", bytes, ErrorKind::kInvalid, "duplicate marker label 'M1'");
+  EXPECT_EQ(readC3d(write("dup-bytes.c3d", bytes)).warnings(),
+            (std::vector<std::string>{"label 'M1' repeats: marker 2 renamed 'M1_2'"}));
+}
+
+TEST_F(C3dHostileTest, LabelsThatAreNotUtf8AreReadAsLatin1) {
+  // "Épaule" and "Genou Gauche" with a Latin-1 byte, and a label already in UTF-8.
+  MarkerTrial trial({"\xC9paule", "G\xE9nou", "\xC3\x89t"}, 2, 100.0);
+  trial.setPosition(0, 0, Eigen::Vector3d(1, 2, 3));
+  writeC3d(trial, directory_ / "latin1.c3d");
+  const MarkerTrial read = readC3d(directory_ / "latin1.c3d");
+  EXPECT_EQ(read.labels(),
+            (std::vector<std::string>{"\xC3\x89paule", "G\xC3\xA9nou", "\xC3\x89t"}));
+  EXPECT_EQ(read.warnings(), (std::vector<std::string>{
+                                 "label 1 is not UTF-8: read as Latin-1 '\xC3\x89paule'",
+                                 "label 2 is not UTF-8: read as Latin-1 'G\xC3\xA9nou'"}));
   // Empty labels may repeat.
   MarkerTrial unnamed({"", "", "A"}, 2, 100.0);
   writeC3d(unnamed, directory_ / "unnamed.c3d");

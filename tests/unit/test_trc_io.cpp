@@ -109,11 +109,40 @@ TEST(TrcIO, RejectsBrokenFiles) {
   zeroRate.replace(zeroRate.find("60.00"), 5, "0.000");
   check("rate.trc", zeroRate, ErrorKind::kInvalid, "DataRate is 0.000");
   check("huge.trc", trcText("mm", good, 2000000000), ErrorKind::kCorrupt, "absurd NumFrames");
-  std::string duplicate = trcText("mm", good);
-  duplicate.replace(duplicate.find("\tB\t"), 3, "\tA\t");
-  check("duplicate.trc", duplicate, ErrorKind::kInvalid, "duplicate marker label 'A'");
   expectInputError([](const auto& file) { readTrc(file); }, directory / "absent.trc",
                    ErrorKind::kIo, "cannot open");
+}
+
+TEST(TrcIO, RepeatedLabelsAreKeptAndMadeUniqueWithAWarning) {
+  const auto directory = scratchDirectory("trc-duplicates");
+  const std::string good = "1\t0\t1\t2\t3\t4\t5\t6\n2\t0.1\t1\t2\t3\t4\t5\t6\n";
+  std::string text = trcText("mm", good);
+  text.replace(text.find("\tB\t"), 3, "\tA\t");
+  writeFileBytes(directory / "duplicate.trc", text);
+  const MarkerTrial trial = readTrc(directory / "duplicate.trc");
+  EXPECT_EQ(trial.labels(), (std::vector<std::string>{"A", "A_2"}));
+  EXPECT_EQ(trial.warnings(),
+            (std::vector<std::string>{"label 'A' repeats: marker 2 renamed 'A_2'"}));
+  EXPECT_EQ(trial.position(1, 1), Eigen::Vector3d(4, 5, 6));
+}
+
+TEST(TrcIO, LabelsThatAreNotUtf8AreReadAsLatin1) {
+  const auto directory = scratchDirectory("trc-latin1");
+  const std::string good = "1\t0\t1\t2\t3\t4\t5\t6\n2\t0.1\t1\t2\t3\t4\t5\t6\n";
+  std::string text = trcText("mm", good);
+  text.replace(text.find("\tB\t"), 3, "\t\xC9paule\t");  // "Épaule" in Latin-1
+  writeFileBytes(directory / "latin1.trc", text);
+  const MarkerTrial trial = readTrc(directory / "latin1.trc");
+  EXPECT_EQ(trial.labels(), (std::vector<std::string>{"A", "\xC3\x89paule"}));
+  EXPECT_EQ(trial.warnings(),
+            (std::vector<std::string>{"label 2 is not UTF-8: read as Latin-1 '\xC3\x89paule'"}));
+  // Labels already in UTF-8 are kept as they are, without a warning.
+  std::string utf8Text = trcText("mm", good);
+  utf8Text.replace(utf8Text.find("\tB\t"), 3, "\t\xC3\x89t\t");
+  writeFileBytes(directory / "utf8.trc", utf8Text);
+  const MarkerTrial utf8 = readTrc(directory / "utf8.trc");
+  EXPECT_EQ(utf8.labels(), (std::vector<std::string>{"A", "\xC3\x89t"}));
+  EXPECT_TRUE(utf8.warnings().empty());
 }
 
 TEST(TrcIO, ReadsTheWritersOutputForAnEmptyTrial) {

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "C3dFormat.h"
+#include "TrialLabels.h"
 #include "skelfit/core/Error.h"
 #include "skelfit/core/TrialIO.h"
 
@@ -22,6 +23,7 @@ namespace {
 
 using detail::C3dCodec;
 using detail::kC3dBlockSize;
+using detail::repairLabels;
 
 /// One parameter of the parameter section, pointing into the file bytes.
 struct Parameter {
@@ -412,12 +414,8 @@ class C3dParser {
       labels.insert(labels.end(), more.begin(), more.end());
     }
     labels.resize(points);  // drops unused extra labels; unlabelled points get an empty label
-    std::unordered_set<std::string> seen;
-    for (const std::string& label : labels) {
-      if (!label.empty() && !seen.insert(label).second) {
-        fail(ErrorKind::kInvalid, "duplicate marker label '" + label + "'");
-      }
-    }
+    std::vector<std::string> warnings;
+    repairLabels(&labels, &warnings);
 
     // Data section: the header's pointer (word 9); POINT:DATA_START must agree when set (some
     // exporters leave it 0).
@@ -456,7 +454,21 @@ class C3dParser {
     const std::uint64_t analogWords =
         analogWordsPerFrame(rate, pointWords, range.count, wordSize, available);
     const std::uint64_t frameBytes = (pointWords + analogWords) * wordSize;
+    std::uint64_t frames = range.count;
     if (frameBytes != 0 && range.count > available / frameBytes) {
+      // A data section shorter than announced (an export cut short): read the whole frames,
+      // less trailing frames of zero bytes (the padding of the last 512-byte block).
+      frames = available / frameBytes;
+      const auto isZero = [&](std::uint64_t f) {
+        const unsigned char* frame = data_ + dataOffset + f * frameBytes;
+        return std::all_of(frame, frame + frameBytes, [](unsigned char c) { return c == 0; });
+      };
+      while (frames > 0 && isZero(frames - 1)) --frames;
+      warnings.push_back("data section holds " + std::to_string(frames) + " whole frames of the " +
+                         std::to_string(range.count) + " announced; read " +
+                         std::to_string(frames) + " frames");
+    }
+    if (frames == 0) {
       fail(ErrorKind::kTruncated, "data section needs " + std::to_string(range.count) +
                                       " frames of " + std::to_string(frameBytes) + " bytes (" +
                                       std::to_string(points) + " points) but only " +
@@ -464,13 +476,14 @@ class C3dParser {
                                       " bytes follow the data start in the file");
     }
 
-    MarkerTrial trial(labels, static_cast<int>(range.count), rate);
+    MarkerTrial trial(labels, static_cast<int>(frames), rate);
     trial.setFirstFrame(static_cast<int>(range.first));
     trial.setSourceFile(fileName_);
     trial.setSourceUnits(units);
+    for (std::string& warning : warnings) trial.addWarning(std::move(warning));
 
     const double positionScale = (floatStorage ? 1.0 : scale) * toMillimetres;
-    for (std::uint64_t f = 0; f < range.count; ++f) {
+    for (std::uint64_t f = 0; f < frames; ++f) {
       const unsigned char* frame = data_ + dataOffset + f * frameBytes;
       for (std::uint64_t m = 0; m < points; ++m) {
         const unsigned char* word = frame + m * 4 * wordSize;
@@ -507,6 +520,11 @@ class C3dParser {
 
 MarkerTrial readC3d(const std::filesystem::path& file) {
   C3dParser parser(file, detail::readWholeFile(file));
+  return parser.parse();
+}
+
+MarkerTrial parseC3d(std::string bytes, const std::string& source) {
+  C3dParser parser(source, std::move(bytes));
   return parser.parse();
 }
 

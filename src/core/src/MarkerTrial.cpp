@@ -80,6 +80,7 @@ MarkerTrial MarkerTrial::sliceFrames(int begin, int end) const {
   out.firstFrame_ = firstFrame_ + begin;
   out.sourceFile_ = sourceFile_;
   out.sourceUnits_ = sourceUnits_;
+  out.warnings_ = warnings_;
   const size_t m = labels_.size();
   std::copy(positions_.begin() + begin * m, positions_.begin() + end * m, out.positions_.begin());
   std::copy(missing_.begin() + begin * m, missing_.begin() + end * m, out.missing_.begin());

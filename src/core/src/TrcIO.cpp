@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "C3dFormat.h"
+#include "TrialLabels.h"
 #include "skelfit/core/Error.h"
 #include "skelfit/core/TrialIO.h"
 
@@ -123,12 +124,8 @@ class TrcParser {
                                       std::to_string(markerCount) + ")");
       }
     }
-    std::unordered_set<std::string> seen;
-    for (const std::string& label : labels) {
-      if (!label.empty() && !seen.insert(label).second) {
-        fail(ErrorKind::kInvalid, "duplicate marker label '" + label + "'");
-      }
-    }
+    std::vector<std::string> warnings;
+    detail::repairLabels(&labels, &warnings);
 
     // Data rows: everything after the X1 Y1 Z1 row that is not blank.
     std::vector<std::size_t> rows;
@@ -154,6 +151,7 @@ class TrcParser {
     MarkerTrial trial(labels, frameCount, rate);
     trial.setSourceFile(fileName_);
     trial.setSourceUnits(units);
+    for (std::string& warning : warnings) trial.addWarning(std::move(warning));
     for (int f = 0; f < frameCount; ++f) {
       const std::size_t lineIndex = rows[static_cast<std::size_t>(f)];
       const std::vector<std::string_view> fields = splitTabs(lines_[lineIndex]);
@@ -241,6 +239,11 @@ void appendNumber(std::string& out, double value) {
 
 MarkerTrial readTrc(const std::filesystem::path& file) {
   TrcParser parser(file, detail::readWholeFile(file));
+  return parser.parse();
+}
+
+MarkerTrial parseTrc(std::string text, const std::string& source) {
+  TrcParser parser(source, std::move(text));
   return parser.parse();
 }
 

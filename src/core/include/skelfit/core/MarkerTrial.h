@@ -58,6 +58,11 @@ class MarkerTrial {
   /// Number of frames in which this marker is seen.
   int seenCount(int marker) const;
 
+  /// What the reader repaired or could not read as announced (a data section shorter than its
+  /// header says, renamed duplicate labels, labels read as Latin-1), one sentence each.
+  const std::vector<std::string>& warnings() const { return warnings_; }
+  void addWarning(std::string warning) { warnings_.push_back(std::move(warning)); }
+
   /// Appends a marker (all samples missing) and returns its index.
   int addMarker(std::string label);
   /// Keeps frames [begin, end).
@@ -76,6 +81,7 @@ class MarkerTrial {
   std::string sourceUnits_ = "mm";
   std::vector<Eigen::Vector3d> positions_;  // frame-major: [frame * markers + marker]
   std::vector<std::uint8_t> missing_;
+  std::vector<std::string> warnings_;
 };
 
 }  // namespace skelfit

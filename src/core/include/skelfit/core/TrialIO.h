@@ -56,14 +56,20 @@ struct C3dWriteOptions {
 ///   differs and describes the data section more closely (the header count is 16-bit).
 /// - Data start: the header's pointer; POINT:DATA_START must agree unless it is 0.
 /// - Points: POINT:USED (must match the header); labels from POINT:LABELS, LABELS2, ...,
-///   trimmed of padding; points without a label get an empty one. Repeated non-empty labels are
-///   an error (kInvalid). POINT:UNITS mm, cm or m (empty: mm); positions are converted to mm.
-/// - Errors (InputError naming the file): kTruncated when the file ends before announced data,
-///   kCorrupt for contradictions and impossible values, kInvalid for no frames, duplicate
-///   labels or a non-positive rate, kUnsupported for other units. The data section's announced
+///   trimmed of padding; points without a label get an empty one. Labels that are not UTF-8
+///   are read as Latin-1 (stored as UTF-8); a repeated non-empty label gets the first free
+///   suffix _2, _3... (`MTTETE`, `MTTETE_2`); each repair is a warning of the trial.
+///   POINT:UNITS mm, cm or m (empty: mm); positions are converted to mm.
+/// - A data section shorter than announced (an export cut short) is read up to its last whole
+///   frame, with a warning naming the frames announced and read.
+/// - Errors (InputError naming the file): kTruncated when the file ends before the first whole
+///   frame, kCorrupt for contradictions and impossible values, kInvalid for no frames or a
+///   non-positive rate, kUnsupported for other units. The data section's announced
 ///   size is checked against the file size before anything is allocated, and the parameter
 ///   section is never parsed past the end of the file.
 MarkerTrial readC3d(const std::filesystem::path& file);
+/// readC3d of bytes in memory; `source` names them in errors and becomes the source file.
+MarkerTrial parseC3d(std::string bytes, const std::string& source);
 /// Writes a trial as C3D (point data, optional zero analog channels).
 void writeC3d(const MarkerTrial& trial, const std::filesystem::path& file,
               const C3dWriteOptions& options = {});
@@ -76,7 +82,10 @@ void writeC3d(const MarkerTrial& trial, const std::filesystem::path& file,
 /// missing when any of its fields is blank (or absent at the end of the row) or not finite
 /// (NaN). Units mm, cm or m, converted to mm. The first frame is the first row's Frame#; Time is
 /// not used (the rate is DataRate). NumFrames and NumMarkers must match the rows and names.
+/// Labels are repaired as readC3d's (Latin-1 read as such, repeats renamed), with warnings.
 MarkerTrial readTrc(const std::filesystem::path& file);
+/// readTrc of text in memory; `source` names it in errors and becomes the source file.
+MarkerTrial parseTrc(std::string text, const std::string& source);
 /// Writes an OpenSim TRC marker file (mm), positions in shortest round-trip notation, missing
 /// samples as blank fields.
 void writeTrc(const MarkerTrial& trial, const std::filesystem::path& file);
