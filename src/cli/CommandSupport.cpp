@@ -1,10 +1,14 @@
 #include "CommandSupport.h"
 
+#include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <iostream>
+
+#include <unistd.h>
 
 #include "skelfit/core/Error.h"
 
@@ -80,6 +84,49 @@ bool parseBvhUnits(const std::string& text, BvhUnits* units) {
     return false;
   }
   return true;
+}
+
+bool standardErrorIsTerminal() { return isatty(STDERR_FILENO) == 1; }
+
+ProgressLine::ProgressLine(std::string command, bool quiet)
+    : command_(std::move(command)), enabled_(!quiet && standardErrorIsTerminal()) {}
+
+ProgressLine::~ProgressLine() { clear(); }
+
+bool ProgressLine::update(const std::string& stage, double fraction) {
+  if (!enabled_) return true;
+  const std::lock_guard<std::mutex> lock(mutex_);
+  const Clock::time_point now = Clock::now();
+  const bool newStage = stage != stage_;
+  if (newStage) {
+    stage_ = stage;
+    stageStart_ = now;
+  } else if (now - lastShown_ < std::chrono::milliseconds(100) && fraction < 1.0) {
+    return true;  // at most ten lines a second
+  }
+  lastShown_ = now;
+  fraction = std::isfinite(fraction) ? std::clamp(fraction, 0.0, 1.0) : 0.0;
+  const double elapsed = std::chrono::duration<double>(now - stageStart_).count();
+  char line[256];
+  if (fraction >= 0.02 && fraction < 1.0 && elapsed >= 0.5) {
+    const double left = elapsed * (1.0 - fraction) / fraction;
+    std::snprintf(line, sizeof line, "skelfit %s: %s %3.0f%%, about %.0f s left",
+                  command_.c_str(), stage_.c_str(), 100.0 * fraction, std::ceil(left));
+  } else {
+    std::snprintf(line, sizeof line, "skelfit %s: %s %3.0f%%", command_.c_str(), stage_.c_str(),
+                  100.0 * fraction);
+  }
+  std::cerr << "\r" << line << "\033[K" << std::flush;
+  shown_ = true;
+  return true;
+}
+
+void ProgressLine::clear() {
+  if (!enabled_) return;
+  const std::lock_guard<std::mutex> lock(mutex_);
+  if (shown_) std::cerr << "\r\033[K" << std::flush;
+  shown_ = false;
+  stage_.clear();
 }
 
 }  // namespace skelfit::cli

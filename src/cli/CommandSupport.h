@@ -2,8 +2,10 @@
 // Pieces shared by the commands: option values, error messages, the BVH options and JSON numbers
 // (joints.csv and the other output files of a solved trial: skelfit/solver/TrialOutputs.h).
 
+#include <chrono>
 #include <exception>
 #include <functional>
+#include <mutex>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -45,5 +47,39 @@ bool parseNonNegative(const std::string& option, const std::string& text, double
 
 /// A --threads value: a whole number from 1 to 256; false and a message otherwise.
 bool parseThreads(const std::string& text, int* threads, std::string* why);
+
+/// Progress of a long command on stderr: one line rewritten in place ("skelfit fit: global
+/// motion 42%, about 12 s left"), shown only when stderr is a terminal and --quiet was not
+/// given, and erased when the object goes (or clear() is called) so that what follows starts on
+/// a clean line. Safe to call from several threads.
+class ProgressLine {
+ public:
+  /// `command` names the job in the line ("fit", "solve").
+  ProgressLine(std::string command, bool quiet);
+  ~ProgressLine();
+  ProgressLine(const ProgressLine&) = delete;
+  ProgressLine& operator=(const ProgressLine&) = delete;
+
+  /// Whether anything is shown (stderr is a terminal and not quiet).
+  bool enabled() const { return enabled_; }
+  /// `stage` is `fraction` (0..1) done; the time left is the stage's, extrapolated from its
+  /// elapsed time. Returns true (never cancels), to serve as a solver progress callback.
+  bool update(const std::string& stage, double fraction);
+  /// Erases the line.
+  void clear();
+
+ private:
+  using Clock = std::chrono::steady_clock;
+  std::string command_;
+  bool enabled_ = false;
+  std::mutex mutex_;
+  std::string stage_;
+  Clock::time_point stageStart_;
+  Clock::time_point lastShown_;
+  bool shown_ = false;
+};
+
+/// Whether standard error is a terminal.
+bool standardErrorIsTerminal();
 
 }  // namespace skelfit::cli

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -37,7 +38,8 @@ constexpr const char* kFitUsage =
     "usage: skelfit fit TRIAL [--template humanoid|FILE] [--markerset cmu41|plugin-gait|FILE] "
     "[--stage local|global] [--symmetric] [--bvh-units mm|cm|m] "
     "[--envelope FILE.obj|.ply|.stl|.glb] [--project FILE.skelfit] [--smoothness W] "
-    "[--huber MM] [--joint-limits] [--sliding-markers none|noisy] [--threads N] --out DIR; "
+    "[--huber MM] [--joint-limits] [--sliding-markers none|noisy] [--threads N] [--quiet] "
+    "--out DIR; "
     "or: skelfit fit --project FILE.skelfit [options] --out DIR";
 
 struct FitOptions {
@@ -56,6 +58,7 @@ struct FitOptions {
   bool jointLimits = false;
   std::optional<SlidingMarkers> slidingMarkers;
   int threads = 0;  ///< 0: all cores (the result is the same for any count)
+  bool quiet = false;  ///< no progress on stderr
 };
 
 // Parses the arguments; false and a message on bad usage.
@@ -91,6 +94,8 @@ bool parseArguments(const Arguments& arguments, FitOptions* options, std::string
       double parsed = 0.0;
       if (!value(&text) || !parseNonNegative(a, text, &parsed, why)) return false;
       (a == "--smoothness" ? options->smoothness : options->huberMm) = parsed;
+    } else if (a == "--quiet") {
+      options->quiet = true;
     } else if (a == "--joint-limits") {
       options->jointLimits = true;
     } else if (a == "--sliding-markers") {
@@ -220,7 +225,10 @@ nlohmann::ordered_json reportJson(const FitOptions& options, const MarkerTrial& 
                           {"rms_residual", result.adjustment.rmsResidual},
                           {"calibration_frames", result.adjustment.calibrationFrameCount},
                           {"unconstrained_bones", unconstrained}};
-  report["warnings"] = result.warnings;
+  // What the trial reader repaired (a cut data section, renamed labels), then the stage's.
+  nlohmann::ordered_json warnings = trial.warnings();
+  for (const std::string& warning : result.warnings) warnings.push_back(warning);
+  report["warnings"] = warnings;
   nlohmann::ordered_json timings = nlohmann::ordered_json::object();
   double total = 0.0;
   for (const auto& [stage, seconds] : result.timings) {
@@ -329,9 +337,38 @@ void recordInProject(const MarkerTrial& trial, const ProjectResource<SkeletonTem
   project->results = makeProjectResults(trial, localResult, global, markers);
 }
 
+// The line printed on success: "fit: stages local+global, 1500 frames, marker residual RMS
+// 2.31 mm, worst joint precision 3.10 mm (LeftKnee), 8.42 s -> DIR".
+std::string summaryLine(bool global, int frames, double residual, const LocalResult& local,
+                        const std::string& out, double seconds) {
+  const JointEstimate* worst = nullptr;
+  for (const JointEstimate& joint : local.joints) {
+    if (joint.estimated() && std::isfinite(joint.precision) &&
+        (worst == nullptr || joint.precision > worst->precision)) {
+      worst = &joint;
+    }
+  }
+  char precision[160] = "n/a";
+  if (worst != nullptr) {
+    std::snprintf(precision, sizeof precision, "%.2f mm (%s)", worst->precision,
+                  worst->name.c_str());
+  }
+  char line[512];
+  std::snprintf(line, sizeof line,
+                "fit: stages %s, %d frames, marker residual RMS %.2f mm, worst joint precision "
+                "%s, %.2f s -> %s\n",
+                global ? "local+global" : "local", frames, residual, precision, seconds,
+                out.c_str());
+  return line;
+}
+
 }  // namespace
 
 int runFit(const Arguments& arguments) {
+  const auto started = std::chrono::steady_clock::now();
+  const auto secondsTaken = [&] {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  };
   FitOptions options;
   std::string why;
   if (!parseArguments(arguments, &options, &why)) {
@@ -339,6 +376,7 @@ int runFit(const Arguments& arguments) {
     return kExitBadInput;
   }
   std::string context = options.project.empty() ? options.trial : options.project;
+  ProgressLine progress("fit", options.quiet);
   try {
     // A project supplies what the command line leaves out: the gym, template, marker set and
     // solver settings of the actor's session.
@@ -399,7 +437,11 @@ int runFit(const Arguments& arguments) {
         options.threads > 0
             ? std::min(options.threads, 64)
             : static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 64u));
-    const LocalResult result = runLocalStage(trial, skeleton, markerSet, settings);
+    const LocalResult result =
+        runLocalStage(trial, skeleton, markerSet, settings, [&](const std::string& stage, double f) {
+          return progress.update("local " + stage, f);
+        });
+    progress.clear();
 
     context = options.out;
     std::error_code error;
@@ -423,8 +465,12 @@ int runFit(const Arguments& arguments) {
       if (options.threads > 0) globalSettings.threads = options.threads;
       context = options.trial;
       const std::vector<GlobalMarker> markers = globalMarkers(trial, result, markerSet);
-      const GlobalResult global = runGlobalStage(trial, result.adjustment.skeleton,
-                                                 result.adjustment.poses, markers, globalSettings);
+      const GlobalResult global = runGlobalStage(
+          trial, result.adjustment.skeleton, result.adjustment.poses, markers, globalSettings,
+          [&](const std::string& stage, double f, double) {
+            return progress.update("global " + stage, f);
+          });
+      progress.clear();
       context = options.out;
       addGlobalReport(trial, globalSettings, markers, global, &report);
       writeFileAtomically(out / "joints.csv", posedJointsCsv(trial, global));
@@ -459,6 +505,9 @@ int runFit(const Arguments& arguments) {
                         &global, &markers, &project);
         saveProject(project, options.project);
       }
+      std::cout << summaryLine(true, trial.frameCount(), global.rms, result, options.out,
+                               secondsTaken())
+                << std::flush;
       return kExitOk;
     }
     writeFileAtomically(out / "joints.csv", localJointsCsv(trial, skeleton, result));
@@ -480,8 +529,12 @@ int runFit(const Arguments& arguments) {
       printError(options.trial + ": no joint could be estimated; skeleton.bvh was not written");
       return kExitFailed;
     }
+    std::cout << summaryLine(false, trial.frameCount(), result.adjustment.rmsResidual, result,
+                             options.out, secondsTaken())
+              << std::flush;
     return kExitOk;
   } catch (const std::exception& error) {
+    progress.clear();
     printError(errorMessage(error, context));
     return kExitBadInput;
   }

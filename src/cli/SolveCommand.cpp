@@ -28,7 +28,7 @@ using Clock = std::chrono::steady_clock;
 
 constexpr const char* kSolveUsage =
     "usage: skelfit solve --project FILE.skelfit [TRIAL...] [--bvh-units mm|cm|m] "
-    "[--threads N] [--update-project] --out DIR";
+    "[--threads N] [--update-project] [--quiet] --out DIR";
 
 struct SolveOptions {
   std::string project;
@@ -37,6 +37,7 @@ struct SolveOptions {
   BvhUnits bvhUnits = BvhUnits::kCentimetres;
   int threads = 0;
   bool updateProject = false;
+  bool quiet = false;  ///< no progress on stderr
 };
 
 bool parseArguments(const Arguments& arguments, SolveOptions* options, std::string* why) {
@@ -59,6 +60,8 @@ bool parseArguments(const Arguments& arguments, SolveOptions* options, std::stri
       if (!value(&text) || !parseThreads(text, &options->threads, why)) return false;
     } else if (a == "--update-project") {
       options->updateProject = true;
+    } else if (a == "--quiet") {
+      options->quiet = true;
     } else if (!a.empty() && a[0] == '-') {
       *why = "unknown option '" + a + "'";
       return false;
@@ -156,7 +159,8 @@ double secondsSince(Clock::time_point start) {
 
 // Solves one job into DIR/<id>; an empty string on success, else why it failed.
 std::string solveJob(const Job& job, const Project& project, const SolveOptions& options,
-                     const TrialSolveSettings& settings, const fs::path& projectDirectory) {
+                     const TrialSolveSettings& settings, const fs::path& projectDirectory,
+                     ProgressLine& progress) {
   const auto start = Clock::now();
   const std::string what = "trial \"" + job.id + "\" (" + job.file.string() + ")";
   if (job.reference) {
@@ -184,7 +188,11 @@ std::string solveJob(const Job& job, const Project& project, const SolveOptions&
     const double readSeconds = secondsSince(start);
     if (trial.frameCount() == 0 || trial.markerCount() == 0) return what + ": no marker data";
     const SkeletonTemplate& fitted = *project.results->skeleton;
-    const TrialSolution solution = solveTrial(trial, fitted, settings);
+    const TrialSolution solution =
+        solveTrial(trial, fitted, settings, [&](const std::string& stage, double f, double) {
+          return progress.update(job.id + " " + stage, f);
+        });
+    progress.clear();
     const std::string problem = unsolvedTrialProblem(trial, solution);
     if (!problem.empty()) return what + ": " + problem;
     const std::vector<int> flagged = solution.flaggedFrames();
@@ -273,8 +281,11 @@ int runSolve(const Arguments& arguments) {
   const fs::path projectDirectory = fs::absolute(options.project).parent_path();
   std::vector<std::string> failed;
   std::vector<std::pair<std::string, std::string>> outcomes;  // session trial id, failure or ""
+  ProgressLine progress("solve", options.quiet);
   for (const Job& job : jobs) {
-    const std::string failure = solveJob(job, project, options, settings, projectDirectory);
+    const std::string failure =
+        solveJob(job, project, options, settings, projectDirectory, progress);
+    progress.clear();
     if (!failure.empty()) {
       printError(failure);
       failed.push_back(job.id);

@@ -1,0 +1,216 @@
+// The command line on hostile documents (one bounded line, exit 2), on trials a reader repairs
+// (`skelfit info` warnings), and the feedback of fit and solve: the summary line on stdout and
+// no progress on stderr when it is not a terminal (tests/integration/check_progress_pty.py
+// covers the terminal).
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <nlohmann/json.hpp>
+#include <regex>
+#include <set>
+
+#include "GymGenerator.h"
+#include "TestSupport.h"
+#include "skelfit/core/TrialIO.h"
+
+using namespace skelfit;
+using namespace skelfit::test;
+using Json = nlohmann::ordered_json;
+
+namespace {
+
+std::string demoGym() { return std::string(SKELFIT_SOURCE_DIR) + "/resources/demo/gym.c3d"; }
+
+size_t lineCount(const std::string& text) {
+  return static_cast<size_t>(std::count(text.begin(), text.end(), '\n'));
+}
+
+// A small generated gym in DIR/gym.c3d.
+std::filesystem::path writeGym(const std::filesystem::path& directory) {
+  GymOptions options;
+  options.seed = 5;
+  options.durationSeconds = 8.0;
+  options.noiseMm = 0.2;
+  const std::filesystem::path file = directory / "gym.c3d";
+  writeC3d(generateGym(options).trial, file);
+  return file;
+}
+
+// The worst (largest) known precision of a report's "joints" object and its joint, in order.
+std::pair<double, std::string> worstPrecision(const Json& joints) {
+  std::pair<double, std::string> worst{-1.0, ""};
+  for (auto it = joints.begin(); it != joints.end(); ++it) {
+    const Json& precision = it.value()["precision"];
+    if (precision.is_number() && precision.get<double>() > worst.first) {
+      worst = {precision.get<double>(), it.key()};
+    }
+  }
+  return worst;
+}
+
+// The expected summary line up to its seconds, which are matched as a number.
+void expectSummary(const std::string& output, const std::string& stages, int frames,
+                   double residual, const std::pair<double, std::string>& worst,
+                   const std::string& out) {
+  char head[512];
+  std::snprintf(head, sizeof head,
+                "fit: stages %s, %d frames, marker residual RMS %.2f mm, worst joint precision "
+                "%.2f mm (%s), ",
+                stages.c_str(), frames, residual, worst.first, worst.second.c_str());
+  ASSERT_EQ(lineCount(output), 1u) << output;
+  ASSERT_EQ(output.rfind(head, 0), 0u) << output << "\nexpected: " << head;
+  const std::string tail = output.substr(std::string(head).size());
+  std::smatch match;
+  ASSERT_TRUE(std::regex_match(tail, match, std::regex(R"(([0-9]+\.[0-9]{2}) s -> (.*)\n)")))
+      << tail;
+  EXPECT_GT(std::stod(match[1]), 0.0);
+  EXPECT_EQ(match[2], out);
+}
+
+}  // namespace
+
+TEST(HostileDocuments, FitRefusesADeeplyNestedTemplateOrMarkerSetInOneLine) {
+  const auto directory = scratchDirectory("deep-documents");
+  const std::string deep =
+      "{\"format\": " + std::string(100000, '[') + std::string(100000, ']') + "}";
+  const std::string file = (directory / "deep.json").string();
+  writeFileBytes(file, deep);
+  for (const std::string option : {"--template", "--markerset"}) {
+    const CommandResult result =
+        runSkelfit({"fit", demoGym(), option, file, "--out", (directory / "out").string()});
+    EXPECT_EQ(result.exitCode, 2) << option;
+    EXPECT_EQ(result.standardError,
+              "skelfit: " + file + ": line 1, column 75: JSON nested deeper than 64 levels\n")
+        << option;
+    EXPECT_EQ(result.standardOutput, "");
+  }
+}
+
+TEST(HostileDocuments, ErrorLinesStayUnder300Characters) {
+  const auto directory = scratchDirectory("long-documents");
+  const std::string file = (directory / "long.json").string();
+  const std::string huge(50000, 'z');
+  struct Case {
+    std::string text;
+    std::string problem;  // exact, or empty to check the bound only
+  } cases[] = {
+      {"{\"format\": \"" + huge + "\"}",
+       "\"format\" is \"" + std::string(60, 'z') + "...\", expected \"skelfit-template\""},
+      {"{\"format\": " + huge + "}", ""},
+      {"{\"format\": \"skelfit-template\", \"version\": 1, \"" + huge + "\": 1}", ""},
+      {"{\"format\": \"skelfit-template\", \"version\": 1, \"articulations\": [{\"name\": \"" +
+           huge + "\", \"parent\": null}, {\"name\": \"" + huge + "\", \"parent\": null}]}",
+       ""},
+      {"{\"format\": \"skelfit-template\", \"version\": 1, \"a\\nb\\u0001\": 1}", ""},
+  };
+  for (const Case& c : cases) {
+    writeFileBytes(file, c.text);
+    const CommandResult result = runSkelfit(
+        {"fit", demoGym(), "--template", file, "--out", (directory / "out").string()});
+    EXPECT_EQ(result.exitCode, 2);
+    EXPECT_EQ(lineCount(result.standardError), 1u) << result.standardError;
+    EXPECT_LT(result.standardError.size(), 300u) << result.standardError;
+    EXPECT_EQ(result.standardError.rfind("skelfit: " + file + ": ", 0), 0u)
+        << result.standardError;
+    if (!c.problem.empty()) {
+      EXPECT_EQ(result.standardError, "skelfit: " + file + ": " + c.problem + "\n");
+    }
+  }
+}
+
+TEST(TolerantTrials, InfoReportsWhatTheReaderRepaired) {
+  // Optotrak: the header announces 1149 frames, the data section holds 29 (as ezc3d reads).
+  const std::string optotrak = testDataFile("c3d/ezc3d/Optotrak.c3d").string();
+  CommandResult result = runSkelfit({"info", optotrak});
+  ASSERT_EQ(result.exitCode, 0) << result.standardError;
+  EXPECT_EQ(result.standardError, "");
+  Json info = Json::parse(result.standardOutput);
+  EXPECT_EQ(info["frames"], 29);
+  EXPECT_EQ(info["warnings"],
+            Json::array({"data section holds 29 whole frames of the 1149 announced; read 29 "
+                         "frames"}));
+  // Every existing key is still there, in order.
+  std::vector<std::string> keys;
+  for (auto it = info.begin(); it != info.end(); ++it) keys.push_back(it.key());
+  EXPECT_EQ(keys, (std::vector<std::string>{"markers", "labels", "frames", "rate", "units",
+                                            "first_frame", "missing_fraction", "warnings"}));
+
+  // duplicate_labels: MTTETE twice (and 25 more repeats of 11 other labels): each repeat keeps
+  // its data under the first free suffix, with one warning each.
+  const std::string duplicates = testDataFile("c3d/kineticstoolkit/duplicate_labels.c3d").string();
+  result = runSkelfit({"info", duplicates});
+  ASSERT_EQ(result.exitCode, 0) << result.standardError;
+  info = Json::parse(result.standardOutput);
+  const std::vector<std::string> labels = info["labels"].get<std::vector<std::string>>();
+  ASSERT_EQ(labels.size(), 48u);
+  EXPECT_EQ(std::set<std::string>(labels.begin(), labels.end()).size(), 48u);
+  EXPECT_EQ(labels[13], "MTTETE_2");
+  EXPECT_EQ(labels[47], "T8_3");
+  EXPECT_EQ(std::count(labels.begin(), labels.end(), "MTTETE"), 1);
+  ASSERT_EQ(info["warnings"].size(), 26u);
+  EXPECT_EQ(info["warnings"][0], "label 'MTTETE' repeats: marker 14 renamed 'MTTETE_2'");
+  EXPECT_EQ(info["warnings"][25], "label 'T8' repeats: marker 48 renamed 'T8_3'");
+
+  // A trial that needs no repair has an empty list.
+  result = runSkelfit({"info", testDataFile("c3d/ezc3d/FP_Type3.c3d").string()});
+  ASSERT_EQ(result.exitCode, 0) << result.standardError;
+  EXPECT_EQ(Json::parse(result.standardOutput)["warnings"], Json::array());
+}
+
+TEST(TolerantTrials, InfoReadsLatin1LabelsAsUtf8) {
+  // Before: `skelfit info` exited 2 with the JSON library's "invalid UTF-8 byte".
+  const auto directory = scratchDirectory("latin1-info");
+  MarkerTrial trial({"\xC9paule", "LKNE"}, 3, 100.0);
+  trial.setPosition(0, 0, Eigen::Vector3d(1, 2, 3));
+  writeC3d(trial, directory / "latin1.c3d");
+  writeTrc(trial, directory / "latin1.trc");
+  for (const char* name : {"latin1.c3d", "latin1.trc"}) {
+    const CommandResult result = runSkelfit({"info", (directory / name).string()});
+    ASSERT_EQ(result.exitCode, 0) << name << ": " << result.standardError;
+    const Json info = Json::parse(result.standardOutput);
+    EXPECT_EQ(info["labels"], Json::array({"\xC3\x89paule", "LKNE"})) << name;
+    EXPECT_EQ(info["warnings"],
+              Json::array({"label 1 is not UTF-8: read as Latin-1 '\xC3\x89paule'"}))
+        << name;
+  }
+}
+
+TEST(Feedback, FitPrintsOneSummaryLineAndNoProgressWhenStderrIsNotATerminal) {
+  const auto directory = scratchDirectory("fit-summary");
+  const std::filesystem::path gym = writeGym(directory);
+  const std::string out = (directory / "global").string();
+  const std::string project = (directory / "actor.skelfit").string();
+  CommandResult result = runSkelfit(
+      {"fit", gym.string(), "--threads", "2", "--project", project, "--out", out});
+  ASSERT_EQ(result.exitCode, 0) << result.standardError;
+  EXPECT_EQ(result.standardError, "");  // stderr is a pipe here: no progress
+  Json report = Json::parse(readFileBytes(std::filesystem::path(out) / "report.json"));
+  expectSummary(result.standardOutput, "local+global", report["frames"].get<int>(),
+                report["residuals"]["rms"].get<double>(), worstPrecision(report["local"]["joints"]),
+                out);
+
+  // The local stage alone, quiet: the same line with its stages and residual.
+  const std::string localOut = (directory / "local").string();
+  result = runSkelfit(
+      {"fit", gym.string(), "--stage", "local", "--quiet", "--threads", "2", "--out", localOut});
+  ASSERT_EQ(result.exitCode, 0) << result.standardError;
+  EXPECT_EQ(result.standardError, "");
+  report = Json::parse(readFileBytes(std::filesystem::path(localOut) / "report.json"));
+  expectSummary(result.standardOutput, "local", report["frames"].get<int>(),
+                report["adjustment"]["rms_residual"].get<double>(),
+                worstPrecision(report["joints"]), localOut);
+
+  // solve --quiet: its one line per trial, unchanged, and nothing on stderr.
+  const std::string solveOut = (directory / "solved").string();
+  result = runSkelfit({"solve", "--project", project, "gym", "--quiet", "--threads", "2",
+                       "--out", solveOut});
+  ASSERT_EQ(result.exitCode, 0) << result.standardError;
+  EXPECT_EQ(result.standardError, "");
+  EXPECT_TRUE(std::regex_match(
+      result.standardOutput,
+      std::regex(R"(gym: solved [0-9]+ frames \([0-9]+ flagged\), residual RMS [0-9]+\.[0-9]{2} )"
+                 R"(mm, [0-9]+\.[0-9]{2} s \([0-9]+ frames/s\) -> .*/solved/gym\n)")))
+      << result.standardOutput;
+}
