@@ -53,6 +53,9 @@ foreach(check ${SKELFIT_PYTHON_CHECKS})
   set_tests_properties(python.${check_name} PROPERTIES LABELS integration)
 endforeach()
 
+# Fuzz harnesses of the core readers; their corpora are replayed by ctests (label unit).
+add_subdirectory(fuzz)
+
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/gui/CMakeLists.txt AND TARGET skelfit_app)
   add_subdirectory(gui)
 endif()
