@@ -61,6 +61,8 @@ Commands:
 Options:
   --help           show this help and exit
   --version        show the version and exit
+  --quiet          (fit, solve) no progress line on stderr; it is shown only when stderr is a
+                   terminal. On success fit prints one summary line on stdout
 
 Exit codes: 0 success, 1 a job failed, 2 bad input or usage (one line on stderr:
 "skelfit: FILE: what is wrong").

@@ -351,7 +351,7 @@ class MainWindowTest : public QObject {
     QVERIFY(window.sceneView()->drawnMarkerCount() > 30);
   }
 
-  void aRealFileWithDuplicateLabelsIsRefusedByName() {
+  void aRealFileWithDuplicateLabelsLoadsWithTheRepeatsRenamed() {
     MainWindow window;
     window.setInteractive(false);
     QSignalSpy finished(&window, &MainWindow::loadFinished);
@@ -359,11 +359,12 @@ class MainWindowTest : public QObject {
                     "/c3d/kineticstoolkit/duplicate_labels.c3d");
     window.waitForLoad();
     QCOMPARE(finished.count(), 1);
-    QCOMPARE(finished.front().at(0).toBool(), false);
-    const QString message = finished.front().at(1).toString();
-    QVERIFY2(message.contains("duplicate_labels.c3d") && message.contains("duplicate"),
-             qPrintable(message));
-    QVERIFY(!window.document()->hasTrial());
+    QVERIFY2(finished.front().at(0).toBool(), qPrintable(finished.front().at(1).toString()));
+    QVERIFY(window.document()->hasTrial());
+    const skelfit::MarkerTrial& trial = *window.document()->trial();
+    QCOMPARE(trial.markerCount(), 48);
+    QCOMPARE(trial.labels()[13], std::string("MTTETE_2"));
+    QCOMPARE(trial.warnings().size(), size_t(26));
   }
 
   void theAboutBoxNamesTheVersionAndToolkits() {
