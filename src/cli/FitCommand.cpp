@@ -356,10 +356,9 @@ std::string summaryLine(bool global, int frames, double residual, const LocalRes
   char line[512];
   std::snprintf(line, sizeof line,
                 "fit: stages %s, %d frames, marker residual RMS %.2f mm, worst joint precision "
-                "%s, %.2f s -> %s\n",
-                global ? "local+global" : "local", frames, residual, precision, seconds,
-                out.c_str());
-  return line;
+                "%s, %.2f s -> ",
+                global ? "local+global" : "local", frames, residual, precision, seconds);
+  return line + out + "\n";
 }
 
 }  // namespace
@@ -437,10 +436,10 @@ int runFit(const Arguments& arguments) {
         options.threads > 0
             ? std::min(options.threads, 64)
             : static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 64u));
-    const LocalResult result =
-        runLocalStage(trial, skeleton, markerSet, settings, [&](const std::string& stage, double f) {
-          return progress.update("local " + stage, f);
-        });
+    const auto localProgress = [&](const std::string& stage, double fraction) {
+      return progress.update("local " + stage, fraction);
+    };
+    const LocalResult result = runLocalStage(trial, skeleton, markerSet, settings, localProgress);
     progress.clear();
 
     context = options.out;

@@ -497,7 +497,8 @@ Project parseText(const std::string& text, const std::string& source, const fs::
   const Json* format = find(document, "format");
   if (format == nullptr) top.fail("missing field \"format\" (expected \"skelfit-project\")");
   if (!format->is_string() || format->get<std::string>() != kFormat) {
-    top.field("format").fail("is " + describeForMessage(*format) + ", expected \"skelfit-project\"");
+    top.field("format").fail("is " + describeForMessage(*format) +
+                             ", expected \"skelfit-project\"");
   }
   const Json& versionValue = require(document, "version", top);
   if (!versionValue.is_number_integer()) {
