@@ -4,10 +4,18 @@
 #include <string>
 
 #include "Commands.h"
+#include "skelfit/core/JsonDocument.h"
 
 namespace skelfit::cli {
 
-void printError(const std::string& message) { std::cerr << "skelfit: " << message << "\n"; }
+// Characters of a message after "skelfit: " (with "..." when cut, the line stays under 300).
+constexpr size_t kMaxErrorCharacters = 280;
+
+// One line, under 300 characters whatever the input put into the message (control characters
+// and bytes that are not UTF-8 escaped, long messages cut).
+void printError(const std::string& message) {
+  std::cerr << "skelfit: " << skelfit::shortenedForMessage(message, kMaxErrorCharacters) << "\n";
+}
 
 namespace {
 
@@ -53,6 +61,8 @@ Commands:
 Options:
   --help           show this help and exit
   --version        show the version and exit
+  --quiet          (fit, solve) no progress line on stderr; it is shown only when stderr is a
+                   terminal. On success fit prints one summary line on stdout
 
 Exit codes: 0 success, 1 a job failed, 2 bad input or usage (one line on stderr:
 "skelfit: FILE: what is wrong").
