@@ -10,7 +10,7 @@ SKELFIT_PACKAGES=(
   qtbase5-dev libqt5opengl5-dev
   libvtk9-dev libvtk9-qt-dev
   libceres-dev libeigen3-dev libopenmesh-dev
-  nlohmann-json3-dev libtinygltf-dev
+  nlohmann-json3-dev libtinygltf-dev libpugixml-dev
   libgtest-dev libbenchmark-dev
   xvfb xauth libgl1-mesa-dri
   time bc

@@ -24,6 +24,10 @@ int runFit(const Arguments& arguments);
 /// [--update-project] --out DIR
 int runSolve(const Arguments& arguments);
 
+/// skelfit markerset FILE [--template T]: prints a marker set (bundled name, JSON, VSK, VST) as
+/// marker-set JSON.
+int runMarkerSet(const Arguments& arguments);
+
 /// skelfit project list|add-trial|remove-trial|relink-trial FILE ...
 int runProject(const Arguments& arguments);
 

@@ -22,6 +22,7 @@
 #include "skelfit/core/Project.h"
 #include "skelfit/core/Resources.h"
 #include "skelfit/core/TrialIO.h"
+#include "skelfit/core/Vicon.h"
 #include "skelfit/envelope/Envelope.h"
 #include "skelfit/envelope/EnvelopeExport.h"
 #include "skelfit/solver/FitResults.h"
@@ -37,7 +38,8 @@ constexpr const char* kFitUsage =
     "usage: skelfit fit TRIAL [--template humanoid|FILE] [--markerset cmu41|plugin-gait|FILE] "
     "[--stage local|global] [--symmetric] [--bvh-units mm|cm|m] "
     "[--envelope FILE.obj|.ply|.stl|.glb] [--project FILE.skelfit] [--smoothness W] "
-    "[--huber MM] [--joint-limits] [--sliding-markers none|noisy] [--threads N] --out DIR; "
+    "[--huber MM] [--joint-limits] [--sliding-markers none|noisy] [--threads N] "
+    "[--vsk FILE.vsk] --out DIR; "
     "or: skelfit fit --project FILE.skelfit [options] --out DIR";
 
 struct FitOptions {
@@ -50,6 +52,7 @@ struct FitOptions {
   std::string out;
   std::string envelope;  ///< mesh (.obj, .ply, .stl) or rigged animated glTF (.glb), or empty
   std::string project;   ///< .skelfit project read (when it exists) and written, or empty
+  std::string vsk;       ///< calibrated Vicon subject written after the global stage, or empty
   bool templateGiven = false, markerSetGiven = false;
   // Global-stage settings given on the command line (override the project's).
   std::optional<double> smoothness, huberMm;
@@ -109,6 +112,12 @@ bool parseArguments(const Arguments& arguments, FitOptions* options, std::string
       if (!value(&text) || !parseThreads(text, &options->threads, why)) return false;
     } else if (a == "--out") {
       if (!value(&options->out)) return false;
+    } else if (a == "--vsk") {
+      if (!value(&options->vsk)) return false;
+      if (lowerExtension(options->vsk) != ".vsk") {
+        *why = "--vsk must name a .vsk file";
+        return false;
+      }
     } else if (a == "--envelope") {
       if (!value(&options->envelope)) return false;
       const std::string extension = lowerExtension(options->envelope);
@@ -133,6 +142,10 @@ bool parseArguments(const Arguments& arguments, FitOptions* options, std::string
   }
   if (options->out.empty()) {
     *why = "--out DIR is required";
+    return false;
+  }
+  if (!options->vsk.empty() && options->stage != "global") {
+    *why = "--vsk needs the global stage";
     return false;
   }
   return true;
@@ -305,6 +318,27 @@ void addGlobalReport(const MarkerTrial& trial, const GlobalSettings& settings,
   }
 }
 
+// A template read from a Vicon subject, recorded as coming from its file.
+ProjectResource<SkeletonTemplate> viconTemplateResource(const ViconSubject& subject,
+                                                        const std::string& file) {
+  ProjectResource<SkeletonTemplate> record;
+  record.origin = ResourceOrigin::kFile;
+  record.file = std::filesystem::absolute(file);
+  record.value = viconTemplate(subject);
+  return record;
+}
+
+// A marker set read from a Vicon subject for the template in use.
+ProjectResource<MarkerSet> viconMarkerSetResource(const ViconSubject& subject,
+                                                  const SkeletonTemplate& skeleton,
+                                                  const std::string& file) {
+  ProjectResource<MarkerSet> record;
+  record.origin = ResourceOrigin::kFile;
+  record.file = std::filesystem::absolute(file);
+  record.value = viconMarkerSet(subject, skeleton);
+  return record;
+}
+
 // Records the session's gym, template, marker set, settings and results in the project.
 void recordInProject(const MarkerTrial& trial, const ProjectResource<SkeletonTemplate>& skeleton,
                      const ProjectResource<MarkerSet>& markerSet, const LocalSettings& local,
@@ -365,14 +399,25 @@ int runFit(const Arguments& arguments) {
     context = options.trial;
     const MarkerTrial trial = readTrial(options.trial);
     context = options.templateName;
+    // A Vicon subject given as template or marker set: its structure is also the one --vsk
+    // writes.
+    std::optional<ViconSubject> subject;
+    const bool viconTemplateGiven = options.templateGiven && isViconSubjectPath(options.templateName);
+    const bool viconMarkerSetGiven = options.markerSetGiven && isViconSubjectPath(options.markerSet);
+    if (viconTemplateGiven) subject = readViconSubject(options.templateName);
     ProjectResource<SkeletonTemplate> templateRecord =
         (project.skeletonTemplate && !options.templateGiven) ? *project.skeletonTemplate
-                                                             : templateResource(options.templateName);
+        : viconTemplateGiven ? viconTemplateResource(*subject, options.templateName)
+                             : templateResource(options.templateName);
     const SkeletonTemplate& skeleton = templateRecord.value;
     context = options.markerSet;
+    std::optional<ViconSubject> markerSubject;
+    if (viconMarkerSetGiven) markerSubject = readViconSubject(options.markerSet);
+    if (!subject && markerSubject) subject = markerSubject;
     ProjectResource<MarkerSet> markerSetRecord =
         (project.markerSet && !options.markerSetGiven) ? *project.markerSet
-                                                       : markerSetResource(options.markerSet);
+        : viconMarkerSetGiven ? viconMarkerSetResource(*markerSubject, skeleton, options.markerSet)
+                              : markerSetResource(options.markerSet);
     const MarkerSet& markerSet = markerSetRecord.value;
     options.templateName = skeleton.name();
     options.markerSet = markerSet.name();
@@ -433,6 +478,16 @@ int runFit(const Arguments& arguments) {
       bvh.labUp = detectLabUp(global.poses, global.posed);
       writeBvh(global.skeleton, global.poses, trial.rate(), bvh, out / "skeleton.bvh");
       writeC3d(fittedTrial(trial, global, markers), out / "fitted.c3d");
+      if (!options.vsk.empty()) {
+        // The calibrated subject: the given subject's structure, else one built from the fit.
+        context = options.vsk;
+        const std::string name = std::filesystem::path(options.trial).stem().string();
+        writeFileAtomically(options.vsk, subject
+                                             ? viconSubjectWithFit(*subject, global.skeleton)
+                                             : viconSubjectFromSkeleton(global.skeleton, name));
+        report["vsk"] = options.vsk;
+        context = options.out;
+      }
       if (!options.envelope.empty()) {
         // The envelope over the fitted skeleton and markers: a rest-pose mesh, or with .glb the
         // rigged envelope with the skeleton and the solved motion.

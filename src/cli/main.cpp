@@ -31,7 +31,9 @@ Commands:
                    --symmetric (left/right bones equal), --bvh-units mm|cm|m (default cm),
                    --envelope FILE.obj|.ply|.stl|.glb (skin envelope), --project FILE.skelfit
                    (record the session; with no TRIAL, run it from the project), --threads N
-                   (default all cores; the outputs are the same for any N)
+                   (default all cores; the outputs are the same for any N), --vsk FILE.vsk
+                   (the calibrated Vicon subject); --template and --markerset also read
+                   Vicon subjects (.vsk, .vst)
   solve --project FILE.skelfit [TRIAL...] --out DIR
                    solve session trials with the project's fitted skeleton (all of them when
                    no TRIAL is named; TRIAL is a trial id, "gym", the path of a project trial
@@ -41,6 +43,10 @@ Commands:
                    residual 0, joint centres added); --bvh-units mm|cm|m (default cm),
                    --threads N, --update-project (record each trial's solve state); exit 1
                    naming the trials that failed
+  markerset FILE [--template humanoid|FILE]
+                   print a marker set (a bundled name, a JSON file, a Vicon .vsk or .vst) as
+                   SkelFit understands it, as marker-set JSON; a Vicon subject's markers are
+                   converted into the template's segment frames (default humanoid)
   project list FILE.skelfit
                    one line per session trial: id, state (not-solved, solved, failed,
                    stale), file (ok, missing, moved, changed), path, name; tab-separated
@@ -82,6 +88,7 @@ int main(int argc, char** argv) {
   if (command == "fit") return runFit(rest);
   if (command == "solve") return runSolve(rest);
   if (command == "project") return runProject(rest);
+  if (command == "markerset") return runMarkerSet(rest);
   printError("unknown command '" + command + "' (see skelfit --help)");
   return kExitBadInput;
 }

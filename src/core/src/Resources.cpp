@@ -787,7 +787,8 @@ MarkerSet parseMarkerSet(const std::string& json, const std::string& source) {
     entry.label = asName(requiredField(value, "label", bare), "label", bare);
     const Where where = top.element("markers", i, entry.label);
     checkAllowedKeys(value, where,
-                     {"label", "segment", "position", "weight", "noisy", "description"});
+                     {"label", "segment", "position", "weight", "noisy", "landmark", "optional",
+                      "description"});
     entry.segment = asName(requiredField(value, "segment", where), "segment", where);
     if (const Json* position = optionalField(value, "position")) {
       entry.localPosition = asVector3(*position, "position", where);
@@ -798,6 +799,14 @@ MarkerSet parseMarkerSet(const std::string& json, const std::string& source) {
     }
     if (const Json* noisy = optionalField(value, "noisy")) {
       entry.noisy = asBool(*noisy, "noisy", where);
+    }
+    // A marker is a landmark unless it is said to be noisy, when the file does not say.
+    entry.landmark = !entry.noisy;
+    if (const Json* landmark = optionalField(value, "landmark")) {
+      entry.landmark = asBool(*landmark, "landmark", where);
+    }
+    if (const Json* optional = optionalField(value, "optional")) {
+      entry.optional = asBool(*optional, "optional", where);
     }
     if (const Json* description = optionalField(value, "description")) {
       entry.description = asString(*description, "description", where);
@@ -837,6 +846,9 @@ std::string markerSetToJson(const MarkerSet& markerSet) {
     if (entry.localPosition) item["position"] = vectorJson(*entry.localPosition);
     item["weight"] = entry.weight;
     item["noisy"] = entry.noisy;
+    // Written only when they differ from what a reader assumes, so older files stay as they were.
+    if (entry.landmark == entry.noisy) item["landmark"] = entry.landmark;
+    if (entry.optional) item["optional"] = true;
     if (!entry.description.empty()) item["description"] = entry.description;
     list.push_back(std::move(item));
   }

@@ -18,6 +18,12 @@ struct MarkerSetEntry {
   bool noisy = false;   ///< default noisy-class flag
   std::optional<Eigen::Vector3d> localPosition;  ///< nominal position in the segment frame, mm
   std::string description;
+  /// An anatomical landmark (a marker over a bony point) rather than a tracking marker (a wand or
+  /// cluster marker on soft tissue, such as LTHI or LUPA). Files that do not say take it as
+  /// `!noisy`.
+  bool landmark = true;
+  /// The studio's STATUS: an optional marker may be left off the performer.
+  bool optional = false;
 };
 
 /// How the labels of a trial relate to a marker set.
