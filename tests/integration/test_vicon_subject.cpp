@@ -115,3 +115,21 @@ TEST(ViconCli, FitNick01WithItsVskUsesAll53MarkersAndWritesTheCalibratedSubject)
   EXPECT_NEAR(subject.parameters.value("UpperLegLength", ""),
               report["bones"]["LeftUpLeg-LeftLeg"].get<double>(), 0.01);
 }
+
+// A subject as the template: its own segments (renamed where the table knows them), and its
+// marker set on it.
+TEST(ViconCli, FitNick01WithItsVskAsTemplateAndMarkerSet) {
+  const std::filesystem::path out = scratchDirectory("vicon-own") / "fit";
+  const std::string vsk = testDataFile("vicon/Nick01.vsk").string();
+  const CommandResult result =
+      runSkelfit({"fit", testDataFile("vicon/nick_freeform_001.c3d").string(), "--template", vsk,
+                  "--markerset", vsk, "--out", out.string()});
+  ASSERT_EQ(result.exitCode, 0) << result.standardError;
+  const std::vector<std::string> lines = splitLines(readFileBytes(out / "joints.csv"));
+  ASSERT_FALSE(lines.empty());
+  EXPECT_NE(lines[0].find(",LeftToeBase.x,"), std::string::npos) << lines[0];
+  EXPECT_NE(lines[0].find(",L_Toe_End.x,"), std::string::npos) << lines[0];
+  const Json report = Json::parse(readFileBytes(out / "report.json"));
+  EXPECT_EQ(report["template"], "Nick01");
+  EXPECT_TRUE(report["bones"].contains("LeftToeBase-L_Toe_End"));
+}

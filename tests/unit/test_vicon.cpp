@@ -525,3 +525,47 @@ TEST(ViconHostile, LargeFilesAreRefused) {
   EXPECT_EQ(errorOf([&] { parseViconSubject(big, "big.vsk"); }).substr(0, 33),
             "big.vsk: the file is too large (1");
 }
+
+TEST(ViconHostile, MutatedSubjectsNeverCrash) {
+  // Random byte changes, cuts and insertions of the real files: each either reads or is refused
+  // with an InputError naming the file.
+  std::mt19937 random(2024);
+  for (const char* name : {"vicon/Nick01.vsk", "vicon/Test.vsk"}) {
+    const std::string original = readFileBytes(testDataFile(name));
+    const char alphabet[] = "<>/\"= -+*()0123456789.eE_ABCxyz\n&;!?";
+    for (int trial = 0; trial < 150; ++trial) {
+      std::string text = original;
+      std::uniform_int_distribution<size_t> where(0, text.size() - 1);
+      const int edits = 1 + trial % 4;
+      for (int e = 0; e < edits; ++e) {
+        const size_t at = where(random);
+        switch (random() % 3) {
+          case 0:
+            text[at] = alphabet[random() % (sizeof(alphabet) - 1)];
+            break;
+          case 1:
+            text.erase(at, std::min<size_t>(text.size() - at, 1 + random() % 40));
+            break;
+          default:
+            text.insert(at, 1, alphabet[random() % (sizeof(alphabet) - 1)]);
+            break;
+        }
+        if (text.empty()) text = "x";
+        where = std::uniform_int_distribution<size_t>(0, text.size() - 1);
+      }
+      try {
+        const ViconSubject subject = parseViconSubject(text, "mutated.vsk");
+        const SkeletonTemplate skeleton = viconTemplate(subject);
+        std::string why;
+        EXPECT_TRUE(skeleton.isValid(&why)) << why;
+        try {
+          viconMarkerSet(subject, loadTemplate("humanoid"));
+        } catch (const InputError& error) {
+          EXPECT_EQ(error.file(), "mutated.vsk");
+        }
+      } catch (const InputError& error) {
+        EXPECT_EQ(error.file(), "mutated.vsk") << error.what();
+      }
+    }
+  }
+}
