@@ -402,8 +402,10 @@ int runFit(const Arguments& arguments) {
     // A Vicon subject given as template or marker set: its structure is also the one --vsk
     // writes.
     std::optional<ViconSubject> subject;
-    const bool viconTemplateGiven = options.templateGiven && isViconSubjectPath(options.templateName);
-    const bool viconMarkerSetGiven = options.markerSetGiven && isViconSubjectPath(options.markerSet);
+    const bool viconTemplateGiven =
+        options.templateGiven && isViconSubjectPath(options.templateName);
+    const bool viconMarkerSetGiven =
+        options.markerSetGiven && isViconSubjectPath(options.markerSet);
     if (viconTemplateGiven) subject = readViconSubject(options.templateName);
     ProjectResource<SkeletonTemplate> templateRecord =
         (project.skeletonTemplate && !options.templateGiven) ? *project.skeletonTemplate

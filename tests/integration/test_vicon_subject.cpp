@@ -64,7 +64,8 @@ TEST(ViconCli, BadSubjectFilesExitTwoWithOneLineNamingTheFileAndLine) {
   EXPECT_EQ(truncated.exitCode, 2);
   EXPECT_EQ(splitLines(truncated.standardError).size(), 1u);
   EXPECT_EQ(truncated.standardError,
-            "skelfit: " + bad.string() + ": line 1: not well-formed XML (Start-end tags mismatch)\n");
+            "skelfit: " + bad.string() +
+                ": line 1: not well-formed XML (Start-end tags mismatch)\n");
   const CommandResult missing = runSkelfit({"markerset", (directory / "none.vsk").string()});
   EXPECT_EQ(missing.exitCode, 2);
   EXPECT_EQ(splitLines(missing.standardError).size(), 1u);

@@ -333,7 +333,8 @@ TEST(ViconTemplate, Nick01BecomesAValidTemplateWithTheHumanoidsNames) {
   EXPECT_EQ(skeleton.articulation(0).dofs.size(), 0u);  // the free root: pose per frame
   EXPECT_EQ(skeleton.articulation(skeleton.find("LeftUpLeg")).dofs.size(), 3u);
   EXPECT_EQ(skeleton.articulation(skeleton.find("L_Toe_End")).dofs.size(), 0u);
-  const Eigen::Quaterniond shoulder = skeleton.articulation(skeleton.find("LeftShoulder")).restRotation;
+  const Eigen::Quaterniond shoulder =
+      skeleton.articulation(skeleton.find("LeftShoulder")).restRotation;
   EXPECT_LT((shoulder * Eigen::Vector3d::UnitY() - Eigen::Vector3d::UnitX()).norm(), 1e-5);
   const SkeletonTemplate gait = viconTemplate(pluginGait());
   ASSERT_TRUE(gait.isValid(&why)) << why;

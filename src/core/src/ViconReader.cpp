@@ -258,7 +258,8 @@ void Document::readSkeleton() {
     }
     if (segment.joint == ViconJointType::kFree && parent >= 0) {
       failAt(ErrorKind::kUnsupported, source_, line(nodes.joint),
-             "Segment " + inQuotes(segment.name) + ": a JointFree is only read on the root segment");
+             "Segment " + inQuotes(segment.name) +
+                 ": a JointFree is only read on the root segment");
     }
     nodes.jointTemplate = nodes.joint.child("JointTemplate");
     const int jointLine = line(nodes.joint);
@@ -304,7 +305,8 @@ void Document::readSkeleton() {
       if (pugi::xml_attribute a = nodes.joint.attribute(post)) {
         if (vector(a.value(), jointHere + " " + post).norm() > 1e-9) {
           failAt(ErrorKind::kUnsupported, source_, jointLine,
-                 std::string(nodes.joint.name()) + " of Segment " + inQuotes(segment.name) + ": a " +
+                 std::string(nodes.joint.name()) + " of Segment " + inQuotes(segment.name) +
+                     ": a " +
                      post + " other than zero is not read");
         }
       }
@@ -428,7 +430,8 @@ void Document::readMarkers() {
       const auto target = targets.find(marker.label);
       if (target == targets.end()) {
         failAt(ErrorKind::kInvalid, source_, marker.line,
-               "Marker " + inQuotes(marker.label) + " has no SEGMENT and no target in the TargetSet");
+               "Marker " + inQuotes(marker.label) +
+                   " has no SEGMENT and no target in the TargetSet");
       }
       nodes.positionOwner = target->second;
     }
@@ -601,7 +604,7 @@ int matchViconSegment(const SkeletonTemplate& skeleton, const std::string& name)
   return -1;
 }
 
-// --- Template -------------------------------------------------------------------------------------
+// --- Template ------------------------------------------------------------------------------------
 
 SkeletonTemplate viconTemplate(const ViconSubject& subject) {
   SkeletonTemplate skeleton;
@@ -660,7 +663,7 @@ SkeletonTemplate viconTemplate(const ViconSubject& subject) {
   return skeleton;
 }
 
-// --- Marker set -----------------------------------------------------------------------------------
+// --- Marker set ----------------------------------------------------------------------------------
 
 namespace vicon {
 
@@ -675,7 +678,8 @@ RestFrames subjectRest(const ViconSubject& subject) {
       rest.origin[i].setZero();
       rest.rotation[i] = Eigen::Matrix3d::Identity();
     } else {
-      rest.origin[i] = rest.origin[segment.parent] + rest.rotation[segment.parent] * segment.position;
+      rest.origin[i] =
+          rest.origin[segment.parent] + rest.rotation[segment.parent] * segment.position;
       rest.rotation[i] =
           rest.rotation[segment.parent] * helicalRotation(segment.orientation).toRotationMatrix();
     }
@@ -873,11 +877,13 @@ MarkerSet viconMarkerSet(const ViconSubject& subject, const SkeletonTemplate& ta
     } else {
       // Several children: per model axis, the ratio of the children's extents where both sides
       // have one (above 20 mm).
-      Eigen::Vector3d subjectExtent = Eigen::Vector3d::Zero(), targetExtent = Eigen::Vector3d::Zero();
+      Eigen::Vector3d subjectExtent = Eigen::Vector3d::Zero();
+      Eigen::Vector3d targetExtent = Eigen::Vector3d::Zero();
       for (int child : subjectKids) {
         const int match = matchViconSegment(target, subject.segments[child].name);
         if (match < 0 || target.articulation(match).parent != a) continue;
-        subjectExtent += (align * (subjectFrames.origin[child] - subjectFrames.origin[s])).cwiseAbs();
+        subjectExtent +=
+            (align * (subjectFrames.origin[child] - subjectFrames.origin[s])).cwiseAbs();
         targetExtent += (targetFrames.origin[match] - targetFrames.origin[a]).cwiseAbs();
       }
       for (int k = 0; k < 3; ++k) {

@@ -159,7 +159,8 @@ std::string viconSubjectWithFit(const ViconSubject& subject, const SkeletonTempl
     position[i] = base.segments[i].position;
     const int parent = base.segments[i].parent;
     if (parent < 0 || match[i] < 0 || match[parent] < 0) continue;
-    const Eigen::Vector3d offset = fittedFrames.origin[match[i]] - fittedFrames.origin[match[parent]];
+    const Eigen::Vector3d offset =
+        fittedFrames.origin[match[i]] - fittedFrames.origin[match[parent]];
     position[i] = subjectFrames.rotation[parent].transpose() * (align.transpose() * offset);
     moved[i] = true;
   }
@@ -269,8 +270,8 @@ std::string viconSubjectFromSkeleton(const SkeletonTemplate& fitted, const std::
         (a.parent < 0 ? skeleton : segments[a.parent]).append_child("Segment");
     segments.push_back(segment);
     segment.append_attribute("NAME").set_value(a.name.c_str());
-    const Eigen::Vector3d offset = a.parent < 0 ? Eigen::Vector3d::Zero()
-                                                : Eigen::Vector3d(a.lengthScale * a.restTranslation);
+    Eigen::Vector3d offset = Eigen::Vector3d::Zero();
+    if (a.parent >= 0) offset = a.lengthScale * a.restTranslation;
     segment.append_attribute("POSITION").set_value(expressions(offset, a.name + "_").c_str());
     const Eigen::Vector3d helical =
         a.parent < 0 ? Eigen::Vector3d::Zero() : vicon::helicalVector(a.restRotation);
