@@ -628,15 +628,15 @@ SkeletonTemplate viconTemplate(const ViconSubject& subject) {
     articulation.restTranslation = segment.parent < 0 ? Eigen::Vector3d::Zero() : segment.position;
     articulation.restRotation = segment.parent < 0 ? Eigen::Quaterniond::Identity()
                                                    : vicon::helicalRotation(segment.orientation);
-    const char* names3[] = {"rx", "ry", "rz"};
+    static const std::string kBallNames[] = {"rx", "ry", "rz"};
     for (size_t k = 0; k < segment.axes.size(); ++k) {
       Dof dof;
       dof.axis = segment.axes[k];
       if (segment.joint == ViconJointType::kBall) {
         const int axis = segment.axes[k].x() != 0 ? 0 : segment.axes[k].y() != 0 ? 1 : 2;
-        dof.name = names3[axis];
+        dof.name = kBallNames[axis];
       } else if (segment.joint == ViconJointType::kHinge) {
-        dof.name = "flex";
+        dof.name = std::string("flex");
       } else {
         dof.name = k == 0 ? "axis1" : "axis2";
       }

@@ -71,7 +71,9 @@ class Assigner {
       if (std::abs(it->second - wanted) <= 1e-9) return text;
       // Keep the component's form: "-UpperLegLength" becomes "-UpperLegLength_RightLeg".
       if (fallbackOwner_.empty()) return fresh(fallback, value);
-      return (sign < 0 ? "-" : "") + fresh(name + "_" + fallbackOwner_, wanted);
+      std::string renamed = sign < 0 ? std::string("-") : std::string();
+      renamed.append(fresh(name + "_" + fallbackOwner_, wanted));
+      return renamed;
     }
     char* end = nullptr;
     const double literal = std::strtod(text.c_str(), &end);
@@ -183,7 +185,8 @@ std::string viconSubjectWithFit(const ViconSubject& subject, const SkeletonTempl
     assigner.setOwner(owner_name);
     std::string text;
     for (int k = 0; k < 3; ++k) {
-      text += (k ? " " : "") + assigner.assign(parts[k], value[k], fallbackStem + kAxisNames[k]);
+      if (k > 0) text.push_back(' ');
+      text.append(assigner.assign(parts[k], value[k], fallbackStem + kAxisNames[k]));
     }
     if (!owner.attribute(attribute)) owner.append_attribute(attribute);
     owner.attribute(attribute).set_value(text.c_str());
