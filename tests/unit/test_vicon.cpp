@@ -551,7 +551,7 @@ TEST(ViconHostile, MutatedSubjectsNeverCrash) {
             text.insert(at, 1, alphabet[random() % (sizeof(alphabet) - 1)]);
             break;
         }
-        if (text.empty()) text = "x";
+        if (text.empty()) text.push_back('x');
         where = std::uniform_int_distribution<size_t>(0, text.size() - 1);
       }
       try {

@@ -74,11 +74,25 @@ class Document {
   ViconParameters parameters_;
   std::map<std::string, pugi::xml_node> parameterNodes_;
   std::vector<ViconSegment> segments_;
+  std::map<std::string, int> segmentIndex_;
   std::vector<SegmentNodes> segmentNodes_;
   std::vector<ViconMarker> markers_;
   std::vector<MarkerNodes> markerNodes_;
   std::vector<ViconStick> sticks_;
 };
+
+/// matchViconSegment over one template, with its names indexed once.
+class SegmentMatcher {
+ public:
+  explicit SegmentMatcher(const SkeletonTemplate& skeleton);
+  int match(const std::string& name) const;
+
+ private:
+  std::map<std::string, int> exact_, canonical_;
+};
+
+/// Children of every segment of a subject.
+std::vector<std::vector<int>> subjectChildren(const ViconSubject& subject);
 
 /// Rest frames of a skeleton in its model frame (the root's): joint origins and rotations.
 struct RestFrames {

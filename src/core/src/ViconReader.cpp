@@ -374,7 +374,12 @@ void Document::readSkeleton() {
                    std::to_string(dofs) + " degrees of freedom");
       }
     }
+    if (segments_.size() >= kMaxViconSegments) {
+      failAt(ErrorKind::kInvalid, source_, segment.line,
+             "more than " + std::to_string(kMaxViconSegments) + " segments");
+    }
     const int index = static_cast<int>(segments_.size());
+    segmentIndex_[segment.name] = index;
     segments_.push_back(segment);
     segmentNodes_.push_back(nodes);
     // Children, pushed in reverse so that they come out in document order.
@@ -446,6 +451,10 @@ void Document::readMarkers() {
                               inQuotes(marker.label) + " POSITION";
     const std::string position = nodes.positionOwner.attribute("POSITION").value();
     if (!position.empty()) marker.position = vector(position, where);
+    if (markers_.size() >= kMaxViconMarkers) {
+      failAt(ErrorKind::kInvalid, source_, marker.line,
+             "more than " + std::to_string(kMaxViconMarkers) + " markers");
+    }
     markers_.push_back(marker);
     markerNodes_.push_back(nodes);
   }
@@ -469,10 +478,8 @@ void Document::readMarkers() {
 }
 
 int Document::findSegment(const std::string& name) const {
-  for (size_t i = 0; i < segments_.size(); ++i) {
-    if (segments_[i].name == name) return static_cast<int>(i);
-  }
-  return -1;
+  const auto found = segmentIndex_.find(name);
+  return found == segmentIndex_.end() ? -1 : found->second;
 }
 
 ViconSubject Document::subject() const {
@@ -777,16 +784,34 @@ Eigen::Matrix3d modelAlignment(const ViconSubject& subject, const RestFrames& su
 
 }  // namespace vicon
 
-namespace {
+namespace vicon {
 
-/// Children of a subject segment.
-std::vector<int> subjectChildren(const ViconSubject& subject, int index) {
-  std::vector<int> out;
-  for (size_t i = 0; i < subject.segments.size(); ++i) {
-    if (subject.segments[i].parent == index) out.push_back(static_cast<int>(i));
+SegmentMatcher::SegmentMatcher(const SkeletonTemplate& skeleton) {
+  for (int i = 0; i < skeleton.articulationCount(); ++i) {
+    exact_.emplace(skeleton.articulation(i).name, i);
+    canonical_.emplace(canonicalSegmentName(skeleton.articulation(i).name), i);
   }
-  return out;
 }
+
+int SegmentMatcher::match(const std::string& name) const {
+  if (const auto found = exact_.find(name); found != exact_.end()) return found->second;
+  const auto found = canonical_.find(canonicalSegmentName(name));
+  return found == canonical_.end() ? -1 : found->second;
+}
+
+std::vector<std::vector<int>> subjectChildren(const ViconSubject& subject) {
+  std::vector<std::vector<int>> children(subject.segments.size());
+  for (size_t i = 0; i < subject.segments.size(); ++i) {
+    if (subject.segments[i].parent >= 0) {
+      children[subject.segments[i].parent].push_back(static_cast<int>(i));
+    }
+  }
+  return children;
+}
+
+}  // namespace vicon
+
+namespace {
 
 /// The label's stem: the label without a leading side letter (LKNE -> KNE).
 std::string labelStem(const std::string& label) {
@@ -819,9 +844,10 @@ void classifyMarker(MarkerSetEntry* entry) {
 
 MarkerSet viconMarkerSet(const ViconSubject& subject, const SkeletonTemplate& target) {
   // Every marker-carrying segment must have a match.
+  const vicon::SegmentMatcher matcher(target);
   std::map<std::string, std::vector<std::string>> unmatched;
   for (const ViconMarker& marker : subject.markers) {
-    if (matchViconSegment(target, marker.segment) < 0) {
+    if (matcher.match(marker.segment) < 0) {
       unmatched[marker.segment].push_back(marker.label);
     }
   }
@@ -841,6 +867,15 @@ MarkerSet viconMarkerSet(const ViconSubject& subject, const SkeletonTemplate& ta
   const Eigen::Matrix3d align =
       vicon::modelAlignment(subject, subjectFrames, target, targetFrames);
 
+  const std::vector<std::vector<int>> children = vicon::subjectChildren(subject);
+  std::vector<std::vector<int>> targetChildren(target.articulationCount());
+  for (int i = 1; i < target.articulationCount(); ++i) {
+    targetChildren[target.articulation(i).parent].push_back(i);
+  }
+  std::map<std::string, int> segmentIndex;
+  for (size_t i = 0; i < subject.segments.size(); ++i) {
+    segmentIndex.emplace(subject.segments[i].name, static_cast<int>(i));
+  }
   MarkerSet markerSet;
   markerSet.setName(subject.name.empty() ? "vicon" : subject.name);
   markerSet.setTemplateName(target.name());
@@ -849,15 +884,15 @@ MarkerSet viconMarkerSet(const ViconSubject& subject, const SkeletonTemplate& ta
                            "; positions converted into the segment frames and proportions of "
                            "template " + inQuotes(target.name()) + ".");
   for (const ViconMarker& marker : subject.markers) {
-    const int s = subject.findSegment(marker.segment);
-    const int a = matchViconSegment(target, marker.segment);
+    const int s = segmentIndex.at(marker.segment);
+    const int a = matcher.match(marker.segment);
     const Articulation& articulation = target.articulation(a);
     // The marker in the target's model axes, relative to the segment's joint.
     const Eigen::Vector3d x = align * subjectFrames.rotation[s] * marker.position;
     Eigen::Vector3d converted = x;
     // Bones: the only child (or end site) of each side.
-    const std::vector<int> subjectKids = subjectChildren(subject, s);
-    const std::vector<int> targetKids = target.children(a);
+    const std::vector<int>& subjectKids = children[s];
+    const std::vector<int>& targetKids = targetChildren[a];
     Eigen::Vector3d subjectBone = Eigen::Vector3d::Zero(), targetBone = Eigen::Vector3d::Zero();
     if (subjectKids.size() == 1) {
       subjectBone = align * (subjectFrames.origin[subjectKids[0]] - subjectFrames.origin[s]);
@@ -880,7 +915,7 @@ MarkerSet viconMarkerSet(const ViconSubject& subject, const SkeletonTemplate& ta
       Eigen::Vector3d subjectExtent = Eigen::Vector3d::Zero();
       Eigen::Vector3d targetExtent = Eigen::Vector3d::Zero();
       for (int child : subjectKids) {
-        const int match = matchViconSegment(target, subject.segments[child].name);
+        const int match = matcher.match(subject.segments[child].name);
         if (match < 0 || target.articulation(match).parent != a) continue;
         subjectExtent +=
             (align * (subjectFrames.origin[child] - subjectFrames.origin[s])).cwiseAbs();

@@ -89,10 +89,9 @@ class Assigner {
 
  private:
   bool assignable(const std::string& name) const {
-    for (const auto& definition : parameters_.definitions()) {
-      if (definition.name == name) return !definition.isStatic && definition.expression.empty();
-    }
-    return false;  // an unknown name is not ours to define
+    const ViconParameters::Definition* definition = parameters_.find(name);
+    // An unknown name is not ours to define.
+    return definition && !definition->isStatic && definition->expression.empty();
   }
 
   std::string fresh(const std::string& base, double value) {
@@ -152,7 +151,8 @@ std::string viconSubjectWithFit(const ViconSubject& subject, const SkeletonTempl
       vicon::modelAlignment(base, subjectFrames, fitted, fittedFrames);
   const size_t n = base.segments.size();
   std::vector<int> match(n);
-  for (size_t i = 0; i < n; ++i) match[i] = matchViconSegment(fitted, base.segments[i].name);
+  const vicon::SegmentMatcher matcher(fitted);
+  for (size_t i = 0; i < n; ++i) match[i] = matcher.match(base.segments[i].name);
 
   // New rest positions of the matched segments (in the parent segment's frame).
   std::vector<Eigen::Vector3d> position(n);
@@ -212,7 +212,7 @@ std::string viconSubjectWithFit(const ViconSubject& subject, const SkeletonTempl
     int articulation = -1;
     Eigen::Vector3d local;
     if (!findFittedMarker(fitted, marker.label, &articulation, &local)) continue;
-    const int s = base.findSegment(marker.segment);
+    const int s = document.findSegment(marker.segment);
     const Eigen::Vector3d model =
         fittedFrames.origin[articulation] + fittedFrames.rotation[articulation] * local;
     const Eigen::Vector3d placed =

@@ -30,6 +30,9 @@ namespace skelfit {
 constexpr size_t kMaxViconFileBytes = 16u << 20;
 /// Elements nested deeper than this are refused.
 constexpr int kMaxViconNesting = 128;
+/// Subjects with more segments or markers than this are refused (real ones have tens).
+constexpr size_t kMaxViconSegments = 10000;
+constexpr size_t kMaxViconMarkers = 10000;
 /// Evaluated positions and parameters beyond this magnitude (mm) are refused as absurd.
 constexpr double kMaxViconMagnitude = 1.0e5;
 
@@ -70,6 +73,11 @@ class ViconParameters {
   /// Adds a definition; InputError (kInvalid) on a duplicate name.
   void add(Definition definition);
   bool contains(const std::string& name) const { return index_.count(name) > 0; }
+  /// The definition of a name, or null.
+  const Definition* find(const std::string& name) const {
+    const auto found = index_.find(name);
+    return found == index_.end() ? nullptr : &definitions_[found->second];
+  }
   const std::vector<Definition>& definitions() const { return definitions_; }
   /// The value of a parameter: its expression when it has one, else its value. InputError
   /// naming the file, the line and the name when it is undefined, has no value or is defined
