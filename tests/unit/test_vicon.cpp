@@ -570,3 +570,13 @@ TEST(ViconHostile, MutatedSubjectsNeverCrash) {
     }
   }
 }
+
+TEST(ViconHostile, TooManySegmentsAreRefused) {
+  std::string skeleton = "<Segment NAME=\"Hips\"><JointFree/>";
+  for (size_t i = 0; i < kMaxViconSegments; ++i) {
+    skeleton += "<Segment NAME=\"S" + std::to_string(i) + "\"><JointDummy/></Segment>";
+  }
+  skeleton += "</Segment>\n";
+  EXPECT_EQ(errorOf([&] { parseViconSubject(wrap("", skeleton), "many.vsk"); }),
+            "many.vsk: line 6: more than 10000 segments");
+}
