@@ -7,13 +7,27 @@ set(CMAKE_AUTOMOC ON)
 set(CMAKE_AUTOUIC ON)
 set(CMAKE_AUTOUIC_SEARCH_PATHS ${CMAKE_SOURCE_DIR}/ui)
 
-file(GLOB SKELFIT_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
-# Headers with Q_OBJECT live apart from their sources: list them so that moc sees them.
-file(GLOB SKELFIT_APP_HEADERS CONFIGURE_DEPENDS
-  ${CMAKE_CURRENT_SOURCE_DIR}/include/skelfit/app/*.h)
+# The sources are grouped by what they are, the public headers beside them in the same groups
+# (include/skelfit/app/<group>/): document (the data model, its edits, loading), models (Qt item
+# models), jobs (work off the GUI thread, exports), view (the 3D view, the timeline, drawing
+# helpers) and panels (the main window, its docks and toolbars). src/detail holds private headers.
+set(SKELFIT_APP_GROUPS document models jobs view panels)
+set(SKELFIT_APP_SOURCES)
+set(SKELFIT_APP_HEADERS)
+foreach(group IN LISTS SKELFIT_APP_GROUPS)
+  file(GLOB group_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/${group}/*.cpp)
+  # Headers with Q_OBJECT live apart from their sources: list them so that moc sees them.
+  file(GLOB group_headers CONFIGURE_DEPENDS
+    ${CMAKE_CURRENT_SOURCE_DIR}/include/skelfit/app/${group}/*.h)
+  list(APPEND SKELFIT_APP_SOURCES ${group_sources})
+  list(APPEND SKELFIT_APP_HEADERS ${group_headers})
+endforeach()
+file(GLOB SKELFIT_APP_PRIVATE_HEADERS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/detail/*.h)
+list(APPEND SKELFIT_APP_HEADERS ${SKELFIT_APP_PRIVATE_HEADERS})
 # ui/MainWindow.ui is found through CMAKE_AUTOUIC_SEARCH_PATHS from `#include "ui_MainWindow.h"`.
 add_library(skelfit_app STATIC ${SKELFIT_APP_SOURCES} ${SKELFIT_APP_HEADERS})
-target_include_directories(skelfit_app PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_include_directories(skelfit_app PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(skelfit_app
   PUBLIC skelfit_core skelfit_viz Qt5::Widgets
   PRIVATE Qt5::Concurrent VTK::GUISupportQt VTK::InteractionWidgets VTK::RenderingAnnotation

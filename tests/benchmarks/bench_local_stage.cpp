@@ -13,9 +13,9 @@
 #include <QUndoStack>
 #include <memory>
 
-#include "skelfit/app/Document.h"
-#include "skelfit/app/PartitionEditing.h"
-#include "skelfit/app/PartitionPanel.h"
+#include "skelfit/app/document/Document.h"
+#include "skelfit/app/document/PartitionEditing.h"
+#include "skelfit/app/panels/PartitionPanel.h"
 #endif
 
 using namespace skelfit;
