@@ -4,15 +4,16 @@
 #include <QApplication>
 #include <QCommandLineParser>
 #include <QEventLoop>
+#include <QFileInfo>
 #include <QSaveFile>
 #include <QTimer>
 #include <cstdio>
 #include <optional>
 
-#include "skelfit/app/Document.h"
-#include "skelfit/app/MainWindow.h"
-#include "skelfit/app/SceneView.h"
-#include "skelfit/app/Screenshot.h"
+#include "skelfit/app/document/Document.h"
+#include "skelfit/app/panels/MainWindow.h"
+#include "skelfit/app/view/SceneView.h"
+#include "skelfit/app/view/Screenshot.h"
 
 namespace {
 
@@ -106,51 +107,97 @@ int takeScreenshot(skelfit::app::MainWindow& window, const QString& file,
   return kExitOk;
 }
 
+// The command line of skelfit-studio.
+struct StudioOptions {
+  QCommandLineOption screenshot{QStringLiteral("screenshot"),
+                                QStringLiteral("Render the window into a PNG file and exit (0 on "
+                                               "success)."),
+                                QStringLiteral("PNG")};
+  QCommandLineOption frame{
+      QStringLiteral("frame"),
+      QStringLiteral("Show frame N, counted from 0 at the first frame of the trial."),
+      QStringLiteral("N")};
+  QCommandLineOption size{QStringLiteral("size"),
+                          QStringLiteral("Window size for --screenshot (default 1280x800)."),
+                          QStringLiteral("WxH"), QStringLiteral("1280x800")};
+  QCommandLineOption view{
+      QStringLiteral("view"),
+      QStringLiteral("Camera for --screenshot: perspective (default), front, side or top."),
+      QStringLiteral("VIEW"), QStringLiteral("perspective")};
+  QCommandLineOption select{
+      QStringLiteral("select"),
+      QStringLiteral("Select the marker with this label (its trajectory and gaps are shown)."),
+      QStringLiteral("LABEL")};
+  QCommandLineOption help{QStringList{QStringLiteral("h"), QStringLiteral("help")},
+                          QStringLiteral("Show this help and exit.")};
+  QCommandLineOption version{QStringList{QStringLiteral("v"), QStringLiteral("version")},
+                             QStringLiteral("Print the version and exit.")};
+
+  void describe(QCommandLineParser* parser) const {
+    parser->setApplicationDescription(QStringLiteral(
+        "SkelFit Studio: fits an actor's anatomical skeleton to optical motion-capture marker "
+        "data."));
+    parser->addPositionalArgument(
+        QStringLiteral("file"),
+        QStringLiteral("A SkelFit project (.skelfit: its gym trial and fitted skeleton) or a "
+                       "marker trial (.c3d or .trc) to open."),
+        QStringLiteral("[PROJECT|TRIAL]"));
+    parser->addOption(help);
+    parser->addOption(version);
+    parser->addOption(screenshot);
+    parser->addOption(frame);
+    parser->addOption(size);
+    parser->addOption(view);
+    parser->addOption(select);
+  }
+};
+
+// --help and --version are answered before any window system is touched, so that they work
+// without a display. Returns the exit code when the program is done, nothing otherwise.
+std::optional<int> answerWithoutDisplay(int argc, char** argv) {
+  QStringList arguments;
+  for (int i = 0; i < argc; ++i) arguments << QString::fromLocal8Bit(argv[i]);
+  StudioOptions options;
+  QCommandLineParser parser;
+  options.describe(&parser);
+  if (!parser.parse(arguments)) {
+    return fail(kExitBadInput, parser.errorText());
+  }
+  if (parser.isSet(options.help)) {
+    std::printf("%s", parser.helpText()
+                          .replace(QFileInfo(arguments.front()).fileName(),
+                                   QStringLiteral("skelfit-studio"))
+                          .toLocal8Bit()
+                          .constData());
+    return kExitOk;
+  }
+  if (parser.isSet(options.version)) {
+    std::printf("skelfit-studio %s\n", SKELFIT_VERSION);
+    return kExitOk;
+  }
+  return std::nullopt;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (const std::optional<int> code = answerWithoutDisplay(argc, argv)) return *code;
+
   skelfit::app::SceneView::installDefaultSurfaceFormat();
   QApplication application(argc, argv);
   QApplication::setOrganizationName(QStringLiteral("SkelFit"));
   QApplication::setApplicationName(QStringLiteral("SkelFit Studio"));
   QApplication::setApplicationVersion(QStringLiteral(SKELFIT_VERSION));
 
+  const StudioOptions options;
   QCommandLineParser parser;
-  parser.setApplicationDescription(QStringLiteral(
-      "SkelFit Studio: fits an actor's anatomical skeleton to optical motion-capture marker "
-      "data."));
-  parser.addHelpOption();
-  parser.addVersionOption();
-  parser.addPositionalArgument(
-      QStringLiteral("file"),
-      QStringLiteral("A SkelFit project (.skelfit: its gym trial and fitted skeleton) or a "
-                     "marker trial (.c3d or .trc) to open."),
-      QStringLiteral("[PROJECT|TRIAL]"));
-  const QCommandLineOption screenshotOption(
-      QStringLiteral("screenshot"),
-      QStringLiteral("Render the window into a PNG file and exit (0 on success)."),
-      QStringLiteral("PNG"));
-  const QCommandLineOption frameOption(
-      QStringLiteral("frame"),
-      QStringLiteral("Show frame N, counted from 0 at the first frame of the trial."),
-      QStringLiteral("N"));
-  const QCommandLineOption sizeOption(
-      QStringLiteral("size"), QStringLiteral("Window size for --screenshot (default 1280x800)."),
-      QStringLiteral("WxH"), QStringLiteral("1280x800"));
-  const QCommandLineOption viewOption(
-      QStringLiteral("view"),
-      QStringLiteral("Camera for --screenshot: perspective (default), front, side or top."),
-      QStringLiteral("VIEW"), QStringLiteral("perspective"));
-  const QCommandLineOption selectOption(
-      QStringLiteral("select"),
-      QStringLiteral("Select the marker with this label (its trajectory and gaps are shown)."),
-      QStringLiteral("LABEL"));
-  parser.addOption(screenshotOption);
-  parser.addOption(frameOption);
-  parser.addOption(sizeOption);
-  parser.addOption(viewOption);
-  parser.addOption(selectOption);
+  options.describe(&parser);
   parser.process(application);
+  const QCommandLineOption& screenshotOption = options.screenshot;
+  const QCommandLineOption& frameOption = options.frame;
+  const QCommandLineOption& sizeOption = options.size;
+  const QCommandLineOption& viewOption = options.view;
+  const QCommandLineOption& selectOption = options.select;
 
   const QStringList files = parser.positionalArguments();
   if (files.size() > 1) return fail(kExitBadInput, QStringLiteral("give at most one file"));

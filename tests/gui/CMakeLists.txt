@@ -21,7 +21,8 @@ function(skelfit_add_gui_test name)
   target_compile_definitions(${name} PRIVATE
     SKELFIT_GUI_SCRATCH_DIR="${SKELFIT_GUI_SCRATCH_DIR}"
     SKELFIT_TEST_DATA_DIR="${SKELFIT_TEST_DATA_DIR}"
-    SKELFIT_STUDIO_PATH="$<TARGET_FILE:skelfit-studio>")
+    SKELFIT_STUDIO_PATH="$<TARGET_FILE:skelfit-studio>"
+    SKELFIT_TEST_VERSION="${PROJECT_VERSION}")
   add_dependencies(${name} skelfit-studio skelfit)
   if(SKELFIT_XVFB_RUN)
     add_test(NAME gui.${name}

@@ -8,11 +8,11 @@
 
 #include "GuiTestSupport.h"
 #include "StudioTestTrials.h"
-#include "skelfit/app/Document.h"
-#include "skelfit/app/FitSolution.h"
-#include "skelfit/app/MarkerListModel.h"
-#include "skelfit/app/MissingStrip.h"
-#include "skelfit/app/TrialLoader.h"
+#include "skelfit/app/document/Document.h"
+#include "skelfit/app/jobs/FitSolution.h"
+#include "skelfit/app/models/MarkerListModel.h"
+#include "skelfit/app/view/MissingStrip.h"
+#include "skelfit/app/document/TrialLoader.h"
 #include "skelfit/core/Resources.h"
 
 using skelfit::MarkerSet;

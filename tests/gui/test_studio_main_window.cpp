@@ -14,13 +14,13 @@
 
 #include "GuiTestSupport.h"
 #include "StudioTestTrials.h"
-#include "skelfit/app/Document.h"
-#include "skelfit/app/MainWindow.h"
-#include "skelfit/app/MissingStrip.h"
-#include "skelfit/app/RecentFiles.h"
-#include "skelfit/app/SceneView.h"
-#include "skelfit/app/TimelineWidget.h"
-#include "skelfit/app/TrialLoader.h"
+#include "skelfit/app/document/Document.h"
+#include "skelfit/app/panels/MainWindow.h"
+#include "skelfit/app/view/MissingStrip.h"
+#include "skelfit/app/document/RecentFiles.h"
+#include "skelfit/app/view/SceneView.h"
+#include "skelfit/app/view/TimelineWidget.h"
+#include "skelfit/app/document/TrialLoader.h"
 
 using skelfit::app::Document;
 using skelfit::app::MainWindow;

@@ -17,6 +17,7 @@ namespace {
 struct Run {
   int exitCode = -1;
   QString standardError;
+  QString standardOutput;
 };
 
 Run runStudio(const QStringList& arguments,
@@ -33,6 +34,7 @@ Run runStudio(const QStringList& arguments,
   }
   run.exitCode = process.exitStatus() == QProcess::NormalExit ? process.exitCode() : -1;
   run.standardError = QString::fromLocal8Bit(process.readAllStandardError());
+  run.standardOutput = QString::fromLocal8Bit(process.readAllStandardOutput());
   return run;
 }
 
@@ -155,6 +157,33 @@ class ScreenshotTest : public QObject {
     QCOMPARE(run.exitCode, 1);
     QVERIFY2(run.standardError.contains("3D view"), qPrintable(run.standardError));
     QVERIFY(!QFileInfo::exists(output));
+  }
+
+  // Issue 14: --help and --version aborted with a Qt platform error when no display was there.
+  void helpAndVersionWorkWithoutADisplay() {
+    QProcessEnvironment environment = QProcessEnvironment::systemEnvironment();
+    environment.remove("DISPLAY");
+    environment.remove("WAYLAND_DISPLAY");
+    environment.insert("QT_QPA_PLATFORM", "xcb");  // the platform that needs a display
+    const Run help = runStudio({"--help"}, environment);
+    QVERIFY2(help.exitCode == 0, qPrintable(help.standardError));
+    QVERIFY2(help.standardOutput.startsWith("Usage: skelfit-studio [options] [PROJECT|TRIAL]"),
+             qPrintable(help.standardOutput));
+    for (const char* option : {"--screenshot <PNG>", "--frame <N>", "--size <WxH>",
+                               "--view <VIEW>", "--select <LABEL>", "--version"}) {
+      QVERIFY2(help.standardOutput.contains(option), option);
+    }
+    QVERIFY2(help.standardError.isEmpty(), qPrintable(help.standardError));
+    QCOMPARE(runStudio({"-h"}, environment).standardOutput, help.standardOutput);
+
+    const Run version = runStudio({"--version"}, environment);
+    QVERIFY2(version.exitCode == 0, qPrintable(version.standardError));
+    QCOMPARE(version.standardOutput, QStringLiteral("skelfit-studio " SKELFIT_TEST_VERSION "\n"));
+
+    // An unknown option is bad input, said in one line, also without a display.
+    const Run unknown = runStudio({"--colour", "red"}, environment);
+    QCOMPARE(unknown.exitCode, 2);
+    QCOMPARE(unknown.standardError, QStringLiteral("skelfit-studio: Unknown option 'colour'.\n"));
   }
 
   void aCorruptTrialFailsWithTheFileNamed() {
