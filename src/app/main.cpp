@@ -2,13 +2,14 @@
 // renders the window once into a PNG and exits, for documentation and tests.
 
 #include <QApplication>
+#include <QCoreApplication>
 #include <QCommandLineParser>
 #include <QEventLoop>
-#include <QFileInfo>
 #include <QSaveFile>
 #include <QTimer>
 #include <cstdio>
 #include <optional>
+#include <vector>
 
 #include "skelfit/app/document/Document.h"
 #include "skelfit/app/panels/MainWindow.h"
@@ -160,15 +161,33 @@ std::optional<int> answerWithoutDisplay(int argc, char** argv) {
   StudioOptions options;
   QCommandLineParser parser;
   options.describe(&parser);
+  // Qt's own options (-platform, -style...) are taken out by QApplication later; here they must
+  // not count as unknown ones.
+  parser.setSingleDashWordOptionMode(QCommandLineParser::ParseAsLongOptions);
+  std::vector<QCommandLineOption> qtOptions;
+  for (const char* name : {"platform", "platformpluginpath", "platformtheme", "plugin",
+                           "qwindowgeometry", "qwindowicon", "qwindowtitle", "session", "style",
+                           "stylesheet", "display", "geometry", "name", "title", "visual"}) {
+    qtOptions.emplace_back(QString::fromLatin1(name), QString(), QStringLiteral("value"));
+  }
+  for (const char* name : {"reverse", "widgetcount", "nograb", "dograb", "sync"}) {
+    qtOptions.emplace_back(QString::fromLatin1(name), QString());
+  }
+  for (QCommandLineOption& option : qtOptions) {
+    option.setFlags(QCommandLineOption::HiddenFromHelp);
+    parser.addOption(option);
+  }
   if (!parser.parse(arguments)) {
     return fail(kExitBadInput, parser.errorText());
   }
   if (parser.isSet(options.help)) {
-    std::printf("%s", parser.helpText()
-                          .replace(QFileInfo(arguments.front()).fileName(),
-                                   QStringLiteral("skelfit-studio"))
-                          .toLocal8Bit()
-                          .constData());
+    // The help names the program after the core application's first argument (a core
+    // application needs no display): the program's name, not the path it was started by.
+    char name[] = "skelfit-studio";
+    char* coreArguments[] = {name, nullptr};
+    int coreCount = 1;
+    QCoreApplication core(coreCount, coreArguments);
+    std::printf("%s", parser.helpText().toLocal8Bit().constData());
     return kExitOk;
   }
   if (parser.isSet(options.version)) {
