@@ -495,12 +495,15 @@ struct Reader {
     if (const Json* value = find(document, "solver")) {
       const Location at = top.field("solver");
       expectObject(*value, at);
-      allowOnly(*value, at, {"local", "global"});
+      allowOnly(*value, at, {"local", "global", "quality"});
       if (const Json* local = find(*value, "local")) {
         project.solver.local = settingsObject(*local, at.field("local"));
       }
       if (const Json* global = find(*value, "global")) {
         project.solver.global = settingsObject(*global, at.field("global"));
+      }
+      if (const Json* quality = find(*value, "quality")) {
+        project.solver.quality = settingsObject(*quality, at.field("quality"));
       }
     }
     if (const Json* value = find(document, "results"); value != nullptr && !value->is_null()) {
@@ -636,6 +639,7 @@ Json documentJson(const Project& project, const fs::path& file) {
   Json solver = Json::object();
   if (!project.solver.local.empty()) solver["local"] = Json::parse(project.solver.local);
   if (!project.solver.global.empty()) solver["global"] = Json::parse(project.solver.global);
+  if (!project.solver.quality.empty()) solver["quality"] = Json::parse(project.solver.quality);
   json["solver"] = std::move(solver);
   if (project.results) {
     const ProjectResults& results = *project.results;
@@ -869,6 +873,9 @@ bool Project::isValid(std::string* why) const {
   }
   if (!solver.global.empty() && !isJsonObjectText(solver.global)) {
     return fail("global solver settings are not a JSON object");
+  }
+  if (!solver.quality.empty() && !isJsonObjectText(solver.quality)) {
+    return fail("quality thresholds are not a JSON object");
   }
   return true;
 }

@@ -110,12 +110,15 @@ struct MarkerAssociation {
   std::optional<bool> noisy;     ///< none keeps the marker set's flag
 };
 
-/// The solver settings of both stages as JSON object texts, written by localSettingsToJson and
+/// The solver settings of both stages (and the studio's quality thresholds) as JSON object texts, written by localSettingsToJson and
 /// globalSettingsToJson (read back with localSettingsFromJson / globalSettingsFromJson). Empty
 /// means the defaults. Loading normalises the text (compact, as nlohmann::json::dump()).
 struct SolverSettingsRecord {
   std::string local;
   std::string global;
+  /// The studio's thresholds of a fit's quality (good / check / bad), a JSON object text
+  /// written by the studio; empty means its defaults.
+  std::string quality;
 };
 
 /// Length of one bone ("<Parent>-<Child>"). NaN where unknown (written as null).
