@@ -279,7 +279,8 @@ class DocumentTest : public QObject {
     QCOMPARE(model.rowCount(), 0);
     document.setTrial(smallTrial());
     QCOMPARE(model.rowCount(), 5);
-    QCOMPARE(model.columnCount(), 3);
+    // Label, segment, seen, weight, noisy.
+    QCOMPARE(model.columnCount(), 5);
     QCOMPARE(model.index(2, MarkerListModel::kLabelColumn).data().toString(), QString("LKNE"));
     QCOMPARE(model.index(2, 0).data(MarkerListModel::kMarkerIndexRole).toInt(), 2);
     QCOMPARE(model.index(2, 0).data(MarkerListModel::kSeenFractionRole).toDouble(), 17.0 / 20.0);

@@ -5,6 +5,7 @@
 
 #include <QAbstractItemModelTester>
 #include <QApplication>
+#include <QComboBox>
 #include <QCheckBox>
 #include <QMimeData>
 #include <QSignalSpy>
@@ -718,6 +719,47 @@ class EditingTest : public QObject {
                      RigidSetModel::kNotesColumn, model->index(second, 0));
     QCOMPARE(sharedItem.data().toString(), QStringLiteral("also in set 1"));
     QCOMPARE(sharedItem.data(RigidSetModel::kMembershipRole).toInt(), 2);
+  }
+
+  // Issue 16: the tree collapsed after every edit, and "Move to" listed "Set N" alone.
+  void thePartitionTreeKeepsItsOpenSetsAndMoveToNamesTheSegments() {
+    Document document;
+    openStudioTrial(&document, 200);
+    PartitionPanel panel;
+    panel.setDocument(&document);
+    panel.show();
+    RigidSetModel* model = panel.model();
+    panel.waitForSpreads();
+    QVERIFY(panel.applyThreshold(1.0));
+    const PartitionRecord initial = document.partition();
+    QVERIFY(initial.sets.size() > 4);
+    QTreeView* view = panel.view();
+    view->expand(model->index(1, 0));
+    view->expand(model->index(3, 0));
+    // An edit of set 2's segment resets the model: sets 1 and 3 (0-based) stay open, no other.
+    const QString segment = model->index(0, RigidSetModel::kSegmentColumn).data().toString();
+    QVERIFY(model->setData(model->index(2, RigidSetModel::kSegmentColumn), segment));
+    for (int s = 0; s < model->rowCount(); ++s) {
+      QCOMPARE(view->isExpanded(model->index(s, 0)), s == 1 || s == 3);
+    }
+    document.undoStack()->undo();
+    QVERIFY(view->isExpanded(model->index(1, 0)) && view->isExpanded(model->index(3, 0)));
+
+    // "Move to" offers every other set with the segment it is associated with.
+    view->selectionModel()->setCurrentIndex(model->index(0, 0, model->index(1, 0)),
+                                            QItemSelectionModel::ClearAndSelect);
+    QComboBox* targets = panel.moveTargetCombo();
+    QCOMPARE(targets->count(), static_cast<int>(initial.sets.size()) - 1);
+    for (int i = 0; i < targets->count(); ++i) {
+      const int set = targets->itemData(i).toInt();
+      QVERIFY(set != 1);
+      const std::string& name = initial.sets[static_cast<size_t>(set)].segment;
+      const QString expected = name.empty() ? QStringLiteral("Set %1 (no segment)").arg(set + 1)
+                                            : QStringLiteral("Set %1 \u2014 %2")
+                                                  .arg(set + 1)
+                                                  .arg(QString::fromStdString(name));
+      QCOMPARE(targets->itemText(i), expected);
+    }
   }
 };
 

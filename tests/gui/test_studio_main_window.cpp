@@ -1,8 +1,14 @@
 // The studio's main window: loading trials, the timeline, playback, selection, camera presets.
 // Runs against an X server (xvfb-run) so that the 3D view really renders.
 
+#include <cmath>
+
 #include <QApplication>
+#include <QComboBox>
+#include <QDockWidget>
 #include <QLabel>
+#include <QMenuBar>
+#include <QTabBar>
 #include <QMenu>
 #include <QMessageBox>
 #include <QSignalSpy>
@@ -19,6 +25,15 @@
 #include "skelfit/app/view/MissingStrip.h"
 #include "skelfit/app/document/RecentFiles.h"
 #include "skelfit/app/view/SceneView.h"
+#include "skelfit/app/view/Screenshot.h"
+#include "skelfit/app/view/LabelDisplay.h"
+#include "skelfit/app/models/MarkerListModel.h"
+#include "skelfit/core/Resources.h"
+#include <QStatusBar>
+#include <QUndoStack>
+#include "skelfit/app/panels/PlotsPanel.h"
+#include "skelfit/app/panels/SolverPanel.h"
+#include <QProgressBar>
 #include "skelfit/app/view/TimelineWidget.h"
 #include "skelfit/app/document/TrialLoader.h"
 
@@ -456,6 +471,258 @@ class MainWindowTest : public QObject {
     QVERIFY(upY);
     upY->trigger();
     QCOMPARE(window->sceneView()->upAxis(), skelfit::viz::UpAxis::kY);
+  }
+
+  // Issue 16: at 1024x700 the docks kept about 700 px and the 3D view about 300 px, with tab
+  // names cut. The picture is the check: the drawn 3D view is at least half the window's width.
+  void atASmallWindowTheViewKeepsHalfTheWidth() {
+    auto window = std::make_unique<MainWindow>();
+    window->setInteractive(false);
+    window->setRecordsRecentFiles(false);
+    window->resize(1024, 700);
+    window->show();
+    QVERIFY(QTest::qWaitForWindowExposed(window.get()));
+    window->openFile(trialPath_);
+    window->waitForLoad();
+    QTest::qWait(200);
+    window->sceneView()->renderNow();
+    const QImage image = skelfit::app::captureWindow(window.get());
+    image.save(skelfit::test::guiScratchDirectory("main-window-small") + "/1024x700.png");
+    const QRect view = skelfit::app::regionInWindow(window->sceneView()->renderWidget(), image);
+    const QString summary = QStringLiteral("window %1 px wide, 3D view %2 px (%3 %)")
+                                .arg(image.width())
+                                .arg(view.width())
+                                .arg(100.0 * view.width() / image.width(), 0, 'f', 0);
+    qInfo().noquote() << summary;
+    QCOMPARE(image.width(), 1024);
+    QVERIFY2(2 * view.width() >= image.width(), qPrintable(summary));
+    QString why;
+    QVERIFY2(skelfit::app::looksRendered(image, view, &why), qPrintable(why));
+    // Every tab shows its whole name.
+    for (QTabBar* bar : window->findChildren<QTabBar*>()) {
+      if (!bar->isVisible()) continue;
+      for (int i = 0; i < bar->count(); ++i) {
+        const int needed = bar->fontMetrics().horizontalAdvance(bar->tabText(i));
+        QVERIFY2(bar->tabRect(i).width() > needed,
+                 qPrintable(QStringLiteral("tab %1: %2 px for %3 px of text")
+                                .arg(bar->tabText(i))
+                                .arg(bar->tabRect(i).width())
+                                .arg(needed)));
+      }
+    }
+
+    // View > Reset Layout brings back hidden and floating docks, and the same share.
+    auto* solver = window->findChild<QDockWidget*>("solverDock");
+    auto* markers = window->findChild<QDockWidget*>("markersDock");
+    QVERIFY(solver && markers);
+    solver->hide();
+    markers->setFloating(true);
+    auto* reset = window->findChild<QAction*>("actionResetLayout");
+    QVERIFY(reset);
+    reset->trigger();
+    QTest::qWait(100);
+    QVERIFY(solver->isVisible() && !solver->isFloating());
+    QVERIFY(markers->isVisible() && !markers->isFloating());
+    QVERIFY2(2 * window->sceneView()->width() >= window->width(),
+             qPrintable(QString::number(window->sceneView()->width())));
+  }
+
+  void singleKeysDoNotFireInsideEditorsAndComboBoxes() {
+    auto window = openWindow();
+    QVERIFY(window);
+    auto* labels = window->findChild<QAction*>("actionShowLabels");
+    QVERIFY(labels);
+    const bool before = labels->isChecked();
+    // Shortcuts act in the active window only.
+    QApplication::setActiveWindow(window.get());
+    window->activateWindow();
+    QVERIFY(QTest::qWaitForWindowActive(window.get()));
+    QComboBox* combo = nullptr;  // any combo box on show (the timeline's speed, a panel's...)
+    for (QComboBox* candidate : window->findChildren<QComboBox*>()) {
+      if (candidate->isVisible() && candidate->isEnabled()) combo = candidate;
+    }
+    QVERIFY(combo);
+    combo->setFocus();
+    QTRY_VERIFY(combo->hasFocus());
+    QTest::keyClick(combo, Qt::Key_L);
+    QCOMPARE(labels->isChecked(), before);
+    QSpinBox* spin = window->timeline()->frameSpinBox();
+    QVERIFY(spin && spin->isVisible());
+    spin->setFocus();
+    QTRY_VERIFY(spin->hasFocus());
+    QTest::keyClick(spin, Qt::Key_L);
+    QCOMPARE(labels->isChecked(), before);
+    // In the 3D view the key is the shortcut.
+    window->sceneView()->setFocus();
+    QTRY_VERIFY(window->sceneView()->hasFocus() ||
+                window->sceneView()->isAncestorOf(QApplication::focusWidget()));
+    QTest::keyClick(QApplication::focusWidget(), Qt::Key_L);
+    QCOMPARE(labels->isChecked(), !before);
+  }
+
+  void theMenusHaveNoDuplicatesQuitLastAndListTheShortcuts() {
+    auto window = openWindow();
+    QVERIFY(window);
+    for (QAction* menuAction : window->menuBar()->actions()) {
+      QMenu* menu = menuAction->menu();
+      QVERIFY(menu);
+      QStringList texts;
+      for (QAction* action : menu->actions()) {
+        if (action->isSeparator()) continue;
+        QString text = action->text();
+        text.remove('&');
+        QVERIFY2(!texts.contains(text), qPrintable(menu->title() + ": " + text + " twice"));
+        texts << text;
+      }
+    }
+    auto* file = window->findChild<QMenu*>("menuFile");
+    QVERIFY(file);
+    QCOMPARE(file->actions().back()->objectName(), QStringLiteral("actionQuit"));
+    const QStringList shortcuts = window->keyboardShortcuts();
+    QVERIFY2(shortcuts.contains(QStringLiteral("Ctrl+O\tOpen Trial or Project\u2026")),
+             qPrintable(shortcuts.join('|')));
+    QVERIFY2(shortcuts.contains(QStringLiteral("L\tMarker Labels")),
+             qPrintable(shortcuts.join('|')));
+    QVERIFY2(shortcuts.contains(QStringLiteral("E\tEnvelope")), qPrintable(shortcuts.join('|')));
+    QVERIFY(window->findChild<QAction*>("actionKeyboardShortcuts") != nullptr);
+  }
+
+  // Issue 16: the Segment column could not be edited, a marker set could not be saved or loaded,
+  // and the status bar ignored the manual associations.
+  void markersAreMappedByHandInTheListAndTheMarkerSetGoesOutAndBackIn() {
+    auto window = openWindow();
+    QVERIFY(window);
+    Document* document = window->document();
+    QVERIFY(document->markerSet().has_value());
+    skelfit::app::MarkerListModel* model = window->markerListModel();
+    const QStringList segments = model->segmentChoices();
+    QVERIFY(segments.size() > 10);
+    QVERIFY(model->flags(model->index(0, skelfit::app::MarkerListModel::kSegmentColumn)) &
+            Qt::ItemIsEditable);
+    // Two markers put on a segment that is neither's, in one edit.
+    QString target;
+    for (const QString& segment : segments) {
+      if (segment != document->segmentNameOfMarker(0) &&
+          segment != document->segmentNameOfMarker(1)) {
+        target = segment;
+        break;
+      }
+    }
+    const int before = document->undoStack()->count();
+    QVERIFY(model->assignSegment({0, 1}, target));
+    QCOMPARE(document->undoStack()->count(), before + 1);
+    QCOMPARE(document->segmentNameOfMarker(0), target);
+    QCOMPARE(document->segmentNameOfMarker(1), target);
+    QCOMPARE(model->index(1, skelfit::app::MarkerListModel::kSegmentColumn).data().toString(),
+             target);
+    QVERIFY2(window->statusBar()->currentMessage().contains("2 by hand"),
+             qPrintable(window->statusBar()->currentMessage()));
+    QVERIFY(!model->assignSegment({0}, "NoSuchSegment"));
+    // Weight and noisy flag, in the same list.
+    QVERIFY(model->setData(model->index(0, skelfit::app::MarkerListModel::kWeightColumn), 0.25));
+    QCOMPARE(document->weightOfMarker(0), 0.25);
+    QVERIFY(model->setData(model->index(1, skelfit::app::MarkerListModel::kNoisyColumn),
+                           Qt::Checked, Qt::CheckStateRole));
+    QVERIFY(document->isMarkerNoisy(1));
+    QVERIFY(!model->setData(model->index(0, skelfit::app::MarkerListModel::kWeightColumn), -1));
+
+    // Export: the marker set as the document uses it.
+    const QString file = skelfit::test::guiScratchDirectory("marker-set") + "/mapped.json";
+    QString why;
+    QVERIFY2(window->exportMarkerSet(file, &why), qPrintable(why));
+    const skelfit::MarkerSet exported = skelfit::loadMarkerSet(file.toStdString());
+    const auto label = [&](int m) {
+      return skelfit::MarkerSet::stripSubject(document->trial()->labels()[m]);
+    };
+    const skelfit::MarkerSetEntry& first = exported.entries()[exported.find(label(0))];
+    QCOMPARE(QString::fromStdString(first.segment), target);
+    QCOMPARE(first.weight, 0.25);
+    const skelfit::MarkerSetEntry& second = exported.entries()[exported.find(label(1))];
+    QCOMPARE(QString::fromStdString(second.segment), target);
+    QVERIFY(second.noisy);
+    QCOMPARE(exported.size(), document->markerSet()->size());
+
+    // Back to the bundled set, then the exported one in: the same mapping, now from the set.
+    for (int i = 0; i < 3; ++i) document->undoStack()->undo();
+    QVERIFY(document->associations().empty());
+    QVERIFY(document->segmentNameOfMarker(0) != target);
+    QVERIFY2(window->applyMarkerSetFile(file, &why), qPrintable(why));
+    QCOMPARE(document->segmentNameOfMarker(0), target);
+    QCOMPARE(document->segmentNameOfMarker(1), target);
+    QCOMPARE(document->weightOfMarker(0), 0.25);
+    QVERIFY(!window->assignmentSummary().contains("by hand"));
+    QVERIFY2(window->assignmentSummary().contains("by marker set"),
+             qPrintable(window->assignmentSummary()));
+    QVERIFY(window->findChild<QAction*>("actionImportMarkerSet")->isEnabled());
+    QVERIFY(window->findChild<QAction*>("actionExportMarkerSet")->isEnabled());
+
+    // Subject prefixes hidden in the lists on request.
+    auto* hide = window->findChild<QAction*>("actionHideSubjectPrefixes");
+    QVERIFY(hide);
+    hide->setChecked(true);
+    QCOMPARE(skelfit::app::LabelDisplay::instance()->label("Bastia:LFHD"), QStringLiteral("LFHD"));
+    hide->setChecked(false);
+    QCOMPARE(skelfit::app::LabelDisplay::instance()->label("Bastia:LFHD"),
+             QStringLiteral("Bastia:LFHD"));
+  }
+
+  // Issue 16, as Nexus and Mokka users expect: the selected marker's gaps one after another, and
+  // its X/Y/Z over time in the Plots.
+  void gapNavigationAndTheSelectedMarkersCoordinates() {
+    auto window = openWindow();
+    QVERIFY(window);
+    Document* document = window->document();
+    auto* next = window->findChild<QAction*>("actionNextGap");
+    auto* previous = window->findChild<QAction*>("actionPreviousGap");
+    QVERIFY(next && previous);
+    QVERIFY(!window->timeline()->goToNextGap());  // no marker selected
+    document->setSelectedMarker(options_.gapMarker);
+    document->setCurrentFrame(5);
+    next->trigger();
+    QCOMPARE(document->currentFrame(), options_.gapBegin);
+    QVERIFY2(window->statusBar()->currentMessage().contains(
+                 QStringLiteral("missing from frame %1").arg(options_.gapBegin)),
+             qPrintable(window->statusBar()->currentMessage()));
+    next->trigger();  // the only gap: stays, and says so
+    QCOMPARE(document->currentFrame(), options_.gapBegin);
+    QVERIFY(window->statusBar()->currentMessage().contains("no gap after"));
+    document->setCurrentFrame(140);
+    previous->trigger();
+    QCOMPARE(document->currentFrame(), options_.gapBegin);
+
+    skelfit::app::PlotsPanel* plots = window->plotsPanel();
+    plots->setKind(skelfit::app::PlotKind::kMarkerTrajectory);
+    const skelfit::app::PlotData& data = plots->data();
+    QCOMPARE(data.values.size(), size_t{3});
+    const skelfit::MarkerTrial& trial = *document->trial();
+    for (int axis = 0; axis < 3; ++axis) {
+      QCOMPARE(static_cast<int>(data.values[axis].size()), trial.frameCount());
+      QVERIFY(std::isnan(data.values[axis][options_.gapBegin]));
+      QCOMPARE(data.values[axis][10], trial.position(10, options_.gapMarker)[axis]);
+    }
+    QVERIFY(data.names.front().endsWith(".X"));
+    document->setSelectedMarker(0);
+    QCOMPARE(plots->data().values[0][options_.gapBegin], trial.position(options_.gapBegin, 0)[0]);
+  }
+
+  // The Solver's bar and log start afresh with another trial.
+  void theSolverLogStartsAfreshWithAnotherTrial() {
+    auto window = openWindow();
+    QVERIFY(window);
+    skelfit::app::SolverPanel* solver = window->solverPanel();
+    QString why;
+    solver->setStages(skelfit::app::FitStages::kGlobal);
+    QVERIFY(!solver->run(&why));  // refused at once (no local fit yet), and logged
+    solver->setStages(skelfit::app::FitStages::kLocalAndGlobal);
+    QVERIFY(!solver->logText().isEmpty());
+    const QString other = skelfit::test::guiScratchDirectory("main-window-other") + "/other.c3d";
+    skelfit::test::StudioTrialOptions options = options_;
+    options.frames = 60;
+    skelfit::test::writeStudioTrial(other.toStdString(), options);
+    window->openFile(other);
+    window->waitForLoad();
+    QVERIFY2(solver->logText().isEmpty(), qPrintable(solver->logText()));
+    QCOMPARE(solver->progressBar()->format(), QStringLiteral("Idle"));
   }
 };
 

@@ -12,6 +12,7 @@
 #include <QStatusBar>
 #include <QtTest>
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <vector>
 
@@ -19,9 +20,14 @@
 #include "GymGenerator.h"
 #include "TestSupport.h"
 #include "skelfit/app/document/Document.h"
-#include "skelfit/app/panels/MainWindow.h"
-#include "skelfit/app/view/SceneView.h"
 #include "skelfit/app/document/TrialLoader.h"
+#include "skelfit/app/jobs/EnvelopeBuilder.h"
+#include "skelfit/app/jobs/Exporter.h"
+#include "skelfit/app/jobs/FitSolution.h"
+#include "skelfit/app/panels/EnvelopeToolBar.h"
+#include "skelfit/app/panels/MainWindow.h"
+#include "skelfit/app/panels/PlotsPanel.h"
+#include "skelfit/app/view/SceneView.h"
 #include "skelfit/core/Project.h"
 #include "skelfit/core/TrialIO.h"
 
@@ -147,6 +153,93 @@ class ProjectTest : public QObject {
     QCOMPARE(window.sceneView()->skeletonBoneCount(), 0);
     QVERIFY(document->skeletonMotion() == nullptr);
     QVERIFY2(window.windowTitle().contains("gym.c3d"), qPrintable(window.windowTitle()));
+  }
+
+  // Issue 16: after reopening a project every export and the envelope were greyed out and the
+  // plots asked for a fit. The saved fit is live again: the motion is solved as `skelfit solve`
+  // solves the gym, so the BVH is the same file, byte for byte.
+  void aReopenedProjectExportsAndPlotsItsSavedFit() {
+    const std::string solved = (directory_ + "/solved").toStdString();
+    const skelfit::test::CommandResult solve = skelfit::test::runSkelfit(
+        {"solve", "--project", projectPath_.toStdString(), "gym", "--out", solved});
+    QVERIFY2(solve.exitCode == 0, solve.standardError.c_str());
+
+    MainWindow window;
+    window.setInteractive(false);
+    window.setRecordsRecentFiles(false);
+    window.resize(1200, 800);
+    window.show();
+    QSignalSpy finished(&window, &MainWindow::loadFinished);
+    window.openFile(projectPath_);
+    window.waitForLoad();
+    QVERIFY2(finished.count() == 1 && finished.front().at(0).toBool(),
+             qPrintable(finished.front().at(1).toString()));
+    skelfit::app::Document* document = window.document();
+    QVERIFY(document->fitSolution() != nullptr);
+    QVERIFY(document->fitSolution()->restored);
+    QVERIFY(document->fitSolution()->global.has_value());
+    QVERIFY(document->skeletonMotion() == document->fitSolution()->motion);
+    QVERIFY(!document->isModified());
+
+    skelfit::app::Exporter* exporter = window.exporter();
+    QVERIFY(exporter->bvhAction()->isEnabled());
+    QVERIFY(exporter->fittedC3dAction()->isEnabled());
+    // The dialogs start in the project's folder, named after the actor and the trial.
+    const QString actor = QString::fromStdString(document->projectRecord().actor);
+    const QString expectedName = actor.isEmpty() || actor == "gym" ? QStringLiteral("gym.bvh")
+                                                                   : actor + "_gym.bvh";
+    QCOMPARE(exporter->suggestedPath("bvh"), directory_ + "/" + expectedName);
+
+    const QString bvh = directory_ + "/reopened.bvh";
+    QString why;
+    QVERIFY2(exporter->exportBvh(bvh, skelfit::BvhUnits::kCentimetres, std::nullopt, &why),
+             qPrintable(why));
+    QFile ours(bvh), theirs(QString::fromStdString(solved + "/gym/skeleton.bvh"));
+    QVERIFY(ours.open(QIODevice::ReadOnly) && theirs.open(QIODevice::ReadOnly));
+    const QByteArray ourBytes = ours.readAll();
+    QVERIFY(ourBytes.size() > 10000);
+    QVERIFY2(ourBytes == theirs.readAll(), "the BVH differs from skelfit solve's");
+
+    const QString c3d = directory_ + "/reopened.c3d";
+    QVERIFY2(exporter->exportFittedC3d(c3d, &why), qPrintable(why));
+    const skelfit::MarkerTrial fitted = skelfit::readTrial(c3d.toStdString());
+    QCOMPARE(fitted.frameCount(), gym_.trial.frameCount());
+    const int joints = document->fitSolution()->skeleton().articulationCount();
+    QCOMPARE(fitted.markerCount(),
+             joints + static_cast<int>(document->fitSolution()->markers.size()));
+    QVERIFY(document->fitSolution()->markers.size() > 30);
+
+    // The residual plot has a value in every frame, near the saved residual.
+    skelfit::app::PlotsPanel* plots = window.plotsPanel();
+    plots->setKind(skelfit::app::PlotKind::kResidual);
+    QCOMPARE(plots->data().values.size(), size_t{1});
+    const std::vector<double>& residuals = plots->data().values.front();
+    QCOMPARE(static_cast<int>(residuals.size()), gym_.trial.frameCount());
+    double sum = 0.0;
+    for (double value : residuals) {
+      QVERIFY(std::isfinite(value));
+      sum += value * value;
+    }
+    const double rms = std::sqrt(sum / static_cast<double>(residuals.size()));
+    const double saved = document->results()->residualRms;
+    qInfo().noquote() << QStringLiteral("residual RMS %1 mm reposed, %2 mm saved")
+                             .arg(rms, 0, 'f', 3)
+                             .arg(saved, 0, 'f', 3);
+    QVERIFY2(std::abs(rms - saved) < 0.25 * saved, qPrintable(QString::number(rms)));
+
+    // The envelope is built over the saved skeleton, and its exports follow.
+    skelfit::app::EnvelopeToolBar* envelope = window.envelopeToolBar();
+    envelope->builder()->waitForFinished();
+    if (!document->envelope()) {
+      QVERIFY(envelope->buildAction()->isEnabled());
+      envelope->buildAction()->trigger();
+      envelope->builder()->waitForFinished();
+    }
+    QVERIFY(document->envelope() != nullptr);
+    QVERIFY(exporter->envelopeMeshAction()->isEnabled());
+    QVERIFY(exporter->gltfAction()->isEnabled());
+    QVERIFY2(exporter->exportGltf(directory_ + "/reopened.glb", &why), qPrintable(why));
+    QVERIFY(QFileInfo(directory_ + "/reopened.glb").size() > 10000);
   }
 
   void theScreenshotShowsTheSkeleton() {

@@ -30,6 +30,8 @@
 #include "GuiTestSupport.h"
 #include "StudioTestTrials.h"
 #include "skelfit/app/document/Document.h"
+#include "skelfit/app/document/FitQuality.h"
+#include "skelfit/app/document/SolverSettings.h"
 #include "skelfit/app/jobs/EnvelopeBuilder.h"
 #include "skelfit/app/panels/EnvelopeToolBar.h"
 #include "skelfit/app/jobs/Exporter.h"
@@ -40,6 +42,9 @@
 #include "skelfit/app/view/SceneView.h"
 #include "skelfit/app/panels/SolverPanel.h"
 #include "skelfit/core/Bvh.h"
+#include "skelfit/core/Error.h"
+#include "skelfit/core/Project.h"
+#include "skelfit/core/Resources.h"
 #include "skelfit/core/TrialIO.h"
 #include "skelfit/envelope/Envelope.h"
 #include "skelfit/solver/FitResults.h"
@@ -117,6 +122,22 @@ bool readObj(const QString& path, std::vector<Eigen::Vector3f>* vertices,
     }
   }
   return true;
+}
+
+// Pixels of an image near a colour (each channel within 40).
+int pixelsNear(const QImage& image, const QColor& colour) {
+  int count = 0;
+  for (int y = 0; y < image.height(); ++y) {
+    for (int x = 0; x < image.width(); ++x) {
+      const QColor pixel = image.pixelColor(x, y);
+      if (std::abs(pixel.red() - colour.red()) < 40 &&
+          std::abs(pixel.green() - colour.green()) < 40 &&
+          std::abs(pixel.blue() - colour.blue()) < 40) {
+        ++count;
+      }
+    }
+  }
+  return count;
 }
 
 }  // namespace
@@ -319,6 +340,129 @@ class SolverTest : public QObject {
           skelfit::jointPositions(global.skeleton, global.poses[frame]);
       QCOMPARE(drawn.size(), expected.size());
       for (size_t j = 0; j < drawn.size(); ++j) QVERIFY((drawn[j] - expected[j]).norm() < 1e-6);
+    }
+  }
+
+  // Issue 16: a fit at 41 mm RMS showed the same blue "Done" bar as a 1.6 mm one. The bar now
+  // shows the fit's quality against the settings' thresholds, in colour, with the reasons.
+  void aFitIsJudgedAndABadOneLooksBad() {
+    using skelfit::app::Quality;
+    QVERIFY(document()->results().has_value());
+    QVERIFY(panel()->quality().has_value());
+    const skelfit::app::QualityAssessment good = *panel()->quality();
+    qInfo().noquote() << "quality:" << good.word() << good.headline << good.reasons.join("; ");
+    QCOMPARE(good.quality, Quality::kGood);
+    QVERIFY2(panel()->progressBar()->format().contains("good"),
+             qPrintable(panel()->progressBar()->format()));
+    const QImage goodBar = panel()->progressBar()->grab().toImage();
+    goodBar.save(directory_ + "/bar-good.png");
+    const QColor green = skelfit::app::qualityColor(Quality::kGood);
+    const QColor red = skelfit::app::qualityColor(Quality::kBad);
+    const int barPixels = goodBar.width() * goodBar.height();
+    QVERIFY2(pixelsNear(goodBar, green) > barPixels / 3,
+             qPrintable(QString::number(pixelsNear(goodBar, green))));
+    QCOMPARE(pixelsNear(goodBar, red), 0);
+
+    // Thresholds the fit's residual exceeds: the same fit is bad, and says why and what to do.
+    const double rms = document()->results()->residualRms;
+    skelfit::app::SolverSettings strict = document()->solverSettings();
+    strict.quality.markerRmsCheckMm = rms / 4;
+    strict.quality.markerRmsBadMm = rms / 2;
+    document()->undoStack()->push(
+        new skelfit::app::SolverSettingsEditCommand(document(), strict, "strict"));
+    QVERIFY(panel()->quality().has_value());
+    QCOMPARE(panel()->quality()->quality, Quality::kBad);
+    QVERIFY2(panel()->progressBar()->format().contains("bad"),
+             qPrintable(panel()->progressBar()->format()));
+    const QString tip = panel()->progressBar()->toolTip();
+    QVERIFY2(tip.contains(QStringLiteral("marker RMS %1 mm (bad above %2 mm)")
+                              .arg(rms, 0, 'f', 1)
+                              .arg(rms / 2, 0, 'f', 1)),
+             qPrintable(tip));
+    QVERIFY2(tip.contains("What to do"), qPrintable(tip));
+    const QImage badBar = panel()->progressBar()->grab().toImage();
+    badBar.save(directory_ + "/bar-bad.png");
+    QVERIFY2(pixelsNear(badBar, red) > barPixels / 3,
+             qPrintable(QString::number(pixelsNear(badBar, red))));
+    QCOMPARE(pixelsNear(badBar, green), 0);
+
+    // The thresholds are saved with the project's settings, and read back.
+    const skelfit::Project project = document()->projectForSaving();
+    QVERIFY(!project.solver.quality.empty());
+    const skelfit::Project reread =
+        skelfit::parseProject(skelfit::projectToJson(project), project.file);
+    QVERIFY(skelfit::app::solverSettingsOf(reread).quality == strict.quality);
+    document()->undoStack()->undo();
+    QCOMPARE(panel()->quality()->quality, Quality::kGood);
+    QVERIFY(document()->projectForSaving().solver.quality.empty());
+  }
+
+  void theQualityNamesTheFiguresPastTheirLimits() {
+    using skelfit::app::Quality;
+    const skelfit::SkeletonTemplate nominal = skelfit::loadTemplate("humanoid");
+    skelfit::ProjectResults results;
+    results.stage = "global";
+    results.residualRms = 1.5;
+    for (const skelfit::Articulation& a : nominal.articulations()) {
+      if (a.parent < 0 || a.restTranslation.norm() < 1.0) continue;
+      // An actor 10 % taller than the template, in its proportions.
+      results.bones[nominal.articulation(a.parent).name + "-" + a.name].length =
+          1.1 * a.restTranslation.norm();
+    }
+    results.joints["LeftLeg"].precision = 4.0;
+    results.joints["LeftLeg"].coverage = 0.9;
+    const skelfit::app::QualityThresholds limits;
+    QCOMPARE(skelfit::app::assessFit(results, &nominal, limits).quality, Quality::kGood);
+
+    // One forearm 20 % longer than the other: asymmetric (check); twice as long: off the
+    // template's proportions (bad).
+    const int forearm = nominal.find("LeftForeArm");
+    QVERIFY(forearm >= 0);
+    const std::string bone = nominal.articulation(nominal.articulation(forearm).parent).name +
+                             "-" + nominal.articulation(forearm).name;
+    const double length = results.bones[bone].length;
+    results.bones[bone].length = 1.2 * length;
+    skelfit::app::QualityAssessment assessed = skelfit::app::assessFit(results, &nominal, limits);
+    QCOMPARE(assessed.quality, Quality::kCheck);
+    QVERIFY2(assessed.reasons.join(";").contains("asymmetric by 18 %"),
+             qPrintable(assessed.reasons.join(";")));
+    QVERIFY(assessed.advice.isEmpty());
+    results.bones[bone].length = 2.0 * length;
+    results.joints["LeftLeg"].coverage = 0.1;
+    assessed = skelfit::app::assessFit(results, &nominal, limits);
+    QCOMPARE(assessed.quality, Quality::kBad);
+    QVERIFY2(assessed.reasons.join(";").contains(QString::fromStdString(
+                 "bone " + bone + " off the template's proportions by 100 % (bad above 70 %)")),
+             qPrintable(assessed.reasons.join(";")));
+    QVERIFY2(assessed.reasons.join(";").contains(
+                 "joint LeftLeg coverage 10 % (bad below 20 %)"),
+             qPrintable(assessed.reasons.join(";")));
+    QVERIFY2(assessed.advice.contains("template"), qPrintable(assessed.advice));
+
+    // A solved trial: its residual and the frames it could not pose.
+    QCOMPARE(skelfit::app::assessTrialSolve(1.6, 0, 1000, limits).quality, Quality::kGood);
+    const skelfit::app::QualityAssessment trial =
+        skelfit::app::assessTrialSolve(51.3, 100, 1000, limits);
+    QCOMPARE(trial.quality, Quality::kBad);
+    QCOMPARE(trial.reasons.front(), QStringLiteral("marker RMS 51.3 mm (bad above 10.0 mm)"));
+    QCOMPARE(trial.reasons.back(), QStringLiteral("frames not posed 10.0 % (check above 5.0 %)"));
+
+    // Thresholds from a project: wrong ones are refused naming the field.
+    QVERIFY(skelfit::app::qualityThresholdsFromJson(
+                skelfit::app::qualityThresholdsToJson(limits), "p.skelfit") == limits);
+    try {
+      skelfit::app::qualityThresholdsFromJson(R"({"markerRmsBadMm": "high"})", "p.skelfit");
+      QFAIL("a text threshold was taken");
+    } catch (const skelfit::InputError& error) {
+      QCOMPARE(QString::fromStdString(error.what()),
+               QStringLiteral("p.skelfit: solver.quality.markerRmsBadMm: must be a number"));
+    }
+    try {
+      skelfit::app::qualityThresholdsFromJson(R"({"markerRmsCheckMm": 20})", "p.skelfit");
+      QFAIL("a check limit above the bad one was taken");
+    } catch (const skelfit::InputError& error) {
+      QVERIFY2(QString::fromStdString(error.what()).contains("markerRmsCheckMm is above"),
+               error.what());
     }
   }
 

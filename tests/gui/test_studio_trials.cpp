@@ -6,6 +6,7 @@
 // shows as missing and fails to solve, naming the file.
 
 #include <QAbstractItemModelTester>
+#include <QBrush>
 #include <QDir>
 #include <QElapsedTimer>
 #include <QFile>
@@ -24,6 +25,7 @@
 #include "StudioTestTrials.h"
 #include "TestSupport.h"
 #include "skelfit/app/document/Document.h"
+#include "skelfit/app/document/SolverSettings.h"
 #include "skelfit/app/jobs/FitSolution.h"
 #include "skelfit/app/panels/MainWindow.h"
 #include "skelfit/app/panels/SolverPanel.h"
@@ -223,8 +225,36 @@ class TrialsTest : public QObject {
     QVERIFY(progress.count() > 2);
     QCOMPARE(state("walk"), TrialState::kSolved);
     QCOMPARE(state("squat"), TrialState::kSolved);
+    // Solved here: judged by the residual (the RMS column) and the frames not posed.
     QCOMPARE(model()->index(1, TrialsModel::kStateColumn).data().toString(),
-             QStringLiteral("solved"));
+             QStringLiteral("solved \u2014 good"));
+    for (const char* id : {"walk", "squat"}) {
+      const int row = model()->rowOf(id);
+      const auto solved = panel()->solvedTrial(id);
+      QVERIFY(solved != nullptr);
+      QCOMPARE(model()->index(row, TrialsModel::kRmsColumn).data().toString(),
+               QString::number(solved->solution.motion.rms, 'f', 2));
+      QCOMPARE(model()->index(row, 0).data(TrialsModel::kQualityRole).toInt(),
+               static_cast<int>(skelfit::app::Quality::kGood));
+    }
+    {
+      // With limits the walk's residual exceeds, it reads bad, in red, saying why.
+      const int row = model()->rowOf("walk");
+      const double rms = panel()->solvedTrial("walk")->solution.motion.rms;
+      skelfit::app::SolverSettings strict = document()->solverSettings();
+      strict.quality.markerRmsCheckMm = rms / 4;
+      strict.quality.markerRmsBadMm = rms / 2;
+      document()->undoStack()->push(
+          new skelfit::app::SolverSettingsEditCommand(document(), strict, "strict"));
+      const QModelIndex state = model()->index(row, TrialsModel::kStateColumn);
+      QCOMPARE(state.data().toString(), QStringLiteral("solved \u2014 bad"));
+      QCOMPARE(state.data(Qt::ForegroundRole).value<QBrush>().color(),
+               skelfit::app::qualityColor(skelfit::app::Quality::kBad));
+      QVERIFY2(state.data(Qt::ToolTipRole).toString().contains("marker RMS"),
+               qPrintable(state.data(Qt::ToolTipRole).toString()));
+      document()->undoStack()->undo();
+      QCOMPARE(state.data().toString(), QStringLiteral("solved \u2014 good"));
+    }
     // The solve state is recorded in the project with the skeleton's digest.
     const skelfit::Project project = document()->projectForSaving();
     const std::string digest = skelfit::skeletonSha256(*document()->fittedSkeleton());

@@ -290,7 +290,7 @@ Project Document::projectForSaving() const {
   if (results_) project.results = results_;
   // The settings the next fit runs with, which are the last fit's unless edited since.
   storeSolverSettings(effectiveLocalSettings(solverSettings_.local, partition_, associations_),
-                      solverSettings_.global, &project);
+                      solverSettings_.global, solverSettings_.quality, &project);
   return project;
 }
 
@@ -320,6 +320,16 @@ void Document::setFitSolution(std::shared_ptr<const FitSolution> solution) {
     emit resultsChanged();
     setModified(true);
   }
+}
+
+void Document::restoreFitSolution(std::shared_ptr<const FitSolution> solution) {
+  viewGym();
+  fit_ = std::move(solution);
+  envelope_.reset();
+  if (fit_) motion_ = fit_->motion;
+  emit fitSolutionChanged();
+  emit skeletonChanged();
+  emit envelopeChanged();
 }
 
 void Document::setResults(std::optional<ProjectResults> results) {

@@ -14,6 +14,10 @@ bool SolverSettings::isValid(std::string* why) const {
     if (why) *why = "global stage: " + problem;
     return false;
   }
+  if (!quality.isValid(&problem)) {
+    if (why) *why = "quality thresholds: " + problem;
+    return false;
+  }
   return true;
 }
 
@@ -25,6 +29,9 @@ SolverSettings solverSettingsOf(const Project& project) {
   }
   if (!project.solver.global.empty()) {
     settings.global = globalSettingsFromJson(project.solver.global, source);
+  }
+  if (!project.solver.quality.empty()) {
+    settings.quality = qualityThresholdsFromJson(project.solver.quality, source);
   }
   return settings;
 }
@@ -48,9 +55,11 @@ LocalSettings effectiveLocalSettings(const LocalSettings& base, const PartitionR
 }
 
 void storeSolverSettings(const LocalSettings& local, const GlobalSettings& global,
-                         Project* project) {
+                         const QualityThresholds& quality, Project* project) {
   project->solver.local = localSettingsToJson(local);
   project->solver.global = globalSettingsToJson(global);
+  project->solver.quality =
+      quality == QualityThresholds() ? std::string() : qualityThresholdsToJson(quality);
 }
 
 SolverSettingsEditCommand::SolverSettingsEditCommand(Document* document, SolverSettings after,

@@ -11,6 +11,7 @@
 #include <map>
 #include <new>
 
+#include "skelfit/app/jobs/FitSolution.h"
 #include "skelfit/core/Error.h"
 #include "skelfit/core/Project.h"
 #include "skelfit/core/Resources.h"
@@ -244,8 +245,27 @@ LoadedTrial loadProjectFile(const QString& path, const QString& relinkTo) {
     }
     result.results = project.results;
     if (project.results && project.results->skeleton) {
-      result.skeletonMotion =
-          std::make_shared<SkeletonMotion>(poseSkeleton(*project.results->skeleton, *trial));
+      try {
+        // As `skelfit solve` poses a trial: with the project's global-stage settings.
+        TrialSolveSettings settings;
+        if (!project.solver.global.empty()) {
+          settings.motion = globalSettingsFromJson(project.solver.global, path.toStdString());
+        }
+        std::optional<FitSolution> fit =
+            restoredFitSolution(*trial, *project.results, settings);
+        if (fit) {
+          auto restored = std::make_shared<const FitSolution>(std::move(*fit));
+          result.skeletonMotion = restored->motion;
+          result.fit = std::move(restored);
+        }
+      } catch (const InputError&) {
+        // Settings the solver refuses (reported when the document takes them) or a skeleton
+        // without placed markers: the skeleton is still shown, posed marker by marker.
+      }
+      if (!result.skeletonMotion) {
+        result.skeletonMotion =
+            std::make_shared<SkeletonMotion>(poseSkeleton(*project.results->skeleton, *trial));
+      }
     }
     result.trial = std::move(trial);
   } catch (const InputError& error) {

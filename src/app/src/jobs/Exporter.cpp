@@ -47,6 +47,21 @@ bool attempt(const QString& path, QString* why, const std::function<void()>& wri
   return false;
 }
 
+// A file name part: characters other than letters, digits, '-', '_' and '.' become '_'.
+QString fileNamePart(const QString& text) {
+  QString part;
+  for (const QChar c : text.trimmed()) {
+    part += c.isLetterOrNumber() || c == QLatin1Char('-') || c == QLatin1Char('.') ? c
+                                                                                  : QLatin1Char('_');
+  }
+  return part;
+}
+
+bool writableDirectory(const QString& path) {
+  const QFileInfo info(path);
+  return !path.isEmpty() && info.isDir() && info.isWritable();
+}
+
 bool fail(const QString& path, const QString& problem, QString* why) {
   if (why) *why = path + QStringLiteral(": ") + problem;
   return false;
@@ -177,9 +192,29 @@ void Exporter::chooseBvh() {
          why);
 }
 
+QString Exporter::suggestedPath(const QString& suffix) const {
+  const QString project = document_->projectPath();
+  const QString trial = document_->gymTrialPath();
+  QString directory;
+  for (const QString& candidate :
+       {project.isEmpty() ? QString() : QFileInfo(project).absolutePath(),
+        QSettings().value(kExportDirectoryKey).toString(),
+        trial.isEmpty() ? QString() : QFileInfo(trial).absolutePath()}) {
+    if (writableDirectory(candidate)) {
+      directory = candidate;
+      break;
+    }
+  }
+  if (directory.isEmpty()) directory = QDir::homePath();
+  const QString actor = fileNamePart(QString::fromStdString(document_->projectRecord().actor));
+  QString name = trial.isEmpty() ? QStringLiteral("export") : fileNamePart(QFileInfo(trial).completeBaseName());
+  if (!actor.isEmpty() && actor != name) name = actor + QLatin1Char('_') + name;
+  return QDir(directory).filePath(name + QLatin1Char('.') + suffix);
+}
+
 QString Exporter::chooseFile(const QString& title, const QString& filter, const QString& suffix) {
   QSettings settings;
-  QFileDialog dialog(window_, title, settings.value(kExportDirectoryKey).toString(), filter);
+  QFileDialog dialog(window_, title, suggestedPath(suffix), filter);
   dialog.setAcceptMode(QFileDialog::AcceptSave);
   dialog.setDefaultSuffix(suffix);
   if (dialog.exec() != QDialog::Accepted || dialog.selectedFiles().isEmpty()) return {};

@@ -104,6 +104,43 @@ std::optional<FitSolution> solveFit(const MarkerTrial& trial, const SkeletonTemp
   return solution;
 }
 
+std::optional<FitSolution> restoredFitSolution(const MarkerTrial& trial,
+                                               const ProjectResults& results,
+                                               const TrialSolveSettings& settings,
+                                               const std::function<bool(double)>& progress) {
+  if (!results.skeleton) {
+    throw InputError(ErrorKind::kInvalid, trial.sourceFile(),
+                     "the project's results have no fitted skeleton");
+  }
+  const auto start = std::chrono::steady_clock::now();
+  TrialSolution solved =
+      solveTrial(trial, *results.skeleton, settings, [&](const std::string&, double fraction,
+                                                         double) {
+        return !progress || progress(fraction);
+      });
+  if (solved.cancelled) return std::nullopt;
+  FitSolution solution;
+  solution.restored = true;
+  solution.results = results;
+  solution.request.global = settings.motion;
+  if (results.stage == "global") {
+    solution.stages = FitStages::kLocalAndGlobal;
+    solution.markers = std::move(solved.markers);
+    solution.global = std::move(solved.motion);
+  } else {
+    solution.stages = FitStages::kLocal;
+    solution.local.adjustment.done = true;
+    solution.local.adjustment.skeleton = std::move(solved.motion.skeleton);
+    solution.local.adjustment.poses = std::move(solved.motion.poses);
+    solution.local.adjustment.posed = std::move(solved.motion.posed);
+  }
+  solution.request.stages = solution.stages;
+  solution.motion = std::make_shared<SkeletonMotion>(skeletonMotionOf(solution));
+  solution.seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return solution;
+}
+
 SkeletonMotion skeletonMotionOf(const FitSolution& solution) {
   return posedSkeletonMotion(solution.skeleton(), solution.poses(), solution.posed());
 }

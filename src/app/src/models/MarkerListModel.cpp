@@ -1,13 +1,21 @@
 #include "skelfit/app/models/MarkerListModel.h"
 
 #include <QBrush>
+#include <QUndoStack>
+#include <cmath>
 
 #include "skelfit/app/document/Document.h"
+#include "skelfit/app/document/DocumentCommands.h"
+#include "skelfit/app/view/LabelDisplay.h"
 #include "skelfit/app/view/SceneColors.h"
 
 namespace skelfit::app {
 
-MarkerListModel::MarkerListModel(QObject* parent) : QAbstractTableModel(parent) {}
+MarkerListModel::MarkerListModel(QObject* parent) : QAbstractTableModel(parent) {
+  connect(LabelDisplay::instance(), &LabelDisplay::changed, this, [this] {
+    if (rowCount() > 0) emit dataChanged(index(0, kLabelColumn), index(rowCount() - 1, kLabelColumn));
+  });
+}
 MarkerListModel::~MarkerListModel() = default;
 
 void MarkerListModel::setDocument(Document* document) {
@@ -16,6 +24,11 @@ void MarkerListModel::setDocument(Document* document) {
   if (document_) {
     connect(document_, &Document::trialChanged, this, &MarkerListModel::reset);
     connect(document_, &Document::assignmentChanged, this, [this] {
+      if (rowCount() > 0) {
+        emit dataChanged(index(0, 0), index(rowCount() - 1, kColumnCount - 1));
+      }
+    });
+    connect(document_, &Document::associationsChanged, this, [this] {
       if (rowCount() > 0) {
         emit dataChanged(index(0, 0), index(rowCount() - 1, kColumnCount - 1));
       }
@@ -75,13 +88,24 @@ QVariant MarkerListModel::data(const QModelIndex& index, int role) const {
     case Qt::DisplayRole:
       switch (index.column()) {
         case kLabelColumn:
-          return QString::fromStdString(trial.labels()[marker]);
+          return LabelDisplay::instance()->label(trial.labels()[marker]);
         case kSegmentColumn: {
           const QString segment = document_->segmentNameOfMarker(marker);
           return segment.isEmpty() ? tr("unassigned") : segment;
         }
         case kSeenColumn:
           return QStringLiteral("%1%").arg(100.0 * seenFraction_[marker], 0, 'f', 1);
+        case kWeightColumn:
+          return QString::number(document_->weightOfMarker(marker), 'g', 4);
+      }
+      break;
+    case Qt::EditRole:
+      if (index.column() == kSegmentColumn) return document_->segmentNameOfMarker(marker);
+      if (index.column() == kWeightColumn) return document_->weightOfMarker(marker);
+      break;
+    case Qt::CheckStateRole:
+      if (index.column() == kNoisyColumn) {
+        return document_->isMarkerNoisy(marker) ? Qt::Checked : Qt::Unchecked;
       }
       break;
     case Qt::DecorationRole:
@@ -94,13 +118,22 @@ QVariant MarkerListModel::data(const QModelIndex& index, int role) const {
       }
       break;
     case Qt::TextAlignmentRole:
-      if (index.column() == kSeenColumn) return int(Qt::AlignRight | Qt::AlignVCenter);
+      if (index.column() == kSeenColumn || index.column() == kWeightColumn) {
+        return int(Qt::AlignRight | Qt::AlignVCenter);
+      }
       break;
-    case Qt::ToolTipRole:
-      return tr("%1: seen in %2 of %3 frames")
-          .arg(QString::fromStdString(trial.labels()[marker]))
-          .arg(trial.seenCount(marker))
-          .arg(trial.frameCount());
+    case Qt::ToolTipRole: {
+      QString tip = tr("%1: seen in %2 of %3 frames")
+                        .arg(QString::fromStdString(trial.labels()[marker]))
+                        .arg(trial.seenCount(marker))
+                        .arg(trial.frameCount());
+      const MarkerAssociation* association = document_->associationOfMarker(marker);
+      if (association && (!association->segment.empty() || association->weight ||
+                          association->noisy)) {
+        tip += tr("; set by hand");
+      }
+      return tip;
+    }
     case kMarkerIndexRole:
       return marker;
     case kSeenFractionRole:
@@ -120,8 +153,116 @@ QVariant MarkerListModel::headerData(int section, Qt::Orientation orientation, i
       return tr("Segment");
     case kSeenColumn:
       return tr("Seen");
+    case kWeightColumn:
+      return tr("Weight");
+    case kNoisyColumn:
+      return tr("Noisy");
   }
   return {};
+}
+
+Qt::ItemFlags MarkerListModel::flags(const QModelIndex& index) const {
+  Qt::ItemFlags flags = QAbstractTableModel::flags(index);
+  if (!index.isValid() || !document_ || !document_->hasTrial()) return flags;
+  switch (index.column()) {
+    case kSegmentColumn:
+      if (!segmentChoices().isEmpty()) flags |= Qt::ItemIsEditable;
+      break;
+    case kWeightColumn:
+      flags |= Qt::ItemIsEditable;
+      break;
+    case kNoisyColumn:
+      flags |= Qt::ItemIsUserCheckable;
+      break;
+  }
+  return flags;
+}
+
+QStringList MarkerListModel::segmentChoices() const {
+  QStringList segments;
+  // Without a marker set there is nothing an association could override.
+  if (!document_ || !document_->markerSet()) return segments;
+  if (document_->skeletonTemplate()) {
+    for (const Articulation& a : document_->skeletonTemplate()->articulations()) {
+      segments << QString::fromStdString(a.name);
+    }
+  } else if (document_->markerSet()) {
+    for (const MarkerSetEntry& entry : document_->markerSet()->entries()) {
+      const QString name = QString::fromStdString(entry.segment);
+      if (!segments.contains(name)) segments << name;
+    }
+  }
+  return segments;
+}
+
+bool MarkerListModel::assignSegment(const std::vector<int>& markers, const QString& segment) {
+  if (!document_ || !document_->hasTrial() || markers.empty()) return false;
+  if (!segment.isEmpty() && !segmentChoices().contains(segment)) {
+    emit message(tr("There is no segment %1 in the template").arg(segment));
+    return false;
+  }
+  const MarkerTrial& trial = *document_->trial();
+  std::vector<MarkerAssociation> associations = document_->associations();
+  QStringList labels;
+  for (int marker : markers) {
+    if (marker < 0 || marker >= trial.markerCount()) continue;
+    if (document_->segmentNameOfMarker(marker) == segment) continue;
+    const std::string label = MarkerSet::stripSubject(trial.labels()[static_cast<size_t>(marker)]);
+    MarkerAssociation* association = nullptr;
+    for (MarkerAssociation& a : associations) {
+      if (a.label == label) association = &a;
+    }
+    if (!association) {
+      associations.push_back(MarkerAssociation{label, {}, std::nullopt, std::nullopt});
+      association = &associations.back();
+    }
+    association->segment = segment.toStdString();
+    labels << LabelDisplay::instance()->label(trial.labels()[static_cast<size_t>(marker)]);
+  }
+  if (labels.isEmpty()) return false;
+  const QString text = segment.isEmpty()
+                           ? tr("Detach %1").arg(labels.join(QStringLiteral(", ")))
+                           : tr("Put %1 on %2").arg(labels.join(QStringLiteral(", ")), segment);
+  document_->undoStack()->push(
+      new AssociationsEditCommand(document_, std::move(associations), text));
+  emit message(text);
+  return true;
+}
+
+bool MarkerListModel::setData(const QModelIndex& index, const QVariant& value, int role) {
+  if (!index.isValid() || !document_ || !document_->hasTrial() || index.row() >= rowCount()) {
+    return false;
+  }
+  const int marker = index.row();
+  const QString label =
+      LabelDisplay::instance()->label(document_->trial()->labels()[static_cast<size_t>(marker)]);
+  if (index.column() == kSegmentColumn && role == Qt::EditRole) {
+    return assignSegment({marker}, value.toString());
+  }
+  if (index.column() == kWeightColumn && role == Qt::EditRole) {
+    bool ok = false;
+    const double weight = value.toDouble(&ok);
+    if (!ok || !std::isfinite(weight) || weight < 0) {
+      emit message(tr("The weight of %1 must be a number >= 0").arg(label));
+      return false;
+    }
+    if (weight == document_->weightOfMarker(marker)) return false;
+    document_->undoStack()->push(new AssociationsEditCommand(
+        document_,
+        associationsWith(*document_, marker, [&](MarkerAssociation* a) { a->weight = weight; }),
+        tr("Set the weight of %1 to %2").arg(label).arg(weight)));
+    return true;
+  }
+  if (index.column() == kNoisyColumn && role == Qt::CheckStateRole) {
+    const bool noisy = value.toInt() == Qt::Checked;
+    if (noisy == document_->isMarkerNoisy(marker)) return false;
+    document_->undoStack()->push(new AssociationsEditCommand(
+        document_,
+        associationsWith(*document_, marker, [&](MarkerAssociation* a) { a->noisy = noisy; }),
+        noisy ? tr("Mark %1 noisy").arg(label) : tr("Mark %1 not noisy").arg(label)));
+    return true;
+  }
+  return false;
 }
 
 }  // namespace skelfit::app

@@ -5,12 +5,17 @@
 #include <cmath>
 
 #include "skelfit/app/document/Document.h"
+#include "skelfit/app/view/LabelDisplay.h"
 #include "skelfit/app/document/DocumentCommands.h"
 #include "skelfit/app/view/SceneColors.h"
 
 namespace skelfit::app {
 
-MarkerWeightsModel::MarkerWeightsModel(QObject* parent) : QAbstractTableModel(parent) {}
+MarkerWeightsModel::MarkerWeightsModel(QObject* parent) : QAbstractTableModel(parent) {
+  connect(LabelDisplay::instance(), &LabelDisplay::changed, this, [this] {
+    if (rowCount() > 0) emit dataChanged(index(0, 0), index(rowCount() - 1, 0));
+  });
+}
 MarkerWeightsModel::~MarkerWeightsModel() = default;
 
 void MarkerWeightsModel::setDocument(Document* document) {
@@ -55,7 +60,7 @@ QVariant MarkerWeightsModel::data(const QModelIndex& index, int role) const {
     case Qt::EditRole:
       switch (index.column()) {
         case kLabelColumn:
-          return QString::fromStdString(document_->trial()->labels()[marker]);
+          return LabelDisplay::instance()->label(document_->trial()->labels()[marker]);
         case kSegmentColumn:
           return document_->segmentNameOfMarker(marker);
         case kWeightColumn:

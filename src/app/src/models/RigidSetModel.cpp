@@ -8,13 +8,20 @@
 #include <QUndoStack>
 
 #include "skelfit/app/document/Document.h"
+#include "skelfit/app/view/LabelDisplay.h"
 #include "skelfit/app/document/DocumentCommands.h"
 #include "skelfit/app/document/PartitionEditing.h"
 #include "skelfit/app/view/SceneColors.h"
 
 namespace skelfit::app {
 
-RigidSetModel::RigidSetModel(QObject* parent) : QAbstractItemModel(parent) {}
+RigidSetModel::RigidSetModel(QObject* parent) : QAbstractItemModel(parent) {
+  // Labels shown with or without their subject prefix: the rows are the same.
+  connect(LabelDisplay::instance(), &LabelDisplay::changed, this, [this] {
+    emit layoutAboutToBeChanged();
+    emit layoutChanged();
+  });
+}
 RigidSetModel::~RigidSetModel() = default;
 
 void RigidSetModel::setDocument(Document* document) {
@@ -133,7 +140,7 @@ QVariant RigidSetModel::data(const QModelIndex& index, int role) const {
     case kConflictRole:
       return QStringList();
     case Qt::DisplayRole:
-      if (index.column() == kNameColumn) return QString::fromStdString(label);
+      if (index.column() == kNameColumn) return LabelDisplay::instance()->label(label);
       if (index.column() == kSegmentColumn) return document_->segmentNameOfMarker(marker);
       if (index.column() == kNotesColumn && memberships.size() > 1) {
         QStringList others;

@@ -1,6 +1,8 @@
 #include "skelfit/app/models/TrialsModel.h"
 
+#include <QBrush>
 #include <QFileInfo>
+#include <cmath>
 #include <filesystem>
 
 #include "skelfit/app/document/Document.h"
@@ -35,6 +37,15 @@ void TrialsModel::setDocument(Document* document) {
     connect(document_, &Document::sessionTrialsChanged, this, &TrialsModel::onTrialsChanged);
     connect(document_, &Document::resultsChanged, this, &TrialsModel::onStatesChanged);
     connect(document_, &Document::projectChanged, this, &TrialsModel::refresh);
+    connect(document_, &Document::solverSettingsChanged, this, &TrialsModel::onStatesChanged);
+    connect(document_, &Document::trialChanged, this, [this] {
+      // Another gym: the figures of this session's solves belong to the previous one.
+      if (document_->viewedSessionTrial().empty() && !figures_.empty() &&
+          document_->gymTrialPath() != figuresGym_) {
+        figures_.clear();
+        onStatesChanged();
+      }
+    });
   }
   refresh();
 }
@@ -109,7 +120,19 @@ QVariant TrialsModel::data(const QModelIndex& index, int role) const {
   const SessionTrial& trial = trials_[index.row()];
   const TrialState state = states_[index.row()];
   const TrialCheck& check = checks_[index.row()];
+  const std::optional<QualityAssessment> quality = qualityOf(index.row());
+  const auto figures = figures_.find(trial.id);
   switch (role) {
+    case kQualityRole:
+      return quality ? QVariant(static_cast<int>(quality->quality)) : QVariant();
+    case Qt::ForegroundRole:
+      if (index.column() == kStateColumn && quality && quality->quality != Quality::kGood) {
+        return QBrush(qualityColor(quality->quality));
+      }
+      return {};
+    case Qt::TextAlignmentRole:
+      if (index.column() == kRmsColumn) return int(Qt::AlignRight | Qt::AlignVCenter);
+      return {};
     case kIdRole:
       return QString::fromStdString(trial.id);
     case kStateRole:
@@ -121,7 +144,14 @@ QVariant TrialsModel::data(const QModelIndex& index, int role) const {
         case kNameColumn:
           return QString::fromStdString(trial.name);
         case kStateColumn:
-          return stateText(state);
+          return quality ? tr("%1 \u2014 %2").arg(stateText(state), quality->word())
+                         : stateText(state);
+        case kRmsColumn:
+          if (state == TrialState::kSolved && figures != figures_.end() &&
+              std::isfinite(figures->second.rmsMm)) {
+            return QString::number(figures->second.rmsMm, 'f', 2);
+          }
+          return {};
         case kFileColumn: {
           const QString path = QString::fromStdString(trial.file.path.string());
           const QString status = fileStatusText(check.status);
@@ -138,7 +168,10 @@ QVariant TrialsModel::data(const QModelIndex& index, int role) const {
           if (state == TrialState::kStale) {
             return tr("Solved with another skeleton than the current fit: solve it again");
           }
+          if (quality) return quality->toolTip();
           return {};
+        case kRmsColumn:
+          return tr("Marker residual RMS of the solve in this session, mm");
         case kFileColumn:
           return QString::fromStdString(check.message.empty() ? trial.file.path.string()
                                                               : check.message);
@@ -155,6 +188,8 @@ QVariant TrialsModel::headerData(int section, Qt::Orientation orientation, int r
       return tr("Trial");
     case kStateColumn:
       return tr("State");
+    case kRmsColumn:
+      return tr("RMS (mm)");
     case kFileColumn:
       return tr("File");
   }
@@ -170,6 +205,24 @@ int TrialsModel::rowOf(const std::string& id) const {
 
 std::string TrialsModel::idOf(int row) const {
   return row >= 0 && row < rowCount() ? trials_[row].id : std::string();
+}
+
+void TrialsModel::setSolveFigures(const std::string& id, double rmsMm, int flaggedFrames,
+                                  int frames) {
+  if (document_) figuresGym_ = document_->gymTrialPath();
+  figures_[id] = SolveFigures{rmsMm, flaggedFrames, frames};
+  const int row = rowOf(id);
+  if (row >= 0) emit dataChanged(index(row, 0), index(row, kColumnCount - 1));
+}
+
+std::optional<QualityAssessment> TrialsModel::qualityOf(int row) const {
+  if (!document_ || row < 0 || row >= rowCount() || states_[row] != TrialState::kSolved) {
+    return std::nullopt;
+  }
+  const auto found = figures_.find(trials_[row].id);
+  if (found == figures_.end()) return std::nullopt;
+  return assessTrialSolve(found->second.rmsMm, found->second.flaggedFrames,
+                          found->second.frames, document_->solverSettings().quality);
 }
 
 const TrialCheck* TrialsModel::checkOf(int row) const {

@@ -4,6 +4,7 @@
 #include <QApplication>
 #include <QCloseEvent>
 #include <QComboBox>
+#include <QDir>
 #include <QDockWidget>
 #include <QDragEnterEvent>
 #include <QDropEvent>
@@ -20,10 +21,25 @@
 #include <QSignalBlocker>
 #include <QStatusBar>
 #include <QStyle>
+#include <QAbstractItemView>
+#include <QAbstractSpinBox>
+#include <QDialog>
+#include <QDialogButtonBox>
+#include <QKeyEvent>
+#include <QLineEdit>
+#include <QPlainTextEdit>
+#include <QResizeEvent>
+#include <QSaveFile>
+#include <QStyledItemDelegate>
+#include <QTableWidget>
+#include <QTextEdit>
 #include <QTimer>
 #include <QToolBar>
+#include <QVBoxLayout>
 #include <QUndoStack>
+#include <algorithm>
 #include <filesystem>
+#include <functional>
 
 #include "skelfit/app/document/Document.h"
 #include "skelfit/app/document/DocumentCommands.h"
@@ -42,7 +58,9 @@
 #include "skelfit/app/view/TimelineWidget.h"
 #include "skelfit/app/document/TrialLoader.h"
 #include "skelfit/app/panels/TrialsPanel.h"
+#include "skelfit/app/view/LabelDisplay.h"
 #include "skelfit/app/view/ViewSupport.h"
+#include "skelfit/core/Resources.h"
 #include "skelfit/core/Error.h"
 #include "ui_MainWindow.h"
 
@@ -87,6 +105,13 @@ MainWindow::MainWindow(QWidget* parent)
   connect(document_, &Document::projectChanged, this, &MainWindow::updateTitle);
   connect(document_, &Document::selectedMarkerChanged, this, &MainWindow::syncListSelection);
 
+  finishMenus();
+  ui_->markersDock->raise();
+  if (auto* solverDock = findChild<QDockWidget*>(QStringLiteral("solverDock"))) solverDock->raise();
+  qApp->installEventFilter(this);
+  defaultState_ = saveState();
+  resizeDocks({ui_->markersDock}, {defaultDockWidth(width())}, Qt::Horizontal);
+
   updateTitle();
   updateRecentMenu();
   updateUpAxisActions();
@@ -100,6 +125,234 @@ void MainWindow::restoreLayout() {
   QSettings settings;
   restoreGeometry(settings.value(kGeometryKey).toByteArray());
   restoreState(settings.value(kStateKey).toByteArray());
+  fitDocksToWidth();
+}
+
+int MainWindow::defaultDockWidth(int windowWidth) {
+  return std::clamp(windowWidth * 3 / 10, 260, 420);
+}
+
+void MainWindow::resetLayout() {
+  restoreState(defaultState_);
+  for (QDockWidget* dock : findChildren<QDockWidget*>()) {
+    dock->setFloating(false);
+    dock->show();
+  }
+  for (QToolBar* bar : findChildren<QToolBar*>()) bar->show();
+  ui_->markersDock->raise();
+  if (auto* solver = findChild<QDockWidget*>(QStringLiteral("solverDock"))) solver->raise();
+  resizeDocks({ui_->markersDock}, {defaultDockWidth(width())}, Qt::Horizontal);
+}
+
+void MainWindow::fitDocksToWidth() {
+  QDockWidget* dock = ui_->markersDock;
+  if (!dock->isVisible() || dock->isFloating()) return;
+  const int limit = width() * 45 / 100;
+  if (dock->width() > limit) {
+    resizeDocks({dock}, {std::min(limit, defaultDockWidth(width()))}, Qt::Horizontal);
+  }
+}
+
+void MainWindow::resizeEvent(QResizeEvent* event) {
+  QMainWindow::resizeEvent(event);
+  fitDocksToWidth();
+}
+
+bool MainWindow::eventFilter(QObject* watched, QEvent* event) {
+  if (event->type() == QEvent::ShortcutOverride && watched->isWidgetType()) {
+    auto* widget = static_cast<QWidget*>(watched);
+    const auto* key = static_cast<QKeyEvent*>(event);
+    const Qt::KeyboardModifiers modifiers =
+        key->modifiers() & ~(Qt::ShiftModifier | Qt::KeypadModifier);
+    // A key without Ctrl, Alt or Meta that types something (or Space) belongs to the editor.
+    const bool typing = modifiers == Qt::NoModifier &&
+                        (!key->text().isEmpty() && key->text().at(0).isPrint());
+    if (typing && widget->window() == this) {
+      for (QWidget* w = widget; w && w != this; w = w->parentWidget()) {
+        if (qobject_cast<QLineEdit*>(w) || qobject_cast<QAbstractSpinBox*>(w) ||
+            qobject_cast<QComboBox*>(w) || qobject_cast<QTextEdit*>(w) ||
+            qobject_cast<QPlainTextEdit*>(w)) {
+          event->accept();
+          return true;
+        }
+        // An item view's editor (a line edit or combo box inside the view) is caught above.
+        if (qobject_cast<QAbstractItemView*>(w)) break;
+      }
+    }
+  }
+  return QMainWindow::eventFilter(watched, event);
+}
+
+void MainWindow::finishMenus() {
+  // View: the docks, then the toolbars in a submenu (the Envelope toolbar and the envelope's
+  // visibility are different things), then Reset Layout.
+  QMenu* view = ui_->menuView;
+  QMenu* toolbars = new QMenu(tr("&Toolbars"), view);
+  toolbars->setObjectName(QStringLiteral("menuToolbars"));
+  for (QToolBar* bar : findChildren<QToolBar*>()) {
+    view->removeAction(bar->toggleViewAction());
+    QAction* toggle = bar->toggleViewAction();
+    toggle->setText(bar->windowTitle());
+    toolbars->addAction(toggle);
+  }
+  view->addSeparator();
+  view->addMenu(toolbars);
+  QAction* reset = view->addAction(tr("&Reset Layout"));
+  reset->setObjectName(QStringLiteral("actionResetLayout"));
+  reset->setStatusTip(tr("Put every panel and toolbar back where it starts"));
+  connect(reset, &QAction::triggered, this, &MainWindow::resetLayout);
+
+  // File: the marker set as the document uses it, out and in.
+  auto* importSet = new QAction(tr("&Import Marker Set\u2026"), this);
+  importSet->setObjectName(QStringLiteral("actionImportMarkerSet"));
+  importSet->setStatusTip(tr("See the trial through a marker set file (.json)"));
+  auto* exportSet = new QAction(tr("Export &Marker Set\u2026"), this);
+  exportSet->setObjectName(QStringLiteral("actionExportMarkerSet"));
+  exportSet->setStatusTip(
+      tr("Write the marker set with the segments, weights and flags set by hand (.json)"));
+  ui_->menuFile->insertAction(ui_->menuRecent->menuAction(), importSet);
+  ui_->menuFile->insertAction(ui_->menuRecent->menuAction(), exportSet);
+  ui_->menuFile->insertSeparator(ui_->menuRecent->menuAction());
+  connect(importSet, &QAction::triggered, this, [this] {
+    QSettings settings;
+    const QString path = QFileDialog::getOpenFileName(
+        this, tr("Import Marker Set"), settings.value(kLastDirectoryKey).toString(),
+        tr("Marker sets (*.json);;All files (*)"));
+    if (path.isEmpty()) return;
+    QString why;
+    if (!applyMarkerSetFile(path, &why) && interactive_) {
+      QMessageBox::warning(this, tr("Cannot Use Marker Set"), why);
+    }
+  });
+  connect(exportSet, &QAction::triggered, this, [this] {
+    if (!document_->markerSet()) return;
+    const QString directory = document_->projectPath().isEmpty()
+                                  ? QFileInfo(document_->gymTrialPath()).absolutePath()
+                                  : QFileInfo(document_->projectPath()).absolutePath();
+    const QString path = QFileDialog::getSaveFileName(
+        this, tr("Export Marker Set"),
+        QDir(directory).filePath(QString::fromStdString(document_->markerSet()->name()) +
+                                 ".json"),
+        tr("Marker sets (*.json)"));
+    if (path.isEmpty()) return;
+    QString why;
+    if (!exportMarkerSet(path, &why) && interactive_) {
+      QMessageBox::warning(this, tr("Cannot Export Marker Set"), why);
+    }
+  });
+  auto updateMarkerSetActions = [this, importSet, exportSet] {
+    importSet->setEnabled(document_->hasTrial());
+    exportSet->setEnabled(document_->hasTrial() && document_->markerSet().has_value());
+  };
+  connect(document_, &Document::trialChanged, this, updateMarkerSetActions);
+  connect(document_, &Document::assignmentChanged, this, updateMarkerSetActions);
+  updateMarkerSetActions();
+
+  // View: labels with or without their subject prefix, in every list.
+  QAction* hidePrefixes = view->addAction(tr("Hide Subject &Prefixes"));
+  hidePrefixes->setObjectName(QStringLiteral("actionHideSubjectPrefixes"));
+  hidePrefixes->setCheckable(true);
+  hidePrefixes->setChecked(LabelDisplay::instance()->hidesSubjectPrefixes());
+  hidePrefixes->setStatusTip(tr("Show \"LFHD\" for \"Bastia:LFHD\" in the lists"));
+  connect(hidePrefixes, &QAction::toggled, LabelDisplay::instance(),
+          &LabelDisplay::setHidesSubjectPrefixes);
+
+  // Playback: the selected marker's gaps, one after another.
+  ui_->menuPlayback->addSeparator();
+  auto* nextGap = ui_->menuPlayback->addAction(tr("&Next Gap"));
+  nextGap->setObjectName(QStringLiteral("actionNextGap"));
+  nextGap->setShortcut(QKeySequence(QStringLiteral("Ctrl+Right")));
+  nextGap->setStatusTip(tr("Go to the start of the selected marker's next gap"));
+  auto* previousGap = ui_->menuPlayback->addAction(tr("Pre&vious Gap"));
+  previousGap->setObjectName(QStringLiteral("actionPreviousGap"));
+  previousGap->setShortcut(QKeySequence(QStringLiteral("Ctrl+Left")));
+  previousGap->setStatusTip(tr("Go to the start of the selected marker's previous gap"));
+  auto reportGap = [this](bool moved, const QString& direction) {
+    const int marker = document_->selectedMarker();
+    if (marker < 0) {
+      statusBar()->showMessage(tr("Select a marker to go to its gaps"));
+    } else if (!moved) {
+      statusBar()->showMessage(
+          tr("%1 has no gap %2 frame %3")
+              .arg(LabelDisplay::instance()->label(document_->trial()->labels()[marker]),
+                   direction)
+              .arg(document_->currentFrame()));
+    } else {
+      statusBar()->showMessage(
+          tr("%1 missing from frame %2")
+              .arg(LabelDisplay::instance()->label(document_->trial()->labels()[marker]))
+              .arg(document_->currentFrame()));
+    }
+  };
+  connect(nextGap, &QAction::triggered, this,
+          [this, reportGap] { reportGap(ui_->timeline->goToNextGap(), tr("after")); });
+  connect(previousGap, &QAction::triggered, this,
+          [this, reportGap] { reportGap(ui_->timeline->goToPreviousGap(), tr("before")); });
+
+  // File: Quit last.
+  ui_->menuFile->removeAction(ui_->actionQuit);
+  ui_->menuFile->addSeparator();
+  ui_->menuFile->addAction(ui_->actionQuit);
+
+  // Help: the keyboard shortcuts, first.
+  auto* shortcuts = new QAction(tr("&Keyboard Shortcuts"), this);
+  shortcuts->setObjectName(QStringLiteral("actionKeyboardShortcuts"));
+  shortcuts->setShortcuts(QKeySequence::HelpContents);
+  connect(shortcuts, &QAction::triggered, this, &MainWindow::showKeyboardShortcuts);
+  ui_->menuHelp->insertAction(ui_->menuHelp->actions().value(0), shortcuts);
+  ui_->menuHelp->insertSeparator(ui_->actionAbout);
+}
+
+QStringList MainWindow::keyboardShortcuts() const {
+  QStringList lines;
+  std::function<void(const QMenu*)> walk = [&](const QMenu* menu) {
+    for (QAction* action : menu->actions()) {
+      if (action->menu()) {
+        walk(action->menu());
+        continue;
+      }
+      if (action->shortcuts().isEmpty()) continue;
+      QStringList keys;
+      for (const QKeySequence& key : action->shortcuts()) {
+        keys << key.toString(QKeySequence::NativeText);
+      }
+      QString text = action->text();
+      text.remove(QLatin1Char('&'));
+      lines << keys.join(QStringLiteral(", ")) + QLatin1Char('\t') + text;
+    }
+  };
+  for (QAction* action : menuBar()->actions()) {
+    if (action->menu()) walk(action->menu());
+  }
+  lines.removeDuplicates();
+  return lines;
+}
+
+void MainWindow::showKeyboardShortcuts() {
+  QDialog dialog(this);
+  dialog.setWindowTitle(tr("Keyboard Shortcuts"));
+  auto* layout = new QVBoxLayout(&dialog);
+  const QStringList lines = keyboardShortcuts();
+  auto* table = new QTableWidget(lines.size(), 2, &dialog);
+  table->setHorizontalHeaderLabels({tr("Keys"), tr("Action")});
+  table->verticalHeader()->hide();
+  table->setEditTriggers(QAbstractItemView::NoEditTriggers);
+  for (int row = 0; row < lines.size(); ++row) {
+    const QStringList parts = lines[row].split(QLatin1Char('\t'));
+    table->setItem(row, 0, new QTableWidgetItem(parts.value(0)));
+    table->setItem(row, 1, new QTableWidgetItem(parts.value(1)));
+  }
+  table->resizeColumnsToContents();
+  table->horizontalHeader()->setStretchLastSection(true);
+  layout->addWidget(new QLabel(tr("Single keys do not act while typing in a field or a list's "
+                                  "editor."),
+                               &dialog));
+  layout->addWidget(table);
+  auto* buttons = new QDialogButtonBox(QDialogButtonBox::Close, &dialog);
+  connect(buttons, &QDialogButtonBox::rejected, &dialog, &QDialog::reject);
+  layout->addWidget(buttons);
+  dialog.resize(520, 480);
+  dialog.exec();
 }
 
 SceneView* MainWindow::sceneView() const { return ui_->sceneView; }
@@ -183,9 +436,11 @@ void MainWindow::setUpFitting() {
   auto* solverDock = new QDockWidget(tr("Solver"), this);
   solverDock->setObjectName("solverDock");
   solverDock->setWidget(solverPanel_);
-  // Tabbed with the marker list, so the 3D view keeps the window's width.
+  // Below the marker list, in the same column: the fitting panels are tabbed here, the editing
+  // ones with the marker list, so that neither tab bar cuts its names and the 3D view keeps the
+  // window's width.
   addDockWidget(dockWidgetArea(ui_->markersDock), solverDock);
-  tabifyDockWidget(ui_->markersDock, solverDock);
+  splitDockWidget(ui_->markersDock, solverDock, Qt::Vertical);
 
   plotsPanel_ = new PlotsPanel(this);
   plotsPanel_->setDocument(document_);
@@ -195,6 +450,7 @@ void MainWindow::setUpFitting() {
   addDockWidget(dockWidgetArea(ui_->markersDock), plotsDock);
   tabifyDockWidget(solverDock, plotsDock);
   ui_->markersDock->raise();
+  solverDock->raise();
 
   exporter_ = new Exporter(document_, this);
   exporter_->setInteractive(interactive_);
@@ -248,15 +504,75 @@ void MainWindow::setUpTrials() {
   });
 }
 
+namespace {
+
+// The Markers list's segment editor: a combo box of the template's segments (and "unassigned");
+// the choice goes to every selected marker at once.
+class SegmentDelegate : public QStyledItemDelegate {
+ public:
+  SegmentDelegate(MarkerListModel* model, QTreeView* view)
+      : QStyledItemDelegate(view), model_(model), view_(view) {}
+
+  QWidget* createEditor(QWidget* parent, const QStyleOptionViewItem& option,
+                        const QModelIndex& index) const override {
+    if (index.column() != MarkerListModel::kSegmentColumn) {
+      return QStyledItemDelegate::createEditor(parent, option, index);
+    }
+    auto* combo = new QComboBox(parent);
+    combo->setObjectName(QStringLiteral("segmentEditor"));
+    combo->addItem(MarkerListModel::tr("unassigned"), QString());
+    for (const QString& segment : model_->segmentChoices()) combo->addItem(segment, segment);
+    return combo;
+  }
+  void setEditorData(QWidget* editor, const QModelIndex& index) const override {
+    auto* combo = qobject_cast<QComboBox*>(editor);
+    if (!combo) return QStyledItemDelegate::setEditorData(editor, index);
+    combo->setCurrentIndex(std::max(0, combo->findData(index.data(Qt::EditRole).toString())));
+  }
+  void setModelData(QWidget* editor, QAbstractItemModel* model,
+                    const QModelIndex& index) const override {
+    auto* combo = qobject_cast<QComboBox*>(editor);
+    if (!combo) return QStyledItemDelegate::setModelData(editor, model, index);
+    std::vector<int> markers;
+    for (const QModelIndex& row : view_->selectionModel()->selectedRows()) {
+      markers.push_back(row.row());
+    }
+    if (std::find(markers.begin(), markers.end(), index.row()) == markers.end()) {
+      markers.assign(1, index.row());
+    }
+    std::sort(markers.begin(), markers.end());
+    model_->assignSegment(markers, combo->currentData().toString());
+  }
+
+ private:
+  MarkerListModel* model_;
+  QTreeView* view_;
+};
+
+}  // namespace
+
 void MainWindow::setUpMarkerList() {
   markerModel_->setDocument(document_);
   QTreeView* list = ui_->markerView;
   list->setModel(markerModel_);
+  // The segment, weight and noisy flag are edited in place; several markers can be selected
+  // and put on a segment at once.
+  list->setSelectionMode(QAbstractItemView::ExtendedSelection);
+  list->setEditTriggers(QAbstractItemView::DoubleClicked | QAbstractItemView::SelectedClicked |
+                        QAbstractItemView::EditKeyPressed);
+  list->setItemDelegate(new SegmentDelegate(markerModel_, list));
+  connect(markerModel_, &MarkerListModel::message, this, [this](const QString& text) {
+    statusBar()->showMessage(text + QStringLiteral("; ") + assignmentSummary());
+  });
   list->header()->setStretchLastSection(false);
   list->header()->setSectionResizeMode(MarkerListModel::kLabelColumn, QHeaderView::Stretch);
   list->header()->setSectionResizeMode(MarkerListModel::kSegmentColumn,
                                        QHeaderView::ResizeToContents);
   list->header()->setSectionResizeMode(MarkerListModel::kSeenColumn, QHeaderView::ResizeToContents);
+  list->header()->setSectionResizeMode(MarkerListModel::kWeightColumn,
+                                       QHeaderView::ResizeToContents);
+  list->header()->setSectionResizeMode(MarkerListModel::kNoisyColumn,
+                                       QHeaderView::ResizeToContents);
   connect(list->selectionModel(), &QItemSelectionModel::currentRowChanged, this,
           [this](const QModelIndex& current) {
             document_->setSelectedMarker(current.isValid() ? current.row() : -1);
@@ -321,6 +637,8 @@ void MainWindow::onLoadFinished(const LoadedTrial& result) {
   document_->setSkeletonMotion(result.skeletonMotion);
   const QString recordProblem = applyProjectRecord(result);
   document_->setResults(result.results);
+  // The saved fit, live again: exports, plots and the envelope work as after a fit.
+  if (result.fit) document_->restoreFitSolution(result.fit);
   if (recordsRecentFiles_) {
     RecentFiles::add(opened);
     updateRecentMenu();
@@ -337,10 +655,7 @@ void MainWindow::onLoadFinished(const LoadedTrial& result) {
                  .arg(trial.frameCount())
                  .arg(trial.rate());
   if (result.markerSet) {
-    message += tr("; %1 of %2 markers assigned by marker set %3")
-                   .arg(document_->assignedMarkerCount())
-                   .arg(trial.markerCount())
-                   .arg(QString::fromStdString(result.markerSet->name()));
+    message += QStringLiteral("; ") + assignmentSummary();
   } else {
     message += tr("; no bundled marker set matches its labels");
   }
@@ -420,6 +735,91 @@ void MainWindow::updateMarkerSetMenu() {
   menu->setEnabled(document_->hasTrial());
 }
 
+QString MainWindow::assignmentSummary() const {
+  if (!document_->hasTrial()) return {};
+  const MarkerTrial& trial = *document_->trial();
+  int byHand = 0;
+  for (int m = 0; m < trial.markerCount(); ++m) {
+    const MarkerAssociation* association = document_->associationOfMarker(m);
+    if (!association || document_->segmentOfMarker(m) < 0) continue;
+    const MarkerSetEntry* entry = document_->markerSetEntryOfMarker(m);
+    if (!entry || entry->segment != association->segment) ++byHand;
+  }
+  const int assigned = document_->assignedMarkerCount();
+  const QString name = document_->markerSet()
+                           ? QString::fromStdString(document_->markerSet()->name())
+                           : tr("(none)");
+  if (byHand == 0) {
+    return tr("%1 of %2 markers assigned by marker set %3")
+        .arg(assigned)
+        .arg(trial.markerCount())
+        .arg(name);
+  }
+  return tr("%1 of %2 markers assigned (%3 by marker set %4, %5 by hand)")
+      .arg(assigned)
+      .arg(trial.markerCount())
+      .arg(assigned - byHand)
+      .arg(name)
+      .arg(byHand);
+}
+
+std::optional<MarkerSet> MainWindow::effectiveMarkerSet() const {
+  if (!document_->hasTrial() || !document_->markerSet()) return std::nullopt;
+  const MarkerSet& base = *document_->markerSet();
+  const MarkerTrial& trial = *document_->trial();
+  MarkerSet result;
+  result.setName(base.name());
+  result.setTemplateName(document_->skeletonTemplate() ? document_->skeletonTemplate()->name()
+                                                       : base.templateName());
+  result.setDescription(base.description());
+  // The trial's markers as the document assigns them; the set's entries the trial lacks as
+  // they are.
+  std::vector<bool> written(base.entries().size(), false);
+  for (int m = 0; m < trial.markerCount(); ++m) {
+    const MarkerSetEntry* known = document_->markerSetEntryOfMarker(m);
+    if (known) written[static_cast<size_t>(known - base.entries().data())] = true;
+    const QString segment = document_->segmentNameOfMarker(m);
+    if (segment.isEmpty()) continue;
+    MarkerSetEntry entry;
+    if (known) entry = *known;
+    entry.label = MarkerSet::stripSubject(trial.labels()[static_cast<size_t>(m)]);
+    if (known && known->segment != segment.toStdString()) entry.localPosition.reset();
+    entry.segment = segment.toStdString();
+    entry.weight = document_->weightOfMarker(m);
+    entry.noisy = document_->isMarkerNoisy(m);
+    result.addEntry(std::move(entry));
+  }
+  for (size_t e = 0; e < base.entries().size(); ++e) {
+    if (!written[e]) result.addEntry(base.entries()[e]);
+  }
+  return result;
+}
+
+bool MainWindow::exportMarkerSet(const QString& path, QString* why) {
+  auto fail = [&](const QString& problem) {
+    if (why) *why = path + QStringLiteral(": ") + problem;
+    statusBar()->showMessage(path + QStringLiteral(": ") + problem);
+    return false;
+  };
+  std::optional<MarkerSet> markerSet;
+  try {
+    markerSet = effectiveMarkerSet();
+  } catch (const std::exception& error) {
+    return fail(QString::fromLocal8Bit(error.what()));
+  }
+  if (!markerSet) return fail(tr("there is no marker set to export"));
+  QSaveFile file(path);
+  const QByteArray text = QByteArray::fromStdString(markerSetToJson(*markerSet));
+  if (!file.open(QIODevice::WriteOnly) || file.write(text) != text.size() || !file.commit()) {
+    return fail(file.errorString());
+  }
+  statusBar()->showMessage(tr("Exported marker set %1 (%2 markers) to %3")
+                               .arg(QString::fromStdString(markerSet->name()))
+                               .arg(markerSet->size())
+                               .arg(path));
+  return true;
+}
+
 bool MainWindow::applyMarkerSetFile(const QString& path, QString* why) {
   // One undoable edit: the marker set and the template it names.
   auto replace = [this](std::optional<MarkerSet> markerSet,
@@ -439,10 +839,8 @@ bool MainWindow::applyMarkerSetFile(const QString& path, QString* why) {
     const QString name = QString::fromStdString(markerSet.name());
     replace(std::move(markerSet), std::move(skeleton), tr("Use marker set %1").arg(name));
     const int markers = document_->hasTrial() ? document_->trial()->markerCount() : 0;
-    statusBar()->showMessage(tr("%1 of %2 markers assigned by marker set %3")
-                                 .arg(document_->assignedMarkerCount())
-                                 .arg(markers)
-                                 .arg(name));
+    Q_UNUSED(markers);
+    statusBar()->showMessage(assignmentSummary());
     return true;
   } catch (const std::exception& error) {
     const QString message = QString::fromLocal8Bit(error.what());
@@ -835,10 +1233,14 @@ bool MainWindow::autosaveNow(QString* why) {
 bool MainWindow::maybeSave(bool* discarded) {
   if (discarded) *discarded = false;
   if (!document_->isModified() || !interactive_) return true;
+  // The project is what is saved, also while one of its session trials is viewed.
+  const QString what =
+      document_->projectPath().isEmpty()
+          ? tr("The new project on %1").arg(QFileInfo(document_->gymTrialPath()).fileName())
+          : tr("The project %1").arg(QFileInfo(document_->projectPath()).fileName());
   const auto answer = QMessageBox::warning(
       this, tr("Save Changes?"),
-      tr("%1 has changes that are not saved. Save them before closing?")
-          .arg(document_->displayName()),
+      tr("%1 has changes that are not saved. Save them before closing?").arg(what),
       QMessageBox::Save | QMessageBox::Discard | QMessageBox::Cancel, QMessageBox::Save);
   if (answer == QMessageBox::Cancel) return false;
   if (answer == QMessageBox::Save) return save();

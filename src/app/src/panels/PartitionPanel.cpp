@@ -19,6 +19,7 @@
 #include <QUndoStack>
 #include <QVBoxLayout>
 #include <QtConcurrent/QtConcurrentRun>
+#include <algorithm>
 #include <cmath>
 
 #include "skelfit/app/document/Document.h"
@@ -129,6 +130,34 @@ PartitionPanel::PartitionPanel(QWidget* parent)
 
   view_->setModel(model_);
   enableDragMoves(view_);
+  // An edit resets the model: the sets that were open stay open. A set is known again by its
+  // markers: it opens when more than half of them were in one open set (so moving a marker out
+  // of an open set keeps it open, and a marker shared with an open set does not open another).
+  connect(model_, &QAbstractItemModel::modelAboutToBeReset, this, [this] {
+    expandedSets_.clear();
+    if (!document_) return;
+    const auto& sets = document_->partition().sets;
+    for (int s = 0; s < model_->rowCount() && s < static_cast<int>(sets.size()); ++s) {
+      if (!view_->isExpanded(model_->index(s, 0))) continue;
+      const auto& labels = sets[static_cast<size_t>(s)].labels;
+      expandedSets_.emplace_back(labels.begin(), labels.end());
+    }
+  });
+  connect(model_, &QAbstractItemModel::modelReset, this, [this] {
+    if (!document_ || expandedSets_.empty()) return;
+    const auto& sets = document_->partition().sets;
+    for (int s = 0; s < model_->rowCount() && s < static_cast<int>(sets.size()); ++s) {
+      const auto& labels = sets[static_cast<size_t>(s)].labels;
+      for (const std::set<std::string>& open : expandedSets_) {
+        const auto shared = std::count_if(labels.begin(), labels.end(),
+                                          [&](const std::string& l) { return open.count(l) > 0; });
+        if (2 * shared > static_cast<long>(labels.size())) {
+          view_->expand(model_->index(s, 0));
+          break;
+        }
+      }
+    }
+  });
   view_->setEditTriggers(QAbstractItemView::DoubleClicked | QAbstractItemView::SelectedClicked |
                          QAbstractItemView::EditKeyPressed);
   view_->header()->setSectionResizeMode(RigidSetModel::kNotesColumn, QHeaderView::Stretch);
@@ -350,7 +379,13 @@ void PartitionPanel::updateMoveTargets() {
   if (marker && document_) {
     const int from = current.data(RigidSetModel::kSetIndexRole).toInt();
     for (int s = 0; s < static_cast<int>(document_->partition().sets.size()); ++s) {
-      if (s != from) moveTarget_->addItem(tr("Set %1").arg(s + 1), s);
+      if (s == from) continue;
+      const std::string& segment = document_->partition().sets[static_cast<size_t>(s)].segment;
+      moveTarget_->addItem(segment.empty() ? tr("Set %1 (no segment)").arg(s + 1)
+                                           : tr("Set %1 \u2014 %2")
+                                                 .arg(s + 1)
+                                                 .arg(QString::fromStdString(segment)),
+                           s);
     }
   }
   moveTarget_->setEnabled(marker && moveTarget_->count() > 0);
@@ -361,8 +396,14 @@ void PartitionPanel::moveSelectedMarker() {
   const QModelIndex current = view_->selectionModel()->currentIndex();
   if (!current.isValid() || !current.parent().isValid() || moveTarget_->currentIndex() < 0) return;
   const int from = current.data(RigidSetModel::kSetIndexRole).toInt();
+  // The label as the partition records it (the list may show it without its subject prefix).
+  const auto& sets = document_->partition().sets;
+  if (from < 0 || from >= static_cast<int>(sets.size()) ||
+      current.row() >= static_cast<int>(sets[static_cast<size_t>(from)].labels.size())) {
+    return;
+  }
   const std::string label =
-      current.siblingAtColumn(RigidSetModel::kNameColumn).data().toString().toStdString();
+      sets[static_cast<size_t>(from)].labels[static_cast<size_t>(current.row())];
   model_->moveMarker(label, from, moveTarget_->currentData().toInt());
 }
 

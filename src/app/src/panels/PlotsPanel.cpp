@@ -69,6 +69,7 @@ PlotsPanel::PlotsPanel(QWidget* parent) : QWidget(parent), impl_(std::make_uniqu
   kindCombo_->addItem(tr("Residual per frame"), static_cast<int>(PlotKind::kResidual));
   kindCombo_->addItem(tr("Joint angles"), static_cast<int>(PlotKind::kJointAngles));
   kindCombo_->addItem(tr("Marker distance"), static_cast<int>(PlotKind::kMarkerDistance));
+  kindCombo_->addItem(tr("Selected marker X/Y/Z"), static_cast<int>(PlotKind::kMarkerTrajectory));
   jointCombo_ = new QComboBox(this);
   jointCombo_->setToolTip(tr("The joint whose DOFs are plotted"));
   firstMarkerCombo_ = new QComboBox(this);
@@ -131,6 +132,9 @@ void PlotsPanel::setDocument(Document* document) {
       updateData();
     });
     connect(document_, &Document::currentFrameChanged, this, &PlotsPanel::updateCursor);
+    connect(document_, &Document::selectedMarkerChanged, this, [this] {
+      if (kind() == PlotKind::kMarkerTrajectory) updateData();
+    });
     connect(document_, &QObject::destroyed, this, [this] { document_ = nullptr; });
   }
   updateChoices();
@@ -232,6 +236,23 @@ void PlotsPanel::updateData() {
         data_.yLabel = tr("degrees");
       }
       break;
+    case PlotKind::kMarkerTrajectory:
+      data_.title = tr("Selected marker");
+      if (trial && document_->selectedMarker() >= 0 &&
+          document_->selectedMarker() < trial->markerCount()) {
+        const int marker = document_->selectedMarker();
+        const QString label = QString::fromStdString(trial->labels()[marker]);
+        for (int axis = 0; axis < 3; ++axis) {
+          std::vector<double> values(static_cast<size_t>(trial->frameCount()), kNaN);
+          for (int f = 0; f < trial->frameCount(); ++f) {
+            if (!trial->isMissing(f, marker)) values[f] = trial->position(f, marker)[axis];
+          }
+          data_.names.push_back(label + QStringLiteral(".") + QLatin1Char("XYZ"[axis]));
+          data_.values.push_back(std::move(values));
+        }
+        data_.yLabel = tr("mm");
+      }
+      break;
     case PlotKind::kMarkerDistance:
       data_.title = tr("Marker distance");
       if (trial && firstMarkerCombo_->currentIndex() >= 0 &&
@@ -263,8 +284,9 @@ void PlotsPanel::updateData() {
 
   QString readout;
   if (data_.values.empty()) {
-    readout = kind() == PlotKind::kMarkerDistance ? tr("Open a trial to plot marker distances.")
-                                                  : tr("Run a fit to plot its results.");
+    readout = kind() == PlotKind::kMarkerDistance    ? tr("Open a trial to plot marker distances.")
+              : kind() == PlotKind::kMarkerTrajectory ? tr("Select a marker to plot its X, Y and Z.")
+                                                      : tr("Run a fit to plot its results.");
   } else if (!std::isfinite(data_.minimum)) {
     readout = tr("No value in any frame.");
   } else if (kind() == PlotKind::kMarkerDistance) {

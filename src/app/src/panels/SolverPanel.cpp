@@ -111,7 +111,18 @@ void SolverPanel::setDocument(Document* document) {
   if (document_) {
     connect(document_, &Document::fitSolutionChanged, this, &SolverPanel::updateResults);
     connect(document_, &Document::resultsChanged, this, &SolverPanel::updateResults);
+    connect(document_, &Document::solverSettingsChanged, this, &SolverPanel::updateResults);
     connect(document_, &Document::trialChanged, this, &SolverPanel::updateActions);
+    connect(document_, &Document::trialChanged, this, [this] {
+      // Another gym: the log and the bar start afresh (a session trial shown in the gym's
+      // place, and back, keep them).
+      if (!document_->viewedSessionTrial().empty() || runner_->isRunning()) return;
+      if (document_->gymTrialPath() == loggedGym_ && document_->hasTrial()) return;
+      loggedGym_ = document_->gymTrialPath();
+      log_->clear();
+      doneText_.clear();
+      updateResults();
+    });
     connect(document_, &Document::assignmentChanged, this, &SolverPanel::updateActions);
     connect(document_, &QObject::destroyed, this, [this] { document_ = nullptr; });
   }
@@ -136,7 +147,8 @@ bool SolverPanel::run(QString* why) {
     problem = tr("no skeleton template is chosen");
   } else if (!document_->markerSet()) {
     problem = tr("no marker set is chosen");
-  } else if (stages() == FitStages::kGlobal && !document_->fitSolution()) {
+  } else if (stages() == FitStages::kGlobal &&
+             (!document_->fitSolution() || document_->fitSolution()->restored)) {
     problem = tr("the global stage starts from a local fit: run the local stage first");
   } else {
     // The fit command's checks, with its wording.
@@ -162,8 +174,8 @@ bool SolverPanel::run(QString* why) {
                QString::fromStdString(document_->markerSet()->name())));
   clock_.start();
   fittedTrial_ = document_->trial();
+  showState(tr("Starting… %p%"), std::nullopt);
   progress_->setValue(0);
-  progress_->setFormat(tr("Starting… %p%"));
   return runner_->start(document_->trial(), *document_->skeletonTemplate(), *document_->markerSet(),
                         request, document_->fitSolution());
 }
@@ -190,21 +202,24 @@ void SolverPanel::onFinished(const FitOutcome& outcome) {
   const double seconds = clock_.isValid() ? clock_.elapsed() / 1000.0 : 0.0;
   if (outcome.cancelled || !outcome.solution) fittedTrial_.reset();
   if (outcome.cancelled) {
+    doneText_.clear();
     progress_->setValue(0);
-    progress_->setFormat(tr("Cancelled"));
+    showState(tr("Cancelled"), std::nullopt);
     log(tr("Cancelled after %1 s; the document is unchanged.").arg(seconds, 0, 'f', 1));
     emit fitFinished(false, tr("cancelled"));
     return;
   }
   if (!outcome.solution) {
+    doneText_.clear();
     progress_->setValue(0);
-    progress_->setFormat(tr("Failed"));
+    showState(tr("Failed"), std::nullopt);
     log(tr("The fit failed: %1").arg(outcome.error));
     emit fitFinished(false, outcome.error);
     return;
   }
   progress_->setValue(progress_->maximum());
-  progress_->setFormat(tr("Done in %1 s").arg(seconds, 0, 'f', 1));
+  doneText_ = tr("Done in %1 s").arg(seconds, 0, 'f', 1);
+  showState(doneText_, std::nullopt);
   const FitSolution& solution = *outcome.solution;
   for (const auto& [stage, stageSeconds] : solution.local.timings) {
     if (solution.stages != FitStages::kGlobal) {
@@ -233,6 +248,11 @@ void SolverPanel::onFinished(const FitOutcome& outcome) {
     return;
   }
   document_->setFitSolution(outcome.solution);
+  if (quality_) {
+    log(tr("Quality: %1 (%2).").arg(quality_->word(), quality_->headline));
+    for (const QString& reason : quality_->reasons) log(tr("  %1").arg(reason));
+    if (!quality_->advice.isEmpty()) log(quality_->advice);
+  }
   emit fitFinished(true, QString());
 }
 
@@ -240,7 +260,8 @@ void SolverPanel::updateActions() {
   const bool running = runner_->isRunning();
   const bool canRun = document_ && document_->hasTrial() && document_->skeletonTemplate() &&
                       document_->markerSet() &&
-                      (stages() != FitStages::kGlobal || document_->fitSolution());
+                      (stages() != FitStages::kGlobal ||
+                       (document_->fitSolution() && !document_->fitSolution()->restored));
   runButton_->setEnabled(!running && canRun);
   cancelButton_->setEnabled(running);
   stagesCombo_->setEnabled(!running);
@@ -251,13 +272,15 @@ void SolverPanel::updateResults() {
   joints_->setRowCount(0);
   markers_->setRowCount(0);
   updateActions();
-  const std::shared_ptr<const FitSolution> solution =
-      document_ ? document_->fitSolution() : nullptr;
+  // A fit run here; a reopened project's fit (restored) shows its saved results, as stored.
+  std::shared_ptr<const FitSolution> solution = document_ ? document_->fitSolution() : nullptr;
+  if (solution && solution->restored) solution.reset();
   // Without a fit run here, the results an opened project stores.
   const ProjectResults* stored =
       document_ && document_->results() ? &*document_->results() : nullptr;
   if (!solution && !stored) {
     summary_->setText(tr("No fit yet."));
+    updateQuality();
     return;
   }
   const ProjectResults& results = solution ? solution->results : *stored;
@@ -371,7 +394,46 @@ void SolverPanel::updateResults() {
   }
   text += solution ? tr(", %n warning(s).", nullptr, static_cast<int>(warnings.size()))
                    : QStringLiteral(".");
+  updateQuality();
+  if (quality_) {
+    text += QLatin1Char(' ') + tr("Quality: %1.").arg(quality_->word());
+    if (!quality_->reasons.isEmpty()) text += QLatin1Char(' ') + quality_->reasons.front() + '.';
+    if (!quality_->advice.isEmpty()) text += QLatin1Char('\n') + quality_->advice;
+  }
   summary_->setText(text);
+  summary_->setToolTip(quality_ ? quality_->toolTip() : QString());
+}
+
+void SolverPanel::updateQuality() {
+  if (runner_->isRunning()) return;
+  const ProjectResults* results =
+      document_ && document_->results() ? &*document_->results() : nullptr;
+  if (!results) {
+    quality_.reset();
+    doneText_.clear();
+    progress_->setValue(0);
+    showState(tr("Idle"), std::nullopt);
+    return;
+  }
+  const std::optional<SkeletonTemplate>& nominal = document_->skeletonTemplate();
+  quality_ = assessFit(*results, nominal ? &*nominal : nullptr,
+                       document_->solverSettings().quality);
+  progress_->setValue(progress_->maximum());
+  const QString before = doneText_.isEmpty() ? tr("Saved fit") : doneText_;
+  showState(tr("%1 \u2014 %2: %3").arg(before, quality_->word(), quality_->headline), quality_);
+}
+
+void SolverPanel::showState(const QString& text, const std::optional<QualityAssessment>& quality) {
+  progress_->setFormat(text);
+  progress_->setProperty("quality", quality ? quality->word() : QString());
+  progress_->setToolTip(quality ? quality->toolTip() : QString());
+  if (!quality) {
+    progress_->setStyleSheet(QString());
+    return;
+  }
+  progress_->setStyleSheet(QStringLiteral("QProgressBar { text-align: center; }"
+                                          "QProgressBar::chunk { background-color: %1; }")
+                               .arg(qualityColor(quality->quality).name()));
 }
 
 void SolverPanel::log(const QString& line) {

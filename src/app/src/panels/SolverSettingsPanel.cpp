@@ -97,6 +97,43 @@ SolverSettingsPanel::SolverSettingsPanel(QWidget* parent) : QWidget(parent) {
             tr("Warn when a joint's precision (eq. 11) is worse than this"), 0.01, 1000.0, 2,
             [](SolverSettings& s) -> double& { return s.local.maxPrecisionMm; });
   layout->addWidget(localBox);
+
+  // The limits a fit or a solved trial is judged good, worth a check or bad by.
+  auto* qualityBox = new QGroupBox(tr("Quality: check / bad limits"), this);
+  auto* quality = new QFormLayout(qualityBox);
+  auto pair = [&](const char* checkName, const char* badName, const QString& label,
+                  const QString& tip, double maximum, int decimals,
+                  std::function<double&(SolverSettings&)> check,
+                  std::function<double&(SolverSettings&)> bad) {
+    addDouble(quality, checkName, label + tr(", check"), tip, 0.0, maximum, decimals, check);
+    addDouble(quality, badName, label + tr(", bad"), tip, 0.0, maximum, decimals, bad);
+  };
+  pair("markerRmsCheckMm", "markerRmsBadMm", tr("Marker RMS (mm)"),
+       tr("The fit's marker residual RMS (the joint RMS after the local stage only), or a solved "
+          "trial's"),
+       1000.0, 1, [](SolverSettings& s) -> double& { return s.quality.markerRmsCheckMm; },
+       [](SolverSettings& s) -> double& { return s.quality.markerRmsBadMm; });
+  pair("precisionCheckMm", "precisionBadMm", tr("Worst joint precision (mm)"),
+       tr("The largest precision (eq. 11) of the fitted joints"), 1000.0, 1,
+       [](SolverSettings& s) -> double& { return s.quality.precisionCheckMm; },
+       [](SolverSettings& s) -> double& { return s.quality.precisionBadMm; });
+  pair("coverageCheck", "coverageBad", tr("Lowest joint coverage"),
+       tr("The smallest share of frames a joint's centre was estimated in (judged below these)"),
+       1.0, 2, [](SolverSettings& s) -> double& { return s.quality.coverageCheck; },
+       [](SolverSettings& s) -> double& { return s.quality.coverageBad; });
+  pair("boneCheckPercent", "boneBadPercent", tr("Bone off the template (%)"),
+       tr("A bone's length against the template's, relative to the other bones' ratio"), 1000.0,
+       0, [](SolverSettings& s) -> double& { return s.quality.boneCheckPercent; },
+       [](SolverSettings& s) -> double& { return s.quality.boneBadPercent; });
+  pair("asymmetryCheckPercent", "asymmetryBadPercent", tr("Left/right asymmetry (%)"),
+       tr("The difference of a bone and its mirror, over their mean"), 1000.0, 0,
+       [](SolverSettings& s) -> double& { return s.quality.asymmetryCheckPercent; },
+       [](SolverSettings& s) -> double& { return s.quality.asymmetryBadPercent; });
+  pair("flaggedCheckPercent", "flaggedBadPercent", tr("Trial frames not posed (%)"),
+       tr("Frames of a solved trial with too few markers seen to pose"), 100.0, 1,
+       [](SolverSettings& s) -> double& { return s.quality.flaggedCheckPercent; },
+       [](SolverSettings& s) -> double& { return s.quality.flaggedBadPercent; });
+  layout->addWidget(qualityBox);
   layout->addStretch(1);
   refresh();
 }

@@ -290,6 +290,7 @@ void TrialsPanel::onProgress(const QString& stage, double fraction) {
 
 void TrialsPanel::onFinished(const TrialSolveRun& run) {
   QStringList failures;
+  QStringList judged;  // solved, but not good
   int solvedCount = 0;
   for (const TrialSolveOutcome& outcome : run.outcomes) {
     // Record the outcome only on the trial whose file was solved (it may have been relinked or
@@ -305,6 +306,16 @@ void TrialsPanel::onFinished(const TrialSolveRun& run) {
     if (outcome.state.status == SolveStatus::kSolved) {
       ++solvedCount;
       solved_[outcome.id] = outcome.solved;
+      const TrialSolution& solution = outcome.solved->solution;
+      const int frames = outcome.solved->trial->frameCount();
+      const int flagged = static_cast<int>(solution.flaggedFrames().size());
+      model_->setSolveFigures(outcome.id, solution.motion.rms, flagged, frames);
+      const QualityAssessment quality = assessTrialSolve(
+          solution.motion.rms, flagged, frames, document_->solverSettings().quality);
+      if (quality.quality != Quality::kGood) {
+        judged << tr("%1 %2 (%3)").arg(QString::fromStdString(trial->name), quality.word(),
+                                        quality.reasons.join(QStringLiteral(", ")));
+      }
       if (document_->viewedSessionTrial() == outcome.id) {
         document_->viewSessionTrial(outcome.id, outcome.solved->trial, outcome.solved->motion,
                                     QString::fromStdString(outcome.solved->file.string()));
@@ -317,6 +328,7 @@ void TrialsPanel::onFinished(const TrialSolveRun& run) {
   }
   progress_->setValue(run.cancelled ? 0 : 1000);
   QString message = tr("%n trial(s) solved", nullptr, solvedCount);
+  if (!judged.isEmpty()) message += QStringLiteral(": ") + judged.join(QStringLiteral("; "));
   if (!failures.isEmpty())
     message += tr("; %n failed: ", nullptr, failures.size()) + failures.join("; ");
   if (run.cancelled) message += tr("; cancelled");

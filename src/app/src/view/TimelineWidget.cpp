@@ -295,3 +295,41 @@ void TimelineWidget::goToLast() {
 }
 
 }  // namespace skelfit::app
+
+namespace skelfit::app {
+
+namespace {
+
+// First frame of the gap starting at or after `from` (step +1) or before it (step -1), or -1.
+int gapStart(const MarkerTrial& trial, int marker, int from, int step) {
+  for (int f = from; f >= 0 && f < trial.frameCount(); f += step) {
+    if (trial.isMissing(f, marker) && (f == 0 || !trial.isMissing(f - 1, marker))) return f;
+  }
+  return -1;
+}
+
+}  // namespace
+
+bool TimelineWidget::goToNextGap() {
+  if (!document_ || !document_->hasTrial() || document_->selectedMarker() < 0) return false;
+  const int frame = gapStart(*document_->trial(), document_->selectedMarker(),
+                             document_->currentFrame() + 1, +1);
+  if (frame < 0) return false;
+  pause();
+  document_->setCurrentFrame(frame);
+  return true;
+}
+
+bool TimelineWidget::goToPreviousGap() {
+  if (!document_ || !document_->hasTrial() || document_->selectedMarker() < 0) return false;
+  const MarkerTrial& trial = *document_->trial();
+  const int marker = document_->selectedMarker();
+  // Inside a gap, the previous gap start is the start of that gap.
+  const int frame = gapStart(trial, marker, document_->currentFrame() - 1, -1);
+  if (frame < 0) return false;
+  pause();
+  document_->setCurrentFrame(frame);
+  return true;
+}
+
+}  // namespace skelfit::app

@@ -160,6 +160,11 @@ class Document : public QObject {
   /// is modified. Emits fitSolutionChanged, skeletonChanged and envelopeChanged. Null removes
   /// the fit (and its skeleton and envelope) without touching the results.
   void setFitSolution(std::shared_ptr<const FitSolution> solution);
+  /// Takes the fit rebuilt from an opened project's results (restoredFitSolution) as the last
+  /// fit, so that exports, plots and the envelope work as after a fit: its motion becomes the
+  /// posed skeleton; the results and the modified flag are left as they are. Emits
+  /// fitSolutionChanged, skeletonChanged and envelopeChanged.
+  void restoreFitSolution(std::shared_ptr<const FitSolution> solution);
   /// The results the project stores (from the last fit), when there are any.
   const std::optional<ProjectResults>& results() const { return results_; }
   void setResults(std::optional<ProjectResults> results);

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "skelfit/app/document/DocumentCommands.h"
+#include "skelfit/app/document/FitQuality.h"
 #include "skelfit/core/Project.h"
 #include "skelfit/solver/GlobalStage.h"
 #include "skelfit/solver/LocalStage.h"
@@ -14,12 +15,13 @@ namespace skelfit::app {
 
 class Document;
 
-/// The settings of the local and the global stage.
+/// The settings of the local and the global stage, and the limits a fit's quality is judged by.
 struct SolverSettings {
   LocalSettings local;
   GlobalSettings global;
+  QualityThresholds quality;
 
-  /// Both stages' isValid(); says which stage is wrong.
+  /// Both stages' and the thresholds' isValid(); says which is wrong.
   bool isValid(std::string* why) const;
 };
 
@@ -34,9 +36,10 @@ LocalSettings effectiveLocalSettings(const LocalSettings& base, const PartitionR
                                      const std::vector<MarkerAssociation>& associations);
 
 /// Writes the settings into the project's solver record (as localSettingsToJson /
-/// globalSettingsToJson).
+/// globalSettingsToJson / qualityThresholdsToJson; the thresholds only when they are not the
+/// defaults, so projects without them stay as they were).
 void storeSolverSettings(const LocalSettings& local, const GlobalSettings& global,
-                         Project* project);
+                         const QualityThresholds& quality, Project* project);
 
 /// An edit of the solver settings (one value of either stage, or several at once).
 class SolverSettingsEditCommand : public DocumentValueCommand<SolverSettings> {

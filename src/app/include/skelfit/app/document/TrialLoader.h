@@ -22,6 +22,8 @@ class QFutureWatcher;
 
 namespace skelfit::app {
 
+struct FitSolution;
+
 /// What loading a trial or project file produced.
 struct LoadedTrial {
   /// The trial file (for a project, its gym trial; the file given when loading failed).
@@ -37,6 +39,10 @@ struct LoadedTrial {
   std::shared_ptr<const SkeletonMotion> skeletonMotion;
   /// The project's results, when it has any.
   std::optional<ProjectResults> results;
+  /// Those results made usable again (restoredFitSolution: the fitted skeleton posed in every
+  /// frame as `skelfit solve` poses a trial), when the project has a fitted skeleton the trial
+  /// can pose; skeletonMotion is then its motion.
+  std::shared_ptr<const FitSolution> fit;
   /// Why loading failed: "FILE: problem". Empty on success.
   QString error;
   /// Something the user should know although loading succeeded (a project's trial changed).
@@ -86,7 +92,9 @@ SkeletonMotion poseSkeleton(const SkeletonTemplate& skeleton, const MarkerTrial&
 
 /// Reads a project: its gym trial (checked against the recorded digest: a missing or moved trial
 /// is an error naming the project and the trial, a changed one a warning), the project's marker
-/// set and template, and, when it has a fitted skeleton, that skeleton posed in every frame.
+/// set and template, and, when it has a fitted skeleton, that skeleton posed in every frame (a
+/// restored fit, LoadedTrial::fit, with the project's global-stage settings; when it cannot be
+/// restored, poseSkeleton()'s motion only).
 /// Never throws; errors start with the project file. Safe to call from any thread.
 ///
 /// With `relinkTo`, the gym is first pointed at that file (relinkTrial(): its digest recorded

@@ -35,6 +35,11 @@ class Exporter : public QObject {
   QAction* envelopeMeshAction() const { return meshAction_; }
   QAction* gltfAction() const { return gltfAction_; }
 
+  /// Where an export dialog starts: the project's folder (else the folder of the last export,
+  /// else the trial's), when it can be written to (else the home folder), with a file name made
+  /// from the actor and the trial ("Actor_trial.bvh"; the trial's name alone without an actor).
+  QString suggestedPath(const QString& suffix) const;
+
   /// When false, errors are not shown in message boxes (tests); true by default.
   void setInteractive(bool interactive) { interactive_ = interactive; }
 

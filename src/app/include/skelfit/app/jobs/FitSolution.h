@@ -16,6 +16,7 @@
 #include "skelfit/core/SkeletonTemplate.h"
 #include "skelfit/solver/GlobalStage.h"
 #include "skelfit/solver/LocalStage.h"
+#include "skelfit/solver/TrialSolve.h"
 
 namespace skelfit::app {
 
@@ -55,6 +56,10 @@ struct FitSolution {
   std::shared_ptr<const SkeletonMotion> motion;
   /// Wall-clock seconds of the whole fit.
   double seconds = 0.0;
+  /// Rebuilt from a project's saved results (restoredFitSolution): `local` holds no stage
+  /// result then (no joint estimates, assignments or local bones), only, for a local-stage
+  /// result, the fitted skeleton and its poses in local.adjustment.
+  bool restored = false;
 
   /// The fitted skeleton: the global stage's, else the local adjustment's.
   const SkeletonTemplate& skeleton() const;
@@ -78,6 +83,20 @@ std::optional<FitSolution> solveFit(const MarkerTrial& trial, const SkeletonTemp
                                     const MarkerSet& markerSet, const FitRequest& request,
                                     const LocalResult* previousLocal = nullptr,
                                     const FitProgress& progress = {});
+
+/// A project's saved fit made usable again after the project is reopened, so that exports, plots
+/// and the envelope work as after a fit: the saved fitted skeleton (results.skeleton) posed in
+/// every frame of its gym trial as `skelfit solve` poses a trial (solveTrial with `settings`, the
+/// project's global-stage settings). For a global-stage result, `global` holds those poses, the
+/// placements and the residuals, and `markers` the model markers (so the fitted C3D can be
+/// written); for a local-stage result, local.adjustment holds the skeleton and poses. `results`
+/// are the saved ones, unchanged. Throws InputError (kInvalid) without a fitted skeleton, or when
+/// the trial has none of its placed markers. Progress as solveTrial's (fraction 0..1; false
+/// cancels: nothing is returned).
+std::optional<FitSolution> restoredFitSolution(const MarkerTrial& trial,
+                                               const ProjectResults& results,
+                                               const TrialSolveSettings& settings,
+                                               const std::function<bool(double)>& progress = {});
 
 /// Joint positions of the fitted skeleton in every frame (NaN where a frame was not solved).
 SkeletonMotion skeletonMotionOf(const FitSolution& solution);

@@ -1,7 +1,10 @@
 #pragma once
-// A table of the trial's markers: label, segment, and how much of the trial each one is seen.
+// A table of the trial's markers: label, segment, how much of the trial each one is seen, and
+// its attachment weight and noisy flag; the segment, weight and flag are edited here (as manual
+// associations, each edit undoable).
 
 #include <QAbstractTableModel>
+#include <QStringList>
 #include <vector>
 
 namespace skelfit::app {
@@ -10,12 +13,23 @@ class Document;
 
 /// One row per trial marker (row = trial marker index), following the Document.
 ///
-/// Columns: label (with the marker's colour as decoration), segment, seen share (percent).
+/// Columns: label (with the marker's colour as decoration; without its subject prefix when
+/// LabelDisplay says so), segment (editable: a segment of the template, or "" to detach), seen
+/// share (percent), weight (editable, >= 0), noisy (checkable). Every edit is one
+/// AssociationsEditCommand on the document's undo stack: what the list shows is what the next
+/// fit's manual associations say.
 class MarkerListModel : public QAbstractTableModel {
   Q_OBJECT
 
  public:
-  enum Column { kLabelColumn = 0, kSegmentColumn, kSeenColumn, kColumnCount };
+  enum Column {
+    kLabelColumn = 0,
+    kSegmentColumn,
+    kSeenColumn,
+    kWeightColumn,
+    kNoisyColumn,
+    kColumnCount
+  };
   enum Role {
     /// Trial marker index (int).
     kMarkerIndexRole = Qt::UserRole + 1,
@@ -36,6 +50,20 @@ class MarkerListModel : public QAbstractTableModel {
   QVariant data(const QModelIndex& index, int role = Qt::DisplayRole) const override;
   QVariant headerData(int section, Qt::Orientation orientation,
                       int role = Qt::DisplayRole) const override;
+  Qt::ItemFlags flags(const QModelIndex& index) const override;
+  /// Segment (a name, or "" to detach), weight or noisy flag (Qt::CheckStateRole) of one marker.
+  bool setData(const QModelIndex& index, const QVariant& value, int role = Qt::EditRole) override;
+
+  /// The segments a marker can be put on: the template's articulations, else the marker set's
+  /// segments in order of first appearance.
+  QStringList segmentChoices() const;
+  /// Puts several markers on a segment ("" detaches them) as one undoable edit. False (nothing
+  /// changed) for an unknown segment or when nothing would change.
+  bool assignSegment(const std::vector<int>& markers, const QString& segment);
+
+ signals:
+  /// What an edit did ("LWRA, LWRB on LeftHand"), for the status bar.
+  void message(const QString& text);
 
  private:
   void reset();

@@ -2,9 +2,12 @@
 // A table of the project's session trials: name, solve state and file, following the Document.
 
 #include <QAbstractTableModel>
+#include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "skelfit/app/document/FitQuality.h"
 #include "skelfit/core/Project.h"
 
 namespace skelfit::app {
@@ -14,14 +17,16 @@ class Document;
 /// One row per session trial (Document::sessionTrials(), in order).
 ///
 /// Columns: name (the id as tool tip), state ("not solved", "solved", "failed", "stale" when it
-/// was solved with another skeleton than the current results'; the failure as tool tip), file
-/// (its path, with "missing", "moved" or "changed" when checkTrial() says so). The files are
-/// checked when the list changes or refresh() is called.
+/// was solved with another skeleton than the current results'; the failure as tool tip; a trial
+/// solved in this session adds its quality, "solved \u2014 bad", in the quality's colour with the
+/// reasons as tool tip), marker RMS (mm, of a trial solved in this session), file (its path, with
+/// "missing", "moved" or "changed" when checkTrial() says so). The files are checked when the
+/// list changes or refresh() is called.
 class TrialsModel : public QAbstractTableModel {
   Q_OBJECT
 
  public:
-  enum Column { kNameColumn = 0, kStateColumn, kFileColumn, kColumnCount };
+  enum Column { kNameColumn = 0, kStateColumn, kRmsColumn, kFileColumn, kColumnCount };
   enum Role {
     /// The trial's id (QString).
     kIdRole = Qt::UserRole + 1,
@@ -29,6 +34,8 @@ class TrialsModel : public QAbstractTableModel {
     kStateRole,
     /// Its file's TrialStatus (int).
     kFileStatusRole,
+    /// Its Quality (int) when it was solved in this session and is not stale; invalid otherwise.
+    kQualityRole,
   };
 
   explicit TrialsModel(QObject* parent = nullptr);
@@ -55,6 +62,12 @@ class TrialsModel : public QAbstractTableModel {
   /// Checks the files again and updates every row.
   void refresh();
 
+  /// What a solve of a trial in this session gave: its marker RMS (mm) and the frames it could
+  /// not pose of its frames; judged with the document's quality thresholds.
+  void setSolveFigures(const std::string& id, double rmsMm, int flaggedFrames, int frames);
+  /// The quality of a row's solve in this session, when it has one and is not stale.
+  std::optional<QualityAssessment> qualityOf(int row) const;
+
  private:
   void onTrialsChanged();
   void onStatesChanged();
@@ -63,6 +76,13 @@ class TrialsModel : public QAbstractTableModel {
   std::vector<SessionTrial> trials_;
   std::vector<TrialState> states_;
   std::vector<TrialCheck> checks_;
+  struct SolveFigures {
+    double rmsMm = 0.0;
+    int flaggedFrames = 0;
+    int frames = 0;
+  };
+  std::map<std::string, SolveFigures> figures_;
+  QString figuresGym_;  // the gym the figures were solved with
 };
 
 }  // namespace skelfit::app

@@ -5,6 +5,9 @@
 #include <QMainWindow>
 #include <QString>
 #include <memory>
+#include <optional>
+
+#include "skelfit/core/MarkerSet.h"
 
 class QComboBox;
 class QTimer;
@@ -69,8 +72,28 @@ class MainWindow : public QMainWindow {
   /// template it names when that is bundled. False and why when the file cannot be used.
   bool applyMarkerSetFile(const QString& path, QString* why = nullptr);
 
+  /// File > Export Marker Set: the marker set as the document uses it (the marker set's entries
+  /// with the manual associations applied: segments, weights, noisy flags; markers put on a
+  /// segment by hand added, detached ones left out), as the JSON of docs/file-formats.md, written
+  /// atomically. False and why ("FILE: problem") when it cannot be written.
+  bool exportMarkerSet(const QString& path, QString* why = nullptr);
+  /// The marker set exportMarkerSet() writes; nothing without a trial and a marker set.
+  std::optional<MarkerSet> effectiveMarkerSet() const;
+  /// "37 of 53 markers assigned (30 by marker set cmu41, 7 by hand)".
+  QString assignmentSummary() const;
+
   /// Restores the window geometry and dock layout saved when the window last closed.
   void restoreLayout();
+  /// View > Reset Layout: every dock back where it starts (the editing panels tabbed with the
+  /// markers above, the solver, trials, settings and plots below, at the default width) and
+  /// shown, every toolbar shown.
+  void resetLayout();
+  /// The default width of the dock column for a window this wide: 30 % of it, 260 to 420 px.
+  static int defaultDockWidth(int windowWidth);
+
+  /// Help > Keyboard Shortcuts: one line per action with a shortcut ("Ctrl+O\tOpen Trial or
+  /// Project…"), in menu order.
+  QStringList keyboardShortcuts() const;
 
   // Fitting: the solver and plots panels, File > Export and the envelope controls.
   SolverPanel* solverPanel() const { return solverPanel_; }
@@ -127,6 +150,11 @@ class MainWindow : public QMainWindow {
 
  protected:
   void closeEvent(QCloseEvent* event) override;
+  /// The docks give way to the 3D view: the dock column never takes more than 45 % of the width.
+  void resizeEvent(QResizeEvent* event) override;
+  /// Single-key shortcuts (F, L, T, G, E, 1-4, Space...) do not fire while typing in an editor or
+  /// choosing in a combo box: the key goes to that widget.
+  bool eventFilter(QObject* watched, QEvent* event) override;
   /// Trial files dropped on the window are opened.
   void dragEnterEvent(QDragEnterEvent* event) override;
   void dropEvent(QDropEvent* event) override;
@@ -141,6 +169,9 @@ class MainWindow : public QMainWindow {
   void updateUpAxisActions();
   void updateMarkerSetMenu();
   void showAbout();
+  void showKeyboardShortcuts();
+  void fitDocksToWidth();
+  void finishMenus();
   void syncListSelection(int marker);
 
   // Editing and saving.
@@ -189,6 +220,7 @@ class MainWindow : public QMainWindow {
   SolverSettingsPanel* solverSettingsPanel_ = nullptr;
   QComboBox* referentialCombo_ = nullptr;
   JointPreview* jointPreview_ = nullptr;
+  QByteArray defaultState_;  // the dock layout as built, for resetLayout()
 };
 
 }  // namespace skelfit::app

@@ -3,6 +3,9 @@
 // gives, live.
 
 #include <QWidget>
+#include <set>
+#include <string>
+#include <vector>
 #include <memory>
 
 class QCheckBox;
@@ -74,6 +77,8 @@ class PartitionPanel : public QWidget {
 
   RigidSetModel* model() const { return model_; }
   QTreeView* view() const { return view_; }
+  /// The "Move to" choice: the other sets, each with its segment.
+  QComboBox* moveTargetCombo() const { return moveTarget_; }
   QSlider* thresholdSlider() const { return slider_; }
   QCheckBox* colourBySetBox() const { return colourBySet_; }
   /// Milliseconds the last recomputation of the sets took.
@@ -111,6 +116,7 @@ class PartitionPanel : public QWidget {
   std::shared_ptr<const MarkerTrial> jobTrial_;  // the trial of the last spreads job started
   int gesture_ = 0;
   double lastMilliseconds_ = 0.0;
+  std::vector<std::set<std::string>> expandedSets_;  // the sets open before a reset
 };
 
 }  // namespace skelfit::app

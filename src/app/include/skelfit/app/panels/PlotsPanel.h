@@ -20,6 +20,7 @@ enum class PlotKind {
   kResidual,        ///< frameResiduals() of the document's fit, mm
   kJointAngles,     ///< dofSeries() of a chosen joint, degrees
   kMarkerDistance,  ///< markerDistances() of a chosen pair, mm, with its minimum and maximum
+  kMarkerTrajectory,  ///< X, Y and Z of the selected marker over time, mm (gaps: no value)
 };
 
 /// The series on the chart, in the units shown.

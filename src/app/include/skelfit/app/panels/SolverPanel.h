@@ -7,7 +7,9 @@
 #include <QElapsedTimer>
 #include <QString>
 #include <QWidget>
+#include <optional>
 
+#include "skelfit/app/document/FitQuality.h"
 #include "skelfit/app/jobs/FitSolution.h"
 
 class QComboBox;
@@ -71,6 +73,10 @@ class SolverPanel : public QWidget {
   QPushButton* cancelButton() const { return cancelButton_; }
   /// The log's text.
   QString logText() const;
+  /// The quality of the document's results (a fit run here, or a project's saved fit) against
+  /// the settings' thresholds, shown by the progress bar's colour and text (tool tip: the
+  /// reasons) and, for a bad fit, what to do in the summary; nothing without results.
+  const std::optional<QualityAssessment>& quality() const { return quality_; }
 
  signals:
   /// A fit ended: ok, or why not ("cancelled" or the error naming the file).
@@ -82,6 +88,10 @@ class SolverPanel : public QWidget {
   void updateResults();
   void updateActions();
   void log(const QString& line);
+  /// Judges the results again and shows the state (after a fit, a reopened project, or an edit
+  /// of the thresholds); `done` is the text before the state ("Done in 2.1 s").
+  void updateQuality();
+  void showState(const QString& text, const std::optional<QualityAssessment>& quality);
 
   Document* document_ = nullptr;
   FitRunner* runner_ = nullptr;
@@ -94,6 +104,9 @@ class SolverPanel : public QWidget {
   QTableWidget* joints_ = nullptr;
   QTableWidget* markers_ = nullptr;
   QPlainTextEdit* log_ = nullptr;
+  std::optional<QualityAssessment> quality_;
+  QString doneText_;
+  QString loggedGym_;  // the gym trial the log is about
   QElapsedTimer clock_;
   /// The trial of the running fit: its result is dropped if the document's trial changed.
   std::shared_ptr<const MarkerTrial> fittedTrial_;

@@ -49,6 +49,11 @@ class TimelineWidget : public QWidget {
   void stepBackward();
   void goToFirst();
   void goToLast();
+  /// Moves to the first frame of the selected marker's next gap after the current frame (or of
+  /// its previous gap before it); false, staying put, when there is none or no marker is
+  /// selected.
+  bool goToNextGap();
+  bool goToPreviousGap();
 
  signals:
   void playingChanged(bool playing);
