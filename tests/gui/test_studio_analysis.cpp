@@ -432,6 +432,33 @@ class AnalysisTest : public QObject {
                       fitted.joint) != preview->affectedJoints().end());
     const std::vector<skelfit::JointEstimate> quarter = estimated(0.25);
     QVERIFY(view->drawnCentres() == centresAt(quarter));
+    {
+      // The status bar says how far the edit moved the centres: the joint that moved most, its
+      // mean move over the frames.
+      double largest = 0.0;
+      std::string mostMoved;
+      for (const skelfit::JointEstimate& joint : *preview->joints()) {
+        for (const skelfit::JointEstimate& before : fit->local.joints) {
+          if (before.articulation != joint.articulation) continue;
+          double sum = 0.0;
+          int count = 0;
+          for (size_t f = 0; f < joint.positions.size(); ++f) {
+            if (!joint.positions[f].allFinite() || !before.positions[f].allFinite()) continue;
+            sum += (joint.positions[f] - before.positions[f]).norm();
+            ++count;
+          }
+          if (count > 0 && sum / count > largest) {
+            largest = sum / count;
+            mostMoved = joint.name;
+          }
+        }
+      }
+      const QString status = window_->statusBar()->currentMessage();
+      QVERIFY2(status.contains(QStringLiteral("moves the centre of %1 by %2 mm")
+                                   .arg(QString::fromStdString(mostMoved))
+                                   .arg(largest, 0, 'f', 1)),
+               qPrintable(status));
+    }
     // The joint of the trajectory in the segment's referential moves too.
     QComboBox* combo = window_->trajectoryReferentialCombo();
     document()->setSelectedMarker(fitted.marker);

@@ -45,6 +45,7 @@
 #include "skelfit/app/document/DocumentCommands.h"
 #include "skelfit/app/panels/EnvelopeToolBar.h"
 #include "skelfit/app/jobs/Exporter.h"
+#include "skelfit/app/jobs/FitSolution.h"
 #include "skelfit/app/jobs/JointPreview.h"
 #include "skelfit/app/models/MarkerListModel.h"
 #include "skelfit/app/panels/MarkerWeightsPanel.h"
@@ -476,7 +477,17 @@ void MainWindow::setUpFitting() {
   connect(exporter_, &Exporter::statusMessage, this, showStatus);
   connect(envelopeToolBar_, &EnvelopeToolBar::statusMessage, this, showStatus);
   connect(solverPanel_, &SolverPanel::fitFinished, this, [this](bool ok, const QString& message) {
-    statusBar()->showMessage(ok ? tr("Fit done") : tr("Fit not applied: %1").arg(message));
+    if (!ok) {
+      statusBar()->showMessage(tr("Fit not applied: %1").arg(message));
+    } else if (const auto& quality = solverPanel_->quality()) {
+      statusBar()->showMessage(tr("Fit done: %1, %2%3")
+                                   .arg(quality->word(), quality->headline,
+                                        quality->reasons.isEmpty()
+                                            ? QString()
+                                            : QStringLiteral("; ") + quality->reasons.front()));
+    } else {
+      statusBar()->showMessage(tr("Fit done"));
+    }
   });
 }
 
@@ -1016,8 +1027,36 @@ void MainWindow::setUpAnalysis() {
   // The joints re-estimated when a weight or noisy flag is edited, drawn as the centres.
   jointPreview_ = new JointPreview(this);
   jointPreview_->setDocument(document_);
-  connect(jointPreview_, &JointPreview::previewChanged, this,
-          [this] { ui_->sceneView->setPreviewJoints(jointPreview_->joints()); });
+  connect(jointPreview_, &JointPreview::previewChanged, this, [this] {
+    ui_->sceneView->setPreviewJoints(jointPreview_->joints());
+    // How far the edit moved the centres: the joint that moved most, mean over frames.
+    const std::shared_ptr<const FitSolution>& fit = document_->fitSolution();
+    const auto& preview = jointPreview_->joints();
+    if (!fit || !preview) return;
+    double largest = 0.0;
+    QString moved;
+    for (const JointEstimate& joint : *preview) {
+      for (const JointEstimate& before : fit->local.joints) {
+        if (before.articulation != joint.articulation) continue;
+        double sum = 0.0;
+        int count = 0;
+        for (size_t f = 0; f < joint.positions.size() && f < before.positions.size(); ++f) {
+          if (!joint.positions[f].allFinite() || !before.positions[f].allFinite()) continue;
+          sum += (joint.positions[f] - before.positions[f]).norm();
+          ++count;
+        }
+        if (count > 0 && sum / count > largest) {
+          largest = sum / count;
+          moved = QString::fromStdString(joint.name);
+        }
+      }
+    }
+    if (moved.isEmpty()) return;
+    statusBar()->showMessage(
+        tr("The edit moves the centre of %1 by %2 mm on average (the largest move)")
+            .arg(moved)
+            .arg(largest, 0, 'f', 1));
+  });
 }
 
 void MainWindow::updateReferentialChoices() {
