@@ -2,6 +2,7 @@
 
 #include <QAbstractItemModelTester>
 #include <QFile>
+#include <QFont>
 #include <QSignalSpy>
 #include <QtTest>
 #include <memory>
@@ -296,6 +297,39 @@ class DocumentTest : public QObject {
     QCOMPARE(model.index(1, 0).data(MarkerListModel::kSeenNowRole).toBool(), true);
     document.setTrial(nullptr);
     QCOMPARE(model.rowCount(), 0);
+  }
+
+  // Issue 16: the list showed markers unassigned that the fit put on a segment through their
+  // rigid set; it now shows them as such, and editing the segment makes it the document's.
+  void theListShowsTheMarkersTheLastFitAssignedThroughTheirRigidSets() {
+    Document document;
+    MarkerListModel model;
+    model.setDocument(&document);
+    document.setTrial(smallTrial());
+    document.setSkeletonTemplate(skelfit::loadTemplate("humanoid"));
+    document.setMarkerSet(headAndKneeSet());
+    const int head = document.skeletonTemplate()->find("Head");
+    auto fit = std::make_shared<skelfit::app::FitSolution>();
+    fit->stages = skelfit::app::FitStages::kLocal;
+    fit->local.adjustment.skeleton = *document.skeletonTemplate();
+    fit->local.assignments.resize(5);
+    fit->local.assignments[0] = {head, 1.0, false, "label"};
+    fit->local.assignments[3] = {head, 1.0, false, "partition"};  // EXTRA, by its rigid set
+    document.setFitSolution(fit);
+    const QModelIndex extra = model.index(3, MarkerListModel::kSegmentColumn);
+    QCOMPARE(extra.data().toString(), QStringLiteral("Head (rigid set)"));
+    QVERIFY(extra.data(Qt::FontRole).value<QFont>().italic());
+    QVERIFY(extra.data(Qt::ToolTipRole).toString().contains("through its rigid set"));
+    QCOMPARE(model.index(4, MarkerListModel::kSegmentColumn).data().toString(),
+             QStringLiteral("unassigned"));
+    QCOMPARE(model.segmentByRigidSet(0), QString());  // by its label: the document's own
+    // Choosing its segment makes it the document's (what the next fit runs with).
+    QVERIFY(model.setData(extra, QStringLiteral("Head")));
+    QCOMPARE(extra.data().toString(), QStringLiteral("Head"));
+    QVERIFY(!extra.data(Qt::FontRole).value<QFont>().italic());
+    QCOMPARE(document.associations().size(), size_t{1});
+    QCOMPARE(document.associations().front().label, std::string("EXTRA"));
+    QCOMPARE(document.associations().front().segment, std::string("Head"));
   }
 
   void missingRunsAreTheGapsOfOneMarker() {

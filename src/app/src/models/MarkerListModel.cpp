@@ -1,11 +1,13 @@
 #include "skelfit/app/models/MarkerListModel.h"
 
 #include <QBrush>
+#include <QFont>
 #include <QUndoStack>
 #include <cmath>
 
 #include "skelfit/app/document/Document.h"
 #include "skelfit/app/document/DocumentCommands.h"
+#include "skelfit/app/jobs/FitSolution.h"
 #include "skelfit/app/view/LabelDisplay.h"
 #include "skelfit/app/view/SceneColors.h"
 
@@ -31,6 +33,11 @@ void MarkerListModel::setDocument(Document* document) {
     connect(document_, &Document::associationsChanged, this, [this] {
       if (rowCount() > 0) {
         emit dataChanged(index(0, 0), index(rowCount() - 1, kColumnCount - 1));
+      }
+    });
+    connect(document_, &Document::fitSolutionChanged, this, [this] {
+      if (rowCount() > 0) {
+        emit dataChanged(index(0, kSegmentColumn), index(rowCount() - 1, kSegmentColumn));
       }
     });
     connect(document_, &Document::currentFrameChanged, this, &MarkerListModel::onFrameChanged);
@@ -91,7 +98,9 @@ QVariant MarkerListModel::data(const QModelIndex& index, int role) const {
           return LabelDisplay::instance()->label(trial.labels()[marker]);
         case kSegmentColumn: {
           const QString segment = document_->segmentNameOfMarker(marker);
-          return segment.isEmpty() ? tr("unassigned") : segment;
+          if (!segment.isEmpty()) return segment;
+          const QString fitted = segmentByRigidSet(marker);
+          return fitted.isEmpty() ? tr("unassigned") : tr("%1 (rigid set)").arg(fitted);
         }
         case kSeenColumn:
           return QStringLiteral("%1%").arg(100.0 * seenFraction_[marker], 0, 'f', 1);
@@ -122,7 +131,22 @@ QVariant MarkerListModel::data(const QModelIndex& index, int role) const {
         return int(Qt::AlignRight | Qt::AlignVCenter);
       }
       break;
+    case Qt::FontRole:
+      if (index.column() == kSegmentColumn && document_->segmentOfMarker(marker) < 0 &&
+          !segmentByRigidSet(marker).isEmpty()) {
+        QFont font;
+        font.setItalic(true);
+        return font;
+      }
+      break;
     case Qt::ToolTipRole: {
+      if (index.column() == kSegmentColumn && document_->segmentOfMarker(marker) < 0 &&
+          !segmentByRigidSet(marker).isEmpty()) {
+        return tr("Neither the marker set nor a manual association puts %1 on a segment; the "
+                  "last fit put it on %2 through its rigid set. Choose its segment here to keep "
+                  "it, or \"unassigned\" to leave it out of the fit.")
+            .arg(QString::fromStdString(trial.labels()[marker]), segmentByRigidSet(marker));
+      }
       QString tip = tr("%1: seen in %2 of %3 frames")
                         .arg(QString::fromStdString(trial.labels()[marker]))
                         .arg(trial.seenCount(marker))
@@ -176,6 +200,21 @@ Qt::ItemFlags MarkerListModel::flags(const QModelIndex& index) const {
       break;
   }
   return flags;
+}
+
+QString MarkerListModel::segmentByRigidSet(int marker) const {
+  const std::shared_ptr<const FitSolution>& fit = document_ ? document_->fitSolution() : nullptr;
+  if (!fit || fit->restored || !document_->hasTrial() ||
+      static_cast<int>(fit->local.assignments.size()) != document_->trial()->markerCount() ||
+      marker < 0 || marker >= static_cast<int>(fit->local.assignments.size())) {
+    return {};
+  }
+  const MarkerAssignment& assignment = fit->local.assignments[static_cast<size_t>(marker)];
+  if (assignment.source != "partition" || assignment.segment < 0 ||
+      assignment.segment >= fit->skeleton().articulationCount()) {
+    return {};
+  }
+  return QString::fromStdString(fit->skeleton().articulation(assignment.segment).name);
 }
 
 QStringList MarkerListModel::segmentChoices() const {

@@ -756,22 +756,36 @@ QString MainWindow::assignmentSummary() const {
     const MarkerSetEntry* entry = document_->markerSetEntryOfMarker(m);
     if (!entry || entry->segment != association->segment) ++byHand;
   }
+  int byRigidSet = 0;
+  for (int m = 0; m < trial.markerCount(); ++m) {
+    if (document_->segmentOfMarker(m) < 0 && !markerModel_->segmentByRigidSet(m).isEmpty()) {
+      ++byRigidSet;
+    }
+  }
+  const QString rigid =
+      byRigidSet == 0
+          ? QString()
+          : tr("; the last fit also put %n unassigned marker(s) on segments through their rigid "
+               "sets (in italics in the list)",
+               nullptr, byRigidSet);
   const int assigned = document_->assignedMarkerCount();
   const QString name = document_->markerSet()
                            ? QString::fromStdString(document_->markerSet()->name())
                            : tr("(none)");
   if (byHand == 0) {
     return tr("%1 of %2 markers assigned by marker set %3")
-        .arg(assigned)
-        .arg(trial.markerCount())
-        .arg(name);
+               .arg(assigned)
+               .arg(trial.markerCount())
+               .arg(name) +
+           rigid;
   }
   return tr("%1 of %2 markers assigned (%3 by marker set %4, %5 by hand)")
-      .arg(assigned)
-      .arg(trial.markerCount())
-      .arg(assigned - byHand)
-      .arg(name)
-      .arg(byHand);
+             .arg(assigned)
+             .arg(trial.markerCount())
+             .arg(assigned - byHand)
+             .arg(name)
+             .arg(byHand) +
+         rigid;
 }
 
 std::optional<MarkerSet> MainWindow::effectiveMarkerSet() const {

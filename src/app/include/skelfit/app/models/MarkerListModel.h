@@ -17,7 +17,8 @@ class Document;
 /// LabelDisplay says so), segment (editable: a segment of the template, or "" to detach), seen
 /// share (percent), weight (editable, >= 0), noisy (checkable). Every edit is one
 /// AssociationsEditCommand on the document's undo stack: what the list shows is what the next
-/// fit's manual associations say.
+/// fit's manual associations say. A marker only the last fit's rigid sets put on a segment shows
+/// that segment in italics, "(rigid set)".
 class MarkerListModel : public QAbstractTableModel {
   Q_OBJECT
 
@@ -57,6 +58,9 @@ class MarkerListModel : public QAbstractTableModel {
   /// The segments a marker can be put on: the template's articulations, else the marker set's
   /// segments in order of first appearance.
   QStringList segmentChoices() const;
+  /// The segment the last fit run here put a marker on through its rigid set (neither the marker
+  /// set nor a manual association assigns it; the list shows it as "LeftArm (rigid set)"), or "".
+  QString segmentByRigidSet(int marker) const;
   /// Puts several markers on a segment ("" detaches them) as one undoable edit. False (nothing
   /// changed) for an unknown segment or when nothing would change.
   bool assignSegment(const std::vector<int>& markers, const QString& segment);
