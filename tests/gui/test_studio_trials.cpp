@@ -10,6 +10,7 @@
 #include <QDir>
 #include <QElapsedTimer>
 #include <QFile>
+#include <QFileInfo>
 #include <QProgressBar>
 #include <QPushButton>
 #include <QSignalSpy>
@@ -32,6 +33,7 @@
 #include "skelfit/app/jobs/TrialSolveRunner.h"
 #include "skelfit/app/models/TrialsModel.h"
 #include "skelfit/app/panels/TrialsPanel.h"
+#include "skelfit/app/view/SceneView.h"
 #include "skelfit/core/Project.h"
 #include "skelfit/core/TrialIO.h"
 #include "skelfit/solver/GlobalStage.h"
@@ -309,6 +311,11 @@ class TrialsTest : public QObject {
     QVERIFY(document()->skeletonMotion() == solved->motion);
     QVERIFY(document()->fitSolution() == nullptr);
     QVERIFY(!window_->solverPanel()->isEnabled());
+    // The view names the trial shown, not only the project (issue 16).
+    const QString shown = window_->sceneView()->annotationText();
+    QVERIFY2(shown.startsWith(QFileInfo(document()->trialPath()).fileName() +
+                              QStringLiteral(" (session trial of ") + document()->displayName()),
+             qPrintable(shown));
     document()->setCurrentFrame(100);
     QCOMPARE(document()->skeletonJoints(100), solved->motion->joints[100]);
     QCOMPARE(document()->gymTrialPath(), QString::fromStdString((directory_ / "gym.c3d").string()));

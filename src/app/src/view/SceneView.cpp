@@ -72,6 +72,7 @@ struct SceneView::Impl {
   viz::RotationFitActor referentialActor;
   std::shared_ptr<const std::vector<JointEstimate>> previewJoints;
   std::vector<Eigen::Vector3d> drawnCentres;
+  QString annotationText;
   detail::ClickTracker clicks{kClickSlop};
   std::unique_ptr<detail::RenderScheduler> render;
 
@@ -259,8 +260,14 @@ void SceneView::updateAnnotation() {
   if (document_ && document_->hasTrial()) {
     const MarkerTrial& trial = *document_->trial();
     const int frame = document_->currentFrame();
+    // A session trial viewed in the gym's place is named, with the project it belongs to.
+    const QString shown =
+        document_->viewedSessionTrial().empty()
+            ? document_->displayName()
+            : tr("%1 (session trial of %2)")
+                  .arg(QFileInfo(document_->trialPath()).fileName(), document_->displayName());
     upperLeft = tr("%1\nFrame %2 of %3   %4 s   %5 of %6 markers seen")
-                    .arg(document_->displayName())
+                    .arg(shown)
                     .arg(trial.firstFrame() + frame)
                     .arg(trial.firstFrame() + trial.frameCount() - 1)
                     .arg(document_->currentTime(), 0, 'f', 3)
@@ -279,6 +286,7 @@ void SceneView::updateAnnotation() {
     upperLeft = tr("No trial open");
   }
   impl_->annotation->SetText(vtkCornerAnnotation::UpperLeft, upperLeft.toUtf8().constData());
+  impl_->annotationText = upperLeft;
   const QString upText = impl_->lab.upAxis() == viz::UpAxis::kY ? tr("Y up") : tr("Z up");
   impl_->annotation->SetText(vtkCornerAnnotation::LowerRight, upText.toUtf8().constData());
 }
@@ -536,6 +544,8 @@ void SceneView::setPreviewJoints(std::shared_ptr<const std::vector<JointEstimate
 }
 
 std::vector<Eigen::Vector3d> SceneView::drawnCentres() const { return impl_->drawnCentres; }
+
+QString SceneView::annotationText() const { return impl_->annotationText; }
 
 int SceneView::drawnCentreCount() const {
   return impl_->centres.isVisible() ? impl_->centres.jointCount() : 0;

@@ -72,6 +72,9 @@ class SceneView : public QWidget {
   void hideSkeleton();
   /// Number of bones drawn (0 when the skeleton is hidden).
   int skeletonBoneCount() const;
+  /// The text in the view's upper left corner: what is shown (the trial, or a session trial of
+  /// the project viewed in the gym's place), the frame, the markers seen, the selection.
+  QString annotationText() const;
 
   // Envelope ---------------------------------------------------------------------------------
 
