@@ -159,6 +159,25 @@ class ScreenshotTest : public QObject {
     QVERIFY(!QFileInfo::exists(output));
   }
 
+  // Issue 16: at 1024x700 the docks took about 700 px. In the picture the program writes, the
+  // 3D view (dark, the rest of the window light) spans more than half the width.
+  void aSmallWindowLeavesTheViewHalfTheWidth() {
+    const QString small = directory_ + "/small.png";
+    const Run run = runStudio({trialPath_, "--screenshot", small, "--size", "1024x700"});
+    QVERIFY2(run.exitCode == 0, qPrintable(run.standardError));
+    const QImage image(small);
+    QCOMPARE(image.size(), QSize(1024, 700));
+    // A row through the upper part of the view, above the floor: count the dark pixels.
+    int dark = 0;
+    const int y = image.height() * 15 / 100;
+    for (int x = 0; x < image.width(); ++x) dark += image.pixelColor(x, y).value() < 90 ? 1 : 0;
+    qInfo().noquote() << QStringLiteral("dark pixels in row %1: %2 of %3")
+                             .arg(y)
+                             .arg(dark)
+                             .arg(image.width());
+    QVERIFY2(2 * dark >= image.width(), qPrintable(QString::number(dark)));
+  }
+
   // Issue 14: --help and --version aborted with a Qt platform error when no display was there.
   void helpAndVersionWorkWithoutADisplay() {
     QProcessEnvironment environment = QProcessEnvironment::systemEnvironment();

@@ -258,9 +258,10 @@ LoadedTrial loadProjectFile(const QString& path, const QString& relinkTo) {
           result.skeletonMotion = restored->motion;
           result.fit = std::move(restored);
         }
-      } catch (const InputError&) {
-        // Settings the solver refuses (reported when the document takes them) or a skeleton
-        // without placed markers: the skeleton is still shown, posed marker by marker.
+      } catch (const std::exception&) {
+        // Settings the solver refuses (reported when the document takes them), a skeleton
+        // without placed markers, or no memory for the solve: the project still opens, its
+        // skeleton posed marker by marker (exports and plots then need a fit).
       }
       if (!result.skeletonMotion) {
         result.skeletonMotion =
