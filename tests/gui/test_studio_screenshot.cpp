@@ -17,6 +17,7 @@ namespace {
 struct Run {
   int exitCode = -1;
   QString standardError;
+  QString standardOutput;
 };
 
 Run runStudio(const QStringList& arguments,
@@ -33,6 +34,7 @@ Run runStudio(const QStringList& arguments,
   }
   run.exitCode = process.exitStatus() == QProcess::NormalExit ? process.exitCode() : -1;
   run.standardError = QString::fromLocal8Bit(process.readAllStandardError());
+  run.standardOutput = QString::fromLocal8Bit(process.readAllStandardOutput());
   return run;
 }
 
@@ -155,6 +157,52 @@ class ScreenshotTest : public QObject {
     QCOMPARE(run.exitCode, 1);
     QVERIFY2(run.standardError.contains("3D view"), qPrintable(run.standardError));
     QVERIFY(!QFileInfo::exists(output));
+  }
+
+  // Issue 16: at 1024x700 the docks took about 700 px. In the picture the program writes, the
+  // 3D view (dark, the rest of the window light) spans more than half the width.
+  void aSmallWindowLeavesTheViewHalfTheWidth() {
+    const QString small = directory_ + "/small.png";
+    const Run run = runStudio({trialPath_, "--screenshot", small, "--size", "1024x700"});
+    QVERIFY2(run.exitCode == 0, qPrintable(run.standardError));
+    const QImage image(small);
+    QCOMPARE(image.size(), QSize(1024, 700));
+    // A row through the upper part of the view, above the floor: count the dark pixels.
+    int dark = 0;
+    const int y = image.height() * 15 / 100;
+    for (int x = 0; x < image.width(); ++x) dark += image.pixelColor(x, y).value() < 90 ? 1 : 0;
+    qInfo().noquote() << QStringLiteral("dark pixels in row %1: %2 of %3")
+                             .arg(y)
+                             .arg(dark)
+                             .arg(image.width());
+    QVERIFY2(2 * dark >= image.width(), qPrintable(QString::number(dark)));
+  }
+
+  // Issue 14: --help and --version aborted with a Qt platform error when no display was there.
+  void helpAndVersionWorkWithoutADisplay() {
+    QProcessEnvironment environment = QProcessEnvironment::systemEnvironment();
+    environment.remove("DISPLAY");
+    environment.remove("WAYLAND_DISPLAY");
+    environment.insert("QT_QPA_PLATFORM", "xcb");  // the platform that needs a display
+    const Run help = runStudio({"--help"}, environment);
+    QVERIFY2(help.exitCode == 0, qPrintable(help.standardError));
+    QVERIFY2(help.standardOutput.startsWith("Usage: skelfit-studio [options] [PROJECT|TRIAL]"),
+             qPrintable(help.standardOutput));
+    for (const char* option : {"--screenshot <PNG>", "--frame <N>", "--size <WxH>",
+                               "--view <VIEW>", "--select <LABEL>", "--version"}) {
+      QVERIFY2(help.standardOutput.contains(option), option);
+    }
+    QVERIFY2(help.standardError.isEmpty(), qPrintable(help.standardError));
+    QCOMPARE(runStudio({"-h"}, environment).standardOutput, help.standardOutput);
+
+    const Run version = runStudio({"--version"}, environment);
+    QVERIFY2(version.exitCode == 0, qPrintable(version.standardError));
+    QCOMPARE(version.standardOutput, QStringLiteral("skelfit-studio " SKELFIT_TEST_VERSION "\n"));
+
+    // An unknown option is bad input, said in one line, also without a display.
+    const Run unknown = runStudio({"--colour", "red"}, environment);
+    QCOMPARE(unknown.exitCode, 2);
+    QCOMPARE(unknown.standardError, QStringLiteral("skelfit-studio: Unknown option 'colour'.\n"));
   }
 
   void aCorruptTrialFailsWithTheFileNamed() {

@@ -6,9 +6,11 @@
 // shows as missing and fails to solve, naming the file.
 
 #include <QAbstractItemModelTester>
+#include <QBrush>
 #include <QDir>
 #include <QElapsedTimer>
 #include <QFile>
+#include <QFileInfo>
 #include <QProgressBar>
 #include <QPushButton>
 #include <QSignalSpy>
@@ -23,13 +25,15 @@
 #include "GuiTestSupport.h"
 #include "StudioTestTrials.h"
 #include "TestSupport.h"
-#include "skelfit/app/Document.h"
-#include "skelfit/app/FitSolution.h"
-#include "skelfit/app/MainWindow.h"
-#include "skelfit/app/SolverPanel.h"
-#include "skelfit/app/TrialSolveRunner.h"
-#include "skelfit/app/TrialsModel.h"
-#include "skelfit/app/TrialsPanel.h"
+#include "skelfit/app/document/Document.h"
+#include "skelfit/app/document/SolverSettings.h"
+#include "skelfit/app/jobs/FitSolution.h"
+#include "skelfit/app/panels/MainWindow.h"
+#include "skelfit/app/panels/SolverPanel.h"
+#include "skelfit/app/jobs/TrialSolveRunner.h"
+#include "skelfit/app/models/TrialsModel.h"
+#include "skelfit/app/panels/TrialsPanel.h"
+#include "skelfit/app/view/SceneView.h"
 #include "skelfit/core/Project.h"
 #include "skelfit/core/TrialIO.h"
 #include "skelfit/solver/GlobalStage.h"
@@ -223,8 +227,36 @@ class TrialsTest : public QObject {
     QVERIFY(progress.count() > 2);
     QCOMPARE(state("walk"), TrialState::kSolved);
     QCOMPARE(state("squat"), TrialState::kSolved);
+    // Solved here: judged by the residual (the RMS column) and the frames not posed.
     QCOMPARE(model()->index(1, TrialsModel::kStateColumn).data().toString(),
-             QStringLiteral("solved"));
+             QStringLiteral("solved \u2014 good"));
+    for (const char* id : {"walk", "squat"}) {
+      const int row = model()->rowOf(id);
+      const auto solved = panel()->solvedTrial(id);
+      QVERIFY(solved != nullptr);
+      QCOMPARE(model()->index(row, TrialsModel::kRmsColumn).data().toString(),
+               QString::number(solved->solution.motion.rms, 'f', 2));
+      QCOMPARE(model()->index(row, 0).data(TrialsModel::kQualityRole).toInt(),
+               static_cast<int>(skelfit::app::Quality::kGood));
+    }
+    {
+      // With limits the walk's residual exceeds, it reads bad, in red, saying why.
+      const int row = model()->rowOf("walk");
+      const double rms = panel()->solvedTrial("walk")->solution.motion.rms;
+      skelfit::app::SolverSettings strict = document()->solverSettings();
+      strict.quality.markerRmsCheckMm = rms / 4;
+      strict.quality.markerRmsBadMm = rms / 2;
+      document()->undoStack()->push(
+          new skelfit::app::SolverSettingsEditCommand(document(), strict, "strict"));
+      const QModelIndex state = model()->index(row, TrialsModel::kStateColumn);
+      QCOMPARE(state.data().toString(), QStringLiteral("solved \u2014 bad"));
+      QCOMPARE(state.data(Qt::ForegroundRole).value<QBrush>().color(),
+               skelfit::app::qualityColor(skelfit::app::Quality::kBad));
+      QVERIFY2(state.data(Qt::ToolTipRole).toString().contains("marker RMS"),
+               qPrintable(state.data(Qt::ToolTipRole).toString()));
+      document()->undoStack()->undo();
+      QCOMPARE(state.data().toString(), QStringLiteral("solved \u2014 good"));
+    }
     // The solve state is recorded in the project with the skeleton's digest.
     const skelfit::Project project = document()->projectForSaving();
     const std::string digest = skelfit::skeletonSha256(*document()->fittedSkeleton());
@@ -279,6 +311,11 @@ class TrialsTest : public QObject {
     QVERIFY(document()->skeletonMotion() == solved->motion);
     QVERIFY(document()->fitSolution() == nullptr);
     QVERIFY(!window_->solverPanel()->isEnabled());
+    // The view names the trial shown, not only the project (issue 16).
+    const QString shown = window_->sceneView()->annotationText();
+    QVERIFY2(shown.startsWith(QFileInfo(document()->trialPath()).fileName() +
+                              QStringLiteral(" (session trial of ") + document()->displayName()),
+             qPrintable(shown));
     document()->setCurrentFrame(100);
     QCOMPARE(document()->skeletonJoints(100), solved->motion->joints[100]);
     QCOMPARE(document()->gymTrialPath(), QString::fromStdString((directory_ / "gym.c3d").string()));
