@@ -260,6 +260,18 @@ void addGlobalReport(const MarkerTrial& trial, const GlobalSettings& settings,
   (*report)["stage"] = "global";
   (*report)["bones"] = bones;
   (*report)["bone_details"] = boneDetails;
+  // Per joint: the fitted offset in its parent's frame beside the template's, how far it moved
+  // from the template's direction and how much of it rests on the prior toward the template.
+  nlohmann::ordered_json offsets = nlohmann::ordered_json::object();
+  for (const GlobalResult::JointOffset& joint : result.jointOffsets) {
+    offsets[joint.name] = {
+        {"model", joint.free ? "free" : "length"},
+        {"offset", {joint.offset.x(), joint.offset.y(), joint.offset.z()}},
+        {"template", {joint.templateOffset.x(), joint.templateOffset.y(), joint.templateOffset.z()}},
+        {"moved_mm", joint.movedMm},
+        {"prior_share", joint.priorShare}};
+  }
+  (*report)["joint_offsets"] = offsets;
   // Per joint: coverage of the solved motion (frames posed), beside the local estimate's.
   int posedFrames = 0;
   for (auto p : result.posed) posedFrames += p;
@@ -288,6 +300,7 @@ void addGlobalReport(const MarkerTrial& trial, const GlobalSettings& settings,
   nlohmann::ordered_json frames = nlohmann::ordered_json::array();
   for (double rms : result.frameRms) frames.push_back(finite(rms));
   (*report)["residuals"] = {{"rms", finite(result.rms)},
+                            {"start_rms", finite(result.startRms)},
                             {"posed_frames", posedFrames},
                             {"frame_rms", frames}};
   (*report)["global"] = {{"calibration_frames", result.calibrationFrameCount},

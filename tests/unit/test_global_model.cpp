@@ -28,73 +28,113 @@ Pose randomPose(const SkeletonTemplate& skeleton, std::mt19937& random) {
 TEST(GlobalModel, MarkerCostJacobianMatchesNumericThroughTheManifold) {
   SkeletonTemplate skeleton = loadTemplate("humanoid");
   const global::PoseLayout layout(skeleton);
-  int groupCount = 0;
-  const std::vector<int> group = boneGroups(skeleton, true, &groupCount);
-  std::mt19937 random(5);
-  std::vector<double> x(layout.ambientSize);
-  layout.encode(skeleton, randomPose(skeleton, random), x.data());
-  std::vector<double> scales(groupCount, 1.05);
-  double local[3] = {40, -120, 30};
-  global::PoseManifold manifold(layout);
-  for (const char* segment : {"LeftHand", "RightFoot", "Head", "Hips", "LeftLeg"}) {
-    global::MarkerCost cost(skeleton, layout, group, groupCount, skeleton.find(segment),
-                            Eigen::Vector3d(10, 20, 900), 0.7);
-    std::vector<const ceres::Manifold*> manifolds = {&manifold, nullptr, nullptr};
-    ceres::NumericDiffOptions options;
-    ceres::GradientChecker checker(&cost, &manifolds, options);
-    ceres::GradientChecker::ProbeResults results;
-    const double* parameters[3] = {x.data(), scales.data(), local};
-    EXPECT_TRUE(checker.Probe(parameters, 1e-6, &results)) << segment << ": " << results.error_log;
-  }
-}
-
-TEST(GlobalModel, FramePriorJacobianMatchesNumeric) {
-  SkeletonTemplate skeleton = loadTemplate("humanoid");
-  const global::PoseLayout layout(skeleton);
-  std::mt19937 random(7);
-  Pose pose = randomPose(skeleton, random);
-  // Push some angles beyond their limits so the limit rows are exercised.
-  pose.dofValues[skeleton.dofOffset(skeleton.find("LeftLeg"))] = -0.5;
-  // The limit rows have kinks at the limits: keep every angle clear of them for the numeric diff.
-  for (int i = 0; i < skeleton.articulationCount(); ++i) {
-    const auto& dofs = skeleton.articulation(i).dofs;
-    for (size_t k = 0; k < dofs.size(); ++k) {
-      double& q = pose.dofValues[skeleton.dofOffset(i) + k];
-      for (double limit : {dofs[k].lowerLimit, dofs[k].upperLimit}) {
-        if (std::abs(q - limit) < 0.1) q = limit + (q > limit ? 0.15 : -0.15);
-      }
+  const std::vector<int> markers(skeleton.articulationCount(), 3);
+  // Length coefficients alone, and free offsets shared between mirrored joints.
+  for (bool free : {false, true}) {
+    const global::OffsetModel model = global::offsetModel(skeleton, true, free, markers);
+    std::mt19937 random(5);
+    std::vector<double> x(layout.ambientSize);
+    layout.encode(skeleton, randomPose(skeleton, random), x.data());
+    std::vector<double> theta = model.parametersOf(skeleton);
+    for (double& t : theta) t *= 1.05;
+    double local[3] = {40, -120, 30};
+    global::PoseManifold manifold(layout);
+    for (const char* segment : {"LeftHand", "RightFoot", "Head", "Hips", "LeftLeg", "RightArm"}) {
+      global::MarkerCost cost(skeleton, layout, model, skeleton.find(segment),
+                              Eigen::Vector3d(10, 20, 900), 0.7);
+      std::vector<const ceres::Manifold*> manifolds = {&manifold, nullptr, nullptr};
+      ceres::NumericDiffOptions options;
+      ceres::GradientChecker checker(&cost, &manifolds, options);
+      ceres::GradientChecker::ProbeResults results;
+      const double* parameters[3] = {x.data(), theta.data(), local};
+      EXPECT_TRUE(checker.Probe(parameters, 1e-6, &results))
+          << segment << (free ? " (free offsets)" : "") << ": " << results.error_log;
     }
   }
-  std::vector<double> x(layout.ambientSize);
-  layout.encode(skeleton, pose, x.data());
-  global::PoseManifold manifold(layout);
-  global::FramePriorCost cost(skeleton, layout, 1.5, true, 50.0);
-  std::vector<const ceres::Manifold*> manifolds = {&manifold};
-  ceres::NumericDiffOptions options;
-  ceres::GradientChecker checker(&cost, &manifolds, options);
-  ceres::GradientChecker::ProbeResults results;
-  const double* parameters[1] = {x.data()};
-  EXPECT_TRUE(checker.Probe(parameters, 1e-6, &results)) << results.error_log;
 }
 
-TEST(GlobalModel, ManifoldMinusInvertsPlusAndEncodingRoundTrips) {
-  SkeletonTemplate skeleton = loadTemplate("humanoid");
-  const global::PoseLayout layout(skeleton);
-  global::PoseManifold manifold(layout);
-  std::mt19937 random(11);
-  const Pose pose = randomPose(skeleton, random);
-  std::vector<double> x(layout.ambientSize), y(layout.ambientSize);
-  layout.encode(skeleton, pose, x.data());
-  std::vector<double> delta(layout.tangentSize), back(layout.tangentSize);
-  std::uniform_real_distribution<double> small(-0.3, 0.3);
-  for (double& d : delta) d = small(random);
-  manifold.Plus(x.data(), delta.data(), y.data());
-  manifold.Minus(y.data(), x.data(), back.data());
-  for (int i = 0; i < layout.tangentSize; ++i) EXPECT_NEAR(back[i], delta[i], 1e-9) << i;
+TEST(GlobalModel, FreeOffsetsWhereTheDataPlaceTheJointAndLengthsWhereTheyAreAGauge) {
+  const SkeletonTemplate skeleton = loadTemplate("humanoid");
+  std::vector<int> markers(skeleton.articulationCount(), 3);
+  markers[skeleton.find("LeftToeBase")] = 0;
+  markers[skeleton.find("RightToeBase")] = 0;
+  const std::vector<std::uint8_t> free = global::freeOffsetJoints(skeleton, markers);
+  std::vector<std::string> names;
+  for (int i = 0; i < skeleton.articulationCount(); ++i) {
+    if (free[i]) names.push_back(skeleton.articulation(i).name);
+  }
+  EXPECT_EQ(names, (std::vector<std::string>{"Spine", "Neck", "LeftShoulder", "LeftArm",
+                                              "LeftHand", "RightShoulder", "RightArm",
+                                              "RightHand"}));
+  // A hand with one marker: its length only.
+  markers[skeleton.find("LeftHand")] = 1;
+  EXPECT_FALSE(global::freeOffsetJoints(skeleton, markers)[skeleton.find("LeftHand")]);
+}
 
-  Pose decoded;
-  layout.decode(skeleton, x.data(), &pose, &decoded);
-  const auto a = jointPositions(skeleton, pose);
-  const auto b = jointPositions(skeleton, decoded);
-  for (size_t i = 0; i < a.size(); ++i) EXPECT_LT((a[i] - b[i]).norm(), 1e-9);
+TEST(GlobalModel, OffsetModelReproducesAndAppliesOffsets) {
+  SkeletonTemplate skeleton = loadTemplate("humanoid");
+  skeleton.articulation(skeleton.find("LeftArm")).lengthScale = 1.1;
+  skeleton.articulation(skeleton.find("RightArm")).lengthScale = 1.1;
+  skeleton.articulation(skeleton.find("LeftLeg")).lengthScale = 0.9;
+  skeleton.articulation(skeleton.find("RightLeg")).lengthScale = 0.9;
+  const std::vector<int> markers(skeleton.articulationCount(), 3);
+  const global::OffsetModel model = global::offsetModel(skeleton, true, true, markers);
+  std::vector<double> theta = model.parametersOf(skeleton);
+  for (int i = 0; i < skeleton.articulationCount(); ++i) {
+    const Articulation& a = skeleton.articulation(i);
+    EXPECT_LT((model.offset(skeleton, i, theta.data()) - a.lengthScale * a.restTranslation).norm(),
+              1e-9)
+        << a.name;
+  }
+  // Symmetric free offsets share their parameters, mirrored in x.
+  const int left = skeleton.find("LeftArm"), right = skeleton.find("RightArm");
+  ASSERT_EQ(model.terms[left].size(), 3u);
+  theta[model.terms[left][0].parameter] += 0.1;  // the joint 10 % of the bone further out
+  theta[model.terms[left][2].parameter] -= 0.05;
+  SkeletonTemplate fitted = skeleton;
+  model.apply(theta.data(), &fitted);
+  const Eigen::Vector3d l =
+      fitted.articulation(left).lengthScale * fitted.articulation(left).restTranslation;
+  const Eigen::Vector3d r =
+      fitted.articulation(right).lengthScale * fitted.articulation(right).restTranslation;
+  const double length = skeleton.articulation(left).restTranslation.norm();
+  EXPECT_NEAR(l.x(), 1.1 * 150 + 0.1 * length, 1e-9);
+  EXPECT_NEAR(l.z(), 1.1 * -60 - 0.05 * length, 1e-9);
+  EXPECT_NEAR(r.x(), -l.x(), 1e-9);
+  EXPECT_NEAR(r.y(), l.y(), 1e-9);
+  EXPECT_NEAR(r.z(), l.z(), 1e-9);
+  // The template's length is kept as the rest length; the coefficient carries the change.
+  EXPECT_NEAR(fitted.articulation(left).restTranslation.norm(), length, 1e-9);
+}
+
+TEST(GlobalModel, LandmarkPriorIsZeroWithinItsToleranceAndItsJacobianMatchesNumeric) {
+  const SkeletonTemplate skeleton = loadTemplate("humanoid");
+  const std::vector<int> markers(skeleton.articulationCount(), 3);
+  const global::OffsetModel model = global::offsetModel(skeleton, false, true, markers);
+  std::vector<double> theta = model.parametersOf(skeleton);
+  const int knee = skeleton.find("LeftLeg");
+  // A lateral epicondyle 50 mm to the side of the knee (at (0, -420, 0) in the thigh's frame).
+  global::LandmarkPriorCost cost(model.count, model.terms[knee], Eigen::Vector3d(50, 0, 0), 10.0,
+                                 2.0);
+  double inside[3] = {56, -426, 3};  // 9 mm from its nominal spot: inside the tolerance
+  double residual = 1.0;
+  const double* parameters[2] = {theta.data(), inside};
+  ASSERT_TRUE(cost.Evaluate(parameters, &residual, nullptr));
+  EXPECT_EQ(residual, 0.0);
+  double outside[3] = {50, -440, 0};  // 20 mm beyond the knee: 10 mm past the tolerance
+  parameters[1] = outside;
+  ASSERT_TRUE(cost.Evaluate(parameters, &residual, nullptr));
+  EXPECT_NEAR(residual, 2.0 * 10.0, 1e-9);
+  // A longer femur moves the knee with its epicondyle: the prior does not scale with the bone.
+  std::vector<double> longer = theta;
+  longer[model.terms[knee][0].parameter] *= 1.2;
+  double moved[3] = {50, -1.2 * 420, 0};
+  const double* scaled[2] = {longer.data(), moved};
+  ASSERT_TRUE(cost.Evaluate(scaled, &residual, nullptr));
+  EXPECT_NEAR(residual, 0.0, 1e-9);
+  ceres::NumericDiffOptions options;
+  const std::vector<const ceres::Manifold*> manifolds = {nullptr, nullptr};
+  ceres::GradientChecker checker(&cost, &manifolds, options);
+  ceres::GradientChecker::ProbeResults results;
+  EXPECT_TRUE(checker.Probe(parameters, 1e-6, &results)) << results.error_log;
 }

@@ -1,5 +1,6 @@
 #include "GlobalModel.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "skelfit/solver/PoseSolver.h"
@@ -216,10 +217,138 @@ bool PoseManifold::MinusJacobian(const double* x, double* jacobian) const {
   return true;
 }
 
+Eigen::Vector3d OffsetModel::offset(const SkeletonTemplate& skeleton, int articulation,
+                                    const double* theta) const {
+  const std::vector<Term>& own = terms[articulation];
+  if (own.empty()) {
+    const Articulation& a = skeleton.articulation(articulation);
+    return a.lengthScale * a.restTranslation;
+  }
+  Eigen::Vector3d t = Eigen::Vector3d::Zero();
+  for (const Term& term : own) t += theta[term.parameter] * term.basis;
+  return t;
+}
+
+std::vector<double> OffsetModel::parametersOf(const SkeletonTemplate& skeleton) const {
+  std::vector<double> theta(count, 0.0);
+  std::vector<int> uses(count, 0);
+  for (int j = 0; j < skeleton.articulationCount(); ++j) {
+    if (terms[j].empty()) continue;
+    const Articulation& a = skeleton.articulation(j);
+    const Eigen::Vector3d t = a.lengthScale * a.restTranslation;
+    for (const Term& term : terms[j]) {
+      // Each basis is either the rest offset itself or an axis of the parent's frame scaled by its
+      // length: the projection recovers the parameter.
+      theta[term.parameter] += t.dot(term.basis) / term.basis.squaredNorm();
+      ++uses[term.parameter];
+    }
+  }
+  for (int i = 0; i < count; ++i) {
+    if (uses[i] > 0) theta[i] /= uses[i];
+  }
+  return theta;
+}
+
+void OffsetModel::apply(const double* theta, SkeletonTemplate* skeleton) const {
+  for (int j = 0; j < skeleton->articulationCount(); ++j) {
+    if (terms[j].empty()) continue;
+    Articulation& a = skeleton->articulation(j);
+    const Eigen::Vector3d t = offset(*skeleton, j, theta);
+    const double rest = a.restTranslation.norm();
+    const double length = t.norm();
+    if (!(length > 1e-9) || !(rest > 1e-9)) continue;
+    a.lengthScale = length / rest;
+    a.restTranslation = t / a.lengthScale;
+  }
+}
+
+std::vector<std::uint8_t> freeOffsetJoints(const SkeletonTemplate& skeleton,
+                                           const std::vector<int>& markersOnSegment) {
+  const int n = skeleton.articulationCount();
+  std::vector<std::uint8_t> free(n, 0);
+  auto boneCount = [&](int segment) {
+    int count = 0;
+    for (int child : skeleton.children(segment)) {
+      count += skeleton.articulation(child).restTranslation.norm() > 1e-9;
+    }
+    return count;
+  };
+  for (int i = 0; i < n; ++i) {
+    const Articulation& a = skeleton.articulation(i);
+    if (a.parent < 0 || a.restTranslation.norm() < 1e-9) continue;
+    const Articulation& parent = skeleton.articulation(a.parent);
+    // A segment without children and with fewer than two markers (the toes, a hand with one
+    // marker): only its length is asked of it.
+    const bool carries = markersOnSegment[i] > 1 || !skeleton.children(i).empty();
+    if (!carries) continue;
+    // Below a hinge, the child joint's place along the hinge's axis is unobservable unless the
+    // child segment turns about other axes too, which a walk or a short gym hardly does (the
+    // ankle below the knee).
+    if (parent.parent >= 0 && parent.dofs.size() == 1) continue;
+    // Below a ball joint with this single bone: the bone's direction is the parent frame's gauge.
+    const bool ballParent = parent.parent >= 0 && parent.dofs.size() == 3;
+    if (ballParent && boneCount(a.parent) == 1) continue;
+    // The root's symmetric children fix the pelvis frame: origin between them, axis through them.
+    if (parent.parent < 0 && !a.symmetricWith.empty() &&
+        skeleton.find(a.symmetricWith) >= 0 &&
+        skeleton.articulation(skeleton.find(a.symmetricWith)).parent == a.parent) {
+      continue;
+    }
+    free[i] = 1;
+  }
+  return free;
+}
+
+OffsetModel offsetModel(const SkeletonTemplate& skeleton, bool symmetric, bool freeOffsets,
+                        const std::vector<int>& markersOnSegment) {
+  const int n = skeleton.articulationCount();
+  OffsetModel model;
+  model.terms.resize(n);
+  model.free = freeOffsets ? freeOffsetJoints(skeleton, markersOnSegment)
+                           : std::vector<std::uint8_t>(n, 0);
+  // The mirror of a symmetric pair negates the lateral (x) axis of the parent's frame.
+  const Eigen::Vector3d mirror(-1.0, 1.0, 1.0);
+  for (int i = 0; i < n; ++i) {
+    const Articulation& a = skeleton.articulation(i);
+    const Eigen::Vector3d rest = a.restTranslation;
+    if (rest.norm() < 1e-9) continue;
+    int shared = -1;
+    if (symmetric && !a.symmetricWith.empty()) {
+      const int m = skeleton.find(a.symmetricWith);
+      if (m >= 0 && m < i && !model.terms[m].empty() && model.free[m] == model.free[i] &&
+          (!model.free[i] ||
+           (rest - mirror.cwiseProduct(skeleton.articulation(m).restTranslation)).norm() <
+               1e-6 * rest.norm())) {
+        shared = m;
+      }
+    }
+    if (shared >= 0) {
+      for (const OffsetModel::Term& term : model.terms[shared]) {
+        OffsetModel::Term copy = term;
+        if (model.free[i]) {
+          copy.basis = mirror.cwiseProduct(term.basis);
+        } else {
+          copy.basis = rest;
+        }
+        model.terms[i].push_back(copy);
+      }
+      continue;
+    }
+    if (model.free[i]) {
+      const double length = rest.norm();
+      for (int c = 0; c < 3; ++c) {
+        model.terms[i].push_back({model.count++, length * Eigen::Vector3d::Unit(c)});
+      }
+    } else {
+      model.terms[i].push_back({model.count++, rest});
+    }
+  }
+  return model;
+}
+
 void evaluatePoint(const SkeletonTemplate& skeleton, const PoseLayout& layout,
-                   const std::vector<int>& group, int groupCount, const double* x,
-                   const double* scales, int segment, const Eigen::Vector3d& local,
-                   bool withJacobians, MarkerKinematics* out) {
+                   const OffsetModel& model, const double* x, const double* theta, int segment,
+                   const Eigen::Vector3d& local, bool withJacobians, MarkerKinematics* out) {
   const std::vector<int>& chain = layout.chain[segment];
   // Forward pass along the chain: joint origins, frame rotations, parent rotations.
   constexpr int kMaxDepth = 64;
@@ -237,9 +366,8 @@ void evaluatePoint(const SkeletonTemplate& skeleton, const PoseLayout& layout,
     const Articulation& a = skeleton.articulation(j);
     const Eigen::Matrix3d parentR = level == 0 ? rootRotation : rotation[level - 1];
     const Eigen::Vector3d parentO = level == 0 ? rootPosition : origin[level - 1];
-    const double scale = group[j] >= 0 ? scales[group[j]] : a.lengthScale;
     parentRotation[level] = parentR;
-    origin[level] = parentO + parentR * (scale * a.restTranslation);
+    origin[level] = parentO + parentR * model.offset(skeleton, j, theta);
     Eigen::Matrix3d r = parentR * a.restRotation.toRotationMatrix();
     if (layout.ambient[j] >= 0 && layout.ball[j]) {
       r = r * quaternionAt(x + layout.ambient[j]).normalized().toRotationMatrix();
@@ -259,7 +387,7 @@ void evaluatePoint(const SkeletonTemplate& skeleton, const PoseLayout& layout,
   if (!withJacobians) return;
 
   out->dTangent.setZero(3, layout.tangentSize);
-  out->dGroups.setZero(3, groupCount);
+  out->dGroups.setZero(3, model.count);
   out->dLocal = segmentRotation;
   out->dTangent.block<3, 3>(0, 0).setIdentity();
   const Eigen::Vector3d fromRoot = p - rootPosition;
@@ -268,7 +396,9 @@ void evaluatePoint(const SkeletonTemplate& skeleton, const PoseLayout& layout,
   for (int level = 0; level < depth; ++level) {
     const int j = chain[level];
     const Articulation& a = skeleton.articulation(j);
-    if (group[j] >= 0) out->dGroups.col(group[j]) += parentRotation[level] * a.restTranslation;
+    for (const OffsetModel::Term& term : model.terms[j]) {
+      out->dGroups.col(term.parameter) += parentRotation[level] * term.basis;
+    }
     const int t = layout.tangent[j];
     if (t < 0) continue;
     const Eigen::Vector3d arm = p - origin[level];
@@ -307,18 +437,17 @@ void tangentToAmbient(const PoseLayout& layout, const double* x,
 }
 
 MarkerCost::MarkerCost(const SkeletonTemplate& skeleton, const PoseLayout& layout,
-                       const std::vector<int>& group, int groupCount, int segment,
-                       const Eigen::Vector3d& observed, double weight)
+                       const OffsetModel& model, int segment, const Eigen::Vector3d& observed,
+                       double weight)
     : skeleton_(skeleton),
       layout_(layout),
-      group_(group),
-      groupCount_(groupCount),
+      model_(model),
       segment_(segment),
       observed_(observed),
       weight_(weight) {
   set_num_residuals(3);
   mutable_parameter_block_sizes()->push_back(layout.ambientSize);
-  mutable_parameter_block_sizes()->push_back(groupCount);
+  mutable_parameter_block_sizes()->push_back(model.count);
   mutable_parameter_block_sizes()->push_back(3);
 }
 
@@ -326,8 +455,8 @@ bool MarkerCost::Evaluate(double const* const* parameters, double* residuals,
                           double** jacobians) const {
   MarkerKinematics k;
   const Eigen::Vector3d local(parameters[2][0], parameters[2][1], parameters[2][2]);
-  evaluatePoint(skeleton_, layout_, group_, groupCount_, parameters[0], parameters[1], segment_,
-                local, jacobians != nullptr, &k);
+  evaluatePoint(skeleton_, layout_, model_, parameters[0], parameters[1], segment_, local,
+                jacobians != nullptr, &k);
   Eigen::Map<Eigen::Vector3d> residual(residuals);
   residual = weight_ * (observed_ - k.position);
   if (!jacobians) return true;
@@ -337,7 +466,7 @@ bool MarkerCost::Evaluate(double const* const* parameters, double* residuals,
   }
   if (jacobians[1]) {
     Eigen::Map<Eigen::Matrix<double, 3, Eigen::Dynamic, Eigen::RowMajor>> groups(jacobians[1], 3,
-                                                                                 groupCount_);
+                                                                                 model_.count);
     groups = -weight_ * k.dGroups;
   }
   if (jacobians[2]) {
@@ -435,25 +564,42 @@ bool ScalePriorCost::Evaluate(double const* const* parameters, double* residuals
   return true;
 }
 
-PlacementPriorCost::PlacementPriorCost(int groupCount, int group, const Eigen::Vector3d& axis,
-                                       double nominalAlong, double lambda)
-    : groupCount_(groupCount), group_(group), axis_(axis), nominalAlong_(nominalAlong),
+LandmarkPriorCost::LandmarkPriorCost(int parameterCount,
+                                     std::vector<OffsetModel::Term> jointTerms,
+                                     const Eigen::Vector3d& nominal, double tolerance,
+                                     double lambda)
+    : parameterCount_(parameterCount),
+      jointTerms_(std::move(jointTerms)),
+      nominal_(nominal),
+      tolerance_(tolerance),
       lambda_(lambda) {
   set_num_residuals(1);
-  mutable_parameter_block_sizes()->push_back(groupCount);
+  mutable_parameter_block_sizes()->push_back(parameterCount);
   mutable_parameter_block_sizes()->push_back(3);
 }
 
-bool PlacementPriorCost::Evaluate(double const* const* parameters, double* residuals,
-                                  double** jacobians) const {
-  const Eigen::Map<const Eigen::Vector3d> m(parameters[1]);
-  residuals[0] = lambda_ * (axis_.dot(m) - parameters[0][group_] * nominalAlong_);
+Eigen::Vector3d LandmarkPriorCost::excess(const double* theta, const double* m) const {
+  Eigen::Vector3d v = Eigen::Map<const Eigen::Vector3d>(m) - nominal_;
+  for (const OffsetModel::Term& term : jointTerms_) v -= theta[term.parameter] * term.basis;
+  return v;
+}
+
+bool LandmarkPriorCost::Evaluate(double const* const* parameters, double* residuals,
+                                 double** jacobians) const {
+  const Eigen::Vector3d v = excess(parameters[0], parameters[1]);
+  const double distance = v.norm();
+  const bool outside = distance > tolerance_;
+  residuals[0] = outside ? lambda_ * (distance - tolerance_) : 0.0;
+  const Eigen::Vector3d slope = outside ? Eigen::Vector3d(lambda_ * v / distance)
+                                        : Eigen::Vector3d::Zero();
   if (jacobians && jacobians[0]) {
-    for (int g = 0; g < groupCount_; ++g) jacobians[0][g] = 0.0;
-    jacobians[0][group_] = -lambda_ * nominalAlong_;
+    for (int i = 0; i < parameterCount_; ++i) jacobians[0][i] = 0.0;
+    for (const OffsetModel::Term& term : jointTerms_) {
+      jacobians[0][term.parameter] -= slope.dot(term.basis);
+    }
   }
   if (jacobians && jacobians[1]) {
-    for (int c = 0; c < 3; ++c) jacobians[1][c] = lambda_ * axis_[c];
+    for (int c = 0; c < 3; ++c) jacobians[1][c] = slope[c];
   }
   return true;
 }

@@ -16,6 +16,7 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <cstdint>
 #include <vector>
 
 #include "skelfit/core/SkeletonTemplate.h"
@@ -59,41 +60,87 @@ class PoseManifold : public ceres::Manifold {
 /// P(q) of the header comment.
 Eigen::Matrix<double, 4, 3> quaternionPlusJacobian(const double* q);
 
+/// The skeleton's shape parameters theta (P_skel of section 4.1): each articulation's rest offset
+/// in its parent's frame is linear in them,
+///
+///   t_j(theta) = sum_i theta[parameter_i] b_i       over the articulation's terms,
+///
+/// or lengthScale_j t_j^rest when it has no term (a zero-length bone). A length-only offset has
+/// one term, b = t_j^rest, so theta is the bone-length coefficient of the paper's Fig. 10; a free
+/// offset has three, b = |t_j^rest| e_x, e_y, e_z, so theta is the offset in units of the
+/// template's bone length. Symmetric articulations share parameters, the mirror's lateral basis
+/// negated.
+struct OffsetModel {
+  struct Term {
+    int parameter = -1;
+    Eigen::Vector3d basis = Eigen::Vector3d::Zero();  ///< mm per unit of the parameter
+  };
+  std::vector<std::vector<Term>> terms;  ///< per articulation
+  std::vector<std::uint8_t> free;        ///< per articulation: a free 3-D offset
+  int count = 0;                         ///< parameters
+
+  /// t_j(theta), mm in the parent's frame.
+  Eigen::Vector3d offset(const SkeletonTemplate& skeleton, int articulation,
+                         const double* theta) const;
+  /// The parameters that reproduce the skeleton's current offsets (lengthScale * restTranslation);
+  /// shared parameters take the mean of their articulations.
+  std::vector<double> parametersOf(const SkeletonTemplate& skeleton) const;
+  /// Writes t_j(theta) into the skeleton: lengthScale = |t_j| / |t_j^rest| and restTranslation
+  /// = t_j / lengthScale (the template's length, the fitted direction).
+  void apply(const double* theta, SkeletonTemplate* skeleton) const;
+};
+
+/// The offset model of a template. With `freeOffsets`, the articulations that freeOffsetJoints()
+/// selects get free 3-D offsets, the others (and all without it) length-only ones; `symmetric`
+/// shares the parameters of Articulation::symmetricWith pairs.
+OffsetModel offsetModel(const SkeletonTemplate& skeleton, bool symmetric, bool freeOffsets,
+                        const std::vector<int>& markersOnSegment);
+
+/// Which articulations the data can place in 3-D in their parent's frame. A rotation of a
+/// segment's frame that moves its markers and its child offsets together is unobservable, and so
+/// is the direction of a bone whose parent is a ball joint with that single child (the thigh, the
+/// upper arm: their frames turn freely every frame), so those stay length-only; so do the
+/// symmetric children of the root, whose midpoint and axis are the pelvis frame's origin and
+/// lateral axis (the gauge of the root segment), bones to leaf segments with fewer than two
+/// markers (the toes, a hand) and bones below a hinge (the ankle, whose place along the knee's
+/// axis only a turn about another axis would show). What remains is free: the lumbar pivot in the
+/// pelvis, the neck and the sternoclavicular joints in the thorax and each gleno-humeral joint
+/// from its clavicle. The gauge left in a branching segment's frame (the thorax's rotation) is
+/// held by the offsets' prior toward the template.
+std::vector<std::uint8_t> freeOffsetJoints(const SkeletonTemplate& skeleton,
+                                           const std::vector<int>& markersOnSegment);
+
 /// Lab position of a point on a segment and its Jacobians (with respect to the tangent of the
-/// frame block, the group coefficients and the local point).
+/// frame block, the shape parameters and the local point).
 struct MarkerKinematics {
   Eigen::Vector3d position;
   Eigen::Matrix<double, 3, Eigen::Dynamic> dTangent;  ///< 3 x tangentSize
-  Eigen::Matrix<double, 3, Eigen::Dynamic> dGroups;   ///< 3 x groupCount
+  Eigen::Matrix<double, 3, Eigen::Dynamic> dGroups;   ///< 3 x OffsetModel::count
   Eigen::Matrix3d dLocal;
 };
 
-/// Evaluates the model of a point `local` on `segment`. scales[group[j]] replaces articulation
-/// j's lengthScale where group[j] >= 0.
+/// Evaluates the model of a point `local` on `segment`, with the offsets t_j(theta) of `model`.
 void evaluatePoint(const SkeletonTemplate& skeleton, const PoseLayout& layout,
-                   const std::vector<int>& group, int groupCount, const double* x,
-                   const double* scales, int segment, const Eigen::Vector3d& local,
-                   bool withJacobians, MarkerKinematics* out);
+                   const OffsetModel& model, const double* x, const double* theta, int segment,
+                   const Eigen::Vector3d& local, bool withJacobians, MarkerKinematics* out);
 
 /// Converts a tangent Jacobian (rows x tangentSize) into the ambient one Ceres expects.
 void tangentToAmbient(const PoseLayout& layout, const double* x,
                       const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic>& tangentJacobian,
                       double* ambientRowMajor);
 
-/// Residual w (o - W_s(x) m), blocks {frame (ambient), coefficients (groupCount), m (3)}.
+/// Residual w (o - W_s(x) m), blocks {frame (ambient), shape parameters (model.count), m (3)}.
 class MarkerCost : public ceres::CostFunction {
  public:
-  MarkerCost(const SkeletonTemplate& skeleton, const PoseLayout& layout,
-             const std::vector<int>& group, int groupCount, int segment,
-             const Eigen::Vector3d& observed, double weight);
+  MarkerCost(const SkeletonTemplate& skeleton, const PoseLayout& layout, const OffsetModel& model,
+             int segment, const Eigen::Vector3d& observed, double weight);
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
 
  private:
   const SkeletonTemplate& skeleton_;
   const PoseLayout& layout_;
-  const std::vector<int>& group_;
-  int groupCount_;
+  const OffsetModel& model_;
   int segment_;
   Eigen::Vector3d observed_;
   double weight_;
@@ -118,7 +165,8 @@ class FramePriorCost : public ceres::CostFunction {
   std::vector<Eigen::Quaterniond> restBall_;
 };
 
-/// lambda (p - p0) per coefficient (lambda already includes sqrt(F) |t_g|). Block {groups}.
+/// lambda_i (theta_i - theta0_i) per shape parameter (lambda_i already includes sqrt(F) and the
+/// parameter's length). Block {theta}.
 class ScalePriorCost : public ceres::CostFunction {
  public:
   ScalePriorCost(std::vector<double> lambda, std::vector<double> start);
@@ -129,21 +177,32 @@ class ScalePriorCost : public ceres::CostFunction {
   std::vector<double> lambda_, start_;
 };
 
-/// Placement prior of one marker along its segment's bone: the single residual
-/// lambda (a^T m - p_g a^T n), with m the marker's position (parameter block 1, size 3), p_g the
-/// coefficient `group` of the scales (parameter block 0), a the bone's unit direction and n the
-/// marker's nominal placement at unit coefficient.
-class PlacementPriorCost : public ceres::CostFunction {
+/// Where an anatomical landmark sits relative to its nearest joint. With m the marker's position
+/// in its segment frame, J(theta) the joint (the segment's origin, or a child's offset
+/// t_c(theta)) and d0 the marker set's nominal position relative to that joint, the residual is
+///
+///   lambda max(0, |m - J(theta) - d0| - tolerance),
+///
+/// zero while the landmark stays within the tolerance of where the marker set puts it relative to
+/// the joint: a lateral epicondyle is at the knee's level and a hand's breadth from the hip centre
+/// an anterior iliac spine, however long the femur. It does not scale with the bone, so a marker
+/// placed off its nominal spot cannot drag a joint by the bone's length. Blocks {theta
+/// (model.count), m (3)}.
+class LandmarkPriorCost : public ceres::CostFunction {
  public:
-  PlacementPriorCost(int groupCount, int group, const Eigen::Vector3d& axis, double nominalAlong,
-                     double lambda);
+  /// `jointTerms`: the terms of J(theta) (empty for the segment's origin).
+  LandmarkPriorCost(int parameterCount, std::vector<OffsetModel::Term> jointTerms,
+                    const Eigen::Vector3d& nominal, double tolerance, double lambda);
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
+  /// m - J(theta) - d0.
+  Eigen::Vector3d excess(const double* theta, const double* m) const;
 
  private:
-  int groupCount_, group_;
-  Eigen::Vector3d axis_;
-  double nominalAlong_, lambda_;
+  int parameterCount_;
+  std::vector<OffsetModel::Term> jointTerms_;
+  Eigen::Vector3d nominal_;
+  double tolerance_, lambda_;
 };
 
 }  // namespace skelfit::global

@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <thread>
 
@@ -199,6 +201,7 @@ bool GlobalSettings::isValid(std::string* why) const {
   if (!(minSeenShare >= 0.0 && minSeenShare <= 1.0)) return fail("min_seen_share must be in [0, 1]");
   if (!(softTissueWeight >= 0.0)) return fail("soft_tissue_weight must be >= 0");
   if (!(markerPriorWeight >= 0.0)) return fail("marker_prior must be >= 0");
+  if (!(landmarkToleranceMm >= 0.0)) return fail("landmark_tolerance_mm must be >= 0");
   return true;
 }
 
@@ -221,6 +224,8 @@ std::string globalSettingsToJson(const GlobalSettings& s) {
   j["sliding_markers"] = s.slidingMarkers == SlidingMarkers::kNoisy ? "noisy" : "none";
   j["soft_tissue_weight"] = s.softTissueWeight;
   j["marker_prior"] = s.markerPriorWeight;
+  j["landmark_tolerance_mm"] = s.landmarkToleranceMm;
+  j["free_offsets"] = s.freeOffsets;
   return j.dump(2);
 }
 
@@ -250,6 +255,8 @@ GlobalSettings globalSettingsFromJson(const std::string& json, const std::string
     s.minSeenShare = j.value("min_seen_share", s.minSeenShare);
     s.softTissueWeight = j.value("soft_tissue_weight", s.softTissueWeight);
     s.markerPriorWeight = j.value("marker_prior", s.markerPriorWeight);
+    s.landmarkToleranceMm = j.value("landmark_tolerance_mm", s.landmarkToleranceMm);
+    s.freeOffsets = j.value("free_offsets", s.freeOffsets);
     const std::string sliding = j.value("sliding_markers", std::string("none"));
     if (sliding == "noisy") {
       s.slidingMarkers = SlidingMarkers::kNoisy;
@@ -264,26 +271,6 @@ GlobalSettings globalSettingsFromJson(const std::string& json, const std::string
   std::string why;
   if (!s.isValid(&why)) throw InputError(ErrorKind::kInvalid, source, "global settings: " + why);
   return s;
-}
-
-std::vector<int> boneGroups(const SkeletonTemplate& skeleton, bool symmetric, int* groupCount) {
-  const int n = skeleton.articulationCount();
-  std::vector<int> group(n, -1);
-  int count = 0;
-  for (int i = 0; i < n; ++i) {
-    const Articulation& a = skeleton.articulation(i);
-    if (a.restTranslation.norm() < 1e-9) continue;
-    if (symmetric && !a.symmetricWith.empty()) {
-      const int mirror = skeleton.find(a.symmetricWith);
-      if (mirror >= 0 && mirror < i && group[mirror] >= 0) {
-        group[i] = group[mirror];
-        continue;
-      }
-    }
-    group[i] = count++;
-  }
-  *groupCount = count;
-  return group;
 }
 
 GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& initial,
@@ -311,62 +298,64 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   const int markerCount = static_cast<int>(markers.size());
   const int n = skeleton.articulationCount();
 
-  int groupCount = 0;
-  const std::vector<int> group = boneGroups(skeleton, settings.symmetric, &groupCount);
-  std::vector<double> scales(std::max(groupCount, 1), 1.0), groupLength(std::max(groupCount, 1), 0.0);
-  std::vector<int> groupMembers(std::max(groupCount, 1), 0);
+  // Shape parameters (OffsetModel): length coefficients, and free 3-D offsets where the data
+  // determine them (settings.freeOffsets).
+  std::vector<int> markersOnSegment(n, 0);
+  for (const auto& m : markers) ++markersOnSegment[m.segment];
+  const global::OffsetModel offsets =
+      global::offsetModel(skeleton, settings.symmetric, settings.freeOffsets, markersOnSegment);
+  const int groupCount = offsets.count;
+  std::vector<double> scales = offsets.parametersOf(skeleton);
+  if (scales.empty()) scales.push_back(0.0);
+  // Per parameter: the length (mm) that one unit of it moves a joint by.
+  std::vector<double> groupLength(std::max(groupCount, 1), 0.0);
   for (int i = 0; i < n; ++i) {
-    if (group[i] < 0) continue;
-    scales[group[i]] = 0.0;
-  }
-  for (int i = 0; i < n; ++i) {
-    if (group[i] < 0) continue;
-    scales[group[i]] += skeleton.articulation(i).lengthScale;
-    groupLength[group[i]] += skeleton.articulation(i).restTranslation.norm();
-    ++groupMembers[group[i]];
-  }
-  for (int g = 0; g < groupCount; ++g) {
-    scales[g] /= groupMembers[g];
-    groupLength[g] /= groupMembers[g];
+    for (const auto& term : offsets.terms[i]) groupLength[term.parameter] = term.basis.norm();
   }
   // Weakly observable bones (a segment at either end carries fewer than two markers, as the
   // clavicle with its one acromion marker, or marker-free spine and neck segments) get a prior
   // weakPriorFactor times stronger, toward the median coefficient of the well observed bones:
   // the template's proportions scaled to the actor.
-  std::vector<int> markersOnSegment(n, 0);
-  for (const auto& m : markers) ++markersOnSegment[m.segment];
   std::vector<double> priorWeight(std::max(groupCount, 1), settings.lengthPriorWeight);
-  std::vector<double> startScales = scales;
   std::vector<std::uint8_t> weak(std::max(groupCount, 1), 0);
+  std::vector<std::uint8_t> weakJoint(n, 0);
+  double medianScale = 0.0;  // of the well observed bones
   {
+    std::vector<double> strong;
     for (int i = 0; i < n; ++i) {
       const Articulation& a = skeleton.articulation(i);
-      if (group[i] < 0 || a.parent < 0) continue;
+      if (offsets.terms[i].empty() || a.parent < 0) continue;
       const bool parentWeak = markersOnSegment[a.parent] < 2;
       const bool childWeak = markersOnSegment[i] < 2 &&
                              (markersOnSegment[i] == 0 || !skeleton.children(i).empty());
-      if (parentWeak || childWeak) weak[group[i]] = 1;
+      if (parentWeak || childWeak) {
+        weakJoint[i] = 1;
+        for (const auto& term : offsets.terms[i]) weak[term.parameter] = 1;
+      }
     }
-    std::vector<double> strong;
-    for (int g = 0; g < groupCount; ++g) {
-      if (!weak[g]) strong.push_back(scales[g]);
+    for (int i = 0; i < n; ++i) {
+      if (!offsets.terms[i].empty() && !weakJoint[i]) {
+        strong.push_back(skeleton.articulation(i).lengthScale);
+      }
     }
     if (!strong.empty()) {
       std::nth_element(strong.begin(), strong.begin() + strong.size() / 2, strong.end());
       const double median = strong[strong.size() / 2];
+      medianScale = median;
+      // A weak bone starts from the template's offset scaled by that median.
+      SkeletonTemplate scaled = skeleton;
+      for (int i = 0; i < n; ++i) {
+        if (weakJoint[i]) scaled.articulation(i).lengthScale = median;
+      }
+      const std::vector<double> weakStart = offsets.parametersOf(scaled);
       for (int g = 0; g < groupCount; ++g) {
         if (!weak[g]) continue;
         priorWeight[g] = settings.lengthPriorWeight * settings.weakPriorFactor;
-        startScales[g] = median;
-        scales[g] = median;
+        scales[g] = weakStart[g];
       }
     }
   }
-  auto applyScales = [&]() {
-    for (int i = 0; i < n; ++i) {
-      if (group[i] >= 0) skeleton.articulation(i).lengthScale = scales[group[i]];
-    }
-  };
+  auto applyScales = [&]() { offsets.apply(scales.data(), &skeleton); };
   applyScales();
 
   std::vector<int> candidates;
@@ -391,89 +380,204 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   for (int f = 0; f < frames; f += averagingStride) active[f] = 1;
   for (int f : calibration) active[f] = 1;
 
-  // Stage 0: when nominal placements are known, a first per-frame fit with them gives poses that
-  // are consistent with the markers (orientations of leaf segments included).
+  // Stage 0, from each candidate start: with the nominal placements, a first per-frame fit gives
+  // poses that are consistent with the markers (orientations of leaf segments included); each
+  // marker's starting position is then its mean observed position in its segment's frame, and
+  // the start's residual is that of those positions over the frames of the fit. The candidates
+  // are the local stage's skeleton, the same with its implausible bones (a coefficient more than
+  // a quarter away from the median of the well observed ones) set to that median, and the
+  // template scaled by the median; the start with the smallest residual is kept, so that a local
+  // stage broken by skin artefact (a knee 100 mm off) cannot set the global stage's basin.
+  // Nominal placements scale with the coefficient of their segment's bone, as globalMarkers()
+  // scaled them for the local stage's skeleton.
+  std::vector<int> scaleOf(n, -1);  // the articulation whose coefficient a segment's markers follow
+  for (int s = 0; s < n; ++s) {
+    scaleOf[s] = s;
+    for (int child : skeleton.children(s)) {
+      if (skeleton.articulation(child).restTranslation.norm() > 0) {
+        scaleOf[s] = child;
+        break;
+      }
+    }
+  }
+  struct Start {
+    std::string name;
+    SkeletonTemplate skeleton;
+    std::vector<double> theta;
+    std::vector<std::optional<Eigen::Vector3d>> nominal;
+    std::vector<Pose> poses;
+    std::vector<std::uint8_t> posed;
+    std::vector<Eigen::Vector3d> markerLocal;
+    std::vector<std::string> warnings;
+    double rms = kNaN;
+  };
   bool anyNominal = false;
   for (const auto& m : markers) anyNominal = anyNominal || m.nominal.has_value();
-  if (anyNominal) {
-    const auto startInitial = Clock::now();
-    std::vector<PointTarget> nominalTargets(markerCount);
+  auto runStart = [&](Start* start) -> bool {
+    SkeletonTemplate& shape = start->skeleton;
+    offsets.apply(start->theta.data(), &shape);
+    start->nominal.assign(markerCount, std::nullopt);
     for (int k = 0; k < markerCount; ++k) {
-      nominalTargets[k] = PointTarget{markers[k].segment,
-                                      markers[k].nominal.value_or(Eigen::Vector3d::Zero()),
-                                      markers[k].nominal ? markers[k].weight : 0.0};
+      if (!markers[k].nominal) continue;
+      const int j = scaleOf[markers[k].segment];
+      const double from = initial.articulation(j).lengthScale;
+      const double to = shape.articulation(j).lengthScale;
+      start->nominal[k] = *markers[k].nominal * (from > 0 ? to / from : 1.0);
     }
-    GlobalSettings initialSettings = settings;
-    initialSettings.smoothnessWeight = 0.0;
-    motion::MotionPassOptions pass;
-    pass.stageName = "initialisation";
-    pass.active = &active;
-    // Each chunk starts from a rigid fit, not from the local stage's pose of its first frame: the
-    // local stage fits joints, not markers, and a chunk warm-started from its pose can keep a
-    // wrong configuration over all its frames, calibration frames included (a shoulder girdle
-    // with one acromion marker: an upper arm 30 mm long on two of eight generated gyms). Without
-    // the grid restarts: on eight seeded 20 s gyms they bring the mean worst limb bone from 6.2 to
-    // 5.7 mm, but they cost about a second per 20 s of trial, and on 60 s gyms they do not help.
-    pass.coldStart = true;
-    pass.restartMisfits = false;
-    if (!motion::solveMotion(skeleton, nominalTargets, trial, markers, initialSettings, threads,
-                             &result.poses, &result.posed, progress, pass)) {
-      result.cancelled = true;
-      return result;
+    start->poses = initialPoses;
+    start->posed = result.posed;
+    if (anyNominal) {
+      std::vector<PointTarget> nominalTargets(markerCount);
+      for (int k = 0; k < markerCount; ++k) {
+        nominalTargets[k] = PointTarget{markers[k].segment,
+                                        start->nominal[k].value_or(Eigen::Vector3d::Zero()),
+                                        start->nominal[k] ? markers[k].weight : 0.0};
+      }
+      GlobalSettings initialSettings = settings;
+      initialSettings.smoothnessWeight = 0.0;
+      motion::MotionPassOptions pass;
+      pass.stageName = "initialisation";
+      pass.active = &active;
+      // Each chunk starts from a rigid fit, not from the local stage's pose of its first frame:
+      // the local stage fits joints, not markers, and a chunk warm-started from its pose can keep
+      // a wrong configuration over all its frames, calibration frames included (a shoulder girdle
+      // with one acromion marker: an upper arm 30 mm long on two of eight generated gyms).
+      // Without the grid restarts: on eight seeded 20 s gyms they bring the mean worst limb bone
+      // from 6.2 to 5.7 mm, but they cost about a second per 20 s of trial, and on 60 s gyms they
+      // do not help.
+      pass.coldStart = true;
+      pass.restartMisfits = false;
+      if (!motion::solveMotion(shape, nominalTargets, trial, markers, initialSettings, threads,
+                               &start->poses, &start->posed, progress, pass)) {
+        return false;
+      }
     }
-    result.timings.emplace_back("global_initialisation", secondsSince(startInitial));
-  }
-
-  // Starting marker positions: mean over frames of the observations in the segment frame.
-  result.markerLocal.assign(markerCount, Eigen::Vector3d::Zero());
-  {
+    start->markerLocal.assign(markerCount, Eigen::Vector3d::Zero());
     std::vector<int> counts(markerCount, 0);
     std::vector<Eigen::Isometry3d> world;
     for (int f = 0; f < frames; ++f) {
       if (!active[f]) continue;
-      forwardKinematics(skeleton, result.poses[f], &world);
+      forwardKinematics(shape, start->poses[f], &world);
       for (int k = 0; k < markerCount; ++k) {
         if (trial.isMissing(f, markers[k].trialMarker)) continue;
-        result.markerLocal[k] += world[markers[k].segment].inverse() *
-                                 trial.position(f, markers[k].trialMarker);
+        start->markerLocal[k] +=
+            world[markers[k].segment].inverse() * trial.position(f, markers[k].trialMarker);
         ++counts[k];
       }
     }
     for (int k = 0; k < markerCount; ++k) {
       if (counts[k] > 0) {
-        result.markerLocal[k] /= counts[k];
+        start->markerLocal[k] /= counts[k];
       } else {
-        result.markerLocal[k] = Eigen::Vector3d::Constant(kNaN);
-        result.warnings.push_back("marker " + trial.labels()[markers[k].trialMarker] +
+        start->markerLocal[k] = Eigen::Vector3d::Constant(kNaN);
+        start->warnings.push_back("marker " + trial.labels()[markers[k].trialMarker] +
                                   " is never seen; it is left out of the global fit");
       }
     }
-  }
-
-  // Per fixed marker with a nominal placement on a segment with a single bone below it: that
-  // placement at unit coefficient, the bone's direction and coefficient group.
-  struct PlacementPrior {
-    Eigen::Vector3d nominal, axis;
-    int group = -1;
-  };
-  std::vector<std::optional<PlacementPrior>> placementPrior(markerCount);
-  for (int k = 0; k < markerCount; ++k) {
-    const int s = markers[k].segment;
-    const std::optional<Eigen::Vector3d> axis = boneAxis(skeleton, s);
-    if (!markers[k].nominal || !axis) continue;
-    for (int child : skeleton.children(s)) {
-      const double scale = initial.articulation(child).lengthScale;
-      if (skeleton.articulation(child).restTranslation.norm() < 1e-9 || group[child] < 0 ||
-          !(scale > 0)) {
-        continue;
+    double sum = 0.0;
+    long count = 0;
+    for (int f = 0; f < frames; ++f) {
+      if (!active[f] || (f < static_cast<int>(start->posed.size()) && !start->posed[f])) continue;
+      forwardKinematics(shape, start->poses[f], &world);
+      for (int k = 0; k < markerCount; ++k) {
+        if (trial.isMissing(f, markers[k].trialMarker) || !start->markerLocal[k].allFinite()) {
+          continue;
+        }
+        sum += (trial.position(f, markers[k].trialMarker) -
+                world[markers[k].segment] * start->markerLocal[k])
+                   .squaredNorm();
+        ++count;
       }
-      // A weakly observable bone (the toes, a clavicle) takes its coefficient from the prior
-      // toward the median: landmarks held to it would move the joint instead.
-      if (weak[group[child]]) break;
-      placementPrior[k] = PlacementPrior{*markers[k].nominal / scale, *axis, group[child]};
-      break;
     }
+    start->rms = count > 0 ? std::sqrt(sum / count) : kNaN;
+    return true;
+  };
+  std::vector<Start> starts;
+  auto addStart = [&](std::string name, const SkeletonTemplate& shape) {
+    Start start;
+    start.name = std::move(name);
+    start.skeleton = shape;
+    start.theta = offsets.parametersOf(shape);
+    starts.push_back(std::move(start));
+  };
+  addStart("the local stage's skeleton", skeleton);
+  if (medianScale > 0) {
+    SkeletonTemplate repaired = skeleton, uniform = skeleton;
+    bool anyRepaired = false;
+    for (int i = 0; i < n; ++i) {
+      if (offsets.terms[i].empty()) continue;
+      uniform.articulation(i).lengthScale = medianScale;
+      const double p = skeleton.articulation(i).lengthScale;
+      if (std::abs(p / medianScale - 1.0) > 0.25) {
+        repaired.articulation(i).lengthScale = medianScale;
+        anyRepaired = true;
+      }
+    }
+    if (anyRepaired) {
+      addStart("the local stage's skeleton with its implausible bones set to the median "
+               "coefficient",
+               repaired);
+    }
+    addStart("the template scaled by the median coefficient", uniform);
   }
+  const auto startInitial = Clock::now();
+  size_t best = 0;
+  for (size_t c = 0; c < starts.size(); ++c) {
+    if (!runStart(&starts[c])) {
+      result.cancelled = true;
+      return result;
+    }
+    if (std::isfinite(starts[c].rms) && !(starts[c].rms >= starts[best].rms)) best = c;
+  }
+  if (anyNominal) result.timings.emplace_back("global_initialisation", secondsSince(startInitial));
+  if (best != 0) {
+    char text[300];
+    std::snprintf(text, sizeof text,
+                  "global stage: started from %s (start residual %.2f mm against %.2f mm from the "
+                  "local stage's skeleton)",
+                  starts[best].name.c_str(), starts[best].rms, starts[0].rms);
+    result.warnings.push_back(text);
+  }
+  Start& chosen = starts[best];
+  scales = chosen.theta;
+  skeleton = chosen.skeleton;
+  result.poses = std::move(chosen.poses);
+  result.posed = std::move(chosen.posed);
+  result.markerLocal = std::move(chosen.markerLocal);
+  result.startRms = chosen.rms;
+  for (std::string& warning : chosen.warnings) result.warnings.push_back(std::move(warning));
+  const std::vector<double> startScales = scales;
+  const std::vector<std::optional<Eigen::Vector3d>> nominal = std::move(chosen.nominal);
+
+  // Landmark priors: per anatomical landmark (a fixed marker with a nominal placement), its
+  // position relative to its nearest joint (the segment's origin or one of its child joints) as
+  // the marker set puts it, within a tolerance.
+  struct LandmarkPrior {
+    std::vector<global::OffsetModel::Term> jointTerms;  // empty: the segment's origin
+    Eigen::Vector3d nominal;                             // relative to the joint
+  };
+  std::vector<std::optional<LandmarkPrior>> landmarkPrior(markerCount);
+  for (int k = 0; k < markerCount; ++k) {
+    if (!nominal[k] || !markers[k].landmark) continue;
+    const int s = markers[k].segment;
+    const Eigen::Vector3d& placed = *nominal[k];
+    LandmarkPrior prior{{}, placed};
+    double nearest = placed.norm();
+    for (int child : skeleton.children(s)) {
+      if (offsets.terms[child].empty()) continue;
+      const Eigen::Vector3d joint = offsets.offset(skeleton, child, scales.data());
+      if ((placed - joint).norm() < nearest) {
+        nearest = (placed - joint).norm();
+        prior = LandmarkPrior{offsets.terms[child], placed - joint};
+      }
+    }
+    landmarkPrior[k] = prior;
+  }
+  auto landmarkCost = [&](int k, double lambda) {
+    return new global::LandmarkPriorCost(groupCount, landmarkPrior[k]->jointTerms,
+                                         landmarkPrior[k]->nominal, settings.landmarkToleranceMm,
+                                         lambda);
+  };
   // ---- Stage 1: calibration on evenly spaced frames (Ceres, Schur elimination of the poses).
   const auto startCalibration = Clock::now();
   global::PoseLayout layout(skeleton);
@@ -503,7 +607,7 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
       const int f = calibration[c];
       for (int k = 0; k < markerCount; ++k) {
         if (trial.isMissing(f, markers[k].trialMarker)) continue;
-        auto* cost = new global::MarkerCost(skeleton, layout, group, groupCount, markers[k].segment,
+        auto* cost = new global::MarkerCost(skeleton, layout, offsets, markers[k].segment,
                                             trial.position(f, markers[k].trialMarker),
                                             markers[k].weight);
         ceres::LossFunction* loss =
@@ -523,16 +627,12 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     }
     problem.AddResidualBlock(new global::ScalePriorCost(lambda, startScales), nullptr,
                              scales.data());
-    // The placement prior, as in the polish (lambda_m^2 per frame).
+    // The landmark priors, as in the polish (lambda_m^2 per frame).
     if (settings.markerPriorWeight > 0.0) {
       const double w = settings.markerPriorWeight * std::sqrt(double(calibration.size()));
       for (int k = 0; k < markerCount; ++k) {
-        if (!placementPrior[k] || !problem.HasParameterBlock(&local[k * 3])) continue;
-        const Eigen::Vector3d& a = placementPrior[k]->axis;
-        problem.AddResidualBlock(
-            new global::PlacementPriorCost(groupCount, placementPrior[k]->group, a,
-                                           a.dot(placementPrior[k]->nominal), w),
-            nullptr, {scales.data(), &local[k * 3]});
+        if (!landmarkPrior[k] || !problem.HasParameterBlock(&local[k * 3])) continue;
+        problem.AddResidualBlock(landmarkCost(k, w), nullptr, {scales.data(), &local[k * 3]});
       }
     }
     // The shared blocks each in a group of its own: Ceres orders the blocks of one group by
@@ -544,9 +644,13 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
         ordering->AddElementToGroup(&local[k * 3], 2 + k);
       }
     }
-    for (int g = 0; g < groupCount; ++g) {
-      problem.SetParameterLowerBound(scales.data(), g, 0.5);
-      problem.SetParameterUpperBound(scales.data(), g, 2.0);
+    // Length coefficients within [0.5, 2]; a free offset's components within twice the bone.
+    for (int i = 0; i < n; ++i) {
+      for (const auto& term : offsets.terms[i]) {
+        const bool free = offsets.free[i];
+        problem.SetParameterLowerBound(scales.data(), term.parameter, free ? -2.0 : 0.5);
+        problem.SetParameterUpperBound(scales.data(), term.parameter, 2.0);
+      }
     }
     ceres::Solver::Options options;
     options.linear_solver_type = ceres::DENSE_SCHUR;
@@ -592,18 +696,24 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     double sumSquares = 0.0;
     int residualCount = 0;
     global::MarkerKinematics k;
+    // Per stretch of consecutive calibration frames, the sum of the frames' reduced gradients
+    // (the pose eliminated): their spread is the sandwich estimator's meat.
+    const int stretches = std::clamp(static_cast<int>(calibration.size()) / 5, 2, 10);
+    std::vector<Eigen::VectorXd> stretchGradient(stretches, Eigen::VectorXd::Zero(shared));
     for (size_t c = 0; c < calibration.size(); ++c) {
       const int f = calibration[c];
       const double* x = &blocks[c * layout.ambientSize];
       Eigen::MatrixXd hff = Eigen::MatrixXd::Zero(layout.tangentSize, layout.tangentSize);
       Eigen::MatrixXd hfs = Eigen::MatrixXd::Zero(layout.tangentSize, shared);
+      Eigen::VectorXd gradientShared = Eigen::VectorXd::Zero(shared);
+      Eigen::VectorXd gradientPose = Eigen::VectorXd::Zero(layout.tangentSize);
       for (int i = 6; i < layout.tangentSize; ++i) hff(i, i) += settings.restWeight * settings.restWeight;
       for (int m = 0; m < markerCount; ++m) {
         if (trial.isMissing(f, markers[m].trialMarker) || !result.markerLocal[m].allFinite()) {
           continue;
         }
-        global::evaluatePoint(skeleton, layout, group, groupCount, x, scales.data(),
-                              markers[m].segment, result.markerLocal[m], true, &k);
+        global::evaluatePoint(skeleton, layout, offsets, x, scales.data(), markers[m].segment,
+                              result.markerLocal[m], true, &k);
         const Eigen::Vector3d r =
             markers[m].weight * (trial.position(f, markers[m].trialMarker) - k.position);
         const double distance = r.norm();
@@ -618,23 +728,51 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
         hff.noalias() += w2 * k.dTangent.transpose() * k.dTangent;
         hfs.noalias() += w2 * k.dTangent.transpose() * js;
         reduced.noalias() += w2 * js.transpose() * js;
+        gradientShared.noalias() += robust * markers[m].weight * (js.transpose() * r);
+        gradientPose.noalias() += robust * markers[m].weight * (k.dTangent.transpose() * r);
       }
       const Eigen::LDLT<Eigen::MatrixXd> ldlt(hff + 1e-9 * Eigen::MatrixXd::Identity(hff.rows(), hff.cols()));
       reduced.noalias() -= hfs.transpose() * ldlt.solve(hfs);
+      stretchGradient[c * stretches / calibration.size()] +=
+          gradientShared - hfs.transpose() * ldlt.solve(gradientPose);
     }
+    std::vector<double> priorShare(groupCount, 0.0);
     for (int g = 0; g < groupCount; ++g) {
       const double l = priorWeight[g] * std::sqrt(double(calibration.size())) * groupLength[g];
       reduced(g, g) += l * l;
+      priorShare[g] = reduced(g, g) > 0 ? l * l / reduced(g, g) : 1.0;
     }
-    // The placement prior's rows (the calibration's weights).
+    for (int i = 0; i < n; ++i) {
+      const Articulation& a = skeleton.articulation(i);
+      if (offsets.terms[i].empty() || a.parent < 0) continue;
+      GlobalResult::JointOffset joint;
+      joint.name = a.name;
+      joint.free = offsets.free[i];
+      joint.offset = offsets.offset(skeleton, i, scales.data());
+      joint.templateOffset = initial.articulation(i).restTranslation;
+      if (joint.templateOffset.norm() > 1e-9) {
+        joint.movedMm =
+            (joint.offset - joint.templateOffset.normalized() * joint.offset.norm()).norm();
+      }
+      for (const auto& term : offsets.terms[i]) joint.priorShare += priorShare[term.parameter];
+      joint.priorShare /= static_cast<double>(offsets.terms[i].size());
+      result.jointOffsets.push_back(joint);
+    }
+    // The landmark priors' rows where they are active (the calibration's weights).
     if (settings.markerPriorWeight > 0.0) {
       const double w = settings.markerPriorWeight * std::sqrt(double(calibration.size()));
       for (int k = 0; k < markerCount; ++k) {
-        if (!placementPrior[k] || !result.markerLocal[k].allFinite()) continue;
+        if (!landmarkPrior[k] || !result.markerLocal[k].allFinite()) continue;
+        std::unique_ptr<global::LandmarkPriorCost> cost(landmarkCost(k, w));
+        const double* parameters[2] = {scales.data(), &local[k * 3]};
+        double residual = 0.0;
+        std::vector<double> dTheta(groupCount);
+        double dLocal[3];
+        double* jacobians[2] = {dTheta.data(), dLocal};
+        cost->Evaluate(parameters, &residual, jacobians);
         Eigen::VectorXd row = Eigen::VectorXd::Zero(shared);
-        const PlacementPrior& prior = *placementPrior[k];
-        row[prior.group] = -w * prior.axis.dot(prior.nominal);
-        row.segment<3>(groupCount + 3 * k) = w * prior.axis;
+        for (int g = 0; g < groupCount; ++g) row[g] = dTheta[g];
+        for (int c = 0; c < 3; ++c) row[groupCount + 3 * k + c] = dLocal[c];
         reduced.noalias() += row * row.transpose();
       }
     }
@@ -645,14 +783,37 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     const int parameters = shared + static_cast<int>(calibration.size()) * layout.tangentSize;
     const double variance = residualCount > parameters ? sumSquares / (residualCount - parameters)
                                                        : sumSquares / std::max(1, residualCount);
-    const Eigen::MatrixXd covariance =
-        reduced.ldlt().solve(Eigen::MatrixXd::Identity(shared, shared)) * variance;
+    // Two estimates of the shape parameters' covariance: from the residual noise, R^-1 sigma^2 (R
+    // the reduced normal matrix), and the sandwich R^-1 S R^-1 with S the spread of the
+    // stretches' gradients, B / (B - 1) sum_b (G_b - mean G)(G_b - mean G)^T. Skin artefact
+    // errs alike over consecutive frames and differs from one stretch of the motion to the next,
+    // which the noise estimate cannot see; the larger of the two is reported.
+    const Eigen::MatrixXd inverse = reduced.ldlt().solve(Eigen::MatrixXd::Identity(shared, shared));
+    Eigen::VectorXd meanGradient = Eigen::VectorXd::Zero(shared);
+    for (const Eigen::VectorXd& g : stretchGradient) meanGradient += g / stretches;
+    Eigen::MatrixXd meat = Eigen::MatrixXd::Zero(shared, shared);
+    for (const Eigen::VectorXd& g : stretchGradient) {
+      meat.noalias() += (g - meanGradient) * (g - meanGradient).transpose();
+    }
+    meat *= double(stretches) / (stretches - 1);
+    const Eigen::MatrixXd covariance = inverse * variance;
+    const Eigen::MatrixXd sandwich = inverse * meat * inverse;
+    // A bone's length |t_j(theta)| changes by u^T B d theta (u its unit direction, B its bases).
     for (int i = 0; i < n; ++i) {
       const Articulation& a = skeleton.articulation(i);
-      if (group[i] < 0 || a.parent < 0) continue;
-      const double sd = std::sqrt(std::max(0.0, covariance(group[i], group[i]))) *
-                        a.restTranslation.norm();
-      result.boneLengthSd[skeleton.articulation(a.parent).name + "-" + a.name] = sd;
+      if (offsets.terms[i].empty() || a.parent < 0) continue;
+      const Eigen::Vector3d t = offsets.offset(skeleton, i, scales.data());
+      if (!(t.norm() > 1e-9)) continue;
+      Eigen::VectorXd gradient = Eigen::VectorXd::Zero(groupCount);
+      for (const auto& term : offsets.terms[i]) {
+        gradient[term.parameter] += t.normalized().dot(term.basis);
+      }
+      const double noise =
+          gradient.dot(covariance.topLeftCorner(groupCount, groupCount) * gradient);
+      const double spread =
+          gradient.dot(sandwich.topLeftCorner(groupCount, groupCount) * gradient);
+      result.boneLengthSd[skeleton.articulation(a.parent).name + "-" + a.name] =
+          std::sqrt(std::max({0.0, noise, spread}));
     }
   }
 
@@ -750,18 +911,20 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
         columns.clear();
         int count = 0;
         for (int j = s; j >= 0; j = skeleton.articulation(j).parent) {
-          if (group[j] < 0) continue;
+          if (offsets.terms[j].empty()) continue;
           const int parent = skeleton.articulation(j).parent;
           const Eigen::Matrix3d parentRotation =
               parent >= 0 ? world[parent].linear()
                           : Eigen::Matrix3d(result.poses[f].rootOrientation.normalized());
-          const Eigen::Vector3d column = parentRotation * skeleton.articulation(j).restTranslation;
-          const auto existing = std::find(columns.begin(), columns.end(), group[j]);
-          if (existing != columns.end()) {
-            compact.col(existing - columns.begin()) += column;
-          } else {
-            columns.push_back(group[j]);
-            compact.col(count++) = column;
+          for (const auto& term : offsets.terms[j]) {
+            const Eigen::Vector3d column = parentRotation * term.basis;
+            const auto existing = std::find(columns.begin(), columns.end(), term.parameter);
+            if (existing != columns.end()) {
+              compact.col(existing - columns.begin()) += column;
+            } else {
+              columns.push_back(term.parameter);
+              compact.col(count++) = column;
+            }
           }
         }
         const PointTarget& model = models[k];
@@ -807,34 +970,39 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
       normal(g, g) += l2;
       rhs[g] += l2 * startScales[g];
     }
-    // Placement prior along the bone: on a segment with a single bone below it, a fixed marker's
-    // position along that bone (the direction the data determine least, the distal joint sliding
-    // along the bone with every marker) stays near its nominal placement scaled by the bone's
-    // coefficient: (lambda_m sqrt(F) a^T (m_k - p_g n_k))^2, a the bone's unit direction, linear
-    // in (m_k, p_g).
+    // Landmark priors (lambda_m^2 F per frame), linearised where they are active: with v the
+    // landmark's excess over its nominal position relative to its joint and u = v / |v|, the
+    // residual |v| - tolerance ~ u^T v - tolerance is linear in (m_k, theta).
     if (settings.markerPriorWeight > 0.0) {
       const double w2 = settings.markerPriorWeight * settings.markerPriorWeight * posedFrames;
       for (int k = 0; k < markerCount; ++k) {
-        if (!placementPrior[k] || models[k].model != TargetModel::kFixed ||
+        if (!landmarkPrior[k] || models[k].model != TargetModel::kFixed ||
             !result.markerLocal[k].allFinite() || models[k].weight <= 0) {
           continue;
         }
-        const Eigen::Vector3d& a = placementPrior[k]->axis;
-        const double along = a.dot(placementPrior[k]->nominal);
-        const int g = placementPrior[k]->group;
-        const int m = markerColumn[k];
-        normal.block<3, 3>(m, m) += w2 * a * a.transpose();
-        for (int c = 0; c < 3; ++c) {
-          normal(m + c, g) -= w2 * a[c] * along;
-          normal(g, m + c) -= w2 * a[c] * along;
-        }
-        normal(g, g) += w2 * along * along;
+        const LandmarkPrior& prior = *landmarkPrior[k];
+        std::unique_ptr<global::LandmarkPriorCost> cost(landmarkCost(k, 1.0));
+        const Eigen::Vector3d v = cost->excess(scales.data(), result.markerLocal[k].data());
+        if (v.norm() <= settings.landmarkToleranceMm) continue;
+        const Eigen::Vector3d u = v.normalized();
+        // Row r with r . [theta; m_k] = u^T (m_k - J(theta)); target u^T d0 + tolerance.
+        Eigen::VectorXd row = Eigen::VectorXd::Zero(shared);
+        row.segment<3>(markerColumn[k]) = u;
+        for (const auto& term : prior.jointTerms) row[term.parameter] -= u.dot(term.basis);
+        const double target = u.dot(prior.nominal) + settings.landmarkToleranceMm;
+        normal.noalias() += w2 * row * row.transpose();
+        rhs.noalias() += w2 * target * row;
       }
     }
     for (int i = 0; i < shared; ++i) normal(i, i) += 1e-9;
     const Eigen::VectorXd solution = normal.ldlt().solve(rhs);
     if (solution.allFinite()) {
-      for (int g = 0; g < groupCount; ++g) scales[g] = std::clamp(solution[g], 0.5, 2.0);
+      for (int i = 0; i < n; ++i) {
+        for (const auto& term : offsets.terms[i]) {
+          scales[term.parameter] =
+              std::clamp(solution[term.parameter], offsets.free[i] ? -2.0 : 0.5, 2.0);
+        }
+      }
       for (int k = 0; k < markerCount; ++k) {
         if (!result.markerLocal[k].allFinite()) continue;
         PointTarget& model = models[k];
@@ -863,6 +1031,13 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   // Residuals and the fitted skeleton's marker attachments.
   motion::motionResiduals(skeleton, *observations, markers, models, result.poses, result.posed,
                           &result.markerRms, &result.frameRms, &result.rms);
+  if (std::isfinite(result.startRms) && result.rms > result.startRms) {
+    char text[200];
+    std::snprintf(text, sizeof text,
+                  "global stage: the fit's marker residual (%.2f mm) is above its start's (%.2f mm)",
+                  result.rms, result.startRms);
+    result.warnings.push_back(text);
+  }
   for (int i = 0; i < n; ++i) skeleton.articulation(i).markers.clear();
   for (int k = 0; k < markerCount; ++k) {
     MarkerAttachment attachment;
@@ -913,7 +1088,8 @@ std::vector<GlobalMarker> globalMarkers(const MarkerTrial& trial, const LocalRes
   for (int k = 0; k < trial.markerCount() && k < static_cast<int>(local.assignments.size()); ++k) {
     const MarkerAssignment& assignment = local.assignments[k];
     if (assignment.segment < 0 || assignment.weight <= 0.0 || trial.seenCount(k) == 0) continue;
-    GlobalMarker marker{k, assignment.segment, assignment.weight, assignment.noisy, std::nullopt};
+    GlobalMarker marker{k, assignment.segment, assignment.weight, assignment.noisy, std::nullopt,
+                        false};
     const int entry = markerSet.find(MarkerSet::stripSubject(trial.labels()[k]));
     if (entry >= 0 && markerSet.entries()[entry].localPosition &&
         assignment.segment < skeleton.articulationCount() &&
@@ -927,6 +1103,9 @@ std::vector<GlobalMarker> globalMarkers(const MarkerTrial& trial, const LocalRes
         }
       }
       marker.nominal = scale * *markerSet.entries()[entry].localPosition;
+      // Landmarks: the marker set's markers that are not of the noisy class (wands, skin over
+      // muscle).
+      marker.landmark = !markerSet.entries()[entry].noisy;
     }
     markers.push_back(marker);
   }

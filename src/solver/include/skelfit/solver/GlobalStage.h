@@ -115,9 +115,14 @@ struct GlobalSettings {
   /// lambda_st, radians: ridge weight of the soft-tissue model of fixed markers (0, the default:
   /// rigid). 0.1 is a sensible value.
   double softTissueWeight = 0.0;
-  /// lambda_m: weight of the prior keeping a fixed marker's position along its segment's bone
-  /// near its nominal placement (0: none).
+  /// lambda_m: weight of the landmark prior, which keeps an anatomical landmark's distance along
+  /// its segment's bone from its nearest joint within landmarkToleranceMm of the marker set's
+  /// (0: none).
   double markerPriorWeight = 0.3;
+  double landmarkToleranceMm = 15.0;
+  /// Free 3-D joint offsets where the data determine them (see global::freeOffsetJoints); false:
+  /// bone-length coefficients only, the template's directions.
+  bool freeOffsets = true;
 
   bool isValid(std::string* why) const;
 };
@@ -135,6 +140,9 @@ struct GlobalMarker {
   /// Nominal position in the segment frame (the marker set's, scaled to the actor), when known:
   /// used for a first per-frame fit before the positions are estimated from the data.
   std::optional<Eigen::Vector3d> nominal;
+  /// An anatomical landmark (a bony point the technician places by palpation), whose nominal
+  /// distance from its joint the landmark prior holds; wands and skin-cluster markers are not.
+  bool landmark = false;
 };
 
 /// Progress of the global stage: stage name ("calibration", "motion", "polish"), fraction 0..1,
@@ -159,6 +167,22 @@ struct GlobalResult {
   double rms = 0.0;                      ///< over all seen samples of posed frames, mm
   /// "<Parent>-<Child>" -> standard deviation of the bone length, mm.
   std::map<std::string, double> boneLengthSd;
+  /// Per articulation with a bone: how the fitted offset relates to the template's.
+  struct JointOffset {
+    std::string name;
+    bool free = false;                 ///< a free 3-D offset (else its length only)
+    Eigen::Vector3d offset = Eigen::Vector3d::Zero();          ///< fitted, parent frame, mm
+    Eigen::Vector3d templateOffset = Eigen::Vector3d::Zero();  ///< the template's, mm
+    /// Distance of the fitted joint from the template's direction scaled to the fitted length.
+    double movedMm = 0.0;
+    /// Share of the information on the offset's parameters that comes from the prior toward the
+    /// template (0: the data alone, 1: the prior alone).
+    double priorShare = 0.0;
+  };
+  std::vector<JointOffset> jointOffsets;
+  /// Marker residual RMS of the start (the local stage's skeleton, the initial poses and each
+  /// marker's mean position in its segment frame), over the frames of the initialisation, mm.
+  double startRms = 0.0;
   int calibrationFrameCount = 0;
   int iterations = 0;                    ///< of stage 1
   double initialCost = 0.0, finalCost = 0.0;  ///< of stage 1
@@ -193,9 +217,5 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const LocalResult& local,
 /// first frame and units follow the source trial.
 MarkerTrial fittedTrial(const MarkerTrial& source, const GlobalResult& result,
                         const std::vector<GlobalMarker>& markers);
-
-/// Bone groups of a template: per articulation its coefficient group (-1 for a zero-length
-/// bone); symmetric articulations share a group when `symmetric`.
-std::vector<int> boneGroups(const SkeletonTemplate& skeleton, bool symmetric, int* groupCount);
 
 }  // namespace skelfit
