@@ -45,6 +45,29 @@
 // and several joints at their extremes together approach A_m. A_m is `skinArtefactMm` on thigh and
 // upper-arm segments, half of it on shank and forearm, a fifth elsewhere.
 //
+// Zoo actors (GymActor::kZoo). After the bone lengths above, the joint placement is moved off
+// the template's, in mm in the parent segment's frame: each hip centre by a uniform +-15 mm per
+// axis, the lumbar (Spine) and neck pivots by +-20 mm, each sternoclavicular (Shoulder) and
+// gleno-humeral (Arm) joint by +-25 mm. The pelvis frame is then re-centred midway between the
+// hip centres (its markers and the lumbar pivot shifted with it), so the root stays the hips'
+// midpoint as the solver reports it. Each knee's flexion axis is tilted by 1-5 degrees about a
+// random direction perpendicular to it; to keep the knee centre the point of its axis nearest the
+// hip centre (the convention of the solver and of the truth here), the knee joint is moved along
+// the tilted axis to that point and the shank's content (ankle, markers) moved back, so the
+// shank is physically unchanged. Each forearm gets a carrying angle of 5-15 degrees: the forearm's
+// content (its twist axis, the wrist and hand, its markers) is turned about the elbow so the
+// forearm leaves the humerus's line toward the template's up (lateral in the anatomical
+// position) while the flexion axis stays the template's. A marker's true position is its nominal
+// one scaled as above, carried with these changes, plus an offset of uniform direction and length
+// 0-20 mm whose component toward the segment's bones (the nearest point of the segments from its
+// joint to its child joints or end site) is reflected outward, so no marker sinks into the body.
+// The motion of a zoo actor is varied per take: each DOF's exercise amplitude by a factor in
+// [0.75, 1], the gym's pace by [0.85, 1.2], the neutral posture (arm abduction, elbow and knee
+// flexion); its heading is seeded unless given.
+//
+// Lab. The trial is generated in the Z-up lab, then (when asked) turned about Z by the heading
+// and, for a Y-up lab, by (x, y, z) -> (x, z, -y); the truth's poses, joints and markers alike.
+//
 // Random streams. Each aspect (actor, motion, artefact directions, noise, gaps) draws from its own
 // std::mt19937 seeded through std::seed_seq with (seed, aspect) (motion, noise and gaps offset by
 // the take), with its own conversion to uniform and Gaussian numbers (Box-Muller), so the actor of
@@ -63,7 +86,9 @@ enum Stream : unsigned {
   kMotionStream,
   kArtefactStream,
   kNoiseStream,
-  kGapStream
+  kGapStream,
+  kZooActorStream,   // the zoo's joint and marker placement
+  kZooMotionStream,  // the zoo's motion variation and heading (offset by the take)
 };
 // Streams of take t (t > 0) are offset by t times this: another motion, noise and gaps of the
 // same actor.
@@ -255,7 +280,11 @@ std::map<std::string, double> neutralPosture() {
 /// Everything the motion and the artefact need to know about the actor's DOFs.
 class DofTable {
  public:
-  explicit DofTable(const SkeletonTemplate& skeleton) {
+  /// `neutral` overrides the neutral posture's degrees (the zoo's), `amplitude` (when not empty)
+  /// scales each DOF's exercise about its neutral value (the zoo's; 1 otherwise).
+  explicit DofTable(const SkeletonTemplate& skeleton,
+                    const std::map<std::string, double>& neutral = neutralPosture(),
+                    std::vector<double> amplitude = {}) {
     for (int a = 0; a < skeleton.articulationCount(); ++a) {
       for (const Dof& dof : skeleton.articulation(a).dofs) {
         DofInfo info;
@@ -267,7 +296,7 @@ class DofTable {
         dofs_.push_back(info);
       }
     }
-    for (const auto& [name, degrees] : neutralPosture()) {
+    for (const auto& [name, degrees] : neutral) {
       const int i = find(name);
       if (i >= 0) dofs_[i].neutral = clamp(degrees * kDegree, dofs_[i]);
     }
@@ -291,6 +320,8 @@ class DofTable {
     cover(legExercises());
     cover(armExercises());
     cover(axialExercises());
+    amplitude_ = amplitude.empty() ? std::vector<double>(dofs_.size(), 1.0) : std::move(amplitude);
+    if (amplitude_.size() != dofs_.size()) throw std::logic_error("amplitude per DOF");
   }
 
   int size() const { return static_cast<int>(dofs_.size()); }
@@ -308,16 +339,21 @@ class DofTable {
     return std::clamp(value, info.lower + margin, info.upper - margin);
   }
 
-  /// The gym's target for a DOF: neutral + fraction * (value - neutral), inside the limits.
+  /// The gym's target for a DOF: neutral + fraction * amplitude * (value - neutral), inside the
+  /// limits.
   double target(int i, double degrees, double fraction) const {
     const DofInfo& info = dofs_[i];
     if (std::isnan(degrees)) return info.neutral;
-    return clamp(info.neutral + fraction * (degrees * kDegree - info.neutral), info);
+    return clamp(info.neutral + fraction * amplitude_[i] * (degrees * kDegree - info.neutral),
+                 info);
   }
+  /// Factor on the exercise of DOF i (1 but for a zoo actor).
+  double amplitude(int i) const { return amplitude_[i]; }
 
  private:
   std::vector<DofInfo> dofs_;
   std::map<std::string, int> index_;
+  std::vector<double> amplitude_;
 };
 
 /// A motion: DOF values and pelvis placement as functions of time.
@@ -406,14 +442,16 @@ void combinedPhase(Random& random, const DofTable& table, double fraction, doubl
     double time = start;
     while (time < end) {
       time = nextKeyTime(random, time, end, 0.7, 1.4);
-      const double low = info.neutral + fraction * share * (info.exerciseLow - info.neutral);
-      const double high = info.neutral + fraction * share * (info.exerciseHigh - info.neutral);
+      const double reach = fraction * table.amplitude(i) * share;
+      const double low = info.neutral + reach * (info.exerciseLow - info.neutral);
+      const double high = info.neutral + reach * (info.exerciseHigh - info.neutral);
       channel.addKey(time, DofTable::clamp(random.uniform(low, high), info));
     }
   }
 }
 
-KeyframedMotion rangeOfMotion(const DofTable& table, const GymOptions& options, Random& random) {
+KeyframedMotion rangeOfMotion(const DofTable& table, const GymOptions& options, double pace,
+                              Random& random) {
   KeyframedMotion motion;
   motion.dofs.resize(table.size());
   const double duration = options.durationSeconds;
@@ -429,7 +467,7 @@ KeyframedMotion rangeOfMotion(const DofTable& table, const GymOptions& options, 
   }
   int legMoves = 0;
   for (const Exercise& e : legs) legMoves += static_cast<int>(e.front().degrees.size());
-  const double natural = 0.8 + 0.7 * legMoves;
+  const double natural = (0.8 + 0.7 * legMoves) * pace;
   const double sequence = std::min(natural, 0.8 * duration);
   const double compression = sequence / natural;
   const double start = 0.8 * compression;
@@ -648,8 +686,9 @@ Motion walk(const DofTable& table, const GymOptions& options, Random& random) {
           term.offset + envelope * (term.amplitude * std::sin(phase + term.phase) +
                                     term.second * std::sin(2.0 * (phase + term.phase)));
       const DofInfo& info = table[term.dof];
-      (*values)[term.dof] =
-          DofTable::clamp(info.neutral + fraction * (degrees * kDegree - info.neutral), info);
+      (*values)[term.dof] = DofTable::clamp(
+          info.neutral + fraction * table.amplitude(term.dof) * (degrees * kDegree - info.neutral),
+          info);
     }
     // On a circle about the capture volume centre, facing along the tangent.
     const double angle = startAngle + direction * speed * travelled / radius;
@@ -668,6 +707,20 @@ Eigen::Matrix3d labFromTemplate() {
       1, 0, 0,          //
       0, 1, 0;
   return rotation;
+}
+
+/// Scale of each segment: the mean of its child bones, its own for a leaf.
+std::vector<double> segmentScales(const SkeletonTemplate& skeleton) {
+  const int n = skeleton.articulationCount();
+  std::vector<double> segmentScale(n);
+  for (int i = 0; i < n; ++i) {
+    const std::vector<int> children = skeleton.children(i);
+    double sum = 0.0;
+    for (int c : children) sum += skeleton.articulation(c).lengthScale;
+    segmentScale[i] = children.empty() ? skeleton.articulation(i).lengthScale
+                                       : sum / static_cast<double>(children.size());
+  }
+  return segmentScale;
 }
 
 /// The actor: template scaled and made slightly asymmetric, markers at their true positions.
@@ -699,15 +752,7 @@ void makeActor(const GymOptions& options, SkeletonTemplate* skeleton, MarkerSet*
   for (int i = 0; i < n; ++i) {
     skeleton->articulation(i).lengthScale = options.scale * (1.0 + variation[i]) * (1.0 + side[i]);
   }
-  // Scale of each segment: the mean of its child bones, its own for a leaf.
-  std::vector<double> segmentScale(n);
-  for (int i = 0; i < n; ++i) {
-    const std::vector<int> children = skeleton->children(i);
-    double sum = 0.0;
-    for (int c : children) sum += skeleton->articulation(c).lengthScale;
-    segmentScale[i] = children.empty() ? skeleton->articulation(i).lengthScale
-                                       : sum / static_cast<double>(children.size());
-  }
+  const std::vector<double> segmentScale = segmentScales(*skeleton);
   MarkerSet truth;
   truth.setName(markerSet->name());
   for (MarkerSetEntry entry : markerSet->entries()) {
@@ -721,6 +766,155 @@ void makeActor(const GymOptions& options, SkeletonTemplate* skeleton, MarkerSet*
     }
     const Eigen::Vector3d offset = random.unitVector() * random.uniform(2.0, 5.0);
     entry.localPosition = *entry.localPosition * segmentScale[segment] + offset;
+    truth.addEntry(entry);
+  }
+  *markerSet = truth;
+  attachMarkerSet(*markerSet, skeleton);
+}
+
+Eigen::Vector3d uniformBox(Random& random, double half) {
+  const double x = random.uniform(-half, half);
+  const double y = random.uniform(-half, half);
+  const double z = random.uniform(-half, half);
+  return Eigen::Vector3d(x, y, z);
+}
+
+/// Point nearest `p` on the segment [a, b].
+Eigen::Vector3d nearestOnSegment(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
+                                 const Eigen::Vector3d& b) {
+  const Eigen::Vector3d d = b - a;
+  const double length2 = d.squaredNorm();
+  if (length2 < 1e-12) return a;
+  return a + std::clamp((p - a).dot(d) / length2, 0.0, 1.0) * d;
+}
+
+}  // namespace
+
+Eigen::Vector3d nearestBonePoint(const SkeletonTemplate& skeleton, int segment,
+                                 const Eigen::Vector3d& local) {
+  const Articulation& a = skeleton.articulation(segment);
+  std::vector<Eigen::Vector3d> ends;
+  for (int c : skeleton.children(segment)) {
+    const Articulation& child = skeleton.articulation(c);
+    ends.push_back(child.lengthScale * child.restTranslation);
+  }
+  if (a.endSite) ends.push_back(a.lengthScale * *a.endSite);
+  Eigen::Vector3d best = Eigen::Vector3d::Zero();
+  double bestDistance = local.norm();
+  for (const Eigen::Vector3d& end : ends) {
+    const Eigen::Vector3d q = nearestOnSegment(local, Eigen::Vector3d::Zero(), end);
+    if ((local - q).norm() < bestDistance) {
+      bestDistance = (local - q).norm();
+      best = q;
+    }
+  }
+  return best;
+}
+
+namespace {
+
+/// Moves a makeActor actor's joints and markers as a zoo actor (see the top of the file).
+void makeZooActor(const GymOptions& options, const MarkerSet& nominal, SkeletonTemplate* skeleton,
+                  MarkerSet* markerSet) {
+  Random random(options.seed, kZooActorStream);
+  const int n = skeleton->articulationCount();
+  auto index = [&](const std::string& name) {
+    const int i = skeleton->find(name);
+    if (i < 0) throw std::invalid_argument("gym: the zoo needs the humanoid's " + name);
+    return i;
+  };
+  // Bone vector of articulation i in its parent's frame (mm) and its setter.
+  auto bone = [&](int i) {
+    return Eigen::Vector3d(skeleton->articulation(i).lengthScale *
+                           skeleton->articulation(i).restTranslation);
+  };
+  auto setBone = [&](int i, const Eigen::Vector3d& v) {
+    skeleton->articulation(i).restTranslation = v / skeleton->articulation(i).lengthScale;
+  };
+  // How each segment's content moves, applied to the markers on it.
+  std::vector<Eigen::Isometry3d> carry(n, Eigen::Isometry3d::Identity());
+
+  const int hips = index("Hips");
+  const int leftHip = index("LeftUpLeg"), rightHip = index("RightUpLeg");
+  const int spine = index("Spine"), neck = index("Neck");
+  const Eigen::Vector3d left = bone(leftHip) + uniformBox(random, 15.0);
+  const Eigen::Vector3d right = bone(rightHip) + uniformBox(random, 15.0);
+  const Eigen::Vector3d middle = 0.5 * (left + right);
+  setBone(leftHip, left - middle);
+  setBone(rightHip, right - middle);
+  setBone(spine, bone(spine) + uniformBox(random, 20.0) - middle);
+  carry[hips].translation() = -middle;
+  setBone(neck, bone(neck) + uniformBox(random, 20.0));
+  for (const std::string side : {"Left", "Right"}) {
+    const int shoulder = index(side + "Shoulder"), arm = index(side + "Arm");
+    setBone(shoulder, bone(shoulder) + uniformBox(random, 25.0));
+    setBone(arm, bone(arm) + uniformBox(random, 25.0));
+  }
+  for (const std::string side : {"Left", "Right"}) {
+    // Knee: tilt the flexion axis, put the joint on it nearest the hip, keep the shank in place.
+    const int knee = index(side + "Leg"), ankle = index(side + "Foot");
+    Articulation& k = skeleton->articulation(knee);
+    if (k.dofs.size() != 1) throw std::invalid_argument("gym: the zoo needs a hinge knee");
+    const Eigen::Vector3d axis = k.restRotation * k.dofs[0].axis;  // in the thigh frame
+    const Eigen::Vector3d r = random.unitVector();
+    const Eigen::Vector3d perpendicular = (r - axis * axis.dot(r)).normalized();
+    const double tilt = random.uniform(1.0, 5.0) * kDegree;
+    const Eigen::Vector3d tilted = Eigen::AngleAxisd(tilt, perpendicular) * axis;
+    k.dofs[0].axis = (k.restRotation.inverse() * tilted).normalized();
+    const Eigen::Vector3d thigh = bone(knee);
+    const Eigen::Vector3d shift = -tilted * tilted.dot(thigh);  // thigh frame
+    setBone(knee, thigh + shift);
+    const Eigen::Vector3d shiftInShank = k.restRotation.inverse() * shift;
+    setBone(ankle, bone(ankle) - shiftInShank);
+    carry[knee].translation() = -shiftInShank;
+  }
+  for (const std::string side : {"Left", "Right"}) {
+    // Elbow: the carrying angle turns the forearm's content about the elbow.
+    const int forearm = index(side + "ForeArm"), wrist = index(side + "Hand");
+    Articulation& f = skeleton->articulation(forearm);
+    const Eigen::Vector3d along = bone(wrist).normalized();  // forearm frame
+    const Eigen::Vector3d up = Eigen::Vector3d::UnitY();
+    const Eigen::Vector3d pivot = along.cross(f.restRotation.inverse() * up).normalized();
+    const double angle = random.uniform(5.0, 15.0) * kDegree;
+    const Eigen::Quaterniond turn(Eigen::AngleAxisd(angle, pivot));
+    for (Dof& dof : f.dofs) {
+      if (dof.name == "twist") dof.axis = (turn * dof.axis).normalized();
+    }
+    setBone(wrist, turn * bone(wrist));
+    Articulation& w = skeleton->articulation(wrist);
+    w.restRotation = (turn * w.restRotation).normalized();
+    carry[forearm].linear() = turn.toRotationMatrix();
+  }
+
+  // Markers: nominal, scaled, carried, then off by up to 20 mm, never toward the bone.
+  const std::vector<double> segmentScale = segmentScales(*skeleton);
+  MarkerSet truth;
+  truth.setName(markerSet->name());
+  for (MarkerSetEntry entry : nominal.entries()) {
+    const int segment = skeleton->find(entry.segment);
+    const Eigen::Vector3d placed = carry[segment] * (*entry.localPosition * segmentScale[segment]);
+    Eigen::Vector3d offset = random.unitVector() * random.uniform(0.0, 20.0);
+    // Reflect the component toward the nearest bone point, again while the marker would still
+    // come nearer the bones (near two bones, as the sternum between the clavicles); straight
+    // outward from the first nearest point if that does not settle it.
+    const Eigen::Vector3d outward = placed - nearestBonePoint(*skeleton, segment, placed);
+    const double distance = outward.norm();
+    if (distance > 1e-6) {
+      auto distanceWith = [&](const Eigen::Vector3d& o) {
+        return (placed + o - nearestBonePoint(*skeleton, segment, placed + o)).norm();
+      };
+      Eigen::Vector3d normal = outward / distance;
+      for (int round = 0; round < 4; ++round) {
+        const double inward = offset.dot(normal);
+        if (inward < 0.0) offset -= 2.0 * inward * normal;
+        const Eigen::Vector3d x = placed + offset;
+        const Eigen::Vector3d away = x - nearestBonePoint(*skeleton, segment, x);
+        if (away.norm() >= distance || away.norm() < 1e-6) break;
+        normal = away.normalized();
+      }
+      if (distanceWith(offset) < distance) offset = outward / distance * offset.norm();
+    }
+    entry.localPosition = placed + offset;
     truth.addEntry(entry);
   }
   *markerSet = truth;
@@ -853,13 +1047,37 @@ GymTrial generateGym(const GymOptions& options) {
       options.gapFraction > 0.9 || options.rangeOfMotion < 0.0 || !(options.scale > 0.0)) {
     throw std::invalid_argument("gym: invalid options");
   }
+  if (options.headingDegrees && !std::isfinite(*options.headingDegrees)) {
+    throw std::invalid_argument("gym: the heading must be finite");
+  }
+  const bool zoo = options.actor == GymActor::kZoo;
   GymTrial out;
   GymTruth& truth = out.truth;
   truth.skeleton = loadTemplate("humanoid");
   truth.markerSet = loadMarkerSet(options.markerSet);
+  const MarkerSet nominal = truth.markerSet;
   makeActor(options, &truth.skeleton, &truth.markerSet);
+  if (zoo) makeZooActor(options, nominal, &truth.skeleton, &truth.markerSet);
   const SkeletonTemplate& skeleton = truth.skeleton;
-  const DofTable table(skeleton);
+
+  // The zoo's motion variation and heading, per take.
+  std::map<std::string, double> neutral = neutralPosture();
+  std::vector<double> amplitude;
+  double pace = 1.0;
+  double heading = options.headingDegrees.value_or(0.0);
+  if (zoo) {
+    Random variation(options.seed, kZooMotionStream + kTakeStride * options.take);
+    for (const std::string side : {"Left", "Right"}) {
+      neutral[side + "Arm.abduct"] = -65.0 + variation.uniform(-10.0, 10.0);
+      neutral[side + "ForeArm.flex"] = 15.0 + variation.uniform(-5.0, 10.0);
+      neutral[side + "Leg.flex"] = 3.0 + variation.uniform(0.0, 4.0);
+    }
+    for (int i = 0; i < skeleton.dofCount(); ++i) amplitude.push_back(variation.uniform(0.75, 1.0));
+    pace = variation.uniform(0.85, 1.2);
+    const double seeded = variation.uniform(0.0, 360.0);
+    if (!options.headingDegrees) heading = seeded;
+  }
+  const DofTable table(skeleton, neutral, amplitude);
 
   // Motion.
   Random motionRandom(options.seed, kMotionStream + 16u * static_cast<unsigned>(options.motion) +
@@ -868,7 +1086,7 @@ GymTrial generateGym(const GymOptions& options) {
   Motion motion;
   switch (options.motion) {
     case GymMotion::kRangeOfMotion:
-      keyframed = rangeOfMotion(table, options, motionRandom);
+      keyframed = rangeOfMotion(table, options, pace, motionRandom);
       motion = keyframed.motion();
       break;
     case GymMotion::kReachAndSquat:
@@ -971,6 +1189,31 @@ GymTrial generateGym(const GymOptions& options) {
         (a.lengthScale * a.restTranslation).norm();
   }
 
+  // The lab: turned by the heading about Z, then Y up when asked.
+  truth.headingDegrees = heading;
+  truth.lab = options.lab == GymLab::kYUp ? "Y up" : "Z up";
+  if (heading != 0.0 || options.lab != GymLab::kZUp) {
+    Eigen::Matrix3d turn =
+        Eigen::AngleAxisd(heading * kDegree, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    if (options.lab == GymLab::kYUp) {
+      Eigen::Matrix3d yUp;
+      yUp << 1, 0, 0,  //
+          0, 0, 1,     //
+          0, -1, 0;
+      turn = yUp * turn;
+    }
+    const Eigen::Quaterniond rotation(turn);
+    for (int f = 0; f < frames; ++f) {
+      Pose& pose = truth.poses[f];
+      pose.rootOrientation = (rotation * pose.rootOrientation).normalized();
+      pose.rootPosition = turn * pose.rootPosition;
+      for (Eigen::Vector3d& joint : truth.joints[f]) joint = turn * joint;
+      for (int m = 0; m < markers; ++m) {
+        truth.cleanMarkers.setPosition(f, m, turn * truth.cleanMarkers.position(f, m));
+      }
+    }
+  }
+
   // Measurement noise.
   MarkerTrial& trial = out.trial;
   trial = truth.cleanMarkers;
@@ -1051,6 +1294,19 @@ MarkerTrial throughC3dFile(const MarkerTrial& trial, const std::string& scratch)
   const std::filesystem::path file = scratchDirectory(scratch) / "gym.c3d";
   writeC3d(trial, file);
   return readC3d(file);
+}
+
+GymOptions zooGymOptions(unsigned seed, double seconds) {
+  GymOptions options = realisticGymOptions(seed, seconds);
+  options.actor = GymActor::kZoo;
+  options.lab = seed % 2 == 1 ? GymLab::kYUp : GymLab::kZUp;
+  return options;
+}
+
+void makeNoiseOnly(GymOptions* options) {
+  options->noiseMm = 0.2;
+  options->skinArtefactMm = 0.0;
+  options->gapFraction = 0.0;
 }
 
 GymOptions realisticGymOptions(unsigned seed, double seconds) {

@@ -7,7 +7,9 @@
 // driven by the neighbouring joint angles), measurement noise and occlusion gaps are added.
 // The truth (per-frame poses, joint centres, bone lengths, clean marker positions) is returned.
 //
-// The lab is Z up with the actor standing on the floor z = 0 around the origin. The actor (bone
+// The lab is Z up with the actor standing on the floor z = 0 around the origin (GymOptions::lab
+// and headingDegrees turn it: a Y-up lab, any heading). A zoo actor (GymActor::kZoo) also has
+// its joints and markers placed off the template's. The actor (bone
 // lengths, marker placements, artefact model) depends only on seed, scale, asymmetry and marker
 // set, not on the motion, duration, noise or gaps: trials generated with the same seed are of
 // the same actor (calibrate on kRangeOfMotion, then solve kWalk with the calibrated skeleton).
@@ -15,6 +17,7 @@
 
 #include <functional>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -29,6 +32,24 @@ enum class GymMotion {
   kWalk,           ///< a walking-like cyclic motion
   kReachAndSquat,  ///< reaching, squatting and turning
 };
+
+/// Who is in front of the cameras.
+enum class GymActor {
+  /// The humanoid template with varied bone lengths, markers 2-5 mm off the marker set's nominal
+  /// placement (the default: every trial generated before the zoo existed is unchanged).
+  kTemplate,
+  /// An actor of the zoo: bone lengths varied as for kTemplate, joint placement off the
+  /// template's (hip centres +-15 mm per axis in the pelvis frame, lumbar and neck pivots +-20 mm,
+  /// sternoclavicular and gleno-humeral joints +-25 mm, knee flexion axes tilted by 1-5 degrees,
+  /// elbow carrying angles of 5-15 degrees), markers up to 20 mm off their nominal placement
+  /// (never closer to the bone), and the motion varied (per-DOF amplitude, pace, neutral
+  /// posture). Drawn from streams of their own: the kTemplate actor of a seed is not changed.
+  kZoo,
+};
+
+/// The lab's vertical axis. The trial is generated Z up and then turned by the heading (about the
+/// vertical) and, for kYUp, by the fixed rotation (x, y, z) -> (x, z, -y).
+enum class GymLab { kZUp, kYUp };
 
 struct GymOptions {
   unsigned seed = 1;
@@ -49,6 +70,11 @@ struct GymOptions {
   /// slide around that bone's axis (skin over a twisting limb): angle(t) = peak sin(2 pi 0.3 t +
   /// m), m the marker's index. 0 (the default) leaves them fixed.
   double slideDegrees = 0.0;
+  GymActor actor = GymActor::kTemplate;
+  GymLab lab = GymLab::kZUp;
+  /// The whole trial turned about the lab vertical through the origin by this many degrees.
+  /// None: 0 for a kTemplate actor, a seeded heading in [0, 360) (per take) for a kZoo actor.
+  std::optional<double> headingDegrees;
 };
 
 /// Applies one of the command-line options the test tools share for a trial's duration and
@@ -69,6 +95,13 @@ MarkerTrial throughC3dFile(const MarkerTrial& trial, const std::string& scratch)
 /// The realistic gym of the accuracy targets: 0.5 mm noise, 12 mm skin artefact, 3 % gaps.
 GymOptions realisticGymOptions(unsigned seed, double seconds = 20.0);
 
+/// A zoo actor's realistic gym: realisticGymOptions with actor kZoo, the lab Y up for odd seeds
+/// and Z up for even ones, the heading seeded.
+GymOptions zooGymOptions(unsigned seed, double seconds = 20.0);
+
+/// Turns `options` into the noise-only preset: 0.2 mm noise, no skin artefact, no gaps.
+void makeNoiseOnly(GymOptions* options);
+
 struct GymTruth {
   /// The actor: the template with its true length scales and marker local positions attached.
   SkeletonTemplate skeleton;
@@ -82,6 +115,9 @@ struct GymTruth {
   std::map<std::string, double> boneLengths;
   /// Marker positions with skin artefact but without noise or gaps.
   MarkerTrial cleanMarkers;
+  /// The lab's vertical ("Z up" or "Y up") and the heading the trial was turned by, degrees.
+  std::string lab = "Z up";
+  double headingDegrees = 0.0;
 };
 
 struct GymTrial {
@@ -91,5 +127,11 @@ struct GymTrial {
 
 /// Generates a trial; deterministic for given options.
 GymTrial generateGym(const GymOptions& options);
+
+/// The point of a segment's bones nearest `local` (segment frame, mm): the bones are the segments
+/// from its joint (the origin) to each child joint and to its end site, scaled. A zoo marker's
+/// offset never points toward it.
+Eigen::Vector3d nearestBonePoint(const SkeletonTemplate& skeleton, int segment,
+                                 const Eigen::Vector3d& local);
 
 }  // namespace skelfit::test

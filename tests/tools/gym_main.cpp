@@ -3,10 +3,14 @@
 //   skelfit-gym --out FILE.c3d [--seed N] [--take N] [--seconds S] [--rate HZ] [--noise MM]
 //               [--artefact MM] [--gaps FRACTION] [--range FRACTION] [--motion gym|walk|reach]
 //               [--markerset NAME] [--truth FILE.json] [--bvh FILE.bvh] [--bvh-units mm|cm|m]
+//               [--actor template|zoo] [--lab zup|yup] [--heading DEG]
 //
-// --take N gives another take (motion, noise, gaps) of the seed's actor.
+// --take N gives another take (motion, noise, gaps) of the seed's actor. --actor zoo makes the
+// seed's zoo actor (joint and marker placement off the template's, the motion varied, a seeded
+// heading); --lab yup writes a Y-up lab; --heading turns the trial about the lab vertical.
 // --bvh writes the true motion of the actor (its skeleton and per-frame poses) as BVH, Y up.
 
+#include <cmath>
 #include <cstdlib>
 #include <exception>
 #include <iostream>
@@ -28,7 +32,8 @@ void printUsage(std::ostream& out) {
   out << "usage: skelfit-gym --out FILE.c3d [--seed N] [--take N] [--seconds S] [--rate HZ]\n"
          "                   [--noise MM] [--artefact MM] [--gaps FRACTION] [--range FRACTION]\n"
          "                   [--motion gym|walk|reach] [--markerset NAME] [--truth FILE.json]\n"
-         "                   [--bvh FILE.bvh] [--bvh-units mm|cm|m]\n";
+         "                   [--bvh FILE.bvh] [--bvh-units mm|cm|m]\n"
+         "                   [--actor template|zoo] [--lab zup|yup] [--heading DEG]\n";
 }
 
 nlohmann::json vectorJson(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
@@ -41,7 +46,11 @@ std::string truthJson(const skelfit::test::GymTrial& gym, const GymOptions& opti
   document["format"] = "skelfit-gym-truth";
   document["version"] = 1;
   document["units"] = "mm";
-  document["lab"] = "Z up";
+  document["lab"] = truth.lab;
+  const bool zoo = options.actor == skelfit::test::GymActor::kZoo;
+  // Keys added with the zoo and the labs; a template actor's Z-up truth is as it always was.
+  if (zoo) document["actor"] = "zoo";
+  if (zoo || truth.headingDegrees != 0.0) document["heading"] = truth.headingDegrees;
   document["seed"] = options.seed;
   document["take"] = options.take;
   document["motion"] = motionName;
@@ -58,6 +67,16 @@ std::string truthJson(const skelfit::test::GymTrial& gym, const GymOptions& opti
     nlohmann::json dofs = nlohmann::json::array();
     for (const skelfit::Dof& dof : a.dofs) dofs.push_back(dof.name);
     item["dofs"] = dofs;
+    if (zoo) {
+      // The zoo's geometry: the bone in the parent's frame (mm), the rest rotation and the DOF
+      // axes (in the articulation's frame).
+      item["offset"] = vectorJson(a.lengthScale * a.restTranslation);
+      const Eigen::Quaterniond& r = a.restRotation;
+      item["restRotation"] = {r.w(), r.x(), r.y(), r.z()};
+      nlohmann::json axes = nlohmann::json::array();
+      for (const skelfit::Dof& dof : a.dofs) axes.push_back(vectorJson(dof.axis));
+      item["dofAxes"] = axes;
+    }
     articulations.push_back(item);
   }
   document["articulations"] = articulations;
@@ -130,6 +149,26 @@ int main(int argc, char** argv) {
         (option == "--seed" ? options.seed : options.take) = static_cast<unsigned>(number);
       } else if (option == "--rate") {
         options.rate = skelfit::test::parseNumberOption(option, value);
+      } else if (option == "--actor") {
+        if (value == "template") {
+          options.actor = skelfit::test::GymActor::kTemplate;
+        } else if (value == "zoo") {
+          options.actor = skelfit::test::GymActor::kZoo;
+        } else {
+          throw std::invalid_argument("--actor: expected template or zoo");
+        }
+      } else if (option == "--lab") {
+        if (value == "zup") {
+          options.lab = skelfit::test::GymLab::kZUp;
+        } else if (value == "yup") {
+          options.lab = skelfit::test::GymLab::kYUp;
+        } else {
+          throw std::invalid_argument("--lab: expected zup or yup");
+        }
+      } else if (option == "--heading") {
+        const double degrees = skelfit::test::parseNumberOption(option, value);
+        if (!std::isfinite(degrees)) throw std::invalid_argument("--heading: expected degrees");
+        options.headingDegrees = degrees;
       } else if (option == "--markerset") {
         options.markerSet = value;
       } else if (option == "--motion") {
@@ -160,6 +199,7 @@ int main(int argc, char** argv) {
       skelfit::writeFileAtomically(truthFile, truthJson(gym, options, motionName));
     }
     if (!bvhFile.empty()) {
+      if (options.lab == skelfit::test::GymLab::kYUp) bvhOptions.labUp = skelfit::LabUpAxis::kY;
       skelfit::writeBvh(gym.truth.skeleton, gym.truth.poses, options.rate, bvhOptions, bvhFile);
     }
   } catch (const std::exception& error) {

@@ -1,0 +1,300 @@
+// The gym generator's zoo actors (GymActor::kZoo), labs and headings: joint and marker placement
+// off the template's within the stated bounds, the truth under the solver's conventions, and the
+// lab transforms exact.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "GymGenerator.h"
+#include "skelfit/core/Resources.h"
+
+using namespace skelfit;
+using namespace skelfit::test;
+
+namespace {
+
+constexpr double kDegree = 3.14159265358979323846 / 180.0;
+
+GymOptions zooOptions(unsigned seed, double seconds = 0.5) {
+  GymOptions options;
+  options.seed = seed;
+  options.actor = GymActor::kZoo;
+  options.durationSeconds = seconds;
+  options.noiseMm = 0.0;
+  options.skinArtefactMm = 0.0;
+  options.gapFraction = 0.0;
+  return options;
+}
+
+/// Bone vector (mm) of an articulation in its parent's frame.
+Eigen::Vector3d boneOf(const SkeletonTemplate& skeleton, const std::string& name) {
+  const Articulation& a = skeleton.articulation(skeleton.find(name));
+  return a.lengthScale * a.restTranslation;
+}
+
+double angleBetween(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  return std::atan2(a.cross(b).norm(), a.dot(b));
+}
+
+}  // namespace
+
+TEST(GymZoo, JointPlacementMovesWithinTheStatedBounds) {
+  double largestShoulder = 0.0, largestHip = 0.0;
+  for (unsigned seed = 1; seed <= 8; ++seed) {
+    GymOptions options = zooOptions(seed);
+    const GymTrial zoo = generateGym(options);
+    options.actor = GymActor::kTemplate;
+    const GymTrial plain = generateGym(options);
+    const SkeletonTemplate& z = zoo.truth.skeleton;
+    const SkeletonTemplate& t = plain.truth.skeleton;
+    // Same bone-length coefficients: the zoo only moves joints.
+    for (int i = 0; i < z.articulationCount(); ++i) {
+      EXPECT_EQ(z.articulation(i).lengthScale, t.articulation(i).lengthScale);
+    }
+    // Hip centres: each moved by d within +-15 mm per axis, then both by minus their mean
+    // shift, so the root stays midway: the hips are symmetric about it.
+    const Eigen::Vector3d left = boneOf(z, "LeftUpLeg"), right = boneOf(z, "RightUpLeg");
+    EXPECT_LT((left + right).norm(), 1e-9) << seed;
+    const Eigen::Vector3d halfDifference = left - boneOf(t, "LeftUpLeg");
+    EXPECT_LE(halfDifference.cwiseAbs().maxCoeff(), 15.0 + 1e-9) << seed;
+    largestHip = std::max(largestHip, halfDifference.cwiseAbs().maxCoeff());
+    // Lumbar pivot: +-20 mm, less the hips' mean shift (+-15 mm).
+    EXPECT_LE((boneOf(z, "Spine") - boneOf(t, "Spine")).cwiseAbs().maxCoeff(), 35.0 + 1e-9);
+    EXPECT_LE((boneOf(z, "Neck") - boneOf(t, "Neck")).cwiseAbs().maxCoeff(), 20.0 + 1e-9);
+    for (const char* name : {"LeftShoulder", "RightShoulder", "LeftArm", "RightArm"}) {
+      const double moved = (boneOf(z, name) - boneOf(t, name)).cwiseAbs().maxCoeff();
+      EXPECT_LE(moved, 25.0 + 1e-9) << name << " seed " << seed;
+      largestShoulder = std::max(largestShoulder, moved);
+    }
+    // The pelvis markers moved with the re-centred frame: a marker's distance to the hip centres
+    // is the template's scaled nominal distance up to the marker's own offset (<= 20 mm) and the
+    // hip's move (<= 15 * sqrt(3) mm).
+    const MarkerSet& markers = zoo.truth.markerSet;
+    const int lfwt = markers.find("LFWT");
+    ASSERT_GE(lfwt, 0);
+    const double toHip = (*markers.entries()[lfwt].localPosition - left).norm();
+    const double nominalToHip =
+        (*plain.truth.markerSet.entries()[lfwt].localPosition - boneOf(t, "LeftUpLeg")).norm();
+    EXPECT_LE(std::abs(toHip - nominalToHip), 20.0 + 5.0 + 15.0 * std::sqrt(3.0) + 1e-6);
+  }
+  // Over eight actors the placements really differ from the template's.
+  EXPECT_GT(largestHip, 8.0);
+  EXPECT_GT(largestShoulder, 15.0);
+}
+
+TEST(GymZoo, KneeAxisIsTiltedAndItsCentreIsTheAxisPointNearestTheHip) {
+  for (unsigned seed = 1; seed <= 8; ++seed) {
+    GymOptions options = zooOptions(seed);
+    const GymTrial zoo = generateGym(options);
+    options.actor = GymActor::kTemplate;
+    const GymTrial plain = generateGym(options);
+    for (const char* name : {"LeftLeg", "RightLeg"}) {
+      const SkeletonTemplate& z = zoo.truth.skeleton;
+      const Articulation& knee = z.articulation(z.find(name));
+      const Articulation& before = plain.truth.skeleton.articulation(z.find(name));
+      ASSERT_EQ(knee.dofs.size(), 1u);
+      const Eigen::Vector3d axis = knee.restRotation * knee.dofs[0].axis;
+      const Eigen::Vector3d templateAxis = before.restRotation * before.dofs[0].axis;
+      const double tilt = angleBetween(axis, templateAxis) / kDegree;
+      EXPECT_GE(tilt, 1.0 - 1e-9) << name << " seed " << seed;
+      EXPECT_LE(tilt, 5.0 + 1e-9) << name << " seed " << seed;
+      // The hip-to-knee bone is perpendicular to the tilted axis: the knee (the joint, the truth's
+      // centre) is the point of the axis nearest the hip centre.
+      const Eigen::Vector3d bone = knee.lengthScale * knee.restTranslation;
+      EXPECT_LT(std::abs(bone.dot(axis)), 1e-9 * bone.norm()) << name;
+    }
+    // The shank is physically unchanged: knee joint plus ankle offset is the template's ankle.
+    for (const char* side : {"Left", "Right"}) {
+      const std::string leg = std::string(side) + "Leg", foot = std::string(side) + "Foot";
+      const Eigen::Vector3d ankle = boneOf(zoo.truth.skeleton, leg) + boneOf(zoo.truth.skeleton, foot);
+      const Eigen::Vector3d before =
+          boneOf(plain.truth.skeleton, leg) + boneOf(plain.truth.skeleton, foot);
+      EXPECT_LT((ankle - before).norm(), 1e-9) << side;
+    }
+  }
+}
+
+TEST(GymZoo, ForearmsCarryAnAngleOfFiveToFifteenDegreesTowardTheTemplatesUp) {
+  for (unsigned seed = 1; seed <= 8; ++seed) {
+    const GymTrial zoo = generateGym(zooOptions(seed));
+    const SkeletonTemplate& z = zoo.truth.skeleton;
+    for (const char* side : {"Left", "Right"}) {
+      const std::string arm = std::string(side) + "ForeArm", hand = std::string(side) + "Hand";
+      const Eigen::Vector3d humerus = boneOf(z, arm);  // in the upper arm's frame
+      const Articulation& forearm = z.articulation(z.find(arm));
+      // At zero flexion the forearm frame is the upper arm's (rest rotation identity).
+      ASSERT_TRUE(forearm.restRotation.isApprox(Eigen::Quaterniond::Identity()));
+      const Eigen::Vector3d radius = boneOf(z, hand);
+      const double carrying = angleBetween(humerus, radius) / kDegree;
+      EXPECT_GE(carrying, 5.0 - 1e-9) << side << " seed " << seed;
+      EXPECT_LE(carrying, 15.0 + 1e-9) << side << " seed " << seed;
+      EXPECT_GT(radius.normalized().y(), std::sin(4.9 * kDegree)) << side;  // toward up
+      // The flexion axis is still the template's; the twist axis runs along the forearm.
+      for (const Dof& dof : forearm.dofs) {
+        if (dof.name == "twist") {
+          EXPECT_GT(std::abs(dof.axis.dot(radius.normalized())), 1.0 - 1e-12);
+        }
+      }
+    }
+  }
+}
+
+TEST(GymZoo, MarkersAreUpToTwentyMillimetresOffAndNeverCloserToTheBone) {
+  const MarkerSet nominal = loadMarkerSet("cmu41");
+  double largest = 0.0;
+  int checked = 0;
+  for (unsigned seed = 1; seed <= 8; ++seed) {
+    const GymTrial zoo = generateGym(zooOptions(seed));
+    const SkeletonTemplate& z = zoo.truth.skeleton;
+    for (size_t i = 0; i < nominal.entries().size(); ++i) {
+      const MarkerSetEntry& entry = zoo.truth.markerSet.entries()[i];
+      const int segment = z.find(entry.segment);
+      // Segments whose content the zoo does not carry along (the pelvis is re-centred, the shank
+      // shifted along the knee axis, the forearm turned): the offset is the whole difference
+      // from the scaled nominal placement.
+      const std::string& s = entry.segment;
+      const bool shank = s.find("Leg") != std::string::npos && s.find("UpLeg") == std::string::npos;
+      if (s == "Hips" || shank || s.find("ForeArm") != std::string::npos) continue;
+      double scale = 0.0;
+      const std::vector<int> children = z.children(segment);
+      for (int c : children) scale += z.articulation(c).lengthScale;
+      scale = children.empty() ? z.articulation(segment).lengthScale : scale / children.size();
+      const Eigen::Vector3d placed = *nominal.entries()[i].localPosition * scale;
+      const Eigen::Vector3d mine = *entry.localPosition;
+      const double off = (mine - placed).norm();
+      EXPECT_LE(off, 20.0 + 1e-9) << entry.label;
+      largest = std::max(largest, off);
+      // Outside the body: the offset never brings the marker nearer its segment's bones (the
+      // segments from its joint to its child joints); the inward component is reflected.
+      const double before = (placed - nearestBonePoint(z, segment, placed)).norm();
+      const double after = (mine - nearestBonePoint(z, segment, mine)).norm();
+      EXPECT_GE(after, before - 1e-9) << entry.label << " seed " << seed;
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 8 * 20);
+  EXPECT_GT(largest, 15.0);
+}
+
+TEST(GymZoo, TruthIsTheForwardKinematicsInEitherLab) {
+  for (GymLab lab : {GymLab::kZUp, GymLab::kYUp}) {
+    GymOptions options = zooOptions(3, 4.0);
+    options.lab = lab;
+    const GymTrial gym = generateGym(options);
+    const SkeletonTemplate& skeleton = gym.truth.skeleton;
+    std::vector<Eigen::Isometry3d> transforms;
+    for (int f = 0; f < gym.trial.frameCount(); f += 13) {
+      const std::vector<Eigen::Vector3d> joints = jointPositions(skeleton, gym.truth.poses[f]);
+      for (size_t i = 0; i < joints.size(); ++i) {
+        ASSERT_LT((gym.truth.joints[f][i] - joints[i]).norm(), 1e-8);
+      }
+      forwardKinematics(skeleton, gym.truth.poses[f], &transforms);
+      for (int m = 0; m < gym.trial.markerCount(); ++m) {
+        const int segment = skeleton.segmentOfMarker(gym.trial.labels()[m]);
+        Eigen::Vector3d local = Eigen::Vector3d::Zero();
+        for (const MarkerAttachment& a : skeleton.articulation(segment).markers) {
+          if (a.label == gym.trial.labels()[m]) local = *a.localPosition;
+        }
+        ASSERT_LT((gym.trial.position(f, m) - transforms[segment] * local).norm(), 1e-8);
+      }
+      for (int i = 1; i < skeleton.articulationCount(); ++i) {
+        const Articulation& a = skeleton.articulation(i);
+        const std::string bone = skeleton.articulation(a.parent).name + "-" + a.name;
+        ASSERT_NEAR((joints[i] - joints[a.parent]).norm(), gym.truth.boneLengths.at(bone), 1e-8);
+      }
+    }
+  }
+}
+
+TEST(GymZoo, YUpLabAndHeadingAreExactRotationsOfTheZUpTrial) {
+  GymOptions options = zooOptions(5, 2.0);
+  options.headingDegrees = 0.0;
+  options.noiseMm = 0.3;
+  const GymTrial zUp = generateGym(options);
+  options.lab = GymLab::kYUp;
+  const GymTrial yUp = generateGym(options);
+  options.lab = GymLab::kZUp;
+  options.headingDegrees = 90.0;
+  const GymTrial turned = generateGym(options);
+  EXPECT_EQ(zUp.truth.lab, "Z up");
+  EXPECT_EQ(yUp.truth.lab, "Y up");
+  EXPECT_EQ(turned.truth.headingDegrees, 90.0);
+  double lowestZ = 1e9, lowestY = 1e9;
+  // The markers without noise (the noise is drawn in the final lab, the same numbers).
+  for (int f = 0; f < zUp.trial.frameCount(); ++f) {
+    for (int m = 0; m < zUp.trial.markerCount(); ++m) {
+      const Eigen::Vector3d p = zUp.truth.cleanMarkers.position(f, m);
+      const Eigen::Vector3d y = yUp.truth.cleanMarkers.position(f, m);
+      const Eigen::Vector3d t = turned.truth.cleanMarkers.position(f, m);
+      ASSERT_LT((y - Eigen::Vector3d(p.x(), p.z(), -p.y())).norm(), 1e-9);
+      ASSERT_LT((t - Eigen::Vector3d(-p.y(), p.x(), p.z())).norm(), 1e-9);
+      ASSERT_LT(((yUp.trial.position(f, m) - y) - (zUp.trial.position(f, m) - p)).norm(), 1e-9);
+      lowestZ = std::min(lowestZ, p.z());
+      lowestY = std::min(lowestY, y.y());
+    }
+  }
+  // Standing on the floor of either lab: the lowest marker (a heel or toe) is just above it.
+  EXPECT_GT(lowestZ, 0.0);
+  EXPECT_LT(lowestZ, 80.0);
+  EXPECT_NEAR(lowestY, lowestZ, 1e-9);
+}
+
+TEST(GymZoo, ActorIsTheSeedsWhateverTheTakeAndMotionDiffers) {
+  GymOptions options = zooOptions(6, 3.0);
+  const GymTrial first = generateGym(options);
+  options.take = 1;
+  const GymTrial second = generateGym(options);
+  const SkeletonTemplate& a = first.truth.skeleton;
+  const SkeletonTemplate& b = second.truth.skeleton;
+  for (int i = 0; i < a.articulationCount(); ++i) {
+    EXPECT_EQ(a.articulation(i).restTranslation, b.articulation(i).restTranslation);
+    EXPECT_EQ(a.articulation(i).lengthScale, b.articulation(i).lengthScale);
+  }
+  for (size_t i = 0; i < first.truth.markerSet.entries().size(); ++i) {
+    EXPECT_EQ(*first.truth.markerSet.entries()[i].localPosition,
+              *second.truth.markerSet.entries()[i].localPosition);
+  }
+  // The seeded heading and the motion are the take's.
+  EXPECT_NE(first.truth.headingDegrees, second.truth.headingDegrees);
+  EXPECT_GE(first.truth.headingDegrees, 0.0);
+  EXPECT_LT(first.truth.headingDegrees, 360.0);
+  EXPECT_NE(first.truth.poses[200].dofValues, second.truth.poses[200].dofValues);
+  // The zoo's motion is not the template actor's.
+  options.take = 0;
+  options.actor = GymActor::kTemplate;
+  const GymTrial plain = generateGym(options);
+  EXPECT_NE(first.truth.poses[200].dofValues, plain.truth.poses[200].dofValues);
+}
+
+TEST(GymZoo, DofsStayWithinTemplateLimitsForEveryMotion) {
+  for (GymMotion motion : {GymMotion::kRangeOfMotion, GymMotion::kWalk, GymMotion::kReachAndSquat}) {
+    GymOptions options = zooOptions(7, 20.0);
+    options.motion = motion;
+    const GymTrial gym = generateGym(options);
+    const SkeletonTemplate& skeleton = gym.truth.skeleton;
+    for (const Pose& pose : gym.truth.poses) {
+      int k = 0;
+      for (const Articulation& a : skeleton.articulations()) {
+        for (const Dof& dof : a.dofs) {
+          ASSERT_GE(pose.dofValues[k], dof.lowerLimit) << a.name << "." << dof.name;
+          ASSERT_LE(pose.dofValues[k], dof.upperLimit) << a.name << "." << dof.name;
+          ++k;
+        }
+      }
+    }
+  }
+}
+
+TEST(GymZoo, PresetsAndInvalidHeading) {
+  GymOptions options = zooGymOptions(3);
+  EXPECT_EQ(options.actor, GymActor::kZoo);
+  EXPECT_EQ(options.lab, GymLab::kYUp);
+  EXPECT_EQ(zooGymOptions(4).lab, GymLab::kZUp);
+  EXPECT_EQ(options.skinArtefactMm, 12.0);
+  makeNoiseOnly(&options);
+  EXPECT_EQ(options.noiseMm, 0.2);
+  EXPECT_EQ(options.skinArtefactMm, 0.0);
+  EXPECT_EQ(options.gapFraction, 0.0);
+  options.headingDegrees = std::nan("");
+  EXPECT_THROW(generateGym(options), std::invalid_argument);
+}
