@@ -73,3 +73,8 @@ target_link_libraries(skelfit-bone-accuracy PRIVATE skelfit_test_support)
 # thread counts and on repeats, per stage (build/bin/skelfit-repeatability).
 add_executable(skelfit-repeatability ${CMAKE_CURRENT_SOURCE_DIR}/tools/repeatability_main.cpp)
 target_link_libraries(skelfit-repeatability PRIVATE skelfit_test_support)
+
+# skelfit-real-actors: fits the real actors of tests/data/real and compares them with their labs'
+# skeleton and joint centres; --prepare cuts them from the labs' files (build/bin/skelfit-real-actors).
+add_executable(skelfit-real-actors ${CMAKE_CURRENT_SOURCE_DIR}/tools/real_actors_main.cpp)
+target_link_libraries(skelfit-real-actors PRIVATE skelfit_test_support)

@@ -1,0 +1,154 @@
+// Real actors of tests/data/real (see third_party_notes/real-actors.md): the ASF reader, the cut
+// trials and the Nexus joint centres they keep.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <tuple>
+
+#include "RealActors.h"
+#include "TestSupport.h"
+#include "skelfit/core/Error.h"
+#include "skelfit/core/Resources.h"
+#include "skelfit/core/TrialIO.h"
+
+using namespace skelfit;
+using namespace skelfit::test;
+
+namespace {
+
+std::string errorOf(const std::filesystem::path& file) {
+  try {
+    readAsfBoneLengths(file);
+  } catch (const InputError& error) {
+    return error.what();
+  }
+  return "";
+}
+
+}  // namespace
+
+TEST(RealActors, AsfLengthsAreInchesOverTheUnitInMillimetres) {
+  const auto lengths = readAsfBoneLengths(testDataFile("real/hdm05/HDM_bd.asf"));
+  EXPECT_EQ(lengths.size(), 30u);
+  // HDM_bd.asf: ":units length 0.45"; lfemur 7.34031, rfemur 7.43932, ltibia 6.9833,
+  // rtibia 7.11893, lhumerus 4.83125, rhumerus 4.61118.
+  const double mm = 25.4 / 0.45;
+  EXPECT_DOUBLE_EQ(lengths.at("lfemur"), 7.34031 * mm);
+  EXPECT_DOUBLE_EQ(lengths.at("rfemur"), 7.43932 * mm);
+  EXPECT_DOUBLE_EQ(lengths.at("ltibia"), 6.9833 * mm);
+  EXPECT_DOUBLE_EQ(lengths.at("rtibia"), 7.11893 * mm);
+  EXPECT_DOUBLE_EQ(lengths.at("lhumerus"), 4.83125 * mm);
+  EXPECT_DOUBLE_EQ(lengths.at("rhumerus"), 4.61118 * mm);
+  EXPECT_NEAR(lengths.at("lfemur"), 414.32, 0.01);
+  EXPECT_NEAR(lengths.at("rhumerus"), 260.27, 0.01);
+}
+
+TEST(RealActors, AsfReaderNamesTheFileAndTheProblem) {
+  const auto dir = scratchDirectory("asf");
+  const std::string head = ":version 1.10\n:units\n  mass 1.0\n  length 0.45\n  angle deg\n";
+  writeFileBytes(dir / "ok.asf", head + ":bonedata\n begin\n  id 1\n  name a\n  length 2.0\n end\n"
+                                        ":hierarchy\n begin\n  root a\n end\n");
+  const auto ok = readAsfBoneLengths(dir / "ok.asf");
+  ASSERT_EQ(ok.size(), 1u);
+  EXPECT_DOUBLE_EQ(ok.at("a"), 2.0 * 25.4 / 0.45);
+  writeFileBytes(dir / "inches.asf", ":bonedata\n begin\n name b\n length 1\n end\n");
+  EXPECT_DOUBLE_EQ(readAsfBoneLengths(dir / "inches.asf").at("b"), 25.4);
+
+  writeFileBytes(dir / "nobones.asf", head);
+  EXPECT_EQ(errorOf(dir / "nobones.asf"), (dir / "nobones.asf").string() + ": no :bonedata section");
+  writeFileBytes(dir / "nolength.asf", head + ":bonedata\n begin\n  name femur\n end\n");
+  EXPECT_EQ(errorOf(dir / "nolength.asf"),
+            (dir / "nolength.asf").string() + ": bone femur has no length");
+  writeFileBytes(dir / "badlength.asf", head + ":bonedata\n begin\n  name femur\n  length -3\n end\n");
+  EXPECT_EQ(errorOf(dir / "badlength.asf"),
+            (dir / "badlength.asf").string() +
+                ": the length of bone femur is not a positive number: '-3'");
+  writeFileBytes(dir / "badunit.asf", ":units\n length zero\n:bonedata\n");
+  EXPECT_EQ(errorOf(dir / "badunit.asf"),
+            (dir / "badunit.asf").string() + ": :units length is not a positive number: 'zero'");
+  writeFileBytes(dir / "twice.asf",
+                 head + ":bonedata\n begin\n name a\n length 1\n end\n begin\n name a\n length 2\n end\n");
+  EXPECT_EQ(errorOf(dir / "twice.asf"), (dir / "twice.asf").string() + ": bone a is named twice");
+  writeFileBytes(dir / "open.asf", head + ":bonedata\n begin\n name a\n length 1\n");
+  EXPECT_EQ(errorOf(dir / "open.asf"),
+            (dir / "open.asf").string() + ": bone block of line 7 has no 'end'");
+  EXPECT_EQ(errorOf(dir / "absent.asf"), (dir / "absent.asf").string() + ": cannot be read");
+}
+
+TEST(RealActors, CutTrialKeepsEveryStepthFrameAndTheChosenMarkers) {
+  MarkerTrial trial({"A", "B", "C"}, 10, 100.0);
+  trial.setFirstFrame(5);
+  for (int f = 0; f < 10; ++f) {
+    for (int m = 0; m < 3; ++m) trial.setPosition(f, m, Eigen::Vector3d(f, m, f * m));
+  }
+  trial.setMissing(4, 2);
+  const MarkerTrial cut = cutTrial(trial, 2, 9, 2, {"C", "A"});
+  EXPECT_EQ(cut.frameCount(), 4);  // source frames 2, 4, 6, 8
+  EXPECT_EQ(cut.rate(), 50.0);
+  EXPECT_EQ(cut.firstFrame(), 7);
+  EXPECT_EQ(cut.labels(), (std::vector<std::string>{"A", "C"}));  // the trial's order
+  EXPECT_EQ(cut.position(3, 0), Eigen::Vector3d(8, 0, 0));
+  EXPECT_EQ(cut.position(2, 1), Eigen::Vector3d(6, 2, 12));
+  EXPECT_TRUE(cut.isMissing(1, 1));
+  EXPECT_FALSE(cut.isMissing(1, 0));
+  EXPECT_EQ(cutTrial(trial, 0, 10, 1).labels().size(), 3u);
+  EXPECT_THROW(cutTrial(trial, 5, 5, 1), std::invalid_argument);
+  EXPECT_THROW(cutTrial(trial, 0, 11, 1), std::invalid_argument);
+  EXPECT_THROW(cutTrial(trial, 0, 10, 0), std::invalid_argument);
+  EXPECT_THROW(cutTrial(trial, 0, 10, 1, {"D"}), std::invalid_argument);
+}
+
+TEST(RealActors, Hdm05CutIsEverySecondFrameOfTenToFortyFiveSeconds) {
+  const MarkerTrial trial = readC3d(testDataFile("real/hdm05/HDM_bd_05-01_cut.c3d"));
+  EXPECT_EQ(trial.frameCount(), 2100);
+  EXPECT_EQ(trial.rate(), 60.0);
+  EXPECT_EQ(trial.firstFrame(), 1201);
+  EXPECT_EQ(trial.markerCount(), 44);
+  EXPECT_EQ(trial.missingFraction(), 0.0);
+  EXPECT_EQ(trial.labels()[0], "*0");
+  EXPECT_EQ(trial.labels()[3], "Bastian:LFHD");
+  EXPECT_EQ(loadMarkerSet("cmu41").match(trial.labels()).matchedCount(), 41);
+  // Source frames 1201 and 5399 (0-based 1200 and 5398) of HDM_bd_05-01_01_120.c3d, exactly.
+  const int lfhd = trial.markerIndex("Bastian:LFHD");
+  EXPECT_EQ(trial.position(0, lfhd).cast<float>(),
+            Eigen::Vector3f(-19.4639149f, -30.4516106f, 1734.23486f));
+  EXPECT_EQ(trial.position(2099, lfhd).cast<float>(),
+            Eigen::Vector3f(-493.69281f, -243.17337f, 1671.57361f));
+}
+
+TEST(RealActors, PluginGaitCutsKeepTheMarkersAndNexusSegmentOrigins) {
+  const MarkerSet plugInGait = loadMarkerSet("plugin-gait");
+  for (const auto& [file, frames, first] :
+       {std::tuple<const char*, int, int>{"real/plugin-gait/Movement_trial_cut.c3d", 323, 695},
+        {"real/plugin-gait/Static_trial_cut.c3d", 498, 1}}) {
+    const MarkerTrial trial = readC3d(testDataFile(file));
+    EXPECT_EQ(trial.frameCount(), frames) << file;
+    EXPECT_EQ(trial.firstFrame(), first) << file;
+    EXPECT_EQ(trial.rate(), 120.0) << file;
+    EXPECT_EQ(trial.markerCount(), 58) << file;
+    EXPECT_EQ(plugInGait.match(trial.labels()).matchedCount(), 39) << file;
+    for (const std::string& origin : nexusSegmentOrigins()) {
+      const int m = trial.markerIndex(origin);
+      ASSERT_GE(m, 0) << origin << " in " << file;
+      EXPECT_EQ(trial.seenCount(m), frames) << origin << " in " << file;
+    }
+    for (const NexusJointCentre& centre : nexusJointCentres()) {
+      EXPECT_GE(trial.markerIndex(centre.point), 0) << centre.point;
+    }
+    EXPECT_LT(trial.markerIndex("LKneeAngles"), 0);
+    EXPECT_LT(trial.markerIndex("*115"), 0);
+    EXPECT_LT(trial.markerIndex("LFEA"), 0);
+  }
+  // Nexus's knee centre sits a fixed distance from the knee marker (Plug-in Gait's chord
+  // function: half the knee width plus the marker's offset), the ankle's from the ankle marker.
+  const MarkerTrial still = readC3d(testDataFile("real/plugin-gait/Static_trial_cut.c3d"));
+  const int rtio = still.markerIndex("RTIO");
+  EXPECT_EQ(still.position(0, rtio).cast<float>(),
+            Eigen::Vector3f(-726.583252f, 112.707321f, -101.281326f));
+  for (int f = 0; f < still.frameCount(); f += 50) {
+    EXPECT_NEAR((still.position(f, still.markerIndex("LFEO")) -
+                 still.position(f, still.markerIndex("LKNE"))).norm(), 79.0, 0.1);
+    EXPECT_NEAR((still.position(f, still.markerIndex("LTIO")) -
+                 still.position(f, still.markerIndex("LANK"))).norm(), 49.5, 0.1);
+  }
+}

@@ -1,0 +1,275 @@
+// skelfit-real-actors: fits the real actors of tests/data/real with the solver (local then global
+// stage, as `skelfit fit` runs them) and compares them with what their labs measured:
+//
+// - HDM05 actor bd (cmu41 marker set) against the lab's ASF skeleton: femur, tibia and humerus,
+//   left and right, the fit's length beside the ASF's, the signed difference, the mean |diff|
+//   and the marker residual RMS;
+// - the Plug-in Gait movement trial (plugin-gait marker set) against the joint centres Vicon
+//   Nexus wrote into the same file (LFEO/RFEO the knees, LTIO/RTIO the ankles, LHUO/RHUO the
+//   elbows, LRAO/RRAO the wrists): per joint the mean distance over the frames where both are
+//   known, for the local stage's per-frame estimates and the whole fit, and the mean over knees
+//   and ankles; then the static trial solved with the fitted skeleton (solveTrial), compared the
+//   same way.
+//
+//   skelfit-real-actors [--data DIR] [--threads N]
+//   skelfit-real-actors --prepare SOURCE [--data DIR]
+//
+// --data is the folder of the cut trials (default tests/data/real). --prepare rewrites them from
+// the labs' original files in SOURCE (the folder holding hdm05/ and plugin-gait/ as staged from
+// their repositories), with the project's C3D reader and writer: HDM05 bd scene 05-01 frames
+// 1201-5400 (10-45 s, the arm exercises and the knee bends), every second one (60 Hz, all 44
+// points); the Plug-in Gait trials whole (every frame), keeping the points of the plugin-gait
+// marker set and Nexus's segment origins (PELO, LFEO, ... RHNO), without the unlabelled points,
+// angles, forces, moments and powers. The ASF is copied as it is.
+//
+// Exit codes: 0 done, 1 a fit failed, 2 bad input (`skelfit-real-actors: FILE: problem`).
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <exception>
+#include <filesystem>
+#include <iostream>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "RealActors.h"
+#include "TestSupport.h"
+#include "skelfit/core/Error.h"
+#include "skelfit/core/Resources.h"
+#include "skelfit/core/TrialIO.h"
+#include "skelfit/solver/GlobalStage.h"
+#include "skelfit/solver/LocalStage.h"
+#include "skelfit/solver/TrialSolve.h"
+
+using namespace skelfit;
+namespace fs = std::filesystem;
+
+namespace {
+
+const char* kHdmTrial = "hdm05/HDM_bd_05-01_cut.c3d";
+const char* kHdmAsf = "hdm05/HDM_bd.asf";
+const char* kGaitMovement = "plugin-gait/Movement_trial_cut.c3d";
+const char* kGaitStatic = "plugin-gait/Static_trial_cut.c3d";
+
+struct AsfBone {
+  const char* bone;  // the fit's "<Parent>-<Child>"
+  const char* asf;   // the ASF's bone
+};
+const AsfBone kAsfBones[] = {{"LeftUpLeg-LeftLeg", "lfemur"},     {"RightUpLeg-RightLeg", "rfemur"},
+                             {"LeftLeg-LeftFoot", "ltibia"},      {"RightLeg-RightFoot", "rtibia"},
+                             {"LeftArm-LeftForeArm", "lhumerus"}, {"RightArm-RightForeArm", "rhumerus"}};
+
+struct Fit {
+  LocalResult local;
+  GlobalResult global;
+};
+
+Fit fitTrial(const MarkerTrial& trial, const std::string& markerSetName, int threads) {
+  const SkeletonTemplate humanoid = loadTemplate("humanoid");
+  const MarkerSet markerSet = loadMarkerSet(markerSetName);
+  Fit fit;
+  LocalSettings local;
+  local.adjustment.threads = threads;
+  fit.local = runLocalStage(trial, humanoid, markerSet, local);
+  if (!fit.local.adjustment.done) throw std::runtime_error("the local stage produced no skeleton");
+  GlobalSettings global;
+  global.threads = threads;
+  fit.global = runGlobalStage(trial, fit.local, markerSet, global);
+  return fit;
+}
+
+double boneLength(const SkeletonTemplate& skeleton, const std::string& bone) {
+  const Articulation& a = skeleton.articulation(skeleton.find(bone.substr(bone.find('-') + 1)));
+  return a.lengthScale * a.restTranslation.norm();
+}
+
+/// Per frame the joints of posed frames (empty rows elsewhere).
+std::vector<std::vector<Eigen::Vector3d>> posedJoints(const SkeletonTemplate& skeleton,
+                                                      const std::vector<Pose>& poses,
+                                                      const std::vector<std::uint8_t>& posed) {
+  std::vector<std::vector<Eigen::Vector3d>> joints(poses.size());
+  for (size_t f = 0; f < poses.size(); ++f) {
+    if (posed[f]) joints[f] = jointPositions(skeleton, poses[f]);
+  }
+  return joints;
+}
+
+std::vector<std::vector<Eigen::Vector3d>> localJoints(const LocalResult& local, int frames,
+                                                      int articulations) {
+  std::vector<std::vector<Eigen::Vector3d>> joints(
+      frames, std::vector<Eigen::Vector3d>(articulations, Eigen::Vector3d::Constant(NAN)));
+  for (const JointEstimate& joint : local.joints) {
+    if (joint.articulation < 0) continue;
+    for (int f = 0; f < frames && f < static_cast<int>(joint.positions.size()); ++f) {
+      joints[f][joint.articulation] = joint.positions[f];
+    }
+  }
+  return joints;
+}
+
+/// Mean distance (mm) of a joint to a Nexus point over the frames where both are known; NaN
+/// when there is no such frame.
+double meanDistance(const MarkerTrial& trial, const std::string& point, int joint,
+                    const std::vector<std::vector<Eigen::Vector3d>>& joints, int* frames) {
+  const int m = trial.markerIndex(point);
+  double sum = 0.0;
+  *frames = 0;
+  if (m < 0) return NAN;
+  for (int f = 0; f < trial.frameCount() && f < static_cast<int>(joints.size()); ++f) {
+    if (trial.isMissing(f, m) || joints[f].empty() || !joints[f][joint].allFinite()) continue;
+    sum += (joints[f][joint] - trial.position(f, m)).norm();
+    ++*frames;
+  }
+  return *frames > 0 ? sum / *frames : NAN;
+}
+
+/// Prints one line per Nexus joint centre and returns the mean over knees and ankles.
+double printNexusComparison(const char* title, const MarkerTrial& trial,
+                            const SkeletonTemplate& skeleton,
+                            const std::vector<std::vector<Eigen::Vector3d>>& joints) {
+  std::printf("   %s\n", title);
+  double kneesAndAnkles = 0.0;
+  int counted = 0;
+  for (const test::NexusJointCentre& centre : test::nexusJointCentres()) {
+    int frames = 0;
+    const double mean = meanDistance(trial, centre.point, skeleton.find(centre.joint), joints, &frames);
+    std::printf("     %-13s vs %s  mean %7.1f mm over %4d frames\n", centre.joint.c_str(),
+                centre.point.c_str(), mean, frames);
+    const bool lower = centre.point.substr(1, 2) == "FE" || centre.point.substr(1, 2) == "TI";
+    if (lower) {
+      kneesAndAnkles += mean;
+      ++counted;
+    }
+  }
+  const double mean = kneesAndAnkles / std::max(1, counted);
+  std::printf("     knees and ankles: mean %.1f mm\n", mean);
+  return mean;
+}
+
+void prepare(const fs::path& source, const fs::path& data) {
+  fs::create_directories(data / "hdm05");
+  fs::create_directories(data / "plugin-gait");
+  const MarkerTrial hdm = readC3d(source / "hdm05" / "HDM_bd_05-01_01_120.c3d");
+  writeC3d(test::cutTrial(hdm, 1200, 5400, 2), data / kHdmTrial);
+  fs::copy_file(source / "hdm05" / "HDM_bd.asf", data / kHdmAsf,
+                fs::copy_options::overwrite_existing);
+  std::vector<std::string> keep;
+  const MarkerSet plugInGait = loadMarkerSet("plugin-gait");
+  for (const MarkerSetEntry& entry : plugInGait.entries()) keep.push_back(entry.label);
+  for (const std::string& origin : test::nexusSegmentOrigins()) keep.push_back(origin);
+  for (const auto& [from, to] : {std::pair<const char*, const char*>{"Movement_trial.c3d", kGaitMovement},
+                                 {"Static_trial.c3d", kGaitStatic}}) {
+    const MarkerTrial trial = readC3d(source / "plugin-gait" / from);
+    std::vector<std::string> present;
+    for (const std::string& label : keep) {
+      if (trial.markerIndex(label) >= 0) present.push_back(label);
+    }
+    writeC3d(test::cutTrial(trial, 0, trial.frameCount(), 1, present), data / to);
+  }
+  fs::copy_file(source / "plugin-gait" / "LICENSE_pyCGM", data / "plugin-gait" / "LICENSE_pyCGM",
+                fs::copy_options::overwrite_existing);
+  // The staged originals are read-only; the copies are ordinary files of the repository.
+  for (const fs::path& copy : {data / kHdmAsf, data / "plugin-gait" / "LICENSE_pyCGM"}) {
+    fs::permissions(copy, fs::perms::owner_write, fs::perm_options::add);
+  }
+  std::printf("wrote %s, %s, %s, %s\n", (data / kHdmTrial).c_str(), (data / kHdmAsf).c_str(),
+              (data / kGaitMovement).c_str(), (data / kGaitStatic).c_str());
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  fs::path data = test::testDataFile("real");
+  fs::path source;
+  int threads = 0;
+  try {
+    const std::vector<std::string> args(argv + 1, argv + argc);
+    for (size_t i = 0; i < args.size(); ++i) {
+      const std::string& option = args[i];
+      if (i + 1 >= args.size()) throw std::invalid_argument(option + ": missing value");
+      const std::string& value = args[++i];
+      if (option == "--data") {
+        data = value;
+      } else if (option == "--prepare") {
+        source = value;
+      } else if (option == "--threads") {
+        const double number = test::parseNumberOption(option, value);
+        if (number < 0 || number > 1024 || number != std::floor(number)) {
+          throw std::invalid_argument("--threads: expected a count in 0..1024");
+        }
+        threads = static_cast<int>(number);
+      } else {
+        throw std::invalid_argument("unknown option " + option);
+      }
+    }
+  } catch (const std::exception& error) {
+    std::cerr << "skelfit-real-actors: " << error.what() << "\n";
+    return 2;
+  }
+
+  MarkerTrial hdm, movement, still;
+  std::map<std::string, double> asf;
+  try {
+    if (!source.empty()) {
+      prepare(source, data);
+      return 0;
+    }
+    hdm = readC3d(data / kHdmTrial);
+    asf = test::readAsfBoneLengths(data / kHdmAsf);
+    movement = readC3d(data / kGaitMovement);
+    still = readC3d(data / kGaitStatic);
+  } catch (const std::exception& error) {
+    std::cerr << "skelfit-real-actors: " << error.what() << "\n";
+    return 2;
+  }
+
+  bool failed = false;
+  std::printf("== HDM05 bd vs its ASF (%s, %d frames at %g Hz, cmu41)\n", kHdmTrial,
+              hdm.frameCount(), hdm.rate());
+  try {
+    const Fit fit = fitTrial(hdm, "cmu41", threads);
+    double sum = 0.0;
+    for (const AsfBone& bone : kAsfBones) {
+      const double lab = asf.at(bone.asf);
+      const double fitted = boneLength(fit.global.skeleton, bone.bone);
+      double localLength = 0.0;
+      for (const BoneEstimate& b : fit.local.bones) {
+        if (b.name == bone.bone) localLength = b.adjusted > 0.0 ? b.adjusted : b.median;
+      }
+      std::printf("   %-22s %-8s lab %6.1f  local %6.1f (%+6.1f)  fit %6.1f  diff %+6.1f mm\n",
+                  bone.bone, bone.asf, lab, localLength, localLength - lab, fitted, fitted - lab);
+      sum += std::abs(fitted - lab);
+    }
+    std::printf("   mean |diff| %.1f mm, marker residual RMS %.2f mm\n", sum / std::size(kAsfBones),
+                fit.global.rms);
+  } catch (const std::exception& error) {
+    std::printf("   fit failed: %s\n", error.what());
+    failed = true;
+  }
+
+  std::printf("== Plug-in Gait vs Vicon Nexus (%s, %d frames at %g Hz, plugin-gait)\n",
+              kGaitMovement, movement.frameCount(), movement.rate());
+  try {
+    const Fit fit = fitTrial(movement, "plugin-gait", threads);
+    const SkeletonTemplate& skeleton = fit.global.skeleton;
+    printNexusComparison("local stage", movement, skeleton,
+                         localJoints(fit.local, movement.frameCount(), skeleton.articulationCount()));
+    printNexusComparison("whole fit", movement, skeleton,
+                         posedJoints(skeleton, fit.global.poses, fit.global.posed));
+    std::printf("   marker residual RMS %.2f mm\n", fit.global.rms);
+    TrialSolveSettings solve;
+    solve.motion.threads = threads;
+    const TrialSolution solution = solveTrial(still, skeleton, solve);
+    std::printf("== Plug-in Gait static trial solved with that skeleton (%s, %d frames)\n",
+                kGaitStatic, still.frameCount());
+    printNexusComparison("solved", still, skeleton,
+                         posedJoints(skeleton, solution.motion.poses, solution.motion.posed));
+    std::printf("   marker residual RMS %.2f mm\n", solution.motion.rms);
+  } catch (const std::exception& error) {
+    std::printf("   fit failed: %s\n", error.what());
+    failed = true;
+  }
+  return failed ? 1 : 0;
+}
