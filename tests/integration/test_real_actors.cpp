@@ -10,6 +10,8 @@
 #include "skelfit/core/Error.h"
 #include "skelfit/core/Resources.h"
 #include "skelfit/core/TrialIO.h"
+#include "skelfit/solver/GlobalStage.h"
+#include "skelfit/solver/LocalStage.h"
 
 using namespace skelfit;
 using namespace skelfit::test;
@@ -151,4 +153,31 @@ TEST(RealActors, PluginGaitCutsKeepTheMarkersAndNexusSegmentOrigins) {
     EXPECT_NEAR((still.position(f, still.markerIndex("LTIO")) -
                  still.position(f, still.markerIndex("LANK"))).norm(), 49.5, 0.1);
   }
+}
+
+// The whole fit of HDM05 bd against the lab's ASF. The bounds are loose: they hold the solver
+// to what it gives today (mean |diff| 65.8 mm, residual 9.3 mm) with margin, so that a change
+// making a real actor worse fails; the target (issue 12) is 15 mm and 10 mm.
+TEST(RealActors, Hdm05FitStaysWithinTodaysDistanceOfTheAsf) {
+  const MarkerTrial trial = readC3d(testDataFile("real/hdm05/HDM_bd_05-01_cut.c3d"));
+  const auto asf = readAsfBoneLengths(testDataFile("real/hdm05/HDM_bd.asf"));
+  const SkeletonTemplate humanoid = loadTemplate("humanoid");
+  const MarkerSet cmu41 = loadMarkerSet("cmu41");
+  LocalSettings local;
+  local.adjustment.threads = 2;
+  const LocalResult localResult = runLocalStage(trial, humanoid, cmu41, local);
+  ASSERT_TRUE(localResult.adjustment.done);
+  GlobalSettings global;
+  global.threads = 2;
+  const GlobalResult result = runGlobalStage(trial, localResult, cmu41, global);
+  double sum = 0.0;
+  for (const auto& [bone, name] : {std::pair<std::string, std::string>{"LeftLeg", "lfemur"},
+                                   {"RightLeg", "rfemur"}, {"LeftFoot", "ltibia"},
+                                   {"RightFoot", "rtibia"}, {"LeftForeArm", "lhumerus"},
+                                   {"RightForeArm", "rhumerus"}}) {
+    const Articulation& a = result.skeleton.articulation(result.skeleton.find(bone));
+    sum += std::abs(a.lengthScale * a.restTranslation.norm() - asf.at(name));
+  }
+  EXPECT_LE(sum / 6.0, 100.0);
+  EXPECT_LE(result.rms, 14.0);
 }

@@ -8,10 +8,23 @@
 //
 //   skelfit-bone-accuracy [--seeds 31,4,12,77] [--seconds S] [--noise MM] [--artefact MM]
 //                         [--gaps FRACTION] [--range FRACTION] [--global JSON]
+//                         [--zoo] [--lab zup|yup|alternate] [--heading DEG] [--noise-only]
+//                         [--extended]
 //
 // --global takes global settings as the project file stores them (globalSettingsFromJson), e.g.
 // '{"huber_mm": 20}', to compare settings without rebuilding.
+//
+// --zoo fits zoo actors (GymActor::kZoo: joint and marker placement off the template's, the
+// motion varied; seeds 1-8 by default), in a Y-up lab for odd seeds and a Z-up lab for even ones
+// unless --lab says otherwise, at a seeded heading unless --heading says otherwise, and prints the
+// extended table: per actor the lab, the signed error of the 8 limb bones, the worst bone, the
+// joint-centre RMS mean and worst (named) of the local stage's per-frame estimates and of the
+// whole fit, the marker residual, how many of the 8 limb bones lie within 2 standard deviations
+// (GlobalResult::boneLengthSd) of the truth, the global stage's time; then a line of means.
+// --extended prints that table for template actors too. --noise-only is the preset of 0.2 mm
+// noise, no skin artefact and no gaps (explicit --noise, --artefact, --gaps still override it).
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <exception>
@@ -40,41 +53,127 @@ const char* kBones[] = {"LeftUpLeg-LeftLeg",    "RightUpLeg-RightLeg",   "LeftLe
 const char* kBoneColumns[] = {"LThigh", "RThigh", "LShank", "RShank",
                               "LUpArm", "RUpArm", "LFore",  "RFore"};
 
+/// Mean and worst (named) of the 12 joints' RMS distances to the truth over the frames where the
+/// joint is known.
+struct JointFigures {
+  double mean = 0.0;
+  double worst = 0.0;
+  std::string worstName;
+};
+
+JointFigures jointFigures(const std::vector<std::vector<Eigen::Vector3d>>& truth,
+                          const std::vector<std::vector<Eigen::Vector3d>>& estimate,
+                          const SkeletonTemplate& skeleton) {
+  JointFigures out;
+  double sum = 0.0;
+  for (const char* name : kJoints) {
+    const int j = skeleton.find(name);
+    double squares = 0.0;
+    int frames = 0;
+    for (size_t f = 0; f < estimate.size() && f < truth.size(); ++f) {
+      if (estimate[f].empty() || !estimate[f][j].allFinite()) continue;
+      squares += (estimate[f][j] - truth[f][j]).squaredNorm();
+      ++frames;
+    }
+    const double rms = frames > 0 ? std::sqrt(squares / frames) : NAN;
+    sum += rms;
+    if (std::isnan(out.worst)) continue;  // a joint never estimated stays the worst
+    if (std::isnan(rms) || rms > out.worst) {
+      out.worst = rms;
+      out.worstName = name;
+    }
+  }
+  out.mean = sum / std::size(kJoints);
+  return out;
+}
+
+std::string labName(test::GymLab lab) { return lab == test::GymLab::kYUp ? "Yup" : "Zup"; }
+
 }  // namespace
 
 int main(int argc, char** argv) {
+  // Flags (options without a value) first, so that the presets they select can be overridden.
+  bool zoo = false, noiseOnly = false, extended = false;
+  std::vector<char*> rest = {argv[0]};
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    if (arg == "--zoo") {
+      zoo = true;
+    } else if (arg == "--noise-only") {
+      noiseOnly = true;
+    } else if (arg == "--extended") {
+      extended = true;
+    } else {
+      rest.push_back(argv[i]);
+    }
+  }
   test::GymOptions options = test::realisticGymOptions(31);
+  if (noiseOnly) test::makeNoiseOnly(&options);
   std::vector<unsigned> seeds = {31, 4, 12, 77};
+  if (zoo) seeds = {1, 2, 3, 4, 5, 6, 7, 8};
+  std::string lab = "alternate";
   GlobalSettings settings;
   try {
-    test::parseToolArguments(argc, argv, &options, [&](const std::string& option,
-                                                       const std::string& value) {
-      if (option == "--seeds") {
-        seeds.clear();
-        for (double seed : test::parseNumberListOption(option, value)) {
-          seeds.push_back(static_cast<unsigned>(seed));
-        }
-      } else if (option == "--global") {
-        settings = globalSettingsFromJson(value, "--global");
-      } else {
-        return false;
-      }
-      return true;
-    });
+    test::parseToolArguments(
+        static_cast<int>(rest.size()), rest.data(), &options,
+        [&](const std::string& option, const std::string& value) {
+          if (option == "--seeds") {
+            seeds.clear();
+            for (double seed : test::parseNumberListOption(option, value)) {
+              if (seed < 0 || seed > 4294967295.0 || seed != std::floor(seed)) {
+                throw std::invalid_argument("--seeds: expected non-negative integers");
+              }
+              seeds.push_back(static_cast<unsigned>(seed));
+            }
+          } else if (option == "--global") {
+            settings = globalSettingsFromJson(value, "--global");
+          } else if (option == "--lab") {
+            if (value != "zup" && value != "yup" && value != "alternate") {
+              throw std::invalid_argument("--lab: expected zup, yup or alternate");
+            }
+            lab = value;
+          } else if (option == "--heading") {
+            const double degrees = test::parseNumberOption(option, value);
+            if (!std::isfinite(degrees)) throw std::invalid_argument("--heading: expected degrees");
+            options.headingDegrees = degrees;
+          } else {
+            return false;
+          }
+          return true;
+        });
   } catch (const std::exception& error) {
     std::cerr << "skelfit-bone-accuracy: " << error.what() << "\n";
     return 2;
   }
+  if (zoo) {
+    options.actor = test::GymActor::kZoo;
+    extended = true;
+  } else if (lab != "alternate") {
+    options.lab = lab == "yup" ? test::GymLab::kYUp : test::GymLab::kZUp;
+  }
 
   const SkeletonTemplate humanoid = loadTemplate("humanoid");
   const MarkerSet markerSet = loadMarkerSet(options.markerSet);
-  std::printf("%5s", "seed");
-  for (const char* column : kBoneColumns) std::printf(" %7s", column);
-  std::printf(" %7s %7s %7s %7s %7s  %s\n", "|bone|", "jMean", "jWorst", "resid", "globalS",
-              "worst joint");
+  if (extended) {
+    std::printf("%5s %3s", "seed", "lab");
+    for (const char* column : kBoneColumns) std::printf(" %7s", column);
+    std::printf(" %7s %7s %7s %7s %7s %7s %4s %7s  %-12s %s\n", "|bone|", "lMean", "lWorst",
+                "jMean", "jWorst", "resid", "2SD", "globalS", "local worst", "worst joint");
+  } else {
+    std::printf("%5s", "seed");
+    for (const char* column : kBoneColumns) std::printf(" %7s", column);
+    std::printf(" %7s %7s %7s %7s %7s  %s\n", "|bone|", "jMean", "jWorst", "resid", "globalS",
+                "worst joint");
+  }
   double worstBone = 0.0, worstMean = 0.0, worstJoint = 0.0, worstResidual = 0.0;
+  // Sums for the extended table's line of means.
+  int actors = 0, within = 0, bonesCounted = 0;
+  double sumBone = 0.0, sumAbsBone = 0.0, sumLocalMean = 0.0, sumLocalWorst = 0.0, sumMean = 0.0,
+         sumWorst = 0.0, sumResidual = 0.0;
   for (unsigned seed : seeds) {
     options.seed = seed;
+    if (zoo && lab == "alternate") options.lab = seed % 2 == 1 ? test::GymLab::kYUp : test::GymLab::kZUp;
+    if (zoo && lab != "alternate") options.lab = lab == "yup" ? test::GymLab::kYUp : test::GymLab::kZUp;
     test::GymTrial gym = test::generateGym(options);
     gym.trial = test::throughC3dFile(gym.trial, "bone-accuracy");
     LocalSettings local;
@@ -87,7 +186,9 @@ int main(int argc, char** argv) {
     const GlobalResult result = runGlobalStage(gym.trial, localResult, markerSet, settings);
     const SkeletonTemplate& fitted = result.skeleton;
     std::printf("%5u", seed);
+    if (extended) std::printf(" %3s", labName(options.lab).c_str());
     double seedBone = 0.0;
+    int seedWithin = 0;
     for (const char* bone : kBones) {
       const std::string name(bone);
       const int child = fitted.find(name.substr(name.find('-') + 1));
@@ -96,40 +197,62 @@ int main(int argc, char** argv) {
           a.lengthScale * a.restTranslation.norm() - gym.truth.boneLengths.at(name);
       std::printf(" %+7.2f", error);
       seedBone = std::max(seedBone, std::abs(error));
+      sumAbsBone += std::abs(error);
+      const auto sd = result.boneLengthSd.find(name);
+      if (sd != result.boneLengthSd.end() && std::abs(error) <= 2.0 * sd->second) ++seedWithin;
     }
-    std::vector<double> squares(std::size(kJoints), 0.0);
-    int posedFrames = 0;
+    std::vector<std::vector<Eigen::Vector3d>> fittedJoints(result.poses.size());
     for (size_t f = 0; f < result.poses.size(); ++f) {
-      if (!result.posed[f]) continue;
-      const auto joints = jointPositions(fitted, result.poses[f]);
-      for (size_t i = 0; i < std::size(kJoints); ++i) {
-        const int j = fitted.find(kJoints[i]);
-        squares[i] += (joints[j] - gym.truth.joints[f][j]).squaredNorm();
-      }
-      ++posedFrames;
+      if (result.posed[f]) fittedJoints[f] = jointPositions(fitted, result.poses[f]);
     }
-    double sum = 0.0, seedWorst = 0.0;
-    const char* worstName = "";
-    for (size_t i = 0; i < squares.size(); ++i) {
-      const double rms = std::sqrt(squares[i] / std::max(1, posedFrames));
-      sum += rms;
-      if (rms > seedWorst) {
-        seedWorst = rms;
-        worstName = kJoints[i];
-      }
-    }
-    const double mean = sum / std::size(kJoints);
+    const JointFigures whole = jointFigures(gym.truth.joints, fittedJoints, fitted);
     double globalSeconds = 0.0;
     for (const auto& [stage, seconds] : result.timings) {
       if (stage == "global") globalSeconds = seconds;
     }
-    std::printf(" %7.2f %7.2f %7.2f %7.2f %7.2f  %s\n", seedBone, mean, seedWorst, result.rms,
-                globalSeconds, worstName);
+    if (extended) {
+      std::vector<std::vector<Eigen::Vector3d>> localJoints(
+          gym.trial.frameCount(),
+          std::vector<Eigen::Vector3d>(humanoid.articulationCount(),
+                                       Eigen::Vector3d::Constant(NAN)));
+      for (const JointEstimate& joint : localResult.joints) {
+        if (joint.articulation < 0) continue;
+        for (size_t f = 0; f < joint.positions.size() && f < localJoints.size(); ++f) {
+          localJoints[f][joint.articulation] = joint.positions[f];
+        }
+      }
+      const JointFigures localFigures = jointFigures(gym.truth.joints, localJoints, humanoid);
+      std::printf(" %7.2f %7.2f %7.2f %7.2f %7.2f %7.2f %2d/8 %7.2f  %-12s %s\n", seedBone,
+                  localFigures.mean, localFigures.worst, whole.mean, whole.worst, result.rms,
+                  seedWithin, globalSeconds, localFigures.worstName.c_str(),
+                  whole.worstName.c_str());
+      ++actors;
+      within += seedWithin;
+      bonesCounted += 8;
+      sumBone += seedBone;
+      sumLocalMean += localFigures.mean;
+      sumLocalWorst += localFigures.worst;
+      sumMean += whole.mean;
+      sumWorst += whole.worst;
+      sumResidual += result.rms;
+    } else {
+      std::printf(" %7.2f %7.2f %7.2f %7.2f %7.2f  %s\n", seedBone, whole.mean, whole.worst,
+                  result.rms, globalSeconds, whole.worstName.c_str());
+    }
     std::fflush(stdout);
     worstBone = std::max(worstBone, seedBone);
-    worstMean = std::max(worstMean, mean);
-    worstJoint = std::max(worstJoint, seedWorst);
+    worstMean = std::max(worstMean, whole.mean);
+    worstJoint = std::max(worstJoint, whole.worst);
     worstResidual = std::max(worstResidual, result.rms);
+  }
+  if (extended && actors > 0) {
+    std::printf(
+        "means over %d actors: worst bone %.2f mm, mean |bone| %.2f mm, local joints mean %.2f "
+        "worst %.2f mm, whole fit joints mean %.2f worst %.2f mm, residual %.2f mm, within 2 SD "
+        "%d/%d (%.0f %%)\n",
+        actors, sumBone / actors, sumAbsBone / bonesCounted, sumLocalMean / actors,
+        sumLocalWorst / actors, sumMean / actors, sumWorst / actors, sumResidual / actors, within,
+        bonesCounted, 100.0 * within / bonesCounted);
   }
   std::printf(
       "over seeds: worst bone %.2f mm, worst joint mean %.2f mm, worst joint %.2f mm, "
