@@ -20,7 +20,8 @@
 // extended table: per actor the lab, the signed error of the 8 limb bones, the worst bone, the
 // joint-centre RMS mean and worst (named) of the local stage's per-frame estimates and of the
 // whole fit, the marker residual, how many of the 8 limb bones lie within 2 standard deviations
-// (GlobalResult::boneLengthSd) of the truth, the global stage's time; then a line of means.
+// (GlobalResult::boneLengthSd) of the truth, the global stage's time; then a line of means and,
+// per bone, over how many actors it was within 2 SD.
 // --extended prints that table for template actors too. --noise-only is the preset of 0.2 mm
 // noise, no skin artefact and no gaps (explicit --noise, --artefact, --gaps still override it).
 
@@ -168,6 +169,7 @@ int main(int argc, char** argv) {
   double worstBone = 0.0, worstMean = 0.0, worstJoint = 0.0, worstResidual = 0.0;
   // Sums for the extended table's line of means.
   int actors = 0, within = 0, bonesCounted = 0;
+  std::vector<int> withinPerBone(std::size(kBones), 0);
   double sumBone = 0.0, sumAbsBone = 0.0, sumLocalMean = 0.0, sumLocalWorst = 0.0, sumMean = 0.0,
          sumWorst = 0.0, sumResidual = 0.0;
   for (unsigned seed : seeds) {
@@ -189,8 +191,8 @@ int main(int argc, char** argv) {
     if (extended) std::printf(" %3s", labName(options.lab).c_str());
     double seedBone = 0.0;
     int seedWithin = 0;
-    for (const char* bone : kBones) {
-      const std::string name(bone);
+    for (size_t b = 0; b < std::size(kBones); ++b) {
+      const std::string name(kBones[b]);
       const int child = fitted.find(name.substr(name.find('-') + 1));
       const Articulation& a = fitted.articulation(child);
       const double error =
@@ -199,7 +201,10 @@ int main(int argc, char** argv) {
       seedBone = std::max(seedBone, std::abs(error));
       sumAbsBone += std::abs(error);
       const auto sd = result.boneLengthSd.find(name);
-      if (sd != result.boneLengthSd.end() && std::abs(error) <= 2.0 * sd->second) ++seedWithin;
+      if (sd != result.boneLengthSd.end() && std::abs(error) <= 2.0 * sd->second) {
+        ++seedWithin;
+        if (extended) ++withinPerBone[b];
+      }
     }
     std::vector<std::vector<Eigen::Vector3d>> fittedJoints(result.poses.size());
     for (size_t f = 0; f < result.poses.size(); ++f) {
@@ -253,6 +258,11 @@ int main(int argc, char** argv) {
         actors, sumBone / actors, sumAbsBone / bonesCounted, sumLocalMean / actors,
         sumLocalWorst / actors, sumMean / actors, sumWorst / actors, sumResidual / actors, within,
         bonesCounted, 100.0 * within / bonesCounted);
+    std::printf("within 2 SD per bone:");
+    for (size_t b = 0; b < std::size(kBones); ++b) {
+      std::printf(" %s %d/%d", kBoneColumns[b], withinPerBone[b], actors);
+    }
+    std::printf("\n");
   }
   std::printf(
       "over seeds: worst bone %.2f mm, worst joint mean %.2f mm, worst joint %.2f mm, "
