@@ -137,6 +137,12 @@ TEST(RealActors, PluginGaitCutsKeepTheMarkersAndNexusSegmentOrigins) {
     for (const NexusJointCentre& centre : nexusJointCentres()) {
       EXPECT_GE(trial.markerIndex(centre.point), 0) << centre.point;
     }
+    // What the fits see: the 39 markers, not Nexus's outputs.
+    const MarkerTrial markers = markerSetMarkersOnly(trial, plugInGait);
+    EXPECT_EQ(markers.markerCount(), 39) << file;
+    EXPECT_EQ(markers.frameCount(), frames) << file;
+    EXPECT_LT(markers.markerIndex("LFEO"), 0) << file;
+    EXPECT_GE(markers.markerIndex("LKNE"), 0) << file;
     EXPECT_LT(trial.markerIndex("LKneeAngles"), 0);
     EXPECT_LT(trial.markerIndex("*115"), 0);
     EXPECT_LT(trial.markerIndex("LFEA"), 0);
@@ -156,13 +162,15 @@ TEST(RealActors, PluginGaitCutsKeepTheMarkersAndNexusSegmentOrigins) {
 }
 
 // The whole fit of HDM05 bd against the lab's ASF. The bounds are loose: they hold the solver
-// to what it gives today (mean |diff| 65.8 mm, residual 9.3 mm) with margin, so that a change
-// making a real actor worse fails; the target (issue 12) is 15 mm and 10 mm.
+// to what it gives today (mean |diff| 58.0 mm, residual 10.0 mm) with margin, so that a change
+// making a real actor much worse fails; the target (issue 12) is 15 mm and 10 mm.
 TEST(RealActors, Hdm05FitStaysWithinTodaysDistanceOfTheAsf) {
-  const MarkerTrial trial = readC3d(testDataFile("real/hdm05/HDM_bd_05-01_cut.c3d"));
+  const MarkerSet cmu41 = loadMarkerSet("cmu41");
+  const MarkerTrial trial =
+      markerSetMarkersOnly(readC3d(testDataFile("real/hdm05/HDM_bd_05-01_cut.c3d")), cmu41);
+  ASSERT_EQ(trial.markerCount(), 41);
   const auto asf = readAsfBoneLengths(testDataFile("real/hdm05/HDM_bd.asf"));
   const SkeletonTemplate humanoid = loadTemplate("humanoid");
-  const MarkerSet cmu41 = loadMarkerSet("cmu41");
   LocalSettings local;
   local.adjustment.threads = 2;
   const LocalResult localResult = runLocalStage(trial, humanoid, cmu41, local);

@@ -132,6 +132,18 @@ MarkerTrial cutTrial(const MarkerTrial& trial, int begin, int end, int step,
   return out;
 }
 
+MarkerTrial markerSetMarkersOnly(const MarkerTrial& trial, const MarkerSet& markerSet) {
+  const MarkerMatch match = markerSet.match(trial.labels());
+  std::vector<std::string> labels;
+  for (int m = 0; m < trial.markerCount(); ++m) {
+    if (match.entryOfMarker[m] >= 0) labels.push_back(trial.labels()[m]);
+  }
+  if (labels.empty()) {
+    throw std::invalid_argument("no marker of the trial is in the marker set " + markerSet.name());
+  }
+  return cutTrial(trial, 0, trial.frameCount(), 1, labels);
+}
+
 const std::vector<NexusJointCentre>& nexusJointCentres() {
   static const std::vector<NexusJointCentre> centres = {
       {"LFEO", "LeftLeg"},      {"RFEO", "RightLeg"},      {"LTIO", "LeftFoot"},

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "skelfit/core/MarkerSet.h"
 #include "skelfit/core/MarkerTrial.h"
 
 namespace skelfit::test {
@@ -25,6 +26,11 @@ std::map<std::string, double> readAsfBoneLengths(const std::filesystem::path& fi
 /// or a label is not in the trial.
 MarkerTrial cutTrial(const MarkerTrial& trial, int begin, int end, int step,
                      const std::vector<std::string>& labels = {});
+
+/// Only the markers of `trial` that `markerSet` knows (MarkerSet::match: subject prefixes
+/// ignored), every frame: what a fit must see when the file also carries a lab's model outputs
+/// (Nexus's joint centres as points), which the partition would otherwise take for markers.
+MarkerTrial markerSetMarkersOnly(const MarkerTrial& trial, const MarkerSet& markerSet);
 
 /// Plug-in Gait's segment origins that Vicon Nexus writes as points beside the markers, and the
 /// humanoid template's joint each one is: FEO the femur's origin = the knee joint centre, TIO the

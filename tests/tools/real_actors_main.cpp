@@ -1,6 +1,9 @@
 // skelfit-real-actors: fits the real actors of tests/data/real with the solver (local then global
 // stage, as `skelfit fit` runs them) and compares them with what their labs measured:
 //
+// The fits see only the marker set's markers of a file (not Nexus's outputs nor unlabelled
+// points, which the partition would take for markers).
+//
 // - HDM05 actor bd (cmu41 marker set) against the lab's ASF skeleton: femur, tibia and humerus,
 //   left and right, the fit's length beside the ASF's, the signed difference, the mean |diff|
 //   and the marker residual RMS;
@@ -66,9 +69,12 @@ struct Fit {
   GlobalResult global;
 };
 
-Fit fitTrial(const MarkerTrial& trial, const std::string& markerSetName, int threads) {
+/// The fit of the marker set's markers of `trial` (the file's other points, such as Nexus's
+/// joint centres or unlabelled points, are left out).
+Fit fitTrial(const MarkerTrial& file, const std::string& markerSetName, int threads) {
   const SkeletonTemplate humanoid = loadTemplate("humanoid");
   const MarkerSet markerSet = loadMarkerSet(markerSetName);
+  const MarkerTrial trial = test::markerSetMarkersOnly(file, markerSet);
   Fit fit;
   LocalSettings local;
   local.adjustment.threads = threads;
@@ -261,7 +267,8 @@ int main(int argc, char** argv) {
     std::printf("   marker residual RMS %.2f mm\n", fit.global.rms);
     TrialSolveSettings solve;
     solve.motion.threads = threads;
-    const TrialSolution solution = solveTrial(still, skeleton, solve);
+    const TrialSolution solution =
+        solveTrial(test::markerSetMarkersOnly(still, loadMarkerSet("plugin-gait")), skeleton, solve);
     std::printf("== Plug-in Gait static trial solved with that skeleton (%s, %d frames)\n",
                 kGaitStatic, still.frameCount());
     printNexusComparison("solved", still, skeleton,
