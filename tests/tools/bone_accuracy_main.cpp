@@ -20,8 +20,9 @@
 // extended table: per actor the lab, the signed error of the 8 limb bones, the worst bone, the
 // joint-centre RMS mean and worst (named) of the local stage's per-frame estimates and of the
 // whole fit, the marker residual, how many of the 8 limb bones lie within 2 standard deviations
-// (GlobalResult::boneLengthSd) of the truth, the global stage's time; then a line of means and,
-// per bone, over how many actors it was within 2 SD.
+// (GlobalResult::boneLengthSd) of the truth, the global stage's time; then a line of means, the
+// mean RMS of each joint over the actors for both stages and, per bone, over how many actors it
+// was within 2 SD.
 // --extended prints that table for template actors too. --noise-only is the preset of 0.2 mm
 // noise, no skin artefact and no gaps (explicit --noise, --artefact, --gaps still override it).
 
@@ -60,6 +61,7 @@ struct JointFigures {
   double mean = 0.0;
   double worst = 0.0;
   std::string worstName;
+  std::vector<double> rms;  ///< per joint of kJoints
 };
 
 JointFigures jointFigures(const std::vector<std::vector<Eigen::Vector3d>>& truth,
@@ -77,6 +79,7 @@ JointFigures jointFigures(const std::vector<std::vector<Eigen::Vector3d>>& truth
       ++frames;
     }
     const double rms = frames > 0 ? std::sqrt(squares / frames) : NAN;
+    out.rms.push_back(rms);
     sum += rms;
     if (std::isnan(out.worst)) continue;  // a joint never estimated stays the worst
     if (std::isnan(rms) || rms > out.worst) {
@@ -170,6 +173,7 @@ int main(int argc, char** argv) {
   // Sums for the extended table's line of means.
   int actors = 0, within = 0, bonesCounted = 0;
   std::vector<int> withinPerBone(std::size(kBones), 0);
+  std::vector<double> localPerJoint(std::size(kJoints), 0.0), wholePerJoint(std::size(kJoints), 0.0);
   double sumBone = 0.0, sumAbsBone = 0.0, sumLocalMean = 0.0, sumLocalWorst = 0.0, sumMean = 0.0,
          sumWorst = 0.0, sumResidual = 0.0;
   for (unsigned seed : seeds) {
@@ -232,6 +236,10 @@ int main(int argc, char** argv) {
                   seedWithin, globalSeconds, localFigures.worstName.c_str(),
                   whole.worstName.c_str());
       ++actors;
+      for (size_t j = 0; j < std::size(kJoints); ++j) {
+        localPerJoint[j] += localFigures.rms[j];
+        wholePerJoint[j] += whole.rms[j];
+      }
       within += seedWithin;
       bonesCounted += 8;
       sumBone += seedBone;
@@ -258,6 +266,11 @@ int main(int argc, char** argv) {
         actors, sumBone / actors, sumAbsBone / bonesCounted, sumLocalMean / actors,
         sumLocalWorst / actors, sumMean / actors, sumWorst / actors, sumResidual / actors, within,
         bonesCounted, 100.0 * within / bonesCounted);
+    std::printf("joint RMS per joint, mean over actors (local / whole fit):");
+    for (size_t j = 0; j < std::size(kJoints); ++j) {
+      std::printf(" %s %.1f/%.1f", kJoints[j], localPerJoint[j] / actors, wholePerJoint[j] / actors);
+    }
+    std::printf("\n");
     std::printf("within 2 SD per bone:");
     for (size_t b = 0; b < std::size(kBones); ++b) {
       std::printf(" %s %d/%d", kBoneColumns[b], withinPerBone[b], actors);

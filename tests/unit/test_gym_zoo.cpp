@@ -7,6 +7,7 @@
 
 #include "GymGenerator.h"
 #include "skelfit/core/Resources.h"
+#include "skelfit/solver/LocalStage.h"
 
 using namespace skelfit;
 using namespace skelfit::test;
@@ -297,4 +298,34 @@ TEST(GymZoo, PresetsAndInvalidHeading) {
   EXPECT_EQ(options.gapFraction, 0.0);
   options.headingDegrees = std::nan("");
   EXPECT_THROW(generateGym(options), std::invalid_argument);
+}
+
+// The truth's joint centres follow the solver's conventions (the knee on its tilted axis nearest
+// the hip, the root midway between the hips, elbow and wrist where their axes meet): the local
+// stage, which fits centres of rotation to the markers without the template's geometry, finds
+// them on a noise-only zoo gym to about a millimetre (0.3-1.0 mm on seed 2 of 20 s, whose left
+// knee sits 25.6 mm along its tilted axis from where an untilted axis would put it; the
+// gleno-humeral centres, which one acromion marker pins, 4-5 mm, are not checked).
+TEST(GymZoo, LocalStageFindsTheTruthsJointCentresOnANoiseOnlyGym) {
+  GymOptions options = zooOptions(2, 20.0);
+  options.noiseMm = 0.2;
+  const GymTrial gym = generateGym(options);
+  LocalSettings settings;
+  settings.adjustment.threads = 2;
+  const LocalResult local =
+      runLocalStage(gym.trial, loadTemplate("humanoid"), loadMarkerSet("cmu41"), settings);
+  for (const char* name : {"Hips", "LeftUpLeg", "RightUpLeg", "LeftLeg", "RightLeg", "LeftFoot",
+                           "RightFoot", "LeftForeArm", "RightForeArm", "LeftHand", "RightHand"}) {
+    const JointEstimate* joint = local.joint(name);
+    ASSERT_NE(joint, nullptr) << name;
+    double squares = 0.0;
+    int frames = 0;
+    for (int f = 0; f < gym.trial.frameCount(); ++f) {
+      if (!joint->positions[f].allFinite()) continue;
+      squares += (joint->positions[f] - gym.truth.joints[f][joint->articulation]).squaredNorm();
+      ++frames;
+    }
+    ASSERT_GT(frames, gym.trial.frameCount() / 2) << name;
+    EXPECT_LT(std::sqrt(squares / frames), 2.5) << name;
+  }
 }
