@@ -265,7 +265,7 @@ void addGlobalReport(const MarkerTrial& trial, const GlobalSettings& settings,
   nlohmann::ordered_json offsets = nlohmann::ordered_json::object();
   for (const GlobalResult::JointOffset& joint : result.jointOffsets) {
     offsets[joint.name] = {
-        {"model", joint.free ? "free" : "length"},
+        {"model", joint.model},
         {"offset", {joint.offset.x(), joint.offset.y(), joint.offset.z()}},
         {"template", {joint.templateOffset.x(), joint.templateOffset.y(), joint.templateOffset.z()}},
         {"moved_mm", joint.movedMm},

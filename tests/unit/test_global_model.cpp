@@ -59,16 +59,23 @@ TEST(GlobalModel, FreeOffsetsWhereTheDataPlaceTheJointAndLengthsWhereTheyAreAGau
   markers[skeleton.find("LeftToeBase")] = 0;
   markers[skeleton.find("RightToeBase")] = 0;
   const std::vector<std::uint8_t> free = global::freeOffsetJoints(skeleton, markers);
-  std::vector<std::string> names;
-  for (int i = 0; i < skeleton.articulationCount(); ++i) {
-    if (free[i]) names.push_back(skeleton.articulation(i).name);
+  std::vector<std::string> names[4];
+  for (int i = 1; i < skeleton.articulationCount(); ++i) {
+    names[free[i]].push_back(skeleton.articulation(i).name);
   }
-  EXPECT_EQ(names, (std::vector<std::string>{"Spine", "Neck", "LeftShoulder", "LeftArm",
-                                              "LeftHand", "RightShoulder", "RightArm",
-                                              "RightHand"}));
-  // A hand with one marker: its length only.
-  markers[skeleton.find("LeftHand")] = 1;
-  EXPECT_FALSE(global::freeOffsetJoints(skeleton, markers)[skeleton.find("LeftHand")]);
+  EXPECT_EQ(names[global::kFreeOffset],
+            (std::vector<std::string>{"Spine", "Neck", "LeftShoulder", "LeftArm", "LeftForeArm",
+                                      "LeftHand", "RightShoulder", "RightArm", "RightForeArm",
+                                      "RightHand", "LeftFoot", "RightFoot"}));
+  EXPECT_EQ(names[global::kPlaneOffset], (std::vector<std::string>{"LeftLeg", "RightLeg"}));
+  EXPECT_EQ(names[global::kLengthOffset],
+            (std::vector<std::string>{"Spine1", "Head", "LeftUpLeg", "LeftToeBase", "RightUpLeg",
+                                      "RightToeBase"}));
+  // The knee moves in the plane normal to its axis (x in the thigh's frame): y and z only.
+  const global::OffsetModel model = global::offsetModel(skeleton, false, true, markers);
+  for (const auto& term : model.terms[skeleton.find("LeftLeg")]) {
+    EXPECT_NEAR(term.basis.x(), 0.0, 1e-9);
+  }
 }
 
 TEST(GlobalModel, OffsetModelReproducesAndAppliesOffsets) {

@@ -262,8 +262,17 @@ TEST(GlobalStage, SettingsJsonCarriesTheSlidingModelAndRejectsUnknownOnes) {
   const GlobalSettings back = globalSettingsFromJson(globalSettingsToJson(settings), "p.skelfit");
   EXPECT_EQ(back.softTissueWeight, 0.25);
   EXPECT_EQ(back.markerPriorWeight, 0.5);
-  EXPECT_EQ(globalSettingsFromJson("{}", "p.skelfit").markerPriorWeight, 0.3);
-  for (const char* bad : {R"({"soft_tissue_weight": -1})", R"({"marker_prior": -0.5})"}) {
+  EXPECT_EQ(globalSettingsFromJson("{}", "p.skelfit").markerPriorWeight, 1.0);
+  settings.freeOffsets = true;
+  settings.landmarkToleranceMm = 12.5;
+  settings.offsetPriorWeight = 0.2;
+  const GlobalSettings model = globalSettingsFromJson(globalSettingsToJson(settings), "p.skelfit");
+  EXPECT_TRUE(model.freeOffsets);
+  EXPECT_EQ(model.landmarkToleranceMm, 12.5);
+  EXPECT_EQ(model.offsetPriorWeight, 0.2);
+  EXPECT_FALSE(globalSettingsFromJson("{}", "p.skelfit").freeOffsets);
+  for (const char* bad : {R"({"soft_tissue_weight": -1})", R"({"marker_prior": -0.5})",
+                          R"({"landmark_tolerance_mm": -1})", R"({"offset_prior": -1})"}) {
     EXPECT_THROW(globalSettingsFromJson(bad, "p.skelfit"), InputError) << bad;
   }
   try {

@@ -273,28 +273,26 @@ std::vector<std::uint8_t> freeOffsetJoints(const SkeletonTemplate& skeleton,
     }
     return count;
   };
+  auto isBall = [&](const Articulation& a) { return a.parent >= 0 && a.dofs.size() == 3; };
   for (int i = 0; i < n; ++i) {
     const Articulation& a = skeleton.articulation(i);
     if (a.parent < 0 || a.restTranslation.norm() < 1e-9) continue;
     const Articulation& parent = skeleton.articulation(a.parent);
-    // A segment without children and with fewer than two markers (the toes, a hand with one
-    // marker): only its length is asked of it.
-    const bool carries = markersOnSegment[i] > 1 || !skeleton.children(i).empty();
-    if (!carries) continue;
-    // Below a hinge, the child joint's place along the hinge's axis is unobservable unless the
-    // child segment turns about other axes too, which a walk or a short gym hardly does (the
-    // ankle below the knee).
-    if (parent.parent >= 0 && parent.dofs.size() == 1) continue;
-    // Below a ball joint with this single bone: the bone's direction is the parent frame's gauge.
-    const bool ballParent = parent.parent >= 0 && parent.dofs.size() == 3;
-    if (ballParent && boneCount(a.parent) == 1) continue;
+    // A segment with neither markers nor children (the toes): only its length is asked of it.
+    if (markersOnSegment[i] == 0 && skeleton.children(i).empty()) continue;
     // The root's symmetric children fix the pelvis frame: origin between them, axis through them.
-    if (parent.parent < 0 && !a.symmetricWith.empty() &&
-        skeleton.find(a.symmetricWith) >= 0 &&
+    if (parent.parent < 0 && !a.symmetricWith.empty() && skeleton.find(a.symmetricWith) >= 0 &&
         skeleton.articulation(skeleton.find(a.symmetricWith)).parent == a.parent) {
       continue;
     }
-    free[i] = 1;
+    if (a.dofs.size() == 1) {
+      free[i] = kPlaneOffset;  // a hinge: its joint is the axis' point nearest the parent joint
+      continue;
+    }
+    // A ball joint below a ball joint with this single bone: the bone's direction is the parent
+    // frame's gauge (the child's rotation takes any turn of the parent's frame).
+    if (isBall(a) && isBall(parent) && boneCount(a.parent) == 1) continue;
+    free[i] = kFreeOffset;
   }
   return free;
 }
@@ -325,20 +323,26 @@ OffsetModel offsetModel(const SkeletonTemplate& skeleton, bool symmetric, bool f
     if (shared >= 0) {
       for (const OffsetModel::Term& term : model.terms[shared]) {
         OffsetModel::Term copy = term;
-        if (model.free[i]) {
-          copy.basis = mirror.cwiseProduct(term.basis);
-        } else {
-          copy.basis = rest;
-        }
+        copy.basis = model.free[i] ? Eigen::Vector3d(mirror.cwiseProduct(term.basis)) : rest;
         model.terms[i].push_back(copy);
       }
       continue;
     }
-    if (model.free[i]) {
-      const double length = rest.norm();
+    const double length = rest.norm();
+    if (model.free[i] == kFreeOffset) {
       for (int c = 0; c < 3; ++c) {
         model.terms[i].push_back({model.count++, length * Eigen::Vector3d::Unit(c)});
       }
+    } else if (model.free[i] == kPlaneOffset) {
+      // The plane through the parent joint normal to the hinge's axis (in the parent's frame):
+      // the rest direction and the direction normal to it and to the axis.
+      const Eigen::Vector3d axis = (a.restRotation * a.dofs[0].axis).normalized();
+      Eigen::Vector3d along = rest - axis * axis.dot(rest);
+      if (along.norm() < 1e-6 * length) along = axis.unitOrthogonal();
+      along.normalize();
+      const Eigen::Vector3d across = axis.cross(along).normalized();
+      model.terms[i].push_back({model.count++, length * along});
+      model.terms[i].push_back({model.count++, length * across});
     } else {
       model.terms[i].push_back({model.count++, rest});
     }

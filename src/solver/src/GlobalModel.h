@@ -68,15 +68,15 @@ Eigen::Matrix<double, 4, 3> quaternionPlusJacobian(const double* q);
 /// or lengthScale_j t_j^rest when it has no term (a zero-length bone). A length-only offset has
 /// one term, b = t_j^rest, so theta is the bone-length coefficient of the paper's Fig. 10; a free
 /// offset has three, b = |t_j^rest| e_x, e_y, e_z, so theta is the offset in units of the
-/// template's bone length. Symmetric articulations share parameters, the mirror's lateral basis
-/// negated.
+/// template's bone length; a hinge's offset has two, the plane normal to its axis. Symmetric
+/// articulations share parameters, the mirror's lateral basis negated.
 struct OffsetModel {
   struct Term {
     int parameter = -1;
     Eigen::Vector3d basis = Eigen::Vector3d::Zero();  ///< mm per unit of the parameter
   };
   std::vector<std::vector<Term>> terms;  ///< per articulation
-  std::vector<std::uint8_t> free;        ///< per articulation: a free 3-D offset
+  std::vector<std::uint8_t> free;        ///< per articulation: kLengthOffset, kPlaneOffset, ...
   int count = 0;                         ///< parameters
 
   /// t_j(theta), mm in the parent's frame.
@@ -90,23 +90,34 @@ struct OffsetModel {
   void apply(const double* theta, SkeletonTemplate* skeleton) const;
 };
 
-/// The offset model of a template. With `freeOffsets`, the articulations that freeOffsetJoints()
-/// selects get free 3-D offsets, the others (and all without it) length-only ones; `symmetric`
-/// shares the parameters of Articulation::symmetricWith pairs.
+/// How an articulation's offset is parameterised (OffsetModel::free).
+inline constexpr std::uint8_t kLengthOffset = 0;  ///< its length only, the template's direction
+inline constexpr std::uint8_t kPlaneOffset = 2;   ///< in the plane normal to its hinge's axis
+inline constexpr std::uint8_t kFreeOffset = 3;    ///< free in 3-D
+
+/// The offset model of a template. With `freeOffsets`, the articulations get the
+/// parameterisation freeOffsetJoints() gives them, else all are length-only; `symmetric` shares
+/// the parameters of Articulation::symmetricWith pairs.
 OffsetModel offsetModel(const SkeletonTemplate& skeleton, bool symmetric, bool freeOffsets,
                         const std::vector<int>& markersOnSegment);
 
-/// Which articulations the data can place in 3-D in their parent's frame. A rotation of a
-/// segment's frame that moves its markers and its child offsets together is unobservable, and so
-/// is the direction of a bone whose parent is a ball joint with that single child (the thigh, the
-/// upper arm: their frames turn freely every frame), so those stay length-only; so do the
-/// symmetric children of the root, whose midpoint and axis are the pelvis frame's origin and
-/// lateral axis (the gauge of the root segment), bones to leaf segments with fewer than two
-/// markers (the toes, a hand) and bones below a hinge (the ankle, whose place along the knee's
-/// axis only a turn about another axis would show). What remains is free: the lumbar pivot in the
-/// pelvis, the neck and the sternoclavicular joints in the thorax and each gleno-humeral joint
-/// from its clavicle. The gauge left in a branching segment's frame (the thorax's rotation) is
-/// held by the offsets' prior toward the template.
+/// How the data can place each joint in its parent's frame (kLengthOffset, kPlaneOffset or
+/// kFreeOffset). A rotation of a segment's frame that moves its markers, its child offsets and
+/// its children's axes together is unobservable:
+///  - the root's symmetric children (the hips) stay length-only: their midpoint and axis are the
+///    pelvis frame's origin and lateral axis, its gauge;
+///  - a ball joint below a ball joint with that single bone (a thoracic vertebra, the head) stays
+///    length-only: its direction is the parent frame's gauge, which the child's rotation absorbs;
+///  - a hinge (the knee) moves in the plane through the parent joint normal to its axis, which
+///    keeps the convention that a hinge's joint is the point of its axis nearest the parent
+///    joint (its place along the axis is a gauge); the axis itself stays where the template
+///    puts it in the parent's frame, and the parent frame turns to meet the actor's axis;
+///  - a bone to a segment with neither markers nor children (the toes) keeps its length only;
+///  - every other joint is free in 3-D: the lumbar pivot, the neck and the sternoclavicular
+///    joints, each gleno-humeral joint from its clavicle, the elbow in the upper arm (a carrying
+///    angle), the wrist in the forearm, the ankle in the shank.
+/// What gauge remains (the thorax's rotation, the thigh's about the knee's axis) is held by the
+/// offsets' prior toward the template.
 std::vector<std::uint8_t> freeOffsetJoints(const SkeletonTemplate& skeleton,
                                            const std::vector<int>& markersOnSegment);
 

@@ -202,6 +202,7 @@ bool GlobalSettings::isValid(std::string* why) const {
   if (!(softTissueWeight >= 0.0)) return fail("soft_tissue_weight must be >= 0");
   if (!(markerPriorWeight >= 0.0)) return fail("marker_prior must be >= 0");
   if (!(landmarkToleranceMm >= 0.0)) return fail("landmark_tolerance_mm must be >= 0");
+  if (!(offsetPriorWeight >= 0.0)) return fail("offset_prior must be >= 0");
   return true;
 }
 
@@ -226,6 +227,7 @@ std::string globalSettingsToJson(const GlobalSettings& s) {
   j["marker_prior"] = s.markerPriorWeight;
   j["landmark_tolerance_mm"] = s.landmarkToleranceMm;
   j["free_offsets"] = s.freeOffsets;
+  j["offset_prior"] = s.offsetPriorWeight;
   return j.dump(2);
 }
 
@@ -257,6 +259,7 @@ GlobalSettings globalSettingsFromJson(const std::string& json, const std::string
     s.markerPriorWeight = j.value("marker_prior", s.markerPriorWeight);
     s.landmarkToleranceMm = j.value("landmark_tolerance_mm", s.landmarkToleranceMm);
     s.freeOffsets = j.value("free_offsets", s.freeOffsets);
+    s.offsetPriorWeight = j.value("offset_prior", s.offsetPriorWeight);
     const std::string sliding = j.value("sliding_markers", std::string("none"));
     if (sliding == "noisy") {
       s.slidingMarkers = SlidingMarkers::kNoisy;
@@ -333,6 +336,18 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
         for (const auto& term : offsets.terms[i]) weak[term.parameter] = 1;
       }
     }
+    // A free offset's parameters are held toward the template by offsetPriorWeight (mm of
+    // residual per mm of offset, per frame), weakPriorFactor times more where a segment at
+    // either end carries no marker (the lumbar and neck pivots).
+    for (int i = 0; i < n; ++i) {
+      const Articulation& a = skeleton.articulation(i);
+      if (offsets.free[i] == global::kLengthOffset || a.parent < 0) continue;
+      const bool unseen = markersOnSegment[i] == 0 || markersOnSegment[a.parent] == 0;
+      for (const auto& term : offsets.terms[i]) {
+        priorWeight[term.parameter] =
+            settings.offsetPriorWeight * (unseen ? settings.weakPriorFactor : 1.0);
+      }
+    }
     for (int i = 0; i < n; ++i) {
       if (!offsets.terms[i].empty() && !weakJoint[i]) {
         strong.push_back(skeleton.articulation(i).lengthScale);
@@ -350,7 +365,9 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
       const std::vector<double> weakStart = offsets.parametersOf(scaled);
       for (int g = 0; g < groupCount; ++g) {
         if (!weak[g]) continue;
-        priorWeight[g] = settings.lengthPriorWeight * settings.weakPriorFactor;
+        if (priorWeight[g] == settings.lengthPriorWeight) {
+          priorWeight[g] = settings.lengthPriorWeight * settings.weakPriorFactor;
+        }
         scales[g] = weakStart[g];
       }
     }
@@ -647,7 +664,7 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     // Length coefficients within [0.5, 2]; a free offset's components within twice the bone.
     for (int i = 0; i < n; ++i) {
       for (const auto& term : offsets.terms[i]) {
-        const bool free = offsets.free[i];
+        const bool free = offsets.free[i] != global::kLengthOffset;
         problem.SetParameterLowerBound(scales.data(), term.parameter, free ? -2.0 : 0.5);
         problem.SetParameterUpperBound(scales.data(), term.parameter, 2.0);
       }
@@ -747,7 +764,9 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
       if (offsets.terms[i].empty() || a.parent < 0) continue;
       GlobalResult::JointOffset joint;
       joint.name = a.name;
-      joint.free = offsets.free[i];
+      joint.model = offsets.free[i] == global::kFreeOffset    ? "free"
+                    : offsets.free[i] == global::kPlaneOffset ? "plane"
+                                                              : "length";
       joint.offset = offsets.offset(skeleton, i, scales.data());
       joint.templateOffset = initial.articulation(i).restTranslation;
       if (joint.templateOffset.norm() > 1e-9) {
@@ -1000,7 +1019,8 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
       for (int i = 0; i < n; ++i) {
         for (const auto& term : offsets.terms[i]) {
           scales[term.parameter] =
-              std::clamp(solution[term.parameter], offsets.free[i] ? -2.0 : 0.5, 2.0);
+              std::clamp(solution[term.parameter],
+                         offsets.free[i] != global::kLengthOffset ? -2.0 : 0.5, 2.0);
         }
       }
       for (int k = 0; k < markerCount; ++k) {

@@ -2,38 +2,39 @@
 // The global technique (paper section 4): the whole articulated skeleton refined by least
 // squares over the frames, initialised by the local stage.
 //
-// State P_body = [P_skel, P_motion] (section 4.1): P_skel holds one length coefficient p_g per
-// bone group (an articulation, or a symmetric pair sharing one coefficient) and the position m_k
-// of every marker in its segment's frame; P_motion holds per frame f the root position and
-// orientation and every DOF (three-DOF articulations as a unit quaternion, others as angles).
-// With W_s(P_f) the forward kinematics of eq. 12 (D = D_rot x D_ini per DOF), the model of
-// marker k on segment s_k is x_k(f) = W_{s_k}(P_f) m_k and the global fit minimises
+// State P_body = [P_skel, P_motion] (section 4.1): P_skel holds the shape parameters theta,
+// which give every articulation's offset t_j(theta) in its parent's frame (global::OffsetModel:
+// a length coefficient p_g times the template's offset, or with freeOffsets a free 3-D offset, or
+// a hinge's offset in the plane normal to its axis), and the position m_k of every marker in its
+// segment's frame; P_motion holds per frame f the root position and orientation and every DOF
+// (three-DOF articulations as a unit quaternion, others as angles). With W_s(P_f) the forward
+// kinematics of eq. 12 (D = D_rot x D_ini per DOF), the model of marker k on segment s_k is
+// x_k(f) = W_{s_k}(P_f) m_k and the global fit minimises
 //
 //   sum_f sum_k rho_H( (w_k |o_k(f) - x_k(f)|)^2 )                         (markers, eq. 13)
 // + sum_f sum_j (lambda_rest |q_j(f) (-) q_j^rest|)^2                      (unobservable DOFs)
 // + sum_f sum_j (lambda_limit excess(q_j(f), limits_j))^2                  (optional limits)
-// + sum_g (lambda_p sqrt(F) |t_g| (p_g - p_g^0))^2                         (bone-length prior)
+// + sum_i (lambda_i sqrt(F) |b_i| (theta_i - theta_i^0))^2                 (shape prior)
 // + sum_f sum_j (lambda_s |q_j(f) (-) q_j(f-1)|)^2                         (smoothness)
-// + sum_k (lambda_m sqrt(F) a_k^T (m_k - p_g(k) n_k))^2                    (placement prior)
+// + sum_k (lambda_m sqrt(F) max(0, |m_k - J_k(theta) - d_k| - tol))^2      (landmark prior)
 //
 // where rho_H is Huber's loss (scale huberMm) so that a swapped or ghost marker in a few frames
 // cannot pull the skeleton, missing samples have no residual, w_k is the attachment weight.
+// The shape prior holds each parameter near its start: lambda_p (lengthPriorWeight) for length
+// coefficients, weakPriorFactor times more for weakly observable bones (a segment at either end
+// with fewer than two markers: their start is the template scaled by the median coefficient),
+// and lambda_o (offsetPriorWeight) for the components of free offsets.
 //
-// Placement prior: with free marker positions the distal joint of a limb segment can slide along
-// the bone with all its markers, and skin artefact that follows the joint angles moves it there
-// (the knee or elbow shifted along the limb, one bone too long and the next too short by 5-8 mm on
-// the realistic gym). For a fixed marker on a segment with a single bone below it, a_k is that
-// bone's direction and n_k the marker set's nominal placement at unit coefficient (scaled by the
-// bone's p_g): the landmark's position along the bone, which the data determine least, is held
-// near where the marker set puts it (lambda_m = markerPriorWeight; in the calibration and the
-// polish alike). Markers above a weakly observable bone (one whose coefficient comes from the
-// median prior: the toes, a clavicle) get no such prior. The nominal placements are themselves a
-// few mm off, so the weight is a compromise. On eight seeded realistic gyms (20 s, 12 mm
-// artefact, 3 % gaps) with three polish rounds, 0.3 brings the mean over seeds of the worst limb
-// bone to 4.7 mm (6.2 mm with the prior in the polish only, 13.8 mm before the cold-started
-// initialisation) and the mean joint-centre error to 4.5 mm (4.7 mm); on four gyms without
-// artefact it costs accuracy: worst bone 7.0 mm against 4.1 mm, mean joint-centre error 2.1 mm
-// against 1.6 mm.
+// Landmark prior: with free marker positions the distal joint of a limb segment can slide along
+// the bone with all its markers, and skin artefact that follows the joint angles moves it there.
+// Each anatomical landmark k (a marker of the marker set that is not of the noisy class: wands
+// and skin over muscle have none) is held within tol (landmarkToleranceMm) of where the marker
+// set puts it relative to its nearest joint J_k (the segment's origin or one of its child
+// joints), d_k: a lateral epicondyle at the knee's level, an iliac spine a hand's breadth from
+// the hip centre. It does not scale with the bone, so a marker placed a few centimetres off its
+// nominal spot (as technicians place them) moves the joint by the misplacement at most, not by
+// the bone's length: on HDM05 actor bd the earlier prior, "bone coefficient x nominal placement"
+// along the bone, lengthened a femur by 130 mm on its own.
 //
 // Soft tissue (softTissueWeight > 0, applied in the polish): a fixed marker's position in its
 // segment frame is m_k + B_k (phi_k(f) - mean phi_k), phi_k(f) the DOF values of the segment's
@@ -47,11 +48,15 @@
 // change is the non-rigid part; the rigid part that biases the bones stays in the poses), and it
 // does not help the noise-only or hard gyms.
 //
-// Solving, in stages that each lower the same objective, after an initialisation: with the
-// local stage's skeleton and the marker set's nominal placements, every frame's pose is tracked,
-// each chunk from a rigid start (the local stage's poses may hold a shoulder girdle that one
-// marker determines in another basin), and each marker's starting position is its mean observed
-// position in its segment's frame.
+// Solving, in stages that each lower the same objective, after an initialisation: from each
+// candidate start (the local stage's skeleton; the same with its implausible bones, a coefficient
+// more than a quarter from the median, set to the median; the template scaled by the median),
+// with the marker set's nominal placements, every frame's pose is tracked, each chunk from a rigid
+// start (the local stage's poses may hold a shoulder girdle that one marker determines in another
+// basin), each marker's starting position is its mean observed position in its segment's frame,
+// and the start with the smallest marker residual is kept (a warning names it when it is not the
+// local stage's). The fit's final residual is held against that start's: a fit that ends above
+// its start says so in a warning.
 //  1. calibration: Ceres on evenly spaced calibration frames: the frame poses are the eliminated
 //     blocks of a Schur-complement solver (as in bundle adjustment), the coefficients and marker
 //     positions the shared ones; analytic Jacobians; on one thread (Ceres' threads sum in the
@@ -64,8 +69,12 @@
 //     so one exact linear least-squares step over all frames refines the skeleton with every
 //     frame (iteratively reweighted for the Huber loss, with the placement prior), followed by
 //     stage 2 again on the observations less the soft-tissue displacement estimated before it.
-// The bone-length uncertainty is the covariance of the coefficients marginalised over the
-// calibration poses (inverse of the Schur complement of J^T J), scaled by the residual variance.
+// The bone-length uncertainty is the covariance of the shape parameters marginalised over the
+// calibration poses (inverse of the Schur complement R of J^T J), taken as the larger of the
+// residual-noise estimate R^-1 sigma^2 and the sandwich R^-1 S R^-1, S the spread of the reduced
+// gradients summed over stretches of consecutive calibration frames: skin artefact errs alike
+// within a stretch of the motion and differently from one to the next, which the noise estimate
+// cannot see.
 // The result depends on the trial and the settings only: any thread count, and any run, gives the
 // same bits.
 
@@ -118,11 +127,17 @@ struct GlobalSettings {
   /// lambda_m: weight of the landmark prior, which keeps an anatomical landmark's distance along
   /// its segment's bone from its nearest joint within landmarkToleranceMm of the marker set's
   /// (0: none).
-  double markerPriorWeight = 0.3;
-  double landmarkToleranceMm = 15.0;
-  /// Free 3-D joint offsets where the data determine them (see global::freeOffsetJoints); false:
-  /// bone-length coefficients only, the template's directions.
-  bool freeOffsets = true;
+  double markerPriorWeight = 1.0;
+  double landmarkToleranceMm = 5.0;
+  /// Free joint offsets where the data determine them (see global::freeOffsetJoints: 3-D, or in
+  /// the plane normal to a hinge's axis); false, the default: bone-length coefficients only, the
+  /// template's directions. On noise-only gyms of actors shaped unlike the template the free
+  /// offsets fit better; under skin artefact they follow the artefact (see the README's accuracy
+  /// figures), so they are an option.
+  bool freeOffsets = false;
+  /// lambda_o: the prior holding a free offset toward the template's, mm of residual per mm of
+  /// offset (per frame): the gauge and what the gym leaves unobserved rest on it.
+  double offsetPriorWeight = 0.1;
 
   bool isValid(std::string* why) const;
 };
@@ -170,7 +185,7 @@ struct GlobalResult {
   /// Per articulation with a bone: how the fitted offset relates to the template's.
   struct JointOffset {
     std::string name;
-    bool free = false;                 ///< a free 3-D offset (else its length only)
+    std::string model = "length";      ///< "free" (3-D), "plane" (a hinge's) or "length"
     Eigen::Vector3d offset = Eigen::Vector3d::Zero();          ///< fitted, parent frame, mm
     Eigen::Vector3d templateOffset = Eigen::Vector3d::Zero();  ///< the template's, mm
     /// Distance of the fitted joint from the template's direction scaled to the fitted length.
