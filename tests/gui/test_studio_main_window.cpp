@@ -438,6 +438,17 @@ class MainWindowTest : public QObject {
     QVERIFY(!window->applyMarkerSetFile(bad, &why));
     QVERIFY2(why.contains("bad.json"), qPrintable(why));
     QCOMPARE(document->assignedMarkerCount(), 41);  // unchanged
+
+    // A Vicon subject as the marker set: its markers on the humanoid's segments.
+    const auto [vicon, skeleton] = skelfit::app::loadMarkerSetWithTemplate(
+        QString(SKELFIT_TEST_DATA_DIR) + "/vicon/Nick01.vsk");
+    QCOMPARE(vicon.size(), 53);
+    QVERIFY(skeleton.has_value());
+    QCOMPARE(QString::fromStdString(skeleton->name()), QString("humanoid"));
+    const int knee = vicon.find("LKNE");
+    QVERIFY(knee >= 0);
+    QCOMPARE(QString::fromStdString(vicon.entries()[knee].segment), QString("LeftUpLeg"));
+    QVERIFY(vicon.isCompatible(*skeleton, nullptr));
   }
 
   void emptyTrialsOpenWithoutHarm() {

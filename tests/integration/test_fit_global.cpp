@@ -177,6 +177,23 @@ TEST(FitGlobal, ReportCarriesLocalAndGlobalFiguresAndFittedC3dReadsBack) {
   for (const char* stage : {"global_calibration", "global_motion", "global", "total"}) {
     EXPECT_TRUE(report["timings"].contains(stage)) << stage;
   }
+  // The fit ends below its start's residual, and says nothing about it then.
+  EXPECT_LT(report["residuals"]["rms"].get<double>(), report["residuals"]["start_rms"].get<double>());
+  for (const auto& warning : report["warnings"]) {
+    EXPECT_EQ(warning.get<std::string>().find("above its start"), std::string::npos) << warning;
+  }
+  // Per joint its offset model (length-only by default), fitted and template offsets.
+  const auto& kneeOffset = report["joint_offsets"]["LeftLeg"];
+  EXPECT_EQ(kneeOffset["model"], "length");
+  EXPECT_EQ(kneeOffset["template"], nlohmann::json::parse("[0.0, -420.0, 0.0]"));
+  const double kneeLength = std::hypot(kneeOffset["offset"][0].get<double>(),
+                                       kneeOffset["offset"][1].get<double>(),
+                                       kneeOffset["offset"][2].get<double>());
+  EXPECT_NEAR(kneeLength, report["bones"]["LeftUpLeg-LeftLeg"].get<double>(), 1e-6);
+  // A length-only offset keeps its direction; a thigh with markers: the data decide its length.
+  EXPECT_LT(kneeOffset["moved_mm"].get<double>(), 1e-6);
+  EXPECT_GE(kneeOffset["prior_share"].get<double>(), 0.0);
+  EXPECT_LT(kneeOffset["prior_share"].get<double>(), 0.1);
   const MarkerTrial fitted = readC3d(run.out / "fitted.c3d");
   EXPECT_EQ(fitted.frameCount(), run.gym.trial.frameCount());
   EXPECT_GE(fitted.markerIndex("LeftLeg"), 0);

@@ -35,6 +35,7 @@
 #include <iostream>
 #include <map>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "RealActors.h"
@@ -77,7 +78,10 @@ Fit fitTrial(const MarkerTrial& file, const std::string& markerSetName, int thre
   const MarkerTrial trial = test::markerSetMarkersOnly(file, markerSet);
   Fit fit;
   LocalSettings local;
-  local.adjustment.threads = threads;
+  // 0: every core, as for the global stage (the local stage's adjustment wants a count).
+  local.adjustment.threads =
+      threads > 0 ? std::min(threads, 64)
+                  : static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 64u));
   fit.local = runLocalStage(trial, humanoid, markerSet, local);
   if (!fit.local.adjustment.done) throw std::runtime_error("the local stage produced no skeleton");
   GlobalSettings global;

@@ -262,7 +262,8 @@ TEST(GlobalStage, SettingsJsonCarriesTheSlidingModelAndRejectsUnknownOnes) {
   const GlobalSettings back = globalSettingsFromJson(globalSettingsToJson(settings), "p.skelfit");
   EXPECT_EQ(back.softTissueWeight, 0.25);
   EXPECT_EQ(back.markerPriorWeight, 0.5);
-  EXPECT_EQ(globalSettingsFromJson("{}", "p.skelfit").markerPriorWeight, 1.0);
+  EXPECT_EQ(globalSettingsFromJson("{}", "p.skelfit").markerPriorWeight, 0.5);
+  EXPECT_EQ(globalSettingsFromJson("{}", "p.skelfit").landmarkToleranceMm, 2.0);
   settings.freeOffsets = true;
   settings.landmarkToleranceMm = 12.5;
   settings.offsetPriorWeight = 0.2;

@@ -402,10 +402,11 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   // poses that are consistent with the markers (orientations of leaf segments included); each
   // marker's starting position is then its mean observed position in its segment's frame, and
   // the start's residual is that of those positions over the frames of the fit. The candidates
-  // are the local stage's skeleton, the same with its implausible bones (a coefficient more than
-  // a quarter away from the median of the well observed ones) set to that median, and the
-  // template scaled by the median; the start with the smallest residual is kept, so that a local
-  // stage broken by skin artefact (a knee 100 mm off) cannot set the global stage's basin.
+  // are the local stage's skeleton and, when some of its bones are implausible (a coefficient
+  // more than a quarter away from the median of the well observed ones), the same with those set
+  // to that median and the template scaled by the median; the start with the smallest residual
+  // is kept, so that a local stage broken by skin artefact (a knee 100 mm off) cannot set the
+  // global stage's basin.
   // Nominal placements scale with the coefficient of their segment's bone, as globalMarkers()
   // scaled them for the local stage's skeleton.
   std::vector<int> scaleOf(n, -1);  // the articulation whose coefficient a segment's markers follow
@@ -531,12 +532,14 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
         anyRepaired = true;
       }
     }
+    // Only a local stage with implausible bones is put to the test: each candidate costs a pose
+    // pass over the initialisation's frames.
     if (anyRepaired) {
       addStart("the local stage's skeleton with its implausible bones set to the median "
                "coefficient",
                repaired);
+      addStart("the template scaled by the median coefficient", uniform);
     }
-    addStart("the template scaled by the median coefficient", uniform);
   }
   const auto startInitial = Clock::now();
   size_t best = 0;
@@ -706,8 +709,10 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     return result;
   }
 
-  // Bone-length uncertainty: Schur complement of J^T J over the calibration frames.
+  // Bone-length uncertainty: Schur complement of J^T J over the calibration frames; per shape
+  // parameter, the share of its information that comes from its prior.
   const auto startCovariance = Clock::now();
+  std::vector<double> priorShare(std::max(groupCount, 1), 1.0);
   if (calibration.size() >= 2 && groupCount > 0) {
     const int shared = groupCount + 3 * markerCount;
     Eigen::MatrixXd reduced = Eigen::MatrixXd::Zero(shared, shared);
@@ -754,29 +759,10 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
       stretchGradient[c * stretches / calibration.size()] +=
           gradientShared - hfs.transpose() * ldlt.solve(gradientPose);
     }
-    std::vector<double> priorShare(groupCount, 0.0);
     for (int g = 0; g < groupCount; ++g) {
       const double l = priorWeight[g] * std::sqrt(double(calibration.size())) * groupLength[g];
       reduced(g, g) += l * l;
       priorShare[g] = reduced(g, g) > 0 ? l * l / reduced(g, g) : 1.0;
-    }
-    for (int i = 0; i < n; ++i) {
-      const Articulation& a = skeleton.articulation(i);
-      if (offsets.terms[i].empty() || a.parent < 0) continue;
-      GlobalResult::JointOffset joint;
-      joint.name = a.name;
-      joint.model = offsets.free[i] == global::kFreeOffset    ? "free"
-                    : offsets.free[i] == global::kPlaneOffset ? "plane"
-                                                              : "length";
-      joint.offset = offsets.offset(skeleton, i, scales.data());
-      joint.templateOffset = initial.articulation(i).restTranslation;
-      if (joint.templateOffset.norm() > 1e-9) {
-        joint.movedMm =
-            (joint.offset - joint.templateOffset.normalized() * joint.offset.norm()).norm();
-      }
-      for (const auto& term : offsets.terms[i]) joint.priorShare += priorShare[term.parameter];
-      joint.priorShare /= static_cast<double>(offsets.terms[i].size());
-      result.jointOffsets.push_back(joint);
     }
     // The landmark priors' rows where they are active (the calibration's weights).
     if (settings.markerPriorWeight > 0.0) {
@@ -1052,6 +1038,25 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   // Residuals and the fitted skeleton's marker attachments.
   motion::motionResiduals(skeleton, *observations, markers, models, result.poses, result.posed,
                           &result.markerRms, &result.frameRms, &result.rms);
+  // Per joint: the fitted offset beside the template's.
+  for (int i = 0; i < n; ++i) {
+    const Articulation& a = skeleton.articulation(i);
+    if (offsets.terms[i].empty() || a.parent < 0) continue;
+    GlobalResult::JointOffset joint;
+    joint.name = a.name;
+    joint.model = offsets.free[i] == global::kFreeOffset    ? "free"
+                  : offsets.free[i] == global::kPlaneOffset ? "plane"
+                                                            : "length";
+    joint.offset = offsets.offset(skeleton, i, scales.data());
+    joint.templateOffset = initial.articulation(i).restTranslation;
+    if (joint.templateOffset.norm() > 1e-9) {
+      joint.movedMm =
+          (joint.offset - joint.templateOffset.normalized() * joint.offset.norm()).norm();
+    }
+    for (const auto& term : offsets.terms[i]) joint.priorShare += priorShare[term.parameter];
+    joint.priorShare /= static_cast<double>(offsets.terms[i].size());
+    result.jointOffsets.push_back(joint);
+  }
   if (std::isfinite(result.startRms) && result.rms > result.startRms) {
     char text[200];
     std::snprintf(text, sizeof text,

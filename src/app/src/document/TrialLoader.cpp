@@ -15,6 +15,7 @@
 #include "skelfit/core/Error.h"
 #include "skelfit/core/Project.h"
 #include "skelfit/core/Resources.h"
+#include "skelfit/core/Vicon.h"
 #include "skelfit/core/TrialIO.h"
 #include "detail/ViewSupport.h"
 #if SKELFIT_APP_HAS_SOLVER
@@ -36,6 +37,14 @@ QStringList bundledMarkerSetFiles() {
 
 std::pair<MarkerSet, std::optional<SkeletonTemplate>> loadMarkerSetWithTemplate(
     const QString& path) {
+  const QString suffix = QFileInfo(path).suffix().toLower();
+  if (suffix == "vsk" || suffix == "vst") {
+    // A Vicon subject: its markers converted into the humanoid template's segment frames, as
+    // `skelfit fit --markerset FILE.vsk` does; none of its calibrated lengths is used.
+    SkeletonTemplate humanoid = loadTemplate("humanoid");
+    MarkerSet markerSet = viconMarkerSet(readViconSubject(path.toStdString()), humanoid);
+    return {std::move(markerSet), std::move(humanoid)};
+  }
   MarkerSet markerSet = loadMarkerSet(path.toStdString());
   std::optional<SkeletonTemplate> skeleton;
   if (!markerSet.templateName().empty()) {

@@ -206,7 +206,8 @@ void MainWindow::finishMenus() {
   // File: the marker set as the document uses it, out and in.
   auto* importSet = new QAction(tr("&Import Marker Set\u2026"), this);
   importSet->setObjectName(QStringLiteral("actionImportMarkerSet"));
-  importSet->setStatusTip(tr("See the trial through a marker set file (.json)"));
+  importSet->setStatusTip(
+      tr("See the trial through a marker set file (.json) or a Vicon subject (.vsk, .vst)"));
   auto* exportSet = new QAction(tr("Export &Marker Set\u2026"), this);
   exportSet->setObjectName(QStringLiteral("actionExportMarkerSet"));
   exportSet->setStatusTip(
@@ -218,7 +219,7 @@ void MainWindow::finishMenus() {
     QSettings settings;
     const QString path = QFileDialog::getOpenFileName(
         this, tr("Import Marker Set"), settings.value(kLastDirectoryKey).toString(),
-        tr("Marker sets (*.json);;All files (*)"));
+        tr("Marker sets (*.json *.vsk *.vst);;All files (*)"));
     if (path.isEmpty()) return;
     QString why;
     if (!applyMarkerSetFile(path, &why) && interactive_) {

@@ -49,8 +49,9 @@
 // does not help the noise-only or hard gyms.
 //
 // Solving, in stages that each lower the same objective, after an initialisation: from each
-// candidate start (the local stage's skeleton; the same with its implausible bones, a coefficient
-// more than a quarter from the median, set to the median; the template scaled by the median),
+// candidate start (the local stage's skeleton; when it has implausible bones, a coefficient more
+// than a quarter from the median, also the same with those set to the median and the template
+// scaled by the median),
 // with the marker set's nominal placements, every frame's pose is tracked, each chunk from a rigid
 // start (the local stage's poses may hold a shoulder girdle that one marker determines in another
 // basin), each marker's starting position is its mean observed position in its segment's frame,
@@ -127,8 +128,8 @@ struct GlobalSettings {
   /// lambda_m: weight of the landmark prior, which keeps an anatomical landmark's distance along
   /// its segment's bone from its nearest joint within landmarkToleranceMm of the marker set's
   /// (0: none).
-  double markerPriorWeight = 1.0;
-  double landmarkToleranceMm = 5.0;
+  double markerPriorWeight = 0.5;
+  double landmarkToleranceMm = 2.0;
   /// Free joint offsets where the data determine them (see global::freeOffsetJoints: 3-D, or in
   /// the plane normal to a hinge's axis); false, the default: bone-length coefficients only, the
   /// template's directions. On noise-only gyms of actors shaped unlike the template the free
