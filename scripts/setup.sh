@@ -65,13 +65,19 @@ skelfit_python_env() {
   local base=python3
   if [ -x /usr/bin/python3 ]; then base=/usr/bin/python3; fi
   echo "setup: making the Python environment of the cross-check tests in $venv" >&2
-  rm -rf "$venv"
-  mkdir -p "$SKELFIT_ROOT/build"
-  "$base" -m venv "$venv" >&2
+  # Each step is checked: this runs in a command substitution, where `set -e` does not reach.
+  rm -rf "$venv" && mkdir -p "$SKELFIT_ROOT/build" || return 1
+  "$base" -m venv "$venv" >&2 || {
+    echo "setup: $base -m venv failed (Debian's python3-venv is needed)" >&2
+    return 1
+  }
   "$venv/bin/python" -m pip install -q --disable-pip-version-check --no-input \
-    -r "$requirements" >&2
-  "$venv/bin/python" -c "import ezc3d, bvhio, numpy" >&2
-  cp "$requirements" "$stamp"
+    -r "$requirements" >&2 || {
+    echo "setup: could not install $requirements from PyPI into $venv" >&2
+    return 1
+  }
+  "$venv/bin/python" -c "import ezc3d, bvhio, numpy" >&2 || return 1
+  cp "$requirements" "$stamp" || return 1
   echo "$venv/bin/python"
 }
 

@@ -8,7 +8,10 @@ skelfit_install_packages
 skelfit_install_packages "${SKELFIT_TEST_PACKAGES[@]}"
 # Independent readers used by the tests to cross-check ours (test-side only), in a virtual
 # environment of the build tree; the Python tests run with its interpreter.
-python="$(skelfit_python_env)"
+if ! python="$(skelfit_python_env)"; then
+  echo "test: the Python cross-check readers could not be installed; not running the tests" >&2
+  exit 1
+fi
 skelfit_build -DSKELFIT_TEST_PYTHON="$python"
 
 cd "$SKELFIT_ROOT/build"
