@@ -30,6 +30,7 @@
 #include "skelfit/app/view/SceneView.h"
 #include "skelfit/core/Project.h"
 #include "skelfit/core/TrialIO.h"
+#include "skelfit/core/Vicon.h"
 
 using skelfit::app::MainWindow;
 
@@ -208,6 +209,23 @@ class ProjectTest : public QObject {
     QCOMPARE(fitted.markerCount(),
              joints + static_cast<int>(document->fitSolution()->markers.size()));
     QVERIFY(document->fitSolution()->markers.size() > 30);
+
+    // The calibrated subject as a VSK: reading it back gives the fitted bones and markers.
+    QVERIFY(exporter->vskAction()->isEnabled());
+    const QString vsk = directory_ + "/reopened.vsk";
+    QVERIFY2(exporter->exportVsk(vsk, &why), qPrintable(why));
+    const skelfit::ViconSubject subject = skelfit::readViconSubject(vsk.toStdString());
+    const skelfit::SkeletonTemplate back = skelfit::viconTemplate(subject);
+    const skelfit::SkeletonTemplate& fittedSkeleton = document->fitSolution()->skeleton();
+    for (const char* joint : {"LeftLeg", "RightFoot", "LeftForeArm", "RightHand"}) {
+      const skelfit::Articulation& a = fittedSkeleton.articulation(fittedSkeleton.find(joint));
+      QVERIFY(back.find(joint) >= 0);
+      QVERIFY2(std::abs(back.articulation(back.find(joint)).restTranslation.norm() -
+                        a.lengthScale * a.restTranslation.norm()) < 0.01,
+               joint);
+    }
+    QCOMPARE(static_cast<int>(subject.markers.size()),
+             static_cast<int>(document->fitSolution()->markers.size()));
 
     // The residual plot has a value in every frame, near the saved residual.
     skelfit::app::PlotsPanel* plots = window.plotsPanel();

@@ -19,6 +19,7 @@
 #include "skelfit/app/jobs/FitSolution.h"
 #include "skelfit/core/Error.h"
 #include "skelfit/core/TrialIO.h"
+#include "skelfit/core/Vicon.h"
 #include "skelfit/envelope/EnvelopeExport.h"
 #include "skelfit/solver/FitResults.h"
 
@@ -77,6 +78,8 @@ Exporter::Exporter(Document* document, QWidget* window)
   bvhAction_->setStatusTip(tr("Write the fitted skeleton's motion as Biovision hierarchy"));
   c3dAction_ = menu_->addAction(tr("Fitted &C3D…"));
   c3dAction_->setStatusTip(tr("Write the fitted joint centres and markers as a C3D trial"));
+  vskAction_ = menu_->addAction(tr("Calibrated &Vicon Subject…"));
+  vskAction_->setStatusTip(tr("Write the fitted skeleton and marker placement as a VSK"));
   menu_->addSeparator();
   meshAction_ = menu_->addAction(tr("Envelope &Mesh…"));
   meshAction_->setStatusTip(tr("Write the envelope's rest-pose mesh (.obj, .ply or .stl)"));
@@ -89,6 +92,13 @@ Exporter::Exporter(Document* document, QWidget* window)
     if (path.isEmpty()) return;
     QString why;
     report(exportFittedC3d(path, &why), path, why);
+  });
+  connect(vskAction_, &QAction::triggered, this, [this] {
+    const QString path =
+        chooseFile(tr("Export Calibrated Vicon Subject"), tr("Vicon skeletons (*.vsk)"), "vsk");
+    if (path.isEmpty()) return;
+    QString why;
+    report(exportVsk(path, &why), path, why);
   });
   connect(meshAction_, &QAction::triggered, this, [this] {
     const QString path =
@@ -117,6 +127,7 @@ void Exporter::updateActions() {
   const std::shared_ptr<const FitSolution> fit = document_->fitSolution();
   bvhAction_->setEnabled(fit != nullptr);
   c3dAction_->setEnabled(fit && fit->global);
+  vskAction_->setEnabled(fit != nullptr);
   meshAction_->setEnabled(fit && document_->envelope());
   gltfAction_->setEnabled(fit && document_->envelope());
 }
@@ -140,6 +151,16 @@ bool Exporter::exportFittedC3d(const QString& path, QString* why) {
   }
   return attempt(path, why, [&] {
     writeC3d(fittedTrial(*document_->trial(), *fit->global, fit->markers), toPath(path));
+  });
+}
+
+bool Exporter::exportVsk(const QString& path, QString* why) {
+  const std::shared_ptr<const FitSolution> fit = document_->fitSolution();
+  if (!fit) return fail(path, tr("there is no fit to export"), why);
+  std::string name = document_->projectRecord().actor;
+  if (name.empty()) name = QFileInfo(path).completeBaseName().toStdString();
+  return attempt(path, why, [&] {
+    writeFileAtomically(toPath(path), viconSubjectFromSkeleton(fit->skeleton(), name));
   });
 }
 

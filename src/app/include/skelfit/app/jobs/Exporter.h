@@ -1,7 +1,8 @@
 #pragma once
 // File > Export: the fitted motion as BVH (with the CLI's unit and lab up-axis options), the
-// fitted model as C3D, the envelope mesh (.obj, .ply, .stl) and the rigged, animated envelope
-// as glTF binary (.glb). Every file is written atomically.
+// fitted model as C3D, the calibrated subject as a Vicon skeleton (.vsk), the envelope mesh
+// (.obj, .ply, .stl) and the rigged, animated envelope as glTF binary (.glb). Every file is
+// written atomically.
 
 #include <QObject>
 #include <QString>
@@ -32,6 +33,7 @@ class Exporter : public QObject {
   QMenu* menu() const { return menu_; }
   QAction* bvhAction() const { return bvhAction_; }
   QAction* fittedC3dAction() const { return c3dAction_; }
+  QAction* vskAction() const { return vskAction_; }
   QAction* envelopeMeshAction() const { return meshAction_; }
   QAction* gltfAction() const { return gltfAction_; }
 
@@ -48,6 +50,9 @@ class Exporter : public QObject {
                  QString* why = nullptr);
   /// Writes the global stage's fitted model (joint centres and fitted markers) as C3D.
   bool exportFittedC3d(const QString& path, QString* why = nullptr);
+  /// Writes the fitted skeleton and its markers as a calibrated Vicon subject (the VSK that
+  /// `skelfit fit --vsk` writes when no subject file was given).
+  bool exportVsk(const QString& path, QString* why = nullptr);
   /// Writes the envelope's rest-pose mesh; the format follows the extension.
   bool exportEnvelopeMesh(const QString& path, QString* why = nullptr);
   /// Writes the rigged envelope, its skeleton and the fitted motion as glTF binary.
@@ -69,6 +74,7 @@ class Exporter : public QObject {
   QMenu* menu_ = nullptr;
   QAction* bvhAction_ = nullptr;
   QAction* c3dAction_ = nullptr;
+  QAction* vskAction_ = nullptr;
   QAction* meshAction_ = nullptr;
   QAction* gltfAction_ = nullptr;
   bool interactive_ = true;
