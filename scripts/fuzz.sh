@@ -30,7 +30,7 @@ if ! command -v clang++ >/dev/null 2>&1; then
 fi
 
 build="$SKELFIT_ROOT/build-fuzz"
-readers=(c3d trc template markerset project bvh)
+readers=(c3d trc template markerset project bvh vsk)
 if [ ! -f "$build/build.ninja" ]; then
   cmake -S "$SKELFIT_ROOT" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
     -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ \
@@ -50,6 +50,7 @@ seeds() {
     trc) find "$SKELFIT_ROOT/tests/data/trc" -name '*.trc' -size -200k ;;
     template) find "$SKELFIT_ROOT/resources/templates" -name '*.json' ;;
     markerset) find "$SKELFIT_ROOT/resources/markersets" -name '*.json' ;;
+    vsk) find "$SKELFIT_ROOT/tests/data/vicon" -name '*.vsk' ;;
     *) ;;
   esac
 }

@@ -1,4 +1,4 @@
-# Fuzzing of the core readers (C3D, TRC, template, marker set, project, BVH).
+# Fuzzing of the core readers (C3D, TRC, template, marker set, project, BVH, Vicon subject).
 #
 # Each harness fuzz_<reader>.cpp defines LLVMFuzzerTestOneInput. In every build it is linked with
 # replay_main.cpp into skelfit-fuzz-replay-<reader>, and the ctest fuzz.replay.<reader> (label
@@ -16,8 +16,9 @@ set(SKELFIT_FUZZ_SEEDS_template ${CMAKE_SOURCE_DIR}/resources/templates)
 set(SKELFIT_FUZZ_SEEDS_markerset ${CMAKE_SOURCE_DIR}/resources/markersets)
 set(SKELFIT_FUZZ_SEEDS_project "")
 set(SKELFIT_FUZZ_SEEDS_bvh "")
+set(SKELFIT_FUZZ_SEEDS_vsk ${SKELFIT_TEST_DATA_DIR}/vicon/Nick01.vsk ${SKELFIT_TEST_DATA_DIR}/vicon/Test.vsk)
 
-foreach(reader c3d trc template markerset project bvh)
+foreach(reader c3d trc template markerset project bvh vsk)
   set(harness ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_${reader}.cpp)
   add_executable(skelfit-fuzz-replay-${reader} ${CMAKE_CURRENT_SOURCE_DIR}/replay_main.cpp
     ${harness})
