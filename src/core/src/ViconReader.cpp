@@ -203,7 +203,10 @@ void Document::readSkeleton() {
   }
   std::map<std::string, int> lineOfName;
   while (!stack.empty()) {
-    const auto [node, parent] = stack.back();
+    // Plain variables, not a structured binding: lambdas below capture `node` (clang 14, which
+    // scripts/fuzz.sh builds with, does not capture bindings).
+    const auto node = stack.back().first;
+    const auto parent = stack.back().second;
     stack.pop_back();
     SegmentNodes nodes;
     nodes.segment = node;
