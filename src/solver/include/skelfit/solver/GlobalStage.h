@@ -68,8 +68,9 @@
 //     a rigid fit of its best-seen segment);
 //  3. polish: with every frame's rotations fixed the model is linear in (p, m, root positions),
 //     so one exact linear least-squares step over all frames refines the skeleton with every
-//     frame (iteratively reweighted for the Huber loss, with the landmark and shape priors), followed by
-//     stage 2 again on the observations less the soft-tissue displacement estimated before it.
+//     frame (iteratively reweighted for the Huber loss, with the landmark and shape priors),
+//     followed by stage 2 again on the observations less the soft-tissue displacement estimated
+//     before it.
 // The bone-length uncertainty is the covariance of the shape parameters marginalised over the
 // calibration poses (inverse of the Schur complement R of J^T J), taken as the larger of the
 // residual-noise estimate R^-1 sigma^2 and the sandwich R^-1 S R^-1, S the spread of the reduced
