@@ -1319,4 +1319,27 @@ GymOptions realisticGymOptions(unsigned seed, double seconds) {
   return options;
 }
 
+std::string firstDofOutsideLimits(const GymTruth& truth) {
+  const SkeletonTemplate& skeleton = truth.skeleton;
+  for (size_t f = 0; f < truth.poses.size(); ++f) {
+    const Pose& pose = truth.poses[f];
+    if (pose.dofValues.size() != static_cast<size_t>(skeleton.dofCount())) {
+      return "frame " + std::to_string(f) + ": " + std::to_string(pose.dofValues.size()) +
+             " DOF values for " + std::to_string(skeleton.dofCount()) + " DOFs";
+    }
+    int k = 0;
+    for (const Articulation& a : skeleton.articulations()) {
+      for (const Dof& dof : a.dofs) {
+        const double q = pose.dofValues[k++];
+        if (!(q >= dof.lowerLimit && q <= dof.upperLimit)) {
+          return "frame " + std::to_string(f) + ": " + a.name + "." + dof.name + " = " +
+                 std::to_string(q) + " beyond [" + std::to_string(dof.lowerLimit) + ", " +
+                 std::to_string(dof.upperLimit) + "]";
+        }
+      }
+    }
+  }
+  return "";
+}
+
 }  // namespace skelfit::test

@@ -128,6 +128,11 @@ struct GymTrial {
 /// Generates a trial; deterministic for given options.
 GymTrial generateGym(const GymOptions& options);
 
+/// The first DOF value of the truth's poses outside its template limits, or a pose with the wrong
+/// number of DOF values, described ("frame 12: LeftLeg.flex = 2.71 beyond [0, 2.6]"); empty when
+/// every pose keeps within the limits.
+std::string firstDofOutsideLimits(const GymTruth& truth);
+
 /// The point of a segment's bones nearest `local` (segment frame, mm): the bones are the segments
 /// from its joint (the origin) to each child joint and to its end site, scaled. A zoo marker's
 /// offset never points toward it.

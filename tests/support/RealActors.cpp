@@ -6,6 +6,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "TestSupport.h"
 #include "skelfit/core/Error.h"
 
 namespace skelfit::test {
@@ -13,14 +14,9 @@ namespace {
 
 /// A positive finite number, or an InputError naming the file and what was expected.
 double positiveNumber(const std::string& text, const std::string& file, const std::string& what) {
-  size_t used = 0;
-  double value = 0.0;
-  try {
-    value = std::stod(text, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used != text.size() || !std::isfinite(value) || !(value > 0.0)) {
+  const std::optional<double> number = parseWholeNumber(text);
+  const double value = number.value_or(0.0);
+  if (!number || !std::isfinite(value) || !(value > 0.0)) {
     throw InputError(ErrorKind::kInvalid, file,
                      what + " is not a positive number: '" + text + "'");
   }

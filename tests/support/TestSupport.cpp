@@ -110,16 +110,22 @@ std::vector<std::vector<Eigen::Vector3d>> readJointsCsv(const std::filesystem::p
   return joints;
 }
 
-double parseNumberOption(const std::string& option, const std::string& text) {
+std::optional<double> parseWholeNumber(const std::string& text) {
   size_t used = 0;
   double value = 0.0;
   try {
     value = std::stod(text, &used);
   } catch (const std::exception&) {
-    used = 0;
+    return std::nullopt;
   }
-  if (used != text.size()) throw std::invalid_argument(option + ": not a number: '" + text + "'");
+  if (used != text.size()) return std::nullopt;
   return value;
+}
+
+double parseNumberOption(const std::string& option, const std::string& text) {
+  const std::optional<double> value = parseWholeNumber(text);
+  if (!value) throw std::invalid_argument(option + ": not a number: '" + text + "'");
+  return *value;
 }
 
 std::vector<double> parseNumberListOption(const std::string& option, const std::string& text) {

@@ -3,6 +3,7 @@
 
 #include <Eigen/Core>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -43,6 +44,8 @@ void writeFileBytes(const std::filesystem::path& file, const std::string& bytes)
 /// A test tool's numeric option value: the whole text must be a number, else
 /// std::invalid_argument("OPTION: not a number: 'TEXT'").
 double parseNumberOption(const std::string& option, const std::string& text);
+/// `text` read whole as a number (std::stod), or none when it is not one or has a tail.
+std::optional<double> parseWholeNumber(const std::string& text);
 
 /// A test tool's comma-separated list of numbers ("1,2,2,4"), each parsed as parseNumberOption;
 /// std::invalid_argument("OPTION: no value given") when empty.

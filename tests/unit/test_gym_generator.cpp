@@ -351,18 +351,7 @@ TEST(GymGenerator, DofsStayWithinTemplateLimitsForEveryMotion) {
     options.durationSeconds = 40.0;
     options.rangeOfMotion = 1.0;
     const GymTrial gym = generateGym(options);
-    const SkeletonTemplate& skeleton = gym.truth.skeleton;
-    for (const Pose& pose : gym.truth.poses) {
-      ASSERT_EQ(pose.dofValues.size(), static_cast<size_t>(skeleton.dofCount()));
-      int k = 0;
-      for (const Articulation& a : skeleton.articulations()) {
-        for (const Dof& dof : a.dofs) {
-          ASSERT_GE(pose.dofValues[k], dof.lowerLimit) << a.name << "." << dof.name;
-          ASSERT_LE(pose.dofValues[k], dof.upperLimit) << a.name << "." << dof.name;
-          ++k;
-        }
-      }
-    }
+    EXPECT_EQ(firstDofOutsideLimits(gym.truth), "");
   }
 }
 

@@ -272,17 +272,7 @@ TEST(GymZoo, DofsStayWithinTemplateLimitsForEveryMotion) {
     GymOptions options = zooOptions(7, 20.0);
     options.motion = motion;
     const GymTrial gym = generateGym(options);
-    const SkeletonTemplate& skeleton = gym.truth.skeleton;
-    for (const Pose& pose : gym.truth.poses) {
-      int k = 0;
-      for (const Articulation& a : skeleton.articulations()) {
-        for (const Dof& dof : a.dofs) {
-          ASSERT_GE(pose.dofValues[k], dof.lowerLimit) << a.name << "." << dof.name;
-          ASSERT_LE(pose.dofValues[k], dof.upperLimit) << a.name << "." << dof.name;
-          ++k;
-        }
-      }
-    }
+    EXPECT_EQ(firstDofOutsideLimits(gym.truth), "");
   }
 }
 
