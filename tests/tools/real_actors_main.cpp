@@ -14,9 +14,11 @@
 //   and ankles; then the static trial solved with the fitted skeleton (solveTrial), compared the
 //   same way.
 //
-//   skelfit-real-actors [--data DIR] [--threads N]
+//   skelfit-real-actors [--data DIR] [--threads N] [--global JSON]
 //   skelfit-real-actors --prepare SOURCE [--data DIR]
 //
+// --global takes global settings as the project file stores them (globalSettingsFromJson), e.g.
+// '{"free_offsets": false}', to compare settings without rebuilding.
 // --data is the folder of the cut trials (default tests/data/real). --prepare rewrites them from
 // the labs' original files in SOURCE (the folder holding hdm05/ and plugin-gait/ as staged from
 // their repositories), with the project's C3D reader and writer: HDM05 bd scene 05-01 frames
@@ -72,7 +74,8 @@ struct Fit {
 
 /// The fit of the marker set's markers of `trial` (the file's other points, such as Nexus's
 /// joint centres or unlabelled points, are left out).
-Fit fitTrial(const MarkerTrial& file, const std::string& markerSetName, int threads) {
+Fit fitTrial(const MarkerTrial& file, const std::string& markerSetName, int threads,
+            GlobalSettings global) {
   const SkeletonTemplate humanoid = loadTemplate("humanoid");
   const MarkerSet markerSet = loadMarkerSet(markerSetName);
   const MarkerTrial trial = test::markerSetMarkersOnly(file, markerSet);
@@ -84,7 +87,6 @@ Fit fitTrial(const MarkerTrial& file, const std::string& markerSetName, int thre
                   : static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 64u));
   fit.local = runLocalStage(trial, humanoid, markerSet, local);
   if (!fit.local.adjustment.done) throw std::runtime_error("the local stage produced no skeleton");
-  GlobalSettings global;
   global.threads = threads;
   fit.global = runGlobalStage(trial, fit.local, markerSet, global);
   return fit;
@@ -194,6 +196,7 @@ int main(int argc, char** argv) {
   fs::path data = test::testDataFile("real");
   fs::path source;
   int threads = 0;
+  GlobalSettings global;
   try {
     const std::vector<std::string> args(argv + 1, argv + argc);
     for (size_t i = 0; i < args.size(); ++i) {
@@ -204,6 +207,8 @@ int main(int argc, char** argv) {
         data = value;
       } else if (option == "--prepare") {
         source = value;
+      } else if (option == "--global") {
+        global = globalSettingsFromJson(value, "--global");
       } else if (option == "--threads") {
         const double number = test::parseNumberOption(option, value);
         if (number < 0 || number > 1024 || number != std::floor(number)) {
@@ -239,7 +244,7 @@ int main(int argc, char** argv) {
   std::printf("== HDM05 bd vs its ASF (%s, %d frames at %g Hz, cmu41)\n", kHdmTrial,
               hdm.frameCount(), hdm.rate());
   try {
-    const Fit fit = fitTrial(hdm, "cmu41", threads);
+    const Fit fit = fitTrial(hdm, "cmu41", threads, global);
     double sum = 0.0;
     for (const AsfBone& bone : kAsfBones) {
       const double lab = asf.at(bone.asf);
@@ -262,7 +267,7 @@ int main(int argc, char** argv) {
   std::printf("== Plug-in Gait vs Vicon Nexus (%s, %d frames at %g Hz, plugin-gait)\n",
               kGaitMovement, movement.frameCount(), movement.rate());
   try {
-    const Fit fit = fitTrial(movement, "plugin-gait", threads);
+    const Fit fit = fitTrial(movement, "plugin-gait", threads, global);
     const SkeletonTemplate& skeleton = fit.global.skeleton;
     printNexusComparison("local stage", movement, skeleton,
                          localJoints(fit.local, movement.frameCount(), skeleton.articulationCount()));
