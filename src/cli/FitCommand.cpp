@@ -290,6 +290,9 @@ void addGlobalReport(const MarkerTrial& trial, const GlobalSettings& settings,
         {"template", {joint.templateOffset.x(), joint.templateOffset.y(), joint.templateOffset.z()}},
         {"moved_mm", joint.movedMm},
         {"prior_share", joint.priorShare}};
+    if (std::isfinite(joint.axisTiltDegrees)) {
+      offsets[joint.name]["axis_tilt_deg"] = joint.axisTiltDegrees;
+    }
   }
   (*report)["joint_offsets"] = offsets;
   // Per joint: coverage of the solved motion (frames posed), beside the local estimate's.

@@ -145,3 +145,79 @@ TEST(GlobalModel, LandmarkPriorIsZeroWithinItsToleranceAndItsJacobianMatchesNume
   ceres::GradientChecker::ProbeResults results;
   EXPECT_TRUE(checker.Probe(parameters, 1e-6, &results)) << results.error_log;
 }
+
+TEST(GlobalModel, TheKneesAxesAreFittedAndNotTheMarkerFreeToes) {
+  const SkeletonTemplate skeleton = loadTemplate("humanoid");
+  std::vector<int> markers(skeleton.articulationCount(), 3);
+  markers[skeleton.find("LeftToeBase")] = 0;
+  markers[skeleton.find("RightToeBase")] = 0;
+  const global::AxisModel axes = global::axisModel(skeleton, markers);
+  std::vector<std::string> names;
+  for (const auto& axis : axes.axes) names.push_back(skeleton.articulation(axis.articulation).name);
+  EXPECT_EQ(names, (std::vector<std::string>{"LeftLeg", "RightLeg"}));
+  EXPECT_EQ(axes.count, 4);
+  // With a fitted axis the knee's offset is free in 3-D (held on the plane by HingePlaneCost).
+  const global::OffsetModel model = global::offsetModel(skeleton, false, true, markers, &axes);
+  EXPECT_EQ(model.free[skeleton.find("LeftLeg")], global::kFreeOffset);
+  EXPECT_EQ(model.terms[skeleton.find("LeftLeg")].size(), 3u);
+  // phi tilts the axis: (0.1, 0) turns it by atan(0.1) toward e0, and apply() writes it.
+  const double phi[4] = {0.1, 0.0, 0.0, -0.05};
+  const Eigen::Vector3d rest = skeleton.articulation(skeleton.find("LeftLeg")).dofs[0].axis;
+  const Eigen::Vector3d tilted = axes.axis(0, phi);
+  EXPECT_NEAR(std::acos(tilted.dot(rest)), std::atan(0.1), 1e-12);
+  EXPECT_NEAR(tilted.norm(), 1.0, 1e-12);
+  SkeletonTemplate fitted = skeleton;
+  axes.apply(phi, &fitted);
+  EXPECT_LT((fitted.articulation(skeleton.find("LeftLeg")).dofs[0].axis - tilted).norm(), 1e-12);
+  EXPECT_NEAR(std::acos(fitted.articulation(skeleton.find("RightLeg")).dofs[0].axis.dot(
+                  skeleton.articulation(skeleton.find("RightLeg")).dofs[0].axis)),
+              std::atan(0.05), 1e-12);
+}
+
+TEST(GlobalModel, MarkerCostWithFittedAxesAndHingePlaneCostJacobiansMatchNumeric) {
+  SkeletonTemplate skeleton = loadTemplate("humanoid");
+  const global::PoseLayout layout(skeleton);
+  std::vector<int> markers(skeleton.articulationCount(), 3);
+  const global::AxisModel axes = global::axisModel(skeleton, markers);
+  ASSERT_GT(axes.count, 0);
+  const global::OffsetModel model = global::offsetModel(skeleton, false, true, markers, &axes);
+  std::mt19937 random(11);
+  std::vector<double> x(layout.ambientSize);
+  layout.encode(skeleton, randomPose(skeleton, random), x.data());
+  std::vector<double> theta = model.parametersOf(skeleton);
+  for (double& t : theta) t *= 1.03;
+  std::vector<double> phi(axes.count);
+  std::uniform_real_distribution<double> tilt(-0.1, 0.1);
+  for (double& p : phi) p = tilt(random);
+  double local[3] = {-30, -150, 45};
+  global::PoseManifold manifold(layout);
+  // Points below a knee (the shank, the foot), and one above it, which the axes do not move.
+  for (const char* segment : {"LeftLeg", "LeftFoot", "RightFoot", "LeftUpLeg"}) {
+    global::MarkerCost cost(skeleton, layout, model, skeleton.find(segment),
+                            Eigen::Vector3d(10, 20, 900), 0.7, &axes);
+    ASSERT_EQ(cost.parameter_block_sizes().size(), 4u);
+    std::vector<const ceres::Manifold*> manifolds = {&manifold, nullptr, nullptr, nullptr};
+    ceres::NumericDiffOptions options;
+    ceres::GradientChecker checker(&cost, &manifolds, options);
+    ceres::GradientChecker::ProbeResults results;
+    const double* parameters[4] = {x.data(), theta.data(), local, phi.data()};
+    EXPECT_TRUE(checker.Probe(parameters, 1e-6, &results)) << segment << ": " << results.error_log;
+  }
+  for (int i = 0; i < static_cast<int>(axes.axes.size()); ++i) {
+    global::HingePlaneCost cost(skeleton, model, axes, i, 3.0);
+    const std::vector<const ceres::Manifold*> manifolds = {nullptr, nullptr};
+    ceres::NumericDiffOptions options;
+    ceres::GradientChecker checker(&cost, &manifolds, options);
+    ceres::GradientChecker::ProbeResults results;
+    const double* parameters[2] = {theta.data(), phi.data()};
+    EXPECT_TRUE(checker.Probe(parameters, 1e-6, &results)) << results.error_log;
+  }
+  // The template's knee lies on the plane through the hip normal to its axis: zero residual.
+  const std::vector<double> rest = model.parametersOf(skeleton);
+  const std::vector<double> zero(axes.count, 0.0);
+  global::HingePlaneCost cost(skeleton, model, axes, 0, 3.0);
+  const double* parameters[2] = {rest.data(), zero.data()};
+  double residual = 1.0;
+  ASSERT_TRUE(cost.Evaluate(parameters, &residual, nullptr));
+  EXPECT_NEAR(residual, 0.0, 1e-9);
+}

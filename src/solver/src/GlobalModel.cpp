@@ -298,12 +298,15 @@ std::vector<std::uint8_t> freeOffsetJoints(const SkeletonTemplate& skeleton,
 }
 
 OffsetModel offsetModel(const SkeletonTemplate& skeleton, bool symmetric, bool freeOffsets,
-                        const std::vector<int>& markersOnSegment) {
+                        const std::vector<int>& markersOnSegment, const AxisModel* axes) {
   const int n = skeleton.articulationCount();
   OffsetModel model;
   model.terms.resize(n);
   model.free = freeOffsets ? freeOffsetJoints(skeleton, markersOnSegment)
                            : std::vector<std::uint8_t>(n, 0);
+  if (freeOffsets && axes) {
+    for (const AxisModel::Axis& axis : axes->axes) model.free[axis.articulation] = kFreeOffset;
+  }
   // The mirror of a symmetric pair negates the lateral (x) axis of the parent's frame.
   const Eigen::Vector3d mirror(-1.0, 1.0, 1.0);
   for (int i = 0; i < n; ++i) {
@@ -350,9 +353,55 @@ OffsetModel offsetModel(const SkeletonTemplate& skeleton, bool symmetric, bool f
   return model;
 }
 
+Eigen::Vector3d AxisModel::axis(int index, const double* phi) const {
+  const Axis& a = axes[index];
+  return (a.rest + phi[a.parameter] * a.e0 + phi[a.parameter + 1] * a.e1).normalized();
+}
+
+Eigen::Matrix<double, 3, 2> AxisModel::axisJacobian(int index, const double* phi) const {
+  const Axis& a = axes[index];
+  const Eigen::Vector3d u = a.rest + phi[a.parameter] * a.e0 + phi[a.parameter + 1] * a.e1;
+  const double norm = u.norm();
+  const Eigen::Vector3d n = u / norm;
+  const Eigen::Matrix3d projector = (Eigen::Matrix3d::Identity() - n * n.transpose()) / norm;
+  Eigen::Matrix<double, 3, 2> j;
+  j.col(0) = projector * a.e0;
+  j.col(1) = projector * a.e1;
+  return j;
+}
+
+void AxisModel::apply(const double* phi, SkeletonTemplate* skeleton) const {
+  for (size_t i = 0; i < axes.size(); ++i) {
+    skeleton->articulation(axes[i].articulation).dofs[0].axis = axis(static_cast<int>(i), phi);
+  }
+}
+
+AxisModel axisModel(const SkeletonTemplate& skeleton, const std::vector<int>& markersOnSegment) {
+  AxisModel model;
+  model.of.assign(skeleton.articulationCount(), -1);
+  for (int i = 0; i < skeleton.articulationCount(); ++i) {
+    const Articulation& a = skeleton.articulation(i);
+    if (a.parent < 0 || a.dofs.size() != 1 || markersOnSegment[i] == 0 ||
+        markersOnSegment[a.parent] == 0 || a.restTranslation.norm() < 1e-9) {
+      continue;
+    }
+    AxisModel::Axis axis;
+    axis.articulation = i;
+    axis.parameter = model.count;
+    axis.rest = a.dofs[0].axis.normalized();
+    axis.e0 = axis.rest.unitOrthogonal();
+    axis.e1 = axis.rest.cross(axis.e0).normalized();
+    model.of[i] = static_cast<int>(model.axes.size());
+    model.axes.push_back(axis);
+    model.count += 2;
+  }
+  return model;
+}
+
 void evaluatePoint(const SkeletonTemplate& skeleton, const PoseLayout& layout,
                    const OffsetModel& model, const double* x, const double* theta, int segment,
-                   const Eigen::Vector3d& local, bool withJacobians, MarkerKinematics* out) {
+                   const Eigen::Vector3d& local, bool withJacobians, MarkerKinematics* out,
+                   const AxisModel* axes, const double* phi) {
   const std::vector<int>& chain = layout.chain[segment];
   // Forward pass along the chain: joint origins, frame rotations, parent rotations.
   constexpr int kMaxDepth = 64;
@@ -365,6 +414,11 @@ void evaluatePoint(const SkeletonTemplate& skeleton, const PoseLayout& layout,
   const Eigen::Vector3d rootPosition(x[0], x[1], x[2]);
   const Eigen::Matrix3d rootRotation = quaternionAt(x + 3).normalized().toRotationMatrix();
   int axisCount = 0;
+  // Per level with a fitted axis: the rotation before its angle, the angle and the axis.
+  Eigen::Matrix3d fittedBefore[kMaxDepth];
+  double fittedAngle[kMaxDepth];
+  Eigen::Vector3d fittedAxis[kMaxDepth];
+  int fittedIndex[kMaxDepth];
   for (int level = 0; level < depth; ++level) {
     const int j = chain[level];
     const Articulation& a = skeleton.articulation(j);
@@ -373,14 +427,22 @@ void evaluatePoint(const SkeletonTemplate& skeleton, const PoseLayout& layout,
     parentRotation[level] = parentR;
     origin[level] = parentO + parentR * model.offset(skeleton, j, theta);
     Eigen::Matrix3d r = parentR * a.restRotation.toRotationMatrix();
+    fittedIndex[level] = axes && phi ? axes->of[j] : -1;
     if (layout.ambient[j] >= 0 && layout.ball[j]) {
       r = r * quaternionAt(x + layout.ambient[j]).normalized().toRotationMatrix();
     } else {
       for (size_t k = 0; k < a.dofs.size(); ++k) {
         const double angle = layout.ambient[j] >= 0 ? x[layout.ambient[j] + k]
                                                     : a.dofs[k].restValue;
-        if (layout.ambient[j] >= 0) angleAxis[axisCount++] = r * a.dofs[k].axis;
-        r = r * Eigen::AngleAxisd(angle, a.dofs[k].axis).toRotationMatrix();
+        Eigen::Vector3d dofAxis = a.dofs[k].axis;
+        if (k == 0 && fittedIndex[level] >= 0) {
+          dofAxis = axes->axis(fittedIndex[level], phi);
+          fittedBefore[level] = r;
+          fittedAngle[level] = angle;
+          fittedAxis[level] = dofAxis;
+        }
+        if (layout.ambient[j] >= 0) angleAxis[axisCount++] = r * dofAxis;
+        r = r * Eigen::AngleAxisd(angle, dofAxis).toRotationMatrix();
       }
     }
     rotation[level] = r;
@@ -392,6 +454,7 @@ void evaluatePoint(const SkeletonTemplate& skeleton, const PoseLayout& layout,
 
   out->dTangent.setZero(3, layout.tangentSize);
   out->dGroups.setZero(3, model.count);
+  out->dAxes.setZero(3, axes ? axes->count : 0);
   out->dLocal = segmentRotation;
   out->dTangent.block<3, 3>(0, 0).setIdentity();
   const Eigen::Vector3d fromRoot = p - rootPosition;
@@ -402,6 +465,22 @@ void evaluatePoint(const SkeletonTemplate& skeleton, const PoseLayout& layout,
     const Articulation& a = skeleton.articulation(j);
     for (const OffsetModel::Term& term : model.terms[j]) {
       out->dGroups.col(term.parameter) += parentRotation[level] * term.basis;
+    }
+    if (fittedIndex[level] >= 0) {
+      // p = o + B R(angle, a) w with B the rotation before the angle and w the point behind it:
+      // d(R v)/da = sin(angle) (-[v]x) + (1 - cos(angle)) (a v^T + (a . v) I).
+      const Eigen::Matrix3d& before = fittedBefore[level];
+      const Eigen::Vector3d& a = fittedAxis[level];
+      const double angle = fittedAngle[level];
+      const Eigen::Vector3d w =
+          (before * Eigen::AngleAxisd(angle, a).toRotationMatrix()).transpose() *
+          (p - origin[level]);
+      const Eigen::Matrix3d dRotated =
+          std::sin(angle) * -skew(w) +
+          (1.0 - std::cos(angle)) * (a * w.transpose() + a.dot(w) * Eigen::Matrix3d::Identity());
+      const int parameter = axes->axes[fittedIndex[level]].parameter;
+      out->dAxes.middleCols<2>(parameter) +=
+          before * dRotated * axes->axisJacobian(fittedIndex[level], phi);
     }
     const int t = layout.tangent[j];
     if (t < 0) continue;
@@ -442,10 +521,11 @@ void tangentToAmbient(const PoseLayout& layout, const double* x,
 
 MarkerCost::MarkerCost(const SkeletonTemplate& skeleton, const PoseLayout& layout,
                        const OffsetModel& model, int segment, const Eigen::Vector3d& observed,
-                       double weight)
+                       double weight, const AxisModel* axes)
     : skeleton_(skeleton),
       layout_(layout),
       model_(model),
+      axes_(axes && axes->count > 0 ? axes : nullptr),
       segment_(segment),
       observed_(observed),
       weight_(weight) {
@@ -453,6 +533,7 @@ MarkerCost::MarkerCost(const SkeletonTemplate& skeleton, const PoseLayout& layou
   mutable_parameter_block_sizes()->push_back(layout.ambientSize);
   mutable_parameter_block_sizes()->push_back(model.count);
   mutable_parameter_block_sizes()->push_back(3);
+  if (axes_) mutable_parameter_block_sizes()->push_back(axes_->count);
 }
 
 bool MarkerCost::Evaluate(double const* const* parameters, double* residuals,
@@ -460,7 +541,7 @@ bool MarkerCost::Evaluate(double const* const* parameters, double* residuals,
   MarkerKinematics k;
   const Eigen::Vector3d local(parameters[2][0], parameters[2][1], parameters[2][2]);
   evaluatePoint(skeleton_, layout_, model_, parameters[0], parameters[1], segment_, local,
-                jacobians != nullptr, &k);
+                jacobians != nullptr, &k, axes_, axes_ ? parameters[3] : nullptr);
   Eigen::Map<Eigen::Vector3d> residual(residuals);
   residual = weight_ * (observed_ - k.position);
   if (!jacobians) return true;
@@ -476,6 +557,44 @@ bool MarkerCost::Evaluate(double const* const* parameters, double* residuals,
   if (jacobians[2]) {
     Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> local(jacobians[2]);
     local = -weight_ * k.dLocal;
+  }
+  if (axes_ && jacobians[3]) {
+    Eigen::Map<Eigen::Matrix<double, 3, Eigen::Dynamic, Eigen::RowMajor>> dAxes(jacobians[3], 3,
+                                                                                axes_->count);
+    dAxes = -weight_ * k.dAxes;
+  }
+  return true;
+}
+
+HingePlaneCost::HingePlaneCost(const SkeletonTemplate& skeleton, const OffsetModel& model,
+                               const AxisModel& axes, int axisIndex, double lambda)
+    : skeleton_(skeleton), model_(model), axes_(axes), index_(axisIndex), lambda_(lambda) {
+  set_num_residuals(1);
+  mutable_parameter_block_sizes()->push_back(model.count);
+  mutable_parameter_block_sizes()->push_back(axes.count);
+}
+
+bool HingePlaneCost::Evaluate(double const* const* parameters, double* residuals,
+                              double** jacobians) const {
+  const int j = axes_.axes[index_].articulation;
+  const Eigen::Matrix3d rest = skeleton_.articulation(j).restRotation.toRotationMatrix();
+  const Eigen::Vector3d t = model_.offset(skeleton_, j, parameters[0]);
+  const Eigen::Vector3d axis = rest * axes_.axis(index_, parameters[1]);
+  residuals[0] = lambda_ * t.dot(axis);
+  if (!jacobians) return true;
+  if (jacobians[0]) {
+    std::fill(jacobians[0], jacobians[0] + model_.count, 0.0);
+    for (const OffsetModel::Term& term : model_.terms[j]) {
+      jacobians[0][term.parameter] += lambda_ * term.basis.dot(axis);
+    }
+  }
+  if (jacobians[1]) {
+    std::fill(jacobians[1], jacobians[1] + axes_.count, 0.0);
+    const Eigen::Matrix<double, 1, 2> d =
+        lambda_ * t.transpose() * rest * axes_.axisJacobian(index_, parameters[1]);
+    const int parameter = axes_.axes[index_].parameter;
+    jacobians[1][parameter] = d(0);
+    jacobians[1][parameter + 1] = d(1);
   }
   return true;
 }

@@ -60,6 +60,39 @@ class PoseManifold : public ceres::Manifold {
 /// P(q) of the header comment.
 Eigen::Matrix<double, 4, 3> quaternionPlusJacobian(const double* q);
 
+/// Fitted hinge axes (the knee's flexion axis): a hinge's axis, in its articulation's frame as
+/// Dof::axis, is
+///
+///   a(phi) = (a0 + phi_0 e_0 + phi_1 e_1) / |a0 + phi_0 e_0 + phi_1 e_1|,
+///
+/// a0 the skeleton's axis when the model was made and e_0, e_1 unit vectors normal to it, so the
+/// two parameters tilt the axis (radians, to first order) while the child segment's frame at a
+/// zero angle stays where it is: the axis moves relative to both segments, as a real knee's does
+/// relative to the template's. Only the angle's axis moves; a ball joint needs no such model (its
+/// rotation takes any axis).
+struct AxisModel {
+  struct Axis {
+    int articulation = -1;
+    int parameter = -1;  ///< first of its two parameters
+    Eigen::Vector3d rest = Eigen::Vector3d::UnitX();
+    Eigen::Vector3d e0 = Eigen::Vector3d::UnitY(), e1 = Eigen::Vector3d::UnitZ();
+  };
+  std::vector<Axis> axes;
+  std::vector<int> of;  ///< per articulation: index into `axes`, or -1
+  int count = 0;        ///< parameters (two per axis)
+
+  /// a(phi) of axes[index].
+  Eigen::Vector3d axis(int index, const double* phi) const;
+  /// d a / d phi of axes[index] (3 x 2).
+  Eigen::Matrix<double, 3, 2> axisJacobian(int index, const double* phi) const;
+  /// Writes a(phi) into the skeleton's DOF axes.
+  void apply(const double* phi, SkeletonTemplate* skeleton) const;
+};
+
+/// The hinges whose axes the data place: one-DOF articulations with markers on the segment they
+/// move and on its parent (the knees; not the marker-free toes).
+AxisModel axisModel(const SkeletonTemplate& skeleton, const std::vector<int>& markersOnSegment);
+
 /// The skeleton's shape parameters theta (P_skel of section 4.1): each articulation's rest offset
 /// in its parent's frame is linear in them,
 ///
@@ -97,9 +130,11 @@ inline constexpr std::uint8_t kFreeOffset = 3;    ///< free in 3-D
 
 /// The offset model of a template. With `freeOffsets`, the articulations get the
 /// parameterisation freeOffsetJoints() gives them, else all are length-only; `symmetric` shares
-/// the parameters of Articulation::symmetricWith pairs.
+/// the parameters of Articulation::symmetricWith pairs. A hinge whose axis `axes` fits is free in
+/// 3-D, which HingePlaneCost holds on the plane normal to the fitted axis.
 OffsetModel offsetModel(const SkeletonTemplate& skeleton, bool symmetric, bool freeOffsets,
-                        const std::vector<int>& markersOnSegment);
+                        const std::vector<int>& markersOnSegment,
+                        const AxisModel* axes = nullptr);
 
 /// How the data can place each joint in its parent's frame (kLengthOffset, kPlaneOffset or
 /// kFreeOffset). A rotation of a segment's frame that moves its markers, its child offsets and
@@ -122,29 +157,34 @@ std::vector<std::uint8_t> freeOffsetJoints(const SkeletonTemplate& skeleton,
                                            const std::vector<int>& markersOnSegment);
 
 /// Lab position of a point on a segment and its Jacobians (with respect to the tangent of the
-/// frame block, the shape parameters and the local point).
+/// frame block, the shape parameters, the local point and the fitted axes).
 struct MarkerKinematics {
   Eigen::Vector3d position;
   Eigen::Matrix<double, 3, Eigen::Dynamic> dTangent;  ///< 3 x tangentSize
   Eigen::Matrix<double, 3, Eigen::Dynamic> dGroups;   ///< 3 x OffsetModel::count
   Eigen::Matrix3d dLocal;
+  Eigen::Matrix<double, 3, Eigen::Dynamic> dAxes;     ///< 3 x AxisModel::count (with axes)
 };
 
-/// Evaluates the model of a point `local` on `segment`, with the offsets t_j(theta) of `model`.
+/// Evaluates the model of a point `local` on `segment`, with the offsets t_j(theta) of `model`
+/// and, when `axes` is given, the hinge axes a(phi) in place of the skeleton's.
 void evaluatePoint(const SkeletonTemplate& skeleton, const PoseLayout& layout,
                    const OffsetModel& model, const double* x, const double* theta, int segment,
-                   const Eigen::Vector3d& local, bool withJacobians, MarkerKinematics* out);
+                   const Eigen::Vector3d& local, bool withJacobians, MarkerKinematics* out,
+                   const AxisModel* axes = nullptr, const double* phi = nullptr);
 
 /// Converts a tangent Jacobian (rows x tangentSize) into the ambient one Ceres expects.
 void tangentToAmbient(const PoseLayout& layout, const double* x,
                       const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic>& tangentJacobian,
                       double* ambientRowMajor);
 
-/// Residual w (o - W_s(x) m), blocks {frame (ambient), shape parameters (model.count), m (3)}.
+/// Residual w (o - W_s(x) m), blocks {frame (ambient), shape parameters (model.count), m (3)},
+/// and with fitted axes (`axes` with parameters) a fourth, phi (axes->count).
 class MarkerCost : public ceres::CostFunction {
  public:
   MarkerCost(const SkeletonTemplate& skeleton, const PoseLayout& layout, const OffsetModel& model,
-             int segment, const Eigen::Vector3d& observed, double weight);
+             int segment, const Eigen::Vector3d& observed, double weight,
+             const AxisModel* axes = nullptr);
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
 
@@ -152,6 +192,7 @@ class MarkerCost : public ceres::CostFunction {
   const SkeletonTemplate& skeleton_;
   const PoseLayout& layout_;
   const OffsetModel& model_;
+  const AxisModel* axes_;
   int segment_;
   Eigen::Vector3d observed_;
   double weight_;
@@ -174,6 +215,24 @@ class FramePriorCost : public ceres::CostFunction {
   bool limits_;
   double limitWeight_;
   std::vector<Eigen::Quaterniond> restBall_;
+};
+
+/// A hinge's joint is the point of its axis nearest the parent joint: with a fitted axis, the
+/// residual lambda (t_j(theta) . R_j a(phi)), t_j the hinge's offset and R_j its rest rotation
+/// (the axis in the parent's frame). Blocks {theta (model.count), phi (axes.count)}.
+class HingePlaneCost : public ceres::CostFunction {
+ public:
+  HingePlaneCost(const SkeletonTemplate& skeleton, const OffsetModel& model,
+                 const AxisModel& axes, int axisIndex, double lambda);
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override;
+
+ private:
+  const SkeletonTemplate& skeleton_;
+  const OffsetModel& model_;
+  const AxisModel& axes_;
+  int index_;
+  double lambda_;
 };
 
 /// lambda_i (theta_i - theta0_i) per shape parameter (lambda_i already includes sqrt(F) and the

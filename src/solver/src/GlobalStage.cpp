@@ -49,6 +49,11 @@ class CeresProgress : public ceres::IterationCallback {
 
 // A sliding marker nearer its bone's axis than this stays fixed: its angle would be ill defined.
 constexpr double kMinSlidingRadiusMm = 10.0;
+/// Weight of a fitted hinge's plane condition (HingePlaneCost), per mm, per frame: strong, since
+/// it fixes a gauge (the joint's place along its axis), not a guess.
+constexpr double kHingePlaneWeight = 10.0;
+/// A fitted hinge axis tilts at most this far from the template's, radians (about 20 degrees).
+constexpr double kMaxAxisTilt = 0.35;
 
 // Unit direction of the bone below a segment (in its frame) when it has exactly one child joint
 // away from its origin; none otherwise (branching or end segments have no single bone axis).
@@ -229,6 +234,7 @@ std::string globalSettingsToJson(const GlobalSettings& s) {
   j["landmark_tolerance_mm"] = s.landmarkToleranceMm;
   j["free_offsets"] = s.freeOffsets;
   j["offset_prior"] = s.offsetPriorWeight;
+  j["fit_axes"] = s.fitAxes;
   return j.dump(2);
 }
 
@@ -261,6 +267,7 @@ GlobalSettings globalSettingsFromJson(const std::string& json, const std::string
     s.landmarkToleranceMm = j.value("landmark_tolerance_mm", s.landmarkToleranceMm);
     s.freeOffsets = j.value("free_offsets", s.freeOffsets);
     s.offsetPriorWeight = j.value("offset_prior", s.offsetPriorWeight);
+    s.fitAxes = j.value("fit_axes", s.fitAxes);
     const std::string sliding = j.value("sliding_markers", std::string("none"));
     if (sliding == "noisy") {
       s.slidingMarkers = SlidingMarkers::kNoisy;
@@ -306,8 +313,13 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   // determine them (settings.freeOffsets).
   std::vector<int> markersOnSegment(n, 0);
   for (const auto& m : markers) ++markersOnSegment[m.segment];
-  const global::OffsetModel offsets =
-      global::offsetModel(skeleton, settings.symmetric, settings.freeOffsets, markersOnSegment);
+  // Fitted hinge axes (with free offsets): two tilt parameters per hinge, phi.
+  const global::AxisModel axes = settings.freeOffsets && settings.fitAxes
+                                     ? global::axisModel(skeleton, markersOnSegment)
+                                     : global::AxisModel{};
+  std::vector<double> phi(std::max(axes.count, 1), 0.0);
+  const global::OffsetModel offsets = global::offsetModel(
+      skeleton, settings.symmetric, settings.freeOffsets, markersOnSegment, &axes);
   const int groupCount = offsets.count;
   std::vector<double> scales = offsets.parametersOf(skeleton);
   if (scales.empty()) scales.push_back(0.0);
@@ -375,6 +387,21 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   }
   auto applyScales = [&]() { offsets.apply(scales.data(), &skeleton); };
   applyScales();
+  // Per hinge with a fitted axis, the row r of r . theta = t_j(theta) . (its axis in the parent's
+  // frame), with the skeleton's current axes: zero on the plane normal to the axis.
+  auto hingePlaneRows = [&]() {
+    std::vector<Eigen::VectorXd> rows;
+    for (const auto& axis : axes.axes) {
+      const Articulation& a = skeleton.articulation(axis.articulation);
+      const Eigen::Vector3d direction = a.restRotation * a.dofs[0].axis;
+      Eigen::VectorXd row = Eigen::VectorXd::Zero(groupCount);
+      for (const auto& term : offsets.terms[axis.articulation]) {
+        row[term.parameter] += term.basis.dot(direction);
+      }
+      rows.push_back(row);
+    }
+    return rows;
+  };
 
   std::vector<int> candidates;
   for (int f = 0; f < frames; ++f) {
@@ -630,10 +657,14 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
         if (trial.isMissing(f, markers[k].trialMarker)) continue;
         auto* cost = new global::MarkerCost(skeleton, layout, offsets, markers[k].segment,
                                             trial.position(f, markers[k].trialMarker),
-                                            markers[k].weight);
+                                            markers[k].weight, &axes);
         ceres::LossFunction* loss =
             settings.huberMm > 0 ? new ceres::HuberLoss(settings.huberMm) : nullptr;
-        problem.AddResidualBlock(cost, loss, {x, scales.data(), &local[k * 3]});
+        if (axes.count > 0) {
+          problem.AddResidualBlock(cost, loss, {x, scales.data(), &local[k * 3], phi.data()});
+        } else {
+          problem.AddResidualBlock(cost, loss, {x, scales.data(), &local[k * 3]});
+        }
       }
       if (layout.tangentSize > 6) {
         problem.AddResidualBlock(new global::FramePriorCost(skeleton, layout, settings.restWeight,
@@ -648,6 +679,30 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     }
     problem.AddResidualBlock(new global::ScalePriorCost(lambda, startScales), nullptr,
                              scales.data());
+    if (axes.count > 0 && problem.HasParameterBlock(phi.data())) {
+      // The axes' tilts held toward the template's (mm per radian: the bone's length), and each
+      // hinge's joint on the plane through the parent joint normal to its fitted axis.
+      std::vector<double> axisLambda(axes.count);
+      for (const auto& axis : axes.axes) {
+        const Articulation& a = skeleton.articulation(axis.articulation);
+        const double l = settings.offsetPriorWeight * std::sqrt(double(calibration.size())) *
+                         a.lengthScale * a.restTranslation.norm();
+        axisLambda[axis.parameter] = axisLambda[axis.parameter + 1] = l;
+      }
+      problem.AddResidualBlock(
+          new global::ScalePriorCost(axisLambda, std::vector<double>(axes.count, 0.0)), nullptr,
+          phi.data());
+      for (size_t i = 0; i < axes.axes.size(); ++i) {
+        problem.AddResidualBlock(
+            new global::HingePlaneCost(skeleton, offsets, axes, static_cast<int>(i),
+                                       kHingePlaneWeight * std::sqrt(double(calibration.size()))),
+            nullptr, {scales.data(), phi.data()});
+      }
+      for (int p = 0; p < axes.count; ++p) {
+        problem.SetParameterLowerBound(phi.data(), p, -kMaxAxisTilt);
+        problem.SetParameterUpperBound(phi.data(), p, kMaxAxisTilt);
+      }
+    }
     // The landmark priors, as in the polish (lambda_m^2 per frame).
     if (settings.markerPriorWeight > 0.0) {
       const double w = settings.markerPriorWeight * std::sqrt(double(calibration.size()));
@@ -664,6 +719,9 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
       if (problem.HasParameterBlock(&local[k * 3])) {
         ordering->AddElementToGroup(&local[k * 3], 2 + k);
       }
+    }
+    if (problem.HasParameterBlock(phi.data())) {
+      ordering->AddElementToGroup(phi.data(), 2 + markerCount);
     }
     // Length coefficients within [0.5, 2]; a free offset's components within twice the bone.
     for (int i = 0; i < n; ++i) {
@@ -694,6 +752,7 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     }
   }
   applyScales();
+  axes.apply(phi.data(), &skeleton);
   for (int k = 0; k < markerCount; ++k) {
     if (!result.markerLocal[k].allFinite()) continue;  // never seen
     result.markerLocal[k] = Eigen::Vector3d(local[k * 3], local[k * 3 + 1], local[k * 3 + 2]);
@@ -758,6 +817,10 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
       reduced.noalias() -= hfs.transpose() * ldlt.solve(hfs);
       stretchGradient[c * stretches / calibration.size()] +=
           gradientShared - hfs.transpose() * ldlt.solve(gradientPose);
+    }
+    for (const auto& row : hingePlaneRows()) {
+      const double l = kHingePlaneWeight * std::sqrt(double(calibration.size()));
+      reduced.topLeftCorner(groupCount, groupCount).noalias() += l * l * row * row.transpose();
     }
     for (int g = 0; g < groupCount; ++g) {
       const double l = priorWeight[g] * std::sqrt(double(calibration.size())) * groupLength[g];
@@ -976,6 +1039,11 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
       normal(g, g) += l2;
       rhs[g] += l2 * startScales[g];
     }
+    // Each hinge with a fitted axis keeps its joint on the plane normal to that axis.
+    for (const auto& row : hingePlaneRows()) {
+      normal.topLeftCorner(groupCount, groupCount).noalias() +=
+          kHingePlaneWeight * kHingePlaneWeight * posedFrames * row * row.transpose();
+    }
     // Landmark priors (lambda_m^2 F per frame), linearised where they are active: with v the
     // landmark's excess over its nominal position relative to its joint and u = v / |v|, the
     // residual |v| - tolerance ~ u^T v - tolerance is linear in (m_k, theta).
@@ -1052,6 +1120,12 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     if (joint.templateOffset.norm() > 1e-9) {
       joint.movedMm =
           (joint.offset - joint.templateOffset.normalized() * joint.offset.norm()).norm();
+    }
+    if (axes.count > 0 && axes.of[i] >= 0) {
+      const Eigen::Vector3d fitted = a.dofs[0].axis.normalized();
+      const Eigen::Vector3d original = initial.articulation(i).dofs[0].axis.normalized();
+      joint.axisTiltDegrees =
+          std::acos(std::clamp(fitted.dot(original), -1.0, 1.0)) * 180.0 / M_PI;
     }
     for (const auto& term : offsets.terms[i]) joint.priorShare += priorShare[term.parameter];
     joint.priorShare /= static_cast<double>(offsets.terms[i].size());

@@ -82,6 +82,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <map>
 #include <optional>
 #include <string>
@@ -140,6 +141,11 @@ struct GlobalSettings {
   /// lambda_o: the prior holding a free offset toward the template's, mm of residual per mm of
   /// offset (per frame): the gauge and what the gym leaves unobserved rest on it.
   double offsetPriorWeight = 0.1;
+  /// With freeOffsets: the hinges' axes (the knees') are fitted too, two tilt angles each in the
+  /// hinge's frame (global::AxisModel), held toward the template's by offsetPriorWeight (mm per
+  /// radian of tilt, times the bone's length); each hinge's joint stays the point of its fitted
+  /// axis nearest the parent joint.
+  bool fitAxes = true;
 
   bool isValid(std::string* why) const;
 };
@@ -195,6 +201,9 @@ struct GlobalResult {
     /// Share of the information on the offset's parameters that comes from the prior toward the
     /// template (0: the data alone, 1: the prior alone).
     double priorShare = 0.0;
+    /// A hinge with a fitted axis: the angle between its fitted axis and the template's, degrees
+    /// (NaN when the axis is the template's).
+    double axisTiltDegrees = std::numeric_limits<double>::quiet_NaN();
   };
   std::vector<JointOffset> jointOffsets;
   /// Marker residual RMS of the start (the local stage's skeleton, the initial poses and each
