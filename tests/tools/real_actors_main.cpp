@@ -137,18 +137,56 @@ double meanDistance(const MarkerTrial& trial, const std::string& point, int join
   return *frames > 0 ? sum / *frames : NAN;
 }
 
-/// Prints one line per Nexus joint centre and returns the mean over knees and ankles.
+/// Mean over frames of the difference (fit - Nexus) along the knee's flexion axis, signed toward
+/// the axis' direction in the lab, and its mean size across it, mm.
+void kneeAxisSplit(const MarkerTrial& trial, const std::string& point, int joint,
+                   const SkeletonTemplate& skeleton, const std::vector<Pose>& poses,
+                   const std::vector<std::uint8_t>& posed, double* along, double* across) {
+  const int m = trial.markerIndex(point);
+  *along = *across = NAN;
+  if (m < 0 || skeleton.articulation(joint).dofs.size() != 1) return;
+  double sumAlong = 0.0, sumAcross = 0.0;
+  int frames = 0;
+  std::vector<Eigen::Isometry3d> world;
+  for (int f = 0; f < trial.frameCount() && f < static_cast<int>(poses.size()); ++f) {
+    if (trial.isMissing(f, m) || !posed[f]) continue;
+    forwardKinematics(skeleton, poses[f], &world);
+    const Eigen::Vector3d axis = world[joint].linear() * skeleton.articulation(joint).dofs[0].axis;
+    const Eigen::Vector3d d = world[joint].translation() - trial.position(f, m);
+    sumAlong += d.dot(axis);
+    sumAcross += (d - axis * d.dot(axis)).norm();
+    ++frames;
+  }
+  if (frames == 0) return;
+  *along = sumAlong / frames;
+  *across = sumAcross / frames;
+}
+
+/// Prints one line per Nexus joint centre and returns the mean over knees and ankles. With the
+/// fit's poses, a knee's line also splits the difference along and across its flexion axis (the
+/// solver puts a knee on its axis nearest the hip; Plug-in Gait halfway between the condyles).
 double printNexusComparison(const char* title, const MarkerTrial& trial,
                             const SkeletonTemplate& skeleton,
-                            const std::vector<std::vector<Eigen::Vector3d>>& joints) {
+                            const std::vector<std::vector<Eigen::Vector3d>>& joints,
+                            const std::vector<Pose>* poses = nullptr,
+                            const std::vector<std::uint8_t>* posed = nullptr) {
   std::printf("   %s\n", title);
   double kneesAndAnkles = 0.0;
   int counted = 0;
   for (const test::NexusJointCentre& centre : test::nexusJointCentres()) {
     int frames = 0;
     const double mean = meanDistance(trial, centre.point, skeleton.find(centre.joint), joints, &frames);
-    std::printf("     %-13s vs %s  mean %7.1f mm over %4d frames\n", centre.joint.c_str(),
+    std::printf("     %-13s vs %s  mean %7.1f mm over %4d frames", centre.joint.c_str(),
                 centre.point.c_str(), mean, frames);
+    double along = NAN, across = NAN;
+    if (poses && posed) {
+      kneeAxisSplit(trial, centre.point, skeleton.find(centre.joint), skeleton, *poses, *posed,
+                    &along, &across);
+    }
+    if (std::isfinite(along)) {
+      std::printf("  (along its axis %+.1f, across %.1f)", along, across);
+    }
+    std::printf("\n");
     const bool lower = centre.point.substr(1, 2) == "FE" || centre.point.substr(1, 2) == "TI";
     if (lower) {
       kneesAndAnkles += mean;
@@ -272,7 +310,8 @@ int main(int argc, char** argv) {
     printNexusComparison("local stage", movement, skeleton,
                          localJoints(fit.local, movement.frameCount(), skeleton.articulationCount()));
     printNexusComparison("whole fit", movement, skeleton,
-                         posedJoints(skeleton, fit.global.poses, fit.global.posed));
+                         posedJoints(skeleton, fit.global.poses, fit.global.posed),
+                         &fit.global.poses, &fit.global.posed);
     std::printf("   marker residual RMS %.2f mm\n", fit.global.rms);
     TrialSolveSettings solve;
     solve.motion.threads = threads;

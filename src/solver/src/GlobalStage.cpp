@@ -772,8 +772,11 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   // parameter, the share of its information that comes from its prior.
   const auto startCovariance = Clock::now();
   std::vector<double> priorShare(std::max(groupCount, 1), 1.0);
+  // The shared unknowns: theta, then phi, then the markers' positions (3 each, from markerBase).
+  const int axisCount = axes.count;
+  const int markerBase = groupCount + axisCount;
   if (calibration.size() >= 2 && groupCount > 0) {
-    const int shared = groupCount + 3 * markerCount;
+    const int shared = markerBase + 3 * markerCount;
     Eigen::MatrixXd reduced = Eigen::MatrixXd::Zero(shared, shared);
     double sumSquares = 0.0;
     int residualCount = 0;
@@ -795,7 +798,8 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
           continue;
         }
         global::evaluatePoint(skeleton, layout, offsets, x, scales.data(), markers[m].segment,
-                              result.markerLocal[m], true, &k);
+                              result.markerLocal[m], true, &k,
+                              axisCount > 0 ? &axes : nullptr, phi.data());
         const Eigen::Vector3d r =
             markers[m].weight * (trial.position(f, markers[m].trialMarker) - k.position);
         const double distance = r.norm();
@@ -806,7 +810,8 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
         Eigen::Matrix<double, 3, Eigen::Dynamic> js(3, shared);
         js.setZero();
         js.leftCols(groupCount) = k.dGroups;
-        js.block<3, 3>(0, groupCount + 3 * m) = k.dLocal;
+        if (axisCount > 0) js.middleCols(groupCount, axisCount) = k.dAxes;
+        js.block<3, 3>(0, markerBase + 3 * m) = k.dLocal;
         hff.noalias() += w2 * k.dTangent.transpose() * k.dTangent;
         hfs.noalias() += w2 * k.dTangent.transpose() * js;
         reduced.noalias() += w2 * js.transpose() * js;
@@ -818,14 +823,32 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
       stretchGradient[c * stretches / calibration.size()] +=
           gradientShared - hfs.transpose() * ldlt.solve(gradientPose);
     }
-    for (const auto& row : hingePlaneRows()) {
-      const double l = kHingePlaneWeight * std::sqrt(double(calibration.size()));
-      reduced.topLeftCorner(groupCount, groupCount).noalias() += l * l * row * row.transpose();
-    }
     for (int g = 0; g < groupCount; ++g) {
       const double l = priorWeight[g] * std::sqrt(double(calibration.size())) * groupLength[g];
       reduced(g, g) += l * l;
       priorShare[g] = reduced(g, g) > 0 ? l * l / reduced(g, g) : 1.0;
+    }
+    // The axes' prior and the hinges' plane condition, as in the calibration.
+    for (const auto& axis : axes.axes) {
+      const Articulation& a = skeleton.articulation(axis.articulation);
+      const double l = settings.offsetPriorWeight * std::sqrt(double(calibration.size())) *
+                       a.lengthScale * a.restTranslation.norm();
+      reduced(groupCount + axis.parameter, groupCount + axis.parameter) += l * l;
+      reduced(groupCount + axis.parameter + 1, groupCount + axis.parameter + 1) += l * l;
+    }
+    for (size_t i = 0; i < axes.axes.size(); ++i) {
+      const global::HingePlaneCost cost(
+          skeleton, offsets, axes, static_cast<int>(i),
+          kHingePlaneWeight * std::sqrt(double(calibration.size())));
+      const double* parameters[2] = {scales.data(), phi.data()};
+      double residual = 0.0;
+      std::vector<double> dTheta(groupCount), dPhi(axisCount);
+      double* jacobians[2] = {dTheta.data(), dPhi.data()};
+      cost.Evaluate(parameters, &residual, jacobians);
+      Eigen::VectorXd row = Eigen::VectorXd::Zero(shared);
+      for (int g = 0; g < groupCount; ++g) row[g] = dTheta[g];
+      for (int p = 0; p < axisCount; ++p) row[groupCount + p] = dPhi[p];
+      reduced.noalias() += row * row.transpose();
     }
     // The landmark priors' rows where they are active (the calibration's weights).
     if (settings.markerPriorWeight > 0.0) {
@@ -841,7 +864,7 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
         cost->Evaluate(parameters, &residual, jacobians);
         Eigen::VectorXd row = Eigen::VectorXd::Zero(shared);
         for (int g = 0; g < groupCount; ++g) row[g] = dTheta[g];
-        for (int c = 0; c < 3; ++c) row[groupCount + 3 * k + c] = dLocal[c];
+        for (int c = 0; c < 3; ++c) row[markerBase + 3 * k + c] = dLocal[c];
         reduced.noalias() += row * row.transpose();
       }
     }
