@@ -236,6 +236,44 @@ TEST(ViconMarkerSet, Nick01OnTheHumanoidKeepsLabelsAndPlacementButNotTheCalibrat
   EXPECT_NEAR(lelb.localPosition->x(), 265.65 * 290.0 / 265.116, 1e-3);
   EXPECT_NEAR(lelb.localPosition->y(), 8.76882, 1e-3);
   EXPECT_NEAR(lelb.localPosition->z(), -6.69099, 1e-3);
+  // Head and toe markers: their segments end in end sites (Head_End at 115 mm, L_Toe_End at
+  // 75 mm: constants, not calibrated lengths), so nothing is scaled; the humanoid's Head and toe
+  // frames are the model axes, as the VSK's Head and LeftToe (the foot's 15 degree pitch undone
+  // by the toe's) are.
+  const MarkerSetEntry& ariel = set.entries()[set.find("ARIEL")];
+  EXPECT_EQ(ariel.segment, "Head");
+  EXPECT_NEAR(ariel.localPosition->x(), -2.04344, 1e-9);
+  EXPECT_NEAR(ariel.localPosition->y(), 225.923, 1e-9);
+  EXPECT_NEAR(ariel.localPosition->z(), -40.7273, 1e-9);
+  const MarkerSetEntry& ltoe = set.entries()[set.find("LTOE")];
+  EXPECT_NEAR(ltoe.localPosition->x(), 1.16393, 1e-9);
+  EXPECT_NEAR(ltoe.localPosition->y(), 15.991, 1e-9);
+  EXPECT_NEAR(ltoe.localPosition->z(), 53.4657, 1e-9);
+  // The front and back shoulder markers ride the scapula: weight 0.5, no landmark.
+  for (const char* label : {"LFSH", "LBSH", "RFSH", "RBSH"}) {
+    const MarkerSetEntry& shoulder = set.entries()[set.find(label)];
+    EXPECT_EQ(shoulder.weight, 0.5) << label;
+    EXPECT_TRUE(shoulder.noisy) << label;
+    EXPECT_FALSE(shoulder.landmark) << label;
+  }
+  // The clavicle markers on a segment with one child (the shoulder joint): LFSH at (-29.644,
+  // 188.781, 77.2663) on the VSK's 221.745 mm collar, which runs from the thorax's middle along
+  // +X; on the humanoid's 161.8 mm clavicle, which runs to (150, 10, -60), the along component is
+  // scaled and the rest turned with the bone.
+  const MarkerSetEntry& lfsh = set.entries()[set.find("LFSH")];
+  EXPECT_EQ(lfsh.segment, "LeftShoulder");
+  {
+    const Eigen::Vector3d bone(150, 10, -60);
+    // In the model axes the collar's Y is +X and its X is -Y: LFSH is (188.781, 29.644,
+    // 77.2663), of which (0, 29.644, 77.2663) is across the bone.
+    const Eigen::Vector3d across(0, 29.644, 77.2663);
+    const Eigen::Vector3d expected =
+        188.781 * bone.norm() / 221.745 * bone.normalized() +
+        Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitX(), bone).toRotationMatrix() *
+            across;
+    // (the file writes the collar's turn as 1.5708 rad, hence 1e-3 mm)
+    EXPECT_LT((*lfsh.localPosition - expected).norm(), 1e-3) << lfsh.localPosition->transpose();
+  }
   // Written and read back as JSON, nothing changes.
   const MarkerSet again = parseMarkerSet(markerSetToJson(set), "again.json");
   ASSERT_EQ(again.size(), set.size());

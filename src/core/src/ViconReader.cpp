@@ -828,7 +828,11 @@ std::string labelStem(const std::string& label) {
 /// Weight, noisy and landmark flags of a marker by its label (docs/file-formats.md).
 void classifyMarker(MarkerSetEntry* entry) {
   static const std::set<std::string> kTracking = {"THI", "TIB", "SHN", "UPA", "FRM", "WRE", "HIP"};
-  static const std::set<std::string> kScapula = {"BAK", "BAC"};
+  // Shoulder-girdle skin: the scapula asymmetry marker and the front and back shoulder markers
+  // over the acromion. On Nick01's range of motion LFSH moves 40 mm against the upper arm's
+  // markers and 42 mm against the thorax's (1st to 99th percentile of their distances): they ride
+  // the scapula, which no segment of the humanoid models, so they are not held as landmarks.
+  static const std::set<std::string> kScapula = {"BAK", "BAC", "FSH", "BSH"};
   static const std::set<std::string> kOverJoint = {"SHO", "ELB", "IEL", "KNE", "KNI", "ANK"};
   const std::string stem = labelStem(entry->label);
   if (kTracking.count(stem)) {
@@ -871,6 +875,17 @@ MarkerSet viconMarkerSet(const ViconSubject& subject, const SkeletonTemplate& ta
       vicon::modelAlignment(subject, subjectFrames, target, targetFrames);
 
   const std::vector<std::vector<int>> children = vicon::subjectChildren(subject);
+  // End sites: leaf segments with a JointDummy and no markers (Head_End, L_Toe_End). Their
+  // position is a display constant, not a calibrated length, so they are no bone to scale along.
+  std::vector<int> markerCount(subject.segments.size(), 0);
+  for (const ViconMarker& marker : subject.markers) {
+    const int s = subject.findSegment(marker.segment);
+    if (s >= 0) ++markerCount[s];
+  }
+  auto isEndSite = [&](int s) {
+    return children[s].empty() && markerCount[s] == 0 &&
+           subject.segments[s].joint == ViconJointType::kDummy;
+  };
   std::vector<std::vector<int>> targetChildren(target.articulationCount());
   for (int i = 1; i < target.articulationCount(); ++i) {
     targetChildren[target.articulation(i).parent].push_back(i);
@@ -894,7 +909,10 @@ MarkerSet viconMarkerSet(const ViconSubject& subject, const SkeletonTemplate& ta
     const Eigen::Vector3d x = align * subjectFrames.rotation[s] * marker.position;
     Eigen::Vector3d converted = x;
     // Bones: the only child (or end site) of each side.
-    const std::vector<int>& subjectKids = children[s];
+    std::vector<int> subjectKids;
+    for (int child : children[s]) {
+      if (!isEndSite(child)) subjectKids.push_back(child);
+    }
     const std::vector<int>& targetKids = targetChildren[a];
     Eigen::Vector3d subjectBone = Eigen::Vector3d::Zero(), targetBone = Eigen::Vector3d::Zero();
     if (subjectKids.size() == 1) {
