@@ -14,10 +14,13 @@
 #include <exception>
 #include <filesystem>
 #include <functional>
+#include <optional>
+#include <stdexcept>
 
 #include "skelfit/app/document/Document.h"
 #include "skelfit/app/jobs/FitSolution.h"
 #include "skelfit/core/Error.h"
+#include "skelfit/core/Project.h"
 #include "skelfit/core/TrialIO.h"
 #include "skelfit/core/Vicon.h"
 #include "skelfit/envelope/EnvelopeExport.h"
@@ -66,6 +69,18 @@ bool writableDirectory(const QString& path) {
 bool fail(const QString& path, const QString& problem, QString* why) {
   if (why) *why = path + QStringLiteral(": ") + problem;
   return false;
+}
+
+// The Vicon subject file a project resource came from, when it came from one and the document
+// still uses it (the same name: the studio records a replaced resource as embedded).
+template <class Resource>
+std::optional<std::filesystem::path> viconSource(
+    const std::optional<ProjectResource<Resource>>& resource, const std::optional<Resource>& used) {
+  if (!resource || resource->origin != ResourceOrigin::kFile || !used ||
+      resource->value.name() != used->name() || !isViconSubjectPath(resource->file.string())) {
+    return std::nullopt;
+  }
+  return resource->file;
 }
 
 }  // namespace
@@ -159,8 +174,29 @@ bool Exporter::exportVsk(const QString& path, QString* why) {
   if (!fit) return fail(path, tr("there is no fit to export"), why);
   std::string name = document_->projectRecord().actor;
   if (name.empty()) name = QFileInfo(path).completeBaseName().toStdString();
+  // As `skelfit fit --vsk`: the structure of the subject the template, else the marker set, was
+  // read from; a VSK built from the skeleton when neither came from one.
+  const Project& project = document_->projectRecord();
+  std::optional<std::filesystem::path> source =
+      viconSource(project.skeletonTemplate, document_->skeletonTemplate());
+  if (!source) source = viconSource(project.markerSet, document_->markerSet());
   return attempt(path, why, [&] {
-    writeFileAtomically(toPath(path), viconSubjectFromSkeleton(fit->skeleton(), name));
+    std::string text;
+    if (source) {
+      std::optional<ViconSubject> subject;
+      try {
+        subject = readViconSubject(*source);
+      } catch (const InputError& error) {
+        // Named: the problem is the subject's, not the export's.
+        throw std::runtime_error(std::string("the subject the fit's template or marker set was "
+                                             "read from: ") +
+                                 error.what());
+      }
+      text = viconSubjectWithFit(*subject, fit->skeleton());
+    } else {
+      text = viconSubjectFromSkeleton(fit->skeleton(), name);
+    }
+    writeFileAtomically(toPath(path), text);
   });
 }
 

@@ -50,8 +50,10 @@ class Exporter : public QObject {
                  QString* why = nullptr);
   /// Writes the global stage's fitted model (joint centres and fitted markers) as C3D.
   bool exportFittedC3d(const QString& path, QString* why = nullptr);
-  /// Writes the fitted skeleton and its markers as a calibrated Vicon subject (the VSK that
-  /// `skelfit fit --vsk` writes when no subject file was given).
+  /// Writes the fitted skeleton and its markers as a calibrated Vicon subject, as `skelfit fit
+  /// --vsk` does: the structure of the subject file (.vsk, .vst) the project's template, else its
+  /// marker set, was read from while the document still uses it; else a VSK built from the
+  /// skeleton. A subject file that cannot be read any more fails the export, naming it.
   bool exportVsk(const QString& path, QString* why = nullptr);
   /// Writes the envelope's rest-pose mesh; the format follows the extension.
   bool exportEnvelopeMesh(const QString& path, QString* why = nullptr);
