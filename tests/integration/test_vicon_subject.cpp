@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <map>
+#include <string>
 #include <nlohmann/json.hpp>
 
 #include "TestSupport.h"
@@ -71,9 +73,11 @@ TEST(ViconCli, BadSubjectFilesExitTwoWithOneLineNamingTheFileAndLine) {
   EXPECT_EQ(splitLines(missing.standardError).size(), 1u);
 }
 
-// The Nick01 trial with its VSK as the marker set on the humanoid template. No accuracy bound
-// here: the fit runs, every marker is used and the outputs (with the calibrated subject) are
-// written; the written subject holds the fitted skeleton.
+// The Nick01 trial with its VSK as the marker set on the humanoid template: the fit runs, every
+// marker is used and the outputs (with the calibrated subject) are written; the written subject
+// holds the fitted skeleton. Accuracy against the VSK's own calibration (which the fit does not
+// start from): the limbs and the shoulder markers, bounds with margin over today's figures (see
+// the README's Vicon subjects).
 TEST(ViconCli, FitNick01WithItsVskUsesAll53MarkersAndWritesTheCalibratedSubject) {
   const std::filesystem::path directory = scratchDirectory("vicon-nick01");
   const std::filesystem::path out = directory / "fit";
@@ -101,6 +105,45 @@ TEST(ViconCli, FitNick01WithItsVskUsesAll53MarkersAndWritesTheCalibratedSubject)
   EXPECT_EQ(onSegment, 53);
   EXPECT_EQ(inGlobal, 52);
   EXPECT_TRUE(report["residuals"]["rms"].is_number());
+
+  // Thigh, shank, upper arm and forearm against Nick01.vsk's calibrated lengths (UpperLegLength
+  // 429.072, LowerLegLength 388.764, UpperArmLength 265.116, LowerArmLength 247.536 mm): today
+  // 4.7 mm mean, 8.6 mm worst (13.7 and 71.8 mm when the shoulder markers were landmarks and the
+  // head and toe markers were scaled along their end sites).
+  const std::map<std::string, double> vskLength = {
+      {"LeftUpLeg-LeftLeg", 429.072},      {"RightUpLeg-RightLeg", 429.072},
+      {"LeftLeg-LeftFoot", 388.764},       {"RightLeg-RightFoot", 388.764},
+      {"LeftArm-LeftForeArm", 265.116},    {"RightArm-RightForeArm", 265.116},
+      {"LeftForeArm-LeftHand", 247.536},   {"RightForeArm-RightHand", 247.536}};
+  double sum = 0.0;
+  for (const auto& [bone, length] : vskLength) {
+    ASSERT_TRUE(report["bones"][bone].is_number()) << bone;
+    const double difference = report["bones"][bone].get<double>() - length;
+    EXPECT_LT(std::abs(difference), 15.0) << bone;
+    sum += std::abs(difference);
+  }
+  EXPECT_LT(sum / vskLength.size(), 9.0);
+  // The front and back shoulder markers follow the shoulders: 10.5 to 24.2 mm today (97 to 127 mm
+  // for three of them as landmarks on the clavicles).
+  for (const char* label : {"Nick01:LFSH", "Nick01:LBSH", "Nick01:RFSH", "Nick01:RBSH"}) {
+    EXPECT_LT(report["markers"][label]["residual_rms"].get<double>(), 35.0) << label;
+  }
+  // The residual over the markers other than RTOE and RIEL: 12.0 mm today (31.5 mm). RTOE is
+  // another marker in the last 126 frames (975-1100: the trial's labels give RIWR's trajectory
+  // to RTOE while the right foot's markers are unseen; 306 mm RMS), and the right upper arm
+  // settles twisted by half a turn in the first 208 frames (RIEL 84-90 mm): both are the global
+  // stage's to reject, and keep the whole residual at 44.1 mm (52.6 mm).
+  double squares = 0.0;
+  int others = 0;
+  for (const auto& [label, marker] : report["markers"].items()) {
+    if (!marker["residual_rms"].is_number() || label == "Nick01:RTOE" || label == "Nick01:RIEL") {
+      continue;
+    }
+    squares += std::pow(marker["residual_rms"].get<double>(), 2);
+    ++others;
+  }
+  EXPECT_LT(std::sqrt(squares / others), 16.0);
+  EXPECT_LT(report["residuals"]["rms"].get<double>(), 49.0);
 
   // The calibrated subject: Nick01's structure, the fitted bones.
   const ViconSubject subject = readViconSubject(vsk);
