@@ -6,6 +6,7 @@
 #include <cmath>
 #include <map>
 #include <string>
+#include <vector>
 #include <nlohmann/json.hpp>
 
 #include "TestSupport.h"
@@ -71,6 +72,55 @@ TEST(ViconCli, BadSubjectFilesExitTwoWithOneLineNamingTheFileAndLine) {
   const CommandResult missing = runSkelfit({"markerset", (directory / "none.vsk").string()});
   EXPECT_EQ(missing.exitCode, 2);
   EXPECT_EQ(splitLines(missing.standardError).size(), 1u);
+}
+
+// Each kind of bad subject the issue lists (malformed XML, an unknown joint type, an expression
+// that does not parse, an absurd value, a duplicate name), as marker set or template: exit 2 and
+// one line naming the file and the line.
+TEST(ViconCli, EachKindOfBadSubjectIsExitTwoWithOneLine) {
+  const std::filesystem::path directory = scratchDirectory("vicon-bad-kinds");
+  const std::string head = "<?xml version=\"1.0\"?>\n<KinematicModel>\n<Parameters>\n"
+                           "<Parameter NAME=\"HipWidth\" VALUE=\"90\"/>\n</Parameters>\n"
+                           "<Skeleton>\n";
+  const std::string tail = "</Skeleton>\n</KinematicModel>\n";
+  const std::string hips = "<Segment NAME=\"Hips\"><JointFree/>";
+  struct Case {
+    std::string name, text, problem;
+  };
+  const std::vector<Case> cases = {
+      {"malformed", head + hips + "\n" + tail,
+       "line 8: not well-formed XML (Start-end tags mismatch)"},
+      {"joint", head + "<Segment NAME=\"Hips\"><JointSpiral/></Segment>\n" + tail,
+       "line 7: Segment \"Hips\": unknown joint type <JointSpiral> (JointFree, JointBall, "
+       "JointHinge, JointUniversal, JointHardySpicer, JointDummy are read)"},
+      {"expression",
+       head + hips + "<Segment NAME=\"L\" POSITION=\"HipWidth * ) 0 0\"><JointBall/></Segment>"
+                     "</Segment>\n" + tail,
+       "line 7: Segment \"L\" POSITION: unexpected ')' in \"HipWidth * ) 0 0\""},
+      {"absurd",
+       head + hips + "<Segment NAME=\"L\" POSITION=\"HipWidth*1e9 0 0\"><JointBall/></Segment>"
+                     "</Segment>\n" + tail,
+       "line 7: Segment \"L\" POSITION: absurd value 90000000000.000000 in \"HipWidth*1e9 0 0\""},
+      {"duplicate",
+       head + hips + "<Segment NAME=\"L\"><JointBall/></Segment>\n<Segment NAME=\"L\">"
+                     "<JointBall/></Segment></Segment>\n" + tail,
+       "line 8: Segment \"L\" is defined twice (also line 7)"},
+  };
+  for (const Case& c : cases) {
+    const std::filesystem::path file = directory / (c.name + ".vsk");
+    writeFileBytes(file, c.text);
+    for (const std::vector<std::string>& arguments :
+         {std::vector<std::string>{"markerset", file.string()},
+          std::vector<std::string>{"fit", testDataFile("vicon/nick_freeform_001.c3d").string(),
+                                   "--template", file.string(), "--out",
+                                   (directory / "out").string()}}) {
+      const CommandResult result = runSkelfit(arguments);
+      EXPECT_EQ(result.exitCode, 2) << c.name << " " << arguments[0];
+      EXPECT_EQ(result.standardError, "skelfit: " + file.string() + ": " + c.problem + "\n")
+          << c.name << " " << arguments[0];
+    }
+  }
+  EXPECT_FALSE(std::filesystem::exists(directory / "out"));
 }
 
 // The Nick01 trial with its VSK as the marker set on the humanoid template: the fit runs, every

@@ -541,6 +541,54 @@ TEST(ViconHostile, BadFilesAreRefusedNamingTheFileAndThePlace) {
       {wrap("<Parameter NAME=\"HipWidth\" VALUE=\"90\"/>\n",
             "<Segment NAME=\"Hips\"><JointFree/><JointBall/></Segment>\n"),
        "bad.vsk: line 7: Segment \"Hips\" has 2 joint elements; exactly one is needed"},
+      // Values that are not numbers, names that are not names, absurd orientations.
+      {wrap("<Parameter NAME=\"HipWidth\" VALUE=\"ninety\"/>\n", kLegSkeleton),
+       "bad.vsk: line 4: parameter \"HipWidth\": \"ninety\" is not a number"},
+      {wrap("<Parameter NAME=\"HipWidth\" VALUE=\"nan\"/>\n", kLegSkeleton),
+       "bad.vsk: line 4: parameter \"HipWidth\": \"nan\" is not a number"},
+      {wrap("<Parameter NAME=\"Hip Width\" VALUE=\"90\"/>\n", kLegSkeleton),
+       "bad.vsk: line 4: Parameter NAME \"Hip Width\" is not a name"},
+      {wrap("<Parameter NAME=\"HipWidth\" VALUE=\"90\"/>\n",
+            "<Segment NAME=\"Hips\" ORIENTATION=\"0 0 HipWidth\"><JointFree/></Segment>\n"),
+       "bad.vsk: line 7: Segment \"Hips\": absurd orientation"},
+      {wrap("<Parameter NAME=\"HipWidth\" VALUE=\"90\"/>\n",
+            "<Segment NAME=\"Hips\" POSITION=\"0 0 HipWidth / (HipWidth - 90)\"><JointFree/>"
+            "</Segment>\n"),
+       "bad.vsk: line 7: Segment \"Hips\" POSITION: division by zero"},
+      // Joints: a free joint below the root, Euler orders, MEAN sizes, post-joint transforms,
+      // two roots.
+      {wrap("<Parameter NAME=\"HipWidth\" VALUE=\"90\"/>\n",
+            "<Segment NAME=\"Hips\"><JointFree/><Segment NAME=\"K\"><JointFree/></Segment>"
+            "</Segment>\n"),
+       "bad.vsk: line 7: Segment \"K\": a JointFree is only read on the root segment"},
+      {wrap("<Parameter NAME=\"HipWidth\" VALUE=\"90\"/>\n",
+            "<Segment NAME=\"Hips\"><JointFree/><Segment NAME=\"K\"><JointBall "
+            "EULER-ORDER=\"XYY\"/></Segment></Segment>\n"),
+       "bad.vsk: line 7: Segment \"K\": EULER-ORDER \"XYY\" is not a permutation of XYZ"},
+      {wrap("<Parameter NAME=\"HipWidth\" VALUE=\"90\"/>\n",
+            "<Segment NAME=\"Hips\"><JointFree/><Segment NAME=\"K\"><JointHinge AXIS=\"1 0 0\" "
+            "MEAN=\"0 0\"/></Segment></Segment>\n"),
+       "bad.vsk: line 7: Segment \"K\": MEAN has 2 numbers for 1 degrees of freedom"},
+      {wrap("<Parameter NAME=\"HipWidth\" VALUE=\"90\"/>\n",
+            "<Segment NAME=\"Hips\"><JointFree/><Segment NAME=\"K\"><JointBall "
+            "INVERSE-POST-POSITION=\"0 HipWidth 0\"/></Segment></Segment>\n"),
+       "bad.vsk: line 7: JointBall of Segment \"K\": a INVERSE-POST-POSITION other than zero is "
+       "not read"},
+      {wrap("<Parameter NAME=\"HipWidth\" VALUE=\"90\"/>\n",
+            "<Segment NAME=\"Hips\"><JointFree/></Segment>\n<Segment NAME=\"Other\">"
+            "<JointFree/></Segment>\n"),
+       "bad.vsk: line 8: the <Skeleton> has more than one root segment"},
+      // Markers: STATUS, sticks naming unknown markers, a marker without a segment.
+      {wrap("<Parameter NAME=\"HipWidth\" VALUE=\"90\"/>\n", kLegSkeleton,
+            "<Marker NAME=\"LKNE\" SEGMENT=\"LeftUpLeg\" STATUS=\"maybe\"/>\n"),
+       "bad.vsk: line 15: Marker \"LKNE\": STATUS \"maybe\" is neither required nor optional"},
+      {wrap("<Parameter NAME=\"HipWidth\" VALUE=\"90\"/>\n", kLegSkeleton,
+            "<Marker NAME=\"LKNE\" SEGMENT=\"LeftUpLeg\"/>\n</Markers><Sticks>\n"
+            "<Stick MARKER1=\"LKNE\" MARKER2=\"LANK\"/>\n</Sticks><Markers>"),
+       "bad.vsk: line 17: Stick names unknown marker \"LANK\""},
+      {wrap("<Parameter NAME=\"HipWidth\" VALUE=\"90\"/>\n", kLegSkeleton,
+            "<Marker NAME=\"LKNE\"/>\n"),
+       "bad.vsk: line 15: Marker \"LKNE\" has no SEGMENT and no target in the TargetSet"},
   };
   for (const Case& c : cases) {
     const std::string message = errorOf([&] { parseViconSubject(c.text, "bad.vsk"); });
