@@ -4,6 +4,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <map>
+#include <string>
+#include <vector>
 #include <nlohmann/json.hpp>
 
 #include "TestSupport.h"
@@ -71,9 +74,60 @@ TEST(ViconCli, BadSubjectFilesExitTwoWithOneLineNamingTheFileAndLine) {
   EXPECT_EQ(splitLines(missing.standardError).size(), 1u);
 }
 
-// The Nick01 trial with its VSK as the marker set on the humanoid template. No accuracy bound
-// here: the fit runs, every marker is used and the outputs (with the calibrated subject) are
-// written; the written subject holds the fitted skeleton.
+// Each kind of bad subject the issue lists (malformed XML, an unknown joint type, an expression
+// that does not parse, an absurd value, a duplicate name), as marker set or template: exit 2 and
+// one line naming the file and the line.
+TEST(ViconCli, EachKindOfBadSubjectIsExitTwoWithOneLine) {
+  const std::filesystem::path directory = scratchDirectory("vicon-bad-kinds");
+  const std::string head = "<?xml version=\"1.0\"?>\n<KinematicModel>\n<Parameters>\n"
+                           "<Parameter NAME=\"HipWidth\" VALUE=\"90\"/>\n</Parameters>\n"
+                           "<Skeleton>\n";
+  const std::string tail = "</Skeleton>\n</KinematicModel>\n";
+  const std::string hips = "<Segment NAME=\"Hips\"><JointFree/>";
+  struct Case {
+    std::string name, text, problem;
+  };
+  const std::vector<Case> cases = {
+      {"malformed", head + hips + "\n" + tail,
+       "line 8: not well-formed XML (Start-end tags mismatch)"},
+      {"joint", head + "<Segment NAME=\"Hips\"><JointSpiral/></Segment>\n" + tail,
+       "line 7: Segment \"Hips\": unknown joint type <JointSpiral> (JointFree, JointBall, "
+       "JointHinge, JointUniversal, JointHardySpicer, JointDummy are read)"},
+      {"expression",
+       head + hips + "<Segment NAME=\"L\" POSITION=\"HipWidth * ) 0 0\"><JointBall/></Segment>"
+                     "</Segment>\n" + tail,
+       "line 7: Segment \"L\" POSITION: unexpected ')' in \"HipWidth * ) 0 0\""},
+      {"absurd",
+       head + hips + "<Segment NAME=\"L\" POSITION=\"HipWidth*1e9 0 0\"><JointBall/></Segment>"
+                     "</Segment>\n" + tail,
+       "line 7: Segment \"L\" POSITION: absurd value 90000000000.000000 in \"HipWidth*1e9 0 0\""},
+      {"duplicate",
+       head + hips + "<Segment NAME=\"L\"><JointBall/></Segment>\n<Segment NAME=\"L\">"
+                     "<JointBall/></Segment></Segment>\n" + tail,
+       "line 8: Segment \"L\" is defined twice (also line 7)"},
+  };
+  for (const Case& c : cases) {
+    const std::filesystem::path file = directory / (c.name + ".vsk");
+    writeFileBytes(file, c.text);
+    for (const std::vector<std::string>& arguments :
+         {std::vector<std::string>{"markerset", file.string()},
+          std::vector<std::string>{"fit", testDataFile("vicon/nick_freeform_001.c3d").string(),
+                                   "--template", file.string(), "--out",
+                                   (directory / "out").string()}}) {
+      const CommandResult result = runSkelfit(arguments);
+      EXPECT_EQ(result.exitCode, 2) << c.name << " " << arguments[0];
+      EXPECT_EQ(result.standardError, "skelfit: " + file.string() + ": " + c.problem + "\n")
+          << c.name << " " << arguments[0];
+    }
+  }
+  EXPECT_FALSE(std::filesystem::exists(directory / "out"));
+}
+
+// The Nick01 trial with its VSK as the marker set on the humanoid template: the fit runs, every
+// marker is used and the outputs (with the calibrated subject) are written; the written subject
+// holds the fitted skeleton. Accuracy against the VSK's own calibration (which the fit does not
+// start from): the limbs and the shoulder markers, bounds with margin over today's figures (see
+// the README's Vicon subjects).
 TEST(ViconCli, FitNick01WithItsVskUsesAll53MarkersAndWritesTheCalibratedSubject) {
   const std::filesystem::path directory = scratchDirectory("vicon-nick01");
   const std::filesystem::path out = directory / "fit";
@@ -101,6 +155,45 @@ TEST(ViconCli, FitNick01WithItsVskUsesAll53MarkersAndWritesTheCalibratedSubject)
   EXPECT_EQ(onSegment, 53);
   EXPECT_EQ(inGlobal, 52);
   EXPECT_TRUE(report["residuals"]["rms"].is_number());
+
+  // Thigh, shank, upper arm and forearm against Nick01.vsk's calibrated lengths (UpperLegLength
+  // 429.072, LowerLegLength 388.764, UpperArmLength 265.116, LowerArmLength 247.536 mm): today
+  // 4.7 mm mean, 8.6 mm worst (13.7 and 71.8 mm when the shoulder markers were landmarks and the
+  // head and toe markers were scaled along their end sites).
+  const std::map<std::string, double> vskLength = {
+      {"LeftUpLeg-LeftLeg", 429.072},      {"RightUpLeg-RightLeg", 429.072},
+      {"LeftLeg-LeftFoot", 388.764},       {"RightLeg-RightFoot", 388.764},
+      {"LeftArm-LeftForeArm", 265.116},    {"RightArm-RightForeArm", 265.116},
+      {"LeftForeArm-LeftHand", 247.536},   {"RightForeArm-RightHand", 247.536}};
+  double sum = 0.0;
+  for (const auto& [bone, length] : vskLength) {
+    ASSERT_TRUE(report["bones"][bone].is_number()) << bone;
+    const double difference = report["bones"][bone].get<double>() - length;
+    EXPECT_LT(std::abs(difference), 15.0) << bone;
+    sum += std::abs(difference);
+  }
+  EXPECT_LT(sum / vskLength.size(), 9.0);
+  // The front and back shoulder markers follow the shoulders: 10.5 to 24.2 mm today (97 to 127 mm
+  // for three of them as landmarks on the clavicles).
+  for (const char* label : {"Nick01:LFSH", "Nick01:LBSH", "Nick01:RFSH", "Nick01:RBSH"}) {
+    EXPECT_LT(report["markers"][label]["residual_rms"].get<double>(), 35.0) << label;
+  }
+  // The residual over the markers other than RTOE and RIEL: 12.0 mm today (31.5 mm). RTOE is
+  // another marker in the last 126 frames (975-1100: the trial's labels give RIWR's trajectory
+  // to RTOE while the right foot's markers are unseen; 306 mm RMS), and the right upper arm
+  // settles twisted by half a turn in the first 208 frames (RIEL 84-90 mm): both are the global
+  // stage's to reject, and keep the whole residual at 44.1 mm (52.6 mm).
+  double squares = 0.0;
+  int others = 0;
+  for (const auto& [label, marker] : report["markers"].items()) {
+    if (!marker["residual_rms"].is_number() || label == "Nick01:RTOE" || label == "Nick01:RIEL") {
+      continue;
+    }
+    squares += std::pow(marker["residual_rms"].get<double>(), 2);
+    ++others;
+  }
+  EXPECT_LT(std::sqrt(squares / others), 16.0);
+  EXPECT_LT(report["residuals"]["rms"].get<double>(), 49.0);
 
   // The calibrated subject: Nick01's structure, the fitted bones.
   const ViconSubject subject = readViconSubject(vsk);
