@@ -3,10 +3,12 @@
 // lab transforms exact.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "GymGenerator.h"
 #include "skelfit/core/Resources.h"
+#include "skelfit/solver/GlobalStage.h"
 #include "skelfit/solver/LocalStage.h"
 
 using namespace skelfit;
@@ -318,4 +320,89 @@ TEST(GymZoo, LocalStageFindsTheTruthsJointCentresOnANoiseOnlyGym) {
     ASSERT_GT(frames, gym.trial.frameCount() / 2) << name;
     EXPECT_LT(std::sqrt(squares / frames), 2.5) << name;
   }
+}
+
+// With free offsets the global stage fits the knees' flexion axes. On the noise-only zoo gym whose
+// left knee axis is tilted 3.7 degrees off the template's, with the settings for data without
+// skin artefact (free offsets, no landmark prior, the offsets' prior only holding the gauges, 40
+// calibration iterations), the whole fit meets the noise-only targets: every joint's RMS within
+// max(local + 0.5, 1.5) mm, every limb bone within 2 mm (measured: joints 0.3-1.3 mm, bones
+// within 0.6 mm), the fitted axes in the lab within 0.33 degrees of the truth's. With the
+// template's axis the left knee lies 11.7 mm along its axis from the truth on this actor.
+TEST(GymZoo, GlobalStageWithFreeOffsetsFitsTheTiltedKneeAxesAndMeetsTheNoiseOnlyTargets) {
+  GymOptions options = zooOptions(2, 20.0);
+  options.noiseMm = 0.2;
+  const GymTrial gym = generateGym(options);
+  const SkeletonTemplate humanoid = loadTemplate("humanoid");
+  const MarkerSet markerSet = loadMarkerSet("cmu41");
+  LocalSettings local;
+  local.adjustment.threads = 2;
+  const LocalResult start = runLocalStage(gym.trial, humanoid, markerSet, local);
+  ASSERT_TRUE(start.adjustment.done);
+  GlobalSettings settings;
+  settings.freeOffsets = true;
+  settings.markerPriorWeight = 0.0;
+  settings.offsetPriorWeight = 0.001;
+  settings.maxIterations = 40;
+  settings.threads = 2;
+  const GlobalResult fit = runGlobalStage(gym.trial, start, markerSet, settings);
+  const SkeletonTemplate& fitted = fit.skeleton;
+  for (const char* name : {"LeftUpLeg", "RightUpLeg", "LeftLeg", "RightLeg", "LeftFoot",
+                           "RightFoot", "LeftArm", "RightArm", "LeftForeArm", "RightForeArm",
+                           "LeftHand", "RightHand"}) {
+    const int j = fitted.find(name);
+    const JointEstimate* estimate = start.joint(name);
+    ASSERT_NE(estimate, nullptr) << name;
+    double localSquares = 0.0, squares = 0.0;
+    int localFrames = 0, frames = 0;
+    for (int f = 0; f < gym.trial.frameCount(); ++f) {
+      if (estimate->positions[f].allFinite()) {
+        localSquares += (estimate->positions[f] - gym.truth.joints[f][j]).squaredNorm();
+        ++localFrames;
+      }
+      if (!fit.posed[f]) continue;
+      squares += (jointPositions(fitted, fit.poses[f])[j] - gym.truth.joints[f][j]).squaredNorm();
+      ++frames;
+    }
+    ASSERT_GT(frames, gym.trial.frameCount() / 2) << name;
+    ASSERT_GT(localFrames, 0) << name;
+    const double localRms = std::sqrt(localSquares / localFrames);
+    EXPECT_LE(std::sqrt(squares / frames), std::max(localRms + 0.5, 1.5)) << name;
+  }
+  for (const char* bone : {"LeftUpLeg-LeftLeg", "RightUpLeg-RightLeg", "LeftLeg-LeftFoot",
+                           "RightLeg-RightFoot", "LeftArm-LeftForeArm", "RightArm-RightForeArm",
+                           "LeftForeArm-LeftHand", "RightForeArm-RightHand"}) {
+    const std::string name(bone);
+    const Articulation& a = fitted.articulation(fitted.find(name.substr(name.find('-') + 1)));
+    EXPECT_LT(std::abs(a.lengthScale * a.restTranslation.norm() - gym.truth.boneLengths.at(name)),
+              2.0)
+        << bone;
+  }
+  for (const char* name : {"LeftLeg", "RightLeg"}) {
+    const int knee = fitted.find(name);
+    double worstAngle = 0.0;
+    std::vector<Eigen::Isometry3d> truthWorld, fitWorld;
+    for (int f = 0; f < gym.trial.frameCount(); f += 10) {
+      if (!fit.posed[f]) continue;
+      forwardKinematics(gym.truth.skeleton, gym.truth.poses[f], &truthWorld);
+      forwardKinematics(fitted, fit.poses[f], &fitWorld);
+      const Eigen::Vector3d truthAxis =
+          truthWorld[knee].linear() * gym.truth.skeleton.articulation(knee).dofs[0].axis;
+      const Eigen::Vector3d fitAxis =
+          fitWorld[knee].linear() * fitted.articulation(knee).dofs[0].axis;
+      worstAngle = std::max(worstAngle, angleBetween(truthAxis, fitAxis));
+    }
+    EXPECT_LT(worstAngle, 0.5 * kDegree) << name;
+  }
+  // The report's joint offsets give each fitted axis's tilt from the template's.
+  int tilted = 0;
+  for (const GlobalResult::JointOffset& joint : fit.jointOffsets) {
+    if (!std::isfinite(joint.axisTiltDegrees)) continue;
+    ++tilted;
+    const int knee = fitted.find(joint.name);
+    const double truthTilt = angleBetween(gym.truth.skeleton.articulation(knee).dofs[0].axis,
+                                          humanoid.articulation(knee).dofs[0].axis);
+    EXPECT_NEAR(joint.axisTiltDegrees, truthTilt / kDegree, 0.6) << joint.name;
+  }
+  EXPECT_EQ(tilted, 2);
 }

@@ -49,6 +49,13 @@ class CeresProgress : public ceres::IterationCallback {
 
 // A sliding marker nearer its bone's axis than this stays fixed: its angle would be ill defined.
 constexpr double kMinSlidingRadiusMm = 10.0;
+/// The matrix of v x (.).
+Eigen::Matrix3d crossMatrix(const Eigen::Vector3d& v) {
+  Eigen::Matrix3d m;
+  m << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
+  return m;
+}
+
 /// Weight of a fitted hinge's plane condition (HingePlaneCost), per mm, per frame: strong, since
 /// it fixes a gauge (the joint's place along its axis), not a guess.
 constexpr double kHingePlaneWeight = 10.0;
@@ -389,15 +396,25 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   applyScales();
   // Per hinge with a fitted axis, the row r of r . theta = t_j(theta) . (its axis in the parent's
   // frame), with the skeleton's current axes: zero on the plane normal to the axis.
+  // Per hinge with a fitted axis, the row r of r . (theta, d phi) = t_j(theta) . (its axis in the
+  // parent's frame) linearised at the current axes (t_j . R_j a(phi + d phi) ~ t_j . R_j a +
+  // t_j0 . R_j da/dphi d phi): zero on the plane normal to the axis.
   auto hingePlaneRows = [&]() {
     std::vector<Eigen::VectorXd> rows;
-    for (const auto& axis : axes.axes) {
+    for (size_t i = 0; i < axes.axes.size(); ++i) {
+      const auto& axis = axes.axes[i];
       const Articulation& a = skeleton.articulation(axis.articulation);
-      const Eigen::Vector3d direction = a.restRotation * a.dofs[0].axis;
-      Eigen::VectorXd row = Eigen::VectorXd::Zero(groupCount);
+      const Eigen::Matrix3d rest = a.restRotation.toRotationMatrix();
+      const Eigen::Vector3d direction = rest * a.dofs[0].axis;
+      Eigen::VectorXd row = Eigen::VectorXd::Zero(groupCount + axes.count);
       for (const auto& term : offsets.terms[axis.articulation]) {
         row[term.parameter] += term.basis.dot(direction);
       }
+      const Eigen::Vector3d t = offsets.offset(skeleton, axis.articulation, scales.data());
+      const Eigen::Matrix<double, 1, 2> d =
+          t.transpose() * rest * axes.axisJacobian(static_cast<int>(i), phi.data());
+      row[groupCount + axis.parameter] = d(0);
+      row[groupCount + axis.parameter + 1] = d(1);
       rows.push_back(row);
     }
     return rows;
@@ -969,8 +986,10 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     // rotations of every posed frame fixed; IRLS weights for the Huber loss.
     // Unknowns per marker: a fixed one's position (3), a circle's centre along the bone and
     // radius (2), with each frame's angle held at its observation's.
+    // With fitted axes, a Gauss-Newton step of their tilts (axisCount columns after theta), the
+    // marker's lab position linearised in them at the current axes.
     std::vector<int> markerColumn(markerCount);
-    int shared = groupCount;
+    int shared = groupCount + axisCount;
     for (int k = 0; k < markerCount; ++k) {
       markerColumn[k] = shared;
       shared += models[k].model == TargetModel::kCircle ? 2 : 3;
@@ -1021,6 +1040,29 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
         }
         const PointTarget& model = models[k];
         const Eigen::Vector3d observedLocal = world[s].inverse() * o;
+        if (axisCount > 0) {
+          const Eigen::Vector3d point = world[s] * model.nearestPoint(observedLocal);
+          for (int j = s; j >= 0; j = skeleton.articulation(j).parent) {
+            const int index = axes.of[j];
+            if (index < 0) continue;
+            const Articulation& a = skeleton.articulation(j);
+            const double angle = result.poses[f].dofValues[skeleton.dofOffset(j)];
+            const Eigen::Vector3d& axis = a.dofs[0].axis;
+            const Eigen::Matrix3d before =
+                world[a.parent].linear() * a.restRotation.toRotationMatrix();
+            const Eigen::Vector3d w = world[j].linear().transpose() * (point - world[j].translation());
+            const Eigen::Matrix3d dRotated =
+                std::sin(angle) * -crossMatrix(w) +
+                (1.0 - std::cos(angle)) *
+                    (axis * w.transpose() + axis.dot(w) * Eigen::Matrix3d::Identity());
+            const Eigen::Matrix<double, 3, 2> block =
+                before * dRotated * axes.axisJacobian(index, phi.data());
+            for (int c = 0; c < 2; ++c) {
+              columns.push_back(groupCount + axes.axes[index].parameter + c);
+              compact.col(count++) = block.col(c);
+            }
+          }
+        }
         if (model.model == TargetModel::kCircle) {
           // x = ... + R_s (t a + r n_f), n_f the unit radial direction toward the observation.
           const Eigen::Vector3d radial = model.nearestPoint(observedLocal) - model.local;
@@ -1062,10 +1104,24 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
       normal(g, g) += l2;
       rhs[g] += l2 * startScales[g];
     }
-    // Each hinge with a fitted axis keeps its joint on the plane normal to that axis.
+    // Each hinge with a fitted axis keeps its joint on the plane normal to that axis, and the
+    // axes' tilts are held toward the template's as in the calibration (the step d phi toward
+    // -phi).
+    const int hingeColumns = groupCount + axisCount;
     for (const auto& row : hingePlaneRows()) {
-      normal.topLeftCorner(groupCount, groupCount).noalias() +=
+      normal.topLeftCorner(hingeColumns, hingeColumns).noalias() +=
           kHingePlaneWeight * kHingePlaneWeight * posedFrames * row * row.transpose();
+    }
+    for (const auto& axis : axes.axes) {
+      const Articulation& a = skeleton.articulation(axis.articulation);
+      const double l2 =
+          std::pow(settings.offsetPriorWeight * a.lengthScale * a.restTranslation.norm(), 2) *
+          posedFrames;
+      for (int c = 0; c < 2; ++c) {
+        const int column = groupCount + axis.parameter + c;
+        normal(column, column) += l2;
+        rhs[column] -= l2 * phi[axis.parameter + c];
+      }
     }
     // Landmark priors (lambda_m^2 F per frame), linearised where they are active: with v the
     // landmark's excess over its nominal position relative to its joint and u = v / |v|, the
@@ -1120,6 +1176,10 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
         }
       }
       applyScales();
+      for (int q = 0; q < axisCount; ++q) {
+        phi[q] = std::clamp(phi[q] + solution[groupCount + q], -kMaxAxisTilt, kMaxAxisTilt);
+      }
+      axes.apply(phi.data(), &skeleton);
     } else {
       result.warnings.push_back("global polish: the linear refinement was singular; skipped");
     }
