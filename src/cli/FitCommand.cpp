@@ -20,6 +20,7 @@
 #include "CommandSupport.h"
 #include "skelfit/core/Bvh.h"
 #include "skelfit/core/Error.h"
+#include "skelfit/core/FitQuality.h"
 #include "skelfit/core/Project.h"
 #include "skelfit/core/Resources.h"
 #include "skelfit/core/TrialIO.h"
@@ -338,6 +339,14 @@ void addGlobalReport(const MarkerTrial& trial, const GlobalSettings& settings,
   }
 }
 
+// The report's "quality": the fit judged as the studio judges it (good / check / bad, the
+// reasons, what to do, the limits used).
+void addQuality(const ProjectResults& results, const SkeletonTemplate& nominal,
+                const QualityThresholds& limits, nlohmann::ordered_json* report) {
+  (*report)["quality"] = nlohmann::ordered_json::parse(
+      qualityReportJson(judgeFit(results, &nominal, limits), limits));
+}
+
 // A template read from a Vicon subject, recorded as coming from its file.
 ProjectResource<SkeletonTemplate> viconTemplateResource(const ViconSubject& subject,
                                                         const std::string& file) {
@@ -485,6 +494,11 @@ int runFit(const Arguments& arguments) {
       printError(options.trial + ": no marker label matches marker set '" + markerSet.name() + "'");
       return kExitBadInput;
     }
+    // The limits of the report's quality state: the project's (as the studio judges it).
+    const QualityThresholds qualityLimits =
+        project.solver.quality.empty()
+            ? QualityThresholds()
+            : qualityThresholdsFromJson(project.solver.quality, options.project);
     LocalSettings settings;
     if (!project.solver.local.empty()) {
       settings = localSettingsFromJson(project.solver.local, options.project);
@@ -531,6 +545,8 @@ int runFit(const Arguments& arguments) {
       progress.clear();
       context = options.out;
       addGlobalReport(trial, globalSettings, markers, global, &report);
+      addQuality(makeProjectResults(trial, result, &global, &markers), skeleton, qualityLimits,
+                 &report);
       writeFileAtomically(out / "joints.csv", posedJointsCsv(trial, global));
       BvhOptions bvh;
       bvh.units = options.bvhUnits;
@@ -580,6 +596,8 @@ int runFit(const Arguments& arguments) {
     }
     writeFileAtomically(out / "joints.csv", localJointsCsv(trial, skeleton, result));
     if (result.adjustment.done) {
+      addQuality(makeProjectResults(trial, result, nullptr, nullptr), skeleton, qualityLimits,
+                 &report);
       BvhOptions bvh;
       bvh.units = options.bvhUnits;
       bvh.labUp = detectLabUp(result.adjustment.poses, result.adjustment.posed);

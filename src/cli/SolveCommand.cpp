@@ -12,6 +12,7 @@
 #include "CommandSupport.h"
 #include "Commands.h"
 #include "skelfit/core/Error.h"
+#include "skelfit/core/FitQuality.h"
 #include "skelfit/core/Project.h"
 #include "skelfit/core/Sha256.h"
 #include "skelfit/core/TrialIO.h"
@@ -159,8 +160,8 @@ double secondsSince(Clock::time_point start) {
 
 // Solves one job into DIR/<id>; an empty string on success, else why it failed.
 std::string solveJob(const Job& job, const Project& project, const SolveOptions& options,
-                     const TrialSolveSettings& settings, const fs::path& projectDirectory,
-                     ProgressLine& progress) {
+                     const TrialSolveSettings& settings, const QualityThresholds& quality,
+                     const fs::path& projectDirectory, ProgressLine& progress) {
   const auto start = Clock::now();
   const std::string what = "trial \"" + job.id + "\" (" + job.file.string() + ")";
   if (job.reference) {
@@ -206,7 +207,7 @@ std::string solveJob(const Job& job, const Project& project, const SolveOptions&
     timings.start = start;
     timings.readSeconds = readSeconds;
     writeTrialOutputs(directory, {job.id, job.name, job.file, fileSha256, options.project}, trial,
-                      solution, settings, options.bvhUnits, timings);
+                      solution, settings, quality, options.bvhUnits, timings);
     char line[512];
     std::snprintf(line, sizeof line,
                   "%s: solved %d frames (%d flagged), residual RMS %.2f mm, %.2f s (%.0f frames/s) "
@@ -258,9 +259,13 @@ int runSolve(const Arguments& arguments) {
     return kExitBadInput;
   }
   TrialSolveSettings settings;
+  QualityThresholds quality;
   try {
     if (!project.solver.global.empty()) {
       settings.motion = globalSettingsFromJson(project.solver.global, options.project);
+    }
+    if (!project.solver.quality.empty()) {
+      quality = qualityThresholdsFromJson(project.solver.quality, options.project);
     }
   } catch (const InputError& error) {
     printError(error.what());
@@ -284,7 +289,7 @@ int runSolve(const Arguments& arguments) {
   ProgressLine progress("solve", options.quiet);
   for (const Job& job : jobs) {
     const std::string failure =
-        solveJob(job, project, options, settings, projectDirectory, progress);
+        solveJob(job, project, options, settings, quality, projectDirectory, progress);
     progress.clear();
     if (!failure.empty()) {
       printError(failure);

@@ -414,6 +414,34 @@ class SolverTest : public QObject {
     const skelfit::app::QualityThresholds limits;
     QCOMPARE(skelfit::app::assessFit(results, &nominal, limits).quality, Quality::kGood);
 
+    // The shoulder girdle has limits of its own: a glenohumeral centre at 40 mm is usual on a
+    // realistic gym (30-56 mm measured), a knee at 40 mm is not.
+    results.joints["LeftArm"].precision = 40.0;
+    results.joints["LeftArm"].coverage = 0.9;
+    QCOMPARE(skelfit::app::assessFit(results, &nominal, limits).quality, Quality::kGood);
+    results.joints["LeftArm"].precision = 80.0;
+    QCOMPARE(skelfit::app::assessFit(results, &nominal, limits).reasons,
+             QStringList{QStringLiteral("joint LeftArm precision 80.0 mm (check above 75.0 mm)")});
+    results.joints["LeftArm"].precision = 20.0;
+    results.joints["LeftLeg"].precision = 40.0;
+    QCOMPARE(skelfit::app::assessFit(results, &nominal, limits).reasons,
+             QStringList{QStringLiteral("joint LeftLeg precision 40.0 mm (check above 25.0 mm)")});
+    results.joints["LeftLeg"].precision = 4.0;
+    QVERIFY(skelfit::isShoulderGirdleJoint("RightShoulder"));
+    QVERIFY(skelfit::isShoulderGirdleJoint("L_Humerus"));
+    QVERIFY(skelfit::isShoulderGirdleJoint("LeftArm"));
+    QVERIFY(!skelfit::isShoulderGirdleJoint("LeftForeArm"));
+    QVERIFY(!skelfit::isShoulderGirdleJoint("LeftLeg"));
+    // A pelvis half-width (under 150 mm) 13 % asymmetric, as hip centres 10 mm off make it, is
+    // not judged.
+    const std::string hip = "Hips-LeftUpLeg";
+    QVERIFY(results.bones.count(hip) && results.bones.count("Hips-RightUpLeg"));
+    const double hipLength = results.bones[hip].length;
+    results.bones[hip].length = 1.13 * results.bones["Hips-RightUpLeg"].length;
+    QVERIFY(0.5 * (results.bones[hip].length + results.bones["Hips-RightUpLeg"].length) < 150.0);
+    QCOMPARE(skelfit::app::assessFit(results, &nominal, limits).quality, Quality::kGood);
+    results.bones[hip].length = hipLength;
+
     // One forearm 20 % longer than the other: asymmetric (check); twice as long: off the
     // template's proportions (bad).
     const int forearm = nominal.find("LeftForeArm");

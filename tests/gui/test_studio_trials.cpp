@@ -165,6 +165,24 @@ class TrialsTest : public QObject {
     QVERIFY(!alone.solveAllButton()->isEnabled());
   }
 
+  // The reopened project's fit, judged in the Solver dock's bar, reads as its report.json says.
+  void theSavedFitIsJudgedAsItsReportSays() {
+    const std::optional<skelfit::app::QualityAssessment>& judged =
+        window_->solverPanel()->quality();
+    QVERIFY(judged.has_value());
+    const nlohmann::json report =
+        nlohmann::json::parse(skelfit::test::readFileBytes(directory_ / "fit" / "report.json"));
+    QCOMPARE(QString::fromStdString(report["quality"]["state"].get<std::string>()), judged->word());
+    QCOMPARE(QString::fromStdString(report["quality"]["state"].get<std::string>()),
+             QStringLiteral("good"));
+    QStringList reasons;
+    for (const auto& reason : report["quality"]["reasons"]) {
+      reasons << QString::fromStdString(reason.get<std::string>());
+    }
+    QCOMPARE(reasons, judged->reasons);
+    QVERIFY(window_->solverPanel()->progressBar()->format().contains("good"));
+  }
+
   void addingTrialsIsAnUndoableEdit() {
     const int undoBefore = document()->undoStack()->count();
     QVERIFY(panel()->addTrials({walkFile(), squatFile()}));
@@ -345,6 +363,62 @@ class TrialsTest : public QObject {
     // report.json: the same but for the timings of the run.
     QVERIFY(reportWithoutTimings(directory_ / "exported" / "report.json") ==
             reportWithoutTimings(cli / "report.json"));
+  }
+
+  // Issue 16: a trial of another actor solved at 51 mm RMS read "solved" like a good one. It
+  // reads bad in the dock, in red, and its exported report and `skelfit solve`'s say the same.
+  void aTrialOfAnotherActorIsBadInTheDockAndInTheReports() {
+    skelfit::test::GymOptions options = takeOptions(skelfit::test::GymMotion::kWalk, 1);
+    options.seed += 40;
+    options.scale = 1.25;
+    const fs::path file = directory_ / "other-actor.c3d";
+    skelfit::writeC3d(skelfit::test::generateGym(options).trial, file);
+    const int undoBefore = document()->undoStack()->index();
+    QVERIFY(panel()->addTrials({QString::fromStdString(file.string())}));
+    const std::string id = model()->idOf(model()->rowCount() - 1);
+    QCOMPARE(id, std::string("other-actor"));
+    QSignalSpy finished(panel(), &TrialsPanel::solveFinished);
+    QString why;
+    QVERIFY2(panel()->solve({id}, &why), qPrintable(why));
+    QVERIFY(finished.wait(300000));
+    QCOMPARE(state(id), TrialState::kSolved);
+    const int row = model()->rowOf(id);
+    const QModelIndex stateCell = model()->index(row, TrialsModel::kStateColumn);
+    QCOMPARE(stateCell.data().toString(), QStringLiteral("solved \u2014 bad"));
+    QCOMPARE(stateCell.data(Qt::ForegroundRole).value<QBrush>().color(),
+             skelfit::app::qualityColor(skelfit::app::Quality::kBad));
+    const std::optional<skelfit::app::QualityAssessment> judged = model()->qualityOf(row);
+    QVERIFY(judged.has_value());
+    const double rms = panel()->solvedTrial(id)->solution.motion.rms;
+    std::printf("another actor solved with this one's skeleton: marker RMS %.2f mm, %s\n", rms,
+                qPrintable(judged->word()));
+    QVERIFY2(stateCell.data(Qt::ToolTipRole).toString().contains(judged->reasons.front()),
+             qPrintable(stateCell.data(Qt::ToolTipRole).toString()));
+
+    // The exported report and the CLI's (the file solved outside the project) say the same.
+    const QString exported = QString::fromStdString((directory_ / "other-exported").string());
+    QVERIFY(panel()->exportTrial(id, exported));
+    const nlohmann::json report = nlohmann::json::parse(
+        skelfit::test::readFileBytes(directory_ / "other-exported" / "report.json"));
+    QCOMPARE(QString::fromStdString(report["quality"]["state"].get<std::string>()),
+             QStringLiteral("bad"));
+    QStringList reasons;
+    for (const auto& reason : report["quality"]["reasons"]) {
+      reasons << QString::fromStdString(reason.get<std::string>());
+    }
+    QCOMPARE(reasons, judged->reasons);
+    QCOMPARE(QString::fromStdString(report["quality"]["advice"].get<std::string>()),
+             judged->advice);
+    const skelfit::test::CommandResult solve = skelfit::test::runSkelfit(
+        {"solve", "--project", project_.string(), file.string(), "--out",
+         (directory_ / "other-cli").string()});
+    QVERIFY2(solve.exitCode == 0, solve.standardError.c_str());
+    const nlohmann::json cli = nlohmann::json::parse(
+        skelfit::test::readFileBytes(directory_ / "other-cli" / "other-actor" / "report.json"));
+    QVERIFY2(cli["quality"] == report["quality"], cli["quality"].dump().c_str());
+
+    while (document()->undoStack()->index() > undoBefore) document()->undoStack()->undo();
+    QCOMPARE(model()->rowCount(), 2);
   }
 
   void aRefitMakesTheSolvedTrialsStale() {

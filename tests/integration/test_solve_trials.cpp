@@ -12,6 +12,7 @@
 
 #include "GymGenerator.h"
 #include "TestSupport.h"
+#include "skelfit/core/FitQuality.h"
 #include "skelfit/core/Project.h"
 #include "skelfit/core/TrialIO.h"
 
@@ -527,4 +528,112 @@ TEST(SolveTrials, TheProjectsSlidingCirclesLetThoseMarkersSlideInAnotherTake) {
       circleRms, circleJoints, fixedRms, fixedJoints);
   EXPECT_LT(circleRms, 0.4 * fixedRms);
   EXPECT_LT(circleJoints, fixedJoints - 0.4);
+}
+
+// The reports judge the fit and each solve good / check / bad as the studio does (one
+// implementation: skelfit/core/FitQuality.h), against the project's thresholds.
+TEST(SolveTrials, TheReportsJudgeTheFitAndEachSolveAsTheStudioDoes) {
+  const Session& s = session();
+  ASSERT_EQ(s.fit.exitCode, 0) << s.fit.standardError;
+  ASSERT_EQ(s.solve.exitCode, 0) << s.solve.standardError;
+  const QualityThresholds defaults;
+  const nlohmann::json limits = nlohmann::json::parse(qualityThresholdsToJson(defaults));
+  auto reasonsOf = [](const QualityAssessment& assessment) {
+    return nlohmann::json(assessment.reasons);
+  };
+
+  // The gym's fit: good, and what the project's saved results are judged (the studio's bar).
+  const auto fitReport = nlohmann::json::parse(readFileBytes(s.directory / "fit" / "report.json"));
+  const Project project = loadProject(s.project);
+  ASSERT_TRUE(project.results && project.skeletonTemplate);
+  const QualityAssessment fitted =
+      judgeFit(*project.results, &project.skeletonTemplate->value, defaults);
+  EXPECT_EQ(fitReport["quality"]["state"], "good") << fitReport["quality"].dump();
+  EXPECT_EQ(fitReport["quality"]["state"], qualityName(fitted.quality));
+  EXPECT_EQ(fitReport["quality"]["reasons"], reasonsOf(fitted));
+  EXPECT_EQ(fitReport["quality"]["headline"], fitted.headline);
+  EXPECT_FALSE(fitReport["quality"].contains("advice"));
+  EXPECT_EQ(fitReport["quality"]["thresholds"], limits);
+
+  // A take of the same actor is not bad; its state is the one of its figures.
+  const auto walk =
+      nlohmann::json::parse(readFileBytes(s.directory / "solved" / "walk" / "report.json"));
+  const QualityAssessment walkJudged = judgeTrialSolve(
+      walk["residuals"]["rms"].get<double>(),
+      static_cast<int>(walk["residuals"]["flagged_frames"].size()), walk["frames"].get<int>(),
+      defaults);
+  EXPECT_NE(walkJudged.quality, Quality::kBad);
+  EXPECT_EQ(walk["quality"]["state"], qualityName(walkJudged.quality));
+  EXPECT_EQ(walk["quality"]["reasons"], reasonsOf(walkJudged));
+
+  // A take of another, larger actor solved with this actor's skeleton: bad, saying why.
+  GymOptions otherActor = takeOptions(GymMotion::kWalk, 0, 4.0);
+  otherActor.seed = 97;
+  otherActor.scale = 1.25;
+  writeC3d(generateGym(otherActor).trial, s.directory / "other-actor.c3d");
+  const CommandResult other =
+      runSkelfit({"solve", "--project", s.project.string(),
+                  (s.directory / "other-actor.c3d").string(), "--out",
+                  (s.directory / "other").string()});
+  ASSERT_EQ(other.exitCode, 0) << other.standardError;
+  const auto otherReport =
+      nlohmann::json::parse(readFileBytes(s.directory / "other" / "other-actor" / "report.json"));
+  const double otherRms = otherReport["residuals"]["rms"].get<double>();
+  std::printf("quality: walk %s (%.2f mm), another actor %s (%.2f mm)\n",
+              walk["quality"]["state"].get<std::string>().c_str(),
+              walk["residuals"]["rms"].get<double>(),
+              otherReport["quality"]["state"].get<std::string>().c_str(), otherRms);
+  EXPECT_EQ(otherReport["quality"]["state"], "bad");
+  char reason[96];
+  std::snprintf(reason, sizeof reason, "marker RMS %.1f mm (bad above 10.0 mm)", otherRms);
+  ASSERT_FALSE(otherReport["quality"]["reasons"].empty());
+  EXPECT_EQ(otherReport["quality"]["reasons"][0], reason);
+  EXPECT_NE(otherReport["quality"]["advice"].get<std::string>().find("same actor"),
+            std::string::npos);
+
+  // The project's thresholds are the ones used and echoed; wrong ones are a bad input.
+  Project strict = project;
+  strict.solver.quality = R"({"markerRmsCheckMm": 0.05, "markerRmsBadMm": 0.1})";
+  saveProject(strict, s.directory / "strict.skelfit");
+  const CommandResult judged =
+      runSkelfit({"solve", "--project", (s.directory / "strict.skelfit").string(), "walk",
+                  "--out", (s.directory / "strict").string()});
+  ASSERT_EQ(judged.exitCode, 0) << judged.standardError;
+  const auto strictReport =
+      nlohmann::json::parse(readFileBytes(s.directory / "strict" / "walk" / "report.json"));
+  EXPECT_EQ(strictReport["quality"]["state"], "bad");
+  EXPECT_EQ(strictReport["quality"]["thresholds"]["markerRmsBadMm"], 0.1);
+  strict.solver.quality = R"({"markerRmsBadMm": "high"})";
+  saveProject(strict, s.directory / "strict.skelfit");
+  const CommandResult refused =
+      runSkelfit({"solve", "--project", (s.directory / "strict.skelfit").string(), "walk",
+                  "--out", (s.directory / "strict").string()});
+  EXPECT_EQ(refused.exitCode, 2);
+  EXPECT_EQ(refused.standardError, "skelfit: " + (s.directory / "strict.skelfit").string() +
+                                       ": solver.quality.markerRmsBadMm: must be a number\n");
+}
+
+// A gym whose left and right wrist labels are swapped: the fit runs but is bad, and says so.
+TEST(SolveTrials, AFitOfMislabelledMarkersIsReportedBad) {
+  const fs::path directory = scratchDirectory("quality-bad-fit");
+  GymTrial gym = generateGym(takeOptions(GymMotion::kRangeOfMotion, 3, 8.0));
+  std::vector<std::string> labels = gym.trial.labels();
+  int swapped = 0;
+  for (size_t i = 0; i < labels.size() && swapped < 2; ++i) {
+    if (labels[i].size() < 2 || labels[i][0] != 'L') continue;
+    const auto mirror = std::find(labels.begin(), labels.end(), "R" + labels[i].substr(1));
+    if (mirror == labels.end() || labels[i].find("WR") == std::string::npos) continue;
+    gym.trial.setLabel(static_cast<int>(i), *mirror);
+    gym.trial.setLabel(static_cast<int>(mirror - labels.begin()), labels[i]);
+    ++swapped;
+  }
+  ASSERT_EQ(swapped, 2);
+  writeC3d(gym.trial, directory / "swapped.c3d");
+  const CommandResult fit = runSkelfit(
+      {"fit", (directory / "swapped.c3d").string(), "--out", (directory / "fit").string()});
+  ASSERT_EQ(fit.exitCode, 0) << fit.standardError;
+  const auto report = nlohmann::json::parse(readFileBytes(directory / "fit" / "report.json"));
+  std::printf("quality of a fit with swapped wrist labels: %s\n", report["quality"].dump().c_str());
+  EXPECT_EQ(report["quality"]["state"], "bad");
+  EXPECT_NE(report["quality"]["advice"].get<std::string>().find("What to do"), std::string::npos);
 }

@@ -32,7 +32,8 @@ double secondsSince(Clock::time_point start) {
 
 nlohmann::ordered_json reportJson(const TrialOutputSource& source, const MarkerTrial& trial,
                                   const TrialSolution& solution, const FilledTrial& filled,
-                                  const TrialSolveSettings& settings) {
+                                  const TrialSolveSettings& settings,
+                                  const QualityThresholds& quality) {
   const GlobalResult& motion = solution.motion;
   nlohmann::ordered_json report;
   report["trial"] = source.id;
@@ -58,6 +59,10 @@ nlohmann::ordered_json reportJson(const TrialOutputSource& source, const MarkerT
                          {"flagged_frames", flagged},
                          {"frame_rms", frameRms},
                          {"seen_markers", solution.seenMarkers}};
+  // The state the studio's Trials dock shows for this solve (good / check / bad).
+  report["quality"] = nlohmann::ordered_json::parse(qualityReportJson(
+      judgeTrialSolve(motion.rms, static_cast<int>(flagged.size()), trial.frameCount(), quality),
+      quality));
   nlohmann::ordered_json markers = nlohmann::ordered_json::object();
   int filledTotal = 0;
   for (size_t m = 0; m < solution.markers.size(); ++m) {
@@ -141,8 +146,8 @@ std::string unsolvedTrialProblem(const MarkerTrial& trial, const TrialSolution& 
 
 void writeTrialOutputs(const std::filesystem::path& directory, const TrialOutputSource& source,
                        const MarkerTrial& trial, const TrialSolution& solution,
-                       const TrialSolveSettings& settings, BvhUnits bvhUnits,
-                       const TrialOutputTimings& timings) {
+                       const TrialSolveSettings& settings, const QualityThresholds& quality,
+                       BvhUnits bvhUnits, const TrialOutputTimings& timings) {
   const auto startWrite = Clock::now();
   const double solveSeconds =
       solution.motion.timings.empty() ? 0.0 : solution.motion.timings.back().second;
@@ -156,7 +161,7 @@ void writeTrialOutputs(const std::filesystem::path& directory, const TrialOutput
   C3dWriteOptions c3d;
   c3d.filledMask = filled.filledMask;
   writeC3d(filled.trial, directory / "filled.c3d", c3d);
-  nlohmann::ordered_json report = reportJson(source, trial, solution, filled, settings);
+  nlohmann::ordered_json report = reportJson(source, trial, solution, filled, settings, quality);
   const double writeSeconds = secondsSince(startWrite);
   report["timings"] = {
       {"read", timings.readSeconds},

@@ -109,14 +109,18 @@ SolverSettingsPanel::SolverSettingsPanel(QWidget* parent) : QWidget(parent) {
     addDouble(quality, badName, label + tr(", bad"), tip, 0.0, maximum, decimals, bad);
   };
   pair("markerRmsCheckMm", "markerRmsBadMm", tr("Marker RMS (mm)"),
-       tr("The fit's marker residual RMS (the joint RMS after the local stage only), or a solved "
-          "trial's"),
+       tr("The fit's marker residual RMS (of the global stage), or a solved trial's"),
        1000.0, 1, [](SolverSettings& s) -> double& { return s.quality.markerRmsCheckMm; },
        [](SolverSettings& s) -> double& { return s.quality.markerRmsBadMm; });
   pair("precisionCheckMm", "precisionBadMm", tr("Worst joint precision (mm)"),
-       tr("The largest precision (eq. 11) of the fitted joints"), 1000.0, 1,
-       [](SolverSettings& s) -> double& { return s.quality.precisionCheckMm; },
+       tr("The largest precision (eq. 11) of the fitted joints but the shoulder girdle's"),
+       1000.0, 1, [](SolverSettings& s) -> double& { return s.quality.precisionCheckMm; },
        [](SolverSettings& s) -> double& { return s.quality.precisionBadMm; });
+  pair("shoulderPrecisionCheckMm", "shoulderPrecisionBadMm", tr("Worst shoulder precision (mm)"),
+       tr("The largest precision of the shoulder girdle's joints (shoulder, clavicle, upper "
+          "arm), which the gym pins less well than the others"),
+       1000.0, 1, [](SolverSettings& s) -> double& { return s.quality.shoulderPrecisionCheckMm; },
+       [](SolverSettings& s) -> double& { return s.quality.shoulderPrecisionBadMm; });
   pair("coverageCheck", "coverageBad", tr("Lowest joint coverage"),
        tr("The smallest share of frames a joint's centre was estimated in (judged below these)"),
        1.0, 2, [](SolverSettings& s) -> double& { return s.quality.coverageCheck; },

@@ -406,7 +406,8 @@ bool TrialsPanel::exportTrial(const std::string& id, const QString& directory, Q
     writeTrialOutputs(target,
                       {solved->id, solved->name, solved->file, solved->sha256,
                        document_->projectPath().toStdString()},
-                      *solved->trial, solved->solution, solved->settings, units, solved->timings);
+                      *solved->trial, solved->solution, solved->settings,
+                      document_->solverSettings().quality, units, solved->timings);
   } catch (const std::exception& failure) {
     return refuse(jobErrorMessage(failure, directory, tr("not enough memory to write it")));
   }

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "skelfit/core/Bvh.h"
+#include "skelfit/core/FitQuality.h"
 #include "skelfit/core/MarkerTrial.h"
 #include "skelfit/core/SkeletonTemplate.h"
 #include "skelfit/solver/GlobalStage.h"
@@ -58,11 +59,12 @@ struct TrialOutputTimings {
 
 /// Writes joints.csv, skeleton.bvh (in `bvhUnits`, lab up detected from the poses), filled.c3d
 /// and report.json into `directory` (which must exist), each atomically, in that order.
-/// `trial` is the trial `solution` was solved from with `settings`. InputError (kIo, naming the
-/// file) when a file cannot be written.
+/// `trial` is the trial `solution` was solved from with `settings`; report.json's "quality" judges
+/// the solve against `quality` (the project's thresholds, skelfit/core/FitQuality.h). InputError
+/// (kIo, naming the file) when a file cannot be written.
 void writeTrialOutputs(const std::filesystem::path& directory, const TrialOutputSource& source,
                        const MarkerTrial& trial, const TrialSolution& solution,
-                       const TrialSolveSettings& settings, BvhUnits bvhUnits,
-                       const TrialOutputTimings& timings);
+                       const TrialSolveSettings& settings, const QualityThresholds& quality,
+                       BvhUnits bvhUnits, const TrialOutputTimings& timings);
 
 }  // namespace skelfit
