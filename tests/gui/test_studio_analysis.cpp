@@ -415,6 +415,33 @@ class AnalysisTest : public QObject {
     const std::vector<Eigen::Vector3d> fitted0 = centresAt(fit->local.joints);
     QVERIFY(view->drawnCentres() == fitted0);
 
+    // The centres are drawn larger than a few millimetres, over the skeleton's joint spheres and
+    // the envelope (issue 16: 9 mm dots hidden inside the 18 mm joints): in the picture, the
+    // yellow of the centres covers pixels that are not yellow without them.
+    QVERIFY(view->skeletonBoneCount() > 0);
+    QVERIFY(view->centreRadius() >= 10.0);
+    QVERIFY(view->centresDrawnOver());
+    view->renderNow();
+    const QImage withCentres = view->grabView();
+    view->setCentresVisible(false);
+    view->renderNow();
+    const QImage withoutCentres = view->grabView();
+    view->setCentresVisible(true);
+    QVERIFY(!withCentres.isNull() && withCentres.size() == withoutCentres.size());
+    auto yellow = [](QRgb c) {
+      return qRed(c) > 150 && qGreen(c) > 130 && qBlue(c) < 110 && qRed(c) - qBlue(c) > 90;
+    };
+    int shown = 0;
+    for (int y = 0; y < withCentres.height(); ++y) {
+      for (int x = 0; x < withCentres.width(); ++x) {
+        if (yellow(withCentres.pixel(x, y)) && !yellow(withoutCentres.pixel(x, y))) ++shown;
+      }
+    }
+    withCentres.save(directory_ + "/centres.png");
+    std::printf("centres: %d drawn, %d pixels of theirs in the view (%dx%d)\n",
+                view->drawnCentreCount(), shown, withCentres.width(), withCentres.height());
+    QVERIFY2(shown > 20 * view->drawnCentreCount(), qPrintable(QString::number(shown)));
+
     // Through the weights table, as the user edits it.
     skelfit::app::MarkerWeightsModel* model = window_->markerWeightsPanel()->model();
     const QModelIndex cell =
@@ -437,7 +464,7 @@ class AnalysisTest : public QObject {
       // mean move over the frames.
       double largest = 0.0;
       std::string mostMoved;
-      for (const skelfit::JointEstimate& joint : *preview->joints()) {
+      for (const skelfit::JointEstimate& joint : quarter) {
         for (const skelfit::JointEstimate& before : fit->local.joints) {
           if (before.articulation != joint.articulation) continue;
           double sum = 0.0;
@@ -454,7 +481,7 @@ class AnalysisTest : public QObject {
         }
       }
       const QString status = window_->statusBar()->currentMessage();
-      QVERIFY2(status.contains(QStringLiteral("moves the centre of %1 by %2 mm")
+      QVERIFY2(status.startsWith(QStringLiteral("Centre of %1 moved %2 mm")
                                    .arg(QString::fromStdString(mostMoved))
                                    .arg(largest, 0, 'f', 1)),
                qPrintable(status));

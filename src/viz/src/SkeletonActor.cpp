@@ -182,6 +182,7 @@ void SkeletonActor::setUniformColor(const Color& color) {
 }
 
 void SkeletonActor::setJointRadius(double radius) { impl_->sphere->SetRadius(radius); }
+double SkeletonActor::jointRadius() const { return impl_->sphere->GetRadius(); }
 void SkeletonActor::setBoneRadius(double radius) { impl_->tubes->SetRadius(radius); }
 
 void SkeletonActor::setBonesAsLines(bool lines) {

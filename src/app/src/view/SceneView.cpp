@@ -42,6 +42,10 @@ constexpr int kClickSlop = 4;
 constexpr double kPickTolerance = 14.0;
 // Camera presets frame the markers within this many seconds of the current frame.
 constexpr double kPresetWindowSeconds = 1.0;
+// The centres of rotation: spheres this large (mm), in a colour no segment has, drawn over the
+// scene (the skeleton's 18 mm joint spheres and the envelope would hide them), so that a few
+// millimetres of move after a weight edit show.
+constexpr double kCentreRadiusMm = 12.0;
 
 }  // namespace
 
@@ -49,6 +53,8 @@ struct SceneView::Impl {
   QVTKOpenGLNativeWidget* widget = nullptr;
   vtkNew<vtkGenericOpenGLRenderWindow> window;
   vtkNew<vtkRenderer> renderer;
+  // Drawn over `renderer` with its camera: the centres of rotation.
+  vtkNew<vtkRenderer> overlay;
   vtkNew<vtkCornerAnnotation> annotation;
   vtkNew<vtkAxesActor> orientationAxes;
   vtkNew<vtkOrientationMarkerWidget> orientation;
@@ -96,6 +102,11 @@ SceneView::SceneView(QWidget* parent) : QWidget(parent), impl_(std::make_unique<
   renderer->SetBackground2(0.19, 0.21, 0.25);
   // No FXAA: with Mesa in software it leaves the 3D layer black in VTK 9.1.
   impl_->window->AddRenderer(renderer);
+  impl_->window->SetNumberOfLayers(2);
+  impl_->overlay->SetLayer(1);
+  impl_->overlay->SetActiveCamera(renderer->GetActiveCamera());
+  impl_->overlay->InteractiveOff();
+  impl_->window->AddRenderer(impl_->overlay);
 
   vtkNew<vtkInteractorStyleTrackballCamera> style;
   impl_->window->GetInteractor()->SetInteractorStyle(style);
@@ -105,9 +116,9 @@ SceneView::SceneView(QWidget* parent) : QWidget(parent), impl_(std::make_unique<
   impl_->skeleton.addTo(renderer);
   impl_->skeleton.setVisible(false);
   impl_->envelope.addTo(renderer);
-  impl_->centres.addTo(renderer);
-  impl_->centres.setUniformColor({1.0, 1.0, 1.0});
-  impl_->centres.setJointRadius(9.0);
+  impl_->centres.addTo(impl_->overlay);
+  impl_->centres.setUniformColor({1.0, 0.9, 0.1});
+  impl_->centres.setJointRadius(kCentreRadiusMm);
   impl_->centres.setVisible(false);
   impl_->referentialActor.addTo(renderer);
   impl_->referentialActor.setVisible(false);
@@ -465,6 +476,15 @@ void SceneView::updateCentres() {
   }
   impl_->centres.setSkeleton(centres, std::vector<int>(centres.size(), -1));
   impl_->centres.setVisible(true);
+}
+
+double SceneView::centreRadius() const { return impl_->centres.jointRadius(); }
+
+double SceneView::skeletonJointRadius() const { return impl_->skeleton.jointRadius(); }
+
+bool SceneView::centresDrawnOver() const {
+  return impl_->centres.jointActor() && impl_->overlay->HasViewProp(impl_->centres.jointActor()) &&
+         impl_->overlay->GetLayer() > impl_->renderer->GetLayer();
 }
 
 void SceneView::setCentresVisible(bool visible) {

@@ -38,6 +38,7 @@ class SkeletonActor : public SceneObject {
 
   /// Joint sphere radius in mm (default 18); bone tube radius in mm (default 7).
   void setJointRadius(double radius);
+  double jointRadius() const;
   void setBoneRadius(double radius);
   /// Draws bones as thin lines instead of tubes.
   void setBonesAsLines(bool lines);

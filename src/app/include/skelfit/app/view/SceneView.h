@@ -91,11 +91,17 @@ class SceneView : public QWidget {
   /// The envelope's vertices as drawn in the current frame (lab mm); empty when not shown.
   std::vector<Eigen::Vector3f> envelopeVertices() const;
 
-  /// Whether the local stage's centres of rotation of the document's fit are drawn (small white
-  /// spheres, the current frame's estimate of every joint; default true).
+  /// Whether the local stage's centres of rotation of the document's fit are drawn (yellow
+  /// spheres, the current frame's estimate of every joint, drawn over the skeleton and the
+  /// envelope; default true).
   void setCentresVisible(bool visible);
   /// Number of centres of rotation drawn now.
   int drawnCentreCount() const;
+  /// Radius of the centres' spheres, and of the skeleton's joint spheres, mm.
+  double centreRadius() const;
+  double skeletonJointRadius() const;
+  /// True when the centres are drawn over the rest of the scene (a renderer of a higher layer).
+  bool centresDrawnOver() const;
 
   // Trajectories in a segment's referential and live joint estimates ---------------------
 
