@@ -12,6 +12,8 @@
 #include "skelfit/app/document/Document.h"
 #include "skelfit/app/jobs/FitSolution.h"
 #include "skelfit/app/models/MarkerListModel.h"
+#include "skelfit/app/models/MarkerWeightsModel.h"
+#include "skelfit/solver/Partition.h"
 #include "skelfit/app/view/MissingStrip.h"
 #include "skelfit/app/document/TrialLoader.h"
 #include "skelfit/core/Resources.h"
@@ -330,6 +332,84 @@ class DocumentTest : public QObject {
     QCOMPARE(document.associations().size(), size_t{1});
     QCOMPARE(document.associations().front().label, std::string("EXTRA"));
     QCOMPARE(document.associations().front().segment, std::string("Head"));
+  }
+
+  // Issue 16: the lists showed markers unassigned that the fit then put on segments through
+  // their rigid sets. Before any fit, the Markers and Weights lists show what the solver's rule
+  // (assignMarkers) gives for the partition's sets and the manual associations as they are.
+  void theListsShowWhatTheNextFitAssignsThroughTheRigidSets() {
+    Document document;
+    MarkerListModel list;
+    list.setDocument(&document);
+    skelfit::app::MarkerWeightsModel weights;
+    weights.setDocument(&document);
+    document.setTrial(smallTrial());
+    document.setSkeletonTemplate(skelfit::loadTemplate("humanoid"));
+    document.setMarkerSet(headAndKneeSet());
+    const MarkerTrial& trial = *document.trial();
+    const int extra = 3, star = 4;  // "EXTRA" and "*3": in no marker set
+    auto segmentShown = [&](int marker) {
+      const QString inList = list.index(marker, MarkerListModel::kSegmentColumn).data().toString();
+      const QString inWeights =
+          weights.index(marker, skelfit::app::MarkerWeightsModel::kSegmentColumn)
+              .data()
+              .toString();
+      return inList == inWeights || (inList == "unassigned" && inWeights.isEmpty())
+                 ? inList
+                 : QStringLiteral("lists disagree: %1 / %2").arg(inList, inWeights);
+    };
+    // What the solver gives for the same sets and overrides.
+    auto solverSegment = [&](int marker) {
+      skelfit::PartitionResult sets;
+      for (const skelfit::RigidSetRecord& record : document.partition().sets) {
+        std::vector<int> members;
+        for (const std::string& label : record.labels) members.push_back(document.markerOfLabel(label));
+        std::sort(members.begin(), members.end());
+        sets.sets.push_back(members);
+      }
+      const auto assignments = skelfit::assignMarkers(
+          trial, *document.markerSet(), *document.skeletonTemplate(), sets,
+          skelfit::app::effectiveLocalSettings({}, document.partition(), document.associations())
+              .overrides);
+      const skelfit::MarkerAssignment& a = assignments[static_cast<size_t>(marker)];
+      if (a.segment < 0) return QStringLiteral("unassigned");
+      const QString name =
+          QString::fromStdString(document.skeletonTemplate()->articulation(a.segment).name);
+      return a.source == "partition" ? name + " (rigid set)" : name;
+    };
+    QCOMPARE(segmentShown(extra), QStringLiteral("unassigned"));
+
+    // EXTRA rides with the head's markers, "*3" with the knee's.
+    skelfit::PartitionRecord partition;
+    partition.sets = {{{"LFHD", "RFHD", "EXTRA"}, "Head"}, {{"LKNE", "*3"}, "LeftLeg"}};
+    document.setPartition(partition);
+    QCOMPARE(segmentShown(extra), QStringLiteral("Head (rigid set)"));
+    QCOMPARE(segmentShown(star), QStringLiteral("LeftLeg (rigid set)"));
+    for (int m = 0; m < trial.markerCount(); ++m) QCOMPARE(segmentShown(m), solverSegment(m));
+    QVERIFY(list.index(extra, MarkerListModel::kSegmentColumn).data(Qt::FontRole).value<QFont>()
+                .italic());
+    QVERIFY(weights.index(extra, skelfit::app::MarkerWeightsModel::kSegmentColumn)
+                .data(Qt::FontRole)
+                .value<QFont>()
+                .italic());
+
+    // In a head set and a knee set, EXTRA's sets disagree: the solver leaves it out, so do the
+    // lists.
+    partition.sets[1].labels.push_back("EXTRA");
+    document.setPartition(partition);
+    QCOMPARE(segmentShown(extra), QStringLiteral("unassigned"));
+    QCOMPARE(solverSegment(extra), QStringLiteral("unassigned"));
+
+    // A manual association decides, and an "unassigned" one leaves "*3" out of the fit.
+    skelfit::MarkerAssociation byHand;
+    byHand.label = "*3";
+    document.setAssociations({byHand});
+    QCOMPARE(segmentShown(star), QStringLiteral("unassigned"));
+    QCOMPARE(solverSegment(star), QStringLiteral("unassigned"));
+    byHand.segment = "Head";
+    document.setAssociations({byHand});
+    QCOMPARE(segmentShown(star), QStringLiteral("Head"));
+    QCOMPARE(solverSegment(star), QStringLiteral("Head"));
   }
 
   void missingRunsAreTheGapsOfOneMarker() {

@@ -461,6 +461,10 @@ class SavingTest : public QObject {
     window->openFile(directory_ + "/session.skelfit");
     QVERIFY(!window->isLoading());
     QVERIFY2(question.contains("not saved"), qPrintable(question));
+    // The project is what would be saved: the prompt names it (here the new one on the trial).
+    QVERIFY2(question.contains(QStringLiteral("new project on %1")
+                                   .arg(QFileInfo(trialPath_).fileName())),
+             qPrintable(question));
     QCOMPARE(window->document()->trialPath(), trialPath_);
     QCOMPARE(weightOf(window.get(), "LFHD"), 0.6);
     question.clear();

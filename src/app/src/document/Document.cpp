@@ -6,6 +6,8 @@
 
 #include "skelfit/app/jobs/FitSolution.h"
 #include "skelfit/envelope/Envelope.h"
+#include "skelfit/solver/LocalStage.h"
+#include "skelfit/solver/Partition.h"
 
 namespace skelfit::app {
 
@@ -91,6 +93,7 @@ void Document::setMarkerSet(std::optional<MarkerSet> markerSet) {
 }
 
 void Document::updateAssignment() {
+  rigidSetSegments_.reset();
   segmentOfMarker_.clear();
   segmentNames_.clear();
   entryOfMarker_.clear();
@@ -140,6 +143,47 @@ QString Document::segmentNameOfMarker(int marker) const {
   return segmentNames_[static_cast<size_t>(segment)];
 }
 
+QString Document::segmentByRigidSetOfMarker(int marker) const {
+  if (!trial_ || marker < 0 || marker >= trial_->markerCount()) return {};
+  if (!rigidSetSegments_) {
+    std::vector<QString> segments(static_cast<size_t>(trial_->markerCount()));
+    // What the next fit does: assignMarkers on the sets, with the associations as overrides.
+    std::vector<MarkerAssignment> assignments;
+    const SkeletonTemplate* skeleton = template_ ? &*template_ : nullptr;
+    if (!partition_.sets.empty() && markerSet_ && skeleton) {
+      PartitionResult sets;
+      sets.threshold = partition_.threshold;
+      for (const RigidSetRecord& record : partition_.sets) {
+        std::vector<int> members;
+        for (const std::string& label : record.labels) {
+          const int m = markerOfLabel(label);
+          if (m >= 0) members.push_back(m);
+        }
+        std::sort(members.begin(), members.end());
+        members.erase(std::unique(members.begin(), members.end()), members.end());
+        if (!members.empty()) sets.sets.push_back(std::move(members));
+      }
+      assignments =
+          assignMarkers(*trial_, *markerSet_, *skeleton, sets,
+                        effectiveLocalSettings(LocalSettings{}, partition_, associations_).overrides);
+    } else if (fit_ && !fit_->restored &&
+               static_cast<int>(fit_->local.assignments.size()) == trial_->markerCount()) {
+      assignments = fit_->local.assignments;
+      skeleton = &fit_->skeleton();
+    }
+    for (size_t m = 0; m < assignments.size() && m < segments.size(); ++m) {
+      const MarkerAssignment& assignment = assignments[m];
+      if (assignment.source != "partition" || segmentOfMarker(static_cast<int>(m)) >= 0 ||
+          assignment.segment < 0 || assignment.segment >= skeleton->articulationCount()) {
+        continue;
+      }
+      segments[m] = QString::fromStdString(skeleton->articulation(assignment.segment).name);
+    }
+    rigidSetSegments_ = std::move(segments);
+  }
+  return (*rigidSetSegments_)[static_cast<size_t>(marker)];
+}
+
 int Document::assignedMarkerCount() const {
   return static_cast<int>(std::count_if(segmentOfMarker_.begin(), segmentOfMarker_.end(),
                                         [](int s) { return s >= 0; }));
@@ -184,6 +228,7 @@ void Document::reportModified() {
 
 void Document::setPartition(PartitionRecord partition) {
   partition_ = std::move(partition);
+  rigidSetSegments_.reset();
   emit partitionChanged();
 }
 
@@ -306,6 +351,7 @@ void Document::setFitSolution(std::shared_ptr<const FitSolution> solution) {
   // A fit is the gym's.
   viewGym();
   fit_ = std::move(solution);
+  rigidSetSegments_.reset();
   envelope_.reset();
   if (fit_) {
     motion_ = fit_->motion;
@@ -325,6 +371,7 @@ void Document::setFitSolution(std::shared_ptr<const FitSolution> solution) {
 void Document::restoreFitSolution(std::shared_ptr<const FitSolution> solution) {
   viewGym();
   fit_ = std::move(solution);
+  rigidSetSegments_.reset();
   envelope_.reset();
   if (fit_) motion_ = fit_->motion;
   emit fitSolutionChanged();

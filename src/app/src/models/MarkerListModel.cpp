@@ -35,11 +35,13 @@ void MarkerListModel::setDocument(Document* document) {
         emit dataChanged(index(0, 0), index(rowCount() - 1, kColumnCount - 1));
       }
     });
-    connect(document_, &Document::fitSolutionChanged, this, [this] {
+    auto segmentsChanged = [this] {
       if (rowCount() > 0) {
         emit dataChanged(index(0, kSegmentColumn), index(rowCount() - 1, kSegmentColumn));
       }
-    });
+    };
+    connect(document_, &Document::fitSolutionChanged, this, segmentsChanged);
+    connect(document_, &Document::partitionChanged, this, segmentsChanged);
     connect(document_, &Document::currentFrameChanged, this, &MarkerListModel::onFrameChanged);
     connect(document_, &QObject::destroyed, this, [this] {
       beginResetModel();
@@ -143,8 +145,9 @@ QVariant MarkerListModel::data(const QModelIndex& index, int role) const {
       if (index.column() == kSegmentColumn && document_->segmentOfMarker(marker) < 0 &&
           !segmentByRigidSet(marker).isEmpty()) {
         return tr("Neither the marker set nor a manual association puts %1 on a segment; the "
-                  "last fit put it on %2 through its rigid set. Choose its segment here to keep "
-                  "it, or \"unassigned\" to leave it out of the fit.")
+                  "next fit puts it on %2 through its rigid set (the segment of the partition's "
+                  "sets it is in). Choose its segment here to keep it, or \"unassigned\" to "
+                  "leave it out of the fit.")
             .arg(QString::fromStdString(trial.labels()[marker]), segmentByRigidSet(marker));
       }
       QString tip = tr("%1: seen in %2 of %3 frames")
@@ -203,18 +206,7 @@ Qt::ItemFlags MarkerListModel::flags(const QModelIndex& index) const {
 }
 
 QString MarkerListModel::segmentByRigidSet(int marker) const {
-  const std::shared_ptr<const FitSolution>& fit = document_ ? document_->fitSolution() : nullptr;
-  if (!fit || fit->restored || !document_->hasTrial() ||
-      static_cast<int>(fit->local.assignments.size()) != document_->trial()->markerCount() ||
-      marker < 0 || marker >= static_cast<int>(fit->local.assignments.size())) {
-    return {};
-  }
-  const MarkerAssignment& assignment = fit->local.assignments[static_cast<size_t>(marker)];
-  if (assignment.source != "partition" || assignment.segment < 0 ||
-      assignment.segment >= fit->skeleton().articulationCount()) {
-    return {};
-  }
-  return QString::fromStdString(fit->skeleton().articulation(assignment.segment).name);
+  return document_ ? document_->segmentByRigidSetOfMarker(marker) : QString();
 }
 
 QStringList MarkerListModel::segmentChoices() const {

@@ -24,6 +24,9 @@ void MarkerWeightsModel::setDocument(Document* document) {
   if (document_) {
     connect(document_, &Document::trialChanged, this, &MarkerWeightsModel::reset);
     connect(document_, &Document::assignmentChanged, this, &MarkerWeightsModel::refresh);
+    // The segment a marker gets through its rigid sets follows the partition and the fit.
+    connect(document_, &Document::partitionChanged, this, &MarkerWeightsModel::refresh);
+    connect(document_, &Document::fitSolutionChanged, this, &MarkerWeightsModel::refresh);
   }
   reset();
 }
@@ -61,8 +64,13 @@ QVariant MarkerWeightsModel::data(const QModelIndex& index, int role) const {
       switch (index.column()) {
         case kLabelColumn:
           return LabelDisplay::instance()->label(document_->trial()->labels()[marker]);
-        case kSegmentColumn:
-          return document_->segmentNameOfMarker(marker);
+        case kSegmentColumn: {
+          // As the Markers list shows it: what the next fit uses.
+          const QString segment = document_->segmentNameOfMarker(marker);
+          const QString bySet = document_->segmentByRigidSetOfMarker(marker);
+          if (!segment.isEmpty() || bySet.isEmpty() || role == Qt::EditRole) return segment;
+          return tr("%1 (rigid set)").arg(bySet);
+        }
         case kWeightColumn:
           return document_->weightOfMarker(marker);
         default:
@@ -75,6 +83,12 @@ QVariant MarkerWeightsModel::data(const QModelIndex& index, int role) const {
       if (index.column() != kLabelColumn) return {};
       return toQColor(markerColor(*document_, marker));
     case Qt::FontRole: {
+      if (index.column() == kSegmentColumn && document_->segmentOfMarker(marker) < 0 &&
+          !document_->segmentByRigidSetOfMarker(marker).isEmpty()) {
+        QFont font;
+        font.setItalic(true);
+        return font;
+      }
       const bool overridden =
           association && ((index.column() == kWeightColumn && association->weight) ||
                           (index.column() == kNoisyColumn && association->noisy));

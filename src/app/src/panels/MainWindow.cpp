@@ -40,6 +40,7 @@
 #include <algorithm>
 #include <filesystem>
 #include <functional>
+#include <utility>
 
 #include "skelfit/app/document/Document.h"
 #include "skelfit/app/document/DocumentCommands.h"
@@ -766,8 +767,8 @@ QString MainWindow::assignmentSummary() const {
   const QString rigid =
       byRigidSet == 0
           ? QString()
-          : tr("; the last fit also put %n unassigned marker(s) on segments through their rigid "
-               "sets (in italics in the list)",
+          : tr("; the next fit also puts %n marker(s) on segments through their rigid sets "
+               "(in italics in the lists)",
                nullptr, byRigidSet);
   const int assigned = document_->assignedMarkerCount();
   const QString name = document_->markerSet()
@@ -1042,12 +1043,17 @@ void MainWindow::setUpAnalysis() {
   // The joints re-estimated when a weight or noisy flag is edited, drawn as the centres.
   jointPreview_ = new JointPreview(this);
   jointPreview_->setDocument(document_);
-  connect(jointPreview_, &JointPreview::previewChanged, this, [this] {
+  connect(jointPreview_, &JointPreview::previewChanged, this, [this, previewed = false]() mutable {
     ui_->sceneView->setPreviewJoints(jointPreview_->joints());
+    const bool wasPreviewed = std::exchange(previewed, jointPreview_->joints() != nullptr);
     // How far the edit moved the centres: the joint that moved most, mean over frames.
     const std::shared_ptr<const FitSolution>& fit = document_->fitSolution();
     const auto& preview = jointPreview_->joints();
-    if (!fit || !preview) return;
+    if (!fit) return;
+    if (!preview) {
+      if (wasPreviewed) statusBar()->showMessage(tr("Centres of rotation back at the fit's"));
+      return;
+    }
     double largest = 0.0;
     QString moved;
     for (const JointEstimate& joint : *preview) {
@@ -1068,7 +1074,8 @@ void MainWindow::setUpAnalysis() {
     }
     if (moved.isEmpty()) return;
     statusBar()->showMessage(
-        tr("The edit moves the centre of %1 by %2 mm on average (the largest move)")
+        tr("Centre of %1 moved %2 mm (its mean move over the frames, the largest of the "
+           "joints)")
             .arg(moved)
             .arg(largest, 0, 'f', 1));
   });

@@ -82,6 +82,12 @@ class Document : public QObject {
   QString segmentNameOfMarker(int marker) const;
   /// Number of trial markers assigned to a segment.
   int assignedMarkerCount() const;
+  /// The segment the next fit puts a marker on through its rigid sets, when neither the marker
+  /// set nor a manual association assigns it: the solver's rule (assignMarkers: the segment of
+  /// the sets it is in, each set on the segment most of its assigned markers are on, when they
+  /// agree) applied to the partition's sets and the manual associations as they are now (the
+  /// last fit's assignment while the partition has no sets); empty otherwise.
+  QString segmentByRigidSetOfMarker(int marker) const;
   /// Number of distinct segment indices segmentOfMarker() can return (for colour palettes).
   int segmentCount() const;
 
@@ -255,6 +261,8 @@ class Document : public QObject {
   std::optional<SkeletonTemplate> template_;
   std::optional<MarkerSet> markerSet_;
   std::vector<int> segmentOfMarker_;
+  // segmentByRigidSetOfMarker() of every trial marker; computed when first asked after a change.
+  mutable std::optional<std::vector<QString>> rigidSetSegments_;
   std::vector<QString> segmentNames_;  // indexed by segment index
   std::vector<int> entryOfMarker_;     // marker-set entry of each trial marker, or -1
   int currentFrame_ = 0;

@@ -58,8 +58,9 @@ class MarkerListModel : public QAbstractTableModel {
   /// The segments a marker can be put on: the template's articulations, else the marker set's
   /// segments in order of first appearance.
   QStringList segmentChoices() const;
-  /// The segment the last fit run here put a marker on through its rigid set (neither the marker
-  /// set nor a manual association assigns it; the list shows it as "LeftArm (rigid set)"), or "".
+  /// The segment the next fit puts a marker on through its rigid sets (neither the marker set nor
+  /// a manual association assigns it; the list shows it as "LeftArm (rigid set)"), or "" (see
+  /// Document::segmentByRigidSetOfMarker).
   QString segmentByRigidSet(int marker) const;
   /// Puts several markers on a segment ("" detaches them) as one undoable edit. False (nothing
   /// changed) for an unknown segment or when nothing would change.
