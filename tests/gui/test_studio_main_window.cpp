@@ -28,6 +28,8 @@
 #include "skelfit/app/view/Screenshot.h"
 #include "skelfit/app/view/LabelDisplay.h"
 #include "skelfit/app/models/MarkerListModel.h"
+#include "skelfit/app/models/MarkerWeightsModel.h"
+#include "skelfit/app/panels/MarkerWeightsPanel.h"
 #include "skelfit/core/Resources.h"
 #include <QStatusBar>
 #include <QUndoStack>
@@ -676,6 +678,49 @@ class MainWindowTest : public QObject {
     hide->setChecked(false);
     QCOMPARE(skelfit::app::LabelDisplay::instance()->label("Bastia:LFHD"),
              QStringLiteral("Bastia:LFHD"));
+  }
+
+  // Issue 16: subject prefixes filled the labels. Hidden on request in every list: the Markers
+  // and Weights lists and the Plots' marker choices (the same pair stays chosen).
+  void subjectPrefixesAreHiddenInEveryList() {
+    skelfit::test::StudioTrialOptions prefixed = options_;
+    prefixed.labelPrefix = "Bastia:";
+    const QString path = skelfit::test::guiScratchDirectory("prefixes") + "/prefixed.c3d";
+    skelfit::test::writeStudioTrial(path.toStdString(), prefixed);
+    auto window = std::make_unique<MainWindow>();
+    window->setInteractive(false);
+    window->setRecordsRecentFiles(false);
+    window->show();
+    QVERIFY(QTest::qWaitForWindowExposed(window.get()));
+    window->openFile(path);
+    window->waitForLoad();
+    const std::string full = window->document()->trial()->labels()[2];
+    QVERIFY(full.rfind("Bastia:", 0) == 0);
+    const QString bare = QString::fromStdString(full.substr(7));
+    auto* hide = window->findChild<QAction*>("actionHideSubjectPrefixes");
+    auto* first = window->plotsPanel()->findChild<QComboBox*>("firstMarkerCombo");
+    auto* second = window->plotsPanel()->findChild<QComboBox*>("secondMarkerCombo");
+    QVERIFY(hide && first && second);
+    first->setCurrentIndex(2);
+    second->setCurrentIndex(3);
+    auto shown = [&] {
+      return QStringList{
+          window->markerListModel()->index(2, skelfit::app::MarkerListModel::kLabelColumn).data().toString(),
+          window->markerWeightsPanel()
+              ->model()
+              ->index(2, skelfit::app::MarkerWeightsModel::kLabelColumn)
+              .data()
+              .toString(),
+          first->currentText()};
+    };
+    hide->setChecked(false);
+    QCOMPARE(shown(), (QStringList{QString::fromStdString(full), QString::fromStdString(full),
+                                   QString::fromStdString(full)}));
+    hide->setChecked(true);
+    QCOMPARE(shown(), (QStringList{bare, bare, bare}));
+    QCOMPARE(second->currentIndex(), 3);
+    hide->setChecked(false);
+    QCOMPARE(first->currentText(), QString::fromStdString(full));
   }
 
   // Issue 16, as Nexus and Mokka users expect: the selected marker's gaps one after another, and

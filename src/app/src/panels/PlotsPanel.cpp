@@ -29,6 +29,7 @@
 #include "detail/ViewSupport.h"
 #include "skelfit/app/document/Document.h"
 #include "skelfit/app/jobs/FitSolution.h"
+#include "skelfit/app/view/LabelDisplay.h"
 #include "skelfit/viz/Color.h"
 
 namespace skelfit::app {
@@ -74,6 +75,8 @@ PlotsPanel::PlotsPanel(QWidget* parent) : QWidget(parent), impl_(std::make_uniqu
   jointCombo_->setToolTip(tr("The joint whose DOFs are plotted"));
   firstMarkerCombo_ = new QComboBox(this);
   secondMarkerCombo_ = new QComboBox(this);
+  firstMarkerCombo_->setObjectName(QStringLiteral("firstMarkerCombo"));
+  secondMarkerCombo_->setObjectName(QStringLiteral("secondMarkerCombo"));
   firstMarkerCombo_->setToolTip(tr("First marker of the pair"));
   secondMarkerCombo_->setToolTip(tr("Second marker of the pair"));
   controls->addWidget(kindCombo_);
@@ -113,6 +116,7 @@ PlotsPanel::PlotsPanel(QWidget* parent) : QWidget(parent), impl_(std::make_uniqu
   for (QComboBox* combo : {jointCombo_, firstMarkerCombo_, secondMarkerCombo_}) {
     connect(combo, qOverload<int>(&QComboBox::currentIndexChanged), this, [this] { updateData(); });
   }
+  connect(LabelDisplay::instance(), &LabelDisplay::changed, this, [this] { updateChoices(); });
   updateChoices();
   updateData();
 }
@@ -192,19 +196,36 @@ void PlotsPanel::updateChoices() {
   // Markers of the trial.
   const std::shared_ptr<const MarkerTrial> trial = document_ ? document_->trial() : nullptr;
   const int markers = trial ? trial->markerCount() : 0;
-  if (firstMarkerCombo_->count() != markers ||
-      (trial && markers > 0 &&
-       firstMarkerCombo_->itemText(0) != QString::fromStdString(trial->labels()[0]))) {
+  // The labels as the lists show them (View > Hide Subject Prefixes).
+  const LabelDisplay* display = LabelDisplay::instance();
+  const bool sameMarkers = firstMarkerCombo_->count() == markers;
+  bool sameLabels = sameMarkers;
+  for (int m = 0; sameLabels && m < markers; ++m) {
+    sameLabels = firstMarkerCombo_->itemText(m) == display->label(trial->labels()[m]);
+  }
+  if (!sameLabels) {
+    const int first = firstMarkerCombo_->currentIndex();
+    const int second = secondMarkerCombo_->currentIndex();
     const QSignalBlocker blockFirst(firstMarkerCombo_);
     const QSignalBlocker blockSecond(secondMarkerCombo_);
     firstMarkerCombo_->clear();
     secondMarkerCombo_->clear();
     for (int m = 0; m < markers; ++m) {
-      const QString label = QString::fromStdString(trial->labels()[m]);
+      const QString label = display->label(trial->labels()[m]);
       firstMarkerCombo_->addItem(label);
       secondMarkerCombo_->addItem(label);
+      firstMarkerCombo_->setItemData(m, QString::fromStdString(trial->labels()[m]),
+                                     Qt::ToolTipRole);
+      secondMarkerCombo_->setItemData(m, QString::fromStdString(trial->labels()[m]),
+                                      Qt::ToolTipRole);
     }
-    if (markers > 1) secondMarkerCombo_->setCurrentIndex(1);
+    if (sameMarkers) {
+      // Only the labels' display changed: the same pair stays chosen.
+      firstMarkerCombo_->setCurrentIndex(first);
+      secondMarkerCombo_->setCurrentIndex(second);
+    } else if (markers > 1) {
+      secondMarkerCombo_->setCurrentIndex(1);
+    }
   }
 }
 
