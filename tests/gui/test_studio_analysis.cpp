@@ -36,7 +36,9 @@
 #include "skelfit/app/view/SceneView.h"
 #include "skelfit/app/panels/SolverPanel.h"
 #include "skelfit/app/panels/SolverSettingsPanel.h"
+#include "skelfit/app/models/MarkerListModel.h"
 #include "skelfit/core/Project.h"
+#include "skelfit/core/TrialIO.h"
 #include "skelfit/solver/FitResults.h"
 
 using skelfit::app::Document;
@@ -538,6 +540,62 @@ class AnalysisTest : public QObject {
     preview->waitForFinished();
     QVERIFY(preview->joints() == nullptr);
     QVERIFY(view->drawnCentres() == fitted0);
+  }
+
+  // Issue 16: the lists showed markers unassigned that the fit then used. Two markers renamed out
+  // of the marker set: before the fit, the Markers and Weights lists show the segments of their
+  // rigid sets, and those are the segments the fit puts them on.
+  void theListsShowTheRigidSetSegmentsTheFitThenUses() {
+    skelfit::MarkerTrial renamed = skelfit::readTrial(gymPath_.toStdString());
+    std::vector<int> wands;
+    for (int m = 0; m < renamed.markerCount(); ++m) {
+      if (renamed.labels()[m] == "LUPA" || renamed.labels()[m] == "RTHI") {
+        renamed.setLabel(m, "WAND" + std::to_string(wands.size() + 1));
+        wands.push_back(m);
+      }
+    }
+    QCOMPARE(wands.size(), size_t{2});
+    const QString path = directory_ + "/renamed.c3d";
+    skelfit::writeC3d(renamed, path.toStdString());
+    std::unique_ptr<MainWindow> window = openWindow(path);
+    QVERIFY(window != nullptr);
+    Document* document = window->document();
+    QTRY_VERIFY_WITH_TIMEOUT(!document->partition().sets.empty(), 60000);
+    std::vector<QString> shown;
+    for (int m = 0; m < renamed.markerCount(); ++m) {
+      shown.push_back(document->segmentByRigidSetOfMarker(m));
+      if (!shown.back().isEmpty()) {
+        QCOMPARE(window->markerListModel()
+                     ->index(m, skelfit::app::MarkerListModel::kSegmentColumn)
+                     .data()
+                     .toString(),
+                 shown.back() + " (rigid set)");
+      }
+    }
+    for (int m : wands) QVERIFY2(!shown[m].isEmpty(), renamed.labels()[m].c_str());
+    QVERIFY2(window->assignmentSummary().contains("the next fit also puts 2 marker(s)"),
+             qPrintable(window->assignmentSummary()));
+
+    SolverPanel* panel = window->solverPanel();
+    panel->setStages(FitStages::kLocal);
+    QSignalSpy finished(panel, &SolverPanel::fitFinished);
+    QVERIFY(panel->run());
+    QVERIFY(finished.wait(300000));
+    QVERIFY2(finished.front().at(0).toBool(), qPrintable(finished.front().at(1).toString()));
+    const std::shared_ptr<const FitSolution> fit = document->fitSolution();
+    QVERIFY(fit != nullptr);
+    for (int m = 0; m < renamed.markerCount(); ++m) {
+      const skelfit::MarkerAssignment& used = fit->local.assignments[m];
+      const QString byFit =
+          used.source == "partition"
+              ? QString::fromStdString(fit->skeleton().articulation(used.segment).name)
+              : QString();
+      QCOMPARE(byFit, shown[m]);
+      QCOMPARE(document->segmentByRigidSetOfMarker(m), shown[m]);
+    }
+    std::printf("renamed markers: %s on %s, %s on %s (rigid sets)\n",
+                renamed.labels()[wands[0]].c_str(), qPrintable(shown[wands[0]]),
+                renamed.labels()[wands[1]].c_str(), qPrintable(shown[wands[1]]));
   }
 
   void cleanupTestCase() { window_.reset(); }
