@@ -363,7 +363,9 @@ class DocumentTest : public QObject {
       skelfit::PartitionResult sets;
       for (const skelfit::RigidSetRecord& record : document.partition().sets) {
         std::vector<int> members;
-        for (const std::string& label : record.labels) members.push_back(document.markerOfLabel(label));
+        for (const std::string& label : record.labels) {
+          members.push_back(document.markerOfLabel(label));
+        }
         std::sort(members.begin(), members.end());
         sets.sets.push_back(members);
       }

@@ -705,7 +705,10 @@ class MainWindowTest : public QObject {
     second->setCurrentIndex(3);
     auto shown = [&] {
       return QStringList{
-          window->markerListModel()->index(2, skelfit::app::MarkerListModel::kLabelColumn).data().toString(),
+          window->markerListModel()
+              ->index(2, skelfit::app::MarkerListModel::kLabelColumn)
+              .data()
+              .toString(),
           window->markerWeightsPanel()
               ->model()
               ->index(2, skelfit::app::MarkerWeightsModel::kLabelColumn)

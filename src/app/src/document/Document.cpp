@@ -163,9 +163,8 @@ QString Document::segmentByRigidSetOfMarker(int marker) const {
         members.erase(std::unique(members.begin(), members.end()), members.end());
         if (!members.empty()) sets.sets.push_back(std::move(members));
       }
-      assignments =
-          assignMarkers(*trial_, *markerSet_, *skeleton, sets,
-                        effectiveLocalSettings(LocalSettings{}, partition_, associations_).overrides);
+      const LocalSettings next = effectiveLocalSettings(LocalSettings{}, partition_, associations_);
+      assignments = assignMarkers(*trial_, *markerSet_, *skeleton, sets, next.overrides);
     } else if (fit_ && !fit_->restored &&
                static_cast<int>(fit_->local.assignments.size()) == trial_->markerCount()) {
       assignments = fit_->local.assignments;
