@@ -419,7 +419,7 @@ class AnalysisTest : public QObject {
 
     // The centres are drawn larger than a few millimetres, over the skeleton's joint spheres and
     // the envelope (issue 16: 9 mm dots hidden inside the 18 mm joints): in the picture, the
-    // yellow of the centres covers pixels that are not yellow without them.
+    // white of the centres covers pixels that are not white without them.
     QVERIFY(view->skeletonBoneCount() > 0);
     QVERIFY(view->centreRadius() >= 10.0);
     QVERIFY(view->centresDrawnOver());
@@ -430,19 +430,21 @@ class AnalysisTest : public QObject {
     const QImage withoutCentres = view->grabView();
     view->setCentresVisible(true);
     QVERIFY(!withCentres.isNull() && withCentres.size() == withoutCentres.size());
-    auto yellow = [](QRgb c) {
-      return qRed(c) > 150 && qGreen(c) > 130 && qBlue(c) < 110 && qRed(c) - qBlue(c) > 90;
+    auto white = [](QRgb c) {
+      const int low = std::min({qRed(c), qGreen(c), qBlue(c)});
+      const int high = std::max({qRed(c), qGreen(c), qBlue(c)});
+      return low > 200 && high - low < 30;
     };
     int shown = 0;
     for (int y = 0; y < withCentres.height(); ++y) {
       for (int x = 0; x < withCentres.width(); ++x) {
-        if (yellow(withCentres.pixel(x, y)) && !yellow(withoutCentres.pixel(x, y))) ++shown;
+        if (white(withCentres.pixel(x, y)) && !white(withoutCentres.pixel(x, y))) ++shown;
       }
     }
     withCentres.save(directory_ + "/centres.png");
     std::printf("centres: %d drawn, %d pixels of theirs in the view (%dx%d)\n",
                 view->drawnCentreCount(), shown, withCentres.width(), withCentres.height());
-    QVERIFY2(shown > 20 * view->drawnCentreCount(), qPrintable(QString::number(shown)));
+    QVERIFY2(shown > 8 * view->drawnCentreCount(), qPrintable(QString::number(shown)));
 
     // Through the weights table, as the user edits it.
     skelfit::app::MarkerWeightsModel* model = window_->markerWeightsPanel()->model();

@@ -42,9 +42,9 @@ constexpr int kClickSlop = 4;
 constexpr double kPickTolerance = 14.0;
 // Camera presets frame the markers within this many seconds of the current frame.
 constexpr double kPresetWindowSeconds = 1.0;
-// The centres of rotation: spheres this large (mm), in a colour no segment has, drawn over the
-// scene (the skeleton's 18 mm joint spheres and the envelope would hide them), so that a few
-// millimetres of move after a weight edit show.
+// The centres of rotation: white spheres this large (mm; no segment is white, and the selection
+// is yellow) drawn over the scene (the skeleton's 18 mm joint spheres and the envelope would hide
+// them), so that a few millimetres of move after a weight edit show.
 constexpr double kCentreRadiusMm = 12.0;
 
 }  // namespace
@@ -117,7 +117,7 @@ SceneView::SceneView(QWidget* parent) : QWidget(parent), impl_(std::make_unique<
   impl_->skeleton.setVisible(false);
   impl_->envelope.addTo(renderer);
   impl_->centres.addTo(impl_->overlay);
-  impl_->centres.setUniformColor({1.0, 0.9, 0.1});
+  impl_->centres.setUniformColor({1.0, 1.0, 1.0});
   impl_->centres.setJointRadius(kCentreRadiusMm);
   impl_->centres.setVisible(false);
   impl_->referentialActor.addTo(renderer);

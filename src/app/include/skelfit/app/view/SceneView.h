@@ -91,7 +91,7 @@ class SceneView : public QWidget {
   /// The envelope's vertices as drawn in the current frame (lab mm); empty when not shown.
   std::vector<Eigen::Vector3f> envelopeVertices() const;
 
-  /// Whether the local stage's centres of rotation of the document's fit are drawn (yellow
+  /// Whether the local stage's centres of rotation of the document's fit are drawn (white
   /// spheres, the current frame's estimate of every joint, drawn over the skeleton and the
   /// envelope; default true).
   void setCentresVisible(bool visible);
