@@ -36,7 +36,9 @@
 #include "skelfit/app/view/SceneView.h"
 #include "skelfit/app/panels/SolverPanel.h"
 #include "skelfit/app/panels/SolverSettingsPanel.h"
+#include "skelfit/app/models/MarkerListModel.h"
 #include "skelfit/core/Project.h"
+#include "skelfit/core/TrialIO.h"
 #include "skelfit/solver/FitResults.h"
 
 using skelfit::app::Document;
@@ -415,6 +417,35 @@ class AnalysisTest : public QObject {
     const std::vector<Eigen::Vector3d> fitted0 = centresAt(fit->local.joints);
     QVERIFY(view->drawnCentres() == fitted0);
 
+    // The centres are drawn larger than a few millimetres, over the skeleton's joint spheres and
+    // the envelope (issue 16: 9 mm dots hidden inside the 18 mm joints): in the picture, the
+    // white of the centres covers pixels that are not white without them.
+    QVERIFY(view->skeletonBoneCount() > 0);
+    QVERIFY(view->centreRadius() >= 10.0);
+    QVERIFY(view->centresDrawnOver());
+    view->renderNow();
+    const QImage withCentres = view->grabView();
+    view->setCentresVisible(false);
+    view->renderNow();
+    const QImage withoutCentres = view->grabView();
+    view->setCentresVisible(true);
+    QVERIFY(!withCentres.isNull() && withCentres.size() == withoutCentres.size());
+    auto white = [](QRgb c) {
+      const int low = std::min({qRed(c), qGreen(c), qBlue(c)});
+      const int high = std::max({qRed(c), qGreen(c), qBlue(c)});
+      return low > 200 && high - low < 30;
+    };
+    int shown = 0;
+    for (int y = 0; y < withCentres.height(); ++y) {
+      for (int x = 0; x < withCentres.width(); ++x) {
+        if (white(withCentres.pixel(x, y)) && !white(withoutCentres.pixel(x, y))) ++shown;
+      }
+    }
+    withCentres.save(directory_ + "/centres.png");
+    std::printf("centres: %d drawn, %d pixels of theirs in the view (%dx%d)\n",
+                view->drawnCentreCount(), shown, withCentres.width(), withCentres.height());
+    QVERIFY2(shown > 8 * view->drawnCentreCount(), qPrintable(QString::number(shown)));
+
     // Through the weights table, as the user edits it.
     skelfit::app::MarkerWeightsModel* model = window_->markerWeightsPanel()->model();
     const QModelIndex cell =
@@ -437,7 +468,7 @@ class AnalysisTest : public QObject {
       // mean move over the frames.
       double largest = 0.0;
       std::string mostMoved;
-      for (const skelfit::JointEstimate& joint : *preview->joints()) {
+      for (const skelfit::JointEstimate& joint : quarter) {
         for (const skelfit::JointEstimate& before : fit->local.joints) {
           if (before.articulation != joint.articulation) continue;
           double sum = 0.0;
@@ -454,7 +485,7 @@ class AnalysisTest : public QObject {
         }
       }
       const QString status = window_->statusBar()->currentMessage();
-      QVERIFY2(status.contains(QStringLiteral("moves the centre of %1 by %2 mm")
+      QVERIFY2(status.startsWith(QStringLiteral("Centre of %1 moved %2 mm")
                                    .arg(QString::fromStdString(mostMoved))
                                    .arg(largest, 0, 'f', 1)),
                qPrintable(status));
@@ -511,6 +542,62 @@ class AnalysisTest : public QObject {
     preview->waitForFinished();
     QVERIFY(preview->joints() == nullptr);
     QVERIFY(view->drawnCentres() == fitted0);
+  }
+
+  // Issue 16: the lists showed markers unassigned that the fit then used. Two markers renamed out
+  // of the marker set: before the fit, the Markers and Weights lists show the segments of their
+  // rigid sets, and those are the segments the fit puts them on.
+  void theListsShowTheRigidSetSegmentsTheFitThenUses() {
+    skelfit::MarkerTrial renamed = skelfit::readTrial(gymPath_.toStdString());
+    std::vector<int> wands;
+    for (int m = 0; m < renamed.markerCount(); ++m) {
+      if (renamed.labels()[m] == "LUPA" || renamed.labels()[m] == "RTHI") {
+        renamed.setLabel(m, "WAND" + std::to_string(wands.size() + 1));
+        wands.push_back(m);
+      }
+    }
+    QCOMPARE(wands.size(), size_t{2});
+    const QString path = directory_ + "/renamed.c3d";
+    skelfit::writeC3d(renamed, path.toStdString());
+    std::unique_ptr<MainWindow> window = openWindow(path);
+    QVERIFY(window != nullptr);
+    Document* document = window->document();
+    QTRY_VERIFY_WITH_TIMEOUT(!document->partition().sets.empty(), 60000);
+    std::vector<QString> shown;
+    for (int m = 0; m < renamed.markerCount(); ++m) {
+      shown.push_back(document->segmentByRigidSetOfMarker(m));
+      if (!shown.back().isEmpty()) {
+        QCOMPARE(window->markerListModel()
+                     ->index(m, skelfit::app::MarkerListModel::kSegmentColumn)
+                     .data()
+                     .toString(),
+                 shown.back() + " (rigid set)");
+      }
+    }
+    for (int m : wands) QVERIFY2(!shown[m].isEmpty(), renamed.labels()[m].c_str());
+    QVERIFY2(window->assignmentSummary().contains("the next fit also puts 2 marker(s)"),
+             qPrintable(window->assignmentSummary()));
+
+    SolverPanel* panel = window->solverPanel();
+    panel->setStages(FitStages::kLocal);
+    QSignalSpy finished(panel, &SolverPanel::fitFinished);
+    QVERIFY(panel->run());
+    QVERIFY(finished.wait(300000));
+    QVERIFY2(finished.front().at(0).toBool(), qPrintable(finished.front().at(1).toString()));
+    const std::shared_ptr<const FitSolution> fit = document->fitSolution();
+    QVERIFY(fit != nullptr);
+    for (int m = 0; m < renamed.markerCount(); ++m) {
+      const skelfit::MarkerAssignment& used = fit->local.assignments[m];
+      const QString byFit =
+          used.source == "partition"
+              ? QString::fromStdString(fit->skeleton().articulation(used.segment).name)
+              : QString();
+      QCOMPARE(byFit, shown[m]);
+      QCOMPARE(document->segmentByRigidSetOfMarker(m), shown[m]);
+    }
+    std::printf("renamed markers: %s on %s, %s on %s (rigid sets)\n",
+                renamed.labels()[wands[0]].c_str(), qPrintable(shown[wands[0]]),
+                renamed.labels()[wands[1]].c_str(), qPrintable(shown[wands[1]]));
   }
 
   void cleanupTestCase() { window_.reset(); }
