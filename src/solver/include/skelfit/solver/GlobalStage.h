@@ -140,7 +140,7 @@ struct GlobalSettings {
   bool freeOffsets = false;
   /// lambda_o: the prior holding a free offset toward the template's, mm of residual per mm of
   /// offset (per frame): the gauge and what the gym leaves unobserved rest on it.
-  double offsetPriorWeight = 0.1;
+  double offsetPriorWeight = 0.01;
   /// With freeOffsets: the hinges' axes (the knees') are fitted too, two tilt angles each in the
   /// hinge's frame (global::AxisModel), held toward the template's by offsetPriorWeight (mm per
   /// radian of tilt, times the bone's length); each hinge's joint stays the point of its fitted
