@@ -146,7 +146,9 @@ OffsetModel offsetModel(const SkeletonTemplate& skeleton, bool symmetric, bool f
 ///  - a hinge (the knee) moves in the plane through the parent joint normal to its axis, which
 ///    keeps the convention that a hinge's joint is the point of its axis nearest the parent
 ///    joint (its place along the axis is a gauge); the axis itself stays where the template
-///    puts it in the parent's frame, and the parent frame turns to meet the actor's axis;
+///    puts it in the parent's frame, and the parent frame turns to meet the actor's axis (with
+///    a fitted axis, AxisModel, offsetModel() frees the offset in 3-D instead and
+///    HingePlaneCost holds it on the plane normal to the fitted axis);
 ///  - a bone to a segment with neither markers nor children (the toes) keeps its length only;
 ///  - every other joint is free in 3-D: the lumbar pivot, the neck and the sternoclavicular
 ///    joints, each gleno-humeral joint from its clavicle, the elbow in the upper arm (a carrying

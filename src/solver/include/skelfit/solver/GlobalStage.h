@@ -135,8 +135,9 @@ struct GlobalSettings {
   /// Free joint offsets where the data determine them (see global::freeOffsetJoints: 3-D, or in
   /// the plane normal to a hinge's axis); false, the default: bone-length coefficients only, the
   /// template's directions. On noise-only gyms of actors shaped unlike the template the free
-  /// offsets fit better; under skin artefact they follow the artefact (see the README's accuracy
-  /// figures), so they are an option.
+  /// offsets (with fitAxes, no landmark prior and offsetPriorWeight 0.001) meet the noise-only
+  /// targets; under skin artefact they follow the artefact (see the README's accuracy figures),
+  /// so they are an option.
   bool freeOffsets = false;
   /// lambda_o: the prior holding a free offset toward the template's, mm of residual per mm of
   /// offset (per frame): the gauge and what the gym leaves unobserved rest on it.
