@@ -93,3 +93,14 @@ target_link_libraries(skelfit-repeatability PRIVATE skelfit_test_support)
 # skeleton and joint centres; --prepare cuts them from the labs' files (build/bin/skelfit-real-actors).
 add_executable(skelfit-real-actors ${CMAKE_CURRENT_SOURCE_DIR}/tools/real_actors_main.cpp)
 target_link_libraries(skelfit-real-actors PRIVATE skelfit_test_support)
+
+# skelfit-inject-faults: writes a trial with capture faults injected (a label swap, ghosts, a
+# marker that comes off, a marker missing in half the frames; build/bin/skelfit-inject-faults).
+add_executable(skelfit-inject-faults ${CMAKE_CURRENT_SOURCE_DIR}/tools/inject_faults_main.cpp)
+target_link_libraries(skelfit-inject-faults PRIVATE skelfit_test_support)
+
+# skelfit-compare-fits: bone and joint-centre differences between two `skelfit fit` outputs of
+# one trial (build/bin/skelfit-compare-fits).
+add_executable(skelfit-compare-fits ${CMAKE_CURRENT_SOURCE_DIR}/tools/compare_fits_main.cpp)
+target_link_libraries(skelfit-compare-fits PRIVATE skelfit_test_support
+  nlohmann_json::nlohmann_json)

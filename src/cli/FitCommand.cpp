@@ -26,6 +26,7 @@
 #include "skelfit/core/Vicon.h"
 #include "skelfit/envelope/Envelope.h"
 #include "skelfit/envelope/EnvelopeExport.h"
+#include "skelfit/solver/Faults.h"
 #include "skelfit/solver/FitResults.h"
 #include "skelfit/solver/GlobalStage.h"
 #include "skelfit/solver/LocalStage.h"
@@ -40,7 +41,7 @@ constexpr const char* kFitUsage =
     "[--stage local|global] [--symmetric] [--bvh-units mm|cm|m] "
     "[--envelope FILE.obj|.ply|.stl|.glb] [--project FILE.skelfit] [--smoothness W] "
     "[--huber MM] [--joint-limits] [--sliding-markers none|noisy] [--threads N] [--quiet] "
-    "[--vsk FILE.vsk] --out DIR; "
+    "[--vsk FILE.vsk] [--faults detect|ignore] --out DIR; "
     "or: skelfit fit --project FILE.skelfit [options] --out DIR";
 
 struct FitOptions {
@@ -61,6 +62,7 @@ struct FitOptions {
   std::optional<SlidingMarkers> slidingMarkers;
   int threads = 0;  ///< 0: all cores (the result is the same for any count)
   bool quiet = false;  ///< no progress on stderr
+  bool detectFaults = true;  ///< find capture faults and leave their samples out of the fit
 };
 
 // Parses the arguments; false and a message on bad usage.
@@ -96,6 +98,14 @@ bool parseArguments(const Arguments& arguments, FitOptions* options, std::string
       double parsed = 0.0;
       if (!value(&text) || !parseNonNegative(a, text, &parsed, why)) return false;
       (a == "--smoothness" ? options->smoothness : options->huberMm) = parsed;
+    } else if (a == "--faults") {
+      std::string mode;
+      if (!value(&mode)) return false;
+      if (mode != "detect" && mode != "ignore") {
+        *why = "--faults must be detect or ignore";
+        return false;
+      }
+      options->detectFaults = mode == "detect";
     } else if (a == "--quiet") {
       options->quiet = true;
     } else if (a == "--joint-limits") {
@@ -251,6 +261,20 @@ nlohmann::ordered_json reportJson(const FitOptions& options, const MarkerTrial& 
   report["timings"] = timings;
   report["settings"] = nlohmann::ordered_json::parse(localSettingsToJson(settings));
   return report;
+}
+
+// report.json's `faults` and a warning per fault, after the trial reader's warnings.
+void addFaultReport(const MarkerTrial& recorded, const FaultReport& faults, bool detected,
+                    nlohmann::ordered_json* report) {
+  (*report)["fault_detection"] = detected;
+  (*report)["faults"] = nlohmann::ordered_json::parse(faultsJson(faults, recorded));
+  nlohmann::ordered_json warnings = nlohmann::ordered_json::array();
+  const nlohmann::ordered_json& previous = (*report)["warnings"];
+  const size_t readerWarnings = recorded.warnings().size();
+  for (size_t i = 0; i < previous.size() && i < readerWarnings; ++i) warnings.push_back(previous[i]);
+  for (const MarkerFault& fault : faults.faults) warnings.push_back(faultWarning(fault, recorded));
+  for (size_t i = readerWarnings; i < previous.size(); ++i) warnings.push_back(previous[i]);
+  (*report)["warnings"] = warnings;
 }
 
 // The global stage's part of report.json: its bones (with uncertainty), joints, residuals; the
@@ -446,7 +470,7 @@ int runFit(const Arguments& arguments) {
       options.trial = project.gym->path.string();
     }
     context = options.trial;
-    const MarkerTrial trial = readTrial(options.trial);
+    const MarkerTrial recorded = readTrial(options.trial);
     context = options.templateName;
     // A Vicon subject given as template or marker set: its structure is also the one --vsk
     // writes.
@@ -477,14 +501,21 @@ int runFit(const Arguments& arguments) {
       return kExitBadInput;
     }
     context = options.trial;
-    if (trial.frameCount() == 0 || trial.markerCount() == 0) {
+    if (recorded.frameCount() == 0 || recorded.markerCount() == 0) {
       printError(options.trial + ": the trial has no marker data");
       return kExitBadInput;
     }
-    if (markerSet.match(trial.labels()).matchedCount() == 0) {
+    if (markerSet.match(recorded.labels()).matchedCount() == 0) {
       printError(options.trial + ": no marker label matches marker set '" + markerSet.name() + "'");
       return kExitBadInput;
     }
+    // Capture faults (swapped labels, ghosts, markers that came off, long gaps): their samples
+    // are left out of both stages, as missing.
+    FaultSettings faultSettings;
+    faultSettings.enabled = options.detectFaults;
+    const FaultReport faults =
+        detectFaults(recorded, markerSetGroups(recorded, markerSet), faultSettings);
+    const MarkerTrial trial = withoutFaults(recorded, faults);
     LocalSettings settings;
     if (!project.solver.local.empty()) {
       settings = localSettingsFromJson(project.solver.local, options.project);
@@ -510,6 +541,7 @@ int runFit(const Arguments& arguments) {
     }
     const std::filesystem::path out(options.out);
     nlohmann::ordered_json report = reportJson(options, trial, skeleton, settings, result);
+    addFaultReport(recorded, faults, options.detectFaults, &report);
     if (options.stage == "global" && result.adjustment.done) {
       GlobalSettings globalSettings;
       if (!project.solver.global.empty()) {

@@ -1,0 +1,668 @@
+#include "skelfit/solver/Faults.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <set>
+
+namespace skelfit {
+
+namespace {
+
+constexpr double kNan = std::numeric_limits<double>::quiet_NaN();
+// Median absolute deviation to standard deviation of a normal distribution.
+constexpr double kMadToSd = 1.4826;
+// Half-width of the shortest half of a normal distribution, in standard deviations.
+constexpr double kShorthToSd = 0.6745;
+// Half-window of the median filter of the ghost test, frames.
+constexpr int kMedianHalfWindow = 3;
+// Furthest a prediction of the swap test reaches over missing samples, frames.
+constexpr int kPredictionReach = 3;
+
+double medianOf(std::vector<double> values) {
+  if (values.empty()) return kNan;
+  const size_t middle = values.size() / 2;
+  std::nth_element(values.begin(), values.begin() + middle, values.end());
+  double m = values[middle];
+  if (values.size() % 2 == 0) {
+    m = 0.5 * (m + *std::max_element(values.begin(), values.begin() + middle));
+  }
+  return m;
+}
+
+double quantileOf(std::vector<double> values, double q) {
+  if (values.empty()) return kNan;
+  const size_t k = std::min(values.size() - 1, static_cast<size_t>(q * (values.size() - 1) + 0.5));
+  std::nth_element(values.begin(), values.begin() + k, values.end());
+  return values[k];
+}
+
+// A distribution's reference and robust spread: the middle of the shortest interval holding half
+// of the values and its half-width / 0.6745 (the standard deviation for normal values). Unlike
+// the median it stays in the densest part when up to half of the values are wild (a marker that
+// came off for the second half of the trial).
+struct Spread {
+  double reference = kNan;
+  double sd = kNan;
+};
+
+Spread shorth(std::vector<double> values) {
+  Spread s;
+  if (values.size() < 4) return s;
+  std::sort(values.begin(), values.end());
+  const size_t h = values.size() / 2 + 1;
+  size_t best = 0;
+  double width = std::numeric_limits<double>::infinity();
+  for (size_t i = 0; i + h - 1 < values.size(); ++i) {
+    const double w = values[i + h - 1] - values[i];
+    if (w < width) {
+      width = w;
+      best = i;
+    }
+  }
+  s.reference = 0.5 * (values[best] + values[best + h - 1]);
+  s.sd = 0.5 * width / kShorthToSd;
+  return s;
+}
+
+// Samples of the trial that detection may use: seen and not yet explained by a fault.
+class Usable {
+ public:
+  explicit Usable(const MarkerTrial& trial)
+      : markers_(trial.markerCount()),
+        usable_(static_cast<size_t>(trial.frameCount()) * trial.markerCount(), 0) {
+    for (int f = 0; f < trial.frameCount(); ++f) {
+      for (int m = 0; m < markers_; ++m) usable_[index(f, m)] = !trial.isMissing(f, m);
+    }
+  }
+  bool operator()(int f, int m) const { return usable_[index(f, m)] != 0; }
+  void exclude(int f, int m) { usable_[index(f, m)] = 0; }
+
+ private:
+  size_t index(int f, int m) const { return static_cast<size_t>(f) * markers_ + m; }
+  int markers_;
+  std::vector<std::uint8_t> usable_;
+};
+
+// Ascending frame indices as ranges of consecutive frames.
+std::vector<FrameRange> rangesOf(const std::vector<int>& frames) {
+  std::vector<FrameRange> ranges;
+  for (int f : frames) {
+    if (!ranges.empty() && ranges.back().last + 1 == f) {
+      ranges.back().last = f;
+    } else if (ranges.empty() || ranges.back().last < f) {
+      ranges.push_back({f, f});
+    }
+  }
+  return ranges;
+}
+
+// Ghosts of one marker: runs of at most `maxFrames` consecutive samples far from the median of the
+// marker's samples within +-3 frames (at least two seen on either side).
+std::vector<int> ghostFrames(const MarkerTrial& trial, const Usable& usable, int m,
+                             const FaultSettings& settings) {
+  const int frames = trial.frameCount();
+  std::vector<double> deviation(frames, kNan);
+  std::vector<double> window[3];
+  for (int f = 0; f < frames; ++f) {
+    if (!usable(f, m)) continue;
+    int before = 0, after = 0;
+    for (auto& w : window) w.clear();
+    for (int g = std::max(0, f - kMedianHalfWindow);
+         g <= std::min(frames - 1, f + kMedianHalfWindow); ++g) {
+      if (!usable(g, m)) continue;
+      if (g < f) ++before;
+      if (g > f) ++after;
+      for (int c = 0; c < 3; ++c) window[c].push_back(trial.position(g, m)[c]);
+    }
+    if (before < 2 || after < 2) continue;
+    Eigen::Vector3d median;
+    for (int c = 0; c < 3; ++c) median[c] = medianOf(window[c]);
+    deviation[f] = (trial.position(f, m) - median).norm();
+  }
+  std::vector<double> finite;
+  for (double d : deviation) {
+    if (std::isfinite(d)) finite.push_back(d);
+  }
+  if (finite.size() < 10) return {};
+  const double sd = std::max(kMadToSd * medianOf(finite), 0.05);
+  const double threshold = std::max(settings.jumpSpread * sd, settings.jumpFloorMm);
+  std::vector<int> flagged;
+  for (int f = 0; f < frames; ++f) {
+    if (std::isfinite(deviation[f]) && deviation[f] > threshold) flagged.push_back(f);
+  }
+  std::vector<int> ghosts;
+  for (const FrameRange& run : rangesOf(flagged)) {
+    if (run.last - run.first + 1 > settings.ghostMaxFrames) continue;
+    for (int f = run.first; f <= run.last; ++f) ghosts.push_back(f);
+  }
+  return ghosts;
+}
+
+// A marker's position predicted at frame f from its last two usable samples (within reach).
+std::optional<Eigen::Vector3d> predicted(const MarkerTrial& trial, const Usable& usable, int m,
+                                         int f) {
+  int g1 = -1, g2 = -1;
+  for (int g = f - 1; g >= 0 && g >= f - kPredictionReach; --g) {
+    if (usable(g, m)) {
+      g1 = g;
+      break;
+    }
+  }
+  if (g1 < 0) return std::nullopt;
+  for (int g = g1 - 1; g >= 0 && g >= g1 - kPredictionReach; --g) {
+    if (usable(g, m)) {
+      g2 = g;
+      break;
+    }
+  }
+  if (g2 < 0) return std::nullopt;
+  const Eigen::Vector3d velocity = (trial.position(g1, m) - trial.position(g2, m)) / (g1 - g2);
+  return trial.position(g1, m) + velocity * (f - g1);
+}
+
+struct SwapEvent {
+  int frame;
+  int a, b;  // a < b
+};
+
+// Frames where two markers exchange labels: both jump beyond their prediction threshold and each
+// lands near where the other was heading.
+std::vector<SwapEvent> swapEvents(const MarkerTrial& trial, const Usable& usable,
+                                  const std::vector<int>& examined,
+                                  const FaultSettings& settings) {
+  const int frames = trial.frameCount();
+  struct Jump {
+    int marker;
+    Eigen::Vector3d prediction;
+    double error, threshold;
+  };
+  std::vector<std::vector<Jump>> jumps(frames);
+  for (int m : examined) {
+    std::vector<double> errors(frames, kNan);
+    std::vector<Eigen::Vector3d> predictions(frames);
+    for (int f = 0; f < frames; ++f) {
+      if (!usable(f, m)) continue;
+      const auto p = predicted(trial, usable, m, f);
+      if (!p) continue;
+      predictions[f] = *p;
+      errors[f] = (trial.position(f, m) - *p).norm();
+    }
+    std::vector<double> finite;
+    for (double e : errors) {
+      if (std::isfinite(e)) finite.push_back(e);
+    }
+    if (finite.size() < 10) continue;
+    const double sd = std::max(kMadToSd * medianOf(finite), 0.05);
+    const double threshold = std::max(settings.jumpSpread * sd, settings.jumpFloorMm);
+    for (int f = 0; f < frames; ++f) {
+      if (std::isfinite(errors[f]) && errors[f] > threshold) {
+        jumps[f].push_back({m, predictions[f], errors[f], threshold});
+      }
+    }
+  }
+  std::vector<SwapEvent> events;
+  for (int f = 0; f < frames; ++f) {
+    std::vector<Jump>& here = jumps[f];
+    std::vector<bool> used(here.size(), false);
+    // Candidate pairs, best match first.
+    std::vector<std::tuple<double, size_t, size_t>> candidates;
+    for (size_t i = 0; i < here.size(); ++i) {
+      for (size_t j = i + 1; j < here.size(); ++j) {
+        const double ca = (trial.position(f, here[i].marker) - here[j].prediction).norm();
+        const double cb = (trial.position(f, here[j].marker) - here[i].prediction).norm();
+        if (ca < here[j].threshold && cb < here[i].threshold &&
+            ca + cb < 0.3 * (here[i].error + here[j].error)) {
+          candidates.emplace_back(ca + cb, i, j);
+        }
+      }
+    }
+    std::sort(candidates.begin(), candidates.end());
+    for (const auto& [cost, i, j] : candidates) {
+      if (used[i] || used[j]) continue;
+      used[i] = used[j] = true;
+      events.push_back({f, std::min(here[i].marker, here[j].marker),
+                        std::max(here[i].marker, here[j].marker)});
+    }
+  }
+  return events;
+}
+
+struct PairStats {
+  int a, b;
+  Spread spread;
+  double breakAt, driftAt;
+};
+
+// 0 unusable, 1 intact, 2 drifting, 3 broken.
+int pairState(const MarkerTrial& trial, const Usable& usable, const PairStats& pair, int f) {
+  if (!usable(f, pair.a) || !usable(f, pair.b)) return 0;
+  const double d =
+      std::abs((trial.position(f, pair.a) - trial.position(f, pair.b)).norm() - pair.spread.reference);
+  return d > pair.breakAt ? 3 : d > pair.driftAt ? 2 : 1;
+}
+
+// Runs of frames where `core(f)` holds, continued through frames where `neutral(f)` holds, with
+// at least `minimum` core frames; each widened while `wide(f)` (or neutral) holds.
+template <typename Core, typename Neutral, typename Wide>
+std::vector<FrameRange> coreRuns(int frames, int minimum, Core core, Neutral neutral, Wide wide) {
+  std::vector<FrameRange> runs;
+  int start = -1, last = -1, count = 0;
+  auto close = [&] {
+    if (start >= 0 && count >= minimum) {
+      int first = start, end = last;
+      while (first > 0 && (wide(first - 1) || neutral(first - 1))) --first;
+      while (end + 1 < frames && (wide(end + 1) || neutral(end + 1))) ++end;
+      // Trim neutral frames (missing samples) at the ends.
+      while (first < end && neutral(first) && !wide(first)) ++first;
+      while (end > first && neutral(end) && !wide(end)) --end;
+      if (!runs.empty() && first <= runs.back().last + 1) {
+        runs.back().last = std::max(runs.back().last, end);
+      } else {
+        runs.push_back({first, end});
+      }
+    }
+    start = -1;
+    count = 0;
+  };
+  for (int f = 0; f < frames; ++f) {
+    if (core(f)) {
+      if (start < 0) start = f;
+      last = f;
+      ++count;
+    } else if (!neutral(f)) {
+      close();
+    }
+  }
+  close();
+  return runs;
+}
+
+// 90th percentile of a marker's distance from its median position over the frames of `run`.
+double stillness(const MarkerTrial& trial, const Usable& usable, int m, const FrameRange& run) {
+  std::vector<double> c[3];
+  for (int f = run.first; f <= run.last; ++f) {
+    if (!usable(f, m)) continue;
+    for (int k = 0; k < 3; ++k) c[k].push_back(trial.position(f, m)[k]);
+  }
+  if (c[0].size() < 4) return kNan;
+  Eigen::Vector3d median(medianOf(c[0]), medianOf(c[1]), medianOf(c[2]));
+  std::vector<double> d;
+  for (int f = run.first; f <= run.last; ++f) {
+    if (usable(f, m)) d.push_back((trial.position(f, m) - median).norm());
+  }
+  return quantileOf(d, 0.9);
+}
+
+// How much a marker's distances to the markers of other segments leave, within `run`, the range
+// (2nd to 98th percentile) they keep outside it: the mean share of the run's frames outside.
+double strangeness(const MarkerTrial& trial, const Usable& usable, int m, const FrameRange& run,
+                   const std::vector<int>& others) {
+  double sum = 0.0;
+  int counted = 0;
+  for (int k : others) {
+    std::vector<double> outside, inside;
+    for (int f = 0; f < trial.frameCount(); ++f) {
+      if (!usable(f, m) || !usable(f, k)) continue;
+      const double d = (trial.position(f, m) - trial.position(f, k)).norm();
+      (f >= run.first && f <= run.last ? inside : outside).push_back(d);
+    }
+    if (outside.size() < 20 || inside.size() < 10) continue;
+    const double low = quantileOf(outside, 0.02), high = quantileOf(outside, 0.98);
+    int away = 0;
+    for (double d : inside) away += d < low || d > high;
+    sum += double(away) / inside.size();
+    ++counted;
+  }
+  return counted ? sum / counted : kNan;
+}
+
+std::string framesText(const std::vector<FrameRange>& ranges, int firstFrame) {
+  std::string text;
+  const size_t shown = std::min<size_t>(ranges.size(), 4);
+  for (size_t i = 0; i < shown; ++i) {
+    if (i) text += ", ";
+    const FrameRange& r = ranges[i];
+    text += std::to_string(r.first + firstFrame);
+    if (r.last != r.first) text += "-" + std::to_string(r.last + firstFrame);
+  }
+  if (ranges.size() > shown) text += ", ... (" + std::to_string(ranges.size()) + " stretches)";
+  return text;
+}
+
+}  // namespace
+
+const char* faultKindName(FaultKind kind) {
+  switch (kind) {
+    case FaultKind::kSwap: return "swap";
+    case FaultKind::kGhost: return "ghost";
+    case FaultKind::kDetached: return "detached";
+    case FaultKind::kGap: return "gap";
+  }
+  return "unknown";
+}
+
+int MarkerFault::frameCount() const {
+  int count = 0;
+  for (const FrameRange& r : frames) count += r.last - r.first + 1;
+  return count;
+}
+
+bool FaultSettings::isValid(std::string* why) const {
+  auto fail = [&](const char* text) {
+    if (why) *why = text;
+    return false;
+  };
+  if (!(jumpSpread > 0.0) || !std::isfinite(jumpSpread)) return fail("jumpSpread must be > 0");
+  if (!(jumpFloorMm >= 0.0) || !std::isfinite(jumpFloorMm)) return fail("jumpFloorMm must be >= 0");
+  if (ghostMaxFrames < 1 || ghostMaxFrames > kMedianHalfWindow) {
+    return fail("ghostMaxFrames must be 1 to 3");
+  }
+  if (!(breakSpread > 0.0) || !std::isfinite(breakSpread)) return fail("breakSpread must be > 0");
+  if (!(breakFloorMm >= 0.0) || !std::isfinite(breakFloorMm)) {
+    return fail("breakFloorMm must be >= 0");
+  }
+  if (!(detachedMinSeconds > 0.0) || !std::isfinite(detachedMinSeconds)) {
+    return fail("detachedMinSeconds must be > 0");
+  }
+  if (!(gapMinSeconds > 0.0) || !std::isfinite(gapMinSeconds)) {
+    return fail("gapMinSeconds must be > 0");
+  }
+  return true;
+}
+
+int FaultReport::excludedSamples() const {
+  int count = 0;
+  for (const MarkerFault& fault : faults) {
+    if (fault.kind != FaultKind::kGap) count += fault.frameCount();
+  }
+  return count;
+}
+
+std::vector<std::vector<int>> markerSetGroups(const MarkerTrial& trial,
+                                              const MarkerSet& markerSet) {
+  const MarkerMatch match = markerSet.match(trial.labels());
+  std::map<std::string, size_t> groupOfSegment;
+  std::vector<std::vector<int>> groups;
+  for (int m = 0; m < trial.markerCount(); ++m) {
+    const int entry = match.entryOfMarker[m];
+    if (entry < 0) continue;
+    const std::string& segment = markerSet.entries()[entry].segment;
+    auto [it, added] = groupOfSegment.emplace(segment, groups.size());
+    if (added) groups.emplace_back();
+    groups[it->second].push_back(m);
+  }
+  return groups;
+}
+
+std::vector<std::vector<int>> skeletonGroups(const MarkerTrial& trial,
+                                             const SkeletonTemplate& fitted) {
+  std::map<int, size_t> groupOfSegment;
+  std::vector<std::vector<int>> groups;
+  std::set<std::string> used;
+  for (int m = 0; m < trial.markerCount(); ++m) {
+    const std::string& label = trial.labels()[m];
+    for (const std::string& name : {label, MarkerSet::stripSubject(label)}) {
+      const int segment = fitted.segmentOfMarker(name);
+      if (segment < 0) continue;
+      if (!used.insert(name).second) break;
+      auto [it, added] = groupOfSegment.emplace(segment, groups.size());
+      if (added) groups.emplace_back();
+      groups[it->second].push_back(m);
+      break;
+    }
+  }
+  return groups;
+}
+
+FaultReport detectFaults(const MarkerTrial& trial, const std::vector<std::vector<int>>& groups,
+                         const FaultSettings& settings) {
+  FaultReport report;
+  if (!settings.enabled || trial.frameCount() == 0 || trial.markerCount() == 0) return report;
+  const int frames = trial.frameCount();
+  const int markerCount = trial.markerCount();
+  std::vector<int> groupOf(markerCount, -1);
+  std::vector<std::vector<int>> cleanGroups;
+  for (const std::vector<int>& group : groups) {
+    std::vector<int> members;
+    for (int m : group) {
+      if (m >= 0 && m < markerCount && groupOf[m] < 0) {
+        groupOf[m] = static_cast<int>(cleanGroups.size());
+        members.push_back(m);
+      }
+    }
+    if (!members.empty()) cleanGroups.push_back(members);
+  }
+  std::vector<int> examined;
+  for (int m = 0; m < markerCount; ++m) {
+    if (groupOf[m] >= 0 && trial.seenCount(m) > 0) examined.push_back(m);
+  }
+  Usable usable(trial);
+  std::vector<MarkerFault> found;
+  auto add = [&](int m, FaultKind kind, std::vector<FrameRange> ranges, std::string partner = {}) {
+    if (ranges.empty()) return;
+    MarkerFault fault;
+    fault.marker = m;
+    fault.label = trial.labels()[m];
+    fault.kind = kind;
+    fault.partner = std::move(partner);
+    fault.frames = std::move(ranges);
+    if (kind != FaultKind::kGap) {
+      for (const FrameRange& r : fault.frames) {
+        for (int f = r.first; f <= r.last; ++f) usable.exclude(f, m);
+      }
+    }
+    found.push_back(std::move(fault));
+  };
+
+  // 1. Ghosts: short excursions from the median-filtered trajectory.
+  for (int m : examined) add(m, FaultKind::kGhost, rangesOf(ghostFrames(trial, usable, m, settings)));
+
+  // 2. Swaps: pairs of simultaneous jumps that exchange the trajectories, toggled on and off.
+  {
+    const std::vector<SwapEvent> events = swapEvents(trial, usable, examined, settings);
+    std::map<std::pair<int, int>, std::vector<int>> togglesOfPair;
+    for (const SwapEvent& e : events) togglesOfPair[{e.a, e.b}].push_back(e.frame);
+    for (const auto& [pair, toggles] : togglesOfPair) {
+      std::vector<FrameRange> stretches;
+      for (size_t i = 0; i < toggles.size(); i += 2) {
+        const int last = i + 1 < toggles.size() ? toggles[i + 1] - 1 : frames - 1;
+        stretches.push_back({toggles[i], last});
+      }
+      add(pair.first, FaultKind::kSwap, stretches, trial.labels()[pair.second]);
+      add(pair.second, FaultKind::kSwap, stretches, trial.labels()[pair.first]);
+    }
+  }
+
+  // 3. Detached markers: every distance to the segment mates broken.
+  const int minimum = std::max(2, static_cast<int>(std::ceil(settings.detachedMinSeconds * trial.rate())));
+  for (const std::vector<int>& group : cleanGroups) {
+    if (group.size() < 2) continue;
+    std::vector<PairStats> pairs;
+    for (size_t i = 0; i < group.size(); ++i) {
+      for (size_t j = i + 1; j < group.size(); ++j) {
+        std::vector<double> distances;
+        for (int f = 0; f < frames; ++f) {
+          if (usable(f, group[i]) && usable(f, group[j])) {
+            distances.push_back((trial.position(f, group[i]) - trial.position(f, group[j])).norm());
+          }
+        }
+        PairStats pair{group[i], group[j], shorth(distances), 0.0, 0.0};
+        if (!std::isfinite(pair.spread.sd)) continue;
+        pair.breakAt = std::max(settings.breakSpread * pair.spread.sd, settings.breakFloorMm);
+        pair.driftAt = std::max(4.0 * pair.spread.sd, settings.breakFloorMm / 3.0);
+        pairs.push_back(pair);
+      }
+    }
+    if (pairs.empty()) continue;
+    // Per frame and pair: its state.
+    std::vector<std::vector<int>> state(pairs.size(), std::vector<int>(frames, 0));
+    for (size_t p = 0; p < pairs.size(); ++p) {
+      for (int f = 0; f < frames; ++f) state[p][f] = pairState(trial, usable, pairs[p], f);
+    }
+    auto involves = [&](size_t p, int m) { return pairs[p].a == m || pairs[p].b == m; };
+    // For marker m at frame f: 0 no usable pair, else the least state of its pairs; and whether
+    // some pair without m is usable and not broken.
+    auto least = [&](int m, int f) {
+      int lowest = 4;
+      for (size_t p = 0; p < pairs.size(); ++p) {
+        if (involves(p, m) && state[p][f] > 0) lowest = std::min(lowest, state[p][f]);
+      }
+      return lowest == 4 ? 0 : lowest;
+    };
+    auto othersHold = [&](int m, int f) {
+      for (size_t p = 0; p < pairs.size(); ++p) {
+        if (!involves(p, m) && state[p][f] > 0 && state[p][f] < 3) return true;
+      }
+      return false;
+    };
+    std::vector<std::pair<int, std::vector<FrameRange>>> detached;
+    for (int m : group) {
+      const auto runs = coreRuns(
+          frames, minimum, [&](int f) { return least(m, f) == 3 && othersHold(m, f); },
+          [&](int f) { return least(m, f) == 0; }, [&](int f) { return least(m, f) >= 2; });
+      if (!runs.empty()) detached.emplace_back(m, runs);
+    }
+    // Two markers alone (a two-marker segment, or the others hidden): their pair broken; which
+    // one came off is told by stillness, else by its distances to the other segments' markers.
+    for (size_t p = 0; p < pairs.size(); ++p) {
+      const int a = pairs[p].a, b = pairs[p].b;
+      auto alone = [&](int f) {
+        if (state[p][f] != 3) return false;
+        for (size_t q = 0; q < pairs.size(); ++q) {
+          if (q != p && state[q][f] > 0) return false;
+        }
+        return true;
+      };
+      const auto runs = coreRuns(
+          frames, minimum, alone, [&](int f) { return state[p][f] == 0; },
+          [&](int f) { return state[p][f] >= 2; });
+      for (const FrameRange& run : runs) {
+        const double stillA = stillness(trial, usable, a, run);
+        const double stillB = stillness(trial, usable, b, run);
+        std::vector<int> culprits;
+        if (std::isfinite(stillA) && std::isfinite(stillB) &&
+            std::min(stillA, stillB) < 0.25 * std::max(stillA, stillB)) {
+          culprits.push_back(stillA < stillB ? a : b);
+        } else {
+          std::vector<int> others;
+          for (int m : examined) {
+            if (groupOf[m] != groupOf[a]) others.push_back(m);
+          }
+          const double strangeA = strangeness(trial, usable, a, run, others);
+          const double strangeB = strangeness(trial, usable, b, run, others);
+          if (std::isfinite(strangeA) && std::isfinite(strangeB) &&
+              std::max(strangeA, strangeB) > 2.0 * std::min(strangeA, strangeB)) {
+            culprits.push_back(strangeA > strangeB ? a : b);
+          } else {
+            culprits = {a, b};
+          }
+        }
+        for (int m : culprits) detached.emplace_back(m, std::vector<FrameRange>{run});
+      }
+    }
+    // One fault per marker, its stretches merged.
+    std::map<int, std::vector<int>> framesOf;
+    for (const auto& [m, runs] : detached) {
+      for (const FrameRange& r : runs) {
+        for (int f = r.first; f <= r.last; ++f) framesOf[m].push_back(f);
+      }
+    }
+    for (auto& [m, list] : framesOf) {
+      std::sort(list.begin(), list.end());
+      list.erase(std::unique(list.begin(), list.end()), list.end());
+      // Only the samples that are seen are left out; the ranges keep the whole stretch.
+      add(m, FaultKind::kDetached, rangesOf(list));
+    }
+  }
+
+  // 4. Long gaps.
+  const int gapFrames = std::max(1, static_cast<int>(std::ceil(settings.gapMinSeconds * trial.rate())));
+  for (int m : examined) {
+    std::vector<FrameRange> gaps;
+    int start = -1;
+    for (int f = 0; f <= frames; ++f) {
+      const bool missing = f < frames && trial.isMissing(f, m);
+      if (missing && start < 0) start = f;
+      if (!missing && start >= 0) {
+        if (f - start >= gapFrames) gaps.push_back({start, f - 1});
+        start = -1;
+      }
+    }
+    add(m, FaultKind::kGap, gaps);
+  }
+
+  std::stable_sort(found.begin(), found.end(), [](const MarkerFault& x, const MarkerFault& y) {
+    if (x.marker != y.marker) return x.marker < y.marker;
+    return static_cast<int>(x.kind) < static_cast<int>(y.kind);
+  });
+  report.faults = std::move(found);
+  return report;
+}
+
+MarkerTrial withoutFaults(const MarkerTrial& trial, const FaultReport& report) {
+  MarkerTrial out = trial;
+  for (const MarkerFault& fault : report.faults) {
+    if (fault.kind == FaultKind::kGap || fault.marker < 0 || fault.marker >= trial.markerCount()) {
+      continue;
+    }
+    for (const FrameRange& r : fault.frames) {
+      for (int f = std::max(0, r.first); f <= std::min(r.last, trial.frameCount() - 1); ++f) {
+        out.setMissing(f, fault.marker);
+      }
+    }
+  }
+  return out;
+}
+
+std::vector<int> faultKindPerSample(const MarkerTrial& trial, const FaultReport& report) {
+  std::vector<int> kinds(static_cast<size_t>(trial.frameCount()) * trial.markerCount(), -1);
+  for (const MarkerFault& fault : report.faults) {
+    if (fault.marker < 0 || fault.marker >= trial.markerCount()) continue;
+    for (const FrameRange& r : fault.frames) {
+      for (int f = std::max(0, r.first); f <= std::min(r.last, trial.frameCount() - 1); ++f) {
+        int& k = kinds[static_cast<size_t>(f) * trial.markerCount() + fault.marker];
+        if (k < 0 || fault.kind != FaultKind::kGap) k = static_cast<int>(fault.kind);
+      }
+    }
+  }
+  return kinds;
+}
+
+std::string faultWarning(const MarkerFault& fault, const MarkerTrial& trial) {
+  const std::string where = "in frames " + framesText(fault.frames, trial.firstFrame()) + " (" +
+                            std::to_string(fault.frameCount()) + " frames)";
+  std::string what;
+  switch (fault.kind) {
+    case FaultKind::kSwap: what = "label swapped with " + fault.partner + " " + where; break;
+    case FaultKind::kGhost: what = "ghost (jumps away and back) " + where; break;
+    case FaultKind::kDetached: what = "came off its segment " + where; break;
+    case FaultKind::kGap: what = "long gap " + where; break;
+  }
+  return "marker " + fault.label + ": " + what +
+         (fault.kind == FaultKind::kGap ? "" : "; left out of the fit");
+}
+
+std::string faultsJson(const FaultReport& report, const MarkerTrial& trial) {
+  nlohmann::ordered_json faults = nlohmann::ordered_json::array();
+  for (const MarkerFault& fault : report.faults) {
+    nlohmann::ordered_json entry;
+    entry["marker"] = fault.label;
+    entry["kind"] = faultKindName(fault.kind);
+    if (!fault.partner.empty()) entry["partner"] = fault.partner;
+    nlohmann::ordered_json ranges = nlohmann::ordered_json::array();
+    for (const FrameRange& r : fault.frames) {
+      ranges.push_back({r.first + trial.firstFrame(), r.last + trial.firstFrame()});
+    }
+    entry["frames"] = ranges;
+    entry["frame_count"] = fault.frameCount();
+    faults.push_back(entry);
+  }
+  return faults.dump();
+}
+
+}  // namespace skelfit
