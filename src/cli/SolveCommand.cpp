@@ -28,7 +28,7 @@ using Clock = std::chrono::steady_clock;
 
 constexpr const char* kSolveUsage =
     "usage: skelfit solve --project FILE.skelfit [TRIAL...] [--bvh-units mm|cm|m] "
-    "[--threads N] [--update-project] [--quiet] --out DIR";
+    "[--threads N] [--update-project] [--quiet] [--faults detect|ignore] --out DIR";
 
 struct SolveOptions {
   std::string project;
@@ -38,6 +38,7 @@ struct SolveOptions {
   int threads = 0;
   bool updateProject = false;
   bool quiet = false;  ///< no progress on stderr
+  bool detectFaults = true;  ///< capture faults found and solved as missing
 };
 
 bool parseArguments(const Arguments& arguments, SolveOptions* options, std::string* why) {
@@ -58,6 +59,14 @@ bool parseArguments(const Arguments& arguments, SolveOptions* options, std::stri
     } else if (a == "--threads") {
       std::string text;
       if (!value(&text) || !parseThreads(text, &options->threads, why)) return false;
+    } else if (a == "--faults") {
+      std::string mode;
+      if (!value(&mode)) return false;
+      if (mode != "detect" && mode != "ignore") {
+        *why = "--faults must be detect or ignore";
+        return false;
+      }
+      options->detectFaults = mode == "detect";
     } else if (a == "--update-project") {
       options->updateProject = true;
     } else if (a == "--quiet") {
@@ -267,6 +276,7 @@ int runSolve(const Arguments& arguments) {
     return kExitBadInput;
   }
   if (options.threads > 0) settings.motion.threads = options.threads;
+  settings.faults.enabled = options.detectFaults;
   std::vector<Job> jobs;
   if (!resolveJobs(project, options, &jobs, &why)) {
     printError(why);

@@ -4,7 +4,7 @@
 // stretches), and prints what it injected (file frame numbers).
 //
 //   skelfit-inject-faults IN OUT [--seed N] [--swap A,B] [--ghost M] [--detach M] [--drop M]
-//                         [--drop-seconds S] [--up x|y|z]
+//                         [--drop-seconds S] [--ghost-frames N] [--up x|y|z]
 //
 // --drop-seconds sets the length of the dropped marker's alternate stretches (default 1 s; one
 // frame's time drops every other frame).
@@ -23,7 +23,7 @@ using namespace skelfit;
 int main(int argc, char** argv) {
   if (argc < 3) {
     std::cerr << "usage: skelfit-inject-faults IN OUT [--seed N] [--swap A,B] [--ghost M] "
-                 "[--detach M] [--drop M] [--drop-seconds S] [--up x|y|z]\n";
+                 "[--detach M] [--drop M] [--drop-seconds S] [--ghost-frames N] [--up x|y|z]\n";
     return 2;
   }
   const std::string in = argv[1], out = argv[2];
@@ -45,6 +45,8 @@ int main(int argc, char** argv) {
         injection.swapB = value == "-" ? "" : value.substr(comma + 1);
       } else if (option == "--ghost") {
         injection.ghost = label;
+      } else if (option == "--ghost-frames") {
+        injection.ghostFrames = static_cast<int>(test::parseNumberOption(option, value));
       } else if (option == "--detach") {
         injection.detached = label;
       } else if (option == "--drop") {

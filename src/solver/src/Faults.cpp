@@ -110,16 +110,18 @@ std::vector<int> ghostFrames(const MarkerTrial& trial, const Usable& usable, int
   std::vector<double> window[3];
   for (int f = 0; f < frames; ++f) {
     if (!usable(f, m)) continue;
-    int before = 0, after = 0;
+    // A window symmetric about f over consecutive usable samples: the per-coordinate median of
+    // a monotonic stretch is then its middle sample, however fast the marker moves.
+    int half = 0;
+    while (half < kMedianHalfWindow && f - half - 1 >= 0 && f + half + 1 < frames &&
+           usable(f - half - 1, m) && usable(f + half + 1, m)) {
+      ++half;
+    }
+    if (half < 2) continue;
     for (auto& w : window) w.clear();
-    for (int g = std::max(0, f - kMedianHalfWindow);
-         g <= std::min(frames - 1, f + kMedianHalfWindow); ++g) {
-      if (!usable(g, m)) continue;
-      if (g < f) ++before;
-      if (g > f) ++after;
+    for (int g = f - half; g <= f + half; ++g) {
       for (int c = 0; c < 3; ++c) window[c].push_back(trial.position(g, m)[c]);
     }
-    if (before < 2 || after < 2) continue;
     Eigen::Vector3d median;
     for (int c = 0; c < 3; ++c) median[c] = medianOf(window[c]);
     deviation[f] = (trial.position(f, m) - median).norm();

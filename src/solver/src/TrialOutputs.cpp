@@ -48,6 +48,14 @@ nlohmann::ordered_json reportJson(const TrialOutputSource& source, const MarkerT
   report["unknown_labels"] = solution.unknownLabels;
   report["absent_markers"] = solution.absentMarkers;
   report["minimum_seen_markers"] = solution.minimumSeen;
+  // The capture faults found (their samples solved as missing), and a warning per fault after
+  // the trial reader's.
+  report["faults"] = nlohmann::ordered_json::parse(faultsJson(solution.faults, trial));
+  nlohmann::ordered_json warnings = trial.warnings();
+  for (const MarkerFault& fault : solution.faults.faults) {
+    warnings.push_back(faultWarning(fault, trial));
+  }
+  report["warnings"] = warnings;
   nlohmann::ordered_json flagged = nlohmann::ordered_json::array();
   for (int f : solution.flaggedFrames()) flagged.push_back(trial.firstFrame() + f);
   nlohmann::ordered_json frameRms = nlohmann::ordered_json::array();

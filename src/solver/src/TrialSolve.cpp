@@ -80,6 +80,7 @@ bool TrialSolveSettings::isValid(std::string* why) const {
     if (why) *why = "minimum seen markers must be >= 0";
     return false;
   }
+  if (!faults.isValid(why)) return false;
   return true;
 }
 
@@ -141,21 +142,13 @@ std::vector<GlobalMarker> skeletonMarkers(const MarkerTrial& trial, const Skelet
   return matchMarkers(trial, fitted, unknownLabels, absentMarkers, nullptr);
 }
 
-TrialSolution solveTrial(const MarkerTrial& trial, const SkeletonTemplate& fitted,
-                         const TrialSolveSettings& settings, const GlobalProgress& progress) {
-  const auto start = std::chrono::steady_clock::now();
-  std::string why;
-  if (!settings.isValid(&why)) {
-    throw InputError(ErrorKind::kInvalid, trial.sourceFile(), "trial solve settings: " + why);
-  }
-  TrialSolution solution;
-  std::vector<const MarkerAttachment*> attachments;
-  solution.markers =
-      matchMarkers(trial, fitted, &solution.unknownLabels, &solution.absentMarkers, &attachments);
-  if (solution.markers.empty()) {
-    throw InputError(ErrorKind::kInvalid, trial.sourceFile(),
-                     "none of the trial's markers is placed on the fitted skeleton");
-  }
+namespace {
+
+// The pose solve of `trial` (whose faulted samples are missing already) for the matched markers.
+TrialSolution solveMatched(const MarkerTrial& trial, const SkeletonTemplate& fitted,
+                           const TrialSolveSettings& settings, const GlobalProgress& progress,
+                           std::chrono::steady_clock::time_point start, TrialSolution solution,
+                           const std::vector<const MarkerAttachment*>& attachments) {
   GlobalResult& result = solution.motion;
   result.skeleton = fitted;
   const int frames = trial.frameCount();
@@ -201,6 +194,34 @@ TrialSolution solveTrial(const MarkerTrial& trial, const SkeletonTemplate& fitte
   return solution;
 }
 
+
+}  // namespace
+
+TrialSolution solveTrial(const MarkerTrial& trial, const SkeletonTemplate& fitted,
+                         const TrialSolveSettings& settings, const GlobalProgress& progress) {
+  const auto start = std::chrono::steady_clock::now();
+  std::string why;
+  if (!settings.isValid(&why)) {
+    throw InputError(ErrorKind::kInvalid, trial.sourceFile(), "trial solve settings: " + why);
+  }
+  TrialSolution solution;
+  std::vector<const MarkerAttachment*> attachments;
+  solution.markers =
+      matchMarkers(trial, fitted, &solution.unknownLabels, &solution.absentMarkers, &attachments);
+  if (solution.markers.empty()) {
+    throw InputError(ErrorKind::kInvalid, trial.sourceFile(),
+                     "none of the trial's markers is placed on the fitted skeleton");
+  }
+  // Capture faults among the skeleton's markers: their samples are solved as missing.
+  solution.faults = detectFaults(trial, skeletonGroups(trial, fitted), settings.faults);
+  if (solution.faults.excludedSamples() == 0) {
+    return solveMatched(trial, fitted, settings, progress, start, std::move(solution), attachments);
+  }
+  const MarkerTrial withoutFaulted = withoutFaults(trial, solution.faults);
+  return solveMatched(withoutFaulted, fitted, settings, progress, start, std::move(solution),
+                      attachments);
+}
+
 FilledTrial gapFilledTrial(const MarkerTrial& source, const TrialSolution& solution) {
   const SkeletonTemplate& skeleton = solution.motion.skeleton;
   const int markerCount = source.markerCount();
@@ -217,16 +238,22 @@ FilledTrial gapFilledTrial(const MarkerTrial& source, const TrialSolution& solut
   filled.trial.setSourceFile(source.sourceFile());
   filled.filledMask.assign(static_cast<size_t>(source.frameCount()) * points, false);
   filled.filledSamples.assign(markerCount, 0);
+  // A faulted sample (swap, ghost, detached marker) is a gap too: filled from the skeleton.
+  const std::vector<int> faultKinds = faultKindPerSample(source, solution.faults);
+  auto isGap = [&](int f, int k) {
+    const int kind = faultKinds[static_cast<size_t>(f) * markerCount + k];
+    return source.isMissing(f, k) || (kind >= 0 && kind != static_cast<int>(FaultKind::kGap));
+  };
   std::vector<Eigen::Isometry3d> world;
   for (int f = 0; f < source.frameCount(); ++f) {
     for (int k = 0; k < markerCount; ++k) {
-      if (!source.isMissing(f, k)) filled.trial.setPosition(f, k, source.position(f, k));
+      if (!isGap(f, k)) filled.trial.setPosition(f, k, source.position(f, k));
     }
     if (f >= static_cast<int>(solution.motion.posed.size()) || !solution.motion.posed[f]) continue;
     forwardKinematics(skeleton, solution.motion.poses[f], &world);
     for (size_t m = 0; m < solution.markers.size(); ++m) {
       const int k = solution.markers[m].trialMarker;
-      if (!source.isMissing(f, k)) continue;
+      if (!isGap(f, k)) continue;
       filled.trial.setPosition(f, k,
                                world[solution.markers[m].segment] * solution.motion.markerLocal[m]);
       filled.filledMask[static_cast<size_t>(f) * points + k] = true;

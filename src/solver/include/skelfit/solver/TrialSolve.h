@@ -33,6 +33,7 @@
 
 #include "skelfit/core/MarkerTrial.h"
 #include "skelfit/core/SkeletonTemplate.h"
+#include "skelfit/solver/Faults.h"
 #include "skelfit/solver/GlobalStage.h"
 
 namespace skelfit {
@@ -50,6 +51,9 @@ struct TrialSolveSettings {
   /// Markers that must be seen for a frame to be posed; 0: max(4, model markers / 4), the global
   /// stage's rule.
   int minimumSeen = 0;
+  /// Capture faults among the skeleton's markers (detectFaults over skeletonGroups): their
+  /// samples are solved as missing, and filled from the skeleton in gapFilledTrial.
+  FaultSettings faults;
 
   bool isValid(std::string* why) const;
 };
@@ -68,6 +72,7 @@ struct TrialSolution {
   GlobalResult motion;
   std::vector<int> seenMarkers;  ///< per frame: model markers seen
   int minimumSeen = 0;           ///< the rule applied
+  FaultReport faults;            ///< the trial's capture faults (left out of the solve)
   /// Frames not posed (too few markers seen), ascending.
   std::vector<int> flaggedFrames() const;
 };
@@ -88,7 +93,8 @@ TrialSolution solveTrial(const MarkerTrial& trial, const SkeletonTemplate& fitte
 /// The trial's markers with their gaps filled from the solved skeleton, then the joint centres.
 struct FilledTrial {
   /// The source's markers (all of them, same labels and order; a seen sample is copied
-  /// unchanged, a missing sample of a model marker in a posed frame is predicted), then one point
+  /// unchanged, a missing or faulted (TrialSolution::faults) sample of a model marker in a posed
+  /// frame is predicted, a faulted sample of another marker left missing), then one point
   /// per joint (the joint's name, or `<name>_joint` when the trial has a marker of that name) in
   /// every posed frame. Rate, first frame follow the source; units mm.
   MarkerTrial trial;
