@@ -52,7 +52,7 @@ MarkerTrial injectFaults(const MarkerTrial& trial, const FaultInjection& injecti
     for (int attempt = 0; attempt < 100000 && static_cast<int>(chosen.size()) < injection.ghostFrames;
          ++attempt) {
       const int f = frame(random);
-      if (trial.isMissing(f, g)) continue;
+      if (trial.isMissing(f - 1, g) || trial.isMissing(f, g) || trial.isMissing(f + 1, g)) continue;
       if (!record.swap.empty() && f >= record.swap[0].first - 8 && f <= record.swap[0].last + 8) {
         continue;
       }

@@ -17,7 +17,7 @@ struct FaultInjection {
   std::string swapA = "LKNE", swapB = "LTHI";
   double swapStart = 0.3, swapSeconds = 5.0;
   /// Marker jumping to a ghost ghostMm away (random direction) in ghostFrames scattered frames
-  /// (at least 8 frames apart, outside the swap).
+  /// (at least 8 frames apart, outside the swap, each between two seen samples).
   std::string ghost = "LFWT";
   int ghostFrames = 40;
   double ghostMm = 80.0;

@@ -117,7 +117,7 @@ std::vector<int> ghostFrames(const MarkerTrial& trial, const Usable& usable, int
            usable(f - half - 1, m) && usable(f + half + 1, m)) {
       ++half;
     }
-    if (half < 2) continue;
+    if (half < 1) continue;
     for (auto& w : window) w.clear();
     for (int g = f - half; g <= f + half; ++g) {
       for (int c = 0; c < 3; ++c) window[c].push_back(trial.position(g, m)[c]);
@@ -137,10 +137,55 @@ std::vector<int> ghostFrames(const MarkerTrial& trial, const Usable& usable, int
   for (int f = 0; f < frames; ++f) {
     if (std::isfinite(deviation[f]) && deviation[f] > threshold) flagged.push_back(f);
   }
-  std::vector<int> ghosts;
+  // Confirmed where the sample is also far from the cubic through the two nearest samples on
+  // either side that are not candidates (a line through one on either side when that is all
+  // there is): fast smooth motion at a turning point moves the median, not the cubic.
+  std::vector<std::uint8_t> candidate(frames, 0);
+  std::vector<FrameRange> runs;
   for (const FrameRange& run : rangesOf(flagged)) {
     if (run.last - run.first + 1 > settings.ghostMaxFrames) continue;
-    for (int f = run.first; f <= run.last; ++f) ghosts.push_back(f);
+    runs.push_back(run);
+    for (int f = run.first; f <= run.last; ++f) candidate[f] = 1;
+  }
+  constexpr int kReach = 6;
+  std::vector<int> ghosts;
+  for (const FrameRange& run : runs) {
+    for (int f = run.first; f <= run.last; ++f) {
+      std::vector<int> before, after;
+      for (int g = f - 1; g >= std::max(0, f - kReach) && before.size() < 2; --g) {
+        if (usable(g, m) && !candidate[g]) before.push_back(g);
+      }
+      for (int g = f + 1; g <= std::min(frames - 1, f + kReach) && after.size() < 2; ++g) {
+        if (usable(g, m) && !candidate[g]) after.push_back(g);
+      }
+      if (before.empty() || after.empty()) continue;
+      // Either side's line must reach the other's at f: a step (the trajectory going on
+      // elsewhere) is no ghost.
+      if (before.size() == 2 && after.size() == 2) {
+        auto line = [&](int g1, int g2) {
+          return trial.position(g1, m) +
+                 (trial.position(g1, m) - trial.position(g2, m)) * double(f - g1) / double(g1 - g2);
+        };
+        if ((line(before[0], before[1]) - line(after[0], after[1])).norm() > threshold) {
+          continue;
+        }
+      }
+      std::vector<int> knots;
+      if (before.size() == 2 && after.size() == 2) {
+        knots = {before[1], before[0], after[0], after[1]};
+      } else {
+        knots = {before[0], after[0]};
+      }
+      Eigen::Vector3d interpolated = Eigen::Vector3d::Zero();
+      for (size_t i = 0; i < knots.size(); ++i) {
+        double weight = 1.0;
+        for (size_t j = 0; j < knots.size(); ++j) {
+          if (j != i) weight *= double(f - knots[j]) / double(knots[i] - knots[j]);
+        }
+        interpolated += weight * trial.position(knots[i], m);
+      }
+      if ((trial.position(f, m) - interpolated).norm() > threshold) ghosts.push_back(f);
+    }
   }
   return ghosts;
 }
@@ -461,10 +506,7 @@ FaultReport detectFaults(const MarkerTrial& trial, const std::vector<std::vector
     found.push_back(std::move(fault));
   };
 
-  // 1. Ghosts: short excursions from the median-filtered trajectory.
-  for (int m : examined) add(m, FaultKind::kGhost, rangesOf(ghostFrames(trial, usable, m, settings)));
-
-  // 2. Swaps: pairs of simultaneous jumps that exchange the trajectories, toggled on and off.
+  // 1. Swaps: pairs of simultaneous jumps that exchange the trajectories, toggled on and off.
   {
     const std::vector<SwapEvent> events = swapEvents(trial, usable, examined, settings);
     std::map<std::pair<int, int>, std::vector<int>> togglesOfPair;
@@ -479,6 +521,9 @@ FaultReport detectFaults(const MarkerTrial& trial, const std::vector<std::vector
       add(pair.second, FaultKind::kSwap, stretches, trial.labels()[pair.first]);
     }
   }
+
+  // 2. Ghosts: short excursions from the median-filtered trajectory.
+  for (int m : examined) add(m, FaultKind::kGhost, rangesOf(ghostFrames(trial, usable, m, settings)));
 
   // 3. Detached markers: every distance to the segment mates broken.
   const int minimum = std::max(2, static_cast<int>(std::ceil(settings.detachedMinSeconds * trial.rate())));
@@ -507,14 +552,26 @@ FaultReport detectFaults(const MarkerTrial& trial, const std::vector<std::vector
       for (int f = 0; f < frames; ++f) state[p][f] = pairState(trial, usable, pairs[p], f);
     }
     auto involves = [&](size_t p, int m) { return pairs[p].a == m || pairs[p].b == m; };
-    // For marker m at frame f: 0 no usable pair, else the least state of its pairs; and whether
+    // Whether
     // some pair without m is usable and not broken.
-    auto least = [&](int m, int f) {
-      int lowest = 4;
+    // For marker m at frame f: how many of its pairs are usable, and how many are at least at
+    // `level` (2 drifting, 3 broken).
+    auto count = [&](int m, int f, int level, int* usablePairs) {
+      int at = 0, total = 0;
       for (size_t p = 0; p < pairs.size(); ++p) {
-        if (involves(p, m) && state[p][f] > 0) lowest = std::min(lowest, state[p][f]);
+        if (!involves(p, m) || state[p][f] == 0) continue;
+        ++total;
+        at += state[p][f] >= level;
       }
-      return lowest == 4 ? 0 : lowest;
+      *usablePairs = total;
+      return at;
+    };
+    // Most of m's distances (all of one or two) at `level` or beyond; 0 pairs usable: -1.
+    auto most = [&](int m, int f, int level) {
+      int total = 0;
+      const int at = count(m, f, level, &total);
+      if (total == 0) return -1;
+      return 2 * at > total || (total <= 2 && at == total) ? 1 : 0;
     };
     auto othersHold = [&](int m, int f) {
       for (size_t p = 0; p < pairs.size(); ++p) {
@@ -525,8 +582,12 @@ FaultReport detectFaults(const MarkerTrial& trial, const std::vector<std::vector
     std::vector<std::pair<int, std::vector<FrameRange>>> detached;
     for (int m : group) {
       const auto runs = coreRuns(
-          frames, minimum, [&](int f) { return least(m, f) == 3 && othersHold(m, f); },
-          [&](int f) { return least(m, f) == 0; }, [&](int f) { return least(m, f) >= 2; });
+          frames, minimum, [&](int f) { return most(m, f, 3) == 1 && othersHold(m, f); },
+          [&](int f) { return most(m, f, 3) < 0; },
+          [&](int f) {
+            int total = 0;
+            return count(m, f, 2, &total) > 0;
+          });
       if (!runs.empty()) detached.emplace_back(m, runs);
     }
     // Two markers alone (a two-marker segment, or the others hidden): their pair broken; which

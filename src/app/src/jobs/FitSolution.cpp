@@ -44,14 +44,18 @@ const std::vector<std::uint8_t>& FitSolution::posed() const {
 }
 
 std::vector<std::string> FitSolution::warnings() const {
-  std::vector<std::string> all = local.warnings;
+  std::vector<std::string> all = faultWarnings;
+  all.insert(all.end(), local.warnings.begin(), local.warnings.end());
   if (global) all.insert(all.end(), global->warnings.begin(), global->warnings.end());
   return all;
 }
 
-std::optional<FitSolution> solveFit(const MarkerTrial& trial, const SkeletonTemplate& skeleton,
+std::optional<FitSolution> solveFit(const MarkerTrial& recorded, const SkeletonTemplate& skeleton,
                                     const MarkerSet& markerSet, const FitRequest& request,
                                     const LocalResult* previousLocal, const FitProgress& progress) {
+  // Capture faults are found and their samples left out of both stages, as `skelfit fit` does.
+  const FaultReport faults = detectFaults(recorded, markerSetGroups(recorded, markerSet));
+  const MarkerTrial trial = withoutFaults(recorded, faults);
   const auto start = std::chrono::steady_clock::now();
   bool cancelled = false;
   auto report = [&](const std::string& stage, double fraction) {
@@ -65,6 +69,10 @@ std::optional<FitSolution> solveFit(const MarkerTrial& trial, const SkeletonTemp
   FitSolution solution;
   solution.stages = request.stages;
   solution.request = request;
+  solution.faults = faults;
+  for (const MarkerFault& fault : faults.faults) {
+    solution.faultWarnings.push_back(faultWarning(fault, recorded));
+  }
   if (runLocal) {
     solution.local = runLocalStage(trial, skeleton, markerSet, request.local,
                                    [&](const std::string& stage, double fraction) {

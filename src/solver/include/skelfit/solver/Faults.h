@@ -8,7 +8,9 @@
 //    from its two previous samples); the stretch lasts until the pair swaps back (or the trial
 //    ends).
 //  - ghost: a marker jumping to another position for one to three frames and back. Found as
-//    samples far from the per-coordinate median of the marker's trajectory over +-3 frames.
+//    samples far from the per-coordinate median of the marker's trajectory over a window
+//    symmetric about the sample (up to +-3 frames of consecutive samples; a sample next to a gap
+//    is not tested).
 //  - detached: a marker that came off its segment (lies still in the lab, or moves with another
 //    segment). Found from the distances between markers on the same segment: each pair's own
 //    reference (the middle of the shortest interval holding half of its distances) and robust

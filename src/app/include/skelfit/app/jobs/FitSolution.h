@@ -14,6 +14,7 @@
 #include "skelfit/core/MarkerTrial.h"
 #include "skelfit/core/Project.h"
 #include "skelfit/core/SkeletonTemplate.h"
+#include "skelfit/solver/Faults.h"
 #include "skelfit/solver/GlobalStage.h"
 #include "skelfit/solver/LocalStage.h"
 #include "skelfit/solver/TrialSolve.h"
@@ -52,6 +53,10 @@ struct FitSolution {
   std::vector<GlobalMarker> markers;
   /// What the project stores (makeProjectResults).
   ProjectResults results;
+  /// The trial's capture faults (detectFaults over the marker set's segments, as `skelfit fit`
+  /// finds them): their samples were left out of both stages. One warning per fault.
+  FaultReport faults;
+  std::vector<std::string> faultWarnings;
   /// The fitted skeleton posed in every frame, for the 3D view.
   std::shared_ptr<const SkeletonMotion> motion;
   /// Wall-clock seconds of the whole fit.
@@ -66,7 +71,8 @@ struct FitSolution {
   /// Its pose in every frame, and which frames were solved.
   const std::vector<Pose>& poses() const;
   const std::vector<std::uint8_t>& posed() const;
-  /// Warnings of the stages run (the local stage's, then the global stage's).
+  /// Warnings of the fault detection, then of the stages run (the local stage's, then the
+  /// global stage's).
   std::vector<std::string> warnings() const;
 };
 

@@ -1,0 +1,348 @@
+// detectFaults (capture faults found from the data: label swaps, ghosts, markers that came off,
+// long gaps) on generated gyms with faults injected: each kind found on the right marker and
+// frames, nothing found on intact gyms with skin artefact; withoutFaults, the per-sample kinds,
+// the warnings and the report's JSON; solveTrial leaving faulted samples out and filling them.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <nlohmann/json.hpp>
+#include <set>
+
+#include "FaultInjection.h"
+#include "GymGenerator.h"
+#include "skelfit/core/Resources.h"
+#include "skelfit/solver/Faults.h"
+#include "skelfit/solver/TrialSolve.h"
+
+using namespace skelfit;
+
+namespace {
+
+// A 12 s gym of seed 31: noise only, or realistic (0.5 mm noise, 12 mm skin artefact, 3 % gaps).
+test::GymTrial gym(bool realistic, unsigned seed = 31) {
+  test::GymOptions options = test::realisticGymOptions(seed, 12.0);
+  if (!realistic) test::makeNoiseOnly(&options);
+  return test::generateGym(options);
+}
+
+const MarkerSet& cmu41() {
+  static const MarkerSet set = loadMarkerSet("cmu41");
+  return set;
+}
+
+FaultReport detect(const MarkerTrial& trial) {
+  return detectFaults(trial, markerSetGroups(trial, cmu41()));
+}
+
+std::vector<const MarkerFault*> faultsOf(const FaultReport& report, const std::string& label) {
+  std::vector<const MarkerFault*> found;
+  for (const MarkerFault& fault : report.faults) {
+    if (fault.label == label) found.push_back(&fault);
+  }
+  return found;
+}
+
+std::vector<int> framesOf(const MarkerFault& fault) {
+  std::vector<int> frames;
+  for (const FrameRange& r : fault.frames) {
+    for (int f = r.first; f <= r.last; ++f) frames.push_back(f);
+  }
+  return frames;
+}
+
+// The gaps of at least `minimum` frames of a marker.
+std::vector<FrameRange> longGaps(const MarkerTrial& trial, int marker, int minimum) {
+  std::vector<FrameRange> gaps;
+  int start = -1;
+  for (int f = 0; f <= trial.frameCount(); ++f) {
+    const bool missing = f < trial.frameCount() && trial.isMissing(f, marker);
+    if (missing && start < 0) start = f;
+    if (!missing && start >= 0) {
+      if (f - start >= minimum) gaps.push_back({start, f - 1});
+      start = -1;
+    }
+  }
+  return gaps;
+}
+
+// Every injected fault found on its marker with its frames, and nothing else but long gaps that
+// are there.
+void expectInjectedFound(const MarkerTrial& intact, const MarkerTrial& faulted,
+                         const test::InjectedFaults& injected, const FaultReport& report) {
+  const double rate = faulted.rate();
+  // The swap: both markers, exactly the swapped frames, each naming the other.
+  for (const auto& [label, partner] : {std::pair{"LKNE", "LTHI"}, std::pair{"LTHI", "LKNE"}}) {
+    const auto faults = faultsOf(report, label);
+    ASSERT_EQ(faults.size(), 1u) << label;
+    EXPECT_EQ(faults[0]->kind, FaultKind::kSwap) << label;
+    EXPECT_EQ(faults[0]->partner, partner);
+    EXPECT_EQ(faults[0]->frames, injected.swap) << label;
+  }
+  // The ghosts: exactly the ghost frames.
+  {
+    const auto faults = faultsOf(report, "LFWT");
+    ASSERT_EQ(faults.size(), 1u);
+    EXPECT_EQ(faults[0]->kind, FaultKind::kGhost);
+    EXPECT_EQ(framesOf(*faults[0]), injected.ghostFrames);
+  }
+  // The detached marker: from within 0.15 s of the fall's start to the end (it falls across the
+  // arm, so its distance to LELB changes slowly at first); its segment mate LELB is not faulted.
+  {
+    const auto faults = faultsOf(report, "LUPA");
+    ASSERT_EQ(faults.size(), 1u);
+    EXPECT_EQ(faults[0]->kind, FaultKind::kDetached);
+    ASSERT_EQ(faults[0]->frames.size(), 1u);
+    EXPECT_GE(faults[0]->frames[0].first, injected.detachedFrom);
+    EXPECT_LE(faults[0]->frames[0].first, injected.detachedFrom + static_cast<int>(0.15 * rate));
+    EXPECT_EQ(faults[0]->frames[0].last, faulted.frameCount() - 1);
+    EXPECT_TRUE(faultsOf(report, "LELB").empty());
+  }
+  // RFIN's hidden stretches (1 s each): reported as long gaps, with any the gym had.
+  {
+    const int r = faulted.markerIndex("RFIN");
+    const auto faults = faultsOf(report, "RFIN");
+    ASSERT_EQ(faults.size(), 1u);
+    EXPECT_EQ(faults[0]->kind, FaultKind::kGap);
+    EXPECT_EQ(faults[0]->frames, longGaps(faulted, r, static_cast<int>(rate)));
+    EXPECT_GE(faults[0]->frames.size(), injected.dropped.size());
+  }
+  // Nothing on the other markers but the long gaps they have.
+  for (const MarkerFault& fault : report.faults) {
+    if (fault.label == "LKNE" || fault.label == "LTHI" || fault.label == "LFWT" ||
+        fault.label == "LUPA" || fault.label == "RFIN") {
+      continue;
+    }
+    EXPECT_EQ(fault.kind, FaultKind::kGap) << fault.label;
+    EXPECT_EQ(fault.frames, longGaps(intact, fault.marker, static_cast<int>(rate))) << fault.label;
+  }
+}
+
+// Every fault's warning, one a line, for failure messages.
+std::string warnings(const FaultReport& report, const MarkerTrial& trial) {
+  std::string text;
+  for (const MarkerFault& fault : report.faults) text += faultWarning(fault, trial) + "\n";
+  return text;
+}
+
+}  // namespace
+
+TEST(Faults, IntactGymsWithSkinArtefactHaveNone) {
+  // Realistic gyms (12 mm artefact, 3 % gaps) of four actors, and a zoo actor: no swap, ghost or
+  // detached marker, only the long gaps there are.
+  std::vector<test::GymTrial> gyms;
+  for (unsigned seed : {31u, 4u, 12u, 77u}) gyms.push_back(gym(true, seed));
+  gyms.push_back(test::generateGym(test::zooGymOptions(3, 12.0)));
+  for (const test::GymTrial& g : gyms) {
+    const FaultReport report = detect(g.trial);
+    for (const MarkerFault& fault : report.faults) {
+      EXPECT_EQ(fault.kind, FaultKind::kGap) << fault.label << ": " << faultWarning(fault, g.trial);
+      EXPECT_EQ(fault.frames, longGaps(g.trial, fault.marker, 120));
+    }
+    EXPECT_EQ(report.excludedSamples(), 0);
+  }
+}
+
+TEST(Faults, InjectedFaultsFoundOnTheirMarkersAndFrames) {
+  for (bool realistic : {false, true}) {
+    SCOPED_TRACE(realistic ? "realistic gym" : "noise-only gym");
+    const test::GymTrial g = gym(realistic);
+    test::InjectedFaults injected;
+    const MarkerTrial faulted = test::injectFaults(g.trial, {}, &injected);
+    ASSERT_EQ(injected.ghostFrames.size(), 40u);
+    const FaultReport report = detect(faulted);
+    expectInjectedFound(g.trial, faulted, injected, report);
+  }
+}
+
+TEST(Faults, MarkerMovingWithAnotherSegmentIsDetached) {
+  // LBWT (a pelvis marker, three mates) sticks to the left thigh from 6 s on: it keeps its offset
+  // from LTHI, so its distances to the pelvis markers drift as the hip moves.
+  const test::GymTrial g = gym(false);
+  MarkerTrial trial = g.trial;
+  const int b = trial.markerIndex("LBWT"), t = trial.markerIndex("LTHI");
+  const int from = 6 * 120;
+  const Eigen::Vector3d offset = trial.position(from, b) - trial.position(from, t);
+  for (int f = from; f < trial.frameCount(); ++f) {
+    trial.setPosition(f, b, trial.position(f, t) + offset);
+  }
+  const FaultReport report = detect(trial);
+  ASSERT_EQ(report.faults.size(), 1u) << warnings(report, trial);
+  const MarkerFault& fault = report.faults[0];
+  EXPECT_EQ(fault.label, "LBWT");
+  EXPECT_EQ(fault.kind, FaultKind::kDetached);
+  ASSERT_EQ(fault.frames.size(), 1u);
+  EXPECT_GE(fault.frames[0].first, from);
+  EXPECT_EQ(fault.frames[0].last, trial.frameCount() - 1);
+  // The stretch begins by the first frame where a distance to a mate is 30 mm off.
+  int broken = from;
+  auto off = [&](int f) {
+    for (const char* mate : {"LFWT", "RFWT", "RBWT"}) {
+      const int k = trial.markerIndex(mate);
+      const double reference = (trial.position(from, b) - trial.position(from, k)).norm();
+      if (std::abs((trial.position(f, b) - trial.position(f, k)).norm() - reference) > 30.0) {
+        return true;
+      }
+    }
+    return false;
+  };
+  while (broken < trial.frameCount() && !off(broken)) ++broken;
+  EXPECT_LE(fault.frames[0].first, broken);
+}
+
+TEST(Faults, SwapAcrossSegmentsEndingWithTheTrial) {
+  // LANK and RANK swapped from 9 s to the end: one swap stretch each, to the last frame.
+  const test::GymTrial g = gym(false);
+  test::FaultInjection injection;
+  injection.swapA = "LANK";
+  injection.swapB = "RANK";
+  injection.swapStart = 0.75;
+  injection.swapSeconds = 100.0;
+  injection.ghost = injection.detached = injection.dropped = "";
+  test::InjectedFaults injected;
+  const MarkerTrial faulted = test::injectFaults(g.trial, injection, &injected);
+  const FaultReport report = detect(faulted);
+  ASSERT_EQ(report.faults.size(), 2u) << warnings(report, faulted);
+  for (const MarkerFault& fault : report.faults) {
+    EXPECT_EQ(fault.kind, FaultKind::kSwap);
+    EXPECT_EQ(fault.frames, (std::vector<FrameRange>{{9 * 120, faulted.frameCount() - 1}}));
+  }
+  EXPECT_EQ(report.faults[0].label, "LANK");
+  EXPECT_EQ(report.faults[0].partner, "RANK");
+}
+
+TEST(Faults, WithoutFaultsMissesTheFaultedSamplesOnly) {
+  const test::GymTrial g = gym(false);
+  test::InjectedFaults injected;
+  const MarkerTrial faulted = test::injectFaults(g.trial, {}, &injected);
+  const FaultReport report = detect(faulted);
+  const MarkerTrial clean = withoutFaults(faulted, report);
+  const std::vector<int> kinds = faultKindPerSample(faulted, report);
+  int removed = 0;
+  for (int f = 0; f < faulted.frameCount(); ++f) {
+    for (int m = 0; m < faulted.markerCount(); ++m) {
+      const int kind = kinds[static_cast<size_t>(f) * faulted.markerCount() + m];
+      const bool faultedSample = kind >= 0 && kind != static_cast<int>(FaultKind::kGap);
+      if (faultedSample) {
+        EXPECT_TRUE(clean.isMissing(f, m));
+        removed += !faulted.isMissing(f, m);
+      } else {
+        ASSERT_EQ(clean.isMissing(f, m), faulted.isMissing(f, m));
+        if (!clean.isMissing(f, m)) {
+          ASSERT_EQ(clean.position(f, m), faulted.position(f, m));
+        }
+      }
+    }
+  }
+  EXPECT_EQ(removed, report.excludedSamples());
+  EXPECT_EQ(kinds[static_cast<size_t>(injected.ghostFrames[0]) * faulted.markerCount() +
+                  faulted.markerIndex("LFWT")],
+            static_cast<int>(FaultKind::kGhost));
+}
+
+TEST(Faults, WarningsAndJson) {
+  MarkerTrial trial({"A", "B"}, 300, 120.0);
+  trial.setFirstFrame(11);
+  FaultReport report;
+  report.faults.push_back({0, "A", FaultKind::kSwap, "B", {{10, 19}}});
+  report.faults.push_back({1, "B", FaultKind::kGhost, "", {{3, 3}, {40, 41}}});
+  report.faults.push_back(
+      {1, "B", FaultKind::kGap, "", {{100, 219}, {230, 239}, {241, 242}, {250, 251}, {260, 299}}});
+  EXPECT_EQ(faultWarning(report.faults[0], trial),
+            "marker A: label swapped with B in frames 21-30 (10 frames); left out of the fit");
+  EXPECT_EQ(faultWarning(report.faults[1], trial),
+            "marker B: ghost (jumps away and back) in frames 14, 51-52 (3 frames); left out of the "
+            "fit");
+  EXPECT_EQ(faultWarning(report.faults[2], trial),
+            "marker B: long gap in frames 111-230, 241-250, 252-253, 261-262, ... (5 stretches) "
+            "(174 frames)");
+  EXPECT_EQ(faultsJson(report, trial),
+            "[{\"marker\":\"A\",\"kind\":\"swap\",\"partner\":\"B\",\"frames\":[[21,30]],"
+            "\"frame_count\":10},{\"marker\":\"B\",\"kind\":\"ghost\",\"frames\":[[14,14],[51,52]],"
+            "\"frame_count\":3},{\"marker\":\"B\",\"kind\":\"gap\",\"frames\":[[111,230],[241,250],"
+            "[252,253],[261,262],[271,310]],\"frame_count\":174}]");
+  EXPECT_EQ(report.excludedSamples(), 13);
+}
+
+TEST(Faults, SettingsAndGroups) {
+  FaultSettings settings;
+  std::string why;
+  EXPECT_TRUE(settings.isValid(&why));
+  settings.ghostMaxFrames = 4;
+  EXPECT_FALSE(settings.isValid(&why));
+  EXPECT_EQ(why, "ghostMaxFrames must be 1 to 3");
+  settings = {};
+  settings.breakSpread = 0.0;
+  EXPECT_FALSE(settings.isValid(&why));
+  EXPECT_EQ(why, "breakSpread must be > 0");
+  // Disabled: nothing found.
+  const test::GymTrial g = gym(false);
+  const MarkerTrial faulted = test::injectFaults(g.trial, {});
+  FaultSettings off;
+  off.enabled = false;
+  EXPECT_TRUE(detectFaults(faulted, markerSetGroups(faulted, cmu41()), off).faults.empty());
+  // The marker set's groups and the fitted skeleton's agree for the generated actor (prefix
+  // stripped: "Actor:LFHD").
+  MarkerTrial prefixed = g.trial;
+  for (int m = 0; m < prefixed.markerCount(); ++m) {
+    prefixed.setLabel(m, "Actor:" + prefixed.labels()[m]);
+  }
+  auto sorted = [](std::vector<std::vector<int>> groups) {
+    for (auto& group : groups) std::sort(group.begin(), group.end());
+    std::sort(groups.begin(), groups.end());
+    return groups;
+  };
+  const auto fromSet = sorted(markerSetGroups(prefixed, cmu41()));
+  EXPECT_EQ(fromSet, sorted(skeletonGroups(prefixed, g.truth.skeleton)));
+  ASSERT_FALSE(fromSet.empty());
+  // Hips: LFWT, RFWT, LBWT, RBWT.
+  const std::vector<int> hips = {g.trial.markerIndex("LFWT"), g.trial.markerIndex("RFWT"),
+                                 g.trial.markerIndex("LBWT"), g.trial.markerIndex("RBWT")};
+  std::vector<int> expected = hips;
+  std::sort(expected.begin(), expected.end());
+  EXPECT_NE(std::find(fromSet.begin(), fromSet.end(), expected), fromSet.end());
+}
+
+TEST(Faults, TrialSolveLeavesFaultsOutAndFillsThem) {
+  // A walk of the seed's actor solved with its true skeleton: with the faults injected, the
+  // solve names them, and its joints stay within 1 mm RMS of the intact solve's.
+  test::GymOptions options;
+  options.seed = 31;
+  options.take = 2;
+  options.motion = test::GymMotion::kWalk;
+  options.durationSeconds = 10.0;
+  const test::GymTrial walk = test::generateGym(options);
+  test::FaultInjection injection;
+  injection.swapSeconds = 3.0;
+  test::InjectedFaults injected;
+  const MarkerTrial faulted = test::injectFaults(walk.trial, injection, &injected);
+  TrialSolveSettings settings;
+  settings.motion.threads = 2;
+  const TrialSolution intact = solveTrial(walk.trial, walk.truth.skeleton, settings);
+  const TrialSolution solved = solveTrial(faulted, walk.truth.skeleton, settings);
+  std::set<std::pair<std::string, FaultKind>> named;
+  for (const MarkerFault& fault : solved.faults.faults) named.insert({fault.label, fault.kind});
+  EXPECT_EQ(named, (std::set<std::pair<std::string, FaultKind>>{{"LKNE", FaultKind::kSwap},
+                                                                 {"LTHI", FaultKind::kSwap},
+                                                                 {"LFWT", FaultKind::kGhost},
+                                                                 {"LUPA", FaultKind::kDetached},
+                                                                 {"RFIN", FaultKind::kGap}}));
+  EXPECT_TRUE(intact.faults.faults.empty());
+  double sum = 0.0;
+  int count = 0;
+  for (int f = 0; f < faulted.frameCount(); ++f) {
+    const auto a = jointPositions(intact.motion.skeleton, intact.motion.poses[f]);
+    const auto b = jointPositions(solved.motion.skeleton, solved.motion.poses[f]);
+    for (size_t j = 0; j < a.size(); ++j) {
+      sum += (a[j] - b[j]).squaredNorm();
+      ++count;
+    }
+  }
+  EXPECT_LT(std::sqrt(sum / count), 1.0);
+  // filled.c3d's LFWT at a ghost frame is the skeleton's prediction, near the true position,
+  // and marked filled.
+  const FilledTrial filled = gapFilledTrial(faulted, solved);
+  const int m = faulted.markerIndex("LFWT");
+  const int f = injected.ghostFrames[5];
+  EXPECT_LT((filled.trial.position(f, m) - walk.truth.cleanMarkers.position(f, m)).norm(), 3.0);
+  EXPECT_TRUE(filled.filledMask[static_cast<size_t>(f) * filled.trial.markerCount() + m]);
+}
