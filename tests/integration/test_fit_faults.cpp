@@ -1,0 +1,194 @@
+// `skelfit fit` and `skelfit solve` on a generated gym with issue 14's capture faults injected
+// (LKNE and LTHI swapped for 5 s, LFWT on a ghost 80 mm away in 40 scattered frames, LUPA coming
+// off and lying on the floor, RFIN missing in alternate 1 s stretches): report.json names every
+// fault with its frames, the warnings say so, and the fit stays close to the intact trial's fit
+// (which `--faults ignore` does not).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <map>
+#include <nlohmann/json.hpp>
+
+#include "FaultInjection.h"
+#include "GymGenerator.h"
+#include "TestSupport.h"
+#include "skelfit/core/TrialIO.h"
+
+using namespace skelfit;
+using namespace skelfit::test;
+
+namespace {
+
+const char* kLimbBones[] = {"LeftUpLeg-LeftLeg",    "RightUpLeg-RightLeg",
+                            "LeftLeg-LeftFoot",     "RightLeg-RightFoot",
+                            "LeftArm-LeftForeArm",  "RightArm-RightForeArm",
+                            "LeftForeArm-LeftHand", "RightForeArm-RightHand"};
+const char* kJoints[] = {"LeftUpLeg",   "RightUpLeg",   "LeftLeg",  "RightLeg",
+                         "LeftFoot",    "RightFoot",    "LeftArm",  "RightArm",
+                         "LeftForeArm", "RightForeArm", "LeftHand", "RightHand"};
+
+struct Gym {
+  std::filesystem::path directory;
+  GymTrial gym;
+  InjectedFaults injected;
+};
+
+// A 20 s noise-only gym of seed 31, intact and with the faults injected, as C3D files.
+const Gym& gym() {
+  static const Gym g = [] {
+    Gym r;
+    r.directory = scratchDirectory("fit-faults");
+    GymOptions options = realisticGymOptions(31, 20.0);
+    makeNoiseOnly(&options);
+    r.gym = generateGym(options);
+    writeC3d(r.gym.trial, r.directory / "gym.c3d");
+    writeC3d(injectFaults(r.gym.trial, {}, &r.injected), r.directory / "faulted.c3d");
+    return r;
+  }();
+  return g;
+}
+
+// `skelfit fit` of one of the gym's files into DIR/out (once per test process).
+const CommandResult& fit(const std::string& trial, const std::string& out,
+                         const std::vector<std::string>& extra = {}) {
+  static std::map<std::string, CommandResult> done;
+  if (!done.count(out)) {
+    std::vector<std::string> arguments = {"fit", (gym().directory / trial).string(), "--out",
+                                          (gym().directory / out).string(), "--threads", "2"};
+    arguments.insert(arguments.end(), extra.begin(), extra.end());
+    done[out] = runSkelfit(arguments);
+  }
+  return done[out];
+}
+
+const CommandResult& intactFit() {
+  return fit("gym.c3d", "intact", {"--project", (gym().directory / "actor.skelfit").string()});
+}
+
+nlohmann::json report(const std::string& out) {
+  return nlohmann::json::parse(readFileBytes(gym().directory / out / "report.json"));
+}
+
+// Largest |bone difference| over the limb bones and the mean over the evaluated joints of their
+// mean distance over the frames, between two fits.
+std::pair<double, double> difference(const std::string& a, const std::string& b) {
+  const auto ra = report(a), rb = report(b);
+  double worstBone = 0.0;
+  for (const char* bone : kLimbBones) {
+    worstBone = std::max(worstBone,
+                         std::abs(ra["bones"][bone].get<double>() - rb["bones"][bone].get<double>()));
+  }
+  std::vector<std::string> names, namesB;
+  const auto ja = readJointsCsv(gym().directory / a / "joints.csv", &names);
+  const auto jb = readJointsCsv(gym().directory / b / "joints.csv", &namesB);
+  EXPECT_EQ(names, namesB);
+  double sum = 0.0;
+  for (const char* joint : kJoints) {
+    const size_t j = std::find(names.begin(), names.end(), joint) - names.begin();
+    double total = 0.0;
+    int frames = 0;
+    for (size_t f = 0; f < ja.size(); ++f) {
+      if (!ja[f][j].allFinite() || !jb[f][j].allFinite()) continue;
+      total += (ja[f][j] - jb[f][j]).norm();
+      ++frames;
+    }
+    sum += total / std::max(frames, 1);
+  }
+  return {worstBone, sum / std::size(kJoints)};
+}
+
+// [[first, last], ...] as report.json gives it, file frame numbers (the generator's start at 1).
+nlohmann::json ranges(const std::vector<FrameRange>& frames) {
+  nlohmann::json out = nlohmann::json::array();
+  for (const FrameRange& r : frames) out.push_back({r.first + 1, r.last + 1});
+  return out;
+}
+
+}  // namespace
+
+TEST(FitFaults, ReportNamesEveryInjectedFaultAndStaysCloseToTheIntactFit) {
+  const Gym& f = gym();
+  const CommandResult& intact = intactFit();
+  ASSERT_EQ(intact.exitCode, 0) << intact.standardError;
+  const CommandResult& faulted = fit("faulted.c3d", "faulted");
+  ASSERT_EQ(faulted.exitCode, 0) << faulted.standardError;
+  EXPECT_TRUE(report("intact")["faults"].empty());
+  const auto faults = report("faulted")["faults"];
+  std::map<std::string, nlohmann::json> byMarker;
+  for (const auto& fault : faults) {
+    ASSERT_FALSE(byMarker.count(fault["marker"])) << fault.dump();
+    byMarker[fault["marker"]] = fault;
+  }
+  ASSERT_EQ(byMarker.size(), 5u) << faults.dump();
+  EXPECT_EQ(byMarker["LKNE"]["kind"], "swap");
+  EXPECT_EQ(byMarker["LKNE"]["partner"], "LTHI");
+  EXPECT_EQ(byMarker["LKNE"]["frames"], ranges(f.injected.swap));
+  EXPECT_EQ(byMarker["LTHI"]["kind"], "swap");
+  EXPECT_EQ(byMarker["LTHI"]["partner"], "LKNE");
+  EXPECT_EQ(byMarker["LTHI"]["frames"], ranges(f.injected.swap));
+  EXPECT_EQ(byMarker["LFWT"]["kind"], "ghost");
+  std::vector<FrameRange> ghosts;
+  for (int g : f.injected.ghostFrames) ghosts.push_back({g, g});
+  EXPECT_EQ(byMarker["LFWT"]["frames"], ranges(ghosts));
+  EXPECT_EQ(byMarker["LFWT"]["frame_count"], 40);
+  EXPECT_EQ(byMarker["LUPA"]["kind"], "detached");
+  ASSERT_EQ(byMarker["LUPA"]["frames"].size(), 1u);
+  const int detachedFrom = byMarker["LUPA"]["frames"][0][0].get<int>() - 1;
+  EXPECT_GE(detachedFrom, f.injected.detachedFrom);
+  EXPECT_LE(detachedFrom, f.injected.detachedFrom + 18);  // within 0.15 s of the fall's start
+  EXPECT_EQ(byMarker["LUPA"]["frames"][0][1], f.gym.trial.frameCount());
+  EXPECT_EQ(byMarker["RFIN"]["kind"], "gap");
+  EXPECT_EQ(byMarker["RFIN"]["frames"], ranges(f.injected.dropped));
+  // A warning line per fault, before the stages' warnings.
+  const auto warnings = report("faulted")["warnings"];
+  ASSERT_GE(warnings.size(), 5u);
+  EXPECT_EQ(warnings[3].get<std::string>(),
+            "marker LTHI: label swapped with LKNE in frames " +
+                std::to_string(f.injected.swap[0].first + 1) + "-" +
+                std::to_string(f.injected.swap[0].last + 1) + " (600 frames); left out of the fit");
+  EXPECT_EQ(warnings[4].get<std::string>().rfind("marker LKNE: label swapped with LTHI", 0), 0u);
+  EXPECT_EQ(report("faulted")["fault_detection"], true);
+
+  // Issue 14's target: limb bones within 2 mm and joint centres within 1.5 mm (mean) of the
+  // intact fit. Measured 0.12 mm and 0.19 mm; with the faults ignored 5.3 mm and 3.9 mm.
+  const CommandResult& ignored = fit("faulted.c3d", "ignored", {"--faults", "ignore"});
+  ASSERT_EQ(ignored.exitCode, 0) << ignored.standardError;
+  EXPECT_EQ(report("ignored")["fault_detection"], false);
+  EXPECT_TRUE(report("ignored")["faults"].empty());
+  const auto [bone, joints] = difference("intact", "faulted");
+  std::printf("  faults detected: worst limb bone %.2f mm, joints mean %.2f mm\n", bone, joints);
+  EXPECT_LT(bone, 2.0);
+  EXPECT_LT(joints, 1.5);
+  const auto [boneIgnored, jointsIgnored] = difference("intact", "ignored");
+  std::printf("  faults ignored: worst limb bone %.2f mm, joints mean %.2f mm\n", boneIgnored,
+              jointsIgnored);
+  EXPECT_GT(boneIgnored, 2.0);
+  EXPECT_GT(jointsIgnored, 1.5);
+}
+
+TEST(FitFaults, SolveNamesTheFaultsAndFillsThem) {
+  // The faulted trial solved with the intact fit's skeleton: the same faults named, the ghost
+  // frames of LFWT filled from the skeleton (near the clean position).
+  const Gym& f = gym();
+  ASSERT_EQ(intactFit().exitCode, 0) << intactFit().standardError;
+  const auto out = f.directory / "solved";
+  const CommandResult solved =
+      runSkelfit({"solve", "--project", (f.directory / "actor.skelfit").string(),
+                  (f.directory / "faulted.c3d").string(), "--out", out.string(), "--threads", "2"});
+  ASSERT_EQ(solved.exitCode, 0) << solved.standardError;
+  const auto solveReport = nlohmann::json::parse(readFileBytes(out / "faulted" / "report.json"));
+  std::map<std::string, std::string> kinds;
+  for (const auto& fault : solveReport["faults"]) kinds[fault["marker"]] = fault["kind"];
+  EXPECT_EQ(kinds, (std::map<std::string, std::string>{{"LFWT", "ghost"},
+                                                        {"LKNE", "swap"},
+                                                        {"LTHI", "swap"},
+                                                        {"LUPA", "detached"},
+                                                        {"RFIN", "gap"}}));
+  EXPECT_EQ(solveReport["warnings"].size(), 5u);
+  const MarkerTrial filled = readTrial(out / "faulted" / "filled.c3d");
+  const int m = filled.markerIndex("LFWT");
+  for (int g : f.injected.ghostFrames) {
+    ASSERT_FALSE(filled.isMissing(g, m));
+    EXPECT_LT((filled.position(g, m) - f.gym.truth.cleanMarkers.position(g, m)).norm(), 3.0) << g;
+  }
+}
