@@ -25,10 +25,21 @@ std::vector<std::pair<int, int>> missingRuns(const MarkerTrial& trial, int marke
   return runs;
 }
 
+QColor faultColor(FaultKind kind) {
+  switch (kind) {
+    case FaultKind::kSwap: return QColor(150, 90, 230);
+    case FaultKind::kGhost: return QColor(240, 180, 40);
+    case FaultKind::kDetached: return QColor(230, 60, 200);
+    case FaultKind::kGap: return QColor(220, 70, 60);
+  }
+  return QColor(220, 70, 60);
+}
+
 MissingStrip::MissingStrip(QWidget* parent) : QWidget(parent) {
   setSizePolicy(QSizePolicy::Expanding, QSizePolicy::Fixed);
   setMouseTracking(false);
-  setToolTip(tr("Where the selected marker is missing (red)"));
+  setToolTip(tr("Where the selected marker is missing (red) or faulted (swapped label violet, "
+                "ghost amber, came off magenta)"));
 }
 
 MissingStrip::~MissingStrip() = default;
@@ -50,8 +61,27 @@ void MissingStrip::setCurrentFrame(int frame) {
   update();
 }
 
+void MissingStrip::setFaults(std::shared_ptr<const FaultReport> faults) {
+  faults_ = std::move(faults);
+  updateRuns();
+}
+
 void MissingStrip::updateRuns() {
   runs_ = trial_ ? missingRuns(*trial_, marker_) : std::vector<std::pair<int, int>>();
+  faultRuns_.clear();
+  if (trial_ && faults_ && marker_ >= 0 && marker_ < trial_->markerCount()) {
+    for (const MarkerFault& fault : faults_->faults) {
+      if (fault.marker != marker_ || fault.kind == FaultKind::kGap) continue;
+      // Only faults of this trial's marker: the report must be of a trial with its labels.
+      if (fault.label != trial_->labels()[marker_]) continue;
+      for (const FrameRange& r : fault.frames) {
+        if (r.first < 0 || r.last >= trial_->frameCount()) continue;
+        faultRuns_.push_back({r.first, r.last, fault.kind, QString::fromStdString(fault.partner)});
+      }
+    }
+    std::sort(faultRuns_.begin(), faultRuns_.end(),
+              [](const FaultRun& a, const FaultRun& b) { return a.first < b.first; });
+  }
   update();
 }
 
@@ -94,6 +124,15 @@ void MissingStrip::paintEvent(QPaintEvent*) {
       painter.fillRect(QRect(QPoint(left, area.top()), QPoint(right - 1, area.bottom())),
                        QColor(220, 70, 60));
     }
+    // Faulted stretches over the lower half: the samples are there but the fit left them out.
+    const int middle = area.top() + area.height() / 2;
+    for (const FaultRun& run : faultRuns_) {
+      const int left = area.left() + static_cast<int>(std::floor(run.first * pixelsPerFrame));
+      const int right = std::max(
+          left + 1, area.left() + static_cast<int>(std::ceil((run.last + 1) * pixelsPerFrame)));
+      painter.fillRect(QRect(QPoint(left, middle), QPoint(right - 1, area.bottom())),
+                       faultColor(run.kind));
+    }
   }
   const int cursor = positionOf(currentFrame_);
   painter.setPen(QPen(QColor(240, 240, 240), 2));
@@ -125,6 +164,28 @@ bool MissingStrip::event(QEvent* event) {
                     .arg(last - first + 1);
         break;
       }
+    }
+    for (const FaultRun& run : faultRuns_) {
+      if (frame < run.first || frame > run.last) continue;
+      const QString frames = run.first == run.last
+                                 ? tr("frame %1").arg(trial_->firstFrame() + run.first)
+                                 : tr("frames %1-%2")
+                                       .arg(trial_->firstFrame() + run.first)
+                                       .arg(trial_->firstFrame() + run.last);
+      switch (run.kind) {
+        case FaultKind::kSwap:
+          text += tr(": label swapped with %1 in %2 (left out of the fit)").arg(run.partner, frames);
+          break;
+        case FaultKind::kGhost:
+          text += tr(": ghost in %1 (left out of the fit)").arg(frames);
+          break;
+        case FaultKind::kDetached:
+          text += tr(": came off its segment in %1 (left out of the fit)").arg(frames);
+          break;
+        case FaultKind::kGap:
+          break;
+      }
+      break;
     }
     QToolTip::showText(help->globalPos(), text, this);
     return true;

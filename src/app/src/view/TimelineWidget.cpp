@@ -7,12 +7,14 @@
 #include <QSignalBlocker>
 #include <QSlider>
 #include <QSpinBox>
+#include <QStringList>
 #include <QStyle>
 #include <QTimer>
 #include <QToolButton>
 #include <cmath>
 
 #include "skelfit/app/document/Document.h"
+#include "skelfit/app/jobs/FitSolution.h"
 #include "skelfit/app/view/MissingStrip.h"
 
 namespace skelfit::app {
@@ -141,6 +143,7 @@ void TimelineWidget::setDocument(Document* document) {
     connect(document_, &Document::trialChanged, this, &TimelineWidget::onTrialChanged);
     connect(document_, &Document::currentFrameChanged, this, &TimelineWidget::onFrameChanged);
     connect(document_, &Document::selectedMarkerChanged, this, &TimelineWidget::onSelectionChanged);
+    connect(document_, &Document::fitSolutionChanged, this, &TimelineWidget::onFitChanged);
     connect(document_, &QObject::destroyed, this, [this] { document_ = nullptr; });
   }
   onTrialChanged();
@@ -168,6 +171,7 @@ void TimelineWidget::onTrialChanged() {
   frameSpin_->setRange(first, first + std::max(0, frames - 1));
   updating_ = false;
   strip_->setTrial(hasTrial ? document_->trial() : nullptr);
+  onFitChanged();
   for (QWidget* widget :
        std::initializer_list<QWidget*>{firstButton_, previousButton_, playButton_, nextButton_,
                                        lastButton_, slider_, frameSpin_, speedBox_, strip_}) {
@@ -175,6 +179,15 @@ void TimelineWidget::onTrialChanged() {
   }
   onSelectionChanged(document_ ? document_->selectedMarker() : -1);
   onFrameChanged(document_ ? document_->currentFrame() : 0);
+}
+
+void TimelineWidget::onFitChanged() {
+  // The fit's faults belong to the gym it fitted: none while a session trial is shown (the
+  // document has no fit then).
+  const std::shared_ptr<const FitSolution> fit =
+      document_ && document_->hasTrial() ? document_->fitSolution() : nullptr;
+  strip_->setFaults(fit ? std::shared_ptr<const FaultReport>(fit, &fit->faults) : nullptr);
+  onSelectionChanged(document_ ? document_->selectedMarker() : -1);
 }
 
 void TimelineWidget::onFrameChanged(int frame) {
@@ -202,12 +215,24 @@ void TimelineWidget::onSelectionChanged(int marker) {
   const double share = trial.frameCount() > 0 ? 100.0 * missing / trial.frameCount() : 0.0;
   const QString label = QString::fromStdString(trial.labels()[marker]);
   const int gaps = static_cast<int>(strip_->runs().size());
+  QString text;
   if (gaps == 0) {
-    gapLabel_->setText(tr("%1: seen in every frame").arg(label));
+    text = tr("%1: seen in every frame").arg(label);
   } else {
     const QString count = gaps == 1 ? tr("1 gap") : tr("%1 gaps").arg(gaps);
-    gapLabel_->setText(tr("%1: %2, %3% missing").arg(label, count).arg(share, 0, 'f', 1));
+    text = tr("%1: %2, %3% missing").arg(label, count).arg(share, 0, 'f', 1);
   }
+  if (!strip_->faultRuns().empty()) {
+    int faulted = 0;
+    QStringList kinds;
+    for (const FaultRun& run : strip_->faultRuns()) {
+      faulted += run.last - run.first + 1;
+      const QString kind = QString::fromLatin1(faultKindName(run.kind));
+      if (!kinds.contains(kind)) kinds << kind;
+    }
+    text += tr("; %1 frames faulted (%2), left out of the fit").arg(faulted).arg(kinds.join(", "));
+  }
+  gapLabel_->setText(text);
 }
 
 void TimelineWidget::updateReadout() {

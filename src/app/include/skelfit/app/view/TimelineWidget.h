@@ -1,6 +1,6 @@
 #pragma once
 // Playback controls: play/pause, step, a scrub slider, frame and time readouts, and a strip of
-// the selected marker's gaps.
+// the selected marker's gaps and of the capture faults the last fit found on it.
 
 #include <QElapsedTimer>
 #include <QWidget>
@@ -62,6 +62,7 @@ class TimelineWidget : public QWidget {
   void onTrialChanged();
   void onFrameChanged(int frame);
   void onSelectionChanged(int marker);
+  void onFitChanged();
   void onTick();
   void restartClock();
   void updateReadout();
