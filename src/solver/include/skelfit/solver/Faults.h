@@ -2,7 +2,7 @@
 // Capture faults in a marker trial: what real capture does to a trial's labels and samples, found
 // from the data alone, so that the fit and the pose solve leave those samples out.
 //
-// Kinds:
+// Kinds, found in this order (the samples of a fault found are not used to look for the next):
 //  - swap: two markers' labels exchanged for a stretch of frames. Found where both trajectories
 //    jump in the same frame and each lands where the other was heading (the position predicted
 //    from its two previous samples); the stretch lasts until the pair swaps back (or the trial
@@ -10,14 +10,16 @@
 //  - ghost: a marker jumping to another position for one to three frames and back. Found as
 //    samples far from the per-coordinate median of the marker's trajectory over a window
 //    symmetric about the sample (up to +-3 frames of consecutive samples; a sample next to a gap
-//    is not tested).
+//    is not tested), and far from the cubic through the two nearest other samples on either side
+//    (which must agree: a step is no ghost), so fast smooth motion is not taken for one.
 //  - detached: a marker that came off its segment (lies still in the lab, or moves with another
 //    segment). Found from the distances between markers on the same segment: each pair's own
 //    reference (the middle of the shortest interval holding half of its distances) and robust
 //    spread (that interval's half-width / 0.6745) give its thresholds; a marker is detached in
-//    the frames where every distance to its segment mates breaks (beyond breakSpread spreads and
-//    breakFloorMm) while its mates keep theirs, for at least detachedMinSeconds, widened to where
-//    the distances start to drift. With two markers on a segment the one that lies still (or,
+//    the frames where most of its distances to its segment mates (all of one or two) break
+//    (beyond breakSpread spreads and breakFloorMm) while some distance between its mates holds,
+//    for at least detachedMinSeconds, widened to where any of them starts to drift (4 spreads,
+//    breakFloorMm / 3). With two markers on a segment the one that lies still (or,
 //    failing that, whose distances to the markers of other segments change) is the one detached;
 //    when the data cannot tell, both are.
 //  - gap: a marker missing for at least gapMinSeconds (reported only; the samples are missing
