@@ -513,9 +513,12 @@ int runFit(const Arguments& arguments) {
     // are left out of both stages, as missing.
     FaultSettings faultSettings;
     faultSettings.enabled = options.detectFaults;
+    const auto faultsStarted = std::chrono::steady_clock::now();
     const FaultReport faults =
         detectFaults(recorded, markerSetGroups(recorded, markerSet), faultSettings);
     const MarkerTrial trial = withoutFaults(recorded, faults);
+    const double faultSeconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - faultsStarted).count();
     LocalSettings settings;
     if (!project.solver.local.empty()) {
       settings = localSettingsFromJson(project.solver.local, options.project);
@@ -542,6 +545,8 @@ int runFit(const Arguments& arguments) {
     const std::filesystem::path out(options.out);
     nlohmann::ordered_json report = reportJson(options, trial, skeleton, settings, result);
     addFaultReport(recorded, faults, options.detectFaults, &report);
+    report["timings"]["faults"] = faultSeconds;
+    report["timings"]["total"] = report["timings"]["total"].get<double>() + faultSeconds;
     if (options.stage == "global" && result.adjustment.done) {
       GlobalSettings globalSettings;
       if (!project.solver.global.empty()) {
