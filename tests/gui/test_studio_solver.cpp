@@ -37,6 +37,7 @@
 #include "skelfit/app/jobs/Exporter.h"
 #include "skelfit/app/jobs/FitRunner.h"
 #include "skelfit/app/jobs/FitSolution.h"
+#include "skelfit/solver/Faults.h"
 #include "skelfit/app/panels/MainWindow.h"
 #include "skelfit/app/panels/PlotsPanel.h"
 #include "skelfit/app/view/SceneView.h"
@@ -265,10 +266,12 @@ class SolverTest : public QObject {
     QVERIFY(document()->results().has_value());
     QCOMPARE(QString::fromStdString(document()->results()->stage), QStringLiteral("global"));
 
-    // The same stages run directly, as `skelfit fit` runs them.
-    const skelfit::MarkerTrial& trial = *document()->trial();
+    // The same stages run directly, as `skelfit fit` runs them (capture faults left out first).
+    const skelfit::MarkerTrial& recorded = *document()->trial();
     const skelfit::SkeletonTemplate& skeleton = *document()->skeletonTemplate();
     const skelfit::MarkerSet& markerSet = *document()->markerSet();
+    const skelfit::MarkerTrial trial = skelfit::withoutFaults(
+        recorded, skelfit::detectFaults(recorded, skelfit::markerSetGroups(recorded, markerSet)));
     skelfit::LocalSettings local;
     local.adjustment.threads =
         static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 64u));

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -104,7 +105,7 @@ std::vector<FrameRange> rangesOf(const std::vector<int>& frames) {
 // Ghosts of one marker: runs of at most `maxFrames` consecutive samples far from the median of the
 // marker's samples within +-3 frames (at least two seen on either side).
 std::vector<int> ghostFrames(const MarkerTrial& trial, const Usable& usable, int m,
-                             const FaultSettings& settings) {
+                             const std::vector<int>& mates, const FaultSettings& settings) {
   const int frames = trial.frameCount();
   std::vector<double> deviation(frames, kNan);
   std::vector<double> window[3];
@@ -138,27 +139,36 @@ std::vector<int> ghostFrames(const MarkerTrial& trial, const Usable& usable, int
     if (std::isfinite(deviation[f]) && deviation[f] > threshold) flagged.push_back(f);
   }
   // Confirmed where the sample is also far from the cubic through the two nearest samples on
-  // either side that are not candidates (a line through one on either side when that is all
-  // there is): fast smooth motion at a turning point moves the median, not the cubic.
-  std::vector<std::uint8_t> candidate(frames, 0);
+  // either side of its run (a line through one on either side when that is all there is): fast
+  // smooth motion at a turning point moves the median, not the cubic.
   std::vector<FrameRange> runs;
   for (const FrameRange& run : rangesOf(flagged)) {
-    if (run.last - run.first + 1 > settings.ghostMaxFrames) continue;
-    runs.push_back(run);
-    for (int f = run.first; f <= run.last; ++f) candidate[f] = 1;
+    if (run.last - run.first + 1 <= settings.ghostMaxFrames) runs.push_back(run);
   }
   constexpr int kReach = 6;
   std::vector<int> ghosts;
   for (const FrameRange& run : runs) {
+    // The knots: the two nearest usable samples before the run and after it.
+    std::vector<int> before, after;
+    for (int g = run.first - 1; g >= std::max(0, run.first - kReach) && before.size() < 2; --g) {
+      if (usable(g, m)) before.push_back(g);
+    }
+    for (int g = run.last + 1; g <= std::min(frames - 1, run.last + kReach) && after.size() < 2;
+         ++g) {
+      if (usable(g, m)) after.push_back(g);
+    }
+    if (before.empty() || after.empty()) continue;
+    // Far also against the marker's own pace there: interpolating across frames of a limb
+    // moving 100 mm per frame errs by more than a pelvis marker's ghost threshold.
+    // The marker's pace: its fastest step per frame between the knots, on either side and across.
+    auto step = [&](int g1, int g2) {
+      return (trial.position(g1, m) - trial.position(g2, m)).norm() / std::abs(g1 - g2);
+    };
+    double pace = step(after[0], before[0]);
+    if (before.size() == 2) pace = std::max(pace, step(before[0], before[1]));
+    if (after.size() == 2) pace = std::max(pace, step(after[1], after[0]));
+    const double paced = std::max(threshold, 0.5 * pace * (run.last - run.first + 2));
     for (int f = run.first; f <= run.last; ++f) {
-      std::vector<int> before, after;
-      for (int g = f - 1; g >= std::max(0, f - kReach) && before.size() < 2; --g) {
-        if (usable(g, m) && !candidate[g]) before.push_back(g);
-      }
-      for (int g = f + 1; g <= std::min(frames - 1, f + kReach) && after.size() < 2; ++g) {
-        if (usable(g, m) && !candidate[g]) after.push_back(g);
-      }
-      if (before.empty() || after.empty()) continue;
       // Either side's line must reach the other's at f: a step (the trajectory going on
       // elsewhere) is no ghost.
       if (before.size() == 2 && after.size() == 2) {
@@ -166,9 +176,7 @@ std::vector<int> ghostFrames(const MarkerTrial& trial, const Usable& usable, int
           return trial.position(g1, m) +
                  (trial.position(g1, m) - trial.position(g2, m)) * double(f - g1) / double(g1 - g2);
         };
-        if ((line(before[0], before[1]) - line(after[0], after[1])).norm() > threshold) {
-          continue;
-        }
+        if ((line(before[0], before[1]) - line(after[0], after[1])).norm() > paced) continue;
       }
       std::vector<int> knots;
       if (before.size() == 2 && after.size() == 2) {
@@ -176,15 +184,34 @@ std::vector<int> ghostFrames(const MarkerTrial& trial, const Usable& usable, int
       } else {
         knots = {before[0], after[0]};
       }
-      Eigen::Vector3d interpolated = Eigen::Vector3d::Zero();
-      for (size_t i = 0; i < knots.size(); ++i) {
-        double weight = 1.0;
-        for (size_t j = 0; j < knots.size(); ++j) {
-          if (j != i) weight *= double(f - knots[j]) / double(knots[i] - knots[j]);
+      auto interpolate = [&](const std::function<Eigen::Vector3d(int)>& value) {
+        Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+        for (size_t i = 0; i < knots.size(); ++i) {
+          double weight = 1.0;
+          for (size_t j = 0; j < knots.size(); ++j) {
+            if (j != i) weight *= double(f - knots[j]) / double(knots[i] - knots[j]);
+          }
+          sum += weight * value(knots[i]);
         }
-        interpolated += weight * trial.position(knots[i], m);
+        return sum;
+      };
+      const double away =
+          (trial.position(f, m) - interpolate([&](int g) { return trial.position(g, m); })).norm();
+      if (away <= paced) continue;
+      // A ghost moves the marker away from its segment: its position relative to a mate seen
+      // around f leaves its own course by half the jump at least (a fast limb moves its markers
+      // together, so relative to each other they stay on course).
+      bool tested = false, broken = false;
+      for (int k : mates) {
+        if (!usable(f, k)) continue;
+        if (std::any_of(knots.begin(), knots.end(), [&](int g) { return !usable(g, k); })) continue;
+        auto relative = [&](int g) -> Eigen::Vector3d {
+          return trial.position(g, m) - trial.position(g, k);
+        };
+        tested = true;
+        broken = broken || (relative(f) - interpolate(relative)).norm() > 0.5 * away;
       }
-      if ((trial.position(f, m) - interpolated).norm() > threshold) ghosts.push_back(f);
+      if (!tested || broken) ghosts.push_back(f);
     }
   }
   return ghosts;
@@ -522,8 +549,14 @@ FaultReport detectFaults(const MarkerTrial& trial, const std::vector<std::vector
     }
   }
 
-  // 2. Ghosts: short excursions from the median-filtered trajectory.
-  for (int m : examined) add(m, FaultKind::kGhost, rangesOf(ghostFrames(trial, usable, m, settings)));
+  // 2. Ghosts: short excursions from the median-filtered trajectory that leave the segment.
+  for (int m : examined) {
+    std::vector<int> mates;
+    for (int k : cleanGroups[groupOf[m]]) {
+      if (k != m) mates.push_back(k);
+    }
+    add(m, FaultKind::kGhost, rangesOf(ghostFrames(trial, usable, m, mates, settings)));
+  }
 
   // 3. Detached markers: every distance to the segment mates broken.
   const int minimum = std::max(2, static_cast<int>(std::ceil(settings.detachedMinSeconds * trial.rate())));
