@@ -10,7 +10,9 @@
 
 #include "FaultInjection.h"
 #include "GymGenerator.h"
+#include "TestSupport.h"
 #include "skelfit/core/Resources.h"
+#include "skelfit/core/TrialIO.h"
 #include "skelfit/solver/Faults.h"
 #include "skelfit/solver/TrialSolve.h"
 
@@ -151,6 +153,46 @@ TEST(Faults, InjectedFaultsFoundOnTheirMarkersAndFrames) {
     ASSERT_EQ(injected.ghostFrames.size(), 40u);
     const FaultReport report = detect(faulted);
     expectInjectedFound(g.trial, faulted, injected, report);
+  }
+}
+
+TEST(Faults, RealTrialFaultsFoundAndIntactTrialClean) {
+  // HDM05 actor bd (tests/data/real: 35 s at 60 Hz, CMU labels with the subject prefix
+  // "Bastian:", real skin artefact): nothing found intact; with issue 14's faults injected, each
+  // one on its marker with its frames.
+  const MarkerTrial intact = readTrial(test::testDataFile("real/hdm05/HDM_bd_05-01_cut.c3d"));
+  const FaultReport clean = detect(intact);
+  EXPECT_EQ(clean.excludedSamples(), 0) << warnings(clean, intact);
+  test::InjectedFaults injected;
+  const MarkerTrial faulted = test::injectFaults(intact, {}, &injected);
+  const FaultReport report = detect(faulted);
+  auto only = [&](const std::string& label) {
+    const auto faults = faultsOf(report, "Bastian:" + label);
+    EXPECT_EQ(faults.size(), 1u) << label << "\n" << warnings(report, faulted);
+    return faults.empty() ? MarkerFault{} : *faults[0];
+  };
+  const MarkerFault knee = only("LKNE"), thigh = only("LTHI"), waist = only("LFWT"),
+                    arm = only("LUPA"), finger = only("RFIN");
+  EXPECT_EQ(knee.kind, FaultKind::kSwap);
+  EXPECT_EQ(knee.partner, "Bastian:LTHI");
+  EXPECT_EQ(knee.frames, injected.swap);
+  EXPECT_EQ(thigh.frames, injected.swap);
+  EXPECT_EQ(waist.kind, FaultKind::kGhost);
+  EXPECT_EQ(framesOf(waist), injected.ghostFrames);
+  EXPECT_EQ(arm.kind, FaultKind::kDetached);
+  ASSERT_EQ(arm.frames.size(), 1u);
+  EXPECT_GE(arm.frames[0].first, injected.detachedFrom);
+  EXPECT_LE(arm.frames[0].first, injected.detachedFrom + static_cast<int>(0.15 * faulted.rate()));
+  EXPECT_EQ(arm.frames[0].last, faulted.frameCount() - 1);
+  EXPECT_EQ(finger.kind, FaultKind::kGap);
+  EXPECT_EQ(finger.frames, longGaps(faulted, faulted.markerIndex("Bastian:RFIN"), 60));
+  // Nothing else but the long gaps the trial has.
+  for (const MarkerFault& fault : report.faults) {
+    if (fault.kind == FaultKind::kGap || fault.marker == knee.marker ||
+        fault.marker == thigh.marker || fault.marker == waist.marker || fault.marker == arm.marker) {
+      continue;
+    }
+    ADD_FAILURE() << faultWarning(fault, faulted);
   }
 }
 
