@@ -102,8 +102,9 @@ std::vector<FrameRange> rangesOf(const std::vector<int>& frames) {
   return ranges;
 }
 
-// Ghosts of one marker: runs of at most `maxFrames` consecutive samples far from the median of the
-// marker's samples within +-3 frames (at least two seen on either side).
+// Ghosts of one marker: runs of at most `ghostMaxFrames` consecutive samples far from the median
+// of the marker's samples in a window symmetric about them (up to +-3 frames), confirmed against
+// the cubic through the run's neighbours, the marker's pace and its segment mates (`mates`).
 std::vector<int> ghostFrames(const MarkerTrial& trial, const Usable& usable, int m,
                              const std::vector<int>& mates, const FaultSettings& settings) {
   const int frames = trial.frameCount();
