@@ -150,20 +150,31 @@ TEST(FitFaults, ReportNamesEveryInjectedFaultAndStaysCloseToTheIntactFit) {
   EXPECT_EQ(report("faulted")["fault_detection"], true);
 
   // Issue 14's target: limb bones within 2 mm and joint centres within 1.5 mm (mean) of the
-  // intact fit. Measured 0.12 mm and 0.19 mm; with the faults ignored 5.3 mm and 3.9 mm.
-  const CommandResult& ignored = fit("faulted.c3d", "ignored", {"--faults", "ignore"});
-  ASSERT_EQ(ignored.exitCode, 0) << ignored.standardError;
-  EXPECT_EQ(report("ignored")["fault_detection"], false);
-  EXPECT_TRUE(report("ignored")["faults"].empty());
+  // intact fit. Measured 0.12 mm and 0.19 mm (with the faults ignored: 5.3 mm and 3.9 mm).
   const auto [bone, joints] = difference("intact", "faulted");
   std::printf("  faults detected: worst limb bone %.2f mm, joints mean %.2f mm\n", bone, joints);
   EXPECT_LT(bone, 2.0);
   EXPECT_LT(joints, 1.5);
-  const auto [boneIgnored, jointsIgnored] = difference("intact", "ignored");
-  std::printf("  faults ignored: worst limb bone %.2f mm, joints mean %.2f mm\n", boneIgnored,
-              jointsIgnored);
-  EXPECT_GT(boneIgnored, 2.0);
-  EXPECT_GT(jointsIgnored, 1.5);
+}
+
+TEST(FitFaults, IgnoredFaultsMoveTheFit) {
+  // --faults ignore: nothing reported, and the local stage's skeleton is far from the intact
+  // trial's (measured: 196 mm on the left thigh, joints 64 mm on average; 1.5 mm and 1.0 mm with
+  // the faults found).
+  const CommandResult intact = runSkelfit({"fit", (gym().directory / "gym.c3d").string(), "--stage",
+                                           "local", "--out", (gym().directory / "intact-local").string(),
+                                           "--threads", "2"});
+  ASSERT_EQ(intact.exitCode, 0) << intact.standardError;
+  const CommandResult& ignored =
+      fit("faulted.c3d", "ignored-local", {"--stage", "local", "--faults", "ignore"});
+  ASSERT_EQ(ignored.exitCode, 0) << ignored.standardError;
+  EXPECT_EQ(report("ignored-local")["fault_detection"], false);
+  EXPECT_TRUE(report("ignored-local")["faults"].empty());
+  const auto [bone, joints] = difference("intact-local", "ignored-local");
+  std::printf("  faults ignored (local stage): worst limb bone %.2f mm, joints mean %.2f mm\n",
+              bone, joints);
+  EXPECT_GT(bone, 20.0);
+  EXPECT_GT(joints, 10.0);
 }
 
 TEST(FitFaults, SolveNamesTheFaultsAndFillsThem) {
