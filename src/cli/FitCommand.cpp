@@ -271,7 +271,9 @@ void addFaultReport(const MarkerTrial& recorded, const FaultReport& faults, bool
   nlohmann::ordered_json warnings = nlohmann::ordered_json::array();
   const nlohmann::ordered_json& previous = (*report)["warnings"];
   const size_t readerWarnings = recorded.warnings().size();
-  for (size_t i = 0; i < previous.size() && i < readerWarnings; ++i) warnings.push_back(previous[i]);
+  for (size_t i = 0; i < previous.size() && i < readerWarnings; ++i) {
+    warnings.push_back(previous[i]);
+  }
   for (const MarkerFault& fault : faults.faults) warnings.push_back(faultWarning(fault, recorded));
   for (size_t i = readerWarnings; i < previous.size(); ++i) warnings.push_back(previous[i]);
   (*report)["warnings"] = warnings;

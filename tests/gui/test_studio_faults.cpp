@@ -24,7 +24,8 @@ class FaultsTest : public QObject {
   void initTestCase() {
     // The studio's short gym (8 s at 60 Hz) with LKNE and LTHI swapped for 2 s and 10 ghosts on
     // LFWT (and LUPA coming off, RFIN hidden in alternate seconds).
-    const skelfit::test::GymTrial gym = skelfit::test::generateGym(skelfit::test::studioGymOptions());
+    const skelfit::test::GymTrial gym =
+        skelfit::test::generateGym(skelfit::test::studioGymOptions());
     skelfit::test::FaultInjection injection;
     injection.swapSeconds = 2.0;
     injection.ghostFrames = 10;
@@ -41,9 +42,12 @@ class FaultsTest : public QObject {
   void theFitsWarningsNameTheFaults() {
     const std::vector<std::string> warnings = solution_->warnings();
     QVERIFY(warnings.size() >= 5);
-    QCOMPARE(QString::fromStdString(warnings[0]).left(30), QString("marker LUPA: came off its segm"));
+    QCOMPARE(QString::fromStdString(warnings[0]).left(30),
+             QString("marker LUPA: came off its segm"));
     int swaps = 0;
-    for (const std::string& w : warnings) swaps += w.find("label swapped with") != std::string::npos;
+    for (const std::string& w : warnings) {
+      swaps += w.find("label swapped with") != std::string::npos;
+    }
     QCOMPARE(swaps, 2);
   }
 

@@ -75,8 +75,8 @@ std::pair<double, double> difference(const std::string& a, const std::string& b)
   const auto ra = report(a), rb = report(b);
   double worstBone = 0.0;
   for (const char* bone : kLimbBones) {
-    worstBone = std::max(worstBone,
-                         std::abs(ra["bones"][bone].get<double>() - rb["bones"][bone].get<double>()));
+    const double d = ra["bones"][bone].get<double>() - rb["bones"][bone].get<double>();
+    worstBone = std::max(worstBone, std::abs(d));
   }
   std::vector<std::string> names, namesB;
   const auto ja = readJointsCsv(gym().directory / a / "joints.csv", &names);
@@ -161,9 +161,9 @@ TEST(FitFaults, IgnoredFaultsMoveTheFit) {
   // --faults ignore: nothing reported, and the local stage's skeleton is far from the intact
   // trial's (measured: 196 mm on the left thigh, joints 64 mm on average; 1.5 mm and 1.0 mm with
   // the faults found).
-  const CommandResult intact = runSkelfit({"fit", (gym().directory / "gym.c3d").string(), "--stage",
-                                           "local", "--out", (gym().directory / "intact-local").string(),
-                                           "--threads", "2"});
+  const CommandResult intact =
+      runSkelfit({"fit", (gym().directory / "gym.c3d").string(), "--stage", "local", "--out",
+                  (gym().directory / "intact-local").string(), "--threads", "2"});
   ASSERT_EQ(intact.exitCode, 0) << intact.standardError;
   const CommandResult& ignored =
       fit("faulted.c3d", "ignored-local", {"--stage", "local", "--faults", "ignore"});

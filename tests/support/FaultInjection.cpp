@@ -30,7 +30,8 @@ MarkerTrial injectFaults(const MarkerTrial& trial, const FaultInjection& injecti
   const int a = markerByLabel(trial, injection.swapA), b = markerByLabel(trial, injection.swapB);
   if (a >= 0 && b >= 0 && a != b) {
     const int first = static_cast<int>(injection.swapStart * frames);
-    const int last = std::min(frames - 1, first + static_cast<int>(injection.swapSeconds * rate) - 1);
+    const int last =
+        std::min(frames - 1, first + static_cast<int>(injection.swapSeconds * rate) - 1);
     record.swap.push_back({first, last});
     for (int f = first; f <= last; ++f) {
       for (const auto& [from, to] : {std::pair{a, b}, std::pair{b, a}}) {
@@ -49,8 +50,8 @@ MarkerTrial injectFaults(const MarkerTrial& trial, const FaultInjection& injecti
     std::uniform_int_distribution<int> frame(4, frames - 5);
     std::normal_distribution<double> normal;
     std::vector<int> chosen;
-    for (int attempt = 0; attempt < 100000 && static_cast<int>(chosen.size()) < injection.ghostFrames;
-         ++attempt) {
+    for (int attempt = 0;
+         attempt < 100000 && static_cast<int>(chosen.size()) < injection.ghostFrames; ++attempt) {
       const int f = frame(random);
       if (trial.isMissing(f - 1, g) || trial.isMissing(f, g) || trial.isMissing(f + 1, g)) continue;
       if (!record.swap.empty() && f >= record.swap[0].first - 8 && f <= record.swap[0].last + 8) {

@@ -57,7 +57,9 @@ int main(int argc, char** argv) {
     for (const char* joint : kJoints) {
       const auto ia = std::find(namesA.begin(), namesA.end(), joint) - namesA.begin();
       const auto ib = std::find(namesB.begin(), namesB.end(), joint) - namesB.begin();
-      if (ia == static_cast<long>(namesA.size()) || ib == static_cast<long>(namesB.size())) continue;
+      if (ia == static_cast<long>(namesA.size()) || ib == static_cast<long>(namesB.size())) {
+        continue;
+      }
       double total = 0.0;
       int frames = 0;
       for (size_t f = 0; f < jointsA.size() && f < jointsB.size(); ++f) {

@@ -53,7 +53,9 @@ int main(int argc, char** argv) {
         injection.dropped = label;
       } else if (option == "--drop-seconds") {
         injection.dropSeconds = test::parseNumberOption(option, value);
-        if (!(injection.dropSeconds > 0.0)) throw std::invalid_argument("--drop-seconds: expected > 0");
+        if (!(injection.dropSeconds > 0.0)) {
+          throw std::invalid_argument("--drop-seconds: expected > 0");
+        }
       } else if (option == "--up") {
         if (value != "x" && value != "y" && value != "z") {
           throw std::invalid_argument("--up: expected x, y or z");

@@ -189,7 +189,8 @@ TEST(Faults, RealTrialFaultsFoundAndIntactTrialClean) {
   // Nothing else but the long gaps the trial has.
   for (const MarkerFault& fault : report.faults) {
     if (fault.kind == FaultKind::kGap || fault.marker == knee.marker ||
-        fault.marker == thigh.marker || fault.marker == waist.marker || fault.marker == arm.marker) {
+        fault.marker == thigh.marker || fault.marker == waist.marker ||
+        fault.marker == arm.marker) {
       continue;
     }
     ADD_FAILURE() << faultWarning(fault, faulted);

@@ -317,7 +317,8 @@ struct PairStats {
 int pairState(const MarkerTrial& trial, const Usable& usable, const PairStats& pair, int f) {
   if (!usable(f, pair.a) || !usable(f, pair.b)) return 0;
   const double d =
-      std::abs((trial.position(f, pair.a) - trial.position(f, pair.b)).norm() - pair.spread.reference);
+      std::abs((trial.position(f, pair.a) - trial.position(f, pair.b)).norm() -
+               pair.spread.reference);
   return d > pair.breakAt ? 3 : d > pair.driftAt ? 2 : 1;
 }
 
@@ -560,7 +561,8 @@ FaultReport detectFaults(const MarkerTrial& trial, const std::vector<std::vector
   }
 
   // 3. Detached markers: every distance to the segment mates broken.
-  const int minimum = std::max(2, static_cast<int>(std::ceil(settings.detachedMinSeconds * trial.rate())));
+  const int minimum =
+      std::max(2, static_cast<int>(std::ceil(settings.detachedMinSeconds * trial.rate())));
   for (const std::vector<int>& group : cleanGroups) {
     if (group.size() < 2) continue;
     std::vector<PairStats> pairs;
@@ -678,7 +680,8 @@ FaultReport detectFaults(const MarkerTrial& trial, const std::vector<std::vector
   }
 
   // 4. Long gaps.
-  const int gapFrames = std::max(1, static_cast<int>(std::ceil(settings.gapMinSeconds * trial.rate())));
+  const int gapFrames =
+      std::max(1, static_cast<int>(std::ceil(settings.gapMinSeconds * trial.rate())));
   for (int m : examined) {
     std::vector<FrameRange> gaps;
     int start = -1;
