@@ -178,11 +178,21 @@ TEST(ViconCli, FitNick01WithItsVskUsesAll53MarkersAndWritesTheCalibratedSubject)
   for (const char* label : {"Nick01:LFSH", "Nick01:LBSH", "Nick01:RFSH", "Nick01:RBSH"}) {
     EXPECT_LT(report["markers"][label]["residual_rms"].get<double>(), 35.0) << label;
   }
-  // The residual over the markers other than RTOE and RIEL: 12.0 mm today (31.5 mm). RTOE is
-  // another marker in the last 126 frames (975-1100: the trial's labels give RIWR's trajectory
-  // to RTOE while the right foot's markers are unseen; 306 mm RMS), and the right upper arm
-  // settles twisted by half a turn in the first 208 frames (RIEL 84-90 mm): both are the global
-  // stage's to reject, and keep the whole residual at 44.1 mm (52.6 mm).
+  // RTOE is another marker in the last 126 frames (975-1100: the trial's labels give RIWR's
+  // trajectory to RTOE while RIWR and the right foot's other markers are unseen; 306 mm RMS when
+  // fitted): the capture-fault detection takes it for detached there and leaves it out. The right
+  // upper arm settles twisted by half a turn in the first 208 frames (RIEL 84-114 mm), the global
+  // stage's to mend. The residual over the markers other than RTOE and RIEL: 10.8 mm today (31.5
+  // mm before the shoulder markers stopped being landmarks); the whole residual 18.5 mm (44.1 mm
+  // with RTOE's stretch fitted, 52.6 mm before).
+  bool toeFault = false;
+  for (const auto& fault : report["faults"]) {
+    if (fault["marker"] == "Nick01:RTOE" && fault["kind"] == "detached") {
+      toeFault = fault["frames"].size() == 1 && fault["frames"][0][0].get<int>() >= 970 &&
+                 fault["frames"][0][0].get<int>() <= 980 && fault["frames"][0][1] == 1101;
+    }
+  }
+  EXPECT_TRUE(toeFault) << report["faults"].dump();
   double squares = 0.0;
   int others = 0;
   for (const auto& [label, marker] : report["markers"].items()) {
@@ -192,8 +202,8 @@ TEST(ViconCli, FitNick01WithItsVskUsesAll53MarkersAndWritesTheCalibratedSubject)
     squares += std::pow(marker["residual_rms"].get<double>(), 2);
     ++others;
   }
-  EXPECT_LT(std::sqrt(squares / others), 16.0);
-  EXPECT_LT(report["residuals"]["rms"].get<double>(), 49.0);
+  EXPECT_LT(std::sqrt(squares / others), 13.0);
+  EXPECT_LT(report["residuals"]["rms"].get<double>(), 22.0);
 
   // The calibrated subject: Nick01's structure, the fitted bones.
   const ViconSubject subject = readViconSubject(vsk);

@@ -389,3 +389,32 @@ TEST(Faults, TrialSolveLeavesFaultsOutAndFillsThem) {
   EXPECT_LT((filled.trial.position(f, m) - walk.truth.cleanMarkers.position(f, m)).norm(), 3.0);
   EXPECT_TRUE(filled.filledMask[static_cast<size_t>(f) * filled.trial.markerCount() + m]);
 }
+
+TEST(Faults, LabelTakingAHiddenMarkerOfAnotherSegmentIsDetached) {
+  // From 4 s to 6 s the right foot's other markers and the right wrist's RWRA are hidden, and the
+  // label RTOE carries RWRA's trajectory (as Vicon's Nick01 trial gives RIWR's to RTOE in its
+  // last 126 frames): RTOE is taken for detached in exactly those frames, and nothing else is.
+  const test::GymTrial g = gym(true);
+  MarkerTrial trial = g.trial;
+  const int toe = trial.markerIndex("RTOE"), wrist = trial.markerIndex("RWRA");
+  const int from = 4 * 120, to = 6 * 120 - 1;
+  for (int f = from; f <= to; ++f) {
+    for (const char* mate : {"RHEE", "RMT5"}) trial.setMissing(f, trial.markerIndex(mate));
+    const Eigen::Vector3d taken = g.truth.cleanMarkers.position(f, wrist);
+    trial.setMissing(f, wrist);
+    trial.setPosition(f, toe, taken);
+  }
+  const FaultReport report = detect(trial);
+  const auto faults = faultsOf(report, "RTOE");
+  ASSERT_EQ(faults.size(), 1u) << warnings(report, trial);
+  EXPECT_EQ(faults[0]->kind, FaultKind::kDetached);
+  EXPECT_EQ(faults[0]->frames, (std::vector<FrameRange>{{from, to}})) << warnings(report, trial);
+  for (const MarkerFault& fault : report.faults) {
+    if (fault.label == "RTOE") continue;
+    EXPECT_EQ(fault.kind, FaultKind::kGap) << faultWarning(fault, trial);
+  }
+  // The intact trial: no such fault (the realistic gym's wrist and foot are never rigid).
+  for (const MarkerFault& fault : detect(g.trial).faults) {
+    EXPECT_EQ(fault.kind, FaultKind::kGap) << faultWarning(fault, g.trial);
+  }
+}

@@ -23,6 +23,10 @@ constexpr double kShorthToSd = 0.6745;
 constexpr int kMedianHalfWindow = 3;
 // Furthest a prediction of the swap test reaches over missing samples, frames.
 constexpr int kPredictionReach = 3;
+// A marker taken over by another segment: its distances to that segment's markers change by less
+// than this from frame to frame, and span less than kRigidRangeMm over the stretch.
+constexpr double kRigidStepMm = 5.0;
+constexpr double kRigidRangeMm = 20.0;
 
 double medianOf(std::vector<double> values) {
   if (values.empty()) return kNan;
@@ -677,6 +681,128 @@ FaultReport detectFaults(const MarkerTrial& trial, const std::vector<std::vector
       // Only the samples that are seen are left out; the ranges keep the whole stretch.
       add(m, FaultKind::kDetached, rangesOf(list));
     }
+  }
+
+  // 3b. Markers taken over by another segment: a label that carries another segment's marker for a
+  // stretch (a relabelled trajectory, as a toe label taking a wrist marker's while that marker
+  // and the foot are hidden) keeps rigid distances to two or more markers of that segment, at
+  // values it never has outside the stretch and that are the hidden marker's usual distances to
+  // them, while its own mates are hidden or broken from it.
+  for (int m : examined) {
+    const std::vector<int>& own = cleanGroups[groupOf[m]];
+    std::vector<int> adopted;
+    for (size_t gi = 0; gi < cleanGroups.size(); ++gi) {
+      const std::vector<int>& other = cleanGroups[gi];
+      if (static_cast<int>(gi) == groupOf[m] || other.size() < 2) continue;
+      // Per partner, the distance per frame (NaN where either sample is not usable).
+      std::vector<std::vector<double>> d(other.size(), std::vector<double>(frames, kNan));
+      for (size_t i = 0; i < other.size(); ++i) {
+        for (int f = 0; f < frames; ++f) {
+          if (usable(f, m) && usable(f, other[i])) {
+            d[i][f] = (trial.position(f, m) - trial.position(f, other[i])).norm();
+          }
+        }
+      }
+      // Frames where the distances to at least two partners change by less than kRigidStepMm
+      // from the previous frame; frames where fewer than two can be compared do not end a run.
+      auto comparable = [&](int f, bool steadyOnly) {
+        if (f == 0) return 0;
+        int count = 0;
+        for (size_t i = 0; i < other.size(); ++i) {
+          count += std::isfinite(d[i][f]) && std::isfinite(d[i][f - 1]) &&
+                   (!steadyOnly || std::abs(d[i][f] - d[i][f - 1]) < kRigidStepMm);
+        }
+        return count;
+      };
+      std::vector<FrameRange> runs = coreRuns(
+          frames, minimum, [&](int f) { return comparable(f, true) >= 2; },
+          [&](int f) { return comparable(f, false) < 2; }, [](int) { return false; });
+      // A steady frame is the second of its pair: the stretch begins a frame earlier.
+      for (FrameRange& run : runs) run.first = std::max(0, run.first - 1);
+      for (const FrameRange& run : runs) {
+        // Rigid over the whole stretch, at values outside the range kept elsewhere, and where a
+        // marker of that segment hidden in the stretch would be: its usual distances to the
+        // partners (a held pose at an extreme angle is rigid and unusual too, but is nobody's).
+        std::vector<int> hidden;
+        for (int x : other) {
+          int seen = 0;
+          for (int f = run.first; f <= run.last; ++f) seen += usable(f, x);
+          if (5 * seen <= run.last - run.first + 1) hidden.push_back(x);
+        }
+        if (hidden.empty()) continue;
+        std::vector<int> rigidStrangeOf(hidden.size(), 0);
+        int rigidStrange = 0;
+        for (size_t i = 0; i < other.size(); ++i) {
+          std::vector<double> inside, outside;
+          for (int f = 0; f < frames; ++f) {
+            if (!std::isfinite(d[i][f])) continue;
+            (f >= run.first && f <= run.last ? inside : outside).push_back(d[i][f]);
+          }
+          if (inside.size() < static_cast<size_t>(minimum) || outside.size() < 20) continue;
+          const double range = *std::max_element(inside.begin(), inside.end()) -
+                               *std::min_element(inside.begin(), inside.end());
+          const double median = medianOf(inside);
+          const double low = quantileOf(outside, 0.02), high = quantileOf(outside, 0.98);
+          if (!(range < kRigidRangeMm &&
+                (median < low - settings.breakFloorMm || median > high + settings.breakFloorMm))) {
+            continue;
+          }
+          for (size_t h = 0; h < hidden.size(); ++h) {
+            if (hidden[h] == other[i]) continue;
+            std::vector<double> usual;
+            for (int f = 0; f < frames; ++f) {
+              if (usable(f, hidden[h]) && usable(f, other[i])) {
+                usual.push_back((trial.position(f, hidden[h]) - trial.position(f, other[i])).norm());
+              }
+            }
+            const Spread spread = shorth(usual);
+            if (std::isfinite(spread.reference) &&
+                std::abs(median - spread.reference) < kRigidRangeMm) {
+              ++rigidStrangeOf[h];
+            }
+          }
+        }
+        for (int count : rigidStrangeOf) rigidStrange = std::max(rigidStrange, count);
+        if (rigidStrange < 2) continue;
+        // Its own mates: each one seen in the stretch is broken from it there.
+        bool mateHolds = false;
+        for (int k : own) {
+          if (k == m) continue;
+          std::vector<double> all;
+          for (int f = 0; f < frames; ++f) {
+            if ((f < run.first || f > run.last) && usable(f, m) && usable(f, k)) {
+              all.push_back((trial.position(f, m) - trial.position(f, k)).norm());
+            }
+          }
+          const Spread spread = shorth(all);
+          if (!std::isfinite(spread.sd)) continue;
+          const double breakAt = std::max(settings.breakSpread * spread.sd, settings.breakFloorMm);
+          int seen = 0, broken = 0;
+          for (int f = run.first; f <= run.last; ++f) {
+            if (!usable(f, m) || !usable(f, k)) continue;
+            ++seen;
+            broken += std::abs((trial.position(f, m) - trial.position(f, k)).norm() -
+                               spread.reference) > breakAt;
+          }
+          if (seen >= minimum && 2 * broken <= seen) mateHolds = true;
+        }
+        if (mateHolds) continue;
+        for (int f = run.first; f <= run.last; ++f) adopted.push_back(f);
+      }
+    }
+    if (adopted.empty()) continue;
+    // Merged with the marker's detached stretches found from its own mates, if any.
+    for (auto it = found.begin(); it != found.end(); ++it) {
+      if (it->marker != m || it->kind != FaultKind::kDetached) continue;
+      for (const FrameRange& r : it->frames) {
+        for (int f = r.first; f <= r.last; ++f) adopted.push_back(f);
+      }
+      found.erase(it);
+      break;
+    }
+    std::sort(adopted.begin(), adopted.end());
+    adopted.erase(std::unique(adopted.begin(), adopted.end()), adopted.end());
+    add(m, FaultKind::kDetached, rangesOf(adopted));
   }
 
   // 4. Long gaps.
