@@ -162,9 +162,10 @@ TEST(RealActors, PluginGaitCutsKeepTheMarkersAndNexusSegmentOrigins) {
 }
 
 // The whole fit of HDM05 bd against the lab's ASF. The bounds hold the solver to what it gives
-// today (mean |diff| 29.5 mm, residual 9.0 mm; 58.0 mm and 10.0 mm with the earlier placement
-// prior along the bone) with margin, so that a change making a real actor worse fails; the
-// target (issue 12) is 15 mm and 10 mm.
+// today (mean |diff| 23.7 mm, residual 8.4 mm; 29.5 mm and 9.0 mm before the initial tracking
+// kept to the joint limits, 58.0 mm and 10.0 mm with the earlier placement prior along the
+// bone) with margin, so that a change making a real actor worse fails; the target (issue 12) is
+// 15 mm and 10 mm.
 TEST(RealActors, Hdm05FitStaysWithinTodaysDistanceOfTheAsf) {
   const MarkerSet cmu41 = loadMarkerSet("cmu41");
   const MarkerTrial trial =
@@ -187,6 +188,6 @@ TEST(RealActors, Hdm05FitStaysWithinTodaysDistanceOfTheAsf) {
     const Articulation& a = result.skeleton.articulation(result.skeleton.find(bone));
     sum += std::abs(a.lengthScale * a.restTranslation.norm() - asf.at(name));
   }
-  EXPECT_LE(sum / 6.0, 40.0);
-  EXPECT_LE(result.rms, 11.0);
+  EXPECT_LE(sum / 6.0, 30.0);
+  EXPECT_LE(result.rms, 10.0);
 }

@@ -158,8 +158,10 @@ TEST(ViconCli, FitNick01WithItsVskUsesAll53MarkersAndWritesTheCalibratedSubject)
 
   // Thigh, shank, upper arm and forearm against Nick01.vsk's calibrated lengths (UpperLegLength
   // 429.072, LowerLegLength 388.764, UpperArmLength 265.116, LowerArmLength 247.536 mm): today
-  // 4.7 mm mean, 8.6 mm worst (13.7 and 71.8 mm when the shoulder markers were landmarks and the
-  // head and toe markers were scaled along their end sites).
+  // 9.2 mm mean, 14.2 mm worst (7.8 and 14.0 mm before the initial tracking kept to the joint
+  // limits, which untwisted the right upper arm and took the residual from 18.6 to 10.4 mm; 13.7
+  // and 71.8 mm when the shoulder markers were landmarks and the head and toe markers were scaled
+  // along their end sites).
   const std::map<std::string, double> vskLength = {
       {"LeftUpLeg-LeftLeg", 429.072},      {"RightUpLeg-RightLeg", 429.072},
       {"LeftLeg-LeftFoot", 388.764},       {"RightLeg-RightFoot", 388.764},
@@ -172,7 +174,7 @@ TEST(ViconCli, FitNick01WithItsVskUsesAll53MarkersAndWritesTheCalibratedSubject)
     EXPECT_LT(std::abs(difference), 15.0) << bone;
     sum += std::abs(difference);
   }
-  EXPECT_LT(sum / vskLength.size(), 9.0);
+  EXPECT_LT(sum / vskLength.size(), 11.0);
   // The front and back shoulder markers follow the shoulders: 10.5 to 24.2 mm today (97 to 127 mm
   // for three of them as landmarks on the clavicles).
   for (const char* label : {"Nick01:LFSH", "Nick01:LBSH", "Nick01:RFSH", "Nick01:RBSH"}) {
@@ -181,10 +183,11 @@ TEST(ViconCli, FitNick01WithItsVskUsesAll53MarkersAndWritesTheCalibratedSubject)
   // RTOE is another marker in the last 126 frames (975-1100: the trial's labels give RIWR's
   // trajectory to RTOE while RIWR and the right foot's other markers are unseen; 306 mm RMS when
   // fitted): the capture-fault detection takes it for detached there and leaves it out. The right
-  // upper arm settles twisted by half a turn in the first 208 frames (RIEL 84-114 mm), the global
-  // stage's to mend. The residual over the markers other than RTOE and RIEL: 10.8 mm today (31.5
-  // mm before the shoulder markers stopped being landmarks); the whole residual 18.5 mm (44.1 mm
-  // with RTOE's stretch fitted, 52.6 mm before).
+  // upper arm settled twisted by half a turn in the first 208 frames (RIEL 116 mm) until the
+  // initial tracking kept to the joint limits (RIEL 6.2 mm). The residual over the markers other
+  // than RTOE and RIEL: 10.6 mm today (31.5 mm before the shoulder markers stopped being
+  // landmarks); the whole residual 10.4 mm (18.6 mm with the twisted arm, 44.1 mm with RTOE's
+  // stretch fitted as well, 52.6 mm before).
   bool toeFault = false;
   for (const auto& fault : report["faults"]) {
     if (fault["marker"] == "Nick01:RTOE" && fault["kind"] == "detached") {
@@ -202,8 +205,9 @@ TEST(ViconCli, FitNick01WithItsVskUsesAll53MarkersAndWritesTheCalibratedSubject)
     squares += std::pow(marker["residual_rms"].get<double>(), 2);
     ++others;
   }
-  EXPECT_LT(std::sqrt(squares / others), 13.0);
-  EXPECT_LT(report["residuals"]["rms"].get<double>(), 22.0);
+  EXPECT_LT(std::sqrt(squares / others), 12.5);
+  EXPECT_LT(report["residuals"]["rms"].get<double>(), 12.5);
+  EXPECT_LT(report["markers"]["Nick01:RIEL"]["residual_rms"].get<double>(), 15.0);
 
   // The calibrated subject: Nick01's structure, the fitted bones.
   const ViconSubject subject = readViconSubject(vsk);

@@ -498,6 +498,14 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
       }
       GlobalSettings initialSettings = settings;
       initialSettings.smoothnessWeight = 0.0;
+      // Within the template's joint limits, whatever the fit's own setting: a frame tracked from a
+      // rigid start can settle in a mirror configuration (Vicon's Nick01 trial: the right upper
+      // arm turned half a turn about itself for its first 208 frames, RIEL 116 mm off), which the
+      // start's marker positions and then the calibration would keep. Measured: Nick01's
+      // residual 18.6 -> 10.4 mm, HDM05 bd's bones 29.5 -> 23.7 mm mean |diff|, the template
+      // actors' and the zoo's bones within 0.2 mm of before, Plug-in Gait's knees and ankles
+      // 51.3 -> 54.2 mm from Nexus's.
+      initialSettings.jointLimits = true;
       motion::MotionPassOptions pass;
       pass.stageName = "initialisation";
       pass.active = &active;
