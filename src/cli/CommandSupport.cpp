@@ -60,6 +60,15 @@ bool parseNonNegative(const std::string& option, const std::string& text, double
   return true;
 }
 
+bool parseFaultsMode(const std::string& text, bool* detect, std::string* why) {
+  if (text != "detect" && text != "ignore") {
+    *why = "--faults must be detect or ignore";
+    return false;
+  }
+  *detect = text == "detect";
+  return true;
+}
+
 bool parseThreads(const std::string& text, int* threads, std::string* why) {
   try {
     size_t used = 0;

@@ -48,6 +48,9 @@ bool parseNonNegative(const std::string& option, const std::string& text, double
 /// A --threads value: a whole number from 1 to 256; false and a message otherwise.
 bool parseThreads(const std::string& text, int* threads, std::string* why);
 
+/// A --faults value: "detect" (true) or "ignore" (false); false and a message otherwise.
+bool parseFaultsMode(const std::string& text, bool* detect, std::string* why);
+
 /// Progress of a long command on stderr: one line rewritten in place ("skelfit fit: global
 /// motion 42%, about 12 s left"), shown only when stderr is a terminal and --quiet was not
 /// given, and erased when the object goes (or clear() is called) so that what follows starts on

@@ -101,12 +101,7 @@ bool parseArguments(const Arguments& arguments, FitOptions* options, std::string
       (a == "--smoothness" ? options->smoothness : options->huberMm) = parsed;
     } else if (a == "--faults") {
       std::string mode;
-      if (!value(&mode)) return false;
-      if (mode != "detect" && mode != "ignore") {
-        *why = "--faults must be detect or ignore";
-        return false;
-      }
-      options->detectFaults = mode == "detect";
+      if (!value(&mode) || !parseFaultsMode(mode, &options->detectFaults, why)) return false;
     } else if (a == "--quiet") {
       options->quiet = true;
     } else if (a == "--joint-limits") {

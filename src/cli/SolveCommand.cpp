@@ -62,12 +62,7 @@ bool parseArguments(const Arguments& arguments, SolveOptions* options, std::stri
       if (!value(&text) || !parseThreads(text, &options->threads, why)) return false;
     } else if (a == "--faults") {
       std::string mode;
-      if (!value(&mode)) return false;
-      if (mode != "detect" && mode != "ignore") {
-        *why = "--faults must be detect or ignore";
-        return false;
-      }
-      options->detectFaults = mode == "detect";
+      if (!value(&mode) || !parseFaultsMode(mode, &options->detectFaults, why)) return false;
     } else if (a == "--update-project") {
       options->updateProject = true;
     } else if (a == "--quiet") {
