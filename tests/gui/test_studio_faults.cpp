@@ -98,6 +98,34 @@ class FaultsTest : public QObject {
     QVERIFY(!timeline.gapLabel()->text().contains("faulted"));
   }
 
+  void aReopenedProjectsFitShowsTheFaultsToo() {
+    // A project reopened poses its trial with the saved skeleton (restoredFitSolution, as
+    // `skelfit solve` does), which finds the capture faults again: the strip shows the ghosts.
+    app::FitRequest request;
+    request.stages = app::FitStages::kLocalAndGlobal;
+    auto fit = app::solveFit(*trial_, skelfit::loadTemplate("humanoid"),
+                             skelfit::loadMarkerSet("cmu41"), request, nullptr, {});
+    QVERIFY(fit.has_value());
+    auto restored = app::restoredFitSolution(*trial_, fit->results, {});
+    QVERIFY(restored.has_value());
+    QVERIFY(restored->restored);
+    app::Document document;
+    document.setTrial(trial_);
+    app::TimelineWidget timeline;
+    timeline.setDocument(&document);
+    document.setSelectedMarker(trial_->markerIndex("LFWT"));
+    document.setFitSolution(std::make_shared<const app::FitSolution>(std::move(*restored)));
+    const app::MissingStrip* strip = timeline.missingStrip();
+    QCOMPARE(strip->faultRuns().size(), injected_.ghostFrames.size());
+    for (size_t i = 0; i < injected_.ghostFrames.size(); ++i) {
+      QCOMPARE(strip->faultRuns()[i].first, injected_.ghostFrames[i]);
+      QCOMPARE(strip->faultRuns()[i].kind, FaultKind::kGhost);
+    }
+    document.setSelectedMarker(trial_->markerIndex("LKNE"));
+    QCOMPARE(strip->faultRuns().size(), size_t{1});
+    QCOMPARE(strip->faultRuns()[0].kind, FaultKind::kSwap);
+  }
+
  private:
   std::shared_ptr<const MarkerTrial> trial_;
   skelfit::test::InjectedFaults injected_;

@@ -130,6 +130,9 @@ std::optional<FitSolution> restoredFitSolution(const MarkerTrial& trial,
   FitSolution solution;
   solution.restored = true;
   solution.results = results;
+  // The capture faults the solve found (detectFaults over the fitted skeleton's markers): the
+  // timeline shows them as after a fit.
+  solution.faults = solved.faults;
   solution.request.global = settings.motion;
   if (results.stage == "global") {
     solution.stages = FitStages::kLocalAndGlobal;
