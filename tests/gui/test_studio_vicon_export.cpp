@@ -107,6 +107,36 @@ class ViconExportTest : public QObject {
     }
   }
 
+  void importingAVskRecordsItAsTheMarkerSetsSource() {
+    // File > Import Marker Set with a VSK on a trial opened alone: the record keeps the file as
+    // the marker set's origin (what Export > Calibrated Vicon Subject takes the structure from)
+    // while the set is in use, and drops it when the import is undone.
+    MainWindow window;
+    window.setInteractive(false);
+    window.setRecordsRecentFiles(false);
+    QSignalSpy finished(&window, &MainWindow::loadFinished);
+    window.openFile(QString::fromStdString(
+        skelfit::test::testDataFile("vicon/nick_freeform_001.c3d").string()));
+    window.waitForLoad();
+    QVERIFY(finished.count() == 1 && finished.front().at(0).toBool());
+    const std::filesystem::path vsk = skelfit::test::testDataFile("vicon/Nick01.vsk");
+    QString why;
+    QVERIFY2(window.applyMarkerSetFile(QString::fromStdString(vsk.string()), &why),
+             qPrintable(why));
+    skelfit::app::Document* document = window.document();
+    QVERIFY(document->markerSet().has_value());
+    auto record = document->projectForSaving().markerSet;
+    QVERIFY(record.has_value());
+    QCOMPARE(static_cast<int>(record->origin), static_cast<int>(skelfit::ResourceOrigin::kFile));
+    QCOMPARE(QString::fromStdString(record->file.string()),
+             QString::fromStdString(std::filesystem::absolute(vsk).string()));
+    QCOMPARE(record->value.name(), document->markerSet()->name());
+    document->undoStack()->undo();
+    record = document->projectForSaving().markerSet;
+    QVERIFY(!record || record->origin != skelfit::ResourceOrigin::kFile ||
+            record->file != std::filesystem::absolute(vsk));
+  }
+
   void exportFailsNamingASubjectThatCannotBeReadAnyMore() {
     // The project refers to its subject by path; a copy of the project beside a broken copy of
     // the subject.

@@ -304,6 +304,15 @@ void Document::setGymReference(TrialReference reference) {
   setModified(true);
 }
 
+void Document::recordMarkerSetFile(const std::filesystem::path& file) {
+  if (!markerSet_) return;
+  ProjectResource<MarkerSet> resource;
+  resource.origin = ResourceOrigin::kFile;
+  resource.file = std::filesystem::absolute(file);
+  resource.value = *markerSet_;
+  project_.markerSet = std::move(resource);
+}
+
 namespace {
 
 // Puts the document's template or marker set into the project's resource. The recorded origin is

@@ -865,6 +865,7 @@ bool MainWindow::applyMarkerSetFile(const QString& path, QString* why) {
     auto [markerSet, skeleton] = loadMarkerSetWithTemplate(path);
     const QString name = QString::fromStdString(markerSet.name());
     replace(std::move(markerSet), std::move(skeleton), tr("Use marker set %1").arg(name));
+    document_->recordMarkerSetFile(std::filesystem::path(path.toStdString()));
     const int markers = document_->hasTrial() ? document_->trial()->markerCount() : 0;
     Q_UNUSED(markers);
     statusBar()->showMessage(assignmentSummary());

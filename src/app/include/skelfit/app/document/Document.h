@@ -5,6 +5,7 @@
 #include <Eigen/Core>
 #include <QObject>
 #include <QString>
+#include <filesystem>
 #include <memory>
 #include <optional>
 #include <vector>
@@ -149,6 +150,10 @@ class Document : public QObject {
   void setProjectRecord(Project project);
   /// Points the project's gym at another file (kept until saved; marks the document modified).
   void setGymReference(TrialReference reference);
+  /// Records that the marker set in use was read from `file` (File > Import Marker Set): the
+  /// record keeps that origin while the document uses a marker set of that name, so that the
+  /// calibrated Vicon subject is written with the structure of the VSK/VST it came from.
+  void recordMarkerSetFile(const std::filesystem::path& file);
   /// The project to save: the record with the document's template, marker set, partition and
   /// associations; `file` is projectPath().
   Project projectForSaving() const;
