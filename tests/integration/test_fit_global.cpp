@@ -259,15 +259,19 @@ TEST(FitGlobal, GlobalSettingFlagsReachTheSolverAndTheReport) {
   writeC3d(gym.trial, directory / "gym.c3d");
   const CommandResult result =
       runSkelfit({"fit", (directory / "gym.c3d").string(), "--out", (directory / "out").string(),
-                  "--smoothness", "0.5", "--huber", "20", "--joint-limits", "--sliding-markers",
-                  "noisy"});
+                  "--smoothness", "0.5", "--huber", "20", "--joint-limits", "--free-offsets",
+                  "--sliding-markers", "noisy"});
   ASSERT_EQ(result.exitCode, 0) << result.standardError;
   const auto report = nlohmann::json::parse(readFileBytes(directory / "out" / "report.json"));
   const auto& settings = report["global"]["settings"];
   EXPECT_EQ(settings["smoothness"].get<double>(), 0.5);
   EXPECT_EQ(settings["huber_mm"].get<double>(), 20.0);
   EXPECT_TRUE(settings["joint_limits"].get<bool>());
+  EXPECT_TRUE(settings["free_offsets"].get<bool>());
   EXPECT_EQ(settings["sliding_markers"].get<std::string>(), "noisy");
+  // Free offsets: the knees' axes fitted, their tilts reported.
+  EXPECT_EQ(report["joint_offsets"]["LeftLeg"]["model"].get<std::string>(), "free");
+  EXPECT_TRUE(report["joint_offsets"]["LeftLeg"]["axis_tilt_deg"].is_number());
   // The thigh wand slides on a circle around the thigh; the knee marker stays fixed.
   EXPECT_EQ(report["markers"]["LTHI"]["model"].get<std::string>(), "circle");
   EXPECT_GT(report["markers"]["LTHI"]["circle"]["radius"].get<double>(), 10.0);
