@@ -370,6 +370,17 @@ Eigen::Matrix<double, 3, 2> AxisModel::axisJacobian(int index, const double* phi
   return j;
 }
 
+Eigen::Matrix<double, 3, 2> AxisModel::pointJacobian(int index, const double* phi,
+                                                     const Eigen::Matrix3d& before, double angle,
+                                                     const Eigen::Vector3d& w) const {
+  // d(R w)/da = sin(angle) (-[w]x) + (1 - cos(angle)) (a w^T + (a . w) I).
+  const Eigen::Vector3d a = axis(index, phi);
+  const Eigen::Matrix3d dRotated =
+      std::sin(angle) * -skew(w) +
+      (1.0 - std::cos(angle)) * (a * w.transpose() + a.dot(w) * Eigen::Matrix3d::Identity());
+  return before * dRotated * axisJacobian(index, phi);
+}
+
 void AxisModel::apply(const double* phi, SkeletonTemplate* skeleton) const {
   for (size_t i = 0; i < axes.size(); ++i) {
     skeleton->articulation(axes[i].articulation).dofs[0].axis = axis(static_cast<int>(i), phi);
@@ -467,20 +478,15 @@ void evaluatePoint(const SkeletonTemplate& skeleton, const PoseLayout& layout,
       out->dGroups.col(term.parameter) += parentRotation[level] * term.basis;
     }
     if (fittedIndex[level] >= 0) {
-      // p = o + B R(angle, a) w with B the rotation before the angle and w the point behind it:
-      // d(R v)/da = sin(angle) (-[v]x) + (1 - cos(angle)) (a v^T + (a . v) I).
+      // p = o + B R(angle, a) w, w the point behind the angle.
       const Eigen::Matrix3d& before = fittedBefore[level];
-      const Eigen::Vector3d& a = fittedAxis[level];
       const double angle = fittedAngle[level];
       const Eigen::Vector3d w =
-          (before * Eigen::AngleAxisd(angle, a).toRotationMatrix()).transpose() *
+          (before * Eigen::AngleAxisd(angle, fittedAxis[level]).toRotationMatrix()).transpose() *
           (p - origin[level]);
-      const Eigen::Matrix3d dRotated =
-          std::sin(angle) * -skew(w) +
-          (1.0 - std::cos(angle)) * (a * w.transpose() + a.dot(w) * Eigen::Matrix3d::Identity());
       const int parameter = axes->axes[fittedIndex[level]].parameter;
       out->dAxes.middleCols<2>(parameter) +=
-          before * dRotated * axes->axisJacobian(fittedIndex[level], phi);
+          axes->pointJacobian(fittedIndex[level], phi, before, angle, w);
     }
     const int t = layout.tangent[j];
     if (t < 0) continue;

@@ -87,6 +87,11 @@ struct AxisModel {
   Eigen::Matrix<double, 3, 2> axisJacobian(int index, const double* phi) const;
   /// Writes a(phi) into the skeleton's DOF axes.
   void apply(const double* phi, SkeletonTemplate* skeleton) const;
+  /// d p / d phi (3 x 2) of a point p = o + B R(angle, a(phi)) w moved by axes[index]'s angle:
+  /// B the rotation before the angle, `w` the point behind it (in the frame after the angle).
+  Eigen::Matrix<double, 3, 2> pointJacobian(int index, const double* phi,
+                                            const Eigen::Matrix3d& before, double angle,
+                                            const Eigen::Vector3d& w) const;
 };
 
 /// The hinges whose axes the data place: one-DOF articulations with markers on the segment they

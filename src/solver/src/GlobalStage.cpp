@@ -49,13 +49,6 @@ class CeresProgress : public ceres::IterationCallback {
 
 // A sliding marker nearer its bone's axis than this stays fixed: its angle would be ill defined.
 constexpr double kMinSlidingRadiusMm = 10.0;
-/// The matrix of v x (.).
-Eigen::Matrix3d crossMatrix(const Eigen::Vector3d& v) {
-  Eigen::Matrix3d m;
-  m << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
-  return m;
-}
-
 /// Weight of a fitted hinge's plane condition (HingePlaneCost), per mm, per frame: strong, since
 /// it fixes a gauge (the joint's place along its axis), not a guess.
 constexpr double kHingePlaneWeight = 10.0;
@@ -394,11 +387,15 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   }
   auto applyScales = [&]() { offsets.apply(scales.data(), &skeleton); };
   applyScales();
-  // Per hinge with a fitted axis, the row r of r . theta = t_j(theta) . (its axis in the parent's
-  // frame), with the skeleton's current axes: zero on the plane normal to the axis.
   // Per hinge with a fitted axis, the row r of r . (theta, d phi) = t_j(theta) . (its axis in the
   // parent's frame) linearised at the current axes (t_j . R_j a(phi + d phi) ~ t_j . R_j a +
   // t_j0 . R_j da/dphi d phi): zero on the plane normal to the axis.
+  // The prior holding a fitted axis's tilts toward the template's, mm per radian per frame: the
+  // offsets' prior times the hinge's bone length.
+  auto axisPriorWeight = [&](const global::AxisModel::Axis& axis) {
+    const Articulation& a = skeleton.articulation(axis.articulation);
+    return settings.offsetPriorWeight * a.lengthScale * a.restTranslation.norm();
+  };
   auto hingePlaneRows = [&]() {
     std::vector<Eigen::VectorXd> rows;
     for (size_t i = 0; i < axes.axes.size(); ++i) {
@@ -709,9 +706,7 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
       // hinge's joint on the plane through the parent joint normal to its fitted axis.
       std::vector<double> axisLambda(axes.count);
       for (const auto& axis : axes.axes) {
-        const Articulation& a = skeleton.articulation(axis.articulation);
-        const double l = settings.offsetPriorWeight * std::sqrt(double(calibration.size())) *
-                         a.lengthScale * a.restTranslation.norm();
+        const double l = axisPriorWeight(axis) * std::sqrt(double(calibration.size()));
         axisLambda[axis.parameter] = axisLambda[axis.parameter + 1] = l;
       }
       problem.AddResidualBlock(
@@ -855,25 +850,13 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     }
     // The axes' prior and the hinges' plane condition, as in the calibration.
     for (const auto& axis : axes.axes) {
-      const Articulation& a = skeleton.articulation(axis.articulation);
-      const double l = settings.offsetPriorWeight * std::sqrt(double(calibration.size())) *
-                       a.lengthScale * a.restTranslation.norm();
+      const double l = axisPriorWeight(axis) * std::sqrt(double(calibration.size()));
       reduced(groupCount + axis.parameter, groupCount + axis.parameter) += l * l;
       reduced(groupCount + axis.parameter + 1, groupCount + axis.parameter + 1) += l * l;
     }
-    for (size_t i = 0; i < axes.axes.size(); ++i) {
-      const global::HingePlaneCost cost(
-          skeleton, offsets, axes, static_cast<int>(i),
-          kHingePlaneWeight * std::sqrt(double(calibration.size())));
-      const double* parameters[2] = {scales.data(), phi.data()};
-      double residual = 0.0;
-      std::vector<double> dTheta(groupCount), dPhi(axisCount);
-      double* jacobians[2] = {dTheta.data(), dPhi.data()};
-      cost.Evaluate(parameters, &residual, jacobians);
-      Eigen::VectorXd row = Eigen::VectorXd::Zero(shared);
-      for (int g = 0; g < groupCount; ++g) row[g] = dTheta[g];
-      for (int p = 0; p < axisCount; ++p) row[groupCount + p] = dPhi[p];
-      reduced.noalias() += row * row.transpose();
+    for (const auto& row : hingePlaneRows()) {
+      const double l = kHingePlaneWeight * std::sqrt(double(calibration.size()));
+      reduced.topLeftCorner(markerBase, markerBase).noalias() += l * l * row * row.transpose();
     }
     // The landmark priors' rows where they are active (the calibration's weights).
     if (settings.markerPriorWeight > 0.0) {
@@ -1048,23 +1031,18 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
         }
         const PointTarget& model = models[k];
         const Eigen::Vector3d observedLocal = world[s].inverse() * o;
+        const Eigen::Vector3d predicted = world[s] * model.nearestPoint(observedLocal);
         if (axisCount > 0) {
-          const Eigen::Vector3d point = world[s] * model.nearestPoint(observedLocal);
           for (int j = s; j >= 0; j = skeleton.articulation(j).parent) {
             const int index = axes.of[j];
             if (index < 0) continue;
             const Articulation& a = skeleton.articulation(j);
-            const double angle = result.poses[f].dofValues[skeleton.dofOffset(j)];
-            const Eigen::Vector3d& axis = a.dofs[0].axis;
             const Eigen::Matrix3d before =
                 world[a.parent].linear() * a.restRotation.toRotationMatrix();
-            const Eigen::Vector3d w = world[j].linear().transpose() * (point - world[j].translation());
-            const Eigen::Matrix3d dRotated =
-                std::sin(angle) * -crossMatrix(w) +
-                (1.0 - std::cos(angle)) *
-                    (axis * w.transpose() + axis.dot(w) * Eigen::Matrix3d::Identity());
-            const Eigen::Matrix<double, 3, 2> block =
-                before * dRotated * axes.axisJacobian(index, phi.data());
+            const Eigen::Vector3d w =
+                world[j].linear().transpose() * (predicted - world[j].translation());
+            const Eigen::Matrix<double, 3, 2> block = axes.pointJacobian(
+                index, phi.data(), before, result.poses[f].dofValues[skeleton.dofOffset(j)], w);
             for (int c = 0; c < 2; ++c) {
               columns.push_back(groupCount + axes.axes[index].parameter + c);
               compact.col(count++) = block.col(c);
@@ -1087,7 +1065,6 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
             compact.col(count++) = world[s].linear().col(c);
           }
         }
-        const Eigen::Vector3d predicted = world[s] * model.nearestPoint(observedLocal);
         const double distance = models[k].weight * (o - predicted).norm();
         const double robust = huberWeight(distance, settings.huberMm);
         const double c = robust * models[k].weight * models[k].weight;
@@ -1121,10 +1098,7 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
           kHingePlaneWeight * kHingePlaneWeight * posedFrames * row * row.transpose();
     }
     for (const auto& axis : axes.axes) {
-      const Articulation& a = skeleton.articulation(axis.articulation);
-      const double l2 =
-          std::pow(settings.offsetPriorWeight * a.lengthScale * a.restTranslation.norm(), 2) *
-          posedFrames;
+      const double l2 = std::pow(axisPriorWeight(axis), 2) * posedFrames;
       for (int c = 0; c < 2; ++c) {
         const int column = groupCount + axis.parameter + c;
         normal(column, column) += l2;
