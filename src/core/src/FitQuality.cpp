@@ -8,6 +8,7 @@
 #include <utility>
 
 #include "skelfit/core/Error.h"
+#include "skelfit/core/Statistics.h"
 
 namespace skelfit {
 
@@ -94,13 +95,6 @@ class Judge {
   std::vector<std::pair<Quality, std::string>> reasons_;
   Quality worst_ = Quality::kGood;
 };
-
-double median(std::vector<double> values) {
-  if (values.empty()) return std::nan("");
-  std::sort(values.begin(), values.end());
-  const size_t middle = values.size() / 2;
-  return values.size() % 2 ? values[middle] : 0.5 * (values[middle - 1] + values[middle]);
-}
 
 std::string joined(const std::vector<std::string>& parts, const std::string& separator) {
   std::string text;

@@ -10,6 +10,8 @@
 #include <optional>
 #include <set>
 
+#include "skelfit/core/Statistics.h"
+
 namespace skelfit {
 
 namespace {
@@ -27,17 +29,6 @@ constexpr int kPredictionReach = 3;
 // than this from frame to frame, and span less than kRigidRangeMm over the stretch.
 constexpr double kRigidStepMm = 5.0;
 constexpr double kRigidRangeMm = 20.0;
-
-double medianOf(std::vector<double> values) {
-  if (values.empty()) return kNan;
-  const size_t middle = values.size() / 2;
-  std::nth_element(values.begin(), values.begin() + middle, values.end());
-  double m = values[middle];
-  if (values.size() % 2 == 0) {
-    m = 0.5 * (m + *std::max_element(values.begin(), values.begin() + middle));
-  }
-  return m;
-}
 
 double quantileOf(std::vector<double> values, double q) {
   if (values.empty()) return kNan;
@@ -129,7 +120,7 @@ std::vector<int> ghostFrames(const MarkerTrial& trial, const Usable& usable, int
       for (int c = 0; c < 3; ++c) window[c].push_back(trial.position(g, m)[c]);
     }
     Eigen::Vector3d median;
-    for (int c = 0; c < 3; ++c) median[c] = medianOf(window[c]);
+    for (int c = 0; c < 3; ++c) median[c] = skelfit::median(window[c]);
     deviation[f] = (trial.position(f, m) - median).norm();
   }
   std::vector<double> finite;
@@ -137,7 +128,7 @@ std::vector<int> ghostFrames(const MarkerTrial& trial, const Usable& usable, int
     if (std::isfinite(d)) finite.push_back(d);
   }
   if (finite.size() < 10) return {};
-  const double sd = std::max(kMadToSd * medianOf(finite), 0.05);
+  const double sd = std::max(kMadToSd * skelfit::median(finite), 0.05);
   const double threshold = std::max(settings.jumpSpread * sd, settings.jumpFloorMm);
   std::vector<int> flagged;
   for (int f = 0; f < frames; ++f) {
@@ -276,7 +267,7 @@ std::vector<SwapEvent> swapEvents(const MarkerTrial& trial, const Usable& usable
       if (std::isfinite(e)) finite.push_back(e);
     }
     if (finite.size() < 10) continue;
-    const double sd = std::max(kMadToSd * medianOf(finite), 0.05);
+    const double sd = std::max(kMadToSd * skelfit::median(finite), 0.05);
     const double threshold = std::max(settings.jumpSpread * sd, settings.jumpFloorMm);
     for (int f = 0; f < frames; ++f) {
       if (std::isfinite(errors[f]) && errors[f] > threshold) {
@@ -370,7 +361,7 @@ double stillness(const MarkerTrial& trial, const Usable& usable, int m, const Fr
     for (int k = 0; k < 3; ++k) c[k].push_back(trial.position(f, m)[k]);
   }
   if (c[0].size() < 4) return kNan;
-  Eigen::Vector3d median(medianOf(c[0]), medianOf(c[1]), medianOf(c[2]));
+  Eigen::Vector3d median(skelfit::median(c[0]), skelfit::median(c[1]), skelfit::median(c[2]));
   std::vector<double> d;
   for (int f = run.first; f <= run.last; ++f) {
     if (usable(f, m)) d.push_back((trial.position(f, m) - median).norm());
@@ -741,7 +732,7 @@ FaultReport detectFaults(const MarkerTrial& trial, const std::vector<std::vector
           if (inside.size() < static_cast<size_t>(minimum) || outside.size() < 20) continue;
           const double range = *std::max_element(inside.begin(), inside.end()) -
                                *std::min_element(inside.begin(), inside.end());
-          const double median = medianOf(inside);
+          const double median = skelfit::median(inside);
           const double low = quantileOf(outside, 0.02), high = quantileOf(outside, 0.98);
           if (!(range < kRigidRangeMm &&
                 (median < low - settings.breakFloorMm || median > high + settings.breakFloorMm))) {
