@@ -297,8 +297,12 @@ void addGlobalReport(const MarkerTrial& trial, const GlobalSettings& settings,
     const double length = a.lengthScale * a.restTranslation.norm();
     bones[name] = length;
     const auto sd = result.boneLengthSd.find(name);
+    const auto statistical = result.boneLengthSdStatistical.find(name);
     boneDetails[name] = {{"length", length},
                          {"sd", sd != result.boneLengthSd.end() ? finite(sd->second) : nullptr},
+                         {"sd_statistical", statistical != result.boneLengthSdStatistical.end()
+                                                ? finite(statistical->second)
+                                                : nullptr},
                          {"coefficient", a.lengthScale},
                          {"local", local["bones"].contains(name) ? local["bones"][name]
                                                                  : nlohmann::ordered_json(nullptr)}};

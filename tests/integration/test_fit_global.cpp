@@ -172,6 +172,10 @@ TEST(FitGlobal, ReportCarriesLocalAndGlobalFiguresAndFittedC3dReadsBack) {
   EXPECT_EQ(report["stage"], "global");
   EXPECT_TRUE(report["local"]["bones"].contains("LeftUpLeg-LeftLeg"));
   EXPECT_TRUE(report["bone_details"]["LeftUpLeg-LeftLeg"]["sd"].is_number());
+  // The statistical part of the SD, and the whole with the skin artefact's part, never less.
+  ASSERT_TRUE(report["bone_details"]["LeftUpLeg-LeftLeg"]["sd_statistical"].is_number());
+  EXPECT_GT(report["bone_details"]["LeftUpLeg-LeftLeg"]["sd"].get<double>(),
+            report["bone_details"]["LeftUpLeg-LeftLeg"]["sd_statistical"].get<double>());
   EXPECT_EQ(static_cast<int>(report["residuals"]["frame_rms"].size()), run.gym.trial.frameCount());
   EXPECT_TRUE(report["markers"]["LTHI"]["residual_rms"].is_number());
   for (const char* stage : {"global_calibration", "global_motion", "global", "total"}) {

@@ -272,8 +272,13 @@ TEST(GlobalStage, SettingsJsonCarriesTheSlidingModelAndRejectsUnknownOnes) {
   EXPECT_EQ(model.landmarkToleranceMm, 12.5);
   EXPECT_EQ(model.offsetPriorWeight, 0.2);
   EXPECT_FALSE(globalSettingsFromJson("{}", "p.skelfit").freeOffsets);
+  EXPECT_EQ(globalSettingsFromJson("{}", "p.skelfit").artefactSdFactor, 2.5);
+  settings.artefactSdFactor = 0.0;
+  EXPECT_EQ(globalSettingsFromJson(globalSettingsToJson(settings), "p.skelfit").artefactSdFactor,
+            0.0);
   for (const char* bad : {R"({"soft_tissue_weight": -1})", R"({"marker_prior": -0.5})",
-                          R"({"landmark_tolerance_mm": -1})", R"({"offset_prior": -1})"}) {
+                          R"({"landmark_tolerance_mm": -1})", R"({"offset_prior": -1})",
+                          R"({"artefact_sd_factor": -1})"}) {
     EXPECT_THROW(globalSettingsFromJson(bad, "p.skelfit"), InputError) << bad;
   }
   try {

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 #include "GymGenerator.h"
 #include "skelfit/core/Resources.h"
@@ -405,4 +406,59 @@ TEST(GymZoo, GlobalStageWithFreeOffsetsFitsTheTiltedKneeAxesAndMeetsTheNoiseOnly
     EXPECT_NEAR(joint.axisTiltDegrees, truthTilt / kDegree, 0.6) << joint.name;
   }
   EXPECT_EQ(tilted, 2);
+}
+
+// Honest uncertainty: under skin artefact the bones' error is mostly a bias that the artefact
+// leaves alike in every stretch of the gym, which the statistical part of the standard deviation
+// (the residual-noise covariance or the sandwich over stretches) cannot see. The artefact part,
+// artefact_sd_factor times the residual RMS of the markers around the bone, covers it. On this
+// zoo actor (12 mm artefact, Y-up lab) the statistical part alone puts 3 of the 8 limb bones
+// within 2 SD of the truth and the whole 8 (measured); over zoo seeds 1-8, 98 % of the bones,
+// over seeds 9-16 (not used to choose the factor) 95 %.
+TEST(GymZoo, BoneStandardDeviationsCoverTheSkinArtefactsBias) {
+  const GymTrial gym = generateGym(zooGymOptions(3));
+  const SkeletonTemplate humanoid = loadTemplate("humanoid");
+  const MarkerSet markerSet = loadMarkerSet("cmu41");
+  LocalSettings local;
+  local.adjustment.threads = 2;
+  const LocalResult start = runLocalStage(gym.trial, humanoid, markerSet, local);
+  ASSERT_TRUE(start.adjustment.done);
+  GlobalSettings settings;
+  settings.threads = 2;
+  const GlobalResult fit = runGlobalStage(gym.trial, start, markerSet, settings);
+  const SkeletonTemplate& fitted = fit.skeleton;
+  int withinTotal = 0, withinStatistical = 0;
+  for (const char* bone : {"LeftUpLeg-LeftLeg", "RightUpLeg-RightLeg", "LeftLeg-LeftFoot",
+                           "RightLeg-RightFoot", "LeftArm-LeftForeArm", "RightArm-RightForeArm",
+                           "LeftForeArm-LeftHand", "RightForeArm-RightHand"}) {
+    const std::string name(bone);
+    const int child = fitted.find(name.substr(name.find('-') + 1));
+    const Articulation& a = fitted.articulation(child);
+    const double error = a.lengthScale * a.restTranslation.norm() - gym.truth.boneLengths.at(name);
+    ASSERT_TRUE(fit.boneLengthSd.count(name)) << bone;
+    ASSERT_TRUE(fit.boneLengthSdStatistical.count(name)) << bone;
+    const double total = fit.boneLengthSd.at(name);
+    const double statistical = fit.boneLengthSdStatistical.at(name);
+    // The artefact part: the factor times the residual RMS of the markers on the bone's segment,
+    // its parent and its child.
+    const int segment = a.parent, grand = fitted.articulation(segment).parent;
+    double squares = 0.0;
+    int count = 0;
+    for (size_t k = 0; k < fit.markerModels.size(); ++k) {
+      const int s = fit.markerModels[k].segment;
+      if ((s == segment || s == child || s == grand) && std::isfinite(fit.markerRms[k])) {
+        squares += fit.markerRms[k] * fit.markerRms[k];
+        ++count;
+      }
+    }
+    ASSERT_GT(count, 0) << bone;
+    const double artefact = settings.artefactSdFactor * std::sqrt(squares / count);
+    EXPECT_NEAR(total, std::hypot(statistical, artefact), 1e-9) << bone;
+    withinTotal += std::abs(error) <= 2.0 * total;
+    withinStatistical += std::abs(error) <= 2.0 * statistical;
+  }
+  std::printf("within 2 SD: %d of 8 (the statistical part alone: %d)\n", withinTotal,
+              withinStatistical);
+  EXPECT_GE(withinTotal, 7);
+  EXPECT_LE(withinStatistical, 5);
 }

@@ -209,6 +209,9 @@ bool GlobalSettings::isValid(std::string* why) const {
   if (!(markerPriorWeight >= 0.0)) return fail("marker_prior must be >= 0");
   if (!(landmarkToleranceMm >= 0.0)) return fail("landmark_tolerance_mm must be >= 0");
   if (!(offsetPriorWeight >= 0.0)) return fail("offset_prior must be >= 0");
+  if (!(artefactSdFactor >= 0.0) || !std::isfinite(artefactSdFactor)) {
+    return fail("artefact_sd_factor must be >= 0");
+  }
   return true;
 }
 
@@ -235,6 +238,7 @@ std::string globalSettingsToJson(const GlobalSettings& s) {
   j["free_offsets"] = s.freeOffsets;
   j["offset_prior"] = s.offsetPriorWeight;
   j["fit_axes"] = s.fitAxes;
+  j["artefact_sd_factor"] = s.artefactSdFactor;
   return j.dump(2);
 }
 
@@ -268,6 +272,7 @@ GlobalSettings globalSettingsFromJson(const std::string& json, const std::string
     s.freeOffsets = j.value("free_offsets", s.freeOffsets);
     s.offsetPriorWeight = j.value("offset_prior", s.offsetPriorWeight);
     s.fitAxes = j.value("fit_axes", s.fitAxes);
+    s.artefactSdFactor = j.value("artefact_sd_factor", s.artefactSdFactor);
     const std::string sliding = j.value("sliding_markers", std::string("none"));
     if (sliding == "noisy") {
       s.slidingMarkers = SlidingMarkers::kNoisy;
@@ -912,7 +917,7 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
           gradient.dot(covariance.topLeftCorner(groupCount, groupCount) * gradient);
       const double spread =
           gradient.dot(sandwich.topLeftCorner(groupCount, groupCount) * gradient);
-      result.boneLengthSd[skeleton.articulation(a.parent).name + "-" + a.name] =
+      result.boneLengthSdStatistical[skeleton.articulation(a.parent).name + "-" + a.name] =
           std::sqrt(std::max({0.0, noise, spread}));
     }
   }
@@ -1171,6 +1176,28 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   // Residuals and the fitted skeleton's marker attachments.
   motion::motionResiduals(skeleton, *observations, markers, models, result.poses, result.posed,
                           &result.markerRms, &result.frameRms, &result.rms);
+  // Bone uncertainty: the statistical part and the skin artefact's, kappa times the residual RMS
+  // of the markers on the bone's segment, its parent and its child (the two joints' segments).
+  for (const auto& [name, statistical] : result.boneLengthSdStatistical) {
+    const int child = skeleton.find(name.substr(name.find('-') + 1));
+    double artefact = 0.0;
+    if (child >= 0 && settings.artefactSdFactor > 0.0) {
+      const int segment = skeleton.articulation(child).parent;
+      const int grand = segment >= 0 ? skeleton.articulation(segment).parent : -1;
+      double sum = 0.0;
+      int count = 0;
+      for (int k = 0; k < markerCount; ++k) {
+        const int s = markers[k].segment;
+        if ((s == segment || s == child || (grand >= 0 && s == grand)) &&
+            std::isfinite(result.markerRms[k])) {
+          sum += result.markerRms[k] * result.markerRms[k];
+          ++count;
+        }
+      }
+      if (count > 0) artefact = settings.artefactSdFactor * std::sqrt(sum / count);
+    }
+    result.boneLengthSd[name] = std::hypot(statistical, artefact);
+  }
   // Per joint: the fitted offset beside the template's.
   for (int i = 0; i < n; ++i) {
     const Articulation& a = skeleton.articulation(i);

@@ -71,12 +71,15 @@
 //     frame (iteratively reweighted for the Huber loss, with the landmark and shape priors),
 //     followed by stage 2 again on the observations less the soft-tissue displacement estimated
 //     before it.
-// The bone-length uncertainty is the covariance of the shape parameters marginalised over the
-// calibration poses (inverse of the Schur complement R of J^T J), taken as the larger of the
-// residual-noise estimate R^-1 sigma^2 and the sandwich R^-1 S R^-1, S the spread of the reduced
-// gradients summed over stretches of consecutive calibration frames: skin artefact errs alike
-// within a stretch of the motion and differently from one to the next, which the noise estimate
-// cannot see.
+// The bone-length uncertainty has two parts. The statistical part is the covariance of the
+// shape parameters marginalised over the calibration poses (inverse of the Schur complement R of
+// J^T J), taken as the larger of the residual-noise estimate R^-1 sigma^2 and the sandwich
+// R^-1 S R^-1, S the spread of the reduced gradients summed over stretches of consecutive
+// calibration frames: skin artefact errs alike within a stretch of the motion and differently
+// from one to the next, which the noise estimate cannot see. The artefact part is the bias that
+// skin artefact leaves alike in every stretch (a gym repeats its motions): artefactSdFactor times
+// the final marker residual RMS of the markers on the bone's segment and its neighbours; the
+// two add in quadrature.
 // The result depends on the trial and the settings only: any thread count, and any run, gives the
 // same bits.
 
@@ -147,6 +150,13 @@ struct GlobalSettings {
   /// radian of tilt, times the bone's length); each hinge's joint stays the point of its fitted
   /// axis nearest the parent joint.
   bool fitAxes = true;
+  /// kappa: the part of a bone's standard deviation that the skin artefact's bias adds, kappa
+  /// times the marker residual RMS (after the fit) of the markers on the bone's segment and its
+  /// two neighbours (0: the statistical part alone). The artefact moves the joint centres alike
+  /// in every stretch of the motion, so neither the residual-noise covariance nor the sandwich
+  /// sees it; what the rigid model cannot explain shows in the residual, and the bias grows with
+  /// it.
+  double artefactSdFactor = 2.5;
 
   bool isValid(std::string* why) const;
 };
@@ -189,8 +199,11 @@ struct GlobalResult {
   std::vector<double> markerRms;         ///< per model marker, mm, over frames where seen
   std::vector<double> frameRms;          ///< per frame, mm (NaN when not posed)
   double rms = 0.0;                      ///< over all seen samples of posed frames, mm
-  /// "<Parent>-<Child>" -> standard deviation of the bone length, mm.
+  /// "<Parent>-<Child>" -> standard deviation of the bone length, mm: the statistical part and
+  /// the skin artefact's, sqrt(statistical^2 + artefact^2).
   std::map<std::string, double> boneLengthSd;
+  /// The statistical part alone: the larger of the residual-noise covariance and the sandwich.
+  std::map<std::string, double> boneLengthSdStatistical;
   /// Per articulation with a bone: how the fitted offset relates to the template's.
   struct JointOffset {
     std::string name;
