@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <nlohmann/json.hpp>
 #include <tuple>
 
 #include "RealActors.h"
@@ -190,4 +191,32 @@ TEST(RealActors, Hdm05FitStaysWithinTodaysDistanceOfTheAsf) {
   }
   EXPECT_LE(sum / 6.0, 30.0);
   EXPECT_LE(result.rms, 10.0);
+}
+
+// HDM05's files carry three unlabelled trajectories, `*0`, `*1` and `*2`, that repeat LFWT, CLAV
+// and LFHD sample for sample. Fitted as markers of their own they doubled those markers' weight
+// and put the global stage in another basin: `skelfit fit` of the cut trial ended at a marker
+// residual of 16.4 mm against 8.4 mm without them. Now they are ignored, and said to be copies.
+TEST(RealActors, Hdm05ExactCopiesOfMarkersAreIgnoredAndNamed) {
+  const std::filesystem::path out = scratchDirectory("hdm05-copies") / "fit";
+  const CommandResult result =
+      runSkelfit({"fit", testDataFile("real/hdm05/HDM_bd_05-01_cut.c3d").string(), "--markerset",
+                  "cmu41", "--out", out.string(), "--threads", "2", "--quiet"});
+  ASSERT_EQ(result.exitCode, 0) << result.standardError;
+  const auto report = nlohmann::json::parse(readFileBytes(out / "report.json"));
+  std::vector<std::string> copies;
+  for (const auto& warning : report["warnings"]) {
+    const std::string text = warning.get<std::string>();
+    if (text.find("exact copy") != std::string::npos) copies.push_back(text);
+  }
+  const char* tail = " (the same position in every frame where both are seen); it is ignored";
+  EXPECT_EQ(copies, (std::vector<std::string>{
+                        std::string("marker *0 is an exact copy of Bastian:LFWT") + tail,
+                        std::string("marker *1 is an exact copy of Bastian:CLAV") + tail,
+                        std::string("marker *2 is an exact copy of Bastian:LFHD") + tail}));
+  for (const char* copy : {"*0", "*1", "*2"}) {
+    EXPECT_TRUE(report["markers"][copy]["segment"].is_null()) << copy;
+    EXPECT_EQ(report["markers"][copy]["source"], "duplicate") << copy;
+  }
+  EXPECT_LE(report["residuals"]["rms"].get<double>(), 10.0);
 }

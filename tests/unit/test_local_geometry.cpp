@@ -8,6 +8,7 @@
 #include <random>
 
 #include "skelfit/core/Error.h"
+#include "skelfit/core/Resources.h"
 #include "skelfit/solver/CostFunctors.h"
 #include "skelfit/solver/LocalStage.h"
 #include "skelfit/solver/Partition.h"
@@ -336,4 +337,61 @@ TEST(LocalSettings, JsonRoundTripAndValidation) {
   EXPECT_NE(why.find("noisyWeight"), std::string::npos);
   EXPECT_THROW(localSettingsFromJson("{\"passes\": 0}", "settings.json"), InputError);
   EXPECT_THROW(localSettingsFromJson("{not json", "settings.json"), InputError);
+}
+
+// Exact copies of markers (HDM05's unlabelled `*0`, `*1`, `*2` repeat three markers sample for
+// sample): the copy is found, the marker set's marker is the one kept, and a trajectory that
+// differs by a millimetre, or one seen mostly without the other, is no copy.
+TEST(Partition, DuplicateMarkersAreExactCopiesAndTheNamedOneIsKept) {
+  const MarkerSet cmu41 = loadMarkerSet("cmu41");
+  const int frames = 50;
+  // 0 "*1" copies CLAV (1); 2 "LFWT" and 3 "RFWT" are both named and identical: the later one
+  // is the copy; 4 "*5" is CLAV 1 mm off; 5 "*6" equals CLAV where seen but is seen alone in
+  // 30 of its 50 frames; 6 "*7" is seen with CLAV in 8 frames only.
+  MarkerTrial trial({"*1", "CLAV", "LFWT", "RFWT", "*5", "*6", "*7"}, frames, 100.0);
+  for (int f = 0; f < frames; ++f) {
+    const Eigen::Vector3d clav(10.0 * f, 5.0, 1400.0 + 0.5 * f);
+    const Eigen::Vector3d waist(3.0 * f, 100.0, 1000.0);
+    if (f % 7 != 3) trial.setPosition(f, 0, clav);  // the copy may miss frames
+    trial.setPosition(f, 1, clav);
+    trial.setPosition(f, 2, waist);
+    trial.setPosition(f, 3, waist);
+    trial.setPosition(f, 4, clav + Eigen::Vector3d(0.0, 0.0, 1.0));
+    trial.setPosition(f, 5, clav + Eigen::Vector3d(f < 30 ? 0.0 : 200.0, 0.0, 0.0));
+    if (f < 8) trial.setPosition(f, 6, clav);
+  }
+  // The same with CLAV missing in frames 30-49, for the share of frames seen without it.
+  MarkerTrial alone = trial;
+  for (int f = 30; f < frames; ++f) alone.setMissing(f, 1);
+  const std::vector<int> copies = duplicateMarkers(trial, cmu41);
+  ASSERT_EQ(copies.size(), 7u);
+  EXPECT_EQ(copies[0], 1);   // *1 copies CLAV
+  EXPECT_EQ(copies[1], -1);  // CLAV is kept
+  EXPECT_EQ(copies[2], -1);
+  EXPECT_EQ(copies[3], 2);   // RFWT, the later of two named twins
+  EXPECT_EQ(copies[4], -1);  // 1 mm off
+  EXPECT_EQ(copies[5], -1);  // differs in frames 30-49
+  EXPECT_EQ(copies[6], -1);  // 8 common frames only
+  // With CLAV missing in frames 30-49, "*6" equals it wherever both are seen (30 frames) but is
+  // seen without it in 20 of its 50: no copy; nor is "*1", seen without it in 17 of its 43.
+  const std::vector<int> partly = duplicateMarkers(alone, cmu41);
+  EXPECT_EQ(partly[5], -1);
+  EXPECT_EQ(partly[0], -1);
+  // The assignment leaves the copies on no segment and says of which marker they are copies.
+  const SkeletonTemplate humanoid = loadTemplate("humanoid");
+  PartitionResult partition;
+  partition.sets = {{0, 1, 4, 5, 6}};
+  const auto assignments = assignMarkers(trial, cmu41, humanoid, partition, {});
+  EXPECT_EQ(assignments[0].segment, -1);
+  EXPECT_EQ(assignments[0].source, "duplicate");
+  EXPECT_EQ(assignments[0].duplicateOf, 1);
+  EXPECT_EQ(assignments[1].segment, humanoid.find("Spine1"));
+  EXPECT_EQ(assignments[3].segment, -1);
+  EXPECT_EQ(assignments[3].duplicateOf, 2);
+  EXPECT_EQ(assignments[4].segment, humanoid.find("Spine1"));  // by the partition
+  // An override still puts a copy on a segment.
+  const auto overridden =
+      assignMarkers(trial, cmu41, humanoid, partition, {MarkerOverride{"*1", "Spine1"}});
+  EXPECT_EQ(overridden[0].segment, humanoid.find("Spine1"));
+  EXPECT_EQ(overridden[0].source, "override");
 }

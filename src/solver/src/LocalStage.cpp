@@ -794,7 +794,14 @@ LocalResult runLocalStage(const MarkerTrial& trial, const SkeletonTemplate& skel
     }
   }
   for (int m = 0; m < trial.markerCount(); ++m) {
-    if (result.assignments[m].segment < 0) {
+    const MarkerAssignment& assignment = result.assignments[m];
+    if (assignment.segment >= 0) continue;
+    if (assignment.duplicateOf >= 0) {
+      result.warnings.push_back("marker " + trial.labels()[m] + " is an exact copy of " +
+                                trial.labels()[assignment.duplicateOf] +
+                                " (the same position in every frame where both are seen); it "
+                                "is ignored");
+    } else {
       result.warnings.push_back("marker " + trial.labels()[m] + " is on no segment; it is ignored");
     }
   }

@@ -253,6 +253,40 @@ PartitionResult searchThreshold(const SpreadMatrix& spreads, int expectedCount, 
   return partitionMarkers(spreads, bestThreshold, robust, minSetSize);
 }
 
+std::vector<int> duplicateMarkers(const MarkerTrial& trial, const MarkerSet& markerSet) {
+  constexpr double kSameMm = 1e-3;
+  constexpr int kMinCommonFrames = 10;
+  const int n = trial.markerCount(), frames = trial.frameCount();
+  const MarkerMatch match = markerSet.match(trial.labels());
+  auto named = [&](int m) {
+    return m < static_cast<int>(match.entryOfMarker.size()) && match.entryOfMarker[m] >= 0;
+  };
+  std::vector<int> seen(n, 0);
+  for (int m = 0; m < n; ++m) seen[m] = trial.seenCount(m);
+  std::vector<int> copyOf(n, -1);
+  for (int a = 0; a < n; ++a) {
+    if (copyOf[a] >= 0 || seen[a] < kMinCommonFrames) continue;
+    for (int b = a + 1; b < n; ++b) {
+      if (copyOf[b] >= 0 || seen[b] < kMinCommonFrames) continue;
+      int common = 0;
+      bool same = true;
+      for (int f = 0; f < frames && same; ++f) {
+        if (trial.isMissing(f, a) || trial.isMissing(f, b)) continue;
+        same = (trial.position(f, a) - trial.position(f, b)).norm() <= kSameMm;
+        ++common;
+      }
+      if (!same || common < kMinCommonFrames) continue;
+      // The copy: the one the marker set does not name (else the later one); it must be seen
+      // with the other in nine tenths of its own frames.
+      const int copy = named(b) && !named(a) ? a : b;
+      if (10 * common < 9 * seen[copy]) continue;
+      copyOf[copy] = copy == a ? b : a;
+      if (copy == a) break;
+    }
+  }
+  return copyOf;
+}
+
 std::vector<MarkerAssignment> assignMarkers(const MarkerTrial& trial, const MarkerSet& markerSet,
                                             const SkeletonTemplate& skeleton,
                                             const PartitionResult& partition,
@@ -261,11 +295,14 @@ std::vector<MarkerAssignment> assignMarkers(const MarkerTrial& trial, const Mark
   const int n = trial.markerCount();
   std::vector<MarkerAssignment> out(n);
   const MarkerMatch match = markerSet.match(trial.labels());
+  const std::vector<int> copyOf = duplicateMarkers(trial, markerSet);
   std::vector<int> labelSegment(n, -1);
   for (int m = 0; m < n; ++m) {
+    out[m].duplicateOf = copyOf[m];
+    if (copyOf[m] >= 0) out[m].source = "duplicate";
     const int entry =
         m < static_cast<int>(match.entryOfMarker.size()) ? match.entryOfMarker[m] : -1;
-    if (entry < 0) continue;
+    if (entry < 0 || copyOf[m] >= 0) continue;
     const MarkerSetEntry& e = markerSet.entries()[entry];
     labelSegment[m] = skeleton.find(e.segment);
     out[m].weight = e.weight;
@@ -300,7 +337,7 @@ std::vector<MarkerAssignment> assignMarkers(const MarkerTrial& trial, const Mark
   }
   // Unlabelled markers: the segment of their associated sets, when those agree.
   for (int m = 0; m < n; ++m) {
-    if (out[m].segment >= 0) continue;
+    if (out[m].segment >= 0 || copyOf[m] >= 0) continue;
     int segment = -1;
     bool agree = true;
     for (const auto& set : sets) {

@@ -137,9 +137,19 @@ struct MarkerAssignment {
   int segment = -1;  ///< articulation index, -1 when unassigned
   double weight = 1.0;
   bool noisy = false;
-  /// How the segment was decided: "label", "override", "partition" or "" (unassigned).
+  /// How the segment was decided: "label", "override", "partition", "" (unassigned) or
+  /// "duplicate" (unassigned: an exact copy of marker duplicateOf).
   std::string source;
+  /// The trial marker this one is an exact copy of (duplicateMarkers), or -1.
+  int duplicateOf = -1;
 };
+
+/// Per trial marker: the marker it is an exact copy of, or -1. A copy has the same position
+/// (within 0.001 mm) as the other in every frame where both are seen, at least 10 such frames,
+/// and is seen without it in fewer than a tenth of its own frames (HDM05's files carry unlabelled
+/// trajectories `*0`, `*1`, `*2` that repeat LFWT, CLAV and LFHD sample for sample). Of two
+/// copies the one the marker set names is kept (the first in the trial when both or neither is).
+std::vector<int> duplicateMarkers(const MarkerTrial& trial, const MarkerSet& markerSet);
 
 /// A manual association of one marker (by trial label, subject prefix ignored) with a segment.
 struct MarkerOverride {
@@ -152,7 +162,8 @@ struct MarkerOverride {
 /// Associates sets with segments by majority of their labelled members, and assigns every trial
 /// marker a segment: the manual override, else the marker set's entry for its label (through
 /// subject prefixes), else the segment of the associated sets it belongs to when they all agree.
-/// Weights and noisy flags come from the marker set entry, then from the override.
+/// Weights and noisy flags come from the marker set entry, then from the override. An exact copy
+/// of another marker (duplicateMarkers) is on no segment unless an override puts it on one.
 std::vector<MarkerAssignment> assignMarkers(const MarkerTrial& trial, const MarkerSet& markerSet,
                                             const SkeletonTemplate& skeleton,
                                             const PartitionResult& partition,
