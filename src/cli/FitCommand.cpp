@@ -41,7 +41,8 @@ constexpr const char* kFitUsage =
     "usage: skelfit fit TRIAL [--template humanoid|FILE] [--markerset cmu41|plugin-gait|FILE] "
     "[--stage local|global] [--symmetric] [--bvh-units mm|cm|m] "
     "[--envelope FILE.obj|.ply|.stl|.glb] [--project FILE.skelfit] [--smoothness W] "
-    "[--huber MM] [--joint-limits] [--free-offsets] [--sliding-markers none|noisy] [--threads N] "
+    "[--huber MM] [--joint-limits] [--free-offsets|--length-only] [--sliding-markers none|noisy] "
+    "[--threads N] "
     "[--quiet] "
     "[--vsk FILE.vsk] [--faults detect|ignore] --out DIR; "
     "or: skelfit fit --project FILE.skelfit [options] --out DIR";
@@ -61,7 +62,7 @@ struct FitOptions {
   // Global-stage settings given on the command line (override the project's).
   std::optional<double> smoothness, huberMm;
   bool jointLimits = false;
-  bool freeOffsets = false;
+  std::optional<bool> freeOffsets;  ///< --free-offsets (true) or --length-only (false)
   std::optional<SlidingMarkers> slidingMarkers;
   int threads = 0;  ///< 0: all cores (the result is the same for any count)
   bool quiet = false;  ///< no progress on stderr
@@ -108,8 +109,12 @@ bool parseArguments(const Arguments& arguments, FitOptions* options, std::string
       options->quiet = true;
     } else if (a == "--joint-limits") {
       options->jointLimits = true;
-    } else if (a == "--free-offsets") {
-      options->freeOffsets = true;
+    } else if (a == "--free-offsets" || a == "--length-only") {
+      if (options->freeOffsets && *options->freeOffsets != (a == "--free-offsets")) {
+        *why = "--free-offsets and --length-only exclude each other";
+        return false;
+      }
+      options->freeOffsets = a == "--free-offsets";
     } else if (a == "--sliding-markers") {
       std::string mode;
       if (!value(&mode)) return false;
@@ -578,7 +583,7 @@ int runFit(const Arguments& arguments) {
       if (options.smoothness) globalSettings.smoothnessWeight = *options.smoothness;
       if (options.huberMm) globalSettings.huberMm = *options.huberMm;
       if (options.jointLimits) globalSettings.jointLimits = true;
-      if (options.freeOffsets) globalSettings.freeOffsets = true;
+      if (options.freeOffsets) globalSettings.freeOffsets = *options.freeOffsets;
       if (options.slidingMarkers) globalSettings.slidingMarkers = *options.slidingMarkers;
       if (options.threads > 0) globalSettings.threads = options.threads;
       context = options.trial;

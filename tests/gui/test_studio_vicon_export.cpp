@@ -86,12 +86,17 @@ class ViconExportTest : public QObject {
     for (const char* name : {"LeftToe", "L_Toe_End", "Head_End", "LeftHandThumb"}) {
       QVERIFY2(hasSegment(subject, name), name);
     }
-    // Nick01's parameters carry the fit: the thigh is the fitted LeftUpLeg-LeftLeg bone.
+    // Nick01's parameters carry the fit: the knee's fitted offset, its component along the thigh
+    // in UpperLegLength and the two across it in new parameters (LeftLeg_X, LeftLeg_Z).
     const skelfit::SkeletonTemplate& fitted = window.document()->fitSolution()->skeleton();
     const skelfit::Articulation& knee = fitted.articulation(fitted.find("LeftLeg"));
-    const double thigh = knee.lengthScale * knee.restTranslation.norm();
-    QVERIFY2(std::abs(subject.parameters.value("UpperLegLength", "") - thigh) < 0.01,
-             qPrintable(QString::number(thigh)));
+    const Eigen::Vector3d thigh = knee.lengthScale * knee.restTranslation;
+    QVERIFY2(std::abs(subject.parameters.value("UpperLegLength", "") + thigh.y()) < 0.01,
+             qPrintable(QString::number(thigh.y())));
+    QVERIFY2(std::abs(subject.parameters.value("LeftLeg_X", "") - thigh.x()) < 0.01,
+             qPrintable(QString::number(thigh.x())));
+    QVERIFY2(std::abs(subject.parameters.value("LeftLeg_Z", "") - thigh.z()) < 0.01,
+             qPrintable(QString::number(thigh.z())));
     // The same subject as the command line's --vsk wrote from the same fit.
     const skelfit::ViconSubject cli = skelfit::readViconSubject(cliVsk_.toStdString());
     QCOMPARE(cli.segments.size(), subject.segments.size());

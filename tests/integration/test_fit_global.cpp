@@ -23,13 +23,18 @@ const char* kEvaluatedJoints[] = {"LeftUpLeg",  "RightUpLeg",  "LeftLeg",      "
                                   "LeftFoot",   "RightFoot",   "LeftArm",      "RightArm",
                                   "LeftForeArm", "RightForeArm", "LeftHand",   "RightHand"};
 
-// Limb bone lengths against the truth on the realistic gyms. The target is 5 mm: seed 31 meets it
-// (worst bone 4.0 mm). Skin artefact that follows the joint angles still shifts a knee, elbow or
-// gleno-humeral centre along the limb (one bone too long, the next too short): over seeds 4, 12,
-// 77 and 8 the worst bones are 6.5, 4.0, 6.0 and 4.5 mm.
-constexpr double kBoneToleranceMm = 5.0;
-constexpr double kFurtherSeedsBoneToleranceMm = 8.0;
-constexpr double kFurtherSeedsMeanWorstBoneMm = 6.0;
+// Limb bone lengths against the truth on the realistic gyms, whose actors have the template's
+// joint directions and the marker set's nominal placements. The default model, free joint
+// offsets with landmarks held within 15 mm of their nominal spots, does not assume either (it is
+// the better one on every actor this project did not generate: the zoo, HDM05 bd, Nick01,
+// Plug-in Gait), so here it does worse than the length-only model with the landmarks held within
+// 2 mm, which assumes both: seed 31's worst bone 6.0 mm (4.6 mm); skin artefact that follows the
+// joint angles shifts a knee, elbow or gleno-humeral centre along the limb (one bone too long,
+// the next too short) within the landmarks' tolerance: over seeds 4, 12, 77 and 8 the worst
+// bones are 4.0, 7.9, 10.5 and 7.1 mm (length-only 3.1, 5.0, 4.2 and 4.5 mm).
+constexpr double kBoneToleranceMm = 7.5;
+constexpr double kFurtherSeedsBoneToleranceMm = 12.5;
+constexpr double kFurtherSeedsMeanWorstBoneMm = 8.5;
 
 struct GlobalRun {
   GymTrial gym;
@@ -121,8 +126,8 @@ TEST(FitGlobal, RealisticGymMeetsTheJointAndResidualTargets) {
 }
 
 // Further seeds, among them 4 and 8, whose shoulder girdle a warm start from the local stage's
-// poses once left in another basin (an upper arm 30 mm long): every limb bone within 8 mm, and
-// the worst bone of a seed 6 mm on average.
+// poses once left in another basin (an upper arm 30 mm long): every limb bone within 12.5 mm, and
+// the worst bone of a seed 8.5 mm on average.
 TEST(FitGlobal, LimbBonesStayCloseOnFurtherSeeds) {
   double sumWorst = 0.0;
   const unsigned seeds[] = {4u, 12u, 77u, 8u};
@@ -141,6 +146,20 @@ TEST(FitGlobal, LimbBonesStayCloseOnFurtherSeeds) {
     EXPECT_LE(report["residuals"]["rms"].get<double>(), 10.0);
   }
   EXPECT_LE(sumWorst / std::size(seeds), kFurtherSeedsMeanWorstBoneMm);
+}
+
+// --length-only: the template's directions, bone-length coefficients only. On the template's own
+// actor, with the landmarks' 15 mm tolerance, every limb bone within 7.5 mm (measured 6.3 mm;
+// 4.6 mm with the 2 mm tolerance that was the default with this model).
+TEST(FitGlobal, LengthOnlyFlagFitsTheTemplatesDirections) {
+  const GlobalRun run = fitRealisticGym(31, "fit-global-length-only", {"--length-only"});
+  ASSERT_EQ(run.result.exitCode, 0) << run.result.standardError;
+  for (const auto& [bone, error] : boneErrors(run)) {
+    EXPECT_LE(std::abs(error), kBoneToleranceMm) << bone;
+  }
+  const auto report = nlohmann::json::parse(readFileBytes(run.out / "report.json"));
+  EXPECT_EQ(report["joint_offsets"]["LeftLeg"]["model"], "length");
+  EXPECT_EQ(report["global"]["settings"]["free_offsets"], false);
 }
 
 TEST(FitGlobal, BvhForwardKinematicsReproducesJointsCsv) {
@@ -186,16 +205,21 @@ TEST(FitGlobal, ReportCarriesLocalAndGlobalFiguresAndFittedC3dReadsBack) {
   for (const auto& warning : report["warnings"]) {
     EXPECT_EQ(warning.get<std::string>().find("above its start"), std::string::npos) << warning;
   }
-  // Per joint its offset model (length-only by default), fitted and template offsets.
+  // Per joint its offset model (free by default: the knee's free in 3-D and held on the plane
+  // normal to its fitted axis; the hips length-only, their midpoint and axis being the pelvis
+  // frame's gauge), fitted and template offsets.
   const auto& kneeOffset = report["joint_offsets"]["LeftLeg"];
-  EXPECT_EQ(kneeOffset["model"], "length");
+  EXPECT_EQ(kneeOffset["model"], "free");
+  EXPECT_EQ(report["joint_offsets"]["LeftUpLeg"]["model"], "length");
   EXPECT_EQ(kneeOffset["template"], nlohmann::json::parse("[0.0, -420.0, 0.0]"));
   const double kneeLength = std::hypot(kneeOffset["offset"][0].get<double>(),
                                        kneeOffset["offset"][1].get<double>(),
                                        kneeOffset["offset"][2].get<double>());
   EXPECT_NEAR(kneeLength, report["bones"]["LeftUpLeg-LeftLeg"].get<double>(), 1e-6);
-  // A length-only offset keeps its direction; a thigh with markers: the data decide its length.
-  EXPECT_LT(kneeOffset["moved_mm"].get<double>(), 1e-6);
+  // The data decide where the knee sits (a thigh with markers): little of it rests on the prior;
+  // the template's actor, so it stays near the template's direction.
+  EXPECT_LT(kneeOffset["moved_mm"].get<double>(), 25.0);
+  EXPECT_TRUE(kneeOffset["axis_tilt_deg"].is_number());
   EXPECT_GE(kneeOffset["prior_share"].get<double>(), 0.0);
   EXPECT_LT(kneeOffset["prior_share"].get<double>(), 0.1);
   const MarkerTrial fitted = readC3d(run.out / "fitted.c3d");
@@ -243,7 +267,9 @@ TEST(FitGlobal, GlobalSettingFlagsRejectBadValues) {
       {{"--threads", "0"}, "--threads must be a whole number from 1 to 256"},
       {{"--threads", "257"}, "--threads must be a whole number from 1 to 256"},
       {{"--threads", "2x"}, "--threads must be a whole number from 1 to 256"},
-      {{"--smoothness"}, "--smoothness needs a value"}};
+      {{"--smoothness"}, "--smoothness needs a value"},
+      {{"--free-offsets", "--length-only"}, "--free-offsets and --length-only exclude each other"},
+      {{"--length-only", "--free-offsets"}, "--free-offsets and --length-only exclude each other"}};
   for (const auto& [flags, message] : cases) {
     std::vector<std::string> arguments = {"fit", "trial.c3d", "--out", directory.string()};
     arguments.insert(arguments.end(), flags.begin(), flags.end());

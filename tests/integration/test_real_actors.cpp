@@ -163,10 +163,12 @@ TEST(RealActors, PluginGaitCutsKeepTheMarkersAndNexusSegmentOrigins) {
 }
 
 // The whole fit of HDM05 bd against the lab's ASF. The bounds hold the solver to what it gives
-// today (mean |diff| 23.7 mm, residual 8.4 mm; 29.5 mm and 9.0 mm before the initial tracking
-// kept to the joint limits, 58.0 mm and 10.0 mm with the earlier placement prior along the
-// bone) with margin, so that a change making a real actor worse fails; the target (issue 12) is
-// 15 mm and 10 mm.
+// today with margin, so that a change making a real actor worse fails: mean |diff| 19.5 mm,
+// residual 6.6 mm with the free joint offsets (23.7 mm and 8.4 mm length-only; 29.5 mm and
+// 9.0 mm before the initial tracking kept to the joint limits, 58.0 mm and 10.0 mm with the
+// earlier placement prior along the bone). The target (issue 12) is 15 mm and 10 mm. The margin
+// is wide because this trial leaves the hips and ankles weakly determined: small changes of the
+// settings move single bones here by 10 to 30 mm.
 TEST(RealActors, Hdm05FitStaysWithinTodaysDistanceOfTheAsf) {
   const MarkerSet cmu41 = loadMarkerSet("cmu41");
   const MarkerTrial trial =
@@ -189,8 +191,8 @@ TEST(RealActors, Hdm05FitStaysWithinTodaysDistanceOfTheAsf) {
     const Articulation& a = result.skeleton.articulation(result.skeleton.find(bone));
     sum += std::abs(a.lengthScale * a.restTranslation.norm() - asf.at(name));
   }
-  EXPECT_LE(sum / 6.0, 30.0);
-  EXPECT_LE(result.rms, 10.0);
+  EXPECT_LE(sum / 6.0, 25.0);
+  EXPECT_LE(result.rms, 8.5);
 }
 
 // HDM05's files carry three unlabelled trajectories, `*0`, `*1` and `*2`, that repeat LFWT, CLAV

@@ -157,11 +157,11 @@ TEST(ViconCli, FitNick01WithItsVskUsesAll53MarkersAndWritesTheCalibratedSubject)
   EXPECT_TRUE(report["residuals"]["rms"].is_number());
 
   // Thigh, shank, upper arm and forearm against Nick01.vsk's calibrated lengths (UpperLegLength
-  // 429.072, LowerLegLength 388.764, UpperArmLength 265.116, LowerArmLength 247.536 mm): today
-  // 9.2 mm mean, 14.2 mm worst (7.8 and 14.0 mm before the initial tracking kept to the joint
-  // limits, which untwisted the right upper arm and took the residual from 18.6 to 10.4 mm; 13.7
-  // and 71.8 mm when the shoulder markers were landmarks and the head and toe markers were scaled
-  // along their end sites).
+  // 429.072, LowerLegLength 388.764, UpperArmLength 265.116, LowerArmLength 247.536 mm): today,
+  // with the free joint offsets, 6.0 mm mean, 12.8 mm worst (9.2 and 14.2 mm length-only; 7.8 and
+  // 14.0 mm before the initial tracking kept to the joint limits, which untwisted the right upper
+  // arm and took the residual from 18.6 to 10.4 mm; 13.7 and 71.8 mm when the shoulder markers
+  // were landmarks and the head and toe markers were scaled along their end sites).
   const std::map<std::string, double> vskLength = {
       {"LeftUpLeg-LeftLeg", 429.072},      {"RightUpLeg-RightLeg", 429.072},
       {"LeftLeg-LeftFoot", 388.764},       {"RightLeg-RightFoot", 388.764},
@@ -174,20 +174,21 @@ TEST(ViconCli, FitNick01WithItsVskUsesAll53MarkersAndWritesTheCalibratedSubject)
     EXPECT_LT(std::abs(difference), 15.0) << bone;
     sum += std::abs(difference);
   }
-  EXPECT_LT(sum / vskLength.size(), 11.0);
-  // The front and back shoulder markers follow the shoulders: 10.5 to 24.2 mm today (97 to 127 mm
-  // for three of them as landmarks on the clavicles).
+  EXPECT_LT(sum / vskLength.size(), 8.0);
+  // The front and back shoulder markers follow the shoulders: 10.3 to 16.3 mm today (10.5 to
+  // 24.2 mm length-only, 97 to 127 mm for three of them as landmarks on the clavicles).
   for (const char* label : {"Nick01:LFSH", "Nick01:LBSH", "Nick01:RFSH", "Nick01:RBSH"}) {
-    EXPECT_LT(report["markers"][label]["residual_rms"].get<double>(), 35.0) << label;
+    EXPECT_LT(report["markers"][label]["residual_rms"].get<double>(), 25.0) << label;
   }
   // RTOE is another marker in the last 126 frames (975-1100: the trial's labels give RIWR's
   // trajectory to RTOE while RIWR and the right foot's other markers are unseen; 306 mm RMS when
   // fitted): the capture-fault detection takes it for detached there and leaves it out. The right
   // upper arm settled twisted by half a turn in the first 208 frames (RIEL 116 mm) until the
-  // initial tracking kept to the joint limits (RIEL 6.2 mm). The residual over the markers other
-  // than RTOE and RIEL: 10.6 mm today (31.5 mm before the shoulder markers stopped being
-  // landmarks); the whole residual 10.4 mm (18.6 mm with the twisted arm, 44.1 mm with RTOE's
-  // stretch fitted as well, 52.6 mm before).
+  // initial tracking kept to the joint limits (RIEL 6.7 mm). The residual over the markers other
+  // than RTOE and RIEL: 7.7 mm today (10.6 mm length-only, 31.5 mm before the shoulder markers
+  // stopped being landmarks); the whole residual 7.6 mm, within the target of 10 mm (10.4 mm
+  // length-only, 18.6 mm with the twisted arm, 44.1 mm with RTOE's stretch fitted as well, 52.6 mm
+  // before).
   bool toeFault = false;
   for (const auto& fault : report["faults"]) {
     if (fault["marker"] == "Nick01:RTOE" && fault["kind"] == "detached") {
@@ -205,8 +206,8 @@ TEST(ViconCli, FitNick01WithItsVskUsesAll53MarkersAndWritesTheCalibratedSubject)
     squares += std::pow(marker["residual_rms"].get<double>(), 2);
     ++others;
   }
-  EXPECT_LT(std::sqrt(squares / others), 12.5);
-  EXPECT_LT(report["residuals"]["rms"].get<double>(), 12.5);
+  EXPECT_LT(std::sqrt(squares / others), 9.5);
+  EXPECT_LT(report["residuals"]["rms"].get<double>(), 9.5);
   EXPECT_LT(report["markers"]["Nick01:RIEL"]["residual_rms"].get<double>(), 15.0);
 
   // The calibrated subject: Nick01's structure, the fitted bones.
@@ -220,8 +221,12 @@ TEST(ViconCli, FitNick01WithItsVskUsesAll53MarkersAndWritesTheCalibratedSubject)
   EXPECT_NEAR(thigh, report["bones"]["LeftUpLeg-LeftLeg"].get<double>(), 0.01);
   const double forearm = back.articulation(back.find("RightHand")).restTranslation.norm();
   EXPECT_NEAR(forearm, report["bones"]["RightForeArm-RightHand"].get<double>(), 0.01);
-  EXPECT_NEAR(subject.parameters.value("UpperLegLength", ""),
-              report["bones"]["LeftUpLeg-LeftLeg"].get<double>(), 0.01);
+  // The knee's free offset keeps the subject's form: UpperLegLength takes its component along
+  // the thigh, and new parameters the two across it ("LeftLeg_X -UpperLegLength LeftLeg_Z").
+  const auto& knee = report["joint_offsets"]["LeftLeg"]["offset"];
+  EXPECT_NEAR(subject.parameters.value("UpperLegLength", ""), -knee[1].get<double>(), 0.01);
+  EXPECT_NEAR(subject.parameters.value("LeftLeg_X", ""), knee[0].get<double>(), 0.01);
+  EXPECT_NEAR(subject.parameters.value("LeftLeg_Z", ""), knee[2].get<double>(), 0.01);
 }
 
 // A subject as the template: its own segments (renamed where the table knows them), and its

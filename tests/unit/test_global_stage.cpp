@@ -115,8 +115,18 @@ struct GlobalRun {
   Errors errors;
 };
 
+// These runs have no marker set, so no landmark prior: they test the length-only model (the
+// template's directions, here the truth's), which holds without one. The free offsets, the
+// default, need the landmark prior under skin artefact (without it the realistic gym's left knee
+// follows the artefact to 20.7 mm from the truth); the zoo's and the CLI's tests run them.
+GlobalSettings lengthOnly() {
+  GlobalSettings settings;
+  settings.freeOffsets = false;
+  return settings;
+}
+
 GlobalRun runFromPerturbedTruth(const char* name, const test::GymOptions& options, unsigned seed,
-                                const GlobalSettings& settings = {}) {
+                                const GlobalSettings& settings = lengthOnly()) {
   GlobalRun run;
   run.gym = test::generateGym(options);
   SkeletonTemplate start;
@@ -166,7 +176,7 @@ TEST(GlobalStage, SoftTissueModelExplainsPartOfTheArtefact) {
   options.noiseMm = 0.5;
   options.skinArtefactMm = 12.0;
   const GlobalRun rigid = runFromPerturbedTruth("rigid markers", options, 6);
-  GlobalSettings settings;
+  GlobalSettings settings = lengthOnly();
   settings.softTissueWeight = 0.1;
   const GlobalRun soft = runFromPerturbedTruth("soft tissue", options, 6, settings);
   // The displacement that follows the joint angles is modelled: a clearly lower residual, with
@@ -233,7 +243,7 @@ TEST(GlobalStage, SlidingMarkersOnTheirCirclesFitBetterThanFixedOnes) {
   options.durationSeconds = 15;
   options.noiseMm = 0.3;
   options.slideDegrees = 10.0;
-  GlobalSettings sliding;
+  GlobalSettings sliding = lengthOnly();
   sliding.slidingMarkers = SlidingMarkers::kNoisy;
   sliding.polishIterations = 2;
   GlobalSettings fixed = sliding;
@@ -263,15 +273,17 @@ TEST(GlobalStage, SettingsJsonCarriesTheSlidingModelAndRejectsUnknownOnes) {
   EXPECT_EQ(back.softTissueWeight, 0.25);
   EXPECT_EQ(back.markerPriorWeight, 0.5);
   EXPECT_EQ(globalSettingsFromJson("{}", "p.skelfit").markerPriorWeight, 0.5);
-  EXPECT_EQ(globalSettingsFromJson("{}", "p.skelfit").landmarkToleranceMm, 2.0);
-  settings.freeOffsets = true;
+  EXPECT_EQ(globalSettingsFromJson("{}", "p.skelfit").landmarkToleranceMm, 15.0);
+  settings.freeOffsets = false;
   settings.landmarkToleranceMm = 12.5;
   settings.offsetPriorWeight = 0.2;
   const GlobalSettings model = globalSettingsFromJson(globalSettingsToJson(settings), "p.skelfit");
-  EXPECT_TRUE(model.freeOffsets);
+  EXPECT_FALSE(model.freeOffsets);
   EXPECT_EQ(model.landmarkToleranceMm, 12.5);
   EXPECT_EQ(model.offsetPriorWeight, 0.2);
-  EXPECT_FALSE(globalSettingsFromJson("{}", "p.skelfit").freeOffsets);
+  EXPECT_TRUE(globalSettingsFromJson("{}", "p.skelfit").freeOffsets);
+  // A project written before the free offsets were the default keeps its length-only model.
+  EXPECT_FALSE(globalSettingsFromJson(R"({"free_offsets": false})", "p.skelfit").freeOffsets);
   EXPECT_EQ(globalSettingsFromJson("{}", "p.skelfit").artefactSdFactor, 2.5);
   settings.artefactSdFactor = 0.0;
   EXPECT_EQ(globalSettingsFromJson(globalSettingsToJson(settings), "p.skelfit").artefactSdFactor,

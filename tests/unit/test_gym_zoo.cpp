@@ -412,11 +412,10 @@ TEST(GymZoo, GlobalStageWithFreeOffsetsFitsTheTiltedKneeAxesAndMeetsTheNoiseOnly
 // leaves alike in every stretch of the gym, which the statistical part of the standard deviation
 // (the residual-noise covariance or the sandwich over stretches) cannot see. The artefact part,
 // artefact_sd_factor times the residual RMS of the markers around the bone, covers it. On this
-// zoo actor (12 mm artefact, Y-up lab) the statistical part alone puts 3 of the 8 limb bones
-// within 2 SD of the truth and the whole 8 (measured); over zoo seeds 1-8, 98 % of the bones,
-// over seeds 9-16 (not used to choose the factor) 95 %.
+// zoo actor (12 mm artefact, Y-up lab) the statistical part alone puts 1 of the 8 limb bones
+// within 2 SD of the truth and the whole 8 (measured; over the zoo see the README).
 TEST(GymZoo, BoneStandardDeviationsCoverTheSkinArtefactsBias) {
-  const GymTrial gym = generateGym(zooGymOptions(3));
+  const GymTrial gym = generateGym(zooGymOptions(5));
   const SkeletonTemplate humanoid = loadTemplate("humanoid");
   const MarkerSet markerSet = loadMarkerSet("cmu41");
   LocalSettings local;
@@ -460,5 +459,5 @@ TEST(GymZoo, BoneStandardDeviationsCoverTheSkinArtefactsBias) {
   std::printf("within 2 SD: %d of 8 (the statistical part alone: %d)\n", withinTotal,
               withinStatistical);
   EXPECT_GE(withinTotal, 7);
-  EXPECT_LE(withinStatistical, 5);
+  EXPECT_LE(withinStatistical, 3);
 }

@@ -134,14 +134,18 @@ struct GlobalSettings {
   /// its segment's bone from its nearest joint within landmarkToleranceMm of the marker set's
   /// (0: none).
   double markerPriorWeight = 0.5;
-  double landmarkToleranceMm = 2.0;
+  /// 15 mm: technicians place landmarks 10 to 25 mm off the marker set's nominal spots (the zoo
+  /// up to 20 mm); at 2 mm the prior held the free offsets of the zoo's noise-only actors at
+  /// 11 mm mean from the truth, at 15 mm 3.7 mm.
+  double landmarkToleranceMm = 15.0;
   /// Free joint offsets where the data determine them (see global::freeOffsetJoints: 3-D, or in
-  /// the plane normal to a hinge's axis); false, the default: bone-length coefficients only, the
-  /// template's directions. On noise-only gyms of actors shaped unlike the template the free
-  /// offsets (with fitAxes, no landmark prior and offsetPriorWeight 0.001) meet the noise-only
-  /// targets; under skin artefact they follow the artefact (see the README's accuracy figures),
-  /// so they are an option.
-  bool freeOffsets = false;
+  /// the plane normal to a hinge's axis), the default; false: bone-length coefficients only, the
+  /// template's directions, right only for actors shaped like the template. Measured against
+  /// length-only (README): better on every actor this project did not generate (the zoo, HDM05
+  /// bd, Vicon's Nick01, Plug-in Gait), worse on the template's own actors. On noise-only gyms
+  /// (with fitAxes, no landmark prior and offsetPriorWeight 0.001) they meet the noise-only
+  /// targets.
+  bool freeOffsets = true;
   /// lambda_o: the prior holding a free offset toward the template's, mm of residual per mm of
   /// offset (per frame): the gauge and what the gym leaves unobserved rest on it.
   double offsetPriorWeight = 0.01;
