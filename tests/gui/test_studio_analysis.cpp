@@ -173,6 +173,21 @@ class AnalysisTest : public QObject {
     editor<QSpinBox>("polishIterations")->setValue(0);
     editor<QComboBox>("slidingMarkers")->setCurrentIndex(1);
     editor<QDoubleSpinBox>("noisyWeight")->setValue(0.5);
+    // The skeleton model: free joint offsets by default; length only on request, undoable.
+    auto* model = editor<QComboBox>("skeletonModel");
+    QVERIFY(model != nullptr);
+    QCOMPARE(model->currentIndex(), 0);
+    QVERIFY(document()->solverSettings().global.freeOffsets);
+    model->setCurrentIndex(1);
+    QVERIFY(!document()->solverSettings().global.freeOffsets);
+    stack->undo();
+    QVERIFY(document()->solverSettings().global.freeOffsets);
+    QCOMPARE(model->currentIndex(), 0);
+    auto* tolerance = editor<QDoubleSpinBox>("landmarkToleranceMm");
+    QVERIFY(tolerance != nullptr);
+    QCOMPARE(tolerance->value(), 15.0);
+    tolerance->setValue(10.0);
+    QCOMPARE(document()->solverSettings().global.landmarkToleranceMm, 10.0);
     QCOMPARE(document()->solverSettings().global.slidingMarkers, skelfit::SlidingMarkers::kNoisy);
     QCOMPARE(document()->solverSettings().local.noisyWeight, 0.5);
     // The partition's threshold and a manual weight go into the fit too.
@@ -204,6 +219,8 @@ class AnalysisTest : public QObject {
     QCOMPARE(fit->request.local.overrides[0].weight, 0.8);
     QCOMPARE(fit->local.assignments[weighted].weight, 0.8);
     QCOMPARE(fit->global->calibrationFrameCount, 40);
+    QCOMPARE(fit->request.global.landmarkToleranceMm, 10.0);
+    QVERIFY(fit->request.global.freeOffsets);
 
     // The same stages run directly with the same settings give the same skeleton.
     const skelfit::MarkerTrial& trial = *document()->trial();

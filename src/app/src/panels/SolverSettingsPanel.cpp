@@ -33,6 +33,18 @@ SolverSettingsPanel::SolverSettingsPanel(QWidget* parent) : QWidget(parent) {
   addDouble(global, "smoothnessWeight", tr("Smoothness weight"),
             tr("Weight of the change of every DOF between consecutive frames (mm per radian)"), 0.0,
             1000.0, 2, [](SolverSettings& s) -> double& { return s.global.smoothnessWeight; });
+  addChoice(
+      global, "skeletonModel", tr("Skeleton model"),
+      tr("Free joint offsets (and fitted knee axes) where the data place the joints, for actors "
+         "shaped unlike the template; or the template's directions with bone lengths only"),
+      {tr("Free joint offsets"), tr("Length only")},
+      [](SolverSettings& s, int index) { s.global.freeOffsets = index == 0; },
+      [](const SolverSettings& s) { return s.global.freeOffsets ? 0 : 1; });
+  addDouble(global, "landmarkToleranceMm", tr("Landmark tolerance (mm)"),
+            tr("How far an anatomical landmark may sit from the marker set's nominal spot "
+               "relative to its joint before the prior holds it"),
+            0.0, 100.0, 1,
+            [](SolverSettings& s) -> double& { return s.global.landmarkToleranceMm; });
   addFlag(
       global, "jointLimits", tr("Joint limits"),
       tr("Penalise DOF values outside the template's limits"),
