@@ -40,6 +40,25 @@ double angleBetween(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
   return std::atan2(a.cross(b).norm(), a.dot(b));
 }
 
+/// The whole fit of a gym with the humanoid and cmu41 on two threads: the local stage, then the
+/// global stage with `settings` (threads set here).
+struct ZooFit {
+  LocalResult start;
+  GlobalResult fit;
+};
+ZooFit fitZooGym(const GymTrial& gym, GlobalSettings settings) {
+  const SkeletonTemplate humanoid = loadTemplate("humanoid");
+  const MarkerSet markerSet = loadMarkerSet("cmu41");
+  LocalSettings local;
+  local.adjustment.threads = 2;
+  ZooFit r;
+  r.start = runLocalStage(gym.trial, humanoid, markerSet, local);
+  if (!r.start.adjustment.done) return r;
+  settings.threads = 2;
+  r.fit = runGlobalStage(gym.trial, r.start, markerSet, settings);
+  return r;
+}
+
 }  // namespace
 
 TEST(GymZoo, JointPlacementMovesWithinTheStatedBounds) {
@@ -335,18 +354,15 @@ TEST(GymZoo, GlobalStageWithFreeOffsetsFitsTheTiltedKneeAxesAndMeetsTheNoiseOnly
   options.noiseMm = 0.2;
   const GymTrial gym = generateGym(options);
   const SkeletonTemplate humanoid = loadTemplate("humanoid");
-  const MarkerSet markerSet = loadMarkerSet("cmu41");
-  LocalSettings local;
-  local.adjustment.threads = 2;
-  const LocalResult start = runLocalStage(gym.trial, humanoid, markerSet, local);
-  ASSERT_TRUE(start.adjustment.done);
   GlobalSettings settings;
   settings.freeOffsets = true;
   settings.markerPriorWeight = 0.0;
   settings.offsetPriorWeight = 0.001;
   settings.maxIterations = 40;
-  settings.threads = 2;
-  const GlobalResult fit = runGlobalStage(gym.trial, start, markerSet, settings);
+  const ZooFit whole = fitZooGym(gym, settings);
+  ASSERT_TRUE(whole.start.adjustment.done);
+  const LocalResult& start = whole.start;
+  const GlobalResult& fit = whole.fit;
   const SkeletonTemplate& fitted = fit.skeleton;
   for (const char* name : {"LeftUpLeg", "RightUpLeg", "LeftLeg", "RightLeg", "LeftFoot",
                            "RightFoot", "LeftArm", "RightArm", "LeftForeArm", "RightForeArm",
@@ -416,15 +432,10 @@ TEST(GymZoo, GlobalStageWithFreeOffsetsFitsTheTiltedKneeAxesAndMeetsTheNoiseOnly
 // within 2 SD of the truth and the whole 8 (measured; over the zoo see the README).
 TEST(GymZoo, BoneStandardDeviationsCoverTheSkinArtefactsBias) {
   const GymTrial gym = generateGym(zooGymOptions(5));
-  const SkeletonTemplate humanoid = loadTemplate("humanoid");
-  const MarkerSet markerSet = loadMarkerSet("cmu41");
-  LocalSettings local;
-  local.adjustment.threads = 2;
-  const LocalResult start = runLocalStage(gym.trial, humanoid, markerSet, local);
-  ASSERT_TRUE(start.adjustment.done);
-  GlobalSettings settings;
-  settings.threads = 2;
-  const GlobalResult fit = runGlobalStage(gym.trial, start, markerSet, settings);
+  const GlobalSettings settings;
+  const ZooFit whole = fitZooGym(gym, settings);
+  ASSERT_TRUE(whole.start.adjustment.done);
+  const GlobalResult& fit = whole.fit;
   const SkeletonTemplate& fitted = fit.skeleton;
   int withinTotal = 0, withinStatistical = 0;
   for (const char* bone : {"LeftUpLeg-LeftLeg", "RightUpLeg-RightLeg", "LeftLeg-LeftFoot",
