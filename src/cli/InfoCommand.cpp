@@ -6,6 +6,7 @@
 #include "CommandSupport.h"
 #include "Commands.h"
 #include "skelfit/core/Error.h"
+#include "skelfit/core/MarkerCopies.h"
 #include "skelfit/core/TrialIO.h"
 
 namespace skelfit::cli {
@@ -27,6 +28,15 @@ int runInfo(const Arguments& arguments) {
     out["first_frame"] = trial.firstFrame();
     out["missing_fraction"] = trial.missingFraction();
     out["warnings"] = trial.warnings();
+    // Exact copies of other markers (the first of two in the file is the one kept).
+    nlohmann::ordered_json copies = nlohmann::ordered_json::array();
+    const std::vector<int> copyOf = duplicateMarkers(trial, MarkerSet{});
+    for (int m = 0; m < trial.markerCount(); ++m) {
+      if (copyOf[m] >= 0) {
+        copies.push_back({{"marker", trial.labels()[m]}, {"of", trial.labels()[copyOf[m]]}});
+      }
+    }
+    out["copies"] = copies;
     std::cout << out.dump() << "\n";
     return kExitOk;
   } catch (const std::exception& error) {

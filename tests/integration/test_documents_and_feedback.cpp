@@ -135,7 +135,9 @@ TEST(TolerantTrials, InfoReportsWhatTheReaderRepaired) {
   std::vector<std::string> keys;
   for (auto it = info.begin(); it != info.end(); ++it) keys.push_back(it.key());
   EXPECT_EQ(keys, (std::vector<std::string>{"markers", "labels", "frames", "rate", "units",
-                                            "first_frame", "missing_fraction", "warnings"}));
+                                            "first_frame", "missing_fraction", "warnings",
+                                            "copies"}));
+  EXPECT_EQ(info["copies"], Json::array());
 
   // duplicate_labels: MTTETE twice (and 25 more repeats of 11 other labels): each repeat keeps
   // its data under the first free suffix, with one warning each.
@@ -152,6 +154,15 @@ TEST(TolerantTrials, InfoReportsWhatTheReaderRepaired) {
   ASSERT_EQ(info["warnings"].size(), 26u);
   EXPECT_EQ(info["warnings"][0], "label 'MTTETE' repeats: marker 14 renamed 'MTTETE_2'");
   EXPECT_EQ(info["warnings"][25], "label 'T8' repeats: marker 48 renamed 'T8_3'");
+
+  // HDM05's unlabelled *0, *1, *2 repeat three markers sample for sample: `copies` names them
+  // (the fit leaves them out).
+  result = runSkelfit({"info", testDataFile("real/hdm05/HDM_bd_05-01_cut.c3d").string()});
+  ASSERT_EQ(result.exitCode, 0) << result.standardError;
+  EXPECT_EQ(Json::parse(result.standardOutput)["copies"],
+            Json::parse(R"([{"marker": "*0", "of": "Bastian:LFWT"},
+                            {"marker": "*1", "of": "Bastian:CLAV"},
+                            {"marker": "*2", "of": "Bastian:LFHD"}])"));
 
   // A trial that needs no repair has an empty list.
   result = runSkelfit({"info", testDataFile("c3d/ezc3d/FP_Type3.c3d").string()});

@@ -253,40 +253,6 @@ PartitionResult searchThreshold(const SpreadMatrix& spreads, int expectedCount, 
   return partitionMarkers(spreads, bestThreshold, robust, minSetSize);
 }
 
-std::vector<int> duplicateMarkers(const MarkerTrial& trial, const MarkerSet& markerSet) {
-  constexpr double kSameMm = 1e-3;
-  constexpr int kMinCommonFrames = 10;
-  const int n = trial.markerCount(), frames = trial.frameCount();
-  const MarkerMatch match = markerSet.match(trial.labels());
-  auto named = [&](int m) {
-    return m < static_cast<int>(match.entryOfMarker.size()) && match.entryOfMarker[m] >= 0;
-  };
-  std::vector<int> seen(n, 0);
-  for (int m = 0; m < n; ++m) seen[m] = trial.seenCount(m);
-  std::vector<int> copyOf(n, -1);
-  for (int a = 0; a < n; ++a) {
-    if (copyOf[a] >= 0 || seen[a] < kMinCommonFrames) continue;
-    for (int b = a + 1; b < n; ++b) {
-      if (copyOf[b] >= 0 || seen[b] < kMinCommonFrames) continue;
-      int common = 0;
-      bool same = true;
-      for (int f = 0; f < frames && same; ++f) {
-        if (trial.isMissing(f, a) || trial.isMissing(f, b)) continue;
-        same = (trial.position(f, a) - trial.position(f, b)).norm() <= kSameMm;
-        ++common;
-      }
-      if (!same || common < kMinCommonFrames) continue;
-      // The copy: the one the marker set does not name (else the later one); it must be seen
-      // with the other in nine tenths of its own frames.
-      const int copy = named(b) && !named(a) ? a : b;
-      if (10 * common < 9 * seen[copy]) continue;
-      copyOf[copy] = copy == a ? b : a;
-      if (copy == a) break;
-    }
-  }
-  return copyOf;
-}
-
 std::vector<MarkerAssignment> assignMarkers(const MarkerTrial& trial, const MarkerSet& markerSet,
                                             const SkeletonTemplate& skeleton,
                                             const PartitionResult& partition,

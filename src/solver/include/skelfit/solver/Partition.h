@@ -19,6 +19,7 @@
 #include <string>
 #include <vector>
 
+#include "skelfit/core/MarkerCopies.h"
 #include "skelfit/core/MarkerSet.h"
 #include "skelfit/core/MarkerTrial.h"
 #include "skelfit/core/SkeletonTemplate.h"
@@ -144,12 +145,7 @@ struct MarkerAssignment {
   int duplicateOf = -1;
 };
 
-/// Per trial marker: the marker it is an exact copy of, or -1. A copy has the same position
-/// (within 0.001 mm) as the other in every frame where both are seen, at least 10 such frames,
-/// and is seen without it in fewer than a tenth of its own frames (HDM05's files carry unlabelled
-/// trajectories `*0`, `*1`, `*2` that repeat LFWT, CLAV and LFHD sample for sample). Of two
-/// copies the one the marker set names is kept (the first in the trial when both or neither is).
-std::vector<int> duplicateMarkers(const MarkerTrial& trial, const MarkerSet& markerSet);
+/// duplicateMarkers (skelfit/core/MarkerCopies.h) finds exact copies of markers.
 
 /// A manual association of one marker (by trial label, subject prefix ignored) with a segment.
 struct MarkerOverride {
