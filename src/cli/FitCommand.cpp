@@ -42,9 +42,7 @@ constexpr const char* kFitUsage =
     "[--stage local|global] [--symmetric] [--bvh-units mm|cm|m] "
     "[--envelope FILE.obj|.ply|.stl|.glb] [--project FILE.skelfit] [--smoothness W] "
     "[--huber MM] [--joint-limits] [--free-offsets|--length-only] [--sliding-markers none|noisy] "
-    "[--threads N] "
-    "[--quiet] "
-    "[--vsk FILE.vsk] [--faults detect|ignore] --out DIR; "
+    "[--threads N] [--quiet] [--vsk FILE.vsk] [--faults detect|ignore] --out DIR; "
     "or: skelfit fit --project FILE.skelfit [options] --out DIR";
 
 struct FitOptions {

@@ -28,7 +28,8 @@ int runInfo(const Arguments& arguments) {
     out["first_frame"] = trial.firstFrame();
     out["missing_fraction"] = trial.missingFraction();
     out["warnings"] = trial.warnings();
-    // Exact copies of other markers (the first of two in the file is the one kept).
+    // Exact copies of other markers; without a marker set, a labelled marker is kept over an
+    // unlabelled `*N` one, else the first of the two in the file.
     nlohmann::ordered_json copies = nlohmann::ordered_json::array();
     const std::vector<int> copyOf = duplicateMarkers(trial, MarkerSet{});
     for (int m = 0; m < trial.markerCount(); ++m) {

@@ -346,8 +346,8 @@ TEST(Partition, DuplicateMarkersAreExactCopiesAndTheNamedOneIsKept) {
   const MarkerSet cmu41 = loadMarkerSet("cmu41");
   const int frames = 50;
   // 0 "*1" copies CLAV (1); 2 "LFWT" and 3 "RFWT" are both named and identical: the later one
-  // is the copy; 4 "*5" is CLAV 1 mm off; 5 "*6" equals CLAV where seen but is seen alone in
-  // 30 of its 50 frames; 6 "*7" is seen with CLAV in 8 frames only.
+  // is the copy; 4 "*5" is CLAV 1 mm off; 5 "*6" equals CLAV in frames 0-29 and is 200 mm away
+  // after; 6 "*7" is seen with CLAV in 8 frames only.
   MarkerTrial trial({"*1", "CLAV", "LFWT", "RFWT", "*5", "*6", "*7"}, frames, 100.0);
   for (int f = 0; f < frames; ++f) {
     const Eigen::Vector3d clav(10.0 * f, 5.0, 1400.0 + 0.5 * f);

@@ -145,8 +145,6 @@ struct MarkerAssignment {
   int duplicateOf = -1;
 };
 
-/// duplicateMarkers (skelfit/core/MarkerCopies.h) finds exact copies of markers.
-
 /// A manual association of one marker (by trial label, subject prefix ignored) with a segment.
 struct MarkerOverride {
   std::string label;
