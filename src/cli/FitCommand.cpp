@@ -363,6 +363,8 @@ void addGlobalReport(const MarkerTrial& trial, const GlobalSettings& settings,
                          {"iterations", result.iterations},
                          {"initial_cost", result.initialCost},
                          {"final_cost", result.finalCost},
+                         {"calibration_rms", finite(result.calibrationRms)},
+                         {"prior_scale", result.priorScale},
                          {"settings", nlohmann::ordered_json::parse(globalSettingsToJson(settings))}};
   (*report)["local"] = local;
   for (const std::string& warning : result.warnings) (*report)["warnings"].push_back(warning);
@@ -575,7 +577,7 @@ int runFit(const Arguments& arguments) {
     if (options.stage == "global" && result.adjustment.done) {
       GlobalSettings globalSettings;
       if (!project.solver.global.empty()) {
-        globalSettings = globalSettingsFromJson(project.solver.global, options.project);
+        globalSettings = globalSettingsFromProject(project.solver.global, options.project);
       }
       globalSettings.symmetric = options.symmetric;
       if (options.smoothness) globalSettings.smoothnessWeight = *options.smoothness;

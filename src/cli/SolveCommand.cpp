@@ -266,7 +266,7 @@ int runSolve(const Arguments& arguments) {
   QualityThresholds quality;
   try {
     if (!project.solver.global.empty()) {
-      settings.motion = globalSettingsFromJson(project.solver.global, options.project);
+      settings.motion = globalSettingsFromProject(project.solver.global, options.project);
     }
     if (!project.solver.quality.empty()) {
       quality = qualityThresholdsFromJson(project.solver.quality, options.project);

@@ -288,9 +288,19 @@ TEST(GlobalStage, SettingsJsonCarriesTheSlidingModelAndRejectsUnknownOnes) {
   settings.artefactSdFactor = 0.0;
   EXPECT_EQ(globalSettingsFromJson(globalSettingsToJson(settings), "p.skelfit").artefactSdFactor,
             0.0);
+  // The prior scale: 10 mm by default; a project written before it existed keeps fixed priors
+  // (0), one written since keeps what it stored.
+  EXPECT_EQ(globalSettingsFromJson("{}", "p.skelfit").priorNoiseMm, 10.0);
+  EXPECT_EQ(globalSettingsFromProject(R"({"free_offsets": true})", "p.skelfit").priorNoiseMm, 0.0);
+  EXPECT_EQ(globalSettingsFromProject(globalSettingsToJson(GlobalSettings{}), "p.skelfit")
+                .priorNoiseMm,
+            10.0);
+  settings.priorNoiseMm = 6.5;
+  EXPECT_EQ(globalSettingsFromProject(globalSettingsToJson(settings), "p.skelfit").priorNoiseMm,
+            6.5);
   for (const char* bad : {R"({"soft_tissue_weight": -1})", R"({"marker_prior": -0.5})",
                           R"({"landmark_tolerance_mm": -1})", R"({"offset_prior": -1})",
-                          R"({"artefact_sd_factor": -1})"}) {
+                          R"({"artefact_sd_factor": -1})", R"({"prior_noise_mm": -1})"}) {
     EXPECT_THROW(globalSettingsFromJson(bad, "p.skelfit"), InputError) << bad;
   }
   try {

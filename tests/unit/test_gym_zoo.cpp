@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <iterator>
 
 #include "GymGenerator.h"
 #include "skelfit/core/Resources.h"
@@ -345,7 +346,7 @@ TEST(GymZoo, LocalStageFindsTheTruthsJointCentresOnANoiseOnlyGym) {
 // With free offsets the global stage fits the knees' flexion axes. On the noise-only zoo gym whose
 // left knee axis is tilted 3.7 degrees off the template's, with the settings for data without
 // skin artefact (free offsets, no landmark prior, the offsets' prior only holding the gauges, 40
-// calibration iterations), the whole fit meets the noise-only targets: every joint's RMS within
+// calibration iterations, fixed priors), the whole fit meets the noise-only targets: every joint's RMS within
 // max(local + 0.5, 1.5) mm, every limb bone within 2 mm (measured: joints 0.3-1.3 mm, bones
 // within 0.6 mm), the fitted axes in the lab within 0.33 degrees of the truth's. With the
 // template's axis the left knee lies 11.7 mm along its axis from the truth on this actor.
@@ -359,6 +360,7 @@ TEST(GymZoo, GlobalStageWithFreeOffsetsFitsTheTiltedKneeAxesAndMeetsTheNoiseOnly
   settings.markerPriorWeight = 0.0;
   settings.offsetPriorWeight = 0.001;
   settings.maxIterations = 40;
+  settings.priorNoiseMm = 0.0;
   const ZooFit whole = fitZooGym(gym, settings);
   ASSERT_TRUE(whole.start.adjustment.done);
   const LocalResult& start = whole.start;
@@ -422,6 +424,62 @@ TEST(GymZoo, GlobalStageWithFreeOffsetsFitsTheTiltedKneeAxesAndMeetsTheNoiseOnly
     EXPECT_NEAR(joint.axisTiltDegrees, truthTilt / kDegree, 0.6) << joint.name;
   }
   EXPECT_EQ(tilted, 2);
+}
+
+// The priors are weighed against the residual the calibration measures (priorNoiseMm): on a
+// noise-only zoo gym (0.2 mm noise, residual about 0.4 mm) the default settings weaken them
+// about 25-fold, and the whole fit comes closer to the truth than with the priors fixed at the
+// strength a real actor's gym (residual 7 to 9 mm) needs.
+TEST(GymZoo, PriorsWeakenedToTheMeasuredResidualFreeANoiseOnlyFit) {
+  GymOptions options = zooOptions(1, 20.0);
+  options.noiseMm = 0.2;
+  const GymTrial gym = generateGym(options);
+  struct Figures {
+    double jointsMean = 0.0, worstBone = 0.0;
+  };
+  auto figures = [&](const GlobalResult& fit) {
+    Figures out;
+    const SkeletonTemplate& fitted = fit.skeleton;
+    const char* joints[] = {"LeftUpLeg", "RightUpLeg", "LeftLeg",     "RightLeg",
+                            "LeftFoot",  "RightFoot",  "LeftArm",     "RightArm",
+                            "LeftForeArm", "RightForeArm", "LeftHand", "RightHand"};
+    for (const char* name : joints) {
+      const int j = fitted.find(name);
+      double squares = 0.0;
+      int frames = 0;
+      for (int f = 0; f < gym.trial.frameCount(); ++f) {
+        if (!fit.posed[f]) continue;
+        squares += (jointPositions(fitted, fit.poses[f])[j] - gym.truth.joints[f][j]).squaredNorm();
+        ++frames;
+      }
+      out.jointsMean += std::sqrt(squares / std::max(frames, 1)) / std::size(joints);
+    }
+    for (const char* bone : {"LeftUpLeg-LeftLeg", "RightUpLeg-RightLeg", "LeftLeg-LeftFoot",
+                             "RightLeg-RightFoot", "LeftArm-LeftForeArm", "RightArm-RightForeArm",
+                             "LeftForeArm-LeftHand", "RightForeArm-RightHand"}) {
+      const std::string name(bone);
+      const Articulation& a = fitted.articulation(fitted.find(name.substr(name.find('-') + 1)));
+      out.worstBone = std::max(out.worstBone, std::abs(a.lengthScale * a.restTranslation.norm() -
+                                                       gym.truth.boneLengths.at(name)));
+    }
+    return out;
+  };
+  const GlobalSettings scaled;
+  GlobalSettings fixed;
+  fixed.priorNoiseMm = 0.0;
+  const ZooFit scaledFit = fitZooGym(gym, scaled);
+  const ZooFit fixedFit = fitZooGym(gym, fixed);
+  ASSERT_TRUE(scaledFit.start.adjustment.done);
+  EXPECT_EQ(fixedFit.fit.priorScale, 1.0);
+  EXPECT_LT(scaledFit.fit.calibrationRms, 0.6);
+  EXPECT_NEAR(scaledFit.fit.priorScale, scaledFit.fit.calibrationRms / scaled.priorNoiseMm, 1e-12);
+  const Figures a = figures(scaledFit.fit), b = figures(fixedFit.fit);
+  std::printf("joints mean %.2f mm (fixed priors %.2f), worst bone %.2f mm (%.2f)\n",
+              a.jointsMean, b.jointsMean, a.worstBone, b.worstBone);
+  EXPECT_LT(a.jointsMean, 1.5);
+  EXPECT_LT(a.worstBone, 2.0);
+  EXPECT_LT(a.jointsMean, 0.5 * b.jointsMean);
+  EXPECT_LT(scaledFit.fit.rms, fixedFit.fit.rms);
 }
 
 // Honest uncertainty: under skin artefact the bones' error is mostly a bias that the artefact

@@ -29,11 +29,12 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 class CeresProgress : public ceres::IterationCallback {
  public:
-  CeresProgress(const GlobalProgress& progress, int maxIterations, bool* cancelled)
-      : progress_(progress), maxIterations_(maxIterations), cancelled_(cancelled) {}
+  /// `done`: iterations of earlier solves of the same calibration.
+  CeresProgress(const GlobalProgress& progress, int maxIterations, bool* cancelled, int done = 0)
+      : progress_(progress), maxIterations_(maxIterations), cancelled_(cancelled), done_(done) {}
   ceres::CallbackReturnType operator()(const ceres::IterationSummary& summary) override {
     if (!progress_) return ceres::SOLVER_CONTINUE;
-    const double fraction = std::min(1.0, (summary.iteration + 1.0) / maxIterations_);
+    const double fraction = std::min(1.0, (done_ + summary.iteration + 1.0) / maxIterations_);
     if (!progress_("calibration", fraction, summary.cost)) {
       *cancelled_ = true;
       return ceres::SOLVER_ABORT;
@@ -45,6 +46,7 @@ class CeresProgress : public ceres::IterationCallback {
   const GlobalProgress& progress_;
   int maxIterations_;
   bool* cancelled_;
+  int done_;
 };
 
 // A sliding marker nearer its bone's axis than this stays fixed: its angle would be ill defined.
@@ -54,6 +56,11 @@ constexpr double kMinSlidingRadiusMm = 10.0;
 constexpr double kHingePlaneWeight = 10.0;
 /// A fitted hinge axis tilts at most this far from the template's, radians (about 20 degrees).
 constexpr double kMaxAxisTilt = 0.35;
+// The prior scale's floor and how often the calibration changes it (see
+// GlobalSettings::priorNoiseMm): only when it falls below kPriorScaleStep times the last one.
+constexpr double kMinPriorScale = 0.02;
+constexpr int kMaxPriorRescales = 2;
+constexpr double kPriorScaleStep = 0.7;
 
 // Unit direction of the bone below a segment (in its frame) when it has exactly one child joint
 // away from its origin; none otherwise (branching or end segments have no single bone axis).
@@ -209,6 +216,9 @@ bool GlobalSettings::isValid(std::string* why) const {
   if (!(markerPriorWeight >= 0.0)) return fail("marker_prior must be >= 0");
   if (!(landmarkToleranceMm >= 0.0)) return fail("landmark_tolerance_mm must be >= 0");
   if (!(offsetPriorWeight >= 0.0)) return fail("offset_prior must be >= 0");
+  if (!(priorNoiseMm >= 0.0) || !std::isfinite(priorNoiseMm)) {
+    return fail("prior_noise_mm must be >= 0");
+  }
   if (!(artefactSdFactor >= 0.0) || !std::isfinite(artefactSdFactor)) {
     return fail("artefact_sd_factor must be >= 0");
   }
@@ -239,7 +249,15 @@ std::string globalSettingsToJson(const GlobalSettings& s) {
   j["offset_prior"] = s.offsetPriorWeight;
   j["fit_axes"] = s.fitAxes;
   j["artefact_sd_factor"] = s.artefactSdFactor;
+  j["prior_noise_mm"] = s.priorNoiseMm;
   return j.dump(2);
+}
+
+GlobalSettings globalSettingsFromProject(const std::string& json, const std::string& source) {
+  GlobalSettings s = globalSettingsFromJson(json, source);
+  // globalSettingsFromJson has checked that the text is a JSON object.
+  if (!parseJsonDocument(json, source).contains("prior_noise_mm")) s.priorNoiseMm = 0.0;
+  return s;
 }
 
 GlobalSettings globalSettingsFromJson(const std::string& json, const std::string& source) {
@@ -273,6 +291,7 @@ GlobalSettings globalSettingsFromJson(const std::string& json, const std::string
     s.offsetPriorWeight = j.value("offset_prior", s.offsetPriorWeight);
     s.fitAxes = j.value("fit_axes", s.fitAxes);
     s.artefactSdFactor = j.value("artefact_sd_factor", s.artefactSdFactor);
+    s.priorNoiseMm = j.value("prior_noise_mm", s.priorNoiseMm);
     const std::string sliding = j.value("sliding_markers", std::string("none"));
     if (sliding == "noisy") {
       s.slidingMarkers = SlidingMarkers::kNoisy;
@@ -397,9 +416,12 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   // t_j0 . R_j da/dphi d phi): zero on the plane normal to the axis.
   // The prior holding a fitted axis's tilts toward the template's, mm per radian per frame: the
   // offsets' prior times the hinge's bone length.
+  // Every prior's weight is multiplied by priorScale (1 until the calibration has measured the
+  // residual; GlobalSettings::priorNoiseMm).
+  double priorScale = 1.0;
   auto axisPriorWeight = [&](const global::AxisModel::Axis& axis) {
     const Articulation& a = skeleton.articulation(axis.articulation);
-    return settings.offsetPriorWeight * a.lengthScale * a.restTranslation.norm();
+    return priorScale * settings.offsetPriorWeight * a.lengthScale * a.restTranslation.norm();
   };
   auto hingePlaneRows = [&]() {
     std::vector<Eigen::VectorXd> rows;
@@ -668,114 +690,193 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   }
   bool cancelled = false;
   if (calibration.size() >= 2 && settings.maxIterations > 0 && groupCount > 0) {
-    ceres::Problem::Options problemOptions;
-    problemOptions.cost_function_ownership = ceres::TAKE_OWNERSHIP;
-    problemOptions.loss_function_ownership = ceres::TAKE_OWNERSHIP;
-    problemOptions.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-    ceres::Problem problem(problemOptions);
-    global::PoseManifold manifold(layout);
-    auto* ordering = new ceres::ParameterBlockOrdering;
-    for (size_t c = 0; c < calibration.size(); ++c) {
-      double* x = &blocks[c * layout.ambientSize];
-      problem.AddParameterBlock(x, layout.ambientSize, &manifold);
-      ordering->AddElementToGroup(x, 0);
-      const int f = calibration[c];
-      for (int k = 0; k < markerCount; ++k) {
-        if (trial.isMissing(f, markers[k].trialMarker)) continue;
-        auto* cost = new global::MarkerCost(skeleton, layout, offsets, markers[k].segment,
-                                            trial.position(f, markers[k].trialMarker),
-                                            markers[k].weight, &axes);
-        ceres::LossFunction* loss =
-            settings.huberMm > 0 ? new ceres::HuberLoss(settings.huberMm) : nullptr;
-        if (axes.count > 0) {
-          problem.AddResidualBlock(cost, loss, {x, scales.data(), &local[k * 3], phi.data()});
-        } else {
-          problem.AddResidualBlock(cost, loss, {x, scales.data(), &local[k * 3]});
+    // The marker residual RMS (mm) over the calibration frames at the current solution.
+    auto calibrationRms = [&]() {
+      double sum = 0.0;
+      long count = 0;
+      global::MarkerKinematics k;
+      for (size_t c = 0; c < calibration.size(); ++c) {
+        const int f = calibration[c];
+        for (int m = 0; m < markerCount; ++m) {
+          if (trial.isMissing(f, markers[m].trialMarker) || !result.markerLocal[m].allFinite() ||
+              markers[m].weight <= 0.0) {
+            continue;
+          }
+          global::evaluatePoint(skeleton, layout, offsets, &blocks[c * layout.ambientSize],
+                                scales.data(), markers[m].segment,
+                                Eigen::Vector3d(local[m * 3], local[m * 3 + 1], local[m * 3 + 2]),
+                                false, &k, axes.count > 0 ? &axes : nullptr, phi.data());
+          sum += (trial.position(f, markers[m].trialMarker) - k.position).squaredNorm();
+          ++count;
         }
       }
-      if (layout.tangentSize > 6) {
-        problem.AddResidualBlock(new global::FramePriorCost(skeleton, layout, settings.restWeight,
-                                                            settings.jointLimits,
-                                                            settings.limitWeight),
-                                 nullptr, x);
+      return count > 0 ? std::sqrt(sum / count) : kNaN;
+    };
+    result.iterations = 0;
+    // With the prior scale, the residual is measured after about 40 % of the iterations (it is
+    // then close to its final value); when the scale falls, that solve stops there and the
+    // calibration goes on from where it is with the priors weakened, at most kMaxPriorRescales
+    // times, each further solve of at least as many iterations. A calibration whose scale stays
+    // is one uninterrupted solve of maxIterations, as without it; one that rescales twice takes
+    // at most 20 % more iterations.
+    const bool scaled = settings.priorNoiseMm > 0.0;
+    const int checkAt = std::max(1, (2 * settings.maxIterations + 4) / 5);
+    int used = 0;
+    int rescales = 0;
+    // Called by Ceres after each iteration (the parameter blocks hold the current state).
+    class RescaleCheck : public ceres::IterationCallback {
+     public:
+      explicit RescaleCheck(std::function<bool()> rescale, int at)
+          : rescale_(std::move(rescale)), at_(at) {}
+      ceres::CallbackReturnType operator()(const ceres::IterationSummary& summary) override {
+        if (summary.iteration != at_ || !rescale_()) return ceres::SOLVER_CONTINUE;
+        rescaled = true;
+        return ceres::SOLVER_TERMINATE_SUCCESSFULLY;
       }
-    }
-    std::vector<double> lambda(groupCount);
-    for (int g = 0; g < groupCount; ++g) {
-      lambda[g] = priorWeight[g] * std::sqrt(double(calibration.size())) * groupLength[g];
-    }
-    problem.AddResidualBlock(new global::ScalePriorCost(lambda, startScales), nullptr,
-                             scales.data());
-    if (axes.count > 0 && problem.HasParameterBlock(phi.data())) {
-      // The axes' tilts held toward the template's (mm per radian: the bone's length), and each
-      // hinge's joint on the plane through the parent joint normal to its fitted axis.
-      std::vector<double> axisLambda(axes.count);
-      for (const auto& axis : axes.axes) {
-        const double l = axisPriorWeight(axis) * std::sqrt(double(calibration.size()));
-        axisLambda[axis.parameter] = axisLambda[axis.parameter + 1] = l;
+      bool rescaled = false;
+
+     private:
+      std::function<bool()> rescale_;
+      int at_;
+    };
+    // The priors weigh against the data as at a residual of priorNoiseMm: true (and the new
+    // scale set) when the residual measured now asks for them weakened.
+    auto rescale = [&]() {
+      const double rms = calibrationRms();
+      result.calibrationRms = rms;
+      const double next = std::clamp(rms / settings.priorNoiseMm, kMinPriorScale, 1.0);
+      if (!(next < kPriorScaleStep * priorScale)) return false;
+      priorScale = next;
+      return true;
+    };
+    for (int round = 0;; ++round) {
+      ceres::Problem::Options problemOptions;
+      problemOptions.cost_function_ownership = ceres::TAKE_OWNERSHIP;
+      problemOptions.loss_function_ownership = ceres::TAKE_OWNERSHIP;
+      problemOptions.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+      ceres::Problem problem(problemOptions);
+      global::PoseManifold manifold(layout);
+      auto* ordering = new ceres::ParameterBlockOrdering;
+      for (size_t c = 0; c < calibration.size(); ++c) {
+        double* x = &blocks[c * layout.ambientSize];
+        problem.AddParameterBlock(x, layout.ambientSize, &manifold);
+        ordering->AddElementToGroup(x, 0);
+        const int f = calibration[c];
+        for (int k = 0; k < markerCount; ++k) {
+          if (trial.isMissing(f, markers[k].trialMarker)) continue;
+          auto* cost = new global::MarkerCost(skeleton, layout, offsets, markers[k].segment,
+                                              trial.position(f, markers[k].trialMarker),
+                                              markers[k].weight, &axes);
+          ceres::LossFunction* loss =
+              settings.huberMm > 0 ? new ceres::HuberLoss(settings.huberMm) : nullptr;
+          if (axes.count > 0) {
+            problem.AddResidualBlock(cost, loss, {x, scales.data(), &local[k * 3], phi.data()});
+          } else {
+            problem.AddResidualBlock(cost, loss, {x, scales.data(), &local[k * 3]});
+          }
+        }
+        if (layout.tangentSize > 6) {
+          problem.AddResidualBlock(new global::FramePriorCost(skeleton, layout, settings.restWeight,
+                                                              settings.jointLimits,
+                                                              settings.limitWeight),
+                                   nullptr, x);
+        }
       }
-      problem.AddResidualBlock(
-          new global::ScalePriorCost(axisLambda, std::vector<double>(axes.count, 0.0)), nullptr,
-          phi.data());
-      for (size_t i = 0; i < axes.axes.size(); ++i) {
+      std::vector<double> lambda(groupCount);
+      for (int g = 0; g < groupCount; ++g) {
+        lambda[g] = priorScale * priorWeight[g] * std::sqrt(double(calibration.size())) * groupLength[g];
+      }
+      problem.AddResidualBlock(new global::ScalePriorCost(lambda, startScales), nullptr,
+                               scales.data());
+      if (axes.count > 0 && problem.HasParameterBlock(phi.data())) {
+        // The axes' tilts held toward the template's (mm per radian: the bone's length), and each
+        // hinge's joint on the plane through the parent joint normal to its fitted axis.
+        std::vector<double> axisLambda(axes.count);
+        for (const auto& axis : axes.axes) {
+          const double l = axisPriorWeight(axis) * std::sqrt(double(calibration.size()));
+          axisLambda[axis.parameter] = axisLambda[axis.parameter + 1] = l;
+        }
         problem.AddResidualBlock(
-            new global::HingePlaneCost(skeleton, offsets, axes, static_cast<int>(i),
-                                       kHingePlaneWeight * std::sqrt(double(calibration.size()))),
-            nullptr, {scales.data(), phi.data()});
+            new global::ScalePriorCost(axisLambda, std::vector<double>(axes.count, 0.0)), nullptr,
+            phi.data());
+        for (size_t i = 0; i < axes.axes.size(); ++i) {
+          problem.AddResidualBlock(
+              new global::HingePlaneCost(skeleton, offsets, axes, static_cast<int>(i),
+                                         kHingePlaneWeight * std::sqrt(double(calibration.size()))),
+              nullptr, {scales.data(), phi.data()});
+        }
+        for (int p = 0; p < axes.count; ++p) {
+          problem.SetParameterLowerBound(phi.data(), p, -kMaxAxisTilt);
+          problem.SetParameterUpperBound(phi.data(), p, kMaxAxisTilt);
+        }
       }
-      for (int p = 0; p < axes.count; ++p) {
-        problem.SetParameterLowerBound(phi.data(), p, -kMaxAxisTilt);
-        problem.SetParameterUpperBound(phi.data(), p, kMaxAxisTilt);
+      // The landmark priors, as in the polish (lambda_m^2 per frame).
+      if (settings.markerPriorWeight > 0.0) {
+        const double w =
+            priorScale * settings.markerPriorWeight * std::sqrt(double(calibration.size()));
+        for (int k = 0; k < markerCount; ++k) {
+          if (!landmarkPrior[k] || !problem.HasParameterBlock(&local[k * 3])) continue;
+          problem.AddResidualBlock(landmarkCost(k, w), nullptr, {scales.data(), &local[k * 3]});
+        }
       }
-    }
-    // The landmark priors, as in the polish (lambda_m^2 per frame).
-    if (settings.markerPriorWeight > 0.0) {
-      const double w = settings.markerPriorWeight * std::sqrt(double(calibration.size()));
+      // The shared blocks each in a group of its own: Ceres orders the blocks of one group by
+      // address, which would make the order of the reduced system (and its rounding) depend on
+      // where the allocator put `scales` and `local`.
+      ordering->AddElementToGroup(scales.data(), 1);
       for (int k = 0; k < markerCount; ++k) {
-        if (!landmarkPrior[k] || !problem.HasParameterBlock(&local[k * 3])) continue;
-        problem.AddResidualBlock(landmarkCost(k, w), nullptr, {scales.data(), &local[k * 3]});
+        if (problem.HasParameterBlock(&local[k * 3])) {
+          ordering->AddElementToGroup(&local[k * 3], 2 + k);
+        }
       }
-    }
-    // The shared blocks each in a group of its own: Ceres orders the blocks of one group by
-    // address, which would make the order of the reduced system (and its rounding) depend on
-    // where the allocator put `scales` and `local`.
-    ordering->AddElementToGroup(scales.data(), 1);
-    for (int k = 0; k < markerCount; ++k) {
-      if (problem.HasParameterBlock(&local[k * 3])) {
-        ordering->AddElementToGroup(&local[k * 3], 2 + k);
+      if (problem.HasParameterBlock(phi.data())) {
+        ordering->AddElementToGroup(phi.data(), 2 + markerCount);
       }
-    }
-    if (problem.HasParameterBlock(phi.data())) {
-      ordering->AddElementToGroup(phi.data(), 2 + markerCount);
-    }
-    // Length coefficients within [0.5, 2]; a free offset's components within twice the bone.
-    for (int i = 0; i < n; ++i) {
-      for (const auto& term : offsets.terms[i]) {
-        const bool free = offsets.free[i] != global::kLengthOffset;
-        problem.SetParameterLowerBound(scales.data(), term.parameter, free ? -2.0 : 0.5);
-        problem.SetParameterUpperBound(scales.data(), term.parameter, 2.0);
+      // Length coefficients within [0.5, 2]; a free offset's components within twice the bone.
+      for (int i = 0; i < n; ++i) {
+        for (const auto& term : offsets.terms[i]) {
+          const bool free = offsets.free[i] != global::kLengthOffset;
+          problem.SetParameterLowerBound(scales.data(), term.parameter, free ? -2.0 : 0.5);
+          problem.SetParameterUpperBound(scales.data(), term.parameter, 2.0);
+        }
       }
-    }
-    ceres::Solver::Options options;
-    options.linear_solver_type = ceres::DENSE_SCHUR;
-    options.linear_solver_ordering.reset(ordering);
-    options.max_num_iterations = settings.maxIterations;
-    // One thread: Ceres 2.1 sums the cost, the gradient and the Schur complement in the order
-    // its threads happen to take the residual blocks, so more threads change the result's last
-    // bits from run to run.
-    options.num_threads = 1;
-    options.function_tolerance = 1e-7;
-    CeresProgress callback(progress, settings.maxIterations, &cancelled);
-    options.callbacks.push_back(&callback);
-    ceres::Solver::Summary summary;
-    ceres::Solve(options, &problem, &summary);
-    result.iterations = static_cast<int>(summary.iterations.size());
-    result.initialCost = summary.initial_cost;
-    result.finalCost = summary.final_cost;
-    if (summary.termination_type == ceres::FAILURE) {
-      result.warnings.push_back("global calibration failed: " + summary.message);
+      ceres::Solver::Options options;
+      options.linear_solver_type = ceres::DENSE_SCHUR;
+      options.linear_solver_ordering.reset(ordering);
+      const int budget = std::max(settings.maxIterations - used, checkAt);
+      options.max_num_iterations = budget;
+      // One thread: Ceres 2.1 sums the cost, the gradient and the Schur complement in the order
+      // its threads happen to take the residual blocks, so more threads change the result's last
+      // bits from run to run.
+      options.num_threads = 1;
+      options.function_tolerance = 1e-7;
+      CeresProgress callback(progress, settings.maxIterations, &cancelled, used);
+      options.callbacks.push_back(&callback);
+      RescaleCheck check(rescale, checkAt);
+      if (scaled && rescales < kMaxPriorRescales) {
+        options.callbacks.push_back(&check);
+        // The callback reads the state from the parameter blocks.
+        options.update_state_every_iteration = true;
+      }
+      ceres::Solver::Summary summary;
+      ceres::Solve(options, &problem, &summary);
+      result.iterations += static_cast<int>(summary.iterations.size());
+      if (round == 0) result.initialCost = summary.initial_cost;
+      result.finalCost = summary.final_cost;
+      if (summary.termination_type == ceres::FAILURE) {
+        result.warnings.push_back("global calibration failed: " + summary.message);
+      }
+
+      used += static_cast<int>(summary.iterations.size()) - 1;
+      if (cancelled) break;
+      // A solve that converged before the check: the residual is measured at its end.
+      const bool early = static_cast<int>(summary.iterations.size()) - 1 < checkAt;
+      if (!check.rescaled && !(scaled && rescales < kMaxPriorRescales && early && rescale())) {
+        break;
+      }
+      ++rescales;
     }
   }
+  result.priorScale = priorScale;
   applyScales();
   axes.apply(phi.data(), &skeleton);
   for (int k = 0; k < markerCount; ++k) {
@@ -849,7 +950,8 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
           gradientShared - hfs.transpose() * ldlt.solve(gradientPose);
     }
     for (int g = 0; g < groupCount; ++g) {
-      const double l = priorWeight[g] * std::sqrt(double(calibration.size())) * groupLength[g];
+      const double l =
+          priorScale * priorWeight[g] * std::sqrt(double(calibration.size())) * groupLength[g];
       reduced(g, g) += l * l;
       priorShare[g] = reduced(g, g) > 0 ? l * l / reduced(g, g) : 1.0;
     }
@@ -865,7 +967,8 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     }
     // The landmark priors' rows where they are active (the calibration's weights).
     if (settings.markerPriorWeight > 0.0) {
-      const double w = settings.markerPriorWeight * std::sqrt(double(calibration.size()));
+      const double w =
+          priorScale * settings.markerPriorWeight * std::sqrt(double(calibration.size()));
       for (int k = 0; k < markerCount; ++k) {
         if (!landmarkPrior[k] || !result.markerLocal[k].allFinite()) continue;
         std::unique_ptr<global::LandmarkPriorCost> cost(landmarkCost(k, w));
@@ -1090,7 +1193,7 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
       rhs.noalias() -= sumA.transpose() * weightedObservations / totalWeight;
     }
     for (int g = 0; g < groupCount; ++g) {
-      const double l2 = std::pow(priorWeight[g] * groupLength[g], 2) * posedFrames;
+      const double l2 = std::pow(priorScale * priorWeight[g] * groupLength[g], 2) * posedFrames;
       normal(g, g) += l2;
       rhs[g] += l2 * startScales[g];
     }
@@ -1114,7 +1217,7 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     // landmark's excess over its nominal position relative to its joint and u = v / |v|, the
     // residual |v| - tolerance ~ u^T v - tolerance is linear in (m_k, theta).
     if (settings.markerPriorWeight > 0.0) {
-      const double w2 = settings.markerPriorWeight * settings.markerPriorWeight * posedFrames;
+      const double w2 = std::pow(priorScale * settings.markerPriorWeight, 2) * posedFrames;
       for (int k = 0; k < markerCount; ++k) {
         if (!landmarkPrior[k] || models[k].model != TargetModel::kFixed ||
             !result.markerLocal[k].allFinite() || models[k].weight <= 0) {

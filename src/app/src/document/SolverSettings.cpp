@@ -28,7 +28,7 @@ SolverSettings solverSettingsOf(const Project& project) {
     settings.local = localSettingsFromJson(project.solver.local, source);
   }
   if (!project.solver.global.empty()) {
-    settings.global = globalSettingsFromJson(project.solver.global, source);
+    settings.global = globalSettingsFromProject(project.solver.global, source);
   }
   if (!project.solver.quality.empty()) {
     settings.quality = qualityThresholdsFromJson(project.solver.quality, source);

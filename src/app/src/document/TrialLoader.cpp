@@ -258,7 +258,7 @@ LoadedTrial loadProjectFile(const QString& path, const QString& relinkTo) {
         // As `skelfit solve` poses a trial: with the project's global-stage settings.
         TrialSolveSettings settings;
         if (!project.solver.global.empty()) {
-          settings.motion = globalSettingsFromJson(project.solver.global, path.toStdString());
+          settings.motion = globalSettingsFromProject(project.solver.global, path.toStdString());
         }
         std::optional<FitSolution> fit =
             restoredFitSolution(*trial, *project.results, settings);

@@ -39,7 +39,7 @@ TrialSolveSettings solveSettingsOf(const Document& document) {
   const Project project = document.projectForSaving();
   if (!project.solver.global.empty()) {
     settings.motion =
-        globalSettingsFromJson(project.solver.global, document.projectPath().toStdString());
+        globalSettingsFromProject(project.solver.global, document.projectPath().toStdString());
   }
   return settings;
 }

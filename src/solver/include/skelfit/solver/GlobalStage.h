@@ -36,6 +36,11 @@
 // the bone's length: on HDM05 actor bd the earlier prior, "bone coefficient x nominal placement"
 // along the bone, lengthened a femur by 130 mm on its own.
 //
+// Every prior's lambda above is multiplied by the prior scale s = sigma / sigma_ref (at most 1,
+// at least 0.02), sigma the calibration's marker residual RMS measured after 40 % of its
+// iterations and sigma_ref GlobalSettings::priorNoiseMm: the priors are stated for the residual
+// of a real actor's gym; a gym the model fits better carries more information per sample.
+//
 // Soft tissue (softTissueWeight > 0, applied in the polish): a fixed marker's position in its
 // segment frame is m_k + B_k (phi_k(f) - mean phi_k), phi_k(f) the DOF values of the segment's
 // own articulation and of its children in frame f (a linear soft-tissue-artefact model). B_k is
@@ -161,6 +166,16 @@ struct GlobalSettings {
   /// sees it; what the rigid model cannot explain shows in the residual, and the bias grows with
   /// it.
   double artefactSdFactor = 2.5;
+  /// sigma_ref, mm: the marker residual RMS at which the priors (shape, axes, landmarks) weigh
+  /// as given. The marker term is in mm, so a prior of fixed weight stands for a fixed noise
+  /// level; a gym whose residual is smaller carries more information per sample than that. After
+  /// the calibration the residual RMS sigma over its frames is measured, and when it is below
+  /// sigma_ref every prior is weakened by sigma / sigma_ref (at least 0.02) and the calibration
+  /// solved again (up to three more rounds, while the scale keeps falling by 30 % or more); the
+  /// polish uses the last scale. Empirical Bayes: the noise level estimated from the fit itself.
+  /// 0: fixed priors. 6 mm leaves real actors' fits as they were (their residuals are 6 to 8 mm)
+  /// and frees generated ones (0.4 to 2 mm).
+  double priorNoiseMm = 10.0;
 
   bool isValid(std::string* why) const;
 };
@@ -168,6 +183,10 @@ struct GlobalSettings {
 std::string globalSettingsToJson(const GlobalSettings& settings);
 /// Missing keys keep their defaults; InputError (kInvalid) on bad values.
 GlobalSettings globalSettingsFromJson(const std::string& json, const std::string& source);
+/// The global settings a project file stores: as globalSettingsFromJson, except that a project
+/// written before a setting existed keeps the behaviour it was fitted with (no prior_noise_mm:
+/// fixed priors, 0), so that reopening and refitting it gives the same skeleton.
+GlobalSettings globalSettingsFromProject(const std::string& json, const std::string& source);
 
 /// One marker of the model.
 struct GlobalMarker {
@@ -227,6 +246,10 @@ struct GlobalResult {
   /// Marker residual RMS of the start (the local stage's skeleton, the initial poses and each
   /// marker's mean position in its segment frame), over the frames of the initialisation, mm.
   double startRms = 0.0;
+  /// The factor every prior's weight was multiplied by (GlobalSettings::priorNoiseMm), and the
+  /// calibration frames' marker residual RMS that set it (NaN when not measured).
+  double priorScale = 1.0;
+  double calibrationRms = std::numeric_limits<double>::quiet_NaN();
   int calibrationFrameCount = 0;
   int iterations = 0;                    ///< of stage 1
   double initialCost = 0.0, finalCost = 0.0;  ///< of stage 1
