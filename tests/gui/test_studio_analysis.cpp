@@ -188,6 +188,16 @@ class AnalysisTest : public QObject {
     QCOMPARE(tolerance->value(), 15.0);
     tolerance->setValue(10.0);
     QCOMPARE(document()->solverSettings().global.landmarkToleranceMm, 10.0);
+    // The prior scale's reference: 10 mm by default, undoable.
+    auto* priorNoise = editor<QDoubleSpinBox>("priorNoiseMm");
+    QVERIFY(priorNoise != nullptr);
+    QCOMPARE(priorNoise->value(), 10.0);
+    priorNoise->setValue(0.0);
+    QCOMPARE(document()->solverSettings().global.priorNoiseMm, 0.0);
+    stack->undo();
+    QCOMPARE(document()->solverSettings().global.priorNoiseMm, 10.0);
+    QCOMPARE(priorNoise->value(), 10.0);
+    priorNoise->setValue(8.0);
     QCOMPARE(document()->solverSettings().global.slidingMarkers, skelfit::SlidingMarkers::kNoisy);
     QCOMPARE(document()->solverSettings().local.noisyWeight, 0.5);
     // The partition's threshold and a manual weight go into the fit too.
@@ -220,6 +230,7 @@ class AnalysisTest : public QObject {
     QCOMPARE(fit->local.assignments[weighted].weight, 0.8);
     QCOMPARE(fit->global->calibrationFrameCount, 40);
     QCOMPARE(fit->request.global.landmarkToleranceMm, 10.0);
+    QCOMPARE(fit->request.global.priorNoiseMm, 8.0);
     QVERIFY(fit->request.global.freeOffsets);
 
     // The same stages run directly with the same settings give the same skeleton.

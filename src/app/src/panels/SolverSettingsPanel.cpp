@@ -45,6 +45,10 @@ SolverSettingsPanel::SolverSettingsPanel(QWidget* parent) : QWidget(parent) {
                "relative to its joint before the prior holds it"),
             0.0, 100.0, 1,
             [](SolverSettings& s) -> double& { return s.global.landmarkToleranceMm; });
+  addDouble(global, "priorNoiseMm", tr("Prior noise (mm)"),
+            tr("The marker residual at which the priors weigh as given; a gym fitted closer "
+               "weakens them in proportion (0: fixed priors)"),
+            0.0, 100.0, 1, [](SolverSettings& s) -> double& { return s.global.priorNoiseMm; });
   addFlag(
       global, "jointLimits", tr("Joint limits"),
       tr("Penalise DOF values outside the template's limits"),
