@@ -69,3 +69,46 @@ TEST(FitProject, ANewProjectNeedsATrial) {
             std::string::npos)
       << result.standardError;
 }
+
+// The priors' weighing against the residual (prior_noise_mm) came after projects were first
+// written: a project without it is fitted again with fixed priors, as it was; a new one keeps
+// its setting, and report.json gives the residual that set the scale.
+TEST(FitProject, AProjectWrittenBeforeThePriorScaleKeepsFixedPriors) {
+  const std::filesystem::path directory = scratchDirectory("fit-project-prior-scale");
+  GymOptions options;
+  options.seed = 41;
+  options.durationSeconds = 6.0;
+  options.noiseMm = 0.3;
+  const GymTrial gym = generateGym(options);
+  writeC3d(gym.trial, directory / "gym.c3d");
+  const std::string project = (directory / "actor.skelfit").string();
+  const CommandResult first = runSkelfit({"fit", (directory / "gym.c3d").string(), "--project",
+                                          project, "--out", (directory / "first").string()});
+  ASSERT_EQ(first.exitCode, 0) << first.standardError;
+  const auto report = nlohmann::json::parse(readFileBytes(directory / "first" / "report.json"));
+  const auto& global = report["global"];
+  EXPECT_EQ(global["settings"]["prior_noise_mm"].get<double>(), 10.0);
+  const double rms = global["calibration_rms"].get<double>();
+  const double scale = global["prior_scale"].get<double>();
+  // A template actor without skin artefact: the model fits it to about a millimetre.
+  EXPECT_GT(rms, 0.0);
+  EXPECT_LT(rms, 3.0);
+  EXPECT_NEAR(scale, std::max(rms / 10.0, 0.02), 1e-12);
+  EXPECT_EQ(nlohmann::json::parse(readFileBytes(project))["solver"]["global"]["prior_noise_mm"],
+            10.0);
+
+  // The same project as written before the setting existed.
+  auto document = nlohmann::json::parse(readFileBytes(project));
+  document["solver"]["global"].erase("prior_noise_mm");
+  writeFileBytes(directory / "old.skelfit", document.dump(2));
+  const CommandResult old = runSkelfit({"fit", "--project", (directory / "old.skelfit").string(),
+                                        "--out", (directory / "old").string()});
+  ASSERT_EQ(old.exitCode, 0) << old.standardError;
+  const auto oldReport = nlohmann::json::parse(readFileBytes(directory / "old" / "report.json"));
+  EXPECT_EQ(oldReport["global"]["settings"]["prior_noise_mm"].get<double>(), 0.0);
+  EXPECT_EQ(oldReport["global"]["prior_scale"].get<double>(), 1.0);
+  EXPECT_TRUE(oldReport["global"]["calibration_rms"].is_null());
+  // Fixed priors hold this actor's bones nearer the template's proportions: another skeleton.
+  EXPECT_NE(readFileBytes(directory / "first" / "joints.csv"),
+            readFileBytes(directory / "old" / "joints.csv"));
+}

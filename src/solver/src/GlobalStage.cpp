@@ -741,12 +741,15 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     };
     // The priors weigh against the data as at a residual of priorNoiseMm: true (and the new
     // scale set) when the residual measured now asks for them weakened.
+    // result.calibrationRms is the residual that set the scale (the first one measured while it
+    // stays 1).
     auto rescale = [&]() {
       const double rms = calibrationRms();
-      result.calibrationRms = rms;
+      if (!std::isfinite(result.calibrationRms)) result.calibrationRms = rms;
       const double next = std::clamp(rms / settings.priorNoiseMm, kMinPriorScale, 1.0);
       if (!(next < kPriorScaleStep * priorScale)) return false;
       priorScale = next;
+      result.calibrationRms = rms;
       return true;
     };
     for (int round = 0;; ++round) {

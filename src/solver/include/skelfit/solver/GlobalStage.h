@@ -247,7 +247,8 @@ struct GlobalResult {
   /// marker's mean position in its segment frame), over the frames of the initialisation, mm.
   double startRms = 0.0;
   /// The factor every prior's weight was multiplied by (GlobalSettings::priorNoiseMm), and the
-  /// calibration frames' marker residual RMS that set it (NaN when not measured).
+  /// calibration frames' marker residual RMS that set it (the first one measured when the scale
+  /// stayed 1; NaN with fixed priors).
   double priorScale = 1.0;
   double calibrationRms = std::numeric_limits<double>::quiet_NaN();
   int calibrationFrameCount = 0;
