@@ -253,15 +253,9 @@ std::string globalSettingsToJson(const GlobalSettings& s) {
   return j.dump(2);
 }
 
-GlobalSettings globalSettingsFromProject(const std::string& json, const std::string& source) {
-  GlobalSettings s = globalSettingsFromJson(json, source);
-  // globalSettingsFromJson has checked that the text is a JSON object.
-  if (!parseJsonDocument(json, source).contains("prior_noise_mm")) s.priorNoiseMm = 0.0;
-  return s;
-}
+namespace {
 
-GlobalSettings globalSettingsFromJson(const std::string& json, const std::string& source) {
-  GlobalSettings s;
+nlohmann::ordered_json parseGlobalSettings(const std::string& json, const std::string& source) {
   nlohmann::ordered_json j;
   try {
     j = parseJsonDocument(json, source);
@@ -269,6 +263,12 @@ GlobalSettings globalSettingsFromJson(const std::string& json, const std::string
     throw InputError(error.kind(), source, "global settings: " + error.problem());
   }
   if (!j.is_object()) throw InputError(ErrorKind::kInvalid, source, "global settings: not an object");
+  return j;
+}
+
+/// Missing keys keep `s`'s values.
+GlobalSettings globalSettingsFromObject(const nlohmann::ordered_json& j, GlobalSettings s,
+                                        const std::string& source) {
   try {
     s.huberMm = j.value("huber_mm", s.huberMm);
     s.smoothnessWeight = j.value("smoothness", s.smoothnessWeight);
@@ -306,6 +306,19 @@ GlobalSettings globalSettingsFromJson(const std::string& json, const std::string
   std::string why;
   if (!s.isValid(&why)) throw InputError(ErrorKind::kInvalid, source, "global settings: " + why);
   return s;
+}
+
+}  // namespace
+
+GlobalSettings globalSettingsFromJson(const std::string& json, const std::string& source) {
+  return globalSettingsFromObject(parseGlobalSettings(json, source), GlobalSettings{}, source);
+}
+
+GlobalSettings globalSettingsFromProject(const std::string& json, const std::string& source) {
+  const nlohmann::ordered_json j = parseGlobalSettings(json, source);
+  GlobalSettings defaults;
+  if (!j.contains("prior_noise_mm")) defaults.priorNoiseMm = 0.0;
+  return globalSettingsFromObject(j, defaults, source);
 }
 
 GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& initial,
@@ -419,6 +432,9 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   // Every prior's weight is multiplied by priorScale (1 until the calibration has measured the
   // residual; GlobalSettings::priorNoiseMm).
   double priorScale = 1.0;
+  // lambda_p or lambda_o of shape parameter g, and lambda_m, as the current scale has them.
+  auto shapePriorWeight = [&](int g) { return priorScale * priorWeight[g]; };
+  auto landmarkPriorWeight = [&]() { return priorScale * settings.markerPriorWeight; };
   auto axisPriorWeight = [&](const global::AxisModel::Axis& axis) {
     const Articulation& a = skeleton.articulation(axis.articulation);
     return priorScale * settings.offsetPriorWeight * a.lengthScale * a.restTranslation.norm();
@@ -752,7 +768,7 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
       result.calibrationRms = rms;
       return true;
     };
-    for (int round = 0;; ++round) {
+    for (;;) {
       ceres::Problem::Options problemOptions;
       problemOptions.cost_function_ownership = ceres::TAKE_OWNERSHIP;
       problemOptions.loss_function_ownership = ceres::TAKE_OWNERSHIP;
@@ -787,7 +803,7 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
       }
       std::vector<double> lambda(groupCount);
       for (int g = 0; g < groupCount; ++g) {
-        lambda[g] = priorScale * priorWeight[g] * std::sqrt(double(calibration.size())) * groupLength[g];
+        lambda[g] = shapePriorWeight(g) * std::sqrt(double(calibration.size())) * groupLength[g];
       }
       problem.AddResidualBlock(new global::ScalePriorCost(lambda, startScales), nullptr,
                                scales.data());
@@ -815,8 +831,7 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
       }
       // The landmark priors, as in the polish (lambda_m^2 per frame).
       if (settings.markerPriorWeight > 0.0) {
-        const double w =
-            priorScale * settings.markerPriorWeight * std::sqrt(double(calibration.size()));
+        const double w = landmarkPriorWeight() * std::sqrt(double(calibration.size()));
         for (int k = 0; k < markerCount; ++k) {
           if (!landmarkPrior[k] || !problem.HasParameterBlock(&local[k * 3])) continue;
           problem.AddResidualBlock(landmarkCost(k, w), nullptr, {scales.data(), &local[k * 3]});
@@ -855,27 +870,27 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
       CeresProgress callback(progress, settings.maxIterations, &cancelled, used);
       options.callbacks.push_back(&callback);
       RescaleCheck check(rescale, checkAt);
-      if (scaled && rescales < kMaxPriorRescales) {
+      const bool mayRescale = scaled && rescales < kMaxPriorRescales;
+      if (mayRescale) {
         options.callbacks.push_back(&check);
         // The callback reads the state from the parameter blocks.
         options.update_state_every_iteration = true;
       }
       ceres::Solver::Summary summary;
       ceres::Solve(options, &problem, &summary);
+      if (result.iterations == 0) result.initialCost = summary.initial_cost;  // the first solve
       result.iterations += static_cast<int>(summary.iterations.size());
-      if (round == 0) result.initialCost = summary.initial_cost;
       result.finalCost = summary.final_cost;
       if (summary.termination_type == ceres::FAILURE) {
         result.warnings.push_back("global calibration failed: " + summary.message);
       }
 
-      used += static_cast<int>(summary.iterations.size()) - 1;
+      const int steps = static_cast<int>(summary.iterations.size()) - 1;
+      used += steps;
       if (cancelled) break;
       // A solve that converged before the check: the residual is measured at its end.
-      const bool early = static_cast<int>(summary.iterations.size()) - 1 < checkAt;
-      if (!check.rescaled && !(scaled && rescales < kMaxPriorRescales && early && rescale())) {
-        break;
-      }
+      const bool rescaled = check.rescaled || (mayRescale && steps < checkAt && rescale());
+      if (!rescaled) break;
       ++rescales;
     }
   }
@@ -953,8 +968,7 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
           gradientShared - hfs.transpose() * ldlt.solve(gradientPose);
     }
     for (int g = 0; g < groupCount; ++g) {
-      const double l =
-          priorScale * priorWeight[g] * std::sqrt(double(calibration.size())) * groupLength[g];
+      const double l = shapePriorWeight(g) * std::sqrt(double(calibration.size())) * groupLength[g];
       reduced(g, g) += l * l;
       priorShare[g] = reduced(g, g) > 0 ? l * l / reduced(g, g) : 1.0;
     }
@@ -970,8 +984,7 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     }
     // The landmark priors' rows where they are active (the calibration's weights).
     if (settings.markerPriorWeight > 0.0) {
-      const double w =
-          priorScale * settings.markerPriorWeight * std::sqrt(double(calibration.size()));
+      const double w = landmarkPriorWeight() * std::sqrt(double(calibration.size()));
       for (int k = 0; k < markerCount; ++k) {
         if (!landmarkPrior[k] || !result.markerLocal[k].allFinite()) continue;
         std::unique_ptr<global::LandmarkPriorCost> cost(landmarkCost(k, w));
@@ -1196,7 +1209,7 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
       rhs.noalias() -= sumA.transpose() * weightedObservations / totalWeight;
     }
     for (int g = 0; g < groupCount; ++g) {
-      const double l2 = std::pow(priorScale * priorWeight[g] * groupLength[g], 2) * posedFrames;
+      const double l2 = std::pow(shapePriorWeight(g) * groupLength[g], 2) * posedFrames;
       normal(g, g) += l2;
       rhs[g] += l2 * startScales[g];
     }
@@ -1220,7 +1233,7 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     // landmark's excess over its nominal position relative to its joint and u = v / |v|, the
     // residual |v| - tolerance ~ u^T v - tolerance is linear in (m_k, theta).
     if (settings.markerPriorWeight > 0.0) {
-      const double w2 = std::pow(priorScale * settings.markerPriorWeight, 2) * posedFrames;
+      const double w2 = std::pow(landmarkPriorWeight(), 2) * posedFrames;
       for (int k = 0; k < markerCount; ++k) {
         if (!landmarkPrior[k] || models[k].model != TargetModel::kFixed ||
             !result.markerLocal[k].allFinite() || models[k].weight <= 0) {

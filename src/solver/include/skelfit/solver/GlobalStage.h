@@ -169,12 +169,12 @@ struct GlobalSettings {
   /// sigma_ref, mm: the marker residual RMS at which the priors (shape, axes, landmarks) weigh
   /// as given. The marker term is in mm, so a prior of fixed weight stands for a fixed noise
   /// level; a gym whose residual is smaller carries more information per sample than that. After
-  /// the calibration the residual RMS sigma over its frames is measured, and when it is below
-  /// sigma_ref every prior is weakened by sigma / sigma_ref (at least 0.02) and the calibration
-  /// solved again (up to three more rounds, while the scale keeps falling by 30 % or more); the
-  /// polish uses the last scale. Empirical Bayes: the noise level estimated from the fit itself.
-  /// 0: fixed priors. 6 mm leaves real actors' fits as they were (their residuals are 6 to 8 mm)
-  /// and frees generated ones (0.4 to 2 mm).
+  /// 40 % of the calibration's iterations its residual RMS sigma is measured, and when
+  /// sigma / sigma_ref (at least 0.02) is below 0.7 times the current scale, every prior is
+  /// weakened to it and the calibration goes on from where it is (at most twice); the covariance
+  /// and the polish use the last scale. Empirical Bayes: the noise level estimated from the fit
+  /// itself. 0: fixed priors. 10 mm leaves real actors' fits as they were (their calibrations
+  /// measure 7.7 to 8.7 mm) and frees generated ones (0.4 to 2 mm).
   double priorNoiseMm = 10.0;
 
   bool isValid(std::string* why) const;
