@@ -548,7 +548,7 @@ int runFit(const Arguments& arguments) {
         std::chrono::duration<double>(std::chrono::steady_clock::now() - faultsStarted).count();
     LocalSettings settings;
     if (!project.solver.local.empty()) {
-      settings = localSettingsFromJson(project.solver.local, options.project);
+      settings = localSettingsFromProject(project.solver.local, options.project);
     }
     settings.adjustment.symmetric = options.symmetric || settings.adjustment.symmetric;
     options.symmetric = settings.adjustment.symmetric;

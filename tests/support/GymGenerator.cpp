@@ -51,10 +51,10 @@
 // gleno-humeral (Arm) joint by +-25 mm. The pelvis frame is then re-centred midway between the
 // hip centres (its markers and the lumbar pivot shifted with it), so the root stays the hips'
 // midpoint as the solver reports it. Each knee's flexion axis is tilted by 1-5 degrees about a
-// random direction perpendicular to it; to keep the knee centre the point of its axis nearest the
-// hip centre (the convention of the solver and of the truth here), the knee joint is moved along
-// the tilted axis to that point and the shank's content (ankle, markers) moved back, so the
-// shank is physically unchanged. Each forearm gets a carrying angle of 5-15 degrees: the forearm's
+// random direction perpendicular to it; to keep the knee centre the point of its axis midway
+// between the hip and ankle centres along it (the convention of the solver and of the truth
+// here), the knee joint is moved along the tilted axis to that point and the shank's content
+// (ankle, markers) moved back, so the shank is physically unchanged. Each forearm gets a carrying angle of 5-15 degrees: the forearm's
 // content (its twist axis, the wrist and hand, its markers) is turned about the elbow so the
 // forearm leaves the humerus's line toward the template's up (lateral in the anatomical
 // position) while the flexion axis stays the template's. A marker's true position is its nominal
@@ -851,7 +851,8 @@ void makeZooActor(const GymOptions& options, const MarkerSet& nominal, SkeletonT
     setBone(arm, bone(arm) + uniformBox(random, 25.0));
   }
   for (const std::string side : {"Left", "Right"}) {
-    // Knee: tilt the flexion axis, put the joint on it nearest the hip, keep the shank in place.
+    // Knee: tilt the flexion axis, put the joint on it midway between the hip and the ankle,
+    // keep the shank in place.
     const int knee = index(side + "Leg"), ankle = index(side + "Foot");
     Articulation& k = skeleton->articulation(knee);
     if (k.dofs.size() != 1) throw std::invalid_argument("gym: the zoo needs a hinge knee");
@@ -862,7 +863,9 @@ void makeZooActor(const GymOptions& options, const MarkerSet& nominal, SkeletonT
     const Eigen::Vector3d tilted = Eigen::AngleAxisd(tilt, perpendicular) * axis;
     k.dofs[0].axis = (k.restRotation.inverse() * tilted).normalized();
     const Eigen::Vector3d thigh = bone(knee);
-    const Eigen::Vector3d shift = -tilted * tilted.dot(thigh);  // thigh frame
+    const Eigen::Vector3d ankleAt = thigh + k.restRotation * bone(ankle);  // thigh frame
+    // The knee K + s u (u the tilted axis) with (K' - 0) . u = (ankle - K') . u.
+    const Eigen::Vector3d shift = tilted * (0.5 * tilted.dot(ankleAt) - tilted.dot(thigh));
     setBone(knee, thigh + shift);
     const Eigen::Vector3d shiftInShank = k.restRotation.inverse() * shift;
     setBone(ankle, bone(ankle) - shiftInShank);

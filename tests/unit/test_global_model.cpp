@@ -220,4 +220,26 @@ TEST(GlobalModel, MarkerCostWithFittedAxesAndHingePlaneCostJacobiansMatchNumeric
   double residual = 1.0;
   ASSERT_TRUE(cost.Evaluate(parameters, &residual, nullptr));
   EXPECT_NEAR(residual, 0.0, 1e-9);
+  // The knee's place along its axis is a gauge: moved 8 mm along it with the ankle moved back,
+  // the leg is the same. Midway (the default) the residual is lambda times twice the move (the
+  // hip 8 mm to one side, the ankle 8 mm to the other), nearest the hip lambda times the move.
+  const int knee = axes.axes[0].articulation;
+  const int ankle = global::hingeChild(skeleton, model, knee);
+  ASSERT_GE(ankle, 0);
+  EXPECT_EQ(skeleton.articulation(ankle).name, skeleton.articulation(knee).name == "LeftLeg"
+                                                   ? "LeftFoot"
+                                                   : "RightFoot");
+  SkeletonTemplate moved = skeleton;
+  Articulation& k = moved.articulation(knee);
+  Articulation& a = moved.articulation(ankle);
+  const Eigen::Vector3d along = k.restRotation * k.dofs[0].axis.normalized();  // thigh frame
+  k.restTranslation += 8.0 * along / k.lengthScale;
+  a.restTranslation -= 8.0 * k.dofs[0].axis.normalized() / a.lengthScale;   // shank frame
+  const std::vector<double> shifted = model.parametersOf(moved);
+  const double* movedParameters[2] = {shifted.data(), zero.data()};
+  ASSERT_TRUE(cost.Evaluate(movedParameters, &residual, nullptr));
+  EXPECT_NEAR(residual, 3.0 * 16.0, 1e-6);
+  global::HingePlaneCost nearest(skeleton, model, axes, 0, 3.0, false);
+  ASSERT_TRUE(nearest.Evaluate(movedParameters, &residual, nullptr));
+  EXPECT_NEAR(residual, 3.0 * 8.0, 1e-6);
 }

@@ -298,6 +298,14 @@ TEST(GlobalStage, SettingsJsonCarriesTheSlidingModelAndRejectsUnknownOnes) {
   settings.priorNoiseMm = 6.5;
   EXPECT_EQ(globalSettingsFromProject(globalSettingsToJson(settings), "p.skelfit").priorNoiseMm,
             6.5);
+  // The hinges midway along their axes: the default; a project written before keeps the point
+  // nearest the parent joint, one written since what it stored.
+  EXPECT_TRUE(globalSettingsFromJson("{}", "p.skelfit").hingesMidway);
+  EXPECT_FALSE(globalSettingsFromProject(R"({"free_offsets": true})", "p.skelfit").hingesMidway);
+  EXPECT_TRUE(globalSettingsFromProject(globalSettingsToJson(GlobalSettings{}), "p.skelfit")
+                  .hingesMidway);
+  settings.hingesMidway = false;
+  EXPECT_FALSE(globalSettingsFromJson(globalSettingsToJson(settings), "p.skelfit").hingesMidway);
   for (const char* bad : {R"({"soft_tissue_weight": -1})", R"({"marker_prior": -0.5})",
                           R"({"landmark_tolerance_mm": -1})", R"({"offset_prior": -1})",
                           R"({"artefact_sd_factor": -1})", R"({"prior_noise_mm": -1})"}) {

@@ -112,7 +112,8 @@ TEST(GymZoo, KneeAxisIsTiltedAndItsCentreIsTheAxisPointNearestTheHip) {
     const GymTrial zoo = generateGym(options);
     options.actor = GymActor::kTemplate;
     const GymTrial plain = generateGym(options);
-    for (const char* name : {"LeftLeg", "RightLeg"}) {
+    for (const std::string side : {"Left", "Right"}) {
+      const std::string name = side + "Leg";
       const SkeletonTemplate& z = zoo.truth.skeleton;
       const Articulation& knee = z.articulation(z.find(name));
       const Articulation& before = plain.truth.skeleton.articulation(z.find(name));
@@ -122,10 +123,12 @@ TEST(GymZoo, KneeAxisIsTiltedAndItsCentreIsTheAxisPointNearestTheHip) {
       const double tilt = angleBetween(axis, templateAxis) / kDegree;
       EXPECT_GE(tilt, 1.0 - 1e-9) << name << " seed " << seed;
       EXPECT_LE(tilt, 5.0 + 1e-9) << name << " seed " << seed;
-      // The hip-to-knee bone is perpendicular to the tilted axis: the knee (the joint, the truth's
-      // centre) is the point of the axis nearest the hip centre.
+      // The knee (the joint, the truth's centre) is the point of the tilted axis midway between
+      // the hip and ankle centres along it: the hip-to-knee and the knee-to-ankle bones have the
+      // same component along the axis.
       const Eigen::Vector3d bone = knee.lengthScale * knee.restTranslation;
-      EXPECT_LT(std::abs(bone.dot(axis)), 1e-9 * bone.norm()) << name;
+      const Eigen::Vector3d shank = knee.restRotation * boneOf(z, side + "Foot");
+      EXPECT_LT(std::abs(bone.dot(axis) - shank.dot(axis)), 1e-9 * bone.norm()) << name;
     }
     // The shank is physically unchanged: knee joint plus ankle offset is the template's ankle.
     for (const char* side : {"Left", "Right"}) {
@@ -486,8 +489,8 @@ TEST(GymZoo, PriorsWeakenedToTheMeasuredResidualFreeANoiseOnlyFit) {
 // leaves alike in every stretch of the gym, which the statistical part of the standard deviation
 // (the residual-noise covariance or the sandwich over stretches) cannot see. The artefact part,
 // artefact_sd_factor times the residual RMS of the markers around the bone, covers it. On this
-// zoo actor (12 mm artefact, Y-up lab) the statistical part alone puts 1 of the 8 limb bones
-// within 2 SD of the truth and the whole 8 (measured; over the zoo see the README).
+// zoo actor (12 mm artefact, Y-up lab) the statistical part alone puts 4 of the 8 limb bones
+// within 2 SD of the truth and the whole 7 (measured; over the zoo see the README).
 TEST(GymZoo, BoneStandardDeviationsCoverTheSkinArtefactsBias) {
   const GymTrial gym = generateGym(zooGymOptions(5));
   const GlobalSettings settings;
@@ -528,5 +531,5 @@ TEST(GymZoo, BoneStandardDeviationsCoverTheSkinArtefactsBias) {
   std::printf("within 2 SD: %d of 8 (the statistical part alone: %d)\n", withinTotal,
               withinStatistical);
   EXPECT_GE(withinTotal, 7);
-  EXPECT_LE(withinStatistical, 3);
+  EXPECT_LE(withinStatistical, 4);
 }

@@ -337,6 +337,17 @@ TEST(LocalSettings, JsonRoundTripAndValidation) {
   EXPECT_NE(why.find("noisyWeight"), std::string::npos);
   EXPECT_THROW(localSettingsFromJson("{\"passes\": 0}", "settings.json"), InputError);
   EXPECT_THROW(localSettingsFromJson("{not json", "settings.json"), InputError);
+  // Hinges midway along their axes: the default; a project written before the setting keeps the
+  // point nearest the parent joint, one written since what it stored.
+  EXPECT_TRUE(LocalSettings{}.hingesMidway);
+  EXPECT_TRUE(localSettingsFromJson("{}", "settings.json").hingesMidway);
+  EXPECT_FALSE(localSettingsFromProject("{\"passes\": 2}", "actor.skelfit").hingesMidway);
+  EXPECT_TRUE(localSettingsFromProject(localSettingsToJson(LocalSettings{}), "actor.skelfit")
+                  .hingesMidway);
+  LocalSettings nearest;
+  nearest.hingesMidway = false;
+  EXPECT_FALSE(localSettingsFromJson(localSettingsToJson(nearest), "test").hingesMidway);
+  EXPECT_THROW(localSettingsFromProject("{not json", "actor.skelfit"), InputError);
 }
 
 // Exact copies of markers (HDM05's unlabelled `*0`, `*1`, `*2` repeat three markers sample for

@@ -572,9 +572,25 @@ bool MarkerCost::Evaluate(double const* const* parameters, double* residuals,
   return true;
 }
 
+int hingeChild(const SkeletonTemplate& skeleton, const OffsetModel& model, int articulation) {
+  int found = -1;
+  for (int child : skeleton.children(articulation)) {
+    if (model.terms[child].empty()) continue;
+    if (found >= 0) return -1;
+    found = child;
+  }
+  return found;
+}
+
 HingePlaneCost::HingePlaneCost(const SkeletonTemplate& skeleton, const OffsetModel& model,
-                               const AxisModel& axes, int axisIndex, double lambda)
-    : skeleton_(skeleton), model_(model), axes_(axes), index_(axisIndex), lambda_(lambda) {
+                               const AxisModel& axes, int axisIndex, double lambda,
+                               bool midway)
+    : skeleton_(skeleton),
+      model_(model),
+      axes_(axes),
+      index_(axisIndex),
+      child_(midway ? hingeChild(skeleton, model, axes.axes[axisIndex].articulation) : -1),
+      lambda_(lambda) {
   set_num_residuals(1);
   mutable_parameter_block_sizes()->push_back(model.count);
   mutable_parameter_block_sizes()->push_back(axes.count);
@@ -585,19 +601,27 @@ bool HingePlaneCost::Evaluate(double const* const* parameters, double* residuals
   const int j = axes_.axes[index_].articulation;
   const Eigen::Matrix3d rest = skeleton_.articulation(j).restRotation.toRotationMatrix();
   const Eigen::Vector3d t = model_.offset(skeleton_, j, parameters[0]);
-  const Eigen::Vector3d axis = rest * axes_.axis(index_, parameters[1]);
-  residuals[0] = lambda_ * t.dot(axis);
+  const Eigen::Vector3d own = axes_.axis(index_, parameters[1]);  // the hinge segment's frame
+  const Eigen::Vector3d axis = rest * own;                         // the parent's frame
+  const Eigen::Vector3d c =
+      child_ >= 0 ? model_.offset(skeleton_, child_, parameters[0]) : Eigen::Vector3d::Zero();
+  residuals[0] = lambda_ * (t.dot(axis) - c.dot(own));
   if (!jacobians) return true;
   if (jacobians[0]) {
     std::fill(jacobians[0], jacobians[0] + model_.count, 0.0);
     for (const OffsetModel::Term& term : model_.terms[j]) {
       jacobians[0][term.parameter] += lambda_ * term.basis.dot(axis);
     }
+    if (child_ >= 0) {
+      for (const OffsetModel::Term& term : model_.terms[child_]) {
+        jacobians[0][term.parameter] -= lambda_ * term.basis.dot(own);
+      }
+    }
   }
   if (jacobians[1]) {
     std::fill(jacobians[1], jacobians[1] + axes_.count, 0.0);
-    const Eigen::Matrix<double, 1, 2> d =
-        lambda_ * t.transpose() * rest * axes_.axisJacobian(index_, parameters[1]);
+    const Eigen::Matrix<double, 1, 2> d = lambda_ * (t.transpose() * rest - c.transpose()) *
+                                          axes_.axisJacobian(index_, parameters[1]);
     const int parameter = axes_.axes[index_].parameter;
     jacobians[1][parameter] = d(0);
     jacobians[1][parameter + 1] = d(1);

@@ -153,7 +153,8 @@ OffsetModel offsetModel(const SkeletonTemplate& skeleton, bool symmetric, bool f
 ///    joint (its place along the axis is a gauge); the axis itself stays where the template
 ///    puts it in the parent's frame, and the parent frame turns to meet the actor's axis (with
 ///    a fitted axis, AxisModel, offsetModel() frees the offset in 3-D instead and
-///    HingePlaneCost holds it on the plane normal to the fitted axis);
+///    HingePlaneCost holds it midway along the fitted axis between the parent and the child
+///    joint, or on the plane through the parent joint normal to it);
 ///  - a bone to a segment with neither markers nor children (the toes) keeps its length only;
 ///  - every other joint is free in 3-D: the lumbar pivot, the neck and the sternoclavicular
 ///    joints, each gleno-humeral joint from its clavicle, the elbow in the upper arm (a carrying
@@ -224,13 +225,27 @@ class FramePriorCost : public ceres::CostFunction {
   std::vector<Eigen::Quaterniond> restBall_;
 };
 
-/// A hinge's joint is the point of its axis nearest the parent joint: with a fitted axis, the
-/// residual lambda (t_j(theta) . R_j a(phi)), t_j the hinge's offset and R_j its rest rotation
-/// (the axis in the parent's frame). Blocks {theta (model.count), phi (axes.count)}.
+/// The child joint that places a hinge's joint along its fitted axis: the hinge segment's one
+/// child whose offset the model fits (the knee's ankle), or -1 when it has none or several.
+int hingeChild(const SkeletonTemplate& skeleton, const OffsetModel& model, int articulation);
+
+/// Where a hinge's joint lies along its fitted axis (a gauge: moving it along the axis with the
+/// child segment's content moved back changes no marker). With a child joint c (hingeChild),
+/// the joint is midway along the axis between the parent joint and the child joint (the knee
+/// between the hip and the ankle), the residual
+///
+///   lambda (t_j(theta) . R_j a(phi) - t_c(theta) . a(phi)),
+///
+/// t_j the hinge's offset in the parent's frame, R_j its rest rotation, t_c the child's offset
+/// in the hinge segment's frame (where a(phi) is): the point where the axis meets the line from
+/// hip to ankle of the extended leg, so an error of the fitted axis's direction hardly moves it
+/// (the levers of the thigh and the shank cancel). Without a child joint the joint is the point
+/// of the axis nearest the parent joint, lambda (t_j . R_j a); so too with `midway` false.
+/// Blocks {theta (model.count), phi (axes.count)}.
 class HingePlaneCost : public ceres::CostFunction {
  public:
   HingePlaneCost(const SkeletonTemplate& skeleton, const OffsetModel& model,
-                 const AxisModel& axes, int axisIndex, double lambda);
+                 const AxisModel& axes, int axisIndex, double lambda, bool midway = true);
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
 
@@ -239,6 +254,7 @@ class HingePlaneCost : public ceres::CostFunction {
   const OffsetModel& model_;
   const AxisModel& axes_;
   int index_;
+  int child_;
   double lambda_;
 };
 

@@ -248,6 +248,7 @@ std::string globalSettingsToJson(const GlobalSettings& s) {
   j["free_offsets"] = s.freeOffsets;
   j["offset_prior"] = s.offsetPriorWeight;
   j["fit_axes"] = s.fitAxes;
+  j["hinges_midway"] = s.hingesMidway;
   j["artefact_sd_factor"] = s.artefactSdFactor;
   j["prior_noise_mm"] = s.priorNoiseMm;
   return j.dump(2);
@@ -290,6 +291,7 @@ GlobalSettings globalSettingsFromObject(const nlohmann::ordered_json& j, GlobalS
     s.freeOffsets = j.value("free_offsets", s.freeOffsets);
     s.offsetPriorWeight = j.value("offset_prior", s.offsetPriorWeight);
     s.fitAxes = j.value("fit_axes", s.fitAxes);
+    s.hingesMidway = j.value("hinges_midway", s.hingesMidway);
     s.artefactSdFactor = j.value("artefact_sd_factor", s.artefactSdFactor);
     s.priorNoiseMm = j.value("prior_noise_mm", s.priorNoiseMm);
     const std::string sliding = j.value("sliding_markers", std::string("none"));
@@ -318,6 +320,7 @@ GlobalSettings globalSettingsFromProject(const std::string& json, const std::str
   const nlohmann::ordered_json j = parseGlobalSettings(json, source);
   GlobalSettings defaults;
   if (!j.contains("prior_noise_mm")) defaults.priorNoiseMm = 0.0;
+  if (!j.contains("hinges_midway")) defaults.hingesMidway = false;
   return globalSettingsFromObject(j, defaults, source);
 }
 
@@ -424,9 +427,10 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   }
   auto applyScales = [&]() { offsets.apply(scales.data(), &skeleton); };
   applyScales();
-  // Per hinge with a fitted axis, the row r of r . (theta, d phi) = t_j(theta) . (its axis in the
-  // parent's frame) linearised at the current axes (t_j . R_j a(phi + d phi) ~ t_j . R_j a +
-  // t_j0 . R_j da/dphi d phi): zero on the plane normal to the axis.
+  // Per hinge with a fitted axis, the row r of r . (theta, d phi) = t_j(theta) . R_j a -
+  // t_c(theta) . a (global::HingePlaneCost: zero with the joint midway along the axis between the
+  // parent joint and the child joint c) linearised at the current axes (a(phi + d phi) ~ a +
+  // da/dphi d phi).
   // The prior holding a fitted axis's tilts toward the template's, mm per radian per frame: the
   // offsets' prior times the hinge's bone length.
   // Every prior's weight is multiplied by priorScale (1 until the calibration has measured the
@@ -445,14 +449,22 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
       const auto& axis = axes.axes[i];
       const Articulation& a = skeleton.articulation(axis.articulation);
       const Eigen::Matrix3d rest = a.restRotation.toRotationMatrix();
-      const Eigen::Vector3d direction = rest * a.dofs[0].axis;
+      const Eigen::Vector3d own = a.dofs[0].axis;
+      const Eigen::Vector3d direction = rest * own;
       Eigen::VectorXd row = Eigen::VectorXd::Zero(groupCount + axes.count);
       for (const auto& term : offsets.terms[axis.articulation]) {
         row[term.parameter] += term.basis.dot(direction);
       }
+      const int child =
+          settings.hingesMidway ? global::hingeChild(skeleton, offsets, axis.articulation) : -1;
+      Eigen::Vector3d c = Eigen::Vector3d::Zero();
+      if (child >= 0) {
+        for (const auto& term : offsets.terms[child]) row[term.parameter] -= term.basis.dot(own);
+        c = offsets.offset(skeleton, child, scales.data());
+      }
       const Eigen::Vector3d t = offsets.offset(skeleton, axis.articulation, scales.data());
-      const Eigen::Matrix<double, 1, 2> d =
-          t.transpose() * rest * axes.axisJacobian(static_cast<int>(i), phi.data());
+      const Eigen::Matrix<double, 1, 2> d = (t.transpose() * rest - c.transpose()) *
+                                            axes.axisJacobian(static_cast<int>(i), phi.data());
       row[groupCount + axis.parameter] = d(0);
       row[groupCount + axis.parameter + 1] = d(1);
       rows.push_back(row);
@@ -821,7 +833,8 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
         for (size_t i = 0; i < axes.axes.size(); ++i) {
           problem.AddResidualBlock(
               new global::HingePlaneCost(skeleton, offsets, axes, static_cast<int>(i),
-                                         kHingePlaneWeight * std::sqrt(double(calibration.size()))),
+                                         kHingePlaneWeight * std::sqrt(double(calibration.size())),
+                                         settings.hingesMidway),
               nullptr, {scales.data(), phi.data()});
         }
         for (int p = 0; p < axes.count; ++p) {

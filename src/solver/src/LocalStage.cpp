@@ -84,6 +84,7 @@ std::string localSettingsToJson(const LocalSettings& s) {
   j["densityCells"] = s.densityCells;
   j["planarityThreshold"] = s.planarityThreshold;
   j["templateHinges"] = s.templateHinges;
+  j["hingesMidway"] = s.hingesMidway;
   j["virtualReferentialWeight"] = s.virtualReferentialWeight;
   j["virtualPrecisionMm"] = s.virtualPrecisionMm;
   j["passes"] = s.passes;
@@ -156,6 +157,7 @@ LocalSettings localSettingsFromJson(const std::string& text, const std::string& 
     get(j, "densityCells", s.densityCells);
     get(j, "planarityThreshold", s.planarityThreshold);
     get(j, "templateHinges", s.templateHinges);
+    get(j, "hingesMidway", s.hingesMidway);
     get(j, "virtualReferentialWeight", s.virtualReferentialWeight);
     get(j, "virtualPrecisionMm", s.virtualPrecisionMm);
     get(j, "passes", s.passes);
@@ -186,6 +188,13 @@ LocalSettings localSettingsFromJson(const std::string& text, const std::string& 
   }
   std::string why;
   if (!s.isValid(&why)) throw InputError(ErrorKind::kInvalid, source, why);
+  return s;
+}
+
+LocalSettings localSettingsFromProject(const std::string& text, const std::string& source) {
+  LocalSettings s = localSettingsFromJson(text, source);  // throws on a bad document
+  const nlohmann::ordered_json j = parseJsonDocument(text, source);
+  if (j.is_object() && !j.contains("hingesMidway")) s.hingesMidway = false;
   return s;
 }
 
@@ -226,6 +235,7 @@ class JointEstimator {
       }
     }
     joints_.resize(skeleton.articulationCount());
+    referentialsOf_.resize(skeleton.articulationCount());
     for (int a = 0; a < skeleton.articulationCount(); ++a) {
       joints_[a].articulation = a;
       joints_[a].name = skeleton.articulation(a).name;
@@ -249,6 +259,7 @@ class JointEstimator {
       }
       estimateRoot();
     }
+    if (settings_.hingesMidway) placeHingesMidway();
     return joints_;
   }
 
@@ -553,6 +564,32 @@ class JointEstimator {
       }
     }
     if (directions.empty()) return;
+    referentialsOf_[j] = frames;
+    combinePositions(j, directions, frames);
+    joint.method = "fit";
+    joint.hinge = false;
+    double inverse = 0.0;
+    joint.arcDegrees = 0.0;
+    for (const JointDirection& d : directions) {
+      joint.hinge = joint.hinge || d.hingeAxis.squaredNorm() > 0.0;
+      for (const CentreFit& fit : d.fits) {
+        if (!(fit.weight > 0.0)) continue;
+        joint.arcDegrees = std::max(joint.arcDegrees, fit.fit.arcDegrees);
+        if (std::isfinite(fit.fit.precision) && fit.fit.precision > 0.0) {
+          inverse += 1.0 / (fit.fit.precision * fit.fit.precision);
+        }
+      }
+    }
+    joint.precision =
+        inverse > 0.0 ? 1.0 / std::sqrt(inverse) : std::numeric_limits<double>::infinity();
+    joint.directions = std::move(directions);
+  }
+
+  // Joint j's positions per frame, coverage and spread from its directions in their
+  // referentials.
+  void combinePositions(int j, const std::vector<JointDirection>& directions,
+                        const std::vector<const Referential*>& frames) {
+    JointEstimate& joint = joints_[j];
     bool gaugeFixed = false;
     for (const JointDirection& d : directions)
       gaugeFixed = gaugeFixed || d.hingeAxis.squaredNorm() > 0.0;
@@ -600,23 +637,45 @@ class JointEstimator {
     }
     joint.coverage = static_cast<double>(known) / std::max(1, count);
     joint.rmsSpread = spreadWeight > 0.0 ? std::sqrt(spreadSum / spreadWeight) : 0.0;
-    joint.method = "fit";
-    joint.hinge = false;
-    double inverse = 0.0;
-    joint.arcDegrees = 0.0;
-    for (const JointDirection& d : directions) {
-      joint.hinge = joint.hinge || d.hingeAxis.squaredNorm() > 0.0;
-      for (const CentreFit& fit : d.fits) {
-        if (!(fit.weight > 0.0)) continue;
-        joint.arcDegrees = std::max(joint.arcDegrees, fit.fit.arcDegrees);
-        if (std::isfinite(fit.fit.precision) && fit.fit.precision > 0.0) {
-          inverse += 1.0 / (fit.fit.precision * fit.fit.precision);
-        }
+  }
+
+  // A hinge's place along its axis is a gauge: neither segment's markers see it, and
+  // fitDirection puts it at the axis's point nearest the parent joint. With its parent and one
+  // child joint estimated, it is moved along the axis to midway between them (the knee between
+  // the hip and the ankle, global::HingePlaneCost's convention): where the axis meets the line
+  // from the hip to the ankle of the extended leg. The point nearest the hip moves with the
+  // fitted axis's direction error times the thigh's length; this one hardly moves, the levers of
+  // the thigh and the shank cancelling.
+  void placeHingesMidway() {
+    for (int j = 0; j < skeleton_.articulationCount(); ++j) {
+      JointEstimate& joint = joints_[j];
+      const int parent = skeleton_.articulation(j).parent;
+      if (!joint.estimated() || !joint.hinge || joint.method != "fit" || parent < 0 ||
+          !joints_[parent].estimated() ||
+          referentialsOf_[j].size() != joint.directions.size()) {
+        continue;
       }
+      int child = -1;
+      for (int c : skeleton_.children(j)) {
+        if (!joints_[c].estimated()) continue;
+        child = child == -1 ? c : -2;
+      }
+      if (child < 0) continue;
+      bool moved = false;
+      for (size_t d = 0; d < joint.directions.size(); ++d) {
+        JointDirection& direction = joint.directions[d];
+        if (direction.hingeAxis.squaredNorm() == 0.0) continue;
+        Eigen::Vector3d above, below;
+        if (!referencePoint(&joints_[parent].positions, *referentialsOf_[j][d], &above) ||
+            !referencePoint(&joints_[child].positions, *referentialsOf_[j][d], &below)) {
+          continue;
+        }
+        const Eigen::Vector3d u = direction.hingeAxis.normalized();
+        direction.local += u * u.dot(0.5 * (above + below) - direction.local);
+        moved = true;
+      }
+      if (moved) combinePositions(j, joint.directions, referentialsOf_[j]);
     }
-    joint.precision =
-        inverse > 0.0 ? 1.0 / std::sqrt(inverse) : std::numeric_limits<double>::infinity();
-    joint.directions = std::move(directions);
   }
 
   // The root joint: midpoint of its symmetric children.
@@ -656,6 +715,8 @@ class JointEstimator {
   std::vector<std::vector<int>> markersOf_;
   std::vector<JointEstimate> joints_;
   std::vector<JointEstimate> virtuals_;
+  // Per joint, the referentials of its directions (owned by cache_).
+  std::vector<std::vector<const Referential*>> referentialsOf_;
   int pass_ = 0;
   std::map<std::string, std::unique_ptr<Referential>> cache_;
 };

@@ -25,7 +25,7 @@ SolverSettings solverSettingsOf(const Project& project) {
   SolverSettings settings;
   const std::string source = project.file.string();
   if (!project.solver.local.empty()) {
-    settings.local = localSettingsFromJson(project.solver.local, source);
+    settings.local = localSettingsFromProject(project.solver.local, source);
   }
   if (!project.solver.global.empty()) {
     settings.global = globalSettingsFromProject(project.solver.global, source);

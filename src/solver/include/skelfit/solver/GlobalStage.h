@@ -156,9 +156,17 @@ struct GlobalSettings {
   double offsetPriorWeight = 0.01;
   /// With freeOffsets: the hinges' axes (the knees') are fitted too, two tilt angles each in the
   /// hinge's frame (global::AxisModel), held toward the template's by offsetPriorWeight (mm per
-  /// radian of tilt, times the bone's length); each hinge's joint stays the point of its fitted
-  /// axis nearest the parent joint.
+  /// radian of tilt, times the bone's length); each hinge's joint is held where hingesMidway
+  /// says along its fitted axis.
   bool fitAxes = true;
+  /// With fitAxes: each hinge's joint is held midway along its fitted axis between its parent
+  /// joint and its one child joint (the knee between the hip and the ankle; global::
+  /// HingePlaneCost), where the axis meets the line from hip to ankle of the extended leg, so an
+  /// error of the axis's direction hardly moves it. false: the axis's point nearest the parent
+  /// joint, which moves by that error times the thigh's length (on the zoo's 12 mm artefact
+  /// gyms, knees 12.4 / 11.3 mm RMS from the truth against 6.3 / 5.9 mm midway). Projects
+  /// written before the setting existed keep false (globalSettingsFromProject).
+  bool hingesMidway = true;
   /// kappa: the part of a bone's standard deviation that the skin artefact's bias adds, kappa
   /// times the marker residual RMS (after the fit) of the markers on the bone's segment and its
   /// two neighbours (0: the statistical part alone). The artefact moves the joint centres alike

@@ -24,7 +24,9 @@
 // instead: the parent joint's centre expressed in the same referential. Convention: ball joints and
 // joints whose DOF axes meet (hip, ankle, elbow flex + twist, wrist, gleno-humeral) are their
 // centre of rotation; a hinge (knee) is the point of its axis nearest the parent joint's centre
-// (the hip), which fixes the gauge freedom along the axis. Each direction gives a point fixed in
+// (the hip), which fixes the gauge freedom along the axis, and once every joint is estimated
+// (LocalSettings::hingesMidway) the point of its axis midway between the parent joint and its one
+// child joint (the hip and the ankle), which an error of the axis's direction hardly moves. Each direction gives a point fixed in
 // its referential, mapped to the lab in every frame where the referential can be had; the per-frame
 // joint is the mean of the directions available in that frame weighted by their matrices sum_k W_k
 // rotated into the lab.
@@ -98,6 +100,12 @@ struct LocalSettings {
   double planarityThreshold = 0.08;
   /// Joints with a single DOF in the template are fitted as hinges whatever their planarity.
   bool templateHinges = true;
+  /// A hinge's joint (the knee) is put midway along its axis between its parent joint and its
+  /// one child joint (the hip and the ankle): where the axis meets the line from hip to ankle of
+  /// the extended leg. false: the axis's point nearest the parent joint, whose place moves with
+  /// the fitted axis's direction error times the thigh's length (projects written before the
+  /// setting existed keep it; localSettingsFromProject).
+  bool hingesMidway = true;
   /// Relative weight of directions whose referential uses virtual markers, 0..1.
   double virtualReferentialWeight = 0.5;
   /// A referential is trusted as much as its virtual markers: its directions are further
@@ -127,6 +135,10 @@ struct LocalSettings {
 std::string localSettingsToJson(const LocalSettings& settings);
 /// Parses settings; missing keys keep their defaults. Throws InputError (kInvalid) on bad JSON.
 LocalSettings localSettingsFromJson(const std::string& json, const std::string& source);
+/// The local settings a project file stores: as localSettingsFromJson, except that a project
+/// written before a setting existed keeps the behaviour it was fitted with (no hingesMidway:
+/// false), so that reopening and refitting it gives the same skeleton.
+LocalSettings localSettingsFromProject(const std::string& json, const std::string& source);
 
 /// One marker trajectory fitted around a joint.
 struct CentreFit {
