@@ -112,3 +112,54 @@ TEST(FitProject, AProjectWrittenBeforeThePriorScaleKeepsFixedPriors) {
   EXPECT_NE(readFileBytes(directory / "first" / "joints.csv"),
             readFileBytes(directory / "old" / "joints.csv"));
 }
+
+// A project written before the knees were held midway along their axes (no hinges_midway in its
+// global settings, no hingesMidway in its local ones) keeps them at the axis' point nearest the
+// hip; one written since holds them midway. On a zoo actor, whose knee axes are tilted 1-5
+// degrees, midway is where the truth puts them (noise only: 0.6 mm RMS).
+TEST(FitProject, AProjectWrittenBeforeTheMidwayKneesKeepsTheKneeNearestTheHip) {
+  const std::filesystem::path directory = scratchDirectory("fit-project-midway");
+  GymOptions options = zooGymOptions(2, 10.0);
+  makeNoiseOnly(&options);
+  const GymTrial gym = generateGym(options);
+  writeC3d(gym.trial, directory / "gym.c3d");
+  const std::string project = (directory / "actor.skelfit").string();
+  const CommandResult first = runSkelfit({"fit", (directory / "gym.c3d").string(), "--project",
+                                          project, "--out", (directory / "midway").string()});
+  ASSERT_EQ(first.exitCode, 0) << first.standardError;
+  auto document = nlohmann::json::parse(readFileBytes(project));
+  EXPECT_EQ(document["solver"]["global"]["hinges_midway"], true);
+  EXPECT_EQ(document["solver"]["local"]["hingesMidway"], true);
+  document["solver"]["global"].erase("hinges_midway");
+  document["solver"]["local"].erase("hingesMidway");
+  writeFileBytes(directory / "old.skelfit", document.dump(2));
+  const CommandResult old = runSkelfit({"fit", "--project", (directory / "old.skelfit").string(),
+                                        "--out", (directory / "nearest").string()});
+  ASSERT_EQ(old.exitCode, 0) << old.standardError;
+  const auto report = nlohmann::json::parse(readFileBytes(directory / "nearest" / "report.json"));
+  EXPECT_EQ(report["global"]["settings"]["hinges_midway"], false);
+  // Each knee's RMS distance from the truth's over the trial.
+  auto kneeRms = [&](const std::string& run, const char* knee) {
+    std::vector<std::string> names;
+    const auto joints = readJointsCsv(directory / run / "joints.csv", &names);
+    const int j = gym.truth.skeleton.find(knee);
+    double squares = 0.0;
+    int frames = 0;
+    for (size_t f = 0; f < joints.size(); ++f) {
+      if (!joints[f][j].allFinite()) continue;
+      squares += (joints[f][j] - gym.truth.joints[f][j]).squaredNorm();
+      ++frames;
+    }
+    EXPECT_GT(frames, 0) << run;
+    return std::sqrt(squares / std::max(frames, 1));
+  };
+  for (const char* knee : {"LeftLeg", "RightLeg"}) {
+    const double midway = kneeRms("midway", knee), nearest = kneeRms("nearest", knee);
+    std::printf("%s: %.2f mm midway, %.2f mm at the point nearest the hip\n", knee, midway,
+                nearest);
+    EXPECT_LT(midway, 2.0) << knee;
+    // This actor's left knee axis is tilted so that its point nearest the hip is 21 mm from the
+    // midway one (the right one's tilt, about the limb, moves it 1 mm).
+    if (std::string(knee) == "LeftLeg") EXPECT_GT(nearest, 15.0) << knee;
+  }
+}

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <iterator>
+#include <limits>
 
 #include "GymGenerator.h"
 #include "skelfit/core/Resources.h"
@@ -106,7 +107,7 @@ TEST(GymZoo, JointPlacementMovesWithinTheStatedBounds) {
   EXPECT_GT(largestShoulder, 15.0);
 }
 
-TEST(GymZoo, KneeAxisIsTiltedAndItsCentreIsTheAxisPointNearestTheHip) {
+TEST(GymZoo, KneeAxisIsTiltedAndItsCentreIsMidwayBetweenHipAndAnkle) {
   for (unsigned seed = 1; seed <= 8; ++seed) {
     GymOptions options = zooOptions(seed);
     const GymTrial zoo = generateGym(options);
@@ -316,24 +317,23 @@ TEST(GymZoo, PresetsAndInvalidHeading) {
   EXPECT_THROW(generateGym(options), std::invalid_argument);
 }
 
-// The truth's joint centres follow the solver's conventions (the knee on its tilted axis nearest
-// the hip, the root midway between the hips, elbow and wrist where their axes meet): the local
-// stage, which fits centres of rotation to the markers without the template's geometry, finds
-// them on a noise-only zoo gym to about a millimetre (0.3-1.0 mm on seed 2 of 20 s, whose left
-// knee sits 25.6 mm along its tilted axis from where an untilted axis would put it; the
-// gleno-humeral centres, which one acromion marker pins, 4-5 mm, are not checked).
+// The truth's joint centres follow the solver's conventions (the knee on its tilted axis midway
+// between the hip and the ankle, the root midway between the hips, elbow and wrist where their
+// axes meet): the local stage, which fits centres of rotation to the markers without the
+// template's geometry, finds them on a noise-only zoo gym to about a millimetre (0.3-1.0 mm on
+// seed 2 of 20 s; the gleno-humeral centres, which one acromion marker pins, 4-5 mm, are not
+// checked). With hingesMidway off it leaves the knees at their axis' point nearest the hip: seed
+// 2's left knee 25.9 mm from the truth's along its tilted axis.
 TEST(GymZoo, LocalStageFindsTheTruthsJointCentresOnANoiseOnlyGym) {
   GymOptions options = zooOptions(2, 20.0);
   options.noiseMm = 0.2;
   const GymTrial gym = generateGym(options);
   LocalSettings settings;
   settings.adjustment.threads = 2;
-  const LocalResult local =
-      runLocalStage(gym.trial, loadTemplate("humanoid"), loadMarkerSet("cmu41"), settings);
-  for (const char* name : {"Hips", "LeftUpLeg", "RightUpLeg", "LeftLeg", "RightLeg", "LeftFoot",
-                           "RightFoot", "LeftForeArm", "RightForeArm", "LeftHand", "RightHand"}) {
+  auto rmsOf = [&](const LocalResult& local, const char* name) {
     const JointEstimate* joint = local.joint(name);
-    ASSERT_NE(joint, nullptr) << name;
+    EXPECT_NE(joint, nullptr) << name;
+    if (!joint) return std::numeric_limits<double>::infinity();
     double squares = 0.0;
     int frames = 0;
     for (int f = 0; f < gym.trial.frameCount(); ++f) {
@@ -341,18 +341,29 @@ TEST(GymZoo, LocalStageFindsTheTruthsJointCentresOnANoiseOnlyGym) {
       squares += (joint->positions[f] - gym.truth.joints[f][joint->articulation]).squaredNorm();
       ++frames;
     }
-    ASSERT_GT(frames, gym.trial.frameCount() / 2) << name;
-    EXPECT_LT(std::sqrt(squares / frames), 2.5) << name;
+    EXPECT_GT(frames, gym.trial.frameCount() / 2) << name;
+    return std::sqrt(squares / std::max(frames, 1));
+  };
+  const LocalResult local =
+      runLocalStage(gym.trial, loadTemplate("humanoid"), loadMarkerSet("cmu41"), settings);
+  for (const char* name : {"Hips", "LeftUpLeg", "RightUpLeg", "LeftLeg", "RightLeg", "LeftFoot",
+                           "RightFoot", "LeftForeArm", "RightForeArm", "LeftHand", "RightHand"}) {
+    EXPECT_LT(rmsOf(local, name), 2.5) << name;
   }
+  settings.hingesMidway = false;
+  const LocalResult nearest =
+      runLocalStage(gym.trial, loadTemplate("humanoid"), loadMarkerSet("cmu41"), settings);
+  EXPECT_GT(rmsOf(nearest, "LeftLeg"), 20.0);
+  EXPECT_LT(rmsOf(nearest, "LeftFoot"), 2.5);  // the ankle is no hinge
 }
 
 // With free offsets the global stage fits the knees' flexion axes. On the noise-only zoo gym whose
 // left knee axis is tilted 3.7 degrees off the template's, with the settings for data without
 // skin artefact (free offsets, no landmark prior, the offsets' prior only holding the gauges, 40
 // calibration iterations, fixed priors), the whole fit meets the noise-only targets: every joint's RMS within
-// max(local + 0.5, 1.5) mm, every limb bone within 2 mm (measured: joints 0.3-1.3 mm, bones
-// within 0.6 mm), the fitted axes in the lab within 0.33 degrees of the truth's. With the
-// template's axis the left knee lies 11.7 mm along its axis from the truth on this actor.
+// max(local + 0.5, 1.5) mm, every limb bone within 2 mm (measured: joints 0.3-0.7 mm, bones
+// within 0.5 mm), the fitted axes in the lab within 0.31 degrees of the truth's. With the
+// template's axis (fit_axes off) the left knee is 18.3 mm RMS from the truth on this actor.
 TEST(GymZoo, GlobalStageWithFreeOffsetsFitsTheTiltedKneeAxesAndMeetsTheNoiseOnlyTargets) {
   GymOptions options = zooOptions(2, 20.0);
   options.noiseMm = 0.2;
@@ -369,6 +380,7 @@ TEST(GymZoo, GlobalStageWithFreeOffsetsFitsTheTiltedKneeAxesAndMeetsTheNoiseOnly
   const LocalResult& start = whole.start;
   const GlobalResult& fit = whole.fit;
   const SkeletonTemplate& fitted = fit.skeleton;
+  double bestJoint = 1e9, worstJoint = 0.0, worstBone = 0.0, worstAxis = 0.0;
   for (const char* name : {"LeftUpLeg", "RightUpLeg", "LeftLeg", "RightLeg", "LeftFoot",
                            "RightFoot", "LeftArm", "RightArm", "LeftForeArm", "RightForeArm",
                            "LeftHand", "RightHand"}) {
@@ -390,15 +402,18 @@ TEST(GymZoo, GlobalStageWithFreeOffsetsFitsTheTiltedKneeAxesAndMeetsTheNoiseOnly
     ASSERT_GT(localFrames, 0) << name;
     const double localRms = std::sqrt(localSquares / localFrames);
     EXPECT_LE(std::sqrt(squares / frames), std::max(localRms + 0.5, 1.5)) << name;
+    bestJoint = std::min(bestJoint, std::sqrt(squares / frames));
+    worstJoint = std::max(worstJoint, std::sqrt(squares / frames));
   }
   for (const char* bone : {"LeftUpLeg-LeftLeg", "RightUpLeg-RightLeg", "LeftLeg-LeftFoot",
                            "RightLeg-RightFoot", "LeftArm-LeftForeArm", "RightArm-RightForeArm",
                            "LeftForeArm-LeftHand", "RightForeArm-RightHand"}) {
     const std::string name(bone);
     const Articulation& a = fitted.articulation(fitted.find(name.substr(name.find('-') + 1)));
-    EXPECT_LT(std::abs(a.lengthScale * a.restTranslation.norm() - gym.truth.boneLengths.at(name)),
-              2.0)
-        << bone;
+    const double error =
+        std::abs(a.lengthScale * a.restTranslation.norm() - gym.truth.boneLengths.at(name));
+    EXPECT_LT(error, 2.0) << bone;
+    worstBone = std::max(worstBone, error);
   }
   for (const char* name : {"LeftLeg", "RightLeg"}) {
     const int knee = fitted.find(name);
@@ -415,7 +430,10 @@ TEST(GymZoo, GlobalStageWithFreeOffsetsFitsTheTiltedKneeAxesAndMeetsTheNoiseOnly
       worstAngle = std::max(worstAngle, angleBetween(truthAxis, fitAxis));
     }
     EXPECT_LT(worstAngle, 0.5 * kDegree) << name;
+    worstAxis = std::max(worstAxis, worstAngle / kDegree);
   }
+  std::printf("joints %.2f-%.2f mm, worst bone %.2f mm, knee axes within %.2f degrees\n",
+              bestJoint, worstJoint, worstBone, worstAxis);
   // The report's joint offsets give each fitted axis's tilt from the template's.
   int tilted = 0;
   for (const GlobalResult::JointOffset& joint : fit.jointOffsets) {
