@@ -198,6 +198,18 @@ class AnalysisTest : public QObject {
     QCOMPARE(document()->solverSettings().global.priorNoiseMm, 10.0);
     QCOMPARE(priorNoise->value(), 10.0);
     priorNoise->setValue(8.0);
+    // The knees midway along their axes, in both stages: on by default, undoable.
+    auto* midway = editor<QCheckBox>("hingesMidway");
+    QVERIFY(midway != nullptr);
+    QVERIFY(midway->isChecked());
+    midway->setChecked(false);
+    QVERIFY(!document()->solverSettings().global.hingesMidway);
+    QVERIFY(!document()->solverSettings().local.hingesMidway);
+    stack->undo();
+    QVERIFY(document()->solverSettings().global.hingesMidway);
+    QVERIFY(document()->solverSettings().local.hingesMidway);
+    QVERIFY(midway->isChecked());
+    midway->setChecked(false);
     QCOMPARE(document()->solverSettings().global.slidingMarkers, skelfit::SlidingMarkers::kNoisy);
     QCOMPARE(document()->solverSettings().local.noisyWeight, 0.5);
     // The partition's threshold and a manual weight go into the fit too.
@@ -231,6 +243,8 @@ class AnalysisTest : public QObject {
     QCOMPARE(fit->global->calibrationFrameCount, 40);
     QCOMPARE(fit->request.global.landmarkToleranceMm, 10.0);
     QCOMPARE(fit->request.global.priorNoiseMm, 8.0);
+    QVERIFY(!fit->request.global.hingesMidway);
+    QVERIFY(!fit->request.local.hingesMidway);
     QVERIFY(fit->request.global.freeOffsets);
 
     // The same stages run directly with the same settings give the same skeleton.

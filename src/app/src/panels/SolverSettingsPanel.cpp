@@ -40,6 +40,16 @@ SolverSettingsPanel::SolverSettingsPanel(QWidget* parent) : QWidget(parent) {
       {tr("Free joint offsets"), tr("Length only")},
       [](SolverSettings& s, int index) { s.global.freeOffsets = index == 0; },
       [](const SolverSettings& s) { return s.global.freeOffsets ? 0 : 1; });
+  addFlag(
+      global, "hingesMidway", tr("Knees midway"),
+      tr("Each knee midway along its flexion axis between the hip and the ankle (where the axis "
+         "meets the hip-ankle line of the extended leg); off: the axis' point nearest the hip, as "
+         "projects saved before this setting were fitted"),
+      [](SolverSettings& s, bool on) {
+        s.global.hingesMidway = on;
+        s.local.hingesMidway = on;
+      },
+      [](const SolverSettings& s) { return s.global.hingesMidway; });
   addDouble(global, "landmarkToleranceMm", tr("Landmark tolerance (mm)"),
             tr("How far an anatomical landmark may sit from the marker set's nominal spot "
                "relative to its joint before the prior holds it"),
