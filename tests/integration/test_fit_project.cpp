@@ -160,6 +160,8 @@ TEST(FitProject, AProjectWrittenBeforeTheMidwayKneesKeepsTheKneeNearestTheHip) {
     EXPECT_LT(midway, 2.0) << knee;
     // This actor's left knee axis is tilted so that its point nearest the hip is 21 mm from the
     // midway one (the right one's tilt, about the limb, moves it 1 mm).
-    if (std::string(knee) == "LeftLeg") EXPECT_GT(nearest, 15.0) << knee;
+    if (std::string(knee) == "LeftLeg") {
+      EXPECT_GT(nearest, 15.0) << knee;
+    }
   }
 }

@@ -78,7 +78,9 @@ TEST_F(C3dHostileTest, ADataSectionCutShortIsReadUpToItsLastWholeFrame) {
   for (int f = 0; f < 9; ++f) {
     for (int m = 0; m < whole.markerCount(); ++m) {
       ASSERT_EQ(cut.isMissing(f, m), whole.isMissing(f, m));
-      if (!cut.isMissing(f, m)) EXPECT_EQ(cut.position(f, m), whole.position(f, m));
+      if (!cut.isMissing(f, m)) {
+        EXPECT_EQ(cut.position(f, m), whole.position(f, m));
+      }
     }
   }
 }
