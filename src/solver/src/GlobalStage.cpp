@@ -427,10 +427,10 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   }
   auto applyScales = [&]() { offsets.apply(scales.data(), &skeleton); };
   applyScales();
-  // Per hinge with a fitted axis, the row r of r . (theta, d phi) = t_j(theta) . R_j a -
-  // t_c(theta) . a (global::HingePlaneCost: zero with the joint midway along the axis between the
-  // parent joint and the child joint c) linearised at the current axes (a(phi + d phi) ~ a +
-  // da/dphi d phi).
+  // Per hinge with a fitted axis, the row r of r . (theta, d phi): global::HingePlaneCost's
+  // Jacobian at the current shape and axes (with lambda 1). Its residual is linear in theta, so
+  // r . theta is the condition itself, linearised in the axes (a(phi + d phi) ~ a + da/dphi
+  // d phi); the skeleton holds the current axes (AxisModel::apply).
   // The prior holding a fitted axis's tilts toward the template's, mm per radian per frame: the
   // offsets' prior times the hinge's bone length.
   // Every prior's weight is multiplied by priorScale (1 until the calibration has measured the
@@ -446,27 +446,13 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   auto hingePlaneRows = [&]() {
     std::vector<Eigen::VectorXd> rows;
     for (size_t i = 0; i < axes.axes.size(); ++i) {
-      const auto& axis = axes.axes[i];
-      const Articulation& a = skeleton.articulation(axis.articulation);
-      const Eigen::Matrix3d rest = a.restRotation.toRotationMatrix();
-      const Eigen::Vector3d own = a.dofs[0].axis;
-      const Eigen::Vector3d direction = rest * own;
-      Eigen::VectorXd row = Eigen::VectorXd::Zero(groupCount + axes.count);
-      for (const auto& term : offsets.terms[axis.articulation]) {
-        row[term.parameter] += term.basis.dot(direction);
-      }
-      const int child =
-          settings.hingesMidway ? global::hingeChild(skeleton, offsets, axis.articulation) : -1;
-      Eigen::Vector3d c = Eigen::Vector3d::Zero();
-      if (child >= 0) {
-        for (const auto& term : offsets.terms[child]) row[term.parameter] -= term.basis.dot(own);
-        c = offsets.offset(skeleton, child, scales.data());
-      }
-      const Eigen::Vector3d t = offsets.offset(skeleton, axis.articulation, scales.data());
-      const Eigen::Matrix<double, 1, 2> d = (t.transpose() * rest - c.transpose()) *
-                                            axes.axisJacobian(static_cast<int>(i), phi.data());
-      row[groupCount + axis.parameter] = d(0);
-      row[groupCount + axis.parameter + 1] = d(1);
+      const global::HingePlaneCost cost(skeleton, offsets, axes, static_cast<int>(i), 1.0,
+                                        settings.hingesMidway);
+      Eigen::VectorXd row(groupCount + axes.count);
+      const double* parameters[2] = {scales.data(), phi.data()};
+      double* jacobians[2] = {row.data(), row.data() + groupCount};
+      double residual = 0.0;
+      cost.Evaluate(parameters, &residual, jacobians);
       rows.push_back(row);
     }
     return rows;
@@ -821,7 +807,8 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
                                scales.data());
       if (axes.count > 0 && problem.HasParameterBlock(phi.data())) {
         // The axes' tilts held toward the template's (mm per radian: the bone's length), and each
-        // hinge's joint on the plane through the parent joint normal to its fitted axis.
+        // hinge's joint where HingePlaneCost puts it along its fitted axis (midway between the
+        // parent and child joints, or nearest the parent joint).
         std::vector<double> axisLambda(axes.count);
         for (const auto& axis : axes.axes) {
           const double l = axisPriorWeight(axis) * std::sqrt(double(calibration.size()));
@@ -1226,9 +1213,9 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
       normal(g, g) += l2;
       rhs[g] += l2 * startScales[g];
     }
-    // Each hinge with a fitted axis keeps its joint on the plane normal to that axis, and the
-    // axes' tilts are held toward the template's as in the calibration (the step d phi toward
-    // -phi).
+    // Each hinge with a fitted axis keeps its joint where HingePlaneCost puts it along that axis,
+    // and the axes' tilts are held toward the template's as in the calibration (the step d phi
+    // toward -phi).
     const int hingeColumns = groupCount + axisCount;
     for (const auto& row : hingePlaneRows()) {
       normal.topLeftCorner(hingeColumns, hingeColumns).noalias() +=
