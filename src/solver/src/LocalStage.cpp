@@ -109,15 +109,20 @@ std::string localSettingsToJson(const LocalSettings& s) {
   return j.dump(2);
 }
 
-LocalSettings localSettingsFromJson(const std::string& text, const std::string& source) {
-  LocalSettings s;
+namespace {
+
+nlohmann::ordered_json parseLocalSettings(const std::string& text, const std::string& source) {
   try {
-    nlohmann::ordered_json j;
-    try {
-      j = parseJsonDocument(text, source);
-    } catch (const InputError& error) {
-      throw InputError(error.kind(), source, "local settings: " + error.problem());
-    }
+    return parseJsonDocument(text, source);
+  } catch (const InputError& error) {
+    throw InputError(error.kind(), source, "local settings: " + error.problem());
+  }
+}
+
+/// Missing keys keep `s`'s values.
+LocalSettings localSettingsFromObject(const nlohmann::ordered_json& j, LocalSettings s,
+                                      const std::string& source) {
+  try {
     auto get = [](const nlohmann::json& object, const char* key, auto& value) {
       if (object.contains(key)) value = object.at(key).get<std::decay_t<decltype(value)>>();
     };
@@ -191,11 +196,17 @@ LocalSettings localSettingsFromJson(const std::string& text, const std::string& 
   return s;
 }
 
+}  // namespace
+
+LocalSettings localSettingsFromJson(const std::string& text, const std::string& source) {
+  return localSettingsFromObject(parseLocalSettings(text, source), LocalSettings{}, source);
+}
+
 LocalSettings localSettingsFromProject(const std::string& text, const std::string& source) {
-  LocalSettings s = localSettingsFromJson(text, source);  // throws on a bad document
-  const nlohmann::ordered_json j = parseJsonDocument(text, source);
-  if (j.is_object() && !j.contains("hingesMidway")) s.hingesMidway = false;
-  return s;
+  const nlohmann::ordered_json j = parseLocalSettings(text, source);
+  LocalSettings defaults;
+  if (j.is_object() && !j.contains("hingesMidway")) defaults.hingesMidway = false;
+  return localSettingsFromObject(j, defaults, source);
 }
 
 const JointEstimate* LocalResult::joint(const std::string& name) const {
