@@ -69,16 +69,8 @@ double jointRms(const std::vector<std::vector<Eigen::Vector3d>>& joints,
                 const skelfit::SkeletonTemplate& skeleton, const skelfit::test::GymTrial& truth) {
   double sum = 0.0;
   for (const char* name : kEvaluatedJoints) {
-    const int fitted = skeleton.find(name);
-    const int j = truth.truth.skeleton.find(name);
-    double squares = 0.0;
-    int frames = 0;
-    for (size_t f = 0; f < joints.size(); ++f) {
-      if (!joints[f][fitted].allFinite()) continue;
-      squares += (joints[f][fitted] - truth.truth.joints[f][j]).squaredNorm();
-      ++frames;
-    }
-    sum += std::sqrt(squares / std::max(frames, 1));
+    sum += skelfit::test::jointTrackRms(joints, skeleton.find(name), truth.truth.joints,
+                                        truth.truth.skeleton.find(name));
   }
   return sum / std::size(kEvaluatedJoints);
 }

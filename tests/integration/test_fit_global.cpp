@@ -100,15 +100,9 @@ TEST(FitGlobal, RealisticGymMeetsTheJointAndResidualTargets) {
   std::string worstJoint;
   for (const char* name : kEvaluatedJoints) {
     const int j = truth.find(name);
-    double sum = 0.0;
     int frames = 0;
-    for (size_t f = 0; f < joints.size(); ++f) {
-      if (!joints[f][j].allFinite()) continue;
-      sum += (joints[f][j] - run.gym.truth.joints[f][j]).squaredNorm();
-      ++frames;
-    }
+    const double rms = jointTrackRms(joints, j, run.gym.truth.joints, j, &frames);
     ASSERT_GT(frames, 0.95 * joints.size()) << name;
-    const double rms = std::sqrt(sum / frames);
     std::printf("  %-13s global %6.2f mm\n", name, rms);
     sumGlobal += rms;
     if (rms > worst) {

@@ -73,6 +73,30 @@ TEST(FitProject, ANewProjectNeedsATrial) {
 // The priors' weighing against the residual (prior_noise_mm) came after projects were first
 // written: a project without it is fitted again with fixed priors, as it was; a new one keeps
 // its setting, and report.json gives the residual that set the scale.
+namespace {
+
+// Writes `gym` to DIR/gym.c3d and fits it into the project DIR/actor.skelfit, outputs in DIR/OUT.
+CommandResult fitIntoProject(const GymTrial& gym, const std::filesystem::path& directory,
+                             const std::string& out) {
+  writeC3d(gym.trial, directory / "gym.c3d");
+  return runSkelfit({"fit", (directory / "gym.c3d").string(), "--project",
+                     (directory / "actor.skelfit").string(), "--out", (directory / out).string()});
+}
+
+// DIR/actor.skelfit as written before some settings existed (each {stage, key} taken out of its
+// solver settings), saved as DIR/old.skelfit and fitted again from it alone, outputs in DIR/OUT.
+CommandResult refitAsWrittenBefore(const std::filesystem::path& directory,
+                                   const std::vector<std::pair<const char*, const char*>>& keys,
+                                   const std::string& out) {
+  auto document = nlohmann::json::parse(readFileBytes(directory / "actor.skelfit"));
+  for (const auto& [stage, key] : keys) document["solver"][stage].erase(key);
+  writeFileBytes(directory / "old.skelfit", document.dump(2));
+  return runSkelfit({"fit", "--project", (directory / "old.skelfit").string(), "--out",
+                     (directory / out).string()});
+}
+
+}  // namespace
+
 TEST(FitProject, AProjectWrittenBeforeThePriorScaleKeepsFixedPriors) {
   const std::filesystem::path directory = scratchDirectory("fit-project-prior-scale");
   GymOptions options;
@@ -80,10 +104,8 @@ TEST(FitProject, AProjectWrittenBeforeThePriorScaleKeepsFixedPriors) {
   options.durationSeconds = 6.0;
   options.noiseMm = 0.3;
   const GymTrial gym = generateGym(options);
-  writeC3d(gym.trial, directory / "gym.c3d");
   const std::string project = (directory / "actor.skelfit").string();
-  const CommandResult first = runSkelfit({"fit", (directory / "gym.c3d").string(), "--project",
-                                          project, "--out", (directory / "first").string()});
+  const CommandResult first = fitIntoProject(gym, directory, "first");
   ASSERT_EQ(first.exitCode, 0) << first.standardError;
   const auto report = nlohmann::json::parse(readFileBytes(directory / "first" / "report.json"));
   const auto& global = report["global"];
@@ -98,11 +120,7 @@ TEST(FitProject, AProjectWrittenBeforeThePriorScaleKeepsFixedPriors) {
             10.0);
 
   // The same project as written before the setting existed.
-  auto document = nlohmann::json::parse(readFileBytes(project));
-  document["solver"]["global"].erase("prior_noise_mm");
-  writeFileBytes(directory / "old.skelfit", document.dump(2));
-  const CommandResult old = runSkelfit({"fit", "--project", (directory / "old.skelfit").string(),
-                                        "--out", (directory / "old").string()});
+  const CommandResult old = refitAsWrittenBefore(directory, {{"global", "prior_noise_mm"}}, "old");
   ASSERT_EQ(old.exitCode, 0) << old.standardError;
   const auto oldReport = nlohmann::json::parse(readFileBytes(directory / "old" / "report.json"));
   EXPECT_EQ(oldReport["global"]["settings"]["prior_noise_mm"].get<double>(), 0.0);
@@ -122,19 +140,13 @@ TEST(FitProject, AProjectWrittenBeforeTheMidwayKneesKeepsTheKneeNearestTheHip) {
   GymOptions options = zooGymOptions(2, 10.0);
   makeNoiseOnly(&options);
   const GymTrial gym = generateGym(options);
-  writeC3d(gym.trial, directory / "gym.c3d");
-  const std::string project = (directory / "actor.skelfit").string();
-  const CommandResult first = runSkelfit({"fit", (directory / "gym.c3d").string(), "--project",
-                                          project, "--out", (directory / "midway").string()});
+  const CommandResult first = fitIntoProject(gym, directory, "midway");
   ASSERT_EQ(first.exitCode, 0) << first.standardError;
-  auto document = nlohmann::json::parse(readFileBytes(project));
+  const auto document = nlohmann::json::parse(readFileBytes(directory / "actor.skelfit"));
   EXPECT_EQ(document["solver"]["global"]["hinges_midway"], true);
   EXPECT_EQ(document["solver"]["local"]["hingesMidway"], true);
-  document["solver"]["global"].erase("hinges_midway");
-  document["solver"]["local"].erase("hingesMidway");
-  writeFileBytes(directory / "old.skelfit", document.dump(2));
-  const CommandResult old = runSkelfit({"fit", "--project", (directory / "old.skelfit").string(),
-                                        "--out", (directory / "nearest").string()});
+  const CommandResult old = refitAsWrittenBefore(
+      directory, {{"global", "hinges_midway"}, {"local", "hingesMidway"}}, "nearest");
   ASSERT_EQ(old.exitCode, 0) << old.standardError;
   const auto report = nlohmann::json::parse(readFileBytes(directory / "nearest" / "report.json"));
   EXPECT_EQ(report["global"]["settings"]["hinges_midway"], false);
@@ -143,15 +155,10 @@ TEST(FitProject, AProjectWrittenBeforeTheMidwayKneesKeepsTheKneeNearestTheHip) {
     std::vector<std::string> names;
     const auto joints = readJointsCsv(directory / run / "joints.csv", &names);
     const int j = gym.truth.skeleton.find(knee);
-    double squares = 0.0;
     int frames = 0;
-    for (size_t f = 0; f < joints.size(); ++f) {
-      if (!joints[f][j].allFinite()) continue;
-      squares += (joints[f][j] - gym.truth.joints[f][j]).squaredNorm();
-      ++frames;
-    }
+    const double rms = jointTrackRms(joints, j, gym.truth.joints, j, &frames);
     EXPECT_GT(frames, 0) << run;
-    return std::sqrt(squares / std::max(frames, 1));
+    return rms;
   };
   for (const char* knee : {"LeftLeg", "RightLeg"}) {
     const double midway = kneeRms("midway", knee), nearest = kneeRms("nearest", knee);

@@ -83,16 +83,10 @@ double jointRms(const fs::path& jointsCsv, const GymTrial& truth) {
   for (const char* name : kEvaluatedJoints) {
     const int column =
         static_cast<int>(std::find(names.begin(), names.end(), name) - names.begin());
-    const int j = truth.truth.skeleton.find(name);
-    double squares = 0.0;
     int frames = 0;
-    for (size_t f = 0; f < joints.size(); ++f) {
-      if (!joints[f][column].allFinite()) continue;
-      squares += (joints[f][column] - truth.truth.joints[f][j]).squaredNorm();
-      ++frames;
-    }
+    sum += jointTrackRms(joints, column, truth.truth.joints, truth.truth.skeleton.find(name),
+                         &frames);
     EXPECT_GT(frames, 0.95 * joints.size()) << name;
-    sum += std::sqrt(squares / std::max(frames, 1));
   }
   return sum / std::size(kEvaluatedJoints);
 }

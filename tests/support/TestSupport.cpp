@@ -5,6 +5,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -108,6 +109,20 @@ std::vector<std::vector<Eigen::Vector3d>> readJointsCsv(const std::filesystem::p
     joints.push_back(row);
   }
   return joints;
+}
+
+double jointTrackRms(const std::vector<std::vector<Eigen::Vector3d>>& joints, int column,
+                     const std::vector<std::vector<Eigen::Vector3d>>& truth, int truthJoint,
+                     int* frames) {
+  double squares = 0.0;
+  int known = 0;
+  for (size_t f = 0; f < joints.size(); ++f) {
+    if (!joints[f][column].allFinite()) continue;
+    squares += (joints[f][column] - truth[f][truthJoint]).squaredNorm();
+    ++known;
+  }
+  if (frames) *frames = known;
+  return std::sqrt(squares / std::max(known, 1));
 }
 
 std::optional<double> parseWholeNumber(const std::string& text) {

@@ -35,6 +35,12 @@ std::vector<std::string> splitCells(const std::string& line);
 /// `names` receives the header's joint names.
 std::vector<std::vector<Eigen::Vector3d>> readJointsCsv(const std::filesystem::path& file,
                                                         std::vector<std::string>* names);
+/// RMS distance (mm) of joint `column` of per-frame joints ([frame][joint], as readJointsCsv gives
+/// them) from joint `truthJoint` of a truth's per-frame joints, over the frames where the former
+/// is known (none: 0); `frames` (may be null) receives how many those were.
+double jointTrackRms(const std::vector<std::vector<Eigen::Vector3d>>& joints, int column,
+                     const std::vector<std::vector<Eigen::Vector3d>>& truth, int truthJoint,
+                     int* frames = nullptr);
 
 /// Reads a whole file as bytes.
 std::string readFileBytes(const std::filesystem::path& file);
