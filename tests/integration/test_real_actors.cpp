@@ -195,6 +195,34 @@ TEST(RealActors, Hdm05FitStaysWithinTodaysDistanceOfTheAsf) {
   EXPECT_LE(result.rms, 8.5);
 }
 
+// The calibration reaches its minimum within its default 10 iterations on a real actor whose
+// landmarks sit far from the marker set's nominal spots: with the landmark prior's residual its
+// length |v| - tolerance rather than the vector, Gauss-Newton took every sideways move of a
+// landmark for free, the steps achieved a fifth of the predicted decrease, and 10 iterations
+// ended at 1.78 times the cost that 40 reach (1.90e5 against 1.07e5); now 1.04 times (1.00e5
+// against 9.6e4). Fixed priors (prior_noise_mm 0), so that both solve the same problem.
+TEST(RealActors, Hdm05CalibrationConvergesWithinItsIterations) {
+  const MarkerSet cmu41 = loadMarkerSet("cmu41");
+  const MarkerTrial trial =
+      markerSetMarkersOnly(readC3d(testDataFile("real/hdm05/HDM_bd_05-01_cut.c3d")), cmu41);
+  const SkeletonTemplate humanoid = loadTemplate("humanoid");
+  LocalSettings local;
+  local.adjustment.threads = 2;
+  const LocalResult localResult = runLocalStage(trial, humanoid, cmu41, local);
+  ASSERT_TRUE(localResult.adjustment.done);
+  GlobalSettings global;
+  global.threads = 2;
+  global.priorNoiseMm = 0.0;
+  global.polishIterations = 1;
+  ASSERT_EQ(global.maxIterations, 10);
+  const GlobalResult ten = runGlobalStage(trial, localResult, cmu41, global);
+  global.maxIterations = 40;
+  const GlobalResult forty = runGlobalStage(trial, localResult, cmu41, global);
+  ASSERT_GT(forty.finalCost, 0.0);
+  EXPECT_LE(forty.finalCost, ten.finalCost);
+  EXPECT_LE(ten.finalCost, 1.1 * forty.finalCost) << ten.finalCost << " vs " << forty.finalCost;
+}
+
 // HDM05's files carry three unlabelled trajectories, `*0`, `*1` and `*2`, that repeat LFWT, CLAV
 // and LFHD sample for sample. Fitted as markers of their own they doubled those markers' weight
 // and put the global stage in another basin: `skelfit fit` of the cut trial ended at a marker

@@ -124,26 +124,37 @@ TEST(GlobalModel, LandmarkPriorIsZeroWithinItsToleranceAndItsJacobianMatchesNume
   global::LandmarkPriorCost cost(model.count, model.terms[knee], Eigen::Vector3d(50, 0, 0), 10.0,
                                  2.0);
   double inside[3] = {56, -426, 3};  // 9 mm from its nominal spot: inside the tolerance
-  double residual = 1.0;
+  double residual[3] = {1.0, 1.0, 1.0};
   const double* parameters[2] = {theta.data(), inside};
-  ASSERT_TRUE(cost.Evaluate(parameters, &residual, nullptr));
-  EXPECT_EQ(residual, 0.0);
+  ASSERT_TRUE(cost.Evaluate(parameters, residual, nullptr));
+  EXPECT_EQ(Eigen::Vector3d(residual[0], residual[1], residual[2]), Eigen::Vector3d::Zero());
   double outside[3] = {50, -440, 0};  // 20 mm beyond the knee: 10 mm past the tolerance
   parameters[1] = outside;
-  ASSERT_TRUE(cost.Evaluate(parameters, &residual, nullptr));
-  EXPECT_NEAR(residual, 2.0 * 10.0, 1e-9);
+  ASSERT_TRUE(cost.Evaluate(parameters, residual, nullptr));
+  // 10 mm past the tolerance, pointing from the tolerance sphere to the landmark.
+  EXPECT_NEAR(residual[0], 0.0, 1e-9);
+  EXPECT_NEAR(residual[1], -2.0 * 10.0, 1e-9);
+  EXPECT_NEAR(residual[2], 0.0, 1e-9);
   // A longer femur moves the knee with its epicondyle: the prior does not scale with the bone.
   std::vector<double> longer = theta;
   longer[model.terms[knee][0].parameter] *= 1.2;
   double moved[3] = {50, -1.2 * 420, 0};
   const double* scaled[2] = {longer.data(), moved};
-  ASSERT_TRUE(cost.Evaluate(scaled, &residual, nullptr));
-  EXPECT_NEAR(residual, 0.0, 1e-9);
+  ASSERT_TRUE(cost.Evaluate(scaled, residual, nullptr));
+  EXPECT_NEAR(Eigen::Vector3d(residual[0], residual[1], residual[2]).norm(), 0.0, 1e-9);
   ceres::NumericDiffOptions options;
   const std::vector<const ceres::Manifold*> manifolds = {nullptr, nullptr};
   ceres::GradientChecker checker(&cost, &manifolds, options);
   ceres::GradientChecker::ProbeResults results;
+  // At a landmark off the knee's axis, so that both the part along v and the sideways part
+  // (1 - tolerance / |v|) of the Jacobian are checked.
+  double sideways[3] = {62, -437, 9};
+  parameters[1] = sideways;
   EXPECT_TRUE(checker.Probe(parameters, 1e-6, &results)) << results.error_log;
+  ASSERT_TRUE(cost.Evaluate(parameters, residual, nullptr));
+  const Eigen::Vector3d v(12, -17, 9);  // sideways - (0, -420, 0) - (50, 0, 0)
+  EXPECT_NEAR(Eigen::Vector3d(residual[0], residual[1], residual[2]).norm(),
+              2.0 * (v.norm() - 10.0), 1e-9);
 }
 
 TEST(GlobalModel, TheKneesAxesAreFittedAndNotTheMarkerFreeToes) {

@@ -726,7 +726,7 @@ LandmarkPriorCost::LandmarkPriorCost(int parameterCount,
       nominal_(nominal),
       tolerance_(tolerance),
       lambda_(lambda) {
-  set_num_residuals(1);
+  set_num_residuals(3);
   mutable_parameter_block_sizes()->push_back(parameterCount);
   mutable_parameter_block_sizes()->push_back(3);
 }
@@ -742,17 +742,26 @@ bool LandmarkPriorCost::Evaluate(double const* const* parameters, double* residu
   const Eigen::Vector3d v = excess(parameters[0], parameters[1]);
   const double distance = v.norm();
   const bool outside = distance > tolerance_;
-  residuals[0] = outside ? lambda_ * (distance - tolerance_) : 0.0;
-  const Eigen::Vector3d slope = outside ? Eigen::Vector3d(lambda_ * v / distance)
-                                        : Eigen::Vector3d::Zero();
+  // r = lambda (1 - tolerance / |v|) v: the vector from the tolerance sphere's nearest point to
+  // v, so |r| = lambda (|v| - tolerance). dr/dv = lambda ((1 - t/|v|) I + (t/|v|) u u^T).
+  Eigen::Matrix3d slope = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d r = Eigen::Vector3d::Zero();
+  if (outside) {
+    const double share = tolerance_ / distance;
+    const Eigen::Vector3d u = v / distance;
+    r = lambda_ * (1.0 - share) * v;
+    slope = lambda_ * ((1.0 - share) * Eigen::Matrix3d::Identity() + share * u * u.transpose());
+  }
+  for (int c = 0; c < 3; ++c) residuals[c] = r[c];
   if (jacobians && jacobians[0]) {
-    for (int i = 0; i < parameterCount_; ++i) jacobians[0][i] = 0.0;
-    for (const OffsetModel::Term& term : jointTerms_) {
-      jacobians[0][term.parameter] -= slope.dot(term.basis);
-    }
+    Eigen::Map<Eigen::Matrix<double, 3, Eigen::Dynamic, Eigen::RowMajor>> j(jacobians[0], 3,
+                                                                           parameterCount_);
+    j.setZero();
+    for (const OffsetModel::Term& term : jointTerms_) j.col(term.parameter) -= slope * term.basis;
   }
   if (jacobians && jacobians[1]) {
-    for (int c = 0; c < 3; ++c) jacobians[1][c] = slope[c];
+    Eigen::Map<Eigen::Matrix<double, 3, 3, Eigen::RowMajor>> j(jacobians[1]);
+    j = slope;
   }
   return true;
 }

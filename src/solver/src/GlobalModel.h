@@ -272,11 +272,15 @@ class ScalePriorCost : public ceres::CostFunction {
 
 /// Where an anatomical landmark sits relative to its nearest joint. With m the marker's position
 /// in its segment frame, J(theta) the joint (the segment's origin, or a child's offset
-/// t_c(theta)) and d0 the marker set's nominal position relative to that joint, the residual is
+/// t_c(theta)), d0 the marker set's nominal position relative to that joint and
+/// v = m - J(theta) - d0, the residual is the 3-vector
 ///
-///   lambda max(0, |m - J(theta) - d0| - tolerance),
+///   lambda max(0, 1 - tolerance / |v|) v,
 ///
-/// zero while the landmark stays within the tolerance of where the marker set puts it relative to
+/// whose length is lambda max(0, |v| - tolerance): the vector from the tolerance sphere's nearest
+/// point to v. A vector rather than its length, so that the Gauss-Newton model sees that moving v
+/// sideways also lengthens it (with the length alone, every sideways step was predicted free and
+/// the calibration's steps achieved a fifth of the decrease predicted). It is zero while the landmark stays within the tolerance of where the marker set puts it relative to
 /// the joint: a lateral epicondyle is at the knee's level and a hand's breadth from the hip centre
 /// an anterior iliac spine, however long the femur. It does not scale with the bone, so a marker
 /// placed off its nominal spot cannot drag a joint by the bone's length. Blocks {theta

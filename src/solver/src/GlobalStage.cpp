@@ -989,15 +989,17 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
         if (!landmarkPrior[k] || !result.markerLocal[k].allFinite()) continue;
         std::unique_ptr<global::LandmarkPriorCost> cost(landmarkCost(k, w));
         const double* parameters[2] = {scales.data(), &local[k * 3]};
-        double residual = 0.0;
-        std::vector<double> dTheta(groupCount);
-        double dLocal[3];
+        double residual[3];
+        std::vector<double> dTheta(3 * groupCount);
+        double dLocal[9];
         double* jacobians[2] = {dTheta.data(), dLocal};
-        cost->Evaluate(parameters, &residual, jacobians);
-        Eigen::VectorXd row = Eigen::VectorXd::Zero(shared);
-        for (int g = 0; g < groupCount; ++g) row[g] = dTheta[g];
-        for (int c = 0; c < 3; ++c) row[markerBase + 3 * k + c] = dLocal[c];
-        reduced.noalias() += row * row.transpose();
+        cost->Evaluate(parameters, residual, jacobians);
+        for (int r = 0; r < 3; ++r) {
+          Eigen::VectorXd row = Eigen::VectorXd::Zero(shared);
+          for (int g = 0; g < groupCount; ++g) row[g] = dTheta[r * groupCount + g];
+          for (int c = 0; c < 3; ++c) row[markerBase + 3 * k + c] = dLocal[r * 3 + c];
+          reduced.noalias() += row * row.transpose();
+        }
       }
     }
     // Markers absent from the calibration frames carry no information: keep them out.
