@@ -1231,9 +1231,9 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
         rhs[column] -= l2 * phi[axis.parameter + c];
       }
     }
-    // Landmark priors (lambda_m^2 F per frame), linearised where they are active: with v the
-    // landmark's excess over its nominal position relative to its joint and u = v / |v|, the
-    // residual |v| - tolerance ~ u^T v - tolerance is linear in (m_k, theta).
+    // Landmark priors (lambda_m^2 F per frame), linearised where they are active: the residual
+    // r(theta, m_k) ~ r0 + J (p - p0), LandmarkPriorCost's own Jacobian J (lambda 1) at the
+    // current p0 = (theta, m_k), so its rows J and target J p0 - r0.
     if (settings.markerPriorWeight > 0.0) {
       const double w2 = std::pow(landmarkPriorWeight(), 2) * posedFrames;
       for (int k = 0; k < markerCount; ++k) {
@@ -1241,18 +1241,28 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
             !result.markerLocal[k].allFinite() || models[k].weight <= 0) {
           continue;
         }
-        const LandmarkPrior& prior = *landmarkPrior[k];
         std::unique_ptr<global::LandmarkPriorCost> cost(landmarkCost(k, 1.0));
-        const Eigen::Vector3d v = cost->excess(scales.data(), result.markerLocal[k].data());
-        if (v.norm() <= settings.landmarkToleranceMm) continue;
-        const Eigen::Vector3d u = v.normalized();
-        // Row r with r . [theta; m_k] = u^T (m_k - J(theta)); target u^T d0 + tolerance.
-        Eigen::VectorXd row = Eigen::VectorXd::Zero(shared);
-        row.segment<3>(markerColumn[k]) = u;
-        for (const auto& term : prior.jointTerms) row[term.parameter] -= u.dot(term.basis);
-        const double target = u.dot(prior.nominal) + settings.landmarkToleranceMm;
-        normal.noalias() += w2 * row * row.transpose();
-        rhs.noalias() += w2 * target * row;
+        const double* parameters[2] = {scales.data(), result.markerLocal[k].data()};
+        double residual[3];
+        std::vector<double> dTheta(3 * groupCount);
+        double dLocal[9];
+        double* jacobians[2] = {dTheta.data(), dLocal};
+        cost->Evaluate(parameters, residual, jacobians);
+        if (residual[0] == 0.0 && residual[1] == 0.0 && residual[2] == 0.0) continue;  // inside
+        for (int r = 0; r < 3; ++r) {
+          Eigen::VectorXd row = Eigen::VectorXd::Zero(shared);
+          double target = -residual[r];
+          for (int g = 0; g < groupCount; ++g) {
+            row[g] = dTheta[r * groupCount + g];
+            target += row[g] * scales[g];
+          }
+          for (int c = 0; c < 3; ++c) {
+            row[markerColumn[k] + c] = dLocal[r * 3 + c];
+            target += dLocal[r * 3 + c] * result.markerLocal[k][c];
+          }
+          normal.noalias() += w2 * row * row.transpose();
+          rhs.noalias() += w2 * target * row;
+        }
       }
     }
     for (int i = 0; i < shared; ++i) normal(i, i) += 1e-9;
