@@ -182,21 +182,31 @@ TEST(ViconCli, FitNick01WithItsVskUsesAll53MarkersAndWritesTheCalibratedSubject)
   }
   // RTOE is another marker in the last 126 frames (975-1100: the trial's labels give RIWR's
   // trajectory to RTOE while RIWR and the right foot's other markers are unseen; 306 mm RMS when
-  // fitted): the capture-fault detection takes it for detached there and leaves it out. The right
-  // upper arm settled twisted by half a turn in the first 208 frames (RIEL 116 mm) until the
-  // initial tracking kept to the joint limits (RIEL 6.7 mm). The residual over the markers other
-  // than RTOE and RIEL: 7.7 mm today (10.6 mm length-only, 31.5 mm before the shoulder markers
-  // stopped being landmarks); the whole residual 7.6 mm, within the target of 10 mm (10.4 mm
-  // length-only, 18.6 mm with the twisted arm, 44.1 mm with RTOE's stretch fitted as well, 52.6 mm
-  // before).
-  bool toeFault = false;
+  // fitted): the capture-fault detection finds RTOE's label carrying RIWR's marker there and
+  // leaves it out (found as detached, without the partner, before labels exchanged over a whole
+  // stretch of visibility were looked for). The trial also starts with LIWR's and LOHAND's labels
+  // exchanged until both are hidden in frame 198 (LIWR 20.9 mm RMS while that went unseen, 3.3 mm
+  // now). The right upper arm settled twisted by half a turn in the first 208 frames (RIEL
+  // 116 mm) until the initial tracking kept to the joint limits (RIEL 6.7 mm). The residual over
+  // the markers other than RTOE and RIEL: 6.8 mm today (7.7 mm with LIWR's first frames fitted,
+  // 10.6 mm length-only, 31.5 mm before the shoulder markers stopped being landmarks); the whole
+  // residual 6.8 mm, within the target of 10 mm (7.6 mm with LIWR's first frames fitted, 10.4 mm
+  // length-only, 18.6 mm with the twisted arm, 44.1 mm with RTOE's stretch fitted as well,
+  // 52.6 mm before).
+  std::map<std::string, std::string> swaps;
   for (const auto& fault : report["faults"]) {
-    if (fault["marker"] == "Nick01:RTOE" && fault["kind"] == "detached") {
-      toeFault = fault["frames"].size() == 1 && fault["frames"][0][0].get<int>() >= 970 &&
-                 fault["frames"][0][0].get<int>() <= 980 && fault["frames"][0][1] == 1101;
-    }
+    if (fault["kind"] != "swap") continue;
+    const auto& frames = fault["frames"];
+    ASSERT_EQ(frames.size(), 1u) << fault.dump();
+    swaps[fault["marker"].get<std::string>()] =
+        fault["partner"].get<std::string>() + " " + std::to_string(frames[0][0].get<int>()) +
+        "-" + std::to_string(frames[0][1].get<int>());
   }
-  EXPECT_TRUE(toeFault) << report["faults"].dump();
+  EXPECT_EQ(swaps, (std::map<std::string, std::string>{
+                       {"Nick01:LIWR", "Nick01:LOHAND 1-198"},
+                       {"Nick01:LOHAND", "Nick01:LIWR 1-198"},
+                       {"Nick01:RTOE", "Nick01:RIWR 976-1101"}}))
+      << report["faults"].dump();
   double squares = 0.0;
   int others = 0;
   for (const auto& [label, marker] : report["markers"].items()) {

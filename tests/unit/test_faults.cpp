@@ -418,3 +418,59 @@ TEST(Faults, LabelTakingAHiddenMarkerOfAnotherSegmentIsDetached) {
     EXPECT_EQ(fault.kind, FaultKind::kGap) << faultWarning(fault, g.trial);
   }
 }
+
+TEST(Faults, LabelsExchangedFromTheFirstFrameUntilAGapAreASwap) {
+  // LANK's and LMT5's labels exchanged from the first frame until both are hidden at 2 s (for
+  // 0.5 s), as Vicon's Nick01 trial starts with LIWR's and LOHAND's exchanged: no jump shows the
+  // exchange, but over those frames each label keeps the other marker's usual distances to its
+  // mates (the heel and toe, the knee). Both are named, with each other, over exactly those
+  // frames; the same trial intact has no such fault.
+  const test::GymTrial g = gym(true);
+  MarkerTrial trial = g.trial;
+  const int ankle = trial.markerIndex("LANK"), foot = trial.markerIndex("LMT5");
+  const int hiddenFrom = 2 * 120, hiddenTo = hiddenFrom + 60 - 1;
+  for (int f = 0; f <= hiddenTo; ++f) {
+    if (f >= hiddenFrom) {
+      trial.setMissing(f, ankle);
+      trial.setMissing(f, foot);
+      continue;
+    }
+    const bool ankleSeen = !g.trial.isMissing(f, ankle), footSeen = !g.trial.isMissing(f, foot);
+    const Eigen::Vector3d a = g.trial.position(f, ankle), b = g.trial.position(f, foot);
+    if (footSeen) {
+      trial.setPosition(f, ankle, b);
+    } else {
+      trial.setMissing(f, ankle);
+    }
+    if (ankleSeen) {
+      trial.setPosition(f, foot, a);
+    } else {
+      trial.setMissing(f, foot);
+    }
+  }
+  const FaultReport report = detect(trial);
+  for (const auto& [label, partner] : {std::pair{"LANK", "LMT5"}, std::pair{"LMT5", "LANK"}}) {
+    const auto faults = faultsOf(report, label);
+    ASSERT_EQ(faults.size(), 1u) << label << "\n" << warnings(report, trial);
+    EXPECT_EQ(faults[0]->kind, FaultKind::kSwap) << label;
+    EXPECT_EQ(faults[0]->partner, partner) << label;
+    // Its stretches of visibility before the gap (a 0.1 s occlusion does not end one): every
+    // sample it has there, and nothing after.
+    const std::vector<int> frames = framesOf(*faults[0]);
+    ASSERT_FALSE(frames.empty());
+    EXPECT_GE(frames.front(), 0);
+    EXPECT_LE(frames.back(), hiddenFrom - 1) << label;
+    const int marker = trial.markerIndex(label);
+    for (int f = 0; f < hiddenFrom; ++f) {
+      if (trial.isMissing(f, marker)) continue;
+      EXPECT_TRUE(std::binary_search(frames.begin(), frames.end(), f)) << label << " " << f;
+    }
+  }
+  for (const MarkerFault& fault : report.faults) {
+    if (fault.label == "LANK" || fault.label == "LMT5") continue;
+    EXPECT_EQ(fault.kind, FaultKind::kGap) << faultWarning(fault, trial);
+  }
+  for (const MarkerFault& fault : detect(g.trial).faults) {
+    EXPECT_EQ(fault.kind, FaultKind::kGap) << faultWarning(fault, g.trial);
+  }
+}

@@ -29,6 +29,15 @@ constexpr int kPredictionReach = 3;
 // than this from frame to frame, and span less than kRigidRangeMm over the stretch.
 constexpr double kRigidStepMm = 5.0;
 constexpr double kRigidRangeMm = 20.0;
+// A label exchanged over a whole stretch: the markers whose distance to a marker keeps a robust
+// spread within kNearRigidSd tell it from another, by a match within the larger of 3 spreads and
+// kMatchMm.
+constexpr double kNearRigidSd = 8.0;
+constexpr double kMatchMm = 10.0;
+// ... and its stretches of visibility continue over gaps of up to this, seconds.
+constexpr double kBridgedSeconds = 0.1;
+// ... and the usual distances are measured over at most about this many frames.
+constexpr int kUsualFrames = 1000;
 
 double quantileOf(std::vector<double> values, double q) {
   if (values.empty()) return kNan;
@@ -546,6 +555,129 @@ FaultReport detectFaults(const MarkerTrial& trial, const std::vector<std::vector
     }
   }
 
+  // Shortest stretch of a detached or exchanged marker, frames.
+  const int minimum =
+      std::max(2, static_cast<int>(std::ceil(settings.detachedMinSeconds * trial.rate())));
+
+  // 1b. Labels exchanged over a whole stretch of visibility, from the trial's first frame or a gap
+  // to its last frame or a gap, so that no jump shows it (Vicon's Nick01 trial starts with LIWR's
+  // and LOHAND's labels exchanged, until both are hidden in frame 198): over such a stretch a
+  // label's distances to the markers near-rigid with another marker B are B's usual ones, and none
+  // is its own.
+  {
+    const int e = static_cast<int>(examined.size());
+    // Per pair of examined markers: the reference and spread of their distance over the trial
+    // (over at most kUsualFrames evenly spaced frames, which bounds the work on long trials).
+    std::vector<Spread> usual(static_cast<size_t>(e) * e);
+    const int stride = std::max(1, frames / kUsualFrames);
+    for (int i = 0; i < e; ++i) {
+      for (int j = i + 1; j < e; ++j) {
+        std::vector<double> distances;
+        for (int f = 0; f < frames; f += stride) {
+          if (usable(f, examined[i]) && usable(f, examined[j])) {
+            distances.push_back(
+                (trial.position(f, examined[i]) - trial.position(f, examined[j])).norm());
+          }
+        }
+        usual[i * e + j] = usual[j * e + i] = shorth(distances);
+      }
+    }
+    // Per other marker x: the median distance of `m`'s samples in `run` to x (NaN when fewer
+    // than `least` frames see both).
+    auto medians = [&](int m, const FrameRange& run, size_t least) {
+      std::vector<double> out(e, kNan);
+      for (int x = 0; x < e; ++x) {
+        if (examined[x] == m) continue;
+        std::vector<double> distances;
+        for (int f = run.first; f <= run.last; ++f) {
+          if (usable(f, m) && usable(f, examined[x])) {
+            distances.push_back((trial.position(f, m) - trial.position(f, examined[x])).norm());
+          }
+        }
+        if (distances.size() >= least) out[x] = skelfit::median(distances);
+      }
+      return out;
+    };
+    // How many of the markers x near-rigid with a or b whose usual distances to a and b differ
+    // see the distances `d` as a's usual ones (*likeA) and as b's (*likeB).
+    auto likeness = [&](int a, int b, const std::vector<double>& d, int* likeA, int* likeB) {
+      *likeA = *likeB = 0;
+      for (int x = 0; x < e; ++x) {
+        if (x == a || x == b || !std::isfinite(d[x])) continue;
+        const Spread& ua = usual[a * e + x];
+        const Spread& ub = usual[b * e + x];
+        if (!std::isfinite(ua.sd) || !std::isfinite(ub.sd)) continue;
+        if (!(std::min(ua.sd, ub.sd) <= kNearRigidSd)) continue;
+        const double tolA = std::max(3.0 * ua.sd, kMatchMm);
+        const double tolB = std::max(3.0 * ub.sd, kMatchMm);
+        if (std::abs(ua.reference - ub.reference) <= tolA + tolB) continue;  // tells nothing
+        const bool nearA = std::abs(d[x] - ua.reference) <= tolA;
+        const bool nearB = std::abs(d[x] - ub.reference) <= tolB;
+        *likeA += nearA && !nearB;
+        *likeB += nearB && !nearA;
+      }
+    };
+    const int bridged =
+        std::max(kPredictionReach, static_cast<int>(std::lround(kBridgedSeconds * trial.rate())));
+    std::map<std::pair<int, int>, std::vector<FrameRange>> exchanged;
+    for (int a = 0; a < e; ++a) {
+      const int m = examined[a];
+      // Its stretches of visibility, gaps of up to kBridgedSeconds bridged (an occlusion that
+      // short does not end a labelling).
+      std::vector<FrameRange> runs;
+      for (int f = 0; f < frames; ++f) {
+        if (!usable(f, m)) continue;
+        if (!runs.empty() && f - runs.back().last <= bridged + 1) {
+          runs.back().last = f;
+        } else {
+          runs.push_back({f, f});
+        }
+      }
+      int seen = 0;
+      for (int f = 0; f < frames; ++f) seen += usable(f, m);
+      for (const FrameRange& run : runs) {
+        // A stretch holding most of the label's samples sets its usual distances itself.
+        if (run.last - run.first + 1 < minimum || 2 * (run.last - run.first + 1) > seen) continue;
+        const std::vector<double> d = medians(m, run, static_cast<size_t>(minimum) / 2);
+        int best = -1, bestLike = 1;
+        for (int b = 0; b < e; ++b) {
+          if (b == a) continue;
+          int likeA = 0, likeB = 0;
+          likeness(a, b, d, &likeA, &likeB);
+          if (likeA == 0 && likeB > bestLike) {
+            best = b;
+            bestLike = likeB;
+          }
+        }
+        if (best < 0) continue;
+        const int partner = examined[best];
+        // An exchange leaves the partner's label hidden in the stretch (at most a fifth of its
+        // frames seen), or carrying m's marker there; a partner seen as itself means m's label
+        // merely lies where it would (a marker fallen to the floor beside a foot's).
+        int partnerSeen = 0;
+        for (int f = run.first; f <= run.last; ++f) partnerSeen += usable(f, partner);
+        const std::vector<double> dPartner = medians(partner, run, 1);
+        int partnerOwn = 0, partnerLikeM = 0;
+        likeness(best, a, dPartner, &partnerOwn, &partnerLikeM);
+        const bool carriesM = partnerLikeM > 0 && partnerOwn == 0;
+        if (!carriesM && 5 * partnerSeen > run.last - run.first + 1) continue;
+        exchanged[{m, partner}].push_back(run);
+        if (carriesM) exchanged[{partner, m}].push_back(run);
+      }
+    }
+    // One fault per marker and partner, its stretches merged (each label's own stretches and its
+    // partner's can overlap).
+    for (const auto& [pair, ranges] : exchanged) {
+      std::vector<int> list;
+      for (const FrameRange& r : ranges) {
+        for (int f = r.first; f <= r.last; ++f) list.push_back(f);
+      }
+      std::sort(list.begin(), list.end());
+      list.erase(std::unique(list.begin(), list.end()), list.end());
+      add(pair.first, FaultKind::kSwap, rangesOf(list), trial.labels()[pair.second]);
+    }
+  }
+
   // 2. Ghosts: short excursions from the median-filtered trajectory that leave the segment.
   for (int m : examined) {
     std::vector<int> mates;
@@ -556,8 +688,6 @@ FaultReport detectFaults(const MarkerTrial& trial, const std::vector<std::vector
   }
 
   // 3. Detached markers: every distance to the segment mates broken.
-  const int minimum =
-      std::max(2, static_cast<int>(std::ceil(settings.detachedMinSeconds * trial.rate())));
   for (const std::vector<int>& group : cleanGroups) {
     if (group.size() < 2) continue;
     std::vector<PairStats> pairs;
