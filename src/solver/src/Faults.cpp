@@ -584,10 +584,13 @@ FaultReport detectFaults(const MarkerTrial& trial, const std::vector<std::vector
     }
     // Per other marker x: the median distance of `m`'s samples in `run` to x (NaN when fewer
     // than `least` frames see both).
-    auto medians = [&](int m, const FrameRange& run, size_t least) {
+    auto medians = [&](int m, const FrameRange& run, size_t least,
+                       const std::vector<int>* only = nullptr) {
       std::vector<double> out(e, kNan);
       for (int x = 0; x < e; ++x) {
-        if (examined[x] == m) continue;
+        if (examined[x] == m || (only && !std::binary_search(only->begin(), only->end(), x))) {
+          continue;
+        }
         std::vector<double> distances;
         for (int f = run.first; f <= run.last; ++f) {
           if (usable(f, m) && usable(f, examined[x])) {
@@ -635,10 +638,26 @@ FaultReport detectFaults(const MarkerTrial& trial, const std::vector<std::vector
       }
       int seen = 0;
       for (int f = 0; f < frames; ++f) seen += usable(f, m);
+      // The markers near-rigid with it.
+      std::vector<int> rigid;
+      for (int x = 0; x < e; ++x) {
+        if (x != a && usual[a * e + x].sd <= kNearRigidSd) rigid.push_back(x);
+      }
+      const size_t least = static_cast<size_t>(minimum) / 2;
       for (const FrameRange& run : runs) {
         // A stretch holding most of the label's samples sets its usual distances itself.
         if (run.last - run.first + 1 < minimum || 2 * (run.last - run.first + 1) > seen) continue;
-        const std::vector<double> d = medians(m, run, static_cast<size_t>(minimum) / 2);
+        // A label that keeps its usual distance to every near-rigid mate seen there is its own.
+        const std::vector<double> own = medians(m, run, least, &rigid);
+        int compared = 0, kept = 0;
+        for (int x : rigid) {
+          if (!std::isfinite(own[x])) continue;
+          ++compared;
+          const Spread& u = usual[a * e + x];
+          kept += std::abs(own[x] - u.reference) <= std::max(3.0 * u.sd, kMatchMm);
+        }
+        if (compared > 0 && kept == compared) continue;
+        const std::vector<double> d = medians(m, run, least);
         int best = -1, bestLike = 1;
         for (int b = 0; b < e; ++b) {
           if (b == a) continue;
