@@ -328,6 +328,15 @@ void addGlobalReport(const MarkerTrial& trial, const GlobalSettings& settings,
     }
   }
   (*report)["joint_offsets"] = offsets;
+  // Per anatomical landmark: its distance from where the marker set puts it relative to its
+  // nearest joint, and how far beyond the landmark prior's tolerance.
+  nlohmann::ordered_json landmarks = nlohmann::ordered_json::object();
+  for (const GlobalResult::Landmark& landmark : result.landmarks) {
+    landmarks[landmark.label] = {{"joint", landmark.joint},
+                                 {"distance_mm", landmark.distanceMm},
+                                 {"beyond_tolerance_mm", landmark.beyondMm}};
+  }
+  (*report)["landmarks"] = landmarks;
   // Per joint: coverage of the solved motion (frames posed), beside the local estimate's.
   int posedFrames = 0;
   for (auto p : result.posed) posedFrames += p;

@@ -3,6 +3,8 @@
 // accuracy against the generator's truth.
 #include <gtest/gtest.h>
 
+#include <set>
+
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -11,6 +13,7 @@
 #include "GymGenerator.h"
 #include "TestSupport.h"
 #include "skelfit/core/Bvh.h"
+#include "skelfit/core/Resources.h"
 #include "skelfit/core/TrialIO.h"
 
 using namespace skelfit;
@@ -179,6 +182,54 @@ TEST(FitGlobal, BvhForwardKinematicsReproducesJointsCsv) {
     }
   }
   EXPECT_LT(worst, 0.5);
+}
+
+// Per anatomical landmark, report.json's `landmarks` says how far the fit put it from where the
+// marker set puts it relative to its nearest joint: exactly the marker set's landmarks, each
+// from its joint, the part beyond the tolerance consistent; and for the knees', ankles' and
+// elbows' landmarks close to the actor's own displacement (the generator's true placement
+// relative to the true joint, against the nominal one relative to the template's joint scaled by
+// the true bone), within what 12 mm of skin artefact leaves of the joints.
+TEST(FitGlobal, ReportSaysHowFarEachLandmarkIsFromItsNominalSpot) {
+  const GlobalRun& run = realisticRun();
+  ASSERT_EQ(run.result.exitCode, 0) << run.result.standardError;
+  const auto report = nlohmann::json::parse(readFileBytes(run.out / "report.json"));
+  const MarkerSet nominal = loadMarkerSet("cmu41");
+  std::set<std::string> expected, got;
+  for (const MarkerSetEntry& entry : nominal.entries()) {
+    if (entry.landmark) expected.insert(entry.label);
+  }
+  const double tolerance = report["global"]["settings"]["landmark_tolerance_mm"].get<double>();
+  for (const auto& [label, landmark] : report["landmarks"].items()) {
+    got.insert(label);
+    const double distance = landmark["distance_mm"].get<double>();
+    EXPECT_TRUE(std::isfinite(distance)) << label;
+    EXPECT_NEAR(landmark["beyond_tolerance_mm"].get<double>(), std::max(0.0, distance - tolerance),
+                1e-9)
+        << label;
+  }
+  EXPECT_EQ(got, expected);
+  const SkeletonTemplate humanoid = loadTemplate("humanoid");
+  for (const auto& [label, joint] : std::vector<std::pair<std::string, std::string>>{
+           {"LKNE", "LeftLeg"}, {"RKNE", "RightLeg"}, {"LANK", "LeftFoot"},
+           {"RANK", "RightFoot"}, {"LELB", "LeftForeArm"}, {"RELB", "RightForeArm"}}) {
+    EXPECT_EQ(report["landmarks"][label]["joint"], joint) << label;
+    const MarkerSetEntry& nominalEntry = nominal.entries()[nominal.find(label)];
+    const MarkerSetEntry& trueEntry =
+        run.gym.truth.markerSet.entries()[run.gym.truth.markerSet.find(label)];
+    const Articulation& trueJoint =
+        run.gym.truth.skeleton.articulation(run.gym.truth.skeleton.find(joint));
+    const double scale = trueJoint.lengthScale;  // the bone of the landmark's segment
+    const Eigen::Vector3d truePlace =
+        *trueEntry.localPosition - trueJoint.lengthScale * trueJoint.restTranslation;
+    const Eigen::Vector3d nominalPlace =
+        scale * (*nominalEntry.localPosition -
+                 humanoid.articulation(humanoid.find(joint)).restTranslation);
+    const double truth = (truePlace - nominalPlace).norm();
+    const double fitted = report["landmarks"][label]["distance_mm"].get<double>();
+    // Measured: true 3.3-4.8 mm, fitted 2.9-10.1 mm (RELB the furthest, 6.1 mm apart).
+    EXPECT_NEAR(fitted, truth, 9.0) << label;
+  }
 }
 
 TEST(FitGlobal, ReportCarriesLocalAndGlobalFiguresAndFittedC3dReadsBack) {

@@ -666,20 +666,21 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   struct LandmarkPrior {
     std::vector<global::OffsetModel::Term> jointTerms;  // empty: the segment's origin
     Eigen::Vector3d nominal;                             // relative to the joint
+    int joint = -1;                                      // the articulation of that joint
   };
   std::vector<std::optional<LandmarkPrior>> landmarkPrior(markerCount);
   for (int k = 0; k < markerCount; ++k) {
     if (!nominal[k] || !markers[k].landmark) continue;
     const int s = markers[k].segment;
     const Eigen::Vector3d& placed = *nominal[k];
-    LandmarkPrior prior{{}, placed};
+    LandmarkPrior prior{{}, placed, s};
     double nearest = placed.norm();
     for (int child : skeleton.children(s)) {
       if (offsets.terms[child].empty()) continue;
       const Eigen::Vector3d joint = offsets.offset(skeleton, child, scales.data());
       if ((placed - joint).norm() < nearest) {
         nearest = (placed - joint).norm();
-        prior = LandmarkPrior{offsets.terms[child], placed - joint};
+        prior = LandmarkPrior{offsets.terms[child], placed - joint, child};
       }
     }
     landmarkPrior[k] = prior;
@@ -1353,6 +1354,17 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     for (const auto& term : offsets.terms[i]) joint.priorShare += priorShare[term.parameter];
     joint.priorShare /= static_cast<double>(offsets.terms[i].size());
     result.jointOffsets.push_back(joint);
+  }
+  // Per landmark: how far from the marker set's nominal spot relative to its joint it ended.
+  for (int k = 0; k < markerCount; ++k) {
+    if (!landmarkPrior[k] || !result.markerLocal[k].allFinite()) continue;
+    std::unique_ptr<global::LandmarkPriorCost> cost(landmarkCost(k, 1.0));
+    GlobalResult::Landmark landmark;
+    landmark.label = trial.labels()[markers[k].trialMarker];
+    landmark.joint = skeleton.articulation(landmarkPrior[k]->joint).name;
+    landmark.distanceMm = cost->excess(scales.data(), result.markerLocal[k].data()).norm();
+    landmark.beyondMm = std::max(0.0, landmark.distanceMm - settings.landmarkToleranceMm);
+    result.landmarks.push_back(landmark);
   }
   if (std::isfinite(result.startRms) && result.rms > result.startRms) {
     char text[200];

@@ -251,6 +251,15 @@ struct GlobalResult {
     double axisTiltDegrees = std::numeric_limits<double>::quiet_NaN();
   };
   std::vector<JointOffset> jointOffsets;
+  /// Per anatomical landmark (a marker the landmark prior holds): how far the fit put it from
+  /// where the marker set puts it relative to its nearest joint.
+  struct Landmark {
+    std::string label;
+    std::string joint;          ///< the articulation it is placed from (its segment's, or a child's)
+    double distanceMm = 0.0;    ///< |fitted - nominal|, relative to that joint
+    double beyondMm = 0.0;      ///< beyond the tolerance (0 within it)
+  };
+  std::vector<Landmark> landmarks;
   /// Marker residual RMS of the start (the local stage's skeleton, the initial poses and each
   /// marker's mean position in its segment frame), over the frames of the initialisation, mm.
   double startRms = 0.0;
