@@ -106,6 +106,30 @@ std::vector<FrameRange> rangesOf(const std::vector<int>& frames) {
   return ranges;
 }
 
+// The union of frame ranges, as ascending ranges of consecutive frames.
+std::vector<FrameRange> mergedRanges(const std::vector<FrameRange>& ranges) {
+  std::vector<int> frames;
+  for (const FrameRange& r : ranges) {
+    for (int f = r.first; f <= r.last; ++f) frames.push_back(f);
+  }
+  std::sort(frames.begin(), frames.end());
+  frames.erase(std::unique(frames.begin(), frames.end()), frames.end());
+  return rangesOf(frames);
+}
+
+// The reference and spread (shorth) of the distance between markers a and b over the frames
+// where both are usable, every `stride`-th frame.
+Spread distanceSpread(const MarkerTrial& trial, const Usable& usable, int a, int b,
+                      int stride = 1) {
+  std::vector<double> distances;
+  for (int f = 0; f < trial.frameCount(); f += stride) {
+    if (usable(f, a) && usable(f, b)) {
+      distances.push_back((trial.position(f, a) - trial.position(f, b)).norm());
+    }
+  }
+  return shorth(distances);
+}
+
 // Ghosts of one marker: runs of at most `ghostMaxFrames` consecutive samples far from the median
 // of the marker's samples in a window symmetric about them (up to +-3 frames), confirmed against
 // the cubic through the run's neighbours, the marker's pace and its segment mates (`mates`).
@@ -572,14 +596,8 @@ FaultReport detectFaults(const MarkerTrial& trial, const std::vector<std::vector
     const int stride = std::max(1, frames / kUsualFrames);
     for (int i = 0; i < e; ++i) {
       for (int j = i + 1; j < e; ++j) {
-        std::vector<double> distances;
-        for (int f = 0; f < frames; f += stride) {
-          if (usable(f, examined[i]) && usable(f, examined[j])) {
-            distances.push_back(
-                (trial.position(f, examined[i]) - trial.position(f, examined[j])).norm());
-          }
-        }
-        usual[i * e + j] = usual[j * e + i] = shorth(distances);
+        usual[i * e + j] = usual[j * e + i] =
+            distanceSpread(trial, usable, examined[i], examined[j], stride);
       }
     }
     // Per other marker x: the median distance of `m`'s samples in `run` to x (NaN when fewer
@@ -687,13 +705,7 @@ FaultReport detectFaults(const MarkerTrial& trial, const std::vector<std::vector
     // One fault per marker and partner, its stretches merged (each label's own stretches and its
     // partner's can overlap).
     for (const auto& [pair, ranges] : exchanged) {
-      std::vector<int> list;
-      for (const FrameRange& r : ranges) {
-        for (int f = r.first; f <= r.last; ++f) list.push_back(f);
-      }
-      std::sort(list.begin(), list.end());
-      list.erase(std::unique(list.begin(), list.end()), list.end());
-      add(pair.first, FaultKind::kSwap, rangesOf(list), trial.labels()[pair.second]);
+      add(pair.first, FaultKind::kSwap, mergedRanges(ranges), trial.labels()[pair.second]);
     }
   }
 
@@ -712,13 +724,8 @@ FaultReport detectFaults(const MarkerTrial& trial, const std::vector<std::vector
     std::vector<PairStats> pairs;
     for (size_t i = 0; i < group.size(); ++i) {
       for (size_t j = i + 1; j < group.size(); ++j) {
-        std::vector<double> distances;
-        for (int f = 0; f < frames; ++f) {
-          if (usable(f, group[i]) && usable(f, group[j])) {
-            distances.push_back((trial.position(f, group[i]) - trial.position(f, group[j])).norm());
-          }
-        }
-        PairStats pair{group[i], group[j], shorth(distances), 0.0, 0.0};
+        PairStats pair{group[i], group[j], distanceSpread(trial, usable, group[i], group[j]), 0.0,
+                       0.0};
         if (!std::isfinite(pair.spread.sd)) continue;
         pair.breakAt = std::max(settings.breakSpread * pair.spread.sd, settings.breakFloorMm);
         pair.driftAt = std::max(4.0 * pair.spread.sd, settings.breakFloorMm / 3.0);
@@ -809,17 +816,13 @@ FaultReport detectFaults(const MarkerTrial& trial, const std::vector<std::vector
       }
     }
     // One fault per marker, its stretches merged.
-    std::map<int, std::vector<int>> framesOf;
+    std::map<int, std::vector<FrameRange>> rangesOfMarker;
     for (const auto& [m, runs] : detached) {
-      for (const FrameRange& r : runs) {
-        for (int f = r.first; f <= r.last; ++f) framesOf[m].push_back(f);
-      }
+      rangesOfMarker[m].insert(rangesOfMarker[m].end(), runs.begin(), runs.end());
     }
-    for (auto& [m, list] : framesOf) {
-      std::sort(list.begin(), list.end());
-      list.erase(std::unique(list.begin(), list.end()), list.end());
+    for (const auto& [m, ranges] : rangesOfMarker) {
       // Only the samples that are seen are left out; the ranges keep the whole stretch.
-      add(m, FaultKind::kDetached, rangesOf(list));
+      add(m, FaultKind::kDetached, mergedRanges(ranges));
     }
   }
 
@@ -889,13 +892,7 @@ FaultReport detectFaults(const MarkerTrial& trial, const std::vector<std::vector
           }
           for (size_t h = 0; h < hidden.size(); ++h) {
             if (hidden[h] == other[i]) continue;
-            std::vector<double> usual;
-            for (int f = 0; f < frames; ++f) {
-              if (usable(f, hidden[h]) && usable(f, other[i])) {
-                usual.push_back((trial.position(f, hidden[h]) - trial.position(f, other[i])).norm());
-              }
-            }
-            const Spread spread = shorth(usual);
+            const Spread spread = distanceSpread(trial, usable, hidden[h], other[i]);
             if (std::isfinite(spread.reference) &&
                 std::abs(median - spread.reference) < kRigidRangeMm) {
               ++rigidStrangeOf[h];
