@@ -690,6 +690,22 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
                                          landmarkPrior[k]->nominal, settings.landmarkToleranceMm,
                                          lambda);
   };
+  // Landmark k's prior (weight lambda) at the shape `theta` and its position m: its residual and
+  // Jacobians (3 x groupCount and 3 x 3), for the covariance's and the polish's rows.
+  struct LandmarkLinearised {
+    Eigen::Vector3d residual;
+    Eigen::Matrix<double, 3, Eigen::Dynamic, Eigen::RowMajor> dTheta;
+    Eigen::Matrix<double, 3, 3, Eigen::RowMajor> dLocal;
+  };
+  auto linearisedLandmark = [&](int k, double lambda, const double* theta, const double* m) {
+    LandmarkLinearised out;
+    out.dTheta.resize(3, groupCount);
+    std::unique_ptr<global::LandmarkPriorCost> cost(landmarkCost(k, lambda));
+    const double* parameters[2] = {theta, m};
+    double* jacobians[2] = {out.dTheta.data(), out.dLocal.data()};
+    cost->Evaluate(parameters, out.residual.data(), jacobians);
+    return out;
+  };
   // ---- Stage 1: calibration on evenly spaced frames (Ceres, Schur elimination of the poses).
   const auto startCalibration = Clock::now();
   global::PoseLayout layout(skeleton);
@@ -988,17 +1004,11 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
       const double w = landmarkPriorWeight() * std::sqrt(double(calibration.size()));
       for (int k = 0; k < markerCount; ++k) {
         if (!landmarkPrior[k] || !result.markerLocal[k].allFinite()) continue;
-        std::unique_ptr<global::LandmarkPriorCost> cost(landmarkCost(k, w));
-        const double* parameters[2] = {scales.data(), &local[k * 3]};
-        double residual[3];
-        std::vector<double> dTheta(3 * groupCount);
-        double dLocal[9];
-        double* jacobians[2] = {dTheta.data(), dLocal};
-        cost->Evaluate(parameters, residual, jacobians);
+        const LandmarkLinearised l = linearisedLandmark(k, w, scales.data(), &local[k * 3]);
         for (int r = 0; r < 3; ++r) {
           Eigen::VectorXd row = Eigen::VectorXd::Zero(shared);
-          for (int g = 0; g < groupCount; ++g) row[g] = dTheta[r * groupCount + g];
-          for (int c = 0; c < 3; ++c) row[markerBase + 3 * k + c] = dLocal[r * 3 + c];
+          row.head(groupCount) = l.dTheta.row(r).transpose();
+          row.segment<3>(markerBase + 3 * k) = l.dLocal.row(r).transpose();
           reduced.noalias() += row * row.transpose();
         }
       }
@@ -1242,25 +1252,16 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
             !result.markerLocal[k].allFinite() || models[k].weight <= 0) {
           continue;
         }
-        std::unique_ptr<global::LandmarkPriorCost> cost(landmarkCost(k, 1.0));
-        const double* parameters[2] = {scales.data(), result.markerLocal[k].data()};
-        double residual[3];
-        std::vector<double> dTheta(3 * groupCount);
-        double dLocal[9];
-        double* jacobians[2] = {dTheta.data(), dLocal};
-        cost->Evaluate(parameters, residual, jacobians);
-        if (residual[0] == 0.0 && residual[1] == 0.0 && residual[2] == 0.0) continue;  // inside
+        const LandmarkLinearised l =
+            linearisedLandmark(k, 1.0, scales.data(), result.markerLocal[k].data());
+        if (l.residual.isZero(0.0)) continue;  // inside its tolerance
         for (int r = 0; r < 3; ++r) {
           Eigen::VectorXd row = Eigen::VectorXd::Zero(shared);
-          double target = -residual[r];
-          for (int g = 0; g < groupCount; ++g) {
-            row[g] = dTheta[r * groupCount + g];
-            target += row[g] * scales[g];
-          }
-          for (int c = 0; c < 3; ++c) {
-            row[markerColumn[k] + c] = dLocal[r * 3 + c];
-            target += dLocal[r * 3 + c] * result.markerLocal[k][c];
-          }
+          row.head(groupCount) = l.dTheta.row(r).transpose();
+          row.segment<3>(markerColumn[k]) = l.dLocal.row(r).transpose();
+          double target = -l.residual[r];
+          for (int g = 0; g < groupCount; ++g) target += l.dTheta(r, g) * scales[g];
+          for (int c = 0; c < 3; ++c) target += l.dLocal(r, c) * result.markerLocal[k][c];
           normal.noalias() += w2 * row * row.transpose();
           rhs.noalias() += w2 * target * row;
         }
