@@ -28,6 +28,27 @@ std::string errorOf(const std::filesystem::path& file) {
   return "";
 }
 
+// The HDM05 cut with cmu41's markers and its local stage (two threads), computed once.
+struct Hdm05Cut {
+  MarkerSet cmu41;
+  MarkerTrial trial;
+  LocalResult local;
+};
+
+const Hdm05Cut& hdm05Cut() {
+  static const Hdm05Cut cut = [] {
+    Hdm05Cut c;
+    c.cmu41 = loadMarkerSet("cmu41");
+    c.trial =
+        markerSetMarkersOnly(readC3d(testDataFile("real/hdm05/HDM_bd_05-01_cut.c3d")), c.cmu41);
+    LocalSettings local;
+    local.adjustment.threads = 2;
+    c.local = runLocalStage(c.trial, loadTemplate("humanoid"), c.cmu41, local);
+    return c;
+  }();
+  return cut;
+}
+
 }  // namespace
 
 TEST(RealActors, AsfLengthsAreInchesOverTheUnitInMillimetres) {
@@ -170,19 +191,13 @@ TEST(RealActors, PluginGaitCutsKeepTheMarkersAndNexusSegmentOrigins) {
 // is wide because this trial leaves the hips and ankles weakly determined: small changes of the
 // settings move single bones here by 10 to 30 mm.
 TEST(RealActors, Hdm05FitStaysWithinTodaysDistanceOfTheAsf) {
-  const MarkerSet cmu41 = loadMarkerSet("cmu41");
-  const MarkerTrial trial =
-      markerSetMarkersOnly(readC3d(testDataFile("real/hdm05/HDM_bd_05-01_cut.c3d")), cmu41);
-  ASSERT_EQ(trial.markerCount(), 41);
+  const Hdm05Cut& cut = hdm05Cut();
+  ASSERT_EQ(cut.trial.markerCount(), 41);
   const auto asf = readAsfBoneLengths(testDataFile("real/hdm05/HDM_bd.asf"));
-  const SkeletonTemplate humanoid = loadTemplate("humanoid");
-  LocalSettings local;
-  local.adjustment.threads = 2;
-  const LocalResult localResult = runLocalStage(trial, humanoid, cmu41, local);
-  ASSERT_TRUE(localResult.adjustment.done);
+  ASSERT_TRUE(cut.local.adjustment.done);
   GlobalSettings global;
   global.threads = 2;
-  const GlobalResult result = runGlobalStage(trial, localResult, cmu41, global);
+  const GlobalResult result = runGlobalStage(cut.trial, cut.local, cut.cmu41, global);
   double sum = 0.0;
   for (const auto& [bone, name] : {std::pair<std::string, std::string>{"LeftLeg", "lfemur"},
                                    {"RightLeg", "rfemur"}, {"LeftFoot", "ltibia"},
@@ -202,22 +217,16 @@ TEST(RealActors, Hdm05FitStaysWithinTodaysDistanceOfTheAsf) {
 // ended at 1.78 times the cost that 40 reach (1.90e5 against 1.07e5); now 1.04 times (1.00e5
 // against 9.6e4). Fixed priors (prior_noise_mm 0), so that both solve the same problem.
 TEST(RealActors, Hdm05CalibrationConvergesWithinItsIterations) {
-  const MarkerSet cmu41 = loadMarkerSet("cmu41");
-  const MarkerTrial trial =
-      markerSetMarkersOnly(readC3d(testDataFile("real/hdm05/HDM_bd_05-01_cut.c3d")), cmu41);
-  const SkeletonTemplate humanoid = loadTemplate("humanoid");
-  LocalSettings local;
-  local.adjustment.threads = 2;
-  const LocalResult localResult = runLocalStage(trial, humanoid, cmu41, local);
-  ASSERT_TRUE(localResult.adjustment.done);
+  const Hdm05Cut& cut = hdm05Cut();
+  ASSERT_TRUE(cut.local.adjustment.done);
   GlobalSettings global;
   global.threads = 2;
   global.priorNoiseMm = 0.0;
   global.polishIterations = 1;
   ASSERT_EQ(global.maxIterations, 10);
-  const GlobalResult ten = runGlobalStage(trial, localResult, cmu41, global);
+  const GlobalResult ten = runGlobalStage(cut.trial, cut.local, cut.cmu41, global);
   global.maxIterations = 40;
-  const GlobalResult forty = runGlobalStage(trial, localResult, cmu41, global);
+  const GlobalResult forty = runGlobalStage(cut.trial, cut.local, cut.cmu41, global);
   ASSERT_GT(forty.finalCost, 0.0);
   EXPECT_LE(forty.finalCost, ten.finalCost);
   EXPECT_LE(ten.finalCost, 1.1 * forty.finalCost) << ten.finalCost << " vs " << forty.finalCost;
