@@ -149,12 +149,15 @@ TEST(RealActors, PluginGaitCutsKeepTheMarkersAndNexusSegmentOrigins) {
     EXPECT_EQ(trial.frameCount(), frames) << file;
     EXPECT_EQ(trial.firstFrame(), first) << file;
     EXPECT_EQ(trial.rate(), 120.0) << file;
-    EXPECT_EQ(trial.markerCount(), 58) << file;
+    EXPECT_EQ(trial.markerCount(), 62) << file;
     EXPECT_EQ(plugInGait.match(trial.labels()).matchedCount(), 39) << file;
     for (const std::string& origin : nexusSegmentOrigins()) {
       const int m = trial.markerIndex(origin);
       ASSERT_GE(m, 0) << origin << " in " << file;
       EXPECT_EQ(trial.seenCount(m), frames) << origin << " in " << file;
+    }
+    for (const std::string& point : nexusFemurAxisPoints()) {
+      EXPECT_EQ(trial.seenCount(trial.markerIndex(point)), frames) << point << " in " << file;
     }
     for (const NexusJointCentre& centre : nexusJointCentres()) {
       EXPECT_GE(trial.markerIndex(centre.point), 0) << centre.point;
@@ -181,6 +184,85 @@ TEST(RealActors, PluginGaitCutsKeepTheMarkersAndNexusSegmentOrigins) {
     EXPECT_NEAR((still.position(f, still.markerIndex("LTIO")) -
                  still.position(f, still.markerIndex("LANK"))).norm(), 49.5, 0.1);
   }
+}
+
+// chordJointCentre is Plug-in Gait's chord function: given Nexus's own knee flexion axis (its
+// femur's lateral axis, into the knee), its hip centre (the femur's proximal axis point) and the
+// knee marker, it gives back Nexus's knee centre in every
+// frame of both trials; the right angle and the distance hold for any axis.
+TEST(RealActors, ChordJointCentreIsPluginGaitsKneeCentreWithItsOwnAxis) {
+  for (const char* file : {"real/plugin-gait/Movement_trial_cut.c3d",
+                           "real/plugin-gait/Static_trial_cut.c3d"}) {
+    const MarkerTrial trial = readC3d(testDataFile(file));
+    for (const std::string side : {"L", "R"}) {
+      const int hip = trial.markerIndex(side + "FEP"), lateral = trial.markerIndex(side + "FEL"),
+                knee = trial.markerIndex(side + "FEO"), kne = trial.markerIndex(side + "KNE");
+      ASSERT_GE(std::min({hip, lateral, knee, kne}), 0) << file;
+      int checked = 0;
+      for (int f = 0; f < trial.frameCount(); ++f) {
+        if (trial.isMissing(f, kne)) continue;
+        const Eigen::Vector3d h = trial.position(f, hip), k = trial.position(f, kne),
+                              centre = trial.position(f, knee);
+        // Nexus's lateral axis points to the actor's left on both sides.
+        const Eigen::Vector3d left = trial.position(f, lateral) - centre;
+        const Eigen::Vector3d into = side == "L" ? -left : left;
+        const double distance = (centre - k).norm();
+        const Eigen::Vector3d x = chordJointCentre(h, k, distance, into);
+        ASSERT_LT((x - centre).norm(), 0.05) << file << " " << side << " frame " << f;
+        const Eigen::Vector3d tilted = chordJointCentre(h, k, distance, into + 0.5 * (h - k).normalized() +
+                                                                           Eigen::Vector3d(0.3, -0.2, 0.1));
+        EXPECT_NEAR((tilted - k).norm(), distance, 1e-9);
+        EXPECT_NEAR((tilted - k).dot(tilted - h), 0.0, 1e-6);
+        ++checked;
+      }
+      EXPECT_GT(checked, trial.frameCount() / 2) << file;
+    }
+  }
+  const Eigen::Vector3d nowhere = chordJointCentre(Eigen::Vector3d(0, 400, 0), Eigen::Vector3d::Zero(),
+                                                   500.0, Eigen::Vector3d::UnitX());
+  EXPECT_FALSE(nowhere.allFinite());
+}
+
+// The Plug-in Gait walk's whole fit against Nexus. Nexus's knee centres follow the thigh wands,
+// which this actor wears turned about the femur: Nexus's own knee angles (in the original file)
+// reach 49 and 58 deg of varus, with flexion up to 103 and 87 deg, varus against flexion
+// correlated 0.92 and 0.94 over the walk (slopes 0.47 and 0.74: cross-talk from axes turned about
+// 25 and 37 deg), and the fitted knee axes lie 38 and 45 deg from Nexus's. Compared with its segment
+// origins, the fitted knees and ankles are 50.9 mm off, 53 and 63 mm of it across the fitted
+// axes. With Plug-in Gait's chord function turned to the fitted axes (the wands' planes through
+// them) they are 27.3 mm off (knees 24 and 29, ankles 34 and 23; the knees 18-20 mm nearer the
+// knee marker along the axis and 14-18 mm distal of its level), and the hips 3.6 and 8.1 mm from
+// Nexus's (its hip centres come from a regression on the pelvis). Bounds with margin.
+TEST(RealActors, PluginGaitWalkAgainstNexusWithTheFittedAxes) {
+  const MarkerSet plugInGait = loadMarkerSet("plugin-gait");
+  const MarkerTrial file = readC3d(testDataFile("real/plugin-gait/Movement_trial_cut.c3d"));
+  const MarkerTrial trial = markerSetMarkersOnly(file, plugInGait);
+  LocalSettings local;
+  local.adjustment.threads = 2;
+  const LocalResult localResult = runLocalStage(trial, loadTemplate("humanoid"), plugInGait, local);
+  ASSERT_TRUE(localResult.adjustment.done);
+  GlobalSettings global;
+  global.threads = 2;
+  const GlobalResult fit = runGlobalStage(trial, localResult, plugInGait, global);
+  EXPECT_LE(fit.rms, 5.0);
+  const std::vector<ChordComparison> rows =
+      compareWithChordCentres(file, fit.skeleton, fit.poses, fit.posed);
+  ASSERT_EQ(rows.size(), 6u);
+  double kneesAndAnkles = 0.0;
+  for (const ChordComparison& row : rows) {
+    EXPECT_EQ(row.frames, 323) << row.joint;
+    if (row.joint.find("UpLeg") != std::string::npos) {
+      EXPECT_LE(row.mean, 15.0) << row.joint;
+      EXPECT_TRUE(std::isnan(row.inward)) << row.joint;
+    } else {
+      EXPECT_LE(row.mean, 45.0) << row.joint;
+      kneesAndAnkles += row.mean / 4.0;
+    }
+    EXPECT_EQ(std::isfinite(row.axisAngleDeg), row.joint.find("Leg") != std::string::npos &&
+                                                    row.joint.find("UpLeg") == std::string::npos)
+        << row.joint;
+  }
+  EXPECT_LE(kneesAndAnkles, 35.0);
 }
 
 // The whole fit of HDM05 bd against the lab's ASF. The bounds hold the solver to what it gives

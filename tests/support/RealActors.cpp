@@ -148,11 +148,117 @@ const std::vector<NexusJointCentre>& nexusJointCentres() {
   return centres;
 }
 
+Eigen::Vector3d chordJointCentre(const Eigen::Vector3d& proximal, const Eigen::Vector3d& marker,
+                                 double distance, const Eigen::Vector3d& axis) {
+  const Eigen::Vector3d toProximal = proximal - marker;
+  const double span = toProximal.norm();
+  if (!(distance > 0.0 && distance < span) || !(axis.norm() > 0.0)) {
+    return Eigen::Vector3d::Constant(NAN);
+  }
+  // X - marker = (distance^2 / span) e + r (cos t u + sin t v): the right angle at X puts X on
+  // the sphere over the diameter marker-proximal, and on the sphere of `distance` about marker.
+  const Eigen::Vector3d e = toProximal / span;
+  const double along = distance * distance / span;
+  const double radius = std::sqrt(distance * distance - along * along);
+  const Eigen::Vector3d a = axis.normalized();
+  Eigen::Vector3d across = a - e * a.dot(e);
+  if (!(across.norm() > 1e-9)) return Eigen::Vector3d::Constant(NAN);
+  across.normalize();
+  // (X - marker).a = along e.a + radius cos(t) |a across e|: largest at t = 0.
+  return marker + along * e + radius * across;
+}
+
+std::vector<ChordComparison> compareWithChordCentres(const MarkerTrial& trial,
+                                                     const SkeletonTemplate& skeleton,
+                                                     const std::vector<Pose>& poses,
+                                                     const std::vector<std::uint8_t>& posed) {
+  const auto point = [&](const std::string& label) {
+    const int m = trial.markerIndex(label);
+    if (m < 0) throw std::invalid_argument("the trial has no point " + label);
+    return m;
+  };
+  const auto joint = [&](const std::string& name) {
+    const int j = skeleton.find(name);
+    if (j < 0 || skeleton.articulation(j).dofs.empty()) {
+      throw std::invalid_argument("the skeleton has no joint " + name + " with a DOF");
+    }
+    return j;
+  };
+  // The world direction of a joint's first DOF axis (a hinge's; for the ankle the talocrural).
+  const auto firstAxis = [&](const std::vector<Eigen::Isometry3d>& world, int j) {
+    const Articulation& a = skeleton.articulation(j);
+    return Eigen::Vector3d(world[a.parent].linear() * (a.restRotation * a.dofs[0].axis));
+  };
+  std::vector<ChordComparison> out;
+  for (const std::string side : {"L", "R"}) {
+    const std::string name = side == "L" ? "Left" : "Right";
+    const int hip = point(side + "FEP"), lateral = point(side + "FEL"), knee = point(side + "FEO"),
+              ankle = point(side + "TIO"), kne = point(side + "KNE"), ank = point(side + "ANK");
+    const int hipJoint = joint(name + "UpLeg"), kneeJoint = joint(name + "Leg"),
+              ankleJoint = joint(name + "Foot");
+    ChordComparison sums[3] = {{name + "UpLeg", 0}, {name + "Leg", 0, 0, 0, 0},
+                               {name + "Foot", 0, 0, 0}};
+    int frames = 0;
+    std::vector<Eigen::Isometry3d> world;
+    for (int f = 0; f < trial.frameCount() && f < static_cast<int>(poses.size()); ++f) {
+      if (f >= static_cast<int>(posed.size()) || !posed[f]) continue;
+      bool seen = true;
+      for (int m : {hip, lateral, knee, ankle, kne, ank}) seen = seen && !trial.isMissing(f, m);
+      if (!seen) continue;
+      forwardKinematics(skeleton, poses[f], &world);
+      const auto at = [&](int m) { return Eigen::Vector3d(trial.position(f, m)); };
+      const auto inward = [&](const Eigen::Vector3d& axis, int marker, int centre) {
+        const Eigen::Vector3d unit = axis.normalized();
+        return Eigen::Vector3d((at(centre) - at(marker)).dot(unit) < 0.0 ? -unit : unit);
+      };
+      const Eigen::Vector3d kneeAxis = inward(firstAxis(world, kneeJoint), kne, knee);
+      const Eigen::Vector3d ankleAxis = inward(firstAxis(world, ankleJoint), ank, ankle);
+      const Eigen::Vector3d chordKnee =
+          chordJointCentre(at(hip), at(kne), (at(knee) - at(kne)).norm(), kneeAxis);
+      const Eigen::Vector3d chordAnkle =
+          chordJointCentre(chordKnee, at(ank), (at(ankle) - at(ank)).norm(), ankleAxis);
+      if (!chordKnee.allFinite() || !chordAnkle.allFinite()) continue;
+      const struct {
+        int joint;
+        Eigen::Vector3d reference, axis, above;
+      } rows[3] = {{hipJoint, at(hip), Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()},
+                   {kneeJoint, chordKnee, kneeAxis, at(hip)},
+                   {ankleJoint, chordAnkle, ankleAxis, chordKnee}};
+      for (int r = 0; r < 3; ++r) {
+        const Eigen::Vector3d d = world[rows[r].joint].translation() - rows[r].reference;
+        sums[r].mean += d.norm();
+        if (r == 0) continue;
+        const Eigen::Vector3d& a = rows[r].axis;
+        const Eigen::Vector3d up = rows[r].above - rows[r].reference;
+        sums[r].inward += d.dot(a);
+        sums[r].proximal += d.dot((up - a * a.dot(up)).normalized());
+      }
+      const Eigen::Vector3d nexusAxis = (at(lateral) - at(knee)).normalized();
+      sums[1].axisAngleDeg +=
+          std::acos(std::min(1.0, std::abs(nexusAxis.dot(kneeAxis)))) * 180.0 / M_PI;
+      ++frames;
+    }
+    for (ChordComparison& row : sums) {
+      row.frames = frames;
+      for (double* value : {&row.mean, &row.inward, &row.proximal, &row.axisAngleDeg}) {
+        *value = frames > 0 && std::isfinite(*value) ? *value / frames : NAN;
+      }
+      out.push_back(row);
+    }
+  }
+  return out;
+}
+
 const std::vector<std::string>& nexusSegmentOrigins() {
   static const std::vector<std::string> origins = {
       "PELO", "LFEO", "LTIO", "LFOO", "LTOO", "RFEO", "RTIO", "RFOO", "RTOO", "HEDO", "LCLO",
       "RCLO", "TRXO", "LHUO", "LRAO", "LHNO", "RHUO", "RRAO", "RHNO"};
   return origins;
+}
+
+const std::vector<std::string>& nexusFemurAxisPoints() {
+  static const std::vector<std::string> points = {"LFEP", "LFEL", "RFEP", "RFEL"};
+  return points;
 }
 
 }  // namespace skelfit::test

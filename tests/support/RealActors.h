@@ -2,13 +2,18 @@
 // Real actors recorded by other labs (tests/data/real): reading a lab's ASF skeleton, cutting a
 // long trial to the frames a fit needs, and the Plug-in Gait joint-centre outputs of Vicon Nexus.
 
+#include <cmath>
+#include <cstdint>
 #include <filesystem>
 #include <map>
 #include <string>
 #include <vector>
 
+#include <Eigen/Core>
+
 #include "skelfit/core/MarkerSet.h"
 #include "skelfit/core/MarkerTrial.h"
+#include "skelfit/core/SkeletonTemplate.h"
 
 namespace skelfit::test {
 
@@ -43,8 +48,52 @@ struct NexusJointCentre {
 };
 const std::vector<NexusJointCentre>& nexusJointCentres();
 
+/// Plug-in Gait's chord function with the flexion axis given: the point X at `distance` from
+/// `marker` (the knee or ankle marker) such that X - proximal is perpendicular to X - marker
+/// (`proximal` the joint centre above: the hip's for the knee, the knee's for the ankle), and
+/// X - marker as nearly parallel to `axis` (pointing from the marker into the joint) as that
+/// allows. Plug-in Gait takes the
+/// plane holding X from a wand marker instead (the thigh's for the knee, the shank's for the
+/// ankle); with `axis` a fitted flexion axis this is its joint centre with the wand turned into
+/// that axis. NaN when the distance is not below |marker - proximal|, or the axis is zero.
+Eigen::Vector3d chordJointCentre(const Eigen::Vector3d& proximal, const Eigen::Vector3d& marker,
+                                 double distance, const Eigen::Vector3d& axis);
+
+/// A fitted hip, knee or ankle against Plug-in Gait's centre with the fitted flexion axes in
+/// place of the wands (compareWithChordCentres).
+struct ChordComparison {
+  std::string joint;     ///< the humanoid template's: LeftUpLeg (hip), LeftLeg (knee), LeftFoot...
+  double mean = NAN;     ///< mean distance over the frames, mm
+  double inward = NAN;   ///< mean component of fit - Plug-in Gait along the axis into the joint
+  double proximal = NAN; ///< mean component toward the joint above (across the axis)
+  double axisAngleDeg = NAN;  ///< knees: mean angle between the fitted and Nexus's flexion axes
+  int frames = 0;
+};
+
+/// The fitted hips, knees and ankles of a Plug-in Gait trial (with the femurs' axis points of
+/// nexusFemurAxisPoints and the knee and ankle markers) against Plug-in Gait's definitions
+/// with the fit's own flexion axes in place of the wands. The hip: Nexus's (its femur's
+/// proximal point). The knee: chordJointCentre from Nexus's hip centre and the KNE marker at
+/// Nexus's own knee centre's distance from it, toward the fitted knee axis; the ankle: the same
+/// from that knee centre and the ANK marker toward the fitted ankle's first axis. Each axis is
+/// taken pointing from the marker toward Nexus's centre. Per frame where the fit is posed and
+/// the points are seen; order left hip, knee, ankle, then right. std::invalid_argument when the
+/// trial lacks a point or the skeleton a joint.
+std::vector<ChordComparison> compareWithChordCentres(const MarkerTrial& trial,
+                                                     const SkeletonTemplate& skeleton,
+                                                     const std::vector<Pose>& poses,
+                                                     const std::vector<std::uint8_t>& posed);
+
 /// The Plug-in Gait segment origins kept in the cut trials (PELO, LFEO, ... RHNO: every *O point
 /// of the Plug-in Gait model outputs).
 const std::vector<std::string>& nexusSegmentOrigins();
+
+/// The femurs' proximal and lateral axis points that the cut trials keep beside the origins
+/// (LFEP, LFEL, RFEP, RFEL). Nexus writes a femur's axis points as far from its origin (the knee
+/// centre) as the hip centre is in that frame (414 to 442 mm over the walk: its knee centres
+/// follow the thigh wands), so the proximal point is the hip joint centre (fixed in Nexus's
+/// pelvis frame, 112.3 mm either side of its origin in both trials); the lateral point gives
+/// Plug-in Gait's knee flexion axis (the plane of the thigh wand).
+const std::vector<std::string>& nexusFemurAxisPoints();
 
 }  // namespace skelfit::test

@@ -11,8 +11,9 @@
 //   Nexus wrote into the same file (LFEO/RFEO the knees, LTIO/RTIO the ankles, LHUO/RHUO the
 //   elbows, LRAO/RRAO the wrists): per joint the mean distance over the frames where both are
 //   known, for the local stage's per-frame estimates and the whole fit, and the mean over knees
-//   and ankles; then the static trial solved with the fitted skeleton (solveTrial), compared the
-//   same way.
+//   and ankles; for the whole fit also the hips, knees and ankles against Plug-in Gait's
+//   definitions with the fitted flexion axes in place of the wands (compareWithChordCentres);
+//   then the static trial solved with the fitted skeleton (solveTrial), compared the same way.
 //
 //   skelfit-real-actors [--data DIR] [--threads N] [--global JSON]
 //   skelfit-real-actors --prepare SOURCE [--data DIR]
@@ -24,7 +25,8 @@
 // their repositories), with the project's C3D reader and writer: HDM05 bd scene 05-01 frames
 // 1201-5400 (10-45 s, the arm exercises and the knee bends), every second one (60 Hz, all 44
 // points); the Plug-in Gait trials whole (every frame), keeping the points of the plugin-gait
-// marker set and Nexus's segment origins (PELO, LFEO, ... RHNO), without the unlabelled points,
+// marker set, Nexus's segment origins (PELO, LFEO, ... RHNO) and its femurs' proximal and lateral
+// axis points (LFEP, LFEL, RFEP, RFEL), without the unlabelled points,
 // angles, forces, moments and powers. The ASF is copied as it is.
 //
 // Exit codes: 0 done, 1 a fit failed, 2 bad input (`skelfit-real-actors: FILE: problem`).
@@ -198,6 +200,32 @@ double printNexusComparison(const char* title, const MarkerTrial& trial,
   return mean;
 }
 
+/// Hips, knees and ankles against Plug-in Gait with the fitted axes in place of the wands
+/// (test::compareWithChordCentres); returns the mean over knees and ankles.
+double printChordComparison(const MarkerTrial& trial, const SkeletonTemplate& skeleton,
+                            const std::vector<Pose>& poses, const std::vector<std::uint8_t>& posed) {
+  std::printf("   against Plug-in Gait with the fitted flexion axes in place of the wands\n");
+  double sum = 0.0;
+  int counted = 0;
+  for (const test::ChordComparison& row : test::compareWithChordCentres(trial, skeleton, poses, posed)) {
+    std::printf("     %-13s mean %7.1f mm over %4d frames", row.joint.c_str(), row.mean, row.frames);
+    if (std::isfinite(row.inward)) {
+      std::printf("  (into the joint %+.1f, proximal %+.1f)", row.inward, row.proximal);
+    }
+    if (std::isfinite(row.axisAngleDeg)) {
+      std::printf("  fitted axis %.1f deg from Nexus's", row.axisAngleDeg);
+    }
+    std::printf("\n");
+    if (row.joint.find("UpLeg") == std::string::npos) {
+      sum += row.mean;
+      ++counted;
+    }
+  }
+  const double mean = sum / std::max(1, counted);
+  std::printf("     knees and ankles: mean %.1f mm\n", mean);
+  return mean;
+}
+
 void prepare(const fs::path& source, const fs::path& data) {
   fs::create_directories(data / "hdm05");
   fs::create_directories(data / "plugin-gait");
@@ -209,6 +237,7 @@ void prepare(const fs::path& source, const fs::path& data) {
   const MarkerSet plugInGait = loadMarkerSet("plugin-gait");
   for (const MarkerSetEntry& entry : plugInGait.entries()) keep.push_back(entry.label);
   for (const std::string& origin : test::nexusSegmentOrigins()) keep.push_back(origin);
+  for (const std::string& point : test::nexusFemurAxisPoints()) keep.push_back(point);
   for (const auto& [from, to] : {std::pair<const char*, const char*>{"Movement_trial.c3d", kGaitMovement},
                                  {"Static_trial.c3d", kGaitStatic}}) {
     const MarkerTrial trial = readC3d(source / "plugin-gait" / from);
@@ -312,7 +341,15 @@ int main(int argc, char** argv) {
     printNexusComparison("whole fit", movement, skeleton,
                          posedJoints(skeleton, fit.global.poses, fit.global.posed),
                          &fit.global.poses, &fit.global.posed);
-    std::printf("   marker residual RMS %.2f mm\n", fit.global.rms);
+    printChordComparison(movement, skeleton, fit.global.poses, fit.global.posed);
+    std::printf("   knee and ankle landmarks from their nominal spots:");
+    for (const GlobalResult::Landmark& landmark : fit.global.landmarks) {
+      const std::string& label = landmark.label;
+      if (label.size() == 4 && (label.substr(1) == "KNE" || label.substr(1) == "ANK")) {
+        std::printf(" %s %.1f", label.c_str(), landmark.distanceMm);
+      }
+    }
+    std::printf(" mm\n   marker residual RMS %.2f mm\n", fit.global.rms);
     TrialSolveSettings solve;
     solve.motion.threads = threads;
     const TrialSolution solution =
@@ -321,6 +358,7 @@ int main(int argc, char** argv) {
                 kGaitStatic, still.frameCount());
     printNexusComparison("solved", still, skeleton,
                          posedJoints(skeleton, solution.motion.poses, solution.motion.posed));
+    printChordComparison(still, skeleton, solution.motion.poses, solution.motion.posed);
     std::printf("   marker residual RMS %.2f mm\n", solution.motion.rms);
   } catch (const std::exception& error) {
     std::printf("   fit failed: %s\n", error.what());
