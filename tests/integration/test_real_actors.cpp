@@ -2,10 +2,13 @@
 // trials and the Nexus joint centres they keep.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <tuple>
 
+#include "FaultInjection.h"
 #include "RealActors.h"
 #include "TestSupport.h"
 #include "skelfit/core/Error.h"
@@ -266,8 +269,10 @@ TEST(RealActors, PluginGaitWalkAgainstNexusWithTheFittedAxes) {
 }
 
 // The whole fit of HDM05 bd against the lab's ASF. The bounds hold the solver to what it gives
-// today with margin, so that a change making a real actor worse fails: mean |diff| 19.5 mm,
-// residual 6.6 mm with the free joint offsets (23.7 mm and 8.4 mm length-only; 29.5 mm and
+// today with margin, so that a change making a real actor worse fails: mean |diff| 17.4 mm,
+// residual 6.9 mm (19.5 mm and 6.6 mm with the free joint offsets before the landmark prior's
+// residual was a vector and its nominal offsets followed the actor's size rather than the
+// start's bone coefficients; 23.7 mm and 8.4 mm length-only; 29.5 mm and
 // 9.0 mm before the initial tracking kept to the joint limits, 58.0 mm and 10.0 mm with the
 // earlier placement prior along the bone). The target (issue 12) is 15 mm and 10 mm. The margin
 // is wide because this trial leaves the hips and ankles weakly determined: small changes of the
@@ -340,4 +345,69 @@ TEST(RealActors, Hdm05ExactCopiesOfMarkersAreIgnoredAndNamed) {
     EXPECT_EQ(report["markers"][copy]["source"], "duplicate") << copy;
   }
   EXPECT_LE(report["residuals"]["rms"].get<double>(), 10.0);
+}
+
+// Issue 14's faults (LKNE and LTHI swapped for 5 s, LFWT on a ghost in 40 frames, LUPA coming
+// off, RFIN missing half the time) injected into the HDM05 cut: every one is named, and the fit
+// stays near the intact trial's. Measured: worst limb bone 8.3 mm, joints 5.0 mm mean (21.0 and
+// 6.9 mm while the landmark prior scaled with the start's coefficient of its bone, which this
+// trial's local stage gets 100-200 mm wrong in different ways with and without the faulty
+// samples; the target, 2 and 1.5 mm, is met on generated gyms, not here).
+TEST(RealActors, Hdm05WithCaptureFaultsStaysNearTheIntactFit) {
+  const std::filesystem::path dir = scratchDirectory("hdm05-faults");
+  const MarkerTrial intact = readC3d(testDataFile("real/hdm05/HDM_bd_05-01_cut.c3d"));
+  InjectedFaults injected;
+  writeC3d(injectFaults(intact, {}, &injected), dir / "faulted.c3d");
+  std::map<std::string, nlohmann::json> reports;
+  for (const auto& [name, file] :
+       {std::pair<std::string, std::string>{"intact", testDataFile("real/hdm05/HDM_bd_05-01_cut.c3d").string()},
+        {"faulted", (dir / "faulted.c3d").string()}}) {
+    const CommandResult result = runSkelfit({"fit", file, "--markerset", "cmu41", "--out",
+                                             (dir / name).string(), "--threads", "2", "--quiet"});
+    ASSERT_EQ(result.exitCode, 0) << result.standardError;
+    reports[name] = nlohmann::json::parse(readFileBytes(dir / name / "report.json"));
+  }
+  EXPECT_TRUE(reports["intact"]["faults"].empty()) << reports["intact"]["faults"].dump();
+  std::map<std::string, std::string> kinds;
+  for (const auto& fault : reports["faulted"]["faults"]) {
+    kinds[fault["marker"].get<std::string>()] = fault["kind"].get<std::string>();
+  }
+  EXPECT_EQ(kinds, (std::map<std::string, std::string>{{"Bastian:LKNE", "swap"},
+                                                        {"Bastian:LTHI", "swap"},
+                                                        {"Bastian:LFWT", "ghost"},
+                                                        {"Bastian:LUPA", "detached"},
+                                                        {"Bastian:RFIN", "gap"}}));
+  double worstBone = 0.0;
+  for (const char* bone : {"LeftUpLeg-LeftLeg", "RightUpLeg-RightLeg", "LeftLeg-LeftFoot",
+                           "RightLeg-RightFoot", "LeftArm-LeftForeArm", "RightArm-RightForeArm",
+                           "LeftForeArm-LeftHand", "RightForeArm-RightHand"}) {
+    worstBone = std::max(worstBone, std::abs(reports["intact"]["bones"][bone].get<double>() -
+                                             reports["faulted"]["bones"][bone].get<double>()));
+  }
+  std::vector<std::string> names, namesFaulted;
+  const auto a = readJointsCsv(dir / "intact" / "joints.csv", &names);
+  const auto b = readJointsCsv(dir / "faulted" / "joints.csv", &namesFaulted);
+  ASSERT_EQ(names, namesFaulted);
+  double sum = 0.0;
+  int joints = 0;
+  for (const char* joint : {"LeftUpLeg", "RightUpLeg", "LeftLeg", "RightLeg", "LeftFoot",
+                            "RightFoot", "LeftArm", "RightArm", "LeftForeArm", "RightForeArm",
+                            "LeftHand", "RightHand"}) {
+    const size_t j = std::find(names.begin(), names.end(), joint) - names.begin();
+    ASSERT_LT(j, names.size()) << joint;
+    double total = 0.0;
+    int frames = 0;
+    for (size_t f = 0; f < a.size() && f < b.size(); ++f) {
+      if (!a[f][j].allFinite() || !b[f][j].allFinite()) continue;
+      total += (a[f][j] - b[f][j]).norm();
+      ++frames;
+    }
+    ASSERT_GT(frames, 0) << joint;
+    sum += total / frames;
+    ++joints;
+  }
+  std::printf("  HDM05 cut, faults detected: worst limb bone %.2f mm, joints mean %.2f mm\n",
+              worstBone, sum / joints);
+  EXPECT_LE(worstBone, 13.0);
+  EXPECT_LE(sum / joints, 7.5);
 }

@@ -658,29 +658,37 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   result.startRms = chosen.rms;
   for (std::string& warning : chosen.warnings) result.warnings.push_back(std::move(warning));
   const std::vector<double> startScales = scales;
-  const std::vector<std::optional<Eigen::Vector3d>> nominal = std::move(chosen.nominal);
 
   // Landmark priors: per anatomical landmark (a fixed marker with a nominal placement), its
   // position relative to its nearest joint (the segment's origin or one of its child joints) as
-  // the marker set puts it, within a tolerance.
+  // the marker set puts it on the template, within a tolerance. That vector is scaled by the
+  // actor's one size, the median coefficient of the well observed bones, not by the start's
+  // coefficient of the landmark's bone: a start's bone can be far off (HDM05 bd's local stage
+  // made one femur 323 mm long and the other 497 mm, and 535 mm with a few hundred samples less),
+  // and the prior would carry that into the objective itself, so that the fit's result depended
+  // on its start through the prior and not only through the basin.
   struct LandmarkPrior {
     std::vector<global::OffsetModel::Term> jointTerms;  // empty: the segment's origin
     Eigen::Vector3d nominal;                             // relative to the joint
     int joint = -1;                                      // the articulation of that joint
   };
+  const double actorScale = medianScale > 0 ? medianScale : 1.0;
   std::vector<std::optional<LandmarkPrior>> landmarkPrior(markerCount);
   for (int k = 0; k < markerCount; ++k) {
-    if (!nominal[k] || !markers[k].landmark) continue;
+    if (!markers[k].nominal || !markers[k].landmark) continue;
     const int s = markers[k].segment;
-    const Eigen::Vector3d& placed = *nominal[k];
-    LandmarkPrior prior{{}, placed, s};
+    // The marker set's placement on the template (globalMarkers scaled it by the local stage's
+    // coefficient of the segment's bone).
+    const double from = initial.articulation(scaleOf[s]).lengthScale;
+    const Eigen::Vector3d placed = *markers[k].nominal / (from > 0 ? from : 1.0);
+    LandmarkPrior prior{{}, actorScale * placed, s};
     double nearest = placed.norm();
     for (int child : skeleton.children(s)) {
       if (offsets.terms[child].empty()) continue;
-      const Eigen::Vector3d joint = offsets.offset(skeleton, child, scales.data());
+      const Eigen::Vector3d joint = initial.articulation(child).restTranslation;
       if ((placed - joint).norm() < nearest) {
         nearest = (placed - joint).norm();
-        prior = LandmarkPrior{offsets.terms[child], placed - joint, child};
+        prior = LandmarkPrior{offsets.terms[child], actorScale * (placed - joint), child};
       }
     }
     landmarkPrior[k] = prior;
