@@ -61,6 +61,20 @@ ZooFit fitZooGym(const GymTrial& gym, GlobalSettings settings) {
   return r;
 }
 
+/// The largest |fitted - true| length of the eight limb bones, mm.
+double worstLimbBoneError(const SkeletonTemplate& fitted, const GymTrial& gym) {
+  double worst = 0.0;
+  for (const char* bone : {"LeftUpLeg-LeftLeg", "RightUpLeg-RightLeg", "LeftLeg-LeftFoot",
+                           "RightLeg-RightFoot", "LeftArm-LeftForeArm", "RightArm-RightForeArm",
+                           "LeftForeArm-LeftHand", "RightForeArm-RightHand"}) {
+    const std::string name(bone);
+    const Articulation& a = fitted.articulation(fitted.find(name.substr(name.find('-') + 1)));
+    worst = std::max(worst, std::abs(a.lengthScale * a.restTranslation.norm() -
+                                     gym.truth.boneLengths.at(name)));
+  }
+  return worst;
+}
+
 }  // namespace
 
 TEST(GymZoo, JointPlacementMovesWithinTheStatedBounds) {
@@ -475,14 +489,7 @@ TEST(GymZoo, PriorsWeakenedToTheMeasuredResidualFreeANoiseOnlyFit) {
       }
       out.jointsMean += std::sqrt(squares / std::max(frames, 1)) / std::size(joints);
     }
-    for (const char* bone : {"LeftUpLeg-LeftLeg", "RightUpLeg-RightLeg", "LeftLeg-LeftFoot",
-                             "RightLeg-RightFoot", "LeftArm-LeftForeArm", "RightArm-RightForeArm",
-                             "LeftForeArm-LeftHand", "RightForeArm-RightHand"}) {
-      const std::string name(bone);
-      const Articulation& a = fitted.articulation(fitted.find(name.substr(name.find('-') + 1)));
-      out.worstBone = std::max(out.worstBone, std::abs(a.lengthScale * a.restTranslation.norm() -
-                                                       gym.truth.boneLengths.at(name)));
-    }
+    out.worstBone = worstLimbBoneError(fitted, gym);
     return out;
   };
   const GlobalSettings scaled;
@@ -501,6 +508,24 @@ TEST(GymZoo, PriorsWeakenedToTheMeasuredResidualFreeANoiseOnlyFit) {
   EXPECT_LT(a.worstBone, 2.0);
   EXPECT_LT(a.jointsMean, 0.5 * b.jointsMean);
   EXPECT_LT(scaledFit.fit.rms, fixedFit.fit.rms);
+}
+
+// With the priors weakened to a tenth or less (a residual under 1 mm) the calibration runs twice
+// its iterations: in the default 10 it had not converged on this noise-only zoo actor (seed 9,
+// 20 s, Y-up lab), whose left thigh came out 2.36 mm long; 0.47 mm with 20.
+TEST(GymZoo, ACalibrationWithWeakenedPriorsRunsToConvergence) {
+  GymOptions options = zooGymOptions(9);
+  makeNoiseOnly(&options);
+  const GymTrial gym = generateGym(options);
+  const GlobalSettings settings;
+  const ZooFit whole = fitZooGym(gym, settings);
+  ASSERT_TRUE(whole.start.adjustment.done);
+  EXPECT_LE(whole.fit.priorScale, 0.1);
+  EXPECT_GE(whole.fit.iterations, 2 * settings.maxIterations);
+  const double worst = worstLimbBoneError(whole.fit.skeleton, gym);
+  std::printf("worst limb bone %.2f mm after %d calibration iterations\n", worst,
+              whole.fit.iterations);
+  EXPECT_LT(worst, 1.2);
 }
 
 // Honest uncertainty: under skin artefact the bones' error is mostly a bias that the artefact

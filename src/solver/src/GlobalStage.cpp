@@ -61,6 +61,13 @@ constexpr double kMaxAxisTilt = 0.35;
 constexpr double kMinPriorScale = 0.02;
 constexpr int kMaxPriorRescales = 2;
 constexpr double kPriorScaleStep = 0.7;
+// A calibration whose priors the residual weakened to at most kCleanPriorScale (a residual under
+// a tenth of GlobalSettings::priorNoiseMm: data nearly free of skin artefact) runs
+// kCleanIterationFactor times the iterations: with the priors that weak the problem is less well
+// conditioned and is not converged in the default 10 (on noise-only zoo actors a thigh 2.4 mm off
+// at 10 iterations, 0.3 mm at 20).
+constexpr double kCleanPriorScale = 0.1;
+constexpr int kCleanIterationFactor = 2;
 
 // Unit direction of the bone below a segment (in its frame) when it has exactly one child joint
 // away from its origin; none otherwise (branching or end segments have no single bone axis).
@@ -757,7 +764,7 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     // calibration goes on from where it is with the priors weakened, at most kMaxPriorRescales
     // times, each further solve of at least as many iterations. A calibration whose scale stays
     // is one uninterrupted solve of maxIterations, as without it; one that rescales twice takes
-    // at most 20 % more iterations.
+    // at most 20 % more iterations, unless its scale falls to kCleanPriorScale (then twice).
     const bool scaled = settings.priorNoiseMm > 0.0;
     const int checkAt = std::max(1, (2 * settings.maxIterations + 4) / 5);
     int used = 0;
@@ -885,14 +892,17 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
       ceres::Solver::Options options;
       options.linear_solver_type = ceres::DENSE_SCHUR;
       options.linear_solver_ordering.reset(ordering);
-      const int budget = std::max(settings.maxIterations - used, checkAt);
+      const int total = priorScale <= kCleanPriorScale
+                            ? kCleanIterationFactor * settings.maxIterations
+                            : settings.maxIterations;
+      const int budget = std::max(total - used, checkAt);
       options.max_num_iterations = budget;
       // One thread: Ceres 2.1 sums the cost, the gradient and the Schur complement in the order
       // its threads happen to take the residual blocks, so more threads change the result's last
       // bits from run to run.
       options.num_threads = 1;
       options.function_tolerance = 1e-7;
-      CeresProgress callback(progress, settings.maxIterations, &cancelled, used);
+      CeresProgress callback(progress, total, &cancelled, used);
       options.callbacks.push_back(&callback);
       RescaleCheck check(rescale, checkAt);
       const bool mayRescale = scaled && rescales < kMaxPriorRescales;

@@ -126,7 +126,9 @@ struct GlobalSettings {
   double weakPriorFactor = 10.0;
   bool symmetric = false;          ///< left/right coefficients shared
   int calibrationFrames = 100;     ///< frames of stage 1 (evenly spaced)
-  int maxIterations = 10;          ///< of stage 1 (the polish refines further with every frame)
+  /// Of stage 1 (the polish refines further with every frame); twice that when the residual
+  /// weakens the priors to a tenth or less (see priorNoiseMm).
+  int maxIterations = 10;
   int poseIterations = 10;         ///< per frame in stage 2
   int polishIterations = 3;        ///< rounds of stage 3 (0: none)
   int threads = 0;                 ///< 0: all hardware threads (the result is the same)
