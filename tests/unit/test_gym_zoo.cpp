@@ -528,6 +528,36 @@ TEST(GymZoo, ACalibrationWithWeakenedPriorsRunsToConvergence) {
   EXPECT_LT(worst, 1.2);
 }
 
+// Weakened further, to (scale / 0.1)^2 of its share below a tenth, the landmark prior no longer
+// holds a noise-only actor's wrists where the marker set puts its wrist markers relative to
+// them (this zoo actor's sit up to 20 mm off): seed 3's right wrist came out 1.72 mm from the
+// truth, against the local stage's 0.3 mm; 1.08 mm now, and every joint within 1.5 mm.
+TEST(GymZoo, ANoiseOnlyFitKeepsEveryJointWithinAMillimetreAndAHalf) {
+  GymOptions options = zooGymOptions(3);
+  makeNoiseOnly(&options);
+  const GymTrial gym = generateGym(options);
+  const ZooFit whole = fitZooGym(gym, GlobalSettings());
+  ASSERT_TRUE(whole.start.adjustment.done);
+  const SkeletonTemplate& fitted = whole.fit.skeleton;
+  for (const char* name : {"LeftUpLeg", "RightUpLeg", "LeftLeg", "RightLeg", "LeftFoot",
+                           "RightFoot", "LeftArm", "RightArm", "LeftForeArm", "RightForeArm",
+                           "LeftHand", "RightHand"}) {
+    const int j = fitted.find(name);
+    double squares = 0.0;
+    int frames = 0;
+    for (int f = 0; f < gym.trial.frameCount(); ++f) {
+      if (!whole.fit.posed[f]) continue;
+      squares += (jointPositions(fitted, whole.fit.poses[f])[j] - gym.truth.joints[f][j])
+                     .squaredNorm();
+      ++frames;
+    }
+    ASSERT_GT(frames, 0) << name;
+    const double rms = std::sqrt(squares / frames);
+    std::printf("%s %.2f mm\n", name, rms);
+    EXPECT_LT(rms, 1.5) << name;
+  }
+}
+
 // Honest uncertainty: under skin artefact the bones' error is mostly a bias that the artefact
 // leaves alike in every stretch of the gym, which the statistical part of the standard deviation
 // (the residual-noise covariance or the sandwich over stretches) cannot see. The artefact part,

@@ -445,7 +445,15 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   double priorScale = 1.0;
   // lambda_p or lambda_o of shape parameter g, and lambda_m, as the current scale has them.
   auto shapePriorWeight = [&](int g) { return priorScale * priorWeight[g]; };
-  auto landmarkPriorWeight = [&]() { return priorScale * settings.markerPriorWeight; };
+  // The landmark prior holds joints against the drift that skin artefact causes; below
+  // kCleanPriorScale (a residual under a tenth of priorNoiseMm) there is little artefact to hold
+  // against and it weakens with the square of the scale's share of kCleanPriorScale as well, so
+  // that markers placed off the marker set's nominal positions do not pull clean fits' joints
+  // (noise-only zoo actors' wrists 1.7 mm off with it at the plain scale, 1.1 mm without).
+  auto landmarkPriorWeight = [&]() {
+    const double clean = std::min(1.0, priorScale / kCleanPriorScale);
+    return priorScale * clean * clean * settings.markerPriorWeight;
+  };
   auto axisPriorWeight = [&](const global::AxisModel::Axis& axis) {
     const Articulation& a = skeleton.articulation(axis.articulation);
     return priorScale * settings.offsetPriorWeight * a.lengthScale * a.restTranslation.norm();
