@@ -9,6 +9,7 @@ file(GLOB SKELFIT_TEST_SUPPORT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_
 add_library(skelfit_test_support STATIC ${SKELFIT_TEST_SUPPORT_SOURCES})
 target_include_directories(skelfit_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
 target_link_libraries(skelfit_test_support PUBLIC skelfit_core)
+target_link_libraries(skelfit_test_support PRIVATE nlohmann_json::nlohmann_json)
 target_compile_definitions(skelfit_test_support PUBLIC
   SKELFIT_TEST_DATA_DIR="${SKELFIT_TEST_DATA_DIR}"
   SKELFIT_CLI_PATH="$<TARGET_FILE:skelfit>"

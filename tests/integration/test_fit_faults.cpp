@@ -19,14 +19,6 @@ using namespace skelfit::test;
 
 namespace {
 
-const char* kLimbBones[] = {"LeftUpLeg-LeftLeg",    "RightUpLeg-RightLeg",
-                            "LeftLeg-LeftFoot",     "RightLeg-RightFoot",
-                            "LeftArm-LeftForeArm",  "RightArm-RightForeArm",
-                            "LeftForeArm-LeftHand", "RightForeArm-RightHand"};
-const char* kJoints[] = {"LeftUpLeg",   "RightUpLeg",   "LeftLeg",  "RightLeg",
-                         "LeftFoot",    "RightFoot",    "LeftArm",  "RightArm",
-                         "LeftForeArm", "RightForeArm", "LeftHand", "RightHand"};
-
 struct Gym {
   std::filesystem::path directory;
   GymTrial gym;
@@ -70,31 +62,13 @@ nlohmann::json report(const std::string& out) {
 }
 
 // Largest |bone difference| over the limb bones and the mean over the evaluated joints of their
-// mean distance over the frames, between two fits.
+// mean distance over the frames, between two fits (every bone and joint in both).
 std::pair<double, double> difference(const std::string& a, const std::string& b) {
-  const auto ra = report(a), rb = report(b);
-  double worstBone = 0.0;
-  for (const char* bone : kLimbBones) {
-    const double d = ra["bones"][bone].get<double>() - rb["bones"][bone].get<double>();
-    worstBone = std::max(worstBone, std::abs(d));
-  }
-  std::vector<std::string> names, namesB;
-  const auto ja = readJointsCsv(gym().directory / a / "joints.csv", &names);
-  const auto jb = readJointsCsv(gym().directory / b / "joints.csv", &namesB);
-  EXPECT_EQ(names, namesB);
-  double sum = 0.0;
-  for (const char* joint : kJoints) {
-    const size_t j = std::find(names.begin(), names.end(), joint) - names.begin();
-    double total = 0.0;
-    int frames = 0;
-    for (size_t f = 0; f < ja.size(); ++f) {
-      if (!ja[f][j].allFinite() || !jb[f][j].allFinite()) continue;
-      total += (ja[f][j] - jb[f][j]).norm();
-      ++frames;
-    }
-    sum += total / std::max(frames, 1);
-  }
-  return {worstBone, sum / std::size(kJoints)};
+  const FitDifference d = compareFitOutputs(gym().directory / a, gym().directory / b);
+  EXPECT_TRUE(d.sameJointColumns);
+  EXPECT_EQ(d.bones.size(), limbBoneNames().size());
+  EXPECT_EQ(d.joints.size(), evaluatedJointNames().size());
+  return {d.worstBone, d.jointsMean};
 }
 
 // [[first, last], ...] as report.json gives it, file frame numbers (the generator's start at 1).

@@ -377,37 +377,12 @@ TEST(RealActors, Hdm05WithCaptureFaultsStaysNearTheIntactFit) {
                                                         {"Bastian:LFWT", "ghost"},
                                                         {"Bastian:LUPA", "detached"},
                                                         {"Bastian:RFIN", "gap"}}));
-  double worstBone = 0.0;
-  for (const char* bone : {"LeftUpLeg-LeftLeg", "RightUpLeg-RightLeg", "LeftLeg-LeftFoot",
-                           "RightLeg-RightFoot", "LeftArm-LeftForeArm", "RightArm-RightForeArm",
-                           "LeftForeArm-LeftHand", "RightForeArm-RightHand"}) {
-    worstBone = std::max(worstBone, std::abs(reports["intact"]["bones"][bone].get<double>() -
-                                             reports["faulted"]["bones"][bone].get<double>()));
-  }
-  std::vector<std::string> names, namesFaulted;
-  const auto a = readJointsCsv(dir / "intact" / "joints.csv", &names);
-  const auto b = readJointsCsv(dir / "faulted" / "joints.csv", &namesFaulted);
-  ASSERT_EQ(names, namesFaulted);
-  double sum = 0.0;
-  int joints = 0;
-  for (const char* joint : {"LeftUpLeg", "RightUpLeg", "LeftLeg", "RightLeg", "LeftFoot",
-                            "RightFoot", "LeftArm", "RightArm", "LeftForeArm", "RightForeArm",
-                            "LeftHand", "RightHand"}) {
-    const size_t j = std::find(names.begin(), names.end(), joint) - names.begin();
-    ASSERT_LT(j, names.size()) << joint;
-    double total = 0.0;
-    int frames = 0;
-    for (size_t f = 0; f < a.size() && f < b.size(); ++f) {
-      if (!a[f][j].allFinite() || !b[f][j].allFinite()) continue;
-      total += (a[f][j] - b[f][j]).norm();
-      ++frames;
-    }
-    ASSERT_GT(frames, 0) << joint;
-    sum += total / frames;
-    ++joints;
-  }
+  const FitDifference d = compareFitOutputs(dir / "intact", dir / "faulted");
+  ASSERT_TRUE(d.sameJointColumns);
+  ASSERT_EQ(d.bones.size(), limbBoneNames().size());
+  ASSERT_EQ(d.joints.size(), evaluatedJointNames().size());
   std::printf("  HDM05 cut, faults detected: worst limb bone %.2f mm, joints mean %.2f mm\n",
-              worstBone, sum / joints);
-  EXPECT_LE(worstBone, 13.0);
-  EXPECT_LE(sum / joints, 7.5);
+              d.worstBone, d.jointsMean);
+  EXPECT_LE(d.worstBone, 13.0);
+  EXPECT_LE(d.jointsMean, 7.5);
 }

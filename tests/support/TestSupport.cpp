@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <stdexcept>
 
@@ -109,6 +110,66 @@ std::vector<std::vector<Eigen::Vector3d>> readJointsCsv(const std::filesystem::p
     joints.push_back(row);
   }
   return joints;
+}
+
+const std::vector<std::string>& limbBoneNames() {
+  static const std::vector<std::string> names = {
+      "LeftUpLeg-LeftLeg",   "RightUpLeg-RightLeg",   "LeftLeg-LeftFoot",
+      "RightLeg-RightFoot",  "LeftArm-LeftForeArm",   "RightArm-RightForeArm",
+      "LeftForeArm-LeftHand", "RightForeArm-RightHand"};
+  return names;
+}
+
+const std::vector<std::string>& evaluatedJointNames() {
+  static const std::vector<std::string> names = {
+      "LeftUpLeg", "RightUpLeg", "LeftLeg",      "RightLeg",     "LeftFoot", "RightFoot",
+      "LeftArm",   "RightArm",   "LeftForeArm", "RightForeArm", "LeftHand", "RightHand"};
+  return names;
+}
+
+FitDifference compareFitOutputs(const std::filesystem::path& reference,
+                                const std::filesystem::path& other) {
+  FitDifference out;
+  const auto reportA = nlohmann::json::parse(readFileBytes(reference / "report.json"));
+  const auto reportB = nlohmann::json::parse(readFileBytes(other / "report.json"));
+  for (const std::string& bone : limbBoneNames()) {
+    if (!reportA["bones"].contains(bone) || !reportB["bones"].contains(bone)) continue;
+    const double d = reportB["bones"][bone].get<double>() - reportA["bones"][bone].get<double>();
+    out.bones.emplace_back(bone, d);
+    if (std::abs(d) > out.worstBone) {
+      out.worstBone = std::abs(d);
+      out.worstBoneName = bone;
+    }
+  }
+  std::vector<std::string> namesA, namesB;
+  const auto jointsA = readJointsCsv(reference / "joints.csv", &namesA);
+  const auto jointsB = readJointsCsv(other / "joints.csv", &namesB);
+  out.sameJointColumns = namesA == namesB;
+  double sum = 0.0;
+  for (const std::string& joint : evaluatedJointNames()) {
+    const auto ia = std::find(namesA.begin(), namesA.end(), joint) - namesA.begin();
+    const auto ib = std::find(namesB.begin(), namesB.end(), joint) - namesB.begin();
+    if (ia == static_cast<long>(namesA.size()) || ib == static_cast<long>(namesB.size())) continue;
+    double total = 0.0;
+    int frames = 0;
+    for (size_t f = 0; f < jointsA.size() && f < jointsB.size(); ++f) {
+      const Eigen::Vector3d& pa = jointsA[f][ia];
+      const Eigen::Vector3d& pb = jointsB[f][ib];
+      if (!pa.allFinite() || !pb.allFinite()) continue;
+      total += (pa - pb).norm();
+      ++frames;
+    }
+    if (frames == 0) continue;
+    const double mean = total / frames;
+    out.joints.emplace_back(joint, mean);
+    sum += mean;
+    if (mean > out.worstJoint) {
+      out.worstJoint = mean;
+      out.worstJointName = joint;
+    }
+  }
+  out.jointsMean = out.joints.empty() ? NAN : sum / out.joints.size();
+  return out;
 }
 
 double jointTrackRms(const std::vector<std::vector<Eigen::Vector3d>>& joints, int column,

@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace skelfit::test {
@@ -41,6 +42,32 @@ std::vector<std::vector<Eigen::Vector3d>> readJointsCsv(const std::filesystem::p
 double jointTrackRms(const std::vector<std::vector<Eigen::Vector3d>>& joints, int column,
                      const std::vector<std::vector<Eigen::Vector3d>>& truth, int truthJoint,
                      int* frames = nullptr);
+
+/// The eight limb bones as report.json names them (parent-child), and the evaluated joints: hips,
+/// knees, ankles, gleno-humeral joints, elbows and wrists (the humanoid template's names).
+const std::vector<std::string>& limbBoneNames();
+const std::vector<std::string>& evaluatedJointNames();
+
+/// How far one `skelfit fit` output directory lies from another of the same trial (a faulted
+/// trial's fit against the intact one's).
+struct FitDifference {
+  /// Per limb bone in both report.json files: other - reference, mm.
+  std::vector<std::pair<std::string, double>> bones;
+  /// Per evaluated joint in both joints.csv files and placed by both in some frame: the mean
+  /// distance over those frames, mm.
+  std::vector<std::pair<std::string, double>> joints;
+  /// Whether the two joints.csv files have the same columns.
+  bool sameJointColumns = false;
+  /// The largest |bone difference| and the bone (0 and "" when none).
+  double worstBone = 0.0;
+  std::string worstBoneName;
+  /// The mean over `joints` (NaN when none), the largest and its joint.
+  double jointsMean = 0.0;
+  double worstJoint = 0.0;
+  std::string worstJointName;
+};
+FitDifference compareFitOutputs(const std::filesystem::path& reference,
+                                const std::filesystem::path& other);
 
 /// Reads a whole file as bytes.
 std::string readFileBytes(const std::filesystem::path& file);

@@ -10,6 +10,7 @@
 #include <limits>
 
 #include "GymGenerator.h"
+#include "TestSupport.h"
 #include "skelfit/core/Resources.h"
 #include "skelfit/solver/GlobalStage.h"
 #include "skelfit/solver/LocalStage.h"
@@ -64,15 +65,27 @@ ZooFit fitZooGym(const GymTrial& gym, GlobalSettings settings) {
 /// The largest |fitted - true| length of the eight limb bones, mm.
 double worstLimbBoneError(const SkeletonTemplate& fitted, const GymTrial& gym) {
   double worst = 0.0;
-  for (const char* bone : {"LeftUpLeg-LeftLeg", "RightUpLeg-RightLeg", "LeftLeg-LeftFoot",
-                           "RightLeg-RightFoot", "LeftArm-LeftForeArm", "RightArm-RightForeArm",
-                           "LeftForeArm-LeftHand", "RightForeArm-RightHand"}) {
-    const std::string name(bone);
+  for (const std::string& name : limbBoneNames()) {
     const Articulation& a = fitted.articulation(fitted.find(name.substr(name.find('-') + 1)));
     worst = std::max(worst, std::abs(a.lengthScale * a.restTranslation.norm() -
                                      gym.truth.boneLengths.at(name)));
   }
   return worst;
+}
+
+/// RMS distance (mm) of a fit's joint from the truth's over the frames the fit posed (none: 0);
+/// `frames` receives how many those were.
+double jointRmsAgainstTruth(const GlobalResult& fit, const GymTrial& gym, const std::string& name,
+                            int* frames) {
+  const int j = fit.skeleton.find(name);
+  double squares = 0.0;
+  *frames = 0;
+  for (int f = 0; f < gym.trial.frameCount(); ++f) {
+    if (!fit.posed[f]) continue;
+    squares += (jointPositions(fit.skeleton, fit.poses[f])[j] - gym.truth.joints[f][j]).squaredNorm();
+    ++*frames;
+  }
+  return std::sqrt(squares / std::max(*frames, 1));
 }
 
 }  // namespace
@@ -474,22 +487,12 @@ TEST(GymZoo, PriorsWeakenedToTheMeasuredResidualFreeANoiseOnlyFit) {
   };
   auto figures = [&](const GlobalResult& fit) {
     Figures out;
-    const SkeletonTemplate& fitted = fit.skeleton;
-    const char* joints[] = {"LeftUpLeg", "RightUpLeg", "LeftLeg",     "RightLeg",
-                            "LeftFoot",  "RightFoot",  "LeftArm",     "RightArm",
-                            "LeftForeArm", "RightForeArm", "LeftHand", "RightHand"};
-    for (const char* name : joints) {
-      const int j = fitted.find(name);
-      double squares = 0.0;
+    for (const std::string& name : evaluatedJointNames()) {
       int frames = 0;
-      for (int f = 0; f < gym.trial.frameCount(); ++f) {
-        if (!fit.posed[f]) continue;
-        squares += (jointPositions(fitted, fit.poses[f])[j] - gym.truth.joints[f][j]).squaredNorm();
-        ++frames;
-      }
-      out.jointsMean += std::sqrt(squares / std::max(frames, 1)) / std::size(joints);
+      out.jointsMean +=
+          jointRmsAgainstTruth(fit, gym, name, &frames) / evaluatedJointNames().size();
     }
-    out.worstBone = worstLimbBoneError(fitted, gym);
+    out.worstBone = worstLimbBoneError(fit.skeleton, gym);
     return out;
   };
   const GlobalSettings scaled;
@@ -538,22 +541,11 @@ TEST(GymZoo, ANoiseOnlyFitKeepsEveryJointWithinAMillimetreAndAHalf) {
   const GymTrial gym = generateGym(options);
   const ZooFit whole = fitZooGym(gym, GlobalSettings());
   ASSERT_TRUE(whole.start.adjustment.done);
-  const SkeletonTemplate& fitted = whole.fit.skeleton;
-  for (const char* name : {"LeftUpLeg", "RightUpLeg", "LeftLeg", "RightLeg", "LeftFoot",
-                           "RightFoot", "LeftArm", "RightArm", "LeftForeArm", "RightForeArm",
-                           "LeftHand", "RightHand"}) {
-    const int j = fitted.find(name);
-    double squares = 0.0;
+  for (const std::string& name : evaluatedJointNames()) {
     int frames = 0;
-    for (int f = 0; f < gym.trial.frameCount(); ++f) {
-      if (!whole.fit.posed[f]) continue;
-      squares += (jointPositions(fitted, whole.fit.poses[f])[j] - gym.truth.joints[f][j])
-                     .squaredNorm();
-      ++frames;
-    }
+    const double rms = jointRmsAgainstTruth(whole.fit, gym, name, &frames);
     ASSERT_GT(frames, 0) << name;
-    const double rms = std::sqrt(squares / frames);
-    std::printf("%s %.2f mm\n", name, rms);
+    std::printf("%s %.2f mm\n", name.c_str(), rms);
     EXPECT_LT(rms, 1.5) << name;
   }
 }
