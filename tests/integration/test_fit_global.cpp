@@ -73,17 +73,12 @@ const GlobalRun& realisticRun() {
 }
 
 // The signed errors of the limb bones the targets speak of, printed, against the gym's truth.
-const char* kEvaluatedBones[] = {"LeftUpLeg-LeftLeg",    "RightUpLeg-RightLeg",
-                                 "LeftLeg-LeftFoot",     "RightLeg-RightFoot",
-                                 "LeftArm-LeftForeArm",  "RightArm-RightForeArm",
-                                 "LeftForeArm-LeftHand", "RightForeArm-RightHand"};
-
 std::map<std::string, double> boneErrors(const GlobalRun& run) {
   const auto report = nlohmann::json::parse(readFileBytes(run.out / "report.json"));
   std::map<std::string, double> errors;
-  for (const char* bone : kEvaluatedBones) {
+  for (const std::string& bone : limbBoneNames()) {
     errors[bone] = report["bones"][bone].get<double>() - run.gym.truth.boneLengths.at(bone);
-    std::printf("  bone %-24s %+6.2f mm (sd %.2f)\n", bone, errors[bone],
+    std::printf("  bone %-24s %+6.2f mm (sd %.2f)\n", bone.c_str(), errors[bone],
                 report["bone_details"][bone]["sd"].get<double>());
   }
   return errors;

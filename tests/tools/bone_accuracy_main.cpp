@@ -46,12 +46,6 @@ using namespace skelfit;
 
 namespace {
 
-const char* kJoints[] = {"LeftUpLeg",   "RightUpLeg",   "LeftLeg",  "RightLeg",
-                         "LeftFoot",    "RightFoot",    "LeftArm",  "RightArm",
-                         "LeftForeArm", "RightForeArm", "LeftHand", "RightHand"};
-const char* kBones[] = {"LeftUpLeg-LeftLeg",    "RightUpLeg-RightLeg",   "LeftLeg-LeftFoot",
-                        "RightLeg-RightFoot",   "LeftArm-LeftForeArm",   "RightArm-RightForeArm",
-                        "LeftForeArm-LeftHand", "RightForeArm-RightHand"};
 const char* kBoneColumns[] = {"LThigh", "RThigh", "LShank", "RShank",
                               "LUpArm", "RUpArm", "LFore",  "RFore"};
 
@@ -61,7 +55,7 @@ struct JointFigures {
   double mean = 0.0;
   double worst = 0.0;
   std::string worstName;
-  std::vector<double> rms;  ///< per joint of kJoints
+  std::vector<double> rms;  ///< per joint of test::evaluatedJointNames()
 };
 
 JointFigures jointFigures(const std::vector<std::vector<Eigen::Vector3d>>& truth,
@@ -69,7 +63,7 @@ JointFigures jointFigures(const std::vector<std::vector<Eigen::Vector3d>>& truth
                           const SkeletonTemplate& skeleton) {
   JointFigures out;
   double sum = 0.0;
-  for (const char* name : kJoints) {
+  for (const std::string& name : test::evaluatedJointNames()) {
     const int j = skeleton.find(name);
     double squares = 0.0;
     int frames = 0;
@@ -87,7 +81,7 @@ JointFigures jointFigures(const std::vector<std::vector<Eigen::Vector3d>>& truth
       out.worstName = name;
     }
   }
-  out.mean = sum / std::size(kJoints);
+  out.mean = sum / test::evaluatedJointNames().size();
   return out;
 }
 
@@ -172,8 +166,9 @@ int main(int argc, char** argv) {
   double worstBone = 0.0, worstMean = 0.0, worstJoint = 0.0, worstResidual = 0.0;
   // Sums for the extended table's line of means.
   int actors = 0, within = 0, bonesCounted = 0;
-  std::vector<int> withinPerBone(std::size(kBones), 0);
-  std::vector<double> localPerJoint(std::size(kJoints), 0.0), wholePerJoint(std::size(kJoints), 0.0);
+  std::vector<int> withinPerBone(test::limbBoneNames().size(), 0);
+  std::vector<double> localPerJoint(test::evaluatedJointNames().size(), 0.0),
+      wholePerJoint(test::evaluatedJointNames().size(), 0.0);
   double sumBone = 0.0, sumAbsBone = 0.0, sumLocalMean = 0.0, sumLocalWorst = 0.0, sumMean = 0.0,
          sumWorst = 0.0, sumResidual = 0.0;
   for (unsigned seed : seeds) {
@@ -195,8 +190,8 @@ int main(int argc, char** argv) {
     if (extended) std::printf(" %3s", labName(options.lab).c_str());
     double seedBone = 0.0;
     int seedWithin = 0;
-    for (size_t b = 0; b < std::size(kBones); ++b) {
-      const std::string name(kBones[b]);
+    for (size_t b = 0; b < test::limbBoneNames().size(); ++b) {
+      const std::string& name = test::limbBoneNames()[b];
       const int child = fitted.find(name.substr(name.find('-') + 1));
       const Articulation& a = fitted.articulation(child);
       const double error =
@@ -236,7 +231,7 @@ int main(int argc, char** argv) {
                   seedWithin, globalSeconds, localFigures.worstName.c_str(),
                   whole.worstName.c_str());
       ++actors;
-      for (size_t j = 0; j < std::size(kJoints); ++j) {
+      for (size_t j = 0; j < test::evaluatedJointNames().size(); ++j) {
         localPerJoint[j] += localFigures.rms[j];
         wholePerJoint[j] += whole.rms[j];
       }
@@ -267,12 +262,13 @@ int main(int argc, char** argv) {
         sumLocalWorst / actors, sumMean / actors, sumWorst / actors, sumResidual / actors, within,
         bonesCounted, 100.0 * within / bonesCounted);
     std::printf("joint RMS per joint, mean over actors (local / whole fit):");
-    for (size_t j = 0; j < std::size(kJoints); ++j) {
-      std::printf(" %s %.1f/%.1f", kJoints[j], localPerJoint[j] / actors, wholePerJoint[j] / actors);
+    for (size_t j = 0; j < test::evaluatedJointNames().size(); ++j) {
+      std::printf(" %s %.1f/%.1f", test::evaluatedJointNames()[j].c_str(),
+                  localPerJoint[j] / actors, wholePerJoint[j] / actors);
     }
     std::printf("\n");
     std::printf("within 2 SD per bone:");
-    for (size_t b = 0; b < std::size(kBones); ++b) {
+    for (size_t b = 0; b < test::limbBoneNames().size(); ++b) {
       std::printf(" %s %d/%d", kBoneColumns[b], withinPerBone[b], actors);
     }
     std::printf("\n");

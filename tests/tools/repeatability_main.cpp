@@ -88,22 +88,14 @@ struct Fit {
   double worstBone = 0.0, worstJoint = 0.0;  ///< against the truth, mm
 };
 
-const char* kJoints[] = {"LeftUpLeg",   "RightUpLeg",   "LeftLeg",  "RightLeg",
-                         "LeftFoot",    "RightFoot",    "LeftArm",  "RightArm",
-                         "LeftForeArm", "RightForeArm", "LeftHand", "RightHand"};
-const char* kBones[] = {"LeftUpLeg-LeftLeg",    "RightUpLeg-RightLeg",   "LeftLeg-LeftFoot",
-                        "RightLeg-RightFoot",   "LeftArm-LeftForeArm",   "RightArm-RightForeArm",
-                        "LeftForeArm-LeftHand", "RightForeArm-RightHand"};
-
 // The fit's worst limb bone error and worst joint-centre RMS against the truth.
 void compareWithTruth(const SkeletonTemplate& skeleton, const test::GymTruth& truth, Fit* fit) {
-  for (const char* bone : kBones) {
-    const std::string name(bone);
+  for (const std::string& name : test::limbBoneNames()) {
     const int child = skeleton.find(name.substr(name.find('-') + 1));
     fit->worstBone =
         std::max(fit->worstBone, std::abs(fit->bones[child] - truth.boneLengths.at(name)));
   }
-  for (const char* joint : kJoints) {
+  for (const std::string& joint : test::evaluatedJointNames()) {
     const int j = skeleton.find(joint);
     double sum = 0.0;
     int count = 0;

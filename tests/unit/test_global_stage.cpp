@@ -7,6 +7,7 @@
 #include <random>
 
 #include "GymGenerator.h"
+#include "TestSupport.h"
 #include "skelfit/core/Error.h"
 #include "skelfit/core/Resources.h"
 #include "skelfit/solver/GlobalStage.h"
@@ -381,13 +382,10 @@ TEST(GlobalStage, WholeFitIsBitIdenticalForAnyThreadCountAndOnRepeat) {
   }
   // And a fit worth repeating: limb bones within 8 mm of the truth.
   const SkeletonTemplate& fitted = one.global.skeleton;
-  for (const char* bone : {"LeftUpLeg-LeftLeg", "RightUpLeg-RightLeg", "LeftLeg-LeftFoot",
-                           "RightLeg-RightFoot", "LeftArm-LeftForeArm", "RightArm-RightForeArm",
-                           "LeftForeArm-LeftHand", "RightForeArm-RightHand"}) {
-    const std::string name(bone);
-    const Articulation& a = fitted.articulation(fitted.find(name.substr(name.find('-') + 1)));
-    const double error = a.lengthScale * a.restTranslation.norm() - gym.truth.boneLengths.at(name);
-    std::printf("  bone %-24s %+6.2f mm\n", bone, error);
+  for (const std::string& bone : test::limbBoneNames()) {
+    const Articulation& a = fitted.articulation(fitted.find(bone.substr(bone.find('-') + 1)));
+    const double error = a.lengthScale * a.restTranslation.norm() - gym.truth.boneLengths.at(bone);
+    std::printf("  bone %-24s %+6.2f mm\n", bone.c_str(), error);
     EXPECT_LT(std::abs(error), 8.0) << bone;
   }
 }
