@@ -206,6 +206,12 @@ TEST_P(C3dLongTrialTest, ReadsMoreThan65535Frames) {
   EXPECT_EQ(read.frameCount(), frames);
   EXPECT_EQ(read.firstFrame(), 5);
   expectSameTrial(trial, read, 0.0);
+  // Numbered from 0.
+  trial.setFirstFrame(0);
+  writeC3d(trial, directory / "zero.c3d", options);
+  const MarkerTrial zero = readC3d(directory / "zero.c3d");
+  EXPECT_EQ(zero.frameCount(), frames);
+  EXPECT_EQ(zero.firstFrame(), 0);
 }
 
 INSTANTIATE_TEST_SUITE_P(TrialFieldsOrFloatFrames, C3dLongTrialTest, ::testing::Bool());
@@ -277,6 +283,15 @@ TEST(C3dReader, KeepsTheFirstFrameAndRate) {
   const MarkerTrial read = readC3d(directory / "t.c3d");
   EXPECT_EQ(read.firstFrame(), 705);
   EXPECT_DOUBLE_EQ(read.rate(), static_cast<double>(static_cast<float>(69.9)));
+  // A trial numbered from 0 (ezc3d's read_NOTworking2.c3d is one) keeps its numbering.
+  const MarkerTrial fromZero = syntheticTrial(3, 10, 25.0, 0);
+  writeC3d(fromZero, directory / "zero.c3d");
+  const std::string bytes = readFileBytes(directory / "zero.c3d");
+  EXPECT_EQ(wordAt(bytes, 6), 0);
+  EXPECT_EQ(wordAt(bytes, 8), 9);
+  const MarkerTrial readZero = readC3d(directory / "zero.c3d");
+  EXPECT_EQ(readZero.firstFrame(), 0);
+  expectSameTrial(fromZero, readZero, 0.0);
 }
 
 TEST(C3dWriter, FilledSamplesGetResidualZeroAndReadAsSeen) {
@@ -321,6 +336,10 @@ TEST(C3dWriter, RefusesWhatC3dCannotHold) {
   expectInputError([&](const auto& file) { writeC3d(far, file, inches); }, directory / "in.c3d",
                    ErrorKind::kUnsupported, "units 'in'");
   EXPECT_FALSE(std::filesystem::exists(directory / "far.c3d"));
+  MarkerTrial negative({"A"}, 2, 10.0);
+  negative.setFirstFrame(-3);
+  expectInputError([&](const auto& file) { writeC3d(negative, file); },
+                   directory / "negative.c3d", ErrorKind::kUnsupported, "first frame -3 is negative");
 }
 
 TEST(C3dReader, ReadsTrialsWithoutMarkers) {

@@ -149,7 +149,12 @@ void writeC3d(const MarkerTrial& trial, const std::filesystem::path& file,
   for (const std::string& label : trial.labels()) {
     if (label.size() > 255) refuse("label '" + label.substr(0, 32) + "...' exceeds 255 chars");
   }
-  if (trial.firstFrame() < 1) refuse("first frame must be 1 or more");
+  // Frame numbers start at 1 by the format's convention, but trials numbered from 0 exist (ezc3d's
+  // read_NOTworking2.c3d) and the header's unsigned word holds 0 as well: a fit of such a trial
+  // keeps its numbering. Negative numbers have no representation.
+  if (trial.firstFrame() < 0) {
+    refuse("first frame " + std::to_string(trial.firstFrame()) + " is negative");
+  }
 
   const C3dCodec codec(options.processor);
   const double toUnits = unitsPerMillimetre(options.units, name);
