@@ -540,6 +540,24 @@ int runFit(const Arguments& arguments) {
       printError(options.trial + ": no marker label matches marker set '" + markerSet.name() + "'");
       return kExitBadInput;
     }
+    // The default marker set on a trial labelled for another bundled one (kineticstoolkit's
+    // Plug-in Gait tennis serve matches 32 of cmu41's 41 markers and fits to a 34.3 mm marker
+    // residual with it, 21.2 mm with plugin-gait): said on stderr and in the report, the fit
+    // going on as asked.
+    std::optional<std::string> markerSetAdvice;
+    if (!options.markerSetGiven && !project.markerSet) {
+      const std::optional<MarkerSetFit> best = bestBundledMarkerSet(recorded.labels());
+      const int matched = markerSet.match(recorded.labels()).matchedCount();
+      if (best && best->name != markerSet.name() && best->matched > matched) {
+        markerSetAdvice = options.trial + ": its labels match marker set '" + best->name + "' (" +
+                          std::to_string(best->matched) + " of its " +
+                          std::to_string(best->entries) + " markers) better than the default '" +
+                          markerSet.name() + "' (" + std::to_string(matched) + " of " +
+                          std::to_string(markerSet.entries().size()) + "); give --markerset " +
+                          best->name;
+        std::cerr << "skelfit: warning: " << *markerSetAdvice << "\n";
+      }
+    }
     // The limits of the report's quality state: the project's (as the studio judges it).
     const QualityThresholds qualityLimits =
         project.solver.quality.empty()
@@ -581,6 +599,7 @@ int runFit(const Arguments& arguments) {
     const std::filesystem::path out(options.out);
     nlohmann::ordered_json report = reportJson(options, trial, skeleton, settings, result);
     addFaultReport(recorded, faults, options.detectFaults, &report);
+    if (markerSetAdvice) report["warnings"].push_back(*markerSetAdvice);
     report["timings"]["faults"] = faultSeconds;
     report["timings"]["total"] = report["timings"]["total"].get<double>() + faultSeconds;
     if (options.stage == "global" && result.adjustment.done) {

@@ -38,6 +38,12 @@ int runInfo(const Arguments& arguments) {
       }
     }
     out["copies"] = copies;
+    // Model outputs by the C3D group that lists them ({"ANGLES": ["LHipAngles", ...]}).
+    nlohmann::ordered_json outputs = nlohmann::ordered_json::object();
+    for (int m = 0; m < trial.markerCount(); ++m) {
+      if (trial.isModelOutput(m)) outputs[trial.pointGroup(m)].push_back(trial.labels()[m]);
+    }
+    out["model_outputs"] = outputs;
     std::cout << out.dump() << "\n";
     return kExitOk;
   } catch (const std::exception& error) {

@@ -136,7 +136,7 @@ TEST(TolerantTrials, InfoReportsWhatTheReaderRepaired) {
   for (auto it = info.begin(); it != info.end(); ++it) keys.push_back(it.key());
   EXPECT_EQ(keys, (std::vector<std::string>{"markers", "labels", "frames", "rate", "units",
                                             "first_frame", "missing_fraction", "warnings",
-                                            "copies"}));
+                                            "copies", "model_outputs"}));
   EXPECT_EQ(info["copies"], Json::array());
 
   // duplicate_labels: MTTETE twice (and 25 more repeats of 11 other labels): each repeat keeps
@@ -168,6 +168,27 @@ TEST(TolerantTrials, InfoReportsWhatTheReaderRepaired) {
   result = runSkelfit({"info", testDataFile("c3d/ezc3d/FP_Type3.c3d").string()});
   ASSERT_EQ(result.exitCode, 0) << result.standardError;
   EXPECT_EQ(Json::parse(result.standardOutput)["warnings"], Json::array());
+}
+
+// A processed trial's angles and modelled points (C3D POINT:ANGLES, POINT:MODELED_MARKERS) are
+// listed by their group; a TRC has no such groups.
+TEST(TolerantTrials, InfoListsModelOutputsByTheirC3dGroup) {
+  const auto directory = scratchDirectory("outputs-info");
+  MarkerTrial trial({"LKNE", "LKneeAngles", "RKneeAngles", "CentreOfMass"}, 3, 100.0);
+  trial.setPosition(0, 0, Eigen::Vector3d(1, 2, 3));
+  trial.setPointGroup(1, "ANGLES");
+  trial.setPointGroup(2, "ANGLES");
+  trial.setPointGroup(3, "MODELED_MARKERS");
+  writeC3d(trial, directory / "outputs.c3d");
+  writeTrc(trial, directory / "outputs.trc");
+  CommandResult result = runSkelfit({"info", (directory / "outputs.c3d").string()});
+  ASSERT_EQ(result.exitCode, 0) << result.standardError;
+  EXPECT_EQ(Json::parse(result.standardOutput)["model_outputs"],
+            Json::parse(R"({"ANGLES": ["LKneeAngles", "RKneeAngles"],)"
+                        R"( "MODELED_MARKERS": ["CentreOfMass"]})"));
+  result = runSkelfit({"info", (directory / "outputs.trc").string()});
+  ASSERT_EQ(result.exitCode, 0) << result.standardError;
+  EXPECT_EQ(Json::parse(result.standardOutput)["model_outputs"], Json::object());
 }
 
 TEST(TolerantTrials, InfoReadsLatin1LabelsAsUtf8) {
@@ -224,4 +245,41 @@ TEST(Feedback, FitPrintsOneSummaryLineAndNoProgressWhenStderrIsNotATerminal) {
       std::regex(R"(gym: solved [0-9]+ frames \([0-9]+ flagged\), residual RMS [0-9]+\.[0-9]{2} )"
                  R"(mm, [0-9]+\.[0-9]{2} s \([0-9]+ frames/s\) -> .*/solved/gym\n)")))
       << result.standardOutput;
+}
+
+// A trial labelled for another bundled marker set than the default: kineticstoolkit's tennis
+// serve carries Plug-in Gait's 39 markers, 32 of which cmu41 also names. The fit goes on with
+// cmu41, as asked, and says on stderr and in the report which set matches better; given a marker
+// set, or on a trial the default fits (HDM05's cmu41 labels), it says nothing of the kind.
+TEST(Feedback, FitSaysWhenAnotherBundledMarkerSetMatchesTheTrialBetter) {
+  const auto directory = scratchDirectory("markerset-advice");
+  const std::string serve =
+      testDataFile("c3d/kineticstoolkit/kinematics_tennis_serve_nan.c3d").string();
+  const std::string advice =
+      serve + ": its labels match marker set 'plugin-gait' (39 of its 39 markers) better than the "
+              "default 'cmu41' (32 of 41); give --markerset plugin-gait";
+  CommandResult result = runSkelfit(
+      {"fit", serve, "--stage", "local", "--quiet", "--out", (directory / "default").string()});
+  ASSERT_EQ(result.exitCode, 0) << result.standardError;
+  EXPECT_EQ(result.standardError, "skelfit: warning: " + advice + "\n");
+  Json report = Json::parse(readFileBytes(directory / "default" / "report.json"));
+  EXPECT_NE(std::find(report["warnings"].begin(), report["warnings"].end(), advice),
+            report["warnings"].end());
+  EXPECT_EQ(report["markerset"], "cmu41");
+
+  for (const auto& [trial, arguments] :
+       {std::pair<std::string, std::vector<std::string>>{serve, {"--markerset", "plugin-gait"}},
+        {testDataFile("real/hdm05/HDM_bd_05-01_cut.c3d").string(), {}}}) {
+    std::vector<std::string> command = {"fit", trial, "--stage", "local", "--quiet", "--out",
+                                        (directory / "given").string()};
+    command.insert(command.end(), arguments.begin(), arguments.end());
+    result = runSkelfit(command);
+    ASSERT_EQ(result.exitCode, 0) << result.standardError;
+    EXPECT_EQ(result.standardError, "") << trial;
+    report = Json::parse(readFileBytes(directory / "given" / "report.json"));
+    for (const auto& warning : report["warnings"]) {
+      EXPECT_EQ(warning.get<std::string>().find("better than the default"), std::string::npos)
+          << warning;
+    }
+  }
 }

@@ -48,15 +48,16 @@ TEST_P(RealFileInfoTest, InfoDescribesTheFile) {
   if (expected.missingFraction >= 0) {
     EXPECT_NEAR(out["missing_fraction"].get<double>(), expected.missingFraction, 1e-4);
   }
-  // The keys of the output contract, in order; the reader's warnings and the exact copies of
-  // markers come last.
+  // The keys of the output contract, in order; the reader's warnings, the exact copies of
+  // markers and the model outputs (none in these files) come last.
   std::vector<std::string> keys;
   for (const auto& item : out.items()) keys.push_back(item.key());
   EXPECT_EQ(keys, (std::vector<std::string>{"markers", "labels", "frames", "rate", "units",
                                             "first_frame", "missing_fraction", "warnings",
-                                            "copies"}));
+                                            "copies", "model_outputs"}));
   EXPECT_TRUE(out["warnings"].is_array());
   EXPECT_TRUE(out["copies"].is_array());
+  EXPECT_EQ(out["model_outputs"], nlohmann::ordered_json::object());
 }
 
 // Frame counts, rates, first frames and missing shares agree with ezc3d (see

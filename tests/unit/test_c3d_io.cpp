@@ -339,7 +339,56 @@ TEST(C3dWriter, RefusesWhatC3dCannotHold) {
   MarkerTrial negative({"A"}, 2, 10.0);
   negative.setFirstFrame(-3);
   expectInputError([&](const auto& file) { writeC3d(negative, file); },
-                   directory / "negative.c3d", ErrorKind::kUnsupported, "first frame -3 is negative");
+                   directory / "negative.c3d", ErrorKind::kUnsupported,
+                   "first frame -3 is negative");
+}
+
+// Model outputs: Vicon Nexus lists a processed trial's angles, forces, moments, powers and
+// modelled points in POINT:ANGLES, POINT:FORCES, ... and names those groups in POINT:TYPE_GROUPS
+// (group, type pairs); ../shared/data/real/plugin-gait/Movement_trial.c3d has 82 such points
+// among its 239.
+TEST(C3dWriter, KeepsModelOutputsInTheirPointGroups) {
+  const auto directory = scratchDirectory("c3d-outputs");
+  MarkerTrial trial = syntheticTrial(4, 6, 100.0);
+  trial.setLabel(1, "LKneeAngles");
+  trial.setPointGroup(1, "ANGLES");
+  trial.setLabel(3, "CentreOfMass");
+  trial.setPointGroup(3, "MODELED_MARKERS");
+  writeC3d(trial, directory / "t.c3d");
+  const std::string bytes = readFileBytes(directory / "t.c3d");
+  const ParameterLocation angles = findParameter(bytes, "POINT", "ANGLES");
+  EXPECT_EQ(bytes.substr(angles.data, 11), "LKneeAngles");
+  const ParameterLocation types = findParameter(bytes, "POINT", "TYPE_GROUPS");
+  // Four strings of 15 characters (the longest, MODELED_MARKERS), in the order of the points.
+  EXPECT_EQ(bytes.substr(types.data, 60),
+            "ANGLES         ANGLE          MODELED_MARKERS"
+            "MODELED_MARKER ");
+  const MarkerTrial read = readC3d(directory / "t.c3d");
+  expectSameTrial(trial, read, 0.0);
+  EXPECT_EQ(read.pointGroup(0), "");
+  EXPECT_EQ(read.pointGroup(1), "ANGLES");
+  EXPECT_EQ(read.pointGroup(2), "");
+  EXPECT_EQ(read.pointGroup(3), "MODELED_MARKERS");
+  EXPECT_TRUE(read.isModelOutput(1));
+  EXPECT_FALSE(read.isModelOutput(2));
+  EXPECT_EQ(read.modelOutputCount(), 2);
+  // A file whose TYPE_GROUPS names the point group's own LABELS does not make its markers model
+  // outputs; the standard groups are read without TYPE_GROUPS.
+  std::string hostile = bytes;
+  hostile.replace(types.data, 6, "LABELS");
+  hostile.replace(types.data + 30, 15, "SCALE          ");
+  writeFileBytes(directory / "hostile.c3d", hostile);
+  const MarkerTrial guarded = readC3d(directory / "hostile.c3d");
+  EXPECT_EQ(guarded.modelOutputCount(), 2);
+  EXPECT_EQ(guarded.pointGroup(1), "ANGLES");
+  EXPECT_FALSE(guarded.isModelOutput(0));
+  // A group name the writer cannot give (the point group's own parameter) is not written.
+  MarkerTrial own = syntheticTrial(2, 3, 100.0);
+  own.setPointGroup(0, "LABELS");
+  writeC3d(own, directory / "own.c3d");
+  EXPECT_EQ(readC3d(directory / "own.c3d").modelOutputCount(), 0);
+  EXPECT_THROW(findParameter(readFileBytes(directory / "own.c3d"), "POINT", "TYPE_GROUPS"),
+               std::runtime_error);
 }
 
 TEST(C3dReader, ReadsTrialsWithoutMarkers) {

@@ -405,4 +405,19 @@ TEST(Partition, DuplicateMarkersAreExactCopiesAndTheNamedOneIsKept) {
       assignMarkers(trial, cmu41, humanoid, partition, {MarkerOverride{"*1", "Spine1"}});
   EXPECT_EQ(overridden[0].segment, humanoid.find("Spine1"));
   EXPECT_EQ(overridden[0].source, "override");
+  // A model output (Nexus's CentreOfMass in POINT:MODELED_MARKERS) rigid with CLAV is on no
+  // segment and in no rigid set; an override still puts it on one.
+  MarkerTrial outputs = trial;
+  outputs.setLabel(4, "CentreOfMass");
+  outputs.setPointGroup(4, "MODELED_MARKERS");
+  const SpreadMatrix spreads = computeSpreadMatrix(outputs);
+  EXPECT_TRUE(std::isinf(spreads.spread(1, 4)));
+  EXPECT_NEAR(spreads.spread(1, 0), 0.0, 1e-9);
+  const auto withOutput = assignMarkers(outputs, cmu41, humanoid, partition, {});
+  EXPECT_EQ(withOutput[4].segment, -1);
+  EXPECT_EQ(withOutput[4].source, "model output");
+  EXPECT_EQ(withOutput[1].segment, humanoid.find("Spine1"));
+  const auto outputOverridden = assignMarkers(outputs, cmu41, humanoid, partition,
+                                              {MarkerOverride{"CentreOfMass", "Spine1"}});
+  EXPECT_EQ(outputOverridden[4].segment, humanoid.find("Spine1"));
 }

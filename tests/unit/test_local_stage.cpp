@@ -157,6 +157,46 @@ TEST(LocalStage, RealisticGymStaysWithinSanityBounds) {
   }
 }
 
+// A processed file's virtual points: Nexus's PELA (rigid with the pelvis markers, since Plug-in
+// Gait computes it from them) is fitted on the pelvis through its rigid sets, and the report
+// says so in one line; a point the file lists as a model output is on no segment, unwarned.
+TEST(LocalStage, PointsOutsideTheMarkerSetAreNamedAndModelOutputsLeftOut) {
+  GymOptions options;
+  options.seed = 13;
+  options.durationSeconds = 12.0;
+  options.noiseMm = 0.2;
+  MarkerTrial trial = generateGym(options).trial;
+  const int lfwt = trial.markerIndex("LFWT"), rfwt = trial.markerIndex("RFWT"),
+            lbwt = trial.markerIndex("LBWT");
+  const int pela = trial.addMarker("PELA");
+  const int centre = trial.addMarker("CentreOfMass");
+  trial.setPointGroup(centre, "MODELED_MARKERS");
+  for (int f = 0; f < trial.frameCount(); ++f) {
+    if (trial.isMissing(f, lfwt) || trial.isMissing(f, rfwt) || trial.isMissing(f, lbwt)) continue;
+    const Eigen::Vector3d l = trial.position(f, lfwt), r = trial.position(f, rfwt),
+                          b = trial.position(f, lbwt);
+    // Affine combinations of one segment's markers keep their distances to them.
+    trial.setPosition(f, pela, 0.5 * (l + r) + 0.4 * (l - b));
+    trial.setPosition(f, centre, 0.5 * (l + r) + 0.2 * (l - b));
+  }
+  const SkeletonTemplate humanoid = loadTemplate("humanoid");
+  const LocalResult result = runLocalStage(trial, humanoid, loadMarkerSet("cmu41"), testSettings());
+  EXPECT_EQ(result.assignments[pela].source, "partition");
+  EXPECT_EQ(result.assignments[pela].segment, humanoid.find("Hips"));
+  EXPECT_EQ(result.assignments[centre].source, "model output");
+  EXPECT_EQ(result.assignments[centre].segment, -1);
+  int named = 0;
+  for (const std::string& warning : result.warnings) {
+    EXPECT_EQ(warning.find("CentreOfMass"), std::string::npos) << warning;
+    if (warning.rfind("1 point outside the marker set is fitted as markers of the segments of "
+                      "their rigid sets (PELA); ",
+                      0) == 0) {
+      ++named;
+    }
+  }
+  EXPECT_EQ(named, 1);
+}
+
 TEST(LocalStage, PartitionOfACleanGymRecoversSegmentGroups) {
   GymOptions options;
   options.seed = 13;

@@ -17,6 +17,18 @@ namespace skelfit::detail {
 /// Size of a C3D block in bytes.
 constexpr std::size_t kC3dBlockSize = 512;
 
+/// Whether a POINT parameter name can be a group of model-output labels (POINT:ANGLES, or a name
+/// POINT:TYPE_GROUPS gives): not one of the point group's own parameters, whatever a file says.
+inline bool isPointOutputGroupName(const std::string& name) {
+  if (name.empty() || name.size() > 64) return false;
+  for (const char* own : {"USED", "SCALE", "RATE", "DATA_START", "FRAMES", "UNITS", "TYPE_GROUPS",
+                          "LONG_FRAMES", "X_SCREEN", "Y_SCREEN"}) {
+    if (name == own) return false;
+  }
+  return name.rfind("LABELS", 0) != 0 && name.rfind("DESCRIPTIONS", 0) != 0 &&
+         name.find("UNITS") == std::string::npos;
+}
+
 /// Reads a whole file into memory; InputError (kIo) naming the file when it cannot.
 std::string readWholeFile(const std::filesystem::path& file);
 

@@ -22,6 +22,7 @@ namespace skelfit {
 namespace {
 
 using detail::C3dCodec;
+using detail::isPointOutputGroupName;
 using detail::kC3dBlockSize;
 using detail::repairLabels;
 
@@ -249,6 +250,34 @@ class C3dParser {
     }
   }
 
+  /// Per point, the POINT group that lists its label as a model output (empty for markers): the
+  /// groups POINT:TYPE_GROUPS names (pairs of group and type, as Vicon Nexus writes them) and the
+  /// C3D manual's ANGLES, FORCES, MOMENTS, POWERS, SCALARS and REACTIONS, with MODELED_MARKERS.
+  std::vector<std::string> pointGroups(const std::vector<std::string>& labels) const {
+    std::vector<std::string> names = {"ANGLES",  "FORCES",    "MOMENTS",        "POWERS",
+                                      "SCALARS", "REACTIONS", "MODELED_MARKERS"};
+    const std::vector<std::string> typeGroups = strings("POINT:TYPE_GROUPS");
+    for (std::size_t i = 0; i < typeGroups.size(); i += 2) {
+      const std::string& name = typeGroups[i];
+      if (isPointOutputGroupName(name) &&
+          std::find(names.begin(), names.end(), name) == names.end()) {
+        names.push_back(name);
+      }
+    }
+    std::map<std::string, std::string> groupOf;
+    for (const std::string& name : names) {
+      for (const std::string& label : strings("POINT:" + name)) {
+        if (!label.empty()) groupOf.emplace(label, name);
+      }
+    }
+    std::vector<std::string> out(labels.size());
+    for (std::size_t m = 0; m < labels.size(); ++m) {
+      const auto it = groupOf.find(labels[m]);
+      if (it != groupOf.end()) out[m] = it->second;
+    }
+    return out;
+  }
+
   /// Strings of a character parameter (dimensions [length, count...]), padding trimmed.
   std::vector<std::string> strings(const std::string& key) const {
     const Parameter* parameter = find(key);
@@ -290,7 +319,9 @@ class C3dParser {
       };
       const std::uint64_t start = word32(*trialStart);
       const std::uint64_t end = word32(*trialEnd);
-      if (start >= 1 && end >= start) return {start, end - start + 1};
+      // Numbered from 0 only where the fields are needed (past the header's 65535): zeroed
+      // fields are a placeholder, not a one-frame trial.
+      if (end >= start && (start >= 1 || end >= 65535)) return {start, end - start + 1};
     }
 
     FrameRange range;
@@ -414,6 +445,7 @@ class C3dParser {
       labels.insert(labels.end(), more.begin(), more.end());
     }
     labels.resize(points);  // drops unused extra labels; unlabelled points get an empty label
+    const std::vector<std::string> groups = pointGroups(labels);
     std::vector<std::string> warnings;
     repairLabels(&labels, &warnings);
 
@@ -481,6 +513,9 @@ class C3dParser {
     trial.setSourceFile(fileName_);
     trial.setSourceUnits(units);
     for (std::string& warning : warnings) trial.addWarning(std::move(warning));
+    for (std::uint64_t m = 0; m < points; ++m) {
+      if (!groups[m].empty()) trial.setPointGroup(static_cast<int>(m), groups[m]);
+    }
 
     const double positionScale = (floatStorage ? 1.0 : scale) * toMillimetres;
     for (std::uint64_t f = 0; f < frames; ++f) {

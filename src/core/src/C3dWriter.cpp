@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -17,6 +18,7 @@ namespace skelfit {
 namespace {
 
 using detail::C3dCodec;
+using detail::isPointOutputGroupName;
 using detail::kC3dBlockSize;
 
 /// Builds the parameter section entries.
@@ -221,6 +223,26 @@ void writeC3d(const MarkerTrial& trial, const std::filesystem::path& file,
       writer.strings(1, group == 1 ? "LABELS" : "LABELS" + std::to_string(group), slice);
       if (labels.empty()) break;
     }
+    // Model outputs stay listed in their groups (POINT:ANGLES, POINT:MODELED_MARKERS, ...), which
+    // POINT:TYPE_GROUPS names with their types as Vicon Nexus does ("ANGLES", "ANGLE"), so that
+    // a converted trial's angles and forces are not read back as markers.
+    std::vector<std::string> groupOrder;
+    std::map<std::string, std::vector<std::string>> listed;
+    for (int m = 0; m < points; ++m) {
+      const std::string& group = trial.pointGroup(m);
+      if (!isPointOutputGroupName(group)) continue;
+      if (listed.find(group) == listed.end()) groupOrder.push_back(group);
+      // A parameter's dimension is one byte: at most 255 labels per group.
+      if (listed[group].size() < 255) listed[group].push_back(labels[m]);
+    }
+    std::vector<std::string> typeGroups;
+    for (const std::string& group : groupOrder) {
+      writer.strings(1, group, listed[group]);
+      typeGroups.push_back(group);
+      const bool plural = group.size() > 1 && group.back() == 'S';
+      typeGroups.push_back(plural ? group.substr(0, group.size() - 1) : group);
+    }
+    if (!typeGroups.empty()) writer.strings(1, "TYPE_GROUPS", typeGroups);
 
     writer.group(2, "ANALOG", "analog data parameters");
     writer.int16s(2, "USED", {static_cast<std::int16_t>(options.analogChannels)}, true);

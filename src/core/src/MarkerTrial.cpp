@@ -72,6 +72,26 @@ int MarkerTrial::addMarker(std::string label) {
   return static_cast<int>(oldMarkers);
 }
 
+const std::string& MarkerTrial::pointGroup(int marker) const {
+  static const std::string kMarker;
+  return marker >= 0 && static_cast<size_t>(marker) < pointGroups_.size() ? pointGroups_[marker]
+                                                                          : kMarker;
+}
+
+void MarkerTrial::setPointGroup(int marker, std::string group) {
+  if (marker < 0 || marker >= markerCount()) {
+    throw std::out_of_range("MarkerTrial::setPointGroup: bad marker");
+  }
+  if (pointGroups_.size() < labels_.size()) pointGroups_.resize(labels_.size());
+  pointGroups_[marker] = std::move(group);
+}
+
+int MarkerTrial::modelOutputCount() const {
+  int count = 0;
+  for (const std::string& group : pointGroups_) count += group.empty() ? 0 : 1;
+  return count;
+}
+
 MarkerTrial MarkerTrial::sliceFrames(int begin, int end) const {
   if (begin < 0 || end > frameCount_ || begin > end) {
     throw std::out_of_range("MarkerTrial::sliceFrames: bad range");
@@ -81,6 +101,7 @@ MarkerTrial MarkerTrial::sliceFrames(int begin, int end) const {
   out.sourceFile_ = sourceFile_;
   out.sourceUnits_ = sourceUnits_;
   out.warnings_ = warnings_;
+  out.pointGroups_ = pointGroups_;
   const size_t m = labels_.size();
   std::copy(positions_.begin() + begin * m, positions_.begin() + end * m, out.positions_.begin());
   std::copy(missing_.begin() + begin * m, missing_.begin() + end * m, out.missing_.begin());

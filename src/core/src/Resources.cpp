@@ -800,6 +800,21 @@ MarkerSet loadMarkerSet(const std::string& nameOrPath) {
   return parseMarkerSet(readTextFile(file), file.string());
 }
 
+std::vector<std::string> bundledMarkerSetNames() {
+  return bundledNames(resourceDirectory() / "markersets");
+}
+
+std::optional<MarkerSetFit> bestBundledMarkerSet(const std::vector<std::string>& labels) {
+  std::optional<MarkerSetFit> best;
+  for (const std::string& name : bundledMarkerSetNames()) {
+    const MarkerSet set = loadMarkerSet(name);
+    const MarkerSetFit fit{name, set.match(labels).matchedCount(),
+                           static_cast<int>(set.entries().size())};
+    if (fit.matched > 0 && (!best || fit.matched > best->matched)) best = fit;
+  }
+  return best;
+}
+
 std::string markerSetToJson(const MarkerSet& markerSet) {
   Json document = Json::object();
   document["format"] = kMarkerSetFormat;

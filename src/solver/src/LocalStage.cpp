@@ -867,7 +867,9 @@ LocalResult runLocalStage(const MarkerTrial& trial, const SkeletonTemplate& skel
   }
   for (int m = 0; m < trial.markerCount(); ++m) {
     const MarkerAssignment& assignment = result.assignments[m];
-    if (assignment.segment >= 0) continue;
+    // Model outputs (angles, forces, a centre of mass) were never markers: listed by `skelfit
+    // info` and in report.json's markers, not one warning each.
+    if (assignment.segment >= 0 || trial.isModelOutput(m)) continue;
     if (assignment.duplicateOf >= 0) {
       result.warnings.push_back("marker " + trial.labels()[m] + " is an exact copy of " +
                                 trial.labels()[assignment.duplicateOf] +
@@ -876,6 +878,28 @@ LocalResult runLocalStage(const MarkerTrial& trial, const SkeletonTemplate& skel
     } else {
       result.warnings.push_back("marker " + trial.labels()[m] + " is on no segment; it is ignored");
     }
+  }
+  // Points the marker set does not name, fitted as markers of the segment of their rigid sets:
+  // one line, since a processed file's virtual points (Nexus's PELA, LFEO, its unnamed *N
+  // outputs) are rigid with their segments and taken for markers bias the fit (Plug-in Gait's
+  // walk with its 45 such points: joints 13 mm from the fit of its markers alone).
+  std::vector<std::string> byRigidSet;
+  for (int m = 0; m < trial.markerCount(); ++m) {
+    if (result.assignments[m].source == "partition") byRigidSet.push_back(trial.labels()[m]);
+  }
+  if (!byRigidSet.empty()) {
+    std::string names;
+    const size_t shown = std::min<size_t>(byRigidSet.size(), 8);
+    for (size_t i = 0; i < shown; ++i) names += (i ? ", " : "") + byRigidSet[i];
+    if (shown < byRigidSet.size()) {
+      names += " and " + std::to_string(byRigidSet.size() - shown) + " more";
+    }
+    result.warnings.push_back(
+        std::to_string(byRigidSet.size()) + (byRigidSet.size() == 1 ? " point" : " points") +
+        " outside the marker set " + (byRigidSet.size() == 1 ? "is" : "are") +
+        " fitted as markers of the segments of their rigid sets (" + names +
+        "); a point that is not a marker (a virtual point of another program) biases the fit: "
+        "leave it out with a manual association");
   }
   if (!report("partition", 1.0)) return cancelled();
 

@@ -59,10 +59,11 @@ SpreadMatrix computeSpreadMatrix(const MarkerTrial& trial, const SpreadSettings&
   // Marker-major copies of the coordinates, for contiguous pair loops.
   std::vector<float> coordinates(static_cast<size_t>(markers) * frames * 3);
   std::vector<std::uint8_t> seen(static_cast<size_t>(markers) * frames);
+  // A model output (a program's angle, force or virtual point) is related to no marker.
   for (int f = 0, k = 0; f < trial.frameCount(); f += stride, ++k) {
     for (int m = 0; m < markers; ++m) {
       const size_t at = static_cast<size_t>(m) * frames + k;
-      seen[at] = !trial.isMissing(f, m);
+      seen[at] = !trial.isMissing(f, m) && !trial.isModelOutput(m);
       const Eigen::Vector3d& p = trial.position(f, m);
       for (int c = 0; c < 3; ++c) coordinates[at * 3 + c] = seen[at] ? static_cast<float>(p[c]) : 0;
     }
@@ -266,6 +267,10 @@ std::vector<MarkerAssignment> assignMarkers(const MarkerTrial& trial, const Mark
   for (int m = 0; m < n; ++m) {
     out[m].duplicateOf = copyOf[m];
     if (copyOf[m] >= 0) out[m].source = "duplicate";
+    if (trial.isModelOutput(m)) {
+      out[m].source = "model output";
+      continue;
+    }
     const int entry =
         m < static_cast<int>(match.entryOfMarker.size()) ? match.entryOfMarker[m] : -1;
     if (entry < 0 || copyOf[m] >= 0) continue;
@@ -303,7 +308,7 @@ std::vector<MarkerAssignment> assignMarkers(const MarkerTrial& trial, const Mark
   }
   // Unlabelled markers: the segment of their associated sets, when those agree.
   for (int m = 0; m < n; ++m) {
-    if (out[m].segment >= 0 || copyOf[m] >= 0) continue;
+    if (out[m].segment >= 0 || copyOf[m] >= 0 || trial.isModelOutput(m)) continue;
     int segment = -1;
     bool agree = true;
     for (const auto& set : sets) {

@@ -63,6 +63,16 @@ class MarkerTrial {
   const std::vector<std::string>& warnings() const { return warnings_; }
   void addWarning(std::string warning) { warnings_.push_back(std::move(warning)); }
 
+  /// The C3D point group a point is listed in when it is a program's model output, not a marker
+  /// ("ANGLES", "FORCES", "MOMENTS", "POWERS", "SCALARS", "REACTIONS", "MODELED_MARKERS" or a
+  /// group POINT:TYPE_GROUPS names: Plug-in Gait's LKneeAngles, CentreOfMass); empty for markers.
+  /// The fit leaves model outputs out.
+  const std::string& pointGroup(int marker) const;
+  bool isModelOutput(int marker) const { return !pointGroup(marker).empty(); }
+  void setPointGroup(int marker, std::string group);
+  /// Number of points that are model outputs.
+  int modelOutputCount() const;
+
   /// Appends a marker (all samples missing) and returns its index.
   int addMarker(std::string label);
   /// Keeps frames [begin, end).
@@ -82,6 +92,7 @@ class MarkerTrial {
   std::vector<Eigen::Vector3d> positions_;  // frame-major: [frame * markers + marker]
   std::vector<std::uint8_t> missing_;
   std::vector<std::string> warnings_;
+  std::vector<std::string> pointGroups_;  // per marker, or empty: all markers
 };
 
 }  // namespace skelfit

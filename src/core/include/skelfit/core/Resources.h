@@ -2,6 +2,7 @@
 // Loading templates and marker sets from JSON files or by bundled name.
 
 #include <filesystem>
+#include <optional>
 #include <string>
 
 #include "skelfit/core/MarkerSet.h"
@@ -33,6 +34,19 @@ MarkerSet parseMarkerSet(const std::string& json, const std::string& source);
 MarkerSet loadMarkerSet(const std::string& nameOrPath);
 /// Serialises a marker set to JSON text (round-trips through parseMarkerSet).
 std::string markerSetToJson(const MarkerSet& markerSet);
+
+/// Names of the bundled marker sets ("cmu41", "plugin-gait"), sorted.
+std::vector<std::string> bundledMarkerSetNames();
+
+/// A bundled marker set and how many of its entries a trial's labels match (MarkerMatch).
+struct MarkerSetFit {
+  std::string name;
+  int matched = 0;  ///< entries matched by a trial label
+  int entries = 0;  ///< entries of the set
+};
+/// The bundled marker set whose entries the labels match most (the first by name among equals),
+/// or nullopt when there is none or no label matches any.
+std::optional<MarkerSetFit> bestBundledMarkerSet(const std::vector<std::string>& labels);
 
 /// Reads a whole text file; InputError (kIo) naming the file when it cannot. Refuses files larger
 /// than maxBytes (kInvalid).

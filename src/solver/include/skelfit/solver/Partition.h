@@ -138,8 +138,9 @@ struct MarkerAssignment {
   int segment = -1;  ///< articulation index, -1 when unassigned
   double weight = 1.0;
   bool noisy = false;
-  /// How the segment was decided: "label", "override", "partition", "" (unassigned) or
-  /// "duplicate" (unassigned: an exact copy of marker duplicateOf).
+  /// How the segment was decided: "label", "override", "partition", "" (unassigned),
+  /// "duplicate" (unassigned: an exact copy of marker duplicateOf) or "model output" (unassigned:
+  /// a point the file lists as a program's output, MarkerTrial::isModelOutput).
   std::string source;
   /// The trial marker this one is an exact copy of (duplicateMarkers), or -1.
   int duplicateOf = -1;
@@ -157,7 +158,8 @@ struct MarkerOverride {
 /// marker a segment: the manual override, else the marker set's entry for its label (through
 /// subject prefixes), else the segment of the associated sets it belongs to when they all agree.
 /// Weights and noisy flags come from the marker set entry, then from the override. An exact copy
-/// of another marker (duplicateMarkers) is on no segment unless an override puts it on one.
+/// of another marker (duplicateMarkers) and a model output are on no segment unless an override
+/// puts them on one.
 std::vector<MarkerAssignment> assignMarkers(const MarkerTrial& trial, const MarkerSet& markerSet,
                                             const SkeletonTemplate& skeleton,
                                             const PartitionResult& partition,
