@@ -42,7 +42,8 @@ constexpr const char* kFitUsage =
     "[--stage local|global] [--symmetric] [--bvh-units mm|cm|m] "
     "[--envelope FILE.obj|.ply|.stl|.glb] [--project FILE.skelfit] [--smoothness W] "
     "[--huber MM] [--joint-limits] [--free-offsets|--length-only] [--sliding-markers none|noisy] "
-    "[--threads N] [--quiet] [--vsk FILE.vsk] [--faults detect|ignore] --out DIR; "
+    "[--threads N] [--quiet] [--vsk FILE.vsk] [--faults detect|ignore] "
+    "[--extras rigid-sets|none] --out DIR; "
     "or: skelfit fit --project FILE.skelfit [options] --out DIR";
 
 struct FitOptions {
@@ -65,6 +66,9 @@ struct FitOptions {
   int threads = 0;  ///< 0: all cores (the result is the same for any count)
   bool quiet = false;  ///< no progress on stderr
   bool detectFaults = true;  ///< find capture faults and leave their samples out of the fit
+  /// --extras: points outside the marker set fitted on their rigid sets' segment (true, the
+  /// default) or left out (none); unset keeps the project's setting.
+  std::optional<bool> fitExtras;
 };
 
 // Parses the arguments; false and a message on bad usage.
@@ -103,6 +107,14 @@ bool parseArguments(const Arguments& arguments, FitOptions* options, std::string
     } else if (a == "--faults") {
       std::string mode;
       if (!value(&mode) || !parseFaultsMode(mode, &options->detectFaults, why)) return false;
+    } else if (a == "--extras") {
+      std::string mode;
+      if (!value(&mode)) return false;
+      if (mode != "rigid-sets" && mode != "none") {
+        *why = "--extras must be rigid-sets or none";
+        return false;
+      }
+      options->fitExtras = mode == "rigid-sets";
     } else if (a == "--quiet") {
       options->quiet = true;
     } else if (a == "--joint-limits") {
@@ -578,6 +590,7 @@ int runFit(const Arguments& arguments) {
       settings = localSettingsFromProject(project.solver.local, options.project);
     }
     settings.adjustment.symmetric = options.symmetric || settings.adjustment.symmetric;
+    if (options.fitExtras) settings.fitExtras = *options.fitExtras;
     options.symmetric = settings.adjustment.symmetric;
     settings.adjustment.threads =
         options.threads > 0

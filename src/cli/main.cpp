@@ -40,8 +40,9 @@ Commands:
                    --envelope FILE.obj|.ply|.stl|.glb (skin envelope), --project FILE.skelfit
                    (record the session; with no TRIAL, run it from the project), --threads N
                    (default all cores; the outputs are the same for any N), --vsk FILE.vsk
-                   (the calibrated Vicon subject); --template and --markerset also read
-                   Vicon subjects (.vsk, .vst)
+                   (the calibrated Vicon subject), --extras rigid-sets|none (points outside
+                   the marker set fitted on their rigid sets' segment, the default, or left
+                   out); --template and --markerset also read Vicon subjects (.vsk, .vst)
   solve --project FILE.skelfit [TRIAL...] --out DIR
                    solve session trials with the project's fitted skeleton (all of them when
                    no TRIAL is named; TRIAL is a trial id, "gym", the path of a project trial

@@ -283,3 +283,46 @@ TEST(Feedback, FitSaysWhenAnotherBundledMarkerSetMatchesTheTrialBetter) {
     }
   }
 }
+
+// --extras: the Plug-in Gait walk's cut keeps Nexus's joint centres (LFEO, LTIO, ...), which are
+// rigid with their segments; by default they are fitted as markers and named in a warning, with
+// `--extras none` they are left out.
+TEST(Feedback, FitExtrasNoneLeavesOutThePointsOutsideTheMarkerSet) {
+  const auto directory = scratchDirectory("extras");
+  const std::string walk = testDataFile("real/plugin-gait/Movement_trial_cut.c3d").string();
+  const auto warningsOf = [&](const std::vector<std::string>& extra) {
+    std::vector<std::string> command = {"fit", walk, "--markerset", "plugin-gait", "--stage",
+                                        "local", "--quiet", "--out", (directory / "o").string()};
+    command.insert(command.end(), extra.begin(), extra.end());
+    const CommandResult result = runSkelfit(command);
+    EXPECT_EQ(result.exitCode, 0) << result.standardError;
+    const Json report = Json::parse(readFileBytes(directory / "o" / "report.json"));
+    std::vector<std::string> warnings;
+    for (const auto& warning : report["warnings"]) {
+      const std::string text = warning.get<std::string>();
+      if (text.find("outside the marker set") != std::string::npos) warnings.push_back(text);
+    }
+    return std::make_pair(warnings, report["markers"]);
+  };
+  const auto [fitted, fittedMarkers] = warningsOf({});
+  ASSERT_EQ(fitted.size(), 1u);
+  EXPECT_EQ(fitted[0].rfind("6 points outside the marker set are fitted as markers of the "
+                            "segments of their rigid sets (LFEO, LTIO, RFEO, RTIO, ",
+                            0),
+            0u)
+      << fitted[0];
+  EXPECT_EQ(fittedMarkers["LFEO"]["source"], "partition");
+  const auto [leftOut, leftOutMarkers] = warningsOf({"--extras", "none"});
+  ASSERT_EQ(leftOut.size(), 1u);
+  EXPECT_EQ(leftOut[0],
+            "23 points outside the marker set are left out of the fit (fitExtras false): PELO, "
+            "LFEO, LFEL, LFEP, LTIO, LFOO, LTOO, RFEO and 15 more");
+  EXPECT_TRUE(leftOutMarkers["LFEO"]["segment"].is_null());
+  EXPECT_EQ(leftOutMarkers["LFEO"]["source"], "");
+
+  const CommandResult bad =
+      runSkelfit({"fit", walk, "--extras", "all", "--out", (directory / "bad").string()});
+  EXPECT_EQ(bad.exitCode, 2);
+  EXPECT_NE(bad.standardError.find("--extras must be rigid-sets or none"), std::string::npos)
+      << bad.standardError;
+}

@@ -195,6 +195,22 @@ TEST(LocalStage, PointsOutsideTheMarkerSetAreNamedAndModelOutputsLeftOut) {
     }
   }
   EXPECT_EQ(named, 1);
+  // With fitExtras false the points outside the marker set are left out, in one line.
+  LocalSettings markersOnly = testSettings();
+  markersOnly.fitExtras = false;
+  const LocalResult without = runLocalStage(trial, humanoid, loadMarkerSet("cmu41"), markersOnly);
+  EXPECT_EQ(without.assignments[pela].segment, -1);
+  EXPECT_EQ(without.assignments[trial.markerIndex("LFWT")].segment, humanoid.find("Hips"));
+  int leftOut = 0;
+  for (const std::string& warning : without.warnings) {
+    EXPECT_EQ(warning.find("rigid sets (PELA)"), std::string::npos) << warning;
+    EXPECT_EQ(warning.find("marker PELA"), std::string::npos) << warning;
+    leftOut += warning == "1 point outside the marker set is left out of the fit (fitExtras "
+                          "false): PELA";
+  }
+  EXPECT_EQ(leftOut, 1);
+  EXPECT_FALSE(localSettingsFromJson(localSettingsToJson(markersOnly), "test").fitExtras);
+  EXPECT_TRUE(localSettingsFromJson("{}", "test").fitExtras);
 }
 
 TEST(LocalStage, PartitionOfACleanGymRecoversSegmentGroups) {

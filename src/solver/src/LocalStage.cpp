@@ -77,6 +77,7 @@ std::string localSettingsToJson(const LocalSettings& s) {
         {{"label", o.label}, {"segment", o.segment}, {"weight", o.weight}, {"noisy", o.noisy}});
   }
   j["overrides"] = overrides;
+  j["fitExtras"] = s.fitExtras;
   j["centreWeighting"] = s.centreWeighting == CentreWeighting::kRadius ? "radius" : "information";
   j["centreOutlierMm"] = s.centreOutlierMm;
   j["maxAxisDeviation"] = s.maxAxisDeviation;
@@ -156,6 +157,7 @@ LocalSettings localSettingsFromObject(const nlohmann::ordered_json& j, LocalSett
       s.centreWeighting =
           mode == "radius" ? CentreWeighting::kRadius : CentreWeighting::kInformation;
     }
+    get(j, "fitExtras", s.fitExtras);
     get(j, "centreOutlierMm", s.centreOutlierMm);
     get(j, "maxAxisDeviation", s.maxAxisDeviation);
     get(j, "noisyWeight", s.noisyWeight);
@@ -833,7 +835,7 @@ LocalResult runLocalStage(const MarkerTrial& trial, const SkeletonTemplate& skel
                          : partitionMarkers(result.spreads, settings.threshold,
                                             settings.robustSpread, settings.minSetSize);
   result.assignments = assignMarkers(trial, markerSet, skeleton, result.partition,
-                                     settings.overrides, &result.associations);
+                                     settings.overrides, &result.associations, settings.fitExtras);
   result.timings.emplace_back("partition", secondsSince(start));
   for (const MarkerOverride& o : settings.overrides) {
     if (!o.segment.empty() && skeleton.find(o.segment) < 0) {
@@ -865,12 +867,17 @@ LocalResult runLocalStage(const MarkerTrial& trial, const SkeletonTemplate& skel
                                 " (mislabelled, or theta too large)");
     }
   }
+  const MarkerMatch match = markerSet.match(trial.labels());
+  std::vector<std::string> leftOut;  // outside the marker set, with fitExtras false
   for (int m = 0; m < trial.markerCount(); ++m) {
     const MarkerAssignment& assignment = result.assignments[m];
     // Model outputs (angles, forces, a centre of mass) were never markers: listed by `skelfit
     // info` and in report.json's markers, not one warning each.
     if (assignment.segment >= 0 || trial.isModelOutput(m)) continue;
-    if (assignment.duplicateOf >= 0) {
+    if (!settings.fitExtras && assignment.duplicateOf < 0 && assignment.source.empty() &&
+        match.entryOfMarker[m] < 0) {
+      leftOut.push_back(trial.labels()[m]);
+    } else if (assignment.duplicateOf >= 0) {
       result.warnings.push_back("marker " + trial.labels()[m] + " is an exact copy of " +
                                 trial.labels()[assignment.duplicateOf] +
                                 " (the same position in every frame where both are seen); it "
@@ -882,24 +889,34 @@ LocalResult runLocalStage(const MarkerTrial& trial, const SkeletonTemplate& skel
   // Points the marker set does not name, fitted as markers of the segment of their rigid sets:
   // one line, since a processed file's virtual points (Nexus's PELA, LFEO, its unnamed *N
   // outputs) are rigid with their segments and taken for markers bias the fit (Plug-in Gait's
-  // walk with its 45 such points: joints 13 mm from the fit of its markers alone).
+  // walk with its 45 such points: joints 14.4 mm mean from the fit of its markers alone).
   std::vector<std::string> byRigidSet;
   for (int m = 0; m < trial.markerCount(); ++m) {
     if (result.assignments[m].source == "partition") byRigidSet.push_back(trial.labels()[m]);
   }
-  if (!byRigidSet.empty()) {
+  // "PELA, PELP, ... and 37 more".
+  const auto someOf = [](const std::vector<std::string>& labels) {
     std::string names;
-    const size_t shown = std::min<size_t>(byRigidSet.size(), 8);
-    for (size_t i = 0; i < shown; ++i) names += (i ? ", " : "") + byRigidSet[i];
-    if (shown < byRigidSet.size()) {
-      names += " and " + std::to_string(byRigidSet.size() - shown) + " more";
-    }
+    const size_t shown = std::min<size_t>(labels.size(), 8);
+    for (size_t i = 0; i < shown; ++i) names += (i ? ", " : "") + labels[i];
+    if (shown < labels.size()) names += " and " + std::to_string(labels.size() - shown) + " more";
+    return names;
+  };
+  const auto points = [](size_t count) {
+    return std::to_string(count) + (count == 1 ? " point" : " points") +
+           " outside the marker set " + (count == 1 ? "is" : "are");
+  };
+  if (!byRigidSet.empty()) {
     result.warnings.push_back(
-        std::to_string(byRigidSet.size()) + (byRigidSet.size() == 1 ? " point" : " points") +
-        " outside the marker set " + (byRigidSet.size() == 1 ? "is" : "are") +
-        " fitted as markers of the segments of their rigid sets (" + names +
+        points(byRigidSet.size()) + " fitted as markers of the segments of their rigid sets (" +
+        someOf(byRigidSet) +
         "); a point that is not a marker (a virtual point of another program) biases the fit: "
-        "leave it out with a manual association");
+        "leave it out with a manual association, or all of them with fitExtras false "
+        "(skelfit fit --extras none)");
+  }
+  if (!leftOut.empty()) {
+    result.warnings.push_back(points(leftOut.size()) + " left out of the fit (fitExtras false): " +
+                              someOf(leftOut));
   }
   if (!report("partition", 1.0)) return cancelled();
 

@@ -258,7 +258,8 @@ std::vector<MarkerAssignment> assignMarkers(const MarkerTrial& trial, const Mark
                                             const SkeletonTemplate& skeleton,
                                             const PartitionResult& partition,
                                             const std::vector<MarkerOverride>& overrides,
-                                            std::vector<SetAssociation>* associations) {
+                                            std::vector<SetAssociation>* associations,
+                                            bool byRigidSets) {
   const int n = trial.markerCount();
   std::vector<MarkerAssignment> out(n);
   const MarkerMatch match = markerSet.match(trial.labels());
@@ -308,7 +309,7 @@ std::vector<MarkerAssignment> assignMarkers(const MarkerTrial& trial, const Mark
   }
   // Unlabelled markers: the segment of their associated sets, when those agree.
   for (int m = 0; m < n; ++m) {
-    if (out[m].segment >= 0 || copyOf[m] >= 0 || trial.isModelOutput(m)) continue;
+    if (!byRigidSets || out[m].segment >= 0 || copyOf[m] >= 0 || trial.isModelOutput(m)) continue;
     int segment = -1;
     bool agree = true;
     for (const auto& set : sets) {

@@ -164,7 +164,8 @@ QString Document::segmentByRigidSetOfMarker(int marker) const {
         if (!members.empty()) sets.sets.push_back(std::move(members));
       }
       const LocalSettings next = effectiveLocalSettings(LocalSettings{}, partition_, associations_);
-      assignments = assignMarkers(*trial_, *markerSet_, *skeleton, sets, next.overrides);
+      assignments = assignMarkers(*trial_, *markerSet_, *skeleton, sets, next.overrides, nullptr,
+                                  solverSettings_.local.fitExtras);
     } else if (fit_ && !fit_->restored &&
                static_cast<int>(fit_->local.assignments.size()) == trial_->markerCount()) {
       assignments = fit_->local.assignments;

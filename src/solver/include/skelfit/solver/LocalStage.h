@@ -84,6 +84,10 @@ struct LocalSettings {
   int minSetSize = 1;
   /// Manual marker/segment associations, weights and noisy flags.
   std::vector<MarkerOverride> overrides;
+  /// Points outside the marker set (unlabelled `*N`, labels it lacks) go on the segment of their
+  /// rigid sets when those agree (assignMarkers); false leaves them out of the fit: a processed
+  /// file's virtual points are rigid with their segments too (`skelfit fit --extras none`).
+  bool fitExtras = true;
 
   // Centres of rotation (sections 3.3, 3.4, 3.6).
   CentreWeighting centreWeighting = CentreWeighting::kInformation;

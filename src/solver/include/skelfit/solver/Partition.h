@@ -159,11 +159,12 @@ struct MarkerOverride {
 /// subject prefixes), else the segment of the associated sets it belongs to when they all agree.
 /// Weights and noisy flags come from the marker set entry, then from the override. An exact copy
 /// of another marker (duplicateMarkers) and a model output are on no segment unless an override
-/// puts them on one.
+/// puts them on one; with byRigidSets false, neither is a marker the set does not name.
 std::vector<MarkerAssignment> assignMarkers(const MarkerTrial& trial, const MarkerSet& markerSet,
                                             const SkeletonTemplate& skeleton,
                                             const PartitionResult& partition,
                                             const std::vector<MarkerOverride>& overrides,
-                                            std::vector<SetAssociation>* associations = nullptr);
+                                            std::vector<SetAssociation>* associations = nullptr,
+                                            bool byRigidSets = true);
 
 }  // namespace skelfit
