@@ -210,6 +210,15 @@ class AnalysisTest : public QObject {
     QVERIFY(document()->solverSettings().local.hingesMidway);
     QVERIFY(midway->isChecked());
     midway->setChecked(false);
+    // The points outside the marker set: fitted on their rigid sets' segment by default.
+    auto* extras = editor<QCheckBox>("fitExtras");
+    QVERIFY(extras != nullptr);
+    QVERIFY(extras->isChecked());
+    extras->setChecked(false);
+    QVERIFY(!document()->solverSettings().local.fitExtras);
+    stack->undo();
+    QVERIFY(document()->solverSettings().local.fitExtras);
+    QVERIFY(extras->isChecked());
     QCOMPARE(document()->solverSettings().global.slidingMarkers, skelfit::SlidingMarkers::kNoisy);
     QCOMPARE(document()->solverSettings().local.noisyWeight, 0.5);
     // The partition's threshold and a manual weight go into the fit too.

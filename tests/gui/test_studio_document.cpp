@@ -394,6 +394,17 @@ class DocumentTest : public QObject {
                 .data(Qt::FontRole)
                 .value<QFont>()
                 .italic());
+    // With the extra points left out of the fit (the local setting fitExtras), the lists show
+    // them unassigned, as the solver leaves them.
+    skelfit::app::SolverSettings settings = document.solverSettings();
+    settings.local.fitExtras = false;
+    document.setSolverSettings(settings);
+    QCOMPARE(segmentShown(extra), QStringLiteral("unassigned"));
+    QCOMPARE(segmentShown(star), QStringLiteral("unassigned"));
+    QCOMPARE(segmentShown(0), solverSegment(0));
+    settings.local.fitExtras = true;
+    document.setSolverSettings(settings);
+    QCOMPARE(segmentShown(extra), QStringLiteral("Head (rigid set)"));
 
     // In a head set and a knee set, EXTRA's sets disagree: the solver leaves it out, so do the
     // lists.

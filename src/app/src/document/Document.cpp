@@ -467,8 +467,14 @@ void Document::setEnvelope(std::shared_ptr<const envelope::Envelope> envelope) {
 // Solver settings --------------------------------------------------------------------------
 
 void Document::setSolverSettings(SolverSettings settings) {
+  const bool extrasChanged = settings.local.fitExtras != solverSettings_.local.fitExtras;
   solverSettings_ = std::move(settings);
   emit solverSettingsChanged();
+  if (extrasChanged) {
+    // Which markers the next fit puts on a segment by their rigid sets.
+    rigidSetSegments_.reset();
+    emit assignmentChanged();
+  }
 }
 
 void Document::loadSolverSettings(const Project& project) {

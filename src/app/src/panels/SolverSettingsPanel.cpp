@@ -112,6 +112,13 @@ SolverSettingsPanel::SolverSettingsPanel(QWidget* parent) : QWidget(parent) {
             tr("Centres farther than this from their joint are dropped"), 0.1, 1000.0, 1,
             [](SolverSettings& s) -> double& { return s.local.centreOutlierMm; });
   addFlag(
+      local, "fitExtras", tr("Fit extra points"),
+      tr("Points the marker set does not name (unlabelled or extra labels) are fitted on the "
+         "segment of their rigid sets; off: left out, as a processed file's virtual points "
+         "(another program's joint centres and axes) should be"),
+      [](SolverSettings& s, bool on) { s.local.fitExtras = on; },
+      [](const SolverSettings& s) { return s.local.fitExtras; });
+  addFlag(
       local, "templateHinges", tr("Template hinges"),
       tr("Joints with a single DOF in the template are fitted as hinges"),
       [](SolverSettings& s, bool on) { s.local.templateHinges = on; },
