@@ -549,7 +549,14 @@ int runFit(const Arguments& arguments) {
       return kExitBadInput;
     }
     if (markerSet.match(recorded.labels()).matchedCount() == 0) {
-      printError(options.trial + ": no marker label matches marker set '" + markerSet.name() + "'");
+      // A bundled set may name them (a trial given a marker-set file of another lab).
+      const std::optional<MarkerSetFit> best = bestBundledMarkerSet(recorded.labels());
+      printError(options.trial + ": no marker label matches marker set '" + markerSet.name() +
+                 "'" +
+                 (best ? "; marker set '" + best->name + "' names " +
+                             std::to_string(best->matched) + " of them: give --markerset " +
+                             best->name
+                       : std::string()));
       return kExitBadInput;
     }
     // The default marker set on a trial labelled for another bundled one (kineticstoolkit's

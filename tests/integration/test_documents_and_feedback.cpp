@@ -282,6 +282,19 @@ TEST(Feedback, FitSaysWhenAnotherBundledMarkerSetMatchesTheTrialBetter) {
           << warning;
     }
   }
+
+  // A marker set that names none of the labels is refused, with the bundled set that does.
+  const std::filesystem::path other = directory / "other.json";
+  writeFileBytes(other, R"({"format": "skelfit-markerset", "version": 1, "name": "other",)"
+                        R"( "template": "humanoid", "units": "mm", "markers": [{"label": "NOPE",)"
+                        R"( "segment": "Head", "position": [0, 0, 0]}]})");
+  const std::string hdm = testDataFile("real/hdm05/HDM_bd_05-01_cut.c3d").string();
+  result = runSkelfit({"fit", hdm, "--markerset", other.string(), "--out",
+                       (directory / "none").string()});
+  EXPECT_EQ(result.exitCode, 2);
+  EXPECT_EQ(result.standardError,
+            "skelfit: " + hdm + ": no marker label matches marker set 'other'; marker set "
+            "'cmu41' names 41 of them: give --markerset cmu41\n");
 }
 
 // --extras: the Plug-in Gait walk's cut keeps Nexus's joint centres (LFEO, LTIO, ...), which are
