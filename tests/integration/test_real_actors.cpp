@@ -386,3 +386,32 @@ TEST(RealActors, Hdm05WithCaptureFaultsStaysNearTheIntactFit) {
   EXPECT_LE(d.worstBone, 13.0);
   EXPECT_LE(d.jointsMean, 7.5);
 }
+
+// CMU's 85_02: fast whole-body motion in which the initialisation's frame-to-frame tracking lost
+// the pelvis for 1.8 s (frames 440-650). The fit's motion was warm-started from those poses and
+// kept them: pelvis and thigh markers 100-250 mm off, frame residuals up to 73 mm, 21.7 mm over
+// the trial. Its last pass now tracks as `skelfit solve` does (rigid starts, grid restarts,
+// smoothing both ways): 8.8 mm, every frame under 24 mm, and the solve of the same trial with
+// the fitted skeleton agrees with the fit.
+TEST(RealActors, Cmu85FastMotionKeepsTrackOfThePelvis) {
+  const auto directory = scratchDirectory("cmu-85");
+  const std::string trial = testDataFile("c3d/cmu/85_02.c3d").string();
+  const std::string project = (directory / "actor.skelfit").string();
+  CommandResult result = runSkelfit({"fit", trial, "--project", project, "--out",
+                                     (directory / "fit").string(), "--threads", "2", "--quiet"});
+  ASSERT_EQ(result.exitCode, 0) << result.standardError;
+  const auto report = nlohmann::json::parse(readFileBytes(directory / "fit" / "report.json"));
+  const double rms = report["residuals"]["rms"].get<double>();
+  EXPECT_LT(rms, 10.0);
+  double worst = 0.0;
+  for (const auto& frame : report["residuals"]["frame_rms"]) {
+    if (frame.is_number()) worst = std::max(worst, frame.get<double>());
+  }
+  EXPECT_LT(worst, 30.0);
+  result = runSkelfit({"solve", "--project", project, "gym", "--out",
+                       (directory / "solved").string(), "--threads", "2", "--quiet"});
+  ASSERT_EQ(result.exitCode, 0) << result.standardError;
+  const auto solved =
+      nlohmann::json::parse(readFileBytes(directory / "solved" / "gym" / "report.json"));
+  EXPECT_NEAR(solved["residuals"]["rms"].get<double>(), rms, 0.5);
+}

@@ -14,6 +14,7 @@
 #include "skelfit/core/Error.h"
 #include "skelfit/core/JsonDocument.h"
 #include "skelfit/solver/PoseSolver.h"
+#include "skelfit/solver/TrialSolve.h"
 
 namespace skelfit {
 
@@ -1125,6 +1126,18 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     pass.progressSpan = 1.0 / rounds;
     pass.finalPass = round + 1 == rounds;
     if (!pass.finalPass && polishStride > 1) pass.active = &polishActive;
+    if (pass.finalPass) {
+      // The motion the fit outputs is tracked as `skelfit solve` tracks a trial with the fitted
+      // skeleton: each chunk from a rigid start, articulations left far off restarted from a
+      // grid, frames fitted to their markers and then smoothed both ways. Warm-started from the
+      // initialisation's poses instead, a pose lost there stays lost: CMU's 85_02 kept its pelvis
+      // and thighs 100 to 250 mm off for 1.8 s of fast motion (frame residuals up to 73 mm,
+      // 21.7 mm over the trial; 8.8 mm now, as its solve gives). The skeleton is the same; on the
+      // 60 s benchmark gym the fit takes 4 % longer.
+      pass.coldStart = true;
+      pass.smoothFirstSweep = false;
+      pass.smoothingSweeps = kTrialSmoothingSweeps;
+    }
     if (!motion::solveMotion(skeleton, makeTargets(), *observations, markers, settings, threads,
                              &result.poses, &result.posed, progress, pass)) {
       result.cancelled = true;
