@@ -560,9 +560,8 @@ int runFit(const Arguments& arguments) {
       return kExitBadInput;
     }
     // The default marker set on a trial labelled for another bundled one (kineticstoolkit's
-    // Plug-in Gait tennis serve matches 32 of cmu41's 41 markers and fits to a 34.3 mm marker
-    // residual with it, 21.2 mm with plugin-gait): said on stderr and in the report, the fit
-    // going on as asked.
+    // Plug-in Gait tennis serve: cmu41 names 32 of its 39 markers and leaves the pelvis's four,
+    // RBAK and RTIB on no segment): said on stderr and in the report, the fit going on as asked.
     std::optional<std::string> markerSetAdvice;
     if (!options.markerSetGiven && !project.markerSet) {
       const std::optional<MarkerSetFit> best = bestBundledMarkerSet(recorded.labels());
