@@ -20,13 +20,20 @@ if ! [[ "$seconds" =~ ^[0-9]+$ ]] || [ "$seconds" -lt 1 ]; then
 fi
 
 skelfit_install_packages
-if ! command -v clang++ >/dev/null 2>&1; then
-  echo "fuzz: installing clang"
+# clang and its sanitizer and libFuzzer runtimes (libclang-rt-dev: clang only recommends it, so a
+# machine with clang alone cannot link -fsanitize=fuzzer,address,undefined).
+have_runtime() {
+  command -v clang++ >/dev/null 2>&1 &&
+    [ -f "$(clang++ -print-file-name=libclang_rt.fuzzer-x86_64.a)" ] &&
+    [ -f "$(clang++ -print-file-name=libclang_rt.ubsan_standalone-x86_64.a)" ]
+}
+if ! have_runtime; then
+  echo "fuzz: installing clang and its sanitizer runtimes"
   sudo=""
   if [ "$(id -u)" -ne 0 ]; then sudo="sudo"; fi
   $sudo apt-get update -qq
   DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends clang \
-    >/dev/null
+    libclang-rt-dev >/dev/null
 fi
 
 build="$SKELFIT_ROOT/build-fuzz"
