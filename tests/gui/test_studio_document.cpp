@@ -325,6 +325,20 @@ class DocumentTest : public QObject {
     QCOMPARE(model.index(4, MarkerListModel::kSegmentColumn).data().toString(),
              QStringLiteral("unassigned"));
     QCOMPARE(model.segmentByRigidSet(0), QString());  // by its label: the document's own
+    {
+      // A point the file lists as a model output says so, and why it is left out.
+      Document outputs;
+      MarkerListModel list;
+      list.setDocument(&outputs);
+      auto trial = std::make_shared<MarkerTrial>(*smallTrial());
+      trial->setPointGroup(4, "ANGLES");
+      outputs.setTrial(trial);
+      outputs.setSkeletonTemplate(skelfit::loadTemplate("humanoid"));
+      outputs.setMarkerSet(headAndKneeSet());
+      const QModelIndex output = list.index(4, MarkerListModel::kSegmentColumn);
+      QCOMPARE(output.data().toString(), QStringLiteral("model output (ANGLES)"));
+      QVERIFY(output.data(Qt::ToolTipRole).toString().contains("in POINT:ANGLES"));
+    }
     // Choosing its segment makes it the document's (what the next fit runs with).
     QVERIFY(model.setData(extra, QStringLiteral("Head")));
     QCOMPARE(extra.data().toString(), QStringLiteral("Head"));

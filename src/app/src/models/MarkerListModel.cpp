@@ -101,6 +101,9 @@ QVariant MarkerListModel::data(const QModelIndex& index, int role) const {
         case kSegmentColumn: {
           const QString segment = document_->segmentNameOfMarker(marker);
           if (!segment.isEmpty()) return segment;
+          if (trial.isModelOutput(marker)) {
+            return tr("model output (%1)").arg(QString::fromStdString(trial.pointGroup(marker)));
+          }
           const QString fitted = segmentByRigidSet(marker);
           return fitted.isEmpty() ? tr("unassigned") : tr("%1 (rigid set)").arg(fitted);
         }
@@ -142,6 +145,14 @@ QVariant MarkerListModel::data(const QModelIndex& index, int role) const {
       }
       break;
     case Qt::ToolTipRole: {
+      if (index.column() == kSegmentColumn && document_->segmentOfMarker(marker) < 0 &&
+          trial.isModelOutput(marker)) {
+        return tr("The file lists %1 in POINT:%2, as another program's output (an angle, a force, "
+                  "a modelled point), not a marker: the fit leaves it out. Choose a segment here "
+                  "to fit it as a marker all the same.")
+            .arg(QString::fromStdString(trial.labels()[marker]),
+                 QString::fromStdString(trial.pointGroup(marker)));
+      }
       if (index.column() == kSegmentColumn && document_->segmentOfMarker(marker) < 0 &&
           !segmentByRigidSet(marker).isEmpty()) {
         return tr("Neither the marker set nor a manual association puts %1 on a segment; the "
