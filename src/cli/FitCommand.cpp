@@ -548,7 +548,8 @@ int runFit(const Arguments& arguments) {
       printError(options.trial + ": the trial has no marker data");
       return kExitBadInput;
     }
-    if (markerSet.match(recorded.labels()).matchedCount() == 0) {
+    const int matched = markerSet.match(recorded.labels()).matchedCount();
+    if (matched == 0) {
       // A bundled set may name them (a trial given a marker-set file of another lab).
       const std::optional<MarkerSetFit> best = bestBundledMarkerSet(recorded.labels());
       printError(options.trial + ": no marker label matches marker set '" + markerSet.name() +
@@ -565,7 +566,6 @@ int runFit(const Arguments& arguments) {
     std::optional<std::string> markerSetAdvice;
     if (!options.markerSetGiven && !project.markerSet) {
       const std::optional<MarkerSetFit> best = bestBundledMarkerSet(recorded.labels());
-      const int matched = markerSet.match(recorded.labels()).matchedCount();
       if (best && best->name != markerSet.name() && best->matched > matched) {
         markerSetAdvice = options.trial + ": its labels match marker set '" + best->name + "' (" +
                           std::to_string(best->matched) + " of its " +

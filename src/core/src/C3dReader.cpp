@@ -319,8 +319,9 @@ class C3dParser {
       };
       const std::uint64_t start = word32(*trialStart);
       const std::uint64_t end = word32(*trialEnd);
-      // Numbered from 0 only where the fields are needed (past the header's 65535): zeroed
-      // fields are a placeholder, not a one-frame trial.
+      // A trial numbered from 0 is read from them only when it needs them (its last frame past
+      // the header's 65535): writers that do not use the fields leave them zero, which is not a
+      // trial of one frame.
       if (end >= start && (start >= 1 || end >= 65535)) return {start, end - start + 1};
     }
 

@@ -184,9 +184,9 @@ struct GlobalSettings {
   /// weakened to it and the calibration goes on from where it is (at most twice); the covariance
   /// and the polish use the last scale. Below a scale of 0.1 the landmark prior is weakened by
   /// a further (scale / 0.1)^2 and the calibration runs twice maxIterations. Empirical Bayes: the
-  /// noise level estimated from the fit
-  /// itself. 0: fixed priors. 10 mm leaves real actors' fits as they were (their calibrations
-  /// measure 7.7 to 8.7 mm) and frees generated ones (0.4 to 2 mm).
+  /// noise level estimated from the fit itself. 0: fixed priors. 10 mm leaves real actors' fits
+  /// as they were (their calibrations measure 7.7 to 8.7 mm) and frees generated ones (0.4 to
+  /// 2 mm).
   double priorNoiseMm = 10.0;
 
   bool isValid(std::string* why) const;
