@@ -581,16 +581,6 @@ int runFit(const Arguments& arguments) {
         project.solver.quality.empty()
             ? QualityThresholds()
             : qualityThresholdsFromJson(project.solver.quality, options.project);
-    // Capture faults (swapped labels, ghosts, markers that came off, long gaps): their samples
-    // are left out of both stages, as missing.
-    FaultSettings faultSettings;
-    faultSettings.enabled = options.detectFaults;
-    const auto faultsStarted = std::chrono::steady_clock::now();
-    const FaultReport faults =
-        detectFaults(recorded, markerSetGroups(recorded, markerSet), faultSettings);
-    const MarkerTrial trial = withoutFaults(recorded, faults);
-    const double faultSeconds =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - faultsStarted).count();
     LocalSettings settings;
     if (!project.solver.local.empty()) {
       settings = localSettingsFromProject(project.solver.local, options.project);
@@ -602,6 +592,16 @@ int runFit(const Arguments& arguments) {
         options.threads > 0
             ? std::min(options.threads, 64)
             : static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 64u));
+    // Capture faults (swapped labels, ghosts, markers that came off, long gaps): their samples
+    // are left out of both stages, as missing.
+    FaultSettings faultSettings;
+    faultSettings.enabled = options.detectFaults;
+    const auto faultsStarted = std::chrono::steady_clock::now();
+    const FaultReport faults = detectFaults(
+        recorded, faultGroupsForFit(recorded, skeleton, markerSet, settings), faultSettings);
+    const MarkerTrial trial = withoutFaults(recorded, faults);
+    const double faultSeconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - faultsStarted).count();
     const auto localProgress = [&](const std::string& stage, double fraction) {
       return progress.update("local " + stage, fraction);
     };

@@ -339,6 +339,24 @@ class DocumentTest : public QObject {
       QCOMPARE(output.data().toString(), QStringLiteral("model output (ANGLES)"));
       QVERIFY(output.data(Qt::ToolTipRole).toString().contains("in POINT:ANGLES"));
     }
+    {
+      // A point the marker set lists as its protocol's derived point says so too.
+      Document derived;
+      MarkerListModel list;
+      list.setDocument(&derived);
+      derived.setTrial(smallTrial());
+      derived.setSkeletonTemplate(skelfit::loadTemplate("humanoid"));
+      MarkerSet set = headAndKneeSet();
+      set.addDerivedPoint("EXTRA");
+      derived.setMarkerSet(set);
+      QVERIFY(derived.isDerivedPoint(3));
+      QVERIFY(!derived.isDerivedPoint(0));
+      const QModelIndex point = list.index(3, MarkerListModel::kSegmentColumn);
+      QCOMPARE(point.data().toString(), QStringLiteral("derived point"));
+      QVERIFY(point.data(Qt::ToolTipRole).toString().contains("Marker set test lists EXTRA"));
+      QCOMPARE(list.index(4, MarkerListModel::kSegmentColumn).data().toString(),
+               QStringLiteral("unassigned"));
+    }
     // Choosing its segment makes it the document's (what the next fit runs with).
     QVERIFY(model.setData(extra, QStringLiteral("Head")));
     QCOMPARE(extra.data().toString(), QStringLiteral("Head"));

@@ -13,6 +13,7 @@
 
 #include "GymGenerator.h"
 #include "TestSupport.h"
+#include "skelfit/core/Resources.h"
 #include "skelfit/core/TrialIO.h"
 
 using namespace skelfit;
@@ -303,8 +304,15 @@ TEST(Feedback, FitSaysWhenAnotherBundledMarkerSetMatchesTheTrialBetter) {
 TEST(Feedback, FitExtrasNoneLeavesOutThePointsOutsideTheMarkerSet) {
   const auto directory = scratchDirectory("extras");
   const std::string walk = testDataFile("real/plugin-gait/Movement_trial_cut.c3d").string();
-  const auto warningsOf = [&](const std::vector<std::string>& extra) {
-    std::vector<std::string> command = {"fit", walk, "--markerset", "plugin-gait", "--stage",
+  // The walk's 23 Nexus segment-axis points (PELO, LFEO, ...), and the plugin-gait set without
+  // its list of them, so that they are points outside the set.
+  Json withoutDerived = Json::parse(markerSetToJson(loadMarkerSet("plugin-gait")));
+  ASSERT_EQ(withoutDerived["derivedPoints"].size(), 76u);
+  withoutDerived.erase("derivedPoints");
+  const std::string bare = (directory / "bare.json").string();
+  writeFileBytes(bare, withoutDerived.dump());
+  const auto warningsOf = [&](const std::string& markerSet, const std::vector<std::string>& extra) {
+    std::vector<std::string> command = {"fit", walk, "--markerset", markerSet, "--stage",
                                         "local", "--quiet", "--out", (directory / "o").string()};
     command.insert(command.end(), extra.begin(), extra.end());
     const CommandResult result = runSkelfit(command);
@@ -313,19 +321,38 @@ TEST(Feedback, FitExtrasNoneLeavesOutThePointsOutsideTheMarkerSet) {
     std::vector<std::string> warnings;
     for (const auto& warning : report["warnings"]) {
       const std::string text = warning.get<std::string>();
-      if (text.find("outside the marker set") != std::string::npos) warnings.push_back(text);
+      if (text.find("outside the marker set") != std::string::npos ||
+          text.find("derived points") != std::string::npos) {
+        warnings.push_back(text);
+      }
     }
     return std::make_pair(warnings, report["markers"]);
   };
-  const auto [fitted, fittedMarkers] = warningsOf({});
+  // The bundled set names them as derived points: left out, one line, whatever --extras says.
+  for (const std::vector<std::string>& extra :
+       {std::vector<std::string>{}, std::vector<std::string>{"--extras", "none"}}) {
+    const auto [derived, derivedMarkers] = warningsOf("plugin-gait", extra);
+    ASSERT_EQ(derived.size(), 1u);
+    EXPECT_EQ(derived[0],
+              "23 points that plugin-gait lists as its protocol's derived points (computed, not "
+              "markers) are left out of the fit: PELO, LFEO, LFEL, LFEP, LTIO, LFOO, LTOO, RFEO "
+              "and 15 more; a manual association puts one on a segment");
+    EXPECT_TRUE(derivedMarkers["LFEO"]["segment"].is_null());
+    EXPECT_EQ(derivedMarkers["LFEO"]["source"], "derived point");
+    EXPECT_EQ(derivedMarkers["LKNE"]["source"], "label");
+  }
+  // Without the list they are points outside the set: fitted on their rigid sets' segments...
+  const auto [fitted, fittedMarkers] = warningsOf(bare, {});
   ASSERT_EQ(fitted.size(), 1u);
-  EXPECT_EQ(fitted[0].rfind("6 points outside the marker set are fitted as markers of the "
-                            "segments of their rigid sets (LFEO, LTIO, RFEO, RTIO, ",
+  EXPECT_EQ(fitted[0].rfind("8 points outside the marker set are fitted as markers of the "
+                            "segments of their rigid sets (LFEO, LTIO, RFEO, RTIO, LRAO, LHNO, "
+                            "RRAO, RHNO); ",
                             0),
             0u)
       << fitted[0];
   EXPECT_EQ(fittedMarkers["LFEO"]["source"], "partition");
-  const auto [leftOut, leftOutMarkers] = warningsOf({"--extras", "none"});
+  // ... or left out with --extras none.
+  const auto [leftOut, leftOutMarkers] = warningsOf(bare, {"--extras", "none"});
   ASSERT_EQ(leftOut.size(), 1u);
   EXPECT_EQ(leftOut[0],
             "23 points outside the marker set are left out of the fit (fitExtras false): PELO, "

@@ -14,6 +14,7 @@
 #include "skelfit/core/Resources.h"
 #include "skelfit/core/TrialIO.h"
 #include "skelfit/solver/Faults.h"
+#include "skelfit/solver/LocalStage.h"
 #include "skelfit/solver/TrialSolve.h"
 
 using namespace skelfit;
@@ -473,4 +474,73 @@ TEST(Faults, LabelsExchangedFromTheFirstFrameUntilAGapAreASwap) {
   for (const MarkerFault& fault : detect(g.trial).faults) {
     EXPECT_EQ(fault.kind, FaultKind::kGap) << faultWarning(fault, g.trial);
   }
+}
+
+// Ghosts where the median window cannot judge them: a sample seen alone between gaps (a tracked
+// fragment jumping to a reflection for one frame), the last sample of a stretch before a gap,
+// and two ghosts one frame apart (neither may serve as the other's knot). The same gaps without
+// the ghosts are no fault.
+TEST(Faults, GhostsBetweenGapsAtStretchEndsAndOneFrameApart) {
+  const test::GymTrial g = gym(false);
+  MarkerTrial gapped = g.trial;
+  const int m = gapped.markerIndex("LFWT");
+  for (int f : {300, 301, 302, 303, 305, 306, 307}) gapped.setMissing(f, m);  // 304 alone
+  for (int f = 611; f <= 620; ++f) gapped.setMissing(f, m);                  // 610 ends a stretch
+  const FaultReport clean = detect(gapped);
+  EXPECT_TRUE(faultsOf(clean, "LFWT").empty()) << warnings(clean, gapped);
+
+  MarkerTrial ghosted = gapped;
+  const std::vector<int> ghostFrames = {304, 610, 900, 902};
+  for (int f : ghostFrames) {
+    ghosted.setPosition(f, m, ghosted.position(f, m) + Eigen::Vector3d(250.0, -120.0, 400.0));
+  }
+  const FaultReport report = detect(ghosted);
+  const auto faults = faultsOf(report, "LFWT");
+  ASSERT_EQ(faults.size(), 1u) << warnings(report, ghosted);
+  EXPECT_EQ(faults[0]->kind, FaultKind::kGhost);
+  EXPECT_EQ(framesOf(*faults[0]), ghostFrames);
+  EXPECT_EQ(report.faults.size(), clean.faults.size() + 1) << warnings(report, ghosted);
+}
+
+// A fit checks for faults the points it puts on segments through their rigid sets too (a
+// Plug-in Gait walk's unlabelled cluster markers): there a ghost of a point outside the marker
+// set is found; with fitExtras false, or when every point is in the set, the groups are the
+// marker set's.
+TEST(Faults, FitGroupsTakeInThePointsFittedThroughTheirRigidSets) {
+  const test::GymTrial g = gym(false);
+  const SkeletonTemplate humanoid = loadTemplate("humanoid");
+  auto sorted = [](std::vector<std::vector<int>> groups) {
+    for (auto& group : groups) std::sort(group.begin(), group.end());
+    std::sort(groups.begin(), groups.end());
+    return groups;
+  };
+  const LocalSettings settings;
+  ASSERT_TRUE(settings.fitExtras);
+  EXPECT_EQ(sorted(faultGroupsForFit(g.trial, humanoid, cmu41(), settings)),
+            sorted(markerSetGroups(g.trial, cmu41())));
+
+  MarkerTrial trial = g.trial;
+  const int m = trial.markerIndex("LFWT");
+  trial.setLabel(m, "LASIS2");
+  const std::vector<int> ghostFrames = {200, 650, 1100};
+  for (int f : ghostFrames) {
+    trial.setPosition(f, m, trial.position(f, m) + Eigen::Vector3d(0.0, 300.0, 150.0));
+  }
+  const auto groups = faultGroupsForFit(trial, humanoid, cmu41(), settings);
+  const auto pelvis = std::find_if(groups.begin(), groups.end(), [&](const auto& group) {
+    return std::count(group.begin(), group.end(), trial.markerIndex("RFWT")) > 0;
+  });
+  ASSERT_NE(pelvis, groups.end());
+  EXPECT_EQ(std::count(pelvis->begin(), pelvis->end(), m), 1);
+  const FaultReport report = detectFaults(trial, groups);
+  const auto faults = faultsOf(report, "LASIS2");
+  ASSERT_EQ(faults.size(), 1u) << warnings(report, trial);
+  EXPECT_EQ(faults[0]->kind, FaultKind::kGhost);
+  EXPECT_EQ(framesOf(*faults[0]), ghostFrames);
+
+  LocalSettings setOnly;
+  setOnly.fitExtras = false;
+  EXPECT_EQ(sorted(faultGroupsForFit(trial, humanoid, cmu41(), setOnly)),
+            sorted(markerSetGroups(trial, cmu41())));
+  EXPECT_TRUE(faultsOf(detectFaults(trial, markerSetGroups(trial, cmu41())), "LASIS2").empty());
 }

@@ -421,3 +421,43 @@ TEST(Partition, DuplicateMarkersAreExactCopiesAndTheNamedOneIsKept) {
                                               {MarkerOverride{"CentreOfMass", "Spine1"}});
   EXPECT_EQ(outputOverridden[4].segment, humanoid.find("Spine1"));
 }
+
+// A rigid set's segment: its labelled members vote with their marker-set weights, so that a
+// marker over the joint (RKNE, weight 0.5, rigid with the shank too in a trial that bends the
+// knee little) does not take the shank's cluster markers onto the thigh; a tie leaves the set
+// on no segment. A derived point of the set (Nexus's LFEO) is on none either, even when rigid
+// with markers, unless an override puts it on one.
+TEST(Partition, RigidSetsVoteWithTheirMarkersWeights) {
+  const MarkerSet gait = loadMarkerSet("plugin-gait");
+  const SkeletonTemplate humanoid = loadTemplate("humanoid");
+  ASSERT_EQ(gait.entries()[gait.find("RKNE")].weight, 0.5);
+  ASSERT_EQ(gait.entries()[gait.find("RTIB")].weight, 1.0);
+  ASSERT_EQ(gait.entries()[gait.find("RTHI")].weight, 1.0);
+  const MarkerTrial trial({"RKNE", "RTIB", "*1", "RTHI", "*2", "LFEO", "LKNE"}, 4, 100.0);
+  PartitionResult partition;
+  partition.sets = {{0, 1, 2}, {1, 3, 4}, {5, 6}};
+  std::vector<SetAssociation> associations;
+  const auto assignments = assignMarkers(trial, gait, humanoid, partition, {}, &associations);
+  ASSERT_EQ(associations.size(), 3u);
+  // RTIB (1.0) outvotes RKNE (0.5): the set, and its unlabelled *1, are on the shank.
+  EXPECT_EQ(associations[0].segment, humanoid.find("RightLeg"));
+  EXPECT_EQ(associations[0].disagreeing, std::vector<int>{0});
+  EXPECT_EQ(assignments[2].segment, humanoid.find("RightLeg"));
+  EXPECT_EQ(assignments[2].source, "partition");
+  // RTIB against RTHI, 1.0 each: no segment; *2 is left out.
+  EXPECT_EQ(associations[1].segment, -1);
+  EXPECT_TRUE(associations[1].disagreeing.empty());
+  EXPECT_EQ(assignments[4].segment, -1);
+  EXPECT_EQ(assignments[4].source, "");
+  // Labelled markers keep their label's segment whatever their sets say.
+  EXPECT_EQ(assignments[0].segment, humanoid.find("RightUpLeg"));
+  EXPECT_EQ(assignments[1].segment, humanoid.find("RightLeg"));
+  // LFEO, in a set with LKNE, is a derived point of plugin-gait.
+  EXPECT_EQ(associations[2].segment, humanoid.find("LeftUpLeg"));
+  EXPECT_EQ(assignments[5].segment, -1);
+  EXPECT_EQ(assignments[5].source, "derived point");
+  const auto overridden =
+      assignMarkers(trial, gait, humanoid, partition, {MarkerOverride{"LFEO", "LeftUpLeg"}});
+  EXPECT_EQ(overridden[5].segment, humanoid.find("LeftUpLeg"));
+  EXPECT_EQ(overridden[5].source, "override");
+}

@@ -188,7 +188,9 @@ void expectConsistent(const MarkerSet& markerSet, const std::vector<std::string>
     const int entry = match.entryOfMarker[i];
     const bool unlabelled = std::count(match.unlabelled.begin(), match.unlabelled.end(), i) > 0;
     const bool unknown = std::count(match.unknown.begin(), match.unknown.end(), i) > 0;
-    EXPECT_EQ((entry >= 0) + unlabelled + unknown, 1) << labels[i];
+    const bool derived = std::count(match.derived.begin(), match.derived.end(), i) > 0;
+    EXPECT_EQ((entry >= 0) + unlabelled + unknown + derived, 1) << labels[i];
+    EXPECT_EQ(derived, markerSet.isDerivedPoint(labels[i]) && entry < 0 && !unknown) << labels[i];
     if (entry >= 0) {
       EXPECT_TRUE(seenEntries.insert(entry).second) << labels[i];
       EXPECT_EQ(MarkerSet::stripSubject(labels[i]), markerSet.entries()[entry].label);
@@ -342,6 +344,10 @@ TEST(MarkerSet, MarkerSetRoundTrip) {
     EXPECT_TRUE(a.localPosition == b.localPosition) << a.label;
     EXPECT_EQ(a.description, b.description);
   }
+  EXPECT_EQ(copy.derivedPoints(), gait.derivedPoints());
+  EXPECT_EQ(gait.derivedPoints().size(), 76u);
+  // A set without derived points writes none.
+  EXPECT_EQ(markerSetToJson(loadMarkerSet("cmu41")).find("derivedPoints"), std::string::npos);
 }
 
 TEST(MarkerSet, ValidationErrors) {
@@ -386,6 +392,18 @@ TEST(MarkerSet, ValidationErrors) {
        "\"format\" is \"skelfit-template\", expected \"skelfit-markerset\""},
       {"other units", [](Json& d) { d["units"] = "cm"; }, "only \"mm\" is supported",
        ErrorKind::kUnsupported},
+      {"derived points not an array", [](Json& d) { d["derivedPoints"] = "PELO"; },
+       "\"derivedPoints\" must be an array, not a string"},
+      {"derived point not a string", [](Json& d) { d["derivedPoints"] = {"PELO", 3}; },
+       "derivedPoints[1]: \"derived point\" must be a string, not a number"},
+      {"derived point that is a marker", [](Json& d) { d["derivedPoints"] = {"PELO", "lknE"}; },
+       "derivedPoints[1]: derived point \"lknE\": is also a marker of the set"},
+      {"derived point twice", [](Json& d) { d["derivedPoints"] = {"PELO", "pelo"}; },
+       "derivedPoints[1]: derived point \"pelo\": duplicate label"},
+      {"derived point with a subject", [](Json& d) { d["derivedPoints"] = {"Daniel:PELO"}; },
+       "derivedPoints[0]: derived point \"Daniel:PELO\": label must not contain ':'"},
+      {"derived point like an unlabelled point", [](Json& d) { d["derivedPoints"] = {"*7"}; },
+       "derivedPoints[0]: derived point \"*7\": label looks like an unlabelled point"},
   };
   for (const Case& c : cases) {
     Json document = smallSet();
@@ -444,6 +462,32 @@ TEST(MarkerSet, AddEntryFindAndLabelHelpers) {
   EXPECT_FALSE(MarkerSet::isUnlabelled("RBAC-1"));
 }
 
+TEST(MarkerSet, DerivedPointsAreNeitherMatchedNorUnknown) {
+  MarkerSet set;
+  set.addEntry(entry("LKNE", "LeftUpLeg"));
+  set.addDerivedPoint("LFEO");
+  EXPECT_THROW(set.addDerivedPoint("lfeo"), InputError);
+  EXPECT_THROW(set.addDerivedPoint("LKNE"), InputError);
+  EXPECT_THROW(set.addDerivedPoint(" LFEA"), InputError);
+  EXPECT_THROW(set.addEntry(entry("Lfeo", "LeftUpLeg")), InputError);
+  EXPECT_EQ(set.derivedPoints(), std::vector<std::string>{"LFEO"});
+  EXPECT_TRUE(set.isDerivedPoint("LFEO"));
+  EXPECT_TRUE(set.isDerivedPoint("Daniel:lfeo"));
+  EXPECT_FALSE(set.isDerivedPoint("LKNE"));
+  EXPECT_EQ(set.find("LFEO"), -1);
+
+  // Derived points of the subject are listed as derived; another subject's are unknown, as its
+  // markers are.
+  const std::vector<std::string> labels = {"Daniel:LKNE", "Daniel:LFEO", "Viktor:LFEO", "LFEA",
+                                           "*3"};
+  const MarkerMatch match = set.match(labels);
+  expectConsistent(set, labels, match);
+  EXPECT_EQ(match.derived, std::vector<int>{1});
+  EXPECT_EQ(match.unknown, (std::vector<int>{2, 3}));
+  EXPECT_EQ(match.unlabelled, std::vector<int>{4});
+  EXPECT_EQ(match.matchedCount(), 1);
+}
+
 TEST(MarkerSet, MatchCmu0101KeepsTheExtraRbac1) {
   const MarkerSet cmu = loadMarkerSet("cmu41");
   const MarkerMatch match = cmu.match(k0101);
@@ -488,15 +532,21 @@ TEST(MarkerSet, MatchPluginGaitTrials) {
   EXPECT_EQ(match.matchedCount(), 39);
   EXPECT_TRUE(match.unknown.empty() && match.absent.empty() && match.unlabelled.empty());
 
-  // Static trial: 39 markers, then model outputs (unknown) and unlabelled points.
+  // Static trial: 39 markers, then Nexus's segment axes (the set's derived points: origin,
+  // anterior, lateral and proximal points of its 19 segments), unlabelled points and model
+  // outputs (unknown to the set: the file's POINT groups say what they are).
   match = gait.match(kPigStatic);
   expectConsistent(gait, kPigStatic, match);
   EXPECT_EQ(match.subject, "");
   EXPECT_EQ(match.matchedCount(), 39);
   for (int i = 0; i < 39; ++i) EXPECT_EQ(match.entryOfMarker[i], gait.find(kPigStatic[i]));
+  ASSERT_EQ(match.derived.size(), 19u * 4u);
+  for (size_t i = 0; i < match.derived.size(); ++i) EXPECT_EQ(match.derived[i], 39 + int(i));
+  EXPECT_EQ(kPigStatic[match.derived.front()], "PELO");
+  EXPECT_EQ(kPigStatic[match.derived.back()], "RHNP");
   EXPECT_EQ(match.unlabelled.size(), 38u);
-  EXPECT_EQ(match.unknown.size(), kPigStatic.size() - 39 - 38);
-  EXPECT_EQ(kPigStatic[match.unknown.front()], "PELO");
+  EXPECT_EQ(match.unknown.size(), 26u);
+  EXPECT_EQ(kPigStatic[match.unknown.front()], "LHipAngles");
   EXPECT_EQ(kPigStatic[match.unknown.back()], "LHeadAngles");
 
   // Movement trial: the markers are in another order (LFHD after the model outputs).

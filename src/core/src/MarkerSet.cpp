@@ -31,6 +31,17 @@ std::string subjectOf(const std::string& label) {
   return colon == std::string::npos ? std::string() : trimmed(label.substr(0, colon));
 }
 
+/// Why a label cannot name a marker or a derived point of a set, or empty.
+std::string badLabel(const std::string& label) {
+  if (label.empty()) return "empty label";
+  if (trimmed(label) != label) return "label has leading or trailing spaces";
+  if (label.find(':') != std::string::npos) {
+    return "label must not contain ':' (it separates a subject prefix from the label)";
+  }
+  if (MarkerSet::isUnlabelled(label)) return "label looks like an unlabelled point";
+  return {};
+}
+
 }  // namespace
 
 int MarkerMatch::matchedCount() const {
@@ -38,17 +49,29 @@ int MarkerMatch::matchedCount() const {
                                         [](int entry) { return entry >= 0; }));
 }
 
+void MarkerSet::addDerivedPoint(std::string label) {
+  auto fail = [&](const std::string& why) {
+    throw InputError(ErrorKind::kInvalid, "", "derived point \"" + label + "\": " + why);
+  };
+  if (const std::string why = badLabel(label); !why.empty()) fail(why);
+  if (find(label) >= 0) fail("is also a marker of the set");
+  if (isDerivedPoint(label)) fail("duplicate label");
+  derivedPoints_.push_back(std::move(label));
+}
+
+bool MarkerSet::isDerivedPoint(const std::string& label) const {
+  const std::string bare = stripSubject(label);
+  return std::any_of(derivedPoints_.begin(), derivedPoints_.end(),
+                     [&](const std::string& point) { return equalIgnoringCase(point, bare); });
+}
+
 void MarkerSet::addEntry(MarkerSetEntry entry) {
   auto fail = [&](const std::string& why) {
     throw InputError(ErrorKind::kInvalid, "", "marker \"" + entry.label + "\": " + why);
   };
-  if (entry.label.empty()) fail("empty label");
-  if (trimmed(entry.label) != entry.label) fail("label has leading or trailing spaces");
-  if (entry.label.find(':') != std::string::npos) {
-    fail("label must not contain ':' (it separates a subject prefix from the label)");
-  }
-  if (isUnlabelled(entry.label)) fail("label looks like an unlabelled point");
+  if (const std::string why = badLabel(entry.label); !why.empty()) fail(why);
   if (find(entry.label) >= 0) fail("duplicate label");
+  if (isDerivedPoint(entry.label)) fail("is also a derived point of the set");
   if (entry.segment.empty()) fail("empty segment name");
   if (!std::isfinite(entry.weight) || entry.weight < 0.0) {
     fail("weight must be finite and not negative");
@@ -102,6 +125,11 @@ MarkerMatch MarkerSet::match(const std::vector<std::string>& trialLabels) const 
       continue;
     }
     const int entry = candidate[i];
+    if (entry < 0 && subjectOf(trialLabels[i]) == result.subject &&
+        isDerivedPoint(trialLabels[i])) {
+      result.derived.push_back(marker);
+      continue;
+    }
     if (entry < 0 || taken[entry] || subjectOf(trialLabels[i]) != result.subject) {
       result.unknown.push_back(marker);
       continue;

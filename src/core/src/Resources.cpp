@@ -738,7 +738,8 @@ MarkerSet parseMarkerSet(const std::string& json, const std::string& source) {
   checkHeader(document, source, kMarkerSetFormat, kMarkerSetVersion);
   const Where top(source, "");
   checkAllowedKeys(document, top,
-                   {"format", "version", "name", "template", "units", "description", "markers"});
+                   {"format", "version", "name", "template", "units", "description", "markers",
+                    "derivedPoints"});
   MarkerSet markerSet;
   markerSet.setName(asName(requiredField(document, "name", top), "name", top));
   if (const Json* templateName = optionalField(document, "template")) {
@@ -792,6 +793,18 @@ MarkerSet parseMarkerSet(const std::string& json, const std::string& source) {
       where.fail(error.problem());
     }
   }
+  if (const Json* derived = optionalField(document, "derivedPoints")) {
+    const Json& points = asArray(*derived, "derivedPoints", top);
+    for (size_t i = 0; i < points.size(); ++i) {
+      const Where where = top.element("derivedPoints", i);
+      const std::string label = asName(points[i], "derived point", where);
+      try {
+        markerSet.addDerivedPoint(label);
+      } catch (const InputError& error) {
+        where.fail(error.problem());
+      }
+    }
+  }
   return markerSet;
 }
 
@@ -838,6 +851,7 @@ std::string markerSetToJson(const MarkerSet& markerSet) {
     list.push_back(std::move(item));
   }
   document["markers"] = std::move(list);
+  if (!markerSet.derivedPoints().empty()) document["derivedPoints"] = markerSet.derivedPoints();
   return dumpDocument(document);
 }
 

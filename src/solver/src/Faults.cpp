@@ -137,6 +137,7 @@ std::vector<int> ghostFrames(const MarkerTrial& trial, const Usable& usable, int
                              const std::vector<int>& mates, const FaultSettings& settings) {
   const int frames = trial.frameCount();
   std::vector<double> deviation(frames, kNan);
+  std::vector<std::uint8_t> edge(frames, 0);  // deviation from a one-sided window
   std::vector<double> window[3];
   for (int f = 0; f < frames; ++f) {
     if (!usable(f, m)) continue;
@@ -147,18 +148,34 @@ std::vector<int> ghostFrames(const MarkerTrial& trial, const Usable& usable, int
            usable(f - half - 1, m) && usable(f + half + 1, m)) {
       ++half;
     }
-    if (half < 1) continue;
     for (auto& w : window) w.clear();
-    for (int g = f - half; g <= f + half; ++g) {
-      for (int c = 0; c < 3; ++c) window[c].push_back(trial.position(g, m)[c]);
+    if (half >= 1) {
+      for (int g = f - half; g <= f + half; ++g) {
+        for (int c = 0; c < 3; ++c) window[c].push_back(trial.position(g, m)[c]);
+      }
+    } else {
+      // At an end of a stretch of samples (the trajectory's last frame before a gap): the
+      // median of the consecutive samples on the side that has at least two of them.
+      for (int direction : {-1, 1}) {
+        for (auto& w : window) w.clear();
+        for (int g = f + direction; std::abs(g - f) <= kMedianHalfWindow && g >= 0 &&
+                                    g < frames && usable(g, m);
+             g += direction) {
+          for (int c = 0; c < 3; ++c) window[c].push_back(trial.position(g, m)[c]);
+        }
+        if (window[0].size() >= 2) break;
+      }
+      if (window[0].size() < 2) continue;
+      edge[f] = 1;
     }
     Eigen::Vector3d median;
     for (int c = 0; c < 3; ++c) median[c] = skelfit::median(window[c]);
     deviation[f] = (trial.position(f, m) - median).norm();
   }
+  // The spread from the symmetric windows alone: an end's one-sided median lags a moving marker.
   std::vector<double> finite;
-  for (double d : deviation) {
-    if (std::isfinite(d)) finite.push_back(d);
+  for (int f = 0; f < frames; ++f) {
+    if (std::isfinite(deviation[f]) && !edge[f]) finite.push_back(deviation[f]);
   }
   if (finite.size() < 10) return {};
   const double sd = std::max(kMadToSd * skelfit::median(finite), 0.05);
@@ -166,6 +183,32 @@ std::vector<int> ghostFrames(const MarkerTrial& trial, const Usable& usable, int
   std::vector<int> flagged;
   for (int f = 0; f < frames; ++f) {
     if (std::isfinite(deviation[f]) && deviation[f] > threshold) flagged.push_back(f);
+  }
+  // A sample with too few neighbours for any window (a fragment seen for a frame or two between
+  // gaps) is judged by its segment mates alone: a ghost when its distance to every mate seen then
+  // leaves that distance's usual value by more than the threshold and four of its spreads (at
+  // least two mates, or one by three times that).
+  std::vector<int> isolated;
+  std::vector<std::optional<Spread>> usual(mates.size());
+  for (int f = 0; f < frames; ++f) {
+    if (!usable(f, m) || std::isfinite(deviation[f])) continue;
+    int tested = 0, broken = 0;
+    double worst = std::numeric_limits<double>::infinity();
+    for (size_t i = 0; i < mates.size(); ++i) {
+      const int k = mates[i];
+      if (!usable(f, k)) continue;
+      if (!usual[i]) {
+        usual[i] = distanceSpread(trial, usable, m, k, std::max(1, frames / kUsualFrames));
+      }
+      if (!std::isfinite(usual[i]->reference)) continue;
+      const double margin = std::max(threshold, 4.0 * usual[i]->sd);
+      const double off =
+          std::abs((trial.position(f, m) - trial.position(f, k)).norm() - usual[i]->reference);
+      ++tested;
+      if (off > margin) ++broken;
+      worst = std::min(worst, off / margin);
+    }
+    if (tested > 0 && broken == tested && (tested >= 2 || worst > 3.0)) isolated.push_back(f);
   }
   // Confirmed where the sample is also far from the cubic through the two nearest samples on
   // either side of its run (a line through one on either side when that is all there is): fast
@@ -175,27 +218,36 @@ std::vector<int> ghostFrames(const MarkerTrial& trial, const Usable& usable, int
     if (run.last - run.first + 1 <= settings.ghostMaxFrames) runs.push_back(run);
   }
   constexpr int kReach = 6;
+  // Knots are usable samples that are not far from their median themselves: two ghosts a frame
+  // apart must not serve as each other's knots.
+  std::vector<std::uint8_t> far(frames, 0);
+  for (int f : flagged) far[f] = 1;
+  const auto knot = [&](int g) { return usable(g, m) && !far[g]; };
   std::vector<int> ghosts;
   for (const FrameRange& run : runs) {
     // The knots: the two nearest usable samples before the run and after it.
     std::vector<int> before, after;
     for (int g = run.first - 1; g >= std::max(0, run.first - kReach) && before.size() < 2; --g) {
-      if (usable(g, m)) before.push_back(g);
+      if (knot(g)) before.push_back(g);
     }
     for (int g = run.last + 1; g <= std::min(frames - 1, run.last + kReach) && after.size() < 2;
          ++g) {
-      if (usable(g, m)) after.push_back(g);
+      if (knot(g)) after.push_back(g);
     }
-    if (before.empty() || after.empty()) continue;
+    // At an end of the marker's trajectory the run is judged from one side: extrapolated from
+    // that side's two knots, and only when its segment mates confirm it.
+    const bool oneSided = before.empty() || after.empty();
+    const std::vector<int>& side = before.empty() ? after : before;
+    if (side.size() < (oneSided ? 2u : 1u)) continue;
     // Far also against the marker's own pace there: interpolating across frames of a limb
     // moving 100 mm per frame errs by more than a pelvis marker's ghost threshold.
     // The marker's pace: its fastest step per frame between the knots, on either side and across.
     auto step = [&](int g1, int g2) {
       return (trial.position(g1, m) - trial.position(g2, m)).norm() / std::abs(g1 - g2);
     };
-    double pace = step(after[0], before[0]);
-    if (before.size() == 2) pace = std::max(pace, step(before[0], before[1]));
-    if (after.size() == 2) pace = std::max(pace, step(after[1], after[0]));
+    double pace = oneSided ? step(side[0], side[1]) : step(after[0], before[0]);
+    if (!oneSided && before.size() == 2) pace = std::max(pace, step(before[0], before[1]));
+    if (!oneSided && after.size() == 2) pace = std::max(pace, step(after[1], after[0]));
     const double paced = std::max(threshold, 0.5 * pace * (run.last - run.first + 2));
     for (int f = run.first; f <= run.last; ++f) {
       // Either side's line must reach the other's at f: a step (the trajectory going on
@@ -208,7 +260,9 @@ std::vector<int> ghostFrames(const MarkerTrial& trial, const Usable& usable, int
         if ((line(before[0], before[1]) - line(after[0], after[1])).norm() > paced) continue;
       }
       std::vector<int> knots;
-      if (before.size() == 2 && after.size() == 2) {
+      if (oneSided) {
+        knots = {side[1], side[0]};
+      } else if (before.size() == 2 && after.size() == 2) {
         knots = {before[1], before[0], after[0], after[1]};
       } else {
         knots = {before[0], after[0]};
@@ -240,9 +294,11 @@ std::vector<int> ghostFrames(const MarkerTrial& trial, const Usable& usable, int
         tested = true;
         broken = broken || (relative(f) - interpolate(relative)).norm() > 0.5 * away;
       }
-      if (!tested || broken) ghosts.push_back(f);
+      if (oneSided ? tested && broken : !tested || broken) ghosts.push_back(f);
     }
   }
+  ghosts.insert(ghosts.end(), isolated.begin(), isolated.end());
+  std::sort(ghosts.begin(), ghosts.end());
   return ghosts;
 }
 

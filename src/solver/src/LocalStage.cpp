@@ -13,6 +13,7 @@
 
 #include "skelfit/core/Error.h"
 #include "skelfit/core/JsonDocument.h"
+#include "skelfit/solver/Faults.h"
 
 namespace skelfit {
 
@@ -807,6 +808,42 @@ std::vector<BoneEstimate> estimateBones(const SkeletonTemplate& skeleton,
 // ---------------------------------------------------------------------------------------------
 // The whole stage
 
+namespace {
+
+PartitionResult partitionFor(const SpreadMatrix& spreads, const LocalSettings& settings) {
+  return settings.expectedSetCount > 0
+             ? searchThreshold(spreads, settings.expectedSetCount, settings.robustSpread,
+                               settings.minSetSize)
+             : partitionMarkers(spreads, settings.threshold, settings.robustSpread,
+                                settings.minSetSize);
+}
+
+}  // namespace
+
+std::vector<std::vector<int>> faultGroupsForFit(const MarkerTrial& trial,
+                                                const SkeletonTemplate& skeleton,
+                                                const MarkerSet& markerSet,
+                                                const LocalSettings& settings) {
+  const MarkerMatch match = markerSet.match(trial.labels());
+  bool others = !settings.overrides.empty();
+  for (int m = 0; m < trial.markerCount() && settings.fitExtras && !others; ++m) {
+    others = match.entryOfMarker[m] < 0 && !trial.isModelOutput(m) &&
+             !std::binary_search(match.derived.begin(), match.derived.end(), m);
+  }
+  if (!others) return markerSetGroups(trial, markerSet);
+  const PartitionResult partition =
+      partitionFor(computeSpreadMatrix(trial, settings.spread), settings);
+  const std::vector<MarkerAssignment> assignments = assignMarkers(
+      trial, markerSet, skeleton, partition, settings.overrides, nullptr, settings.fitExtras);
+  std::map<int, std::vector<int>> bySegment;
+  for (int m = 0; m < trial.markerCount(); ++m) {
+    if (assignments[m].segment >= 0) bySegment[assignments[m].segment].push_back(m);
+  }
+  std::vector<std::vector<int>> groups;
+  for (auto& [segment, markers] : bySegment) groups.push_back(std::move(markers));
+  return groups;
+}
+
 LocalResult runLocalStage(const MarkerTrial& trial, const SkeletonTemplate& skeleton,
                           const MarkerSet& markerSet, const LocalSettings& settings,
                           const ProgressCallback& progress) {
@@ -829,11 +866,7 @@ LocalResult runLocalStage(const MarkerTrial& trial, const SkeletonTemplate& skel
   result.spreads = computeSpreadMatrix(trial, settings.spread);
   result.timings.emplace_back("spread", secondsSince(start));
   start = Clock::now();
-  result.partition = settings.expectedSetCount > 0
-                         ? searchThreshold(result.spreads, settings.expectedSetCount,
-                                           settings.robustSpread, settings.minSetSize)
-                         : partitionMarkers(result.spreads, settings.threshold,
-                                            settings.robustSpread, settings.minSetSize);
+  result.partition = partitionFor(result.spreads, settings);
   result.assignments = assignMarkers(trial, markerSet, skeleton, result.partition,
                                      settings.overrides, &result.associations, settings.fitExtras);
   result.timings.emplace_back("partition", secondsSince(start));
@@ -869,11 +902,16 @@ LocalResult runLocalStage(const MarkerTrial& trial, const SkeletonTemplate& skel
   }
   const MarkerMatch match = markerSet.match(trial.labels());
   std::vector<std::string> leftOut;  // outside the marker set, with fitExtras false
+  std::vector<std::string> derived;  // the marker set's derived points
   for (int m = 0; m < trial.markerCount(); ++m) {
     const MarkerAssignment& assignment = result.assignments[m];
     // Model outputs (angles, forces, a centre of mass) were never markers: listed by `skelfit
     // info` and in report.json's markers, not one warning each.
     if (assignment.segment >= 0 || trial.isModelOutput(m)) continue;
+    if (assignment.source == "derived point") {
+      derived.push_back(trial.labels()[m]);
+      continue;
+    }
     if (!settings.fitExtras && assignment.duplicateOf < 0 && assignment.source.empty() &&
         match.entryOfMarker[m] < 0) {
       leftOut.push_back(trial.labels()[m]);
@@ -917,6 +955,13 @@ LocalResult runLocalStage(const MarkerTrial& trial, const SkeletonTemplate& skel
   if (!leftOut.empty()) {
     result.warnings.push_back(points(leftOut.size()) + " left out of the fit (fitExtras false): " +
                               someOf(leftOut));
+  }
+  if (!derived.empty()) {
+    result.warnings.push_back(
+        std::to_string(derived.size()) + (derived.size() == 1 ? " point" : " points") + " that " +
+        markerSet.name() + " lists as its protocol's derived points (computed, not markers) " +
+        (derived.size() == 1 ? "is" : "are") + " left out of the fit: " + someOf(derived) +
+        "; a manual association puts one on a segment");
   }
   if (!report("partition", 1.0)) return cancelled();
 

@@ -272,6 +272,10 @@ std::vector<MarkerAssignment> assignMarkers(const MarkerTrial& trial, const Mark
       out[m].source = "model output";
       continue;
     }
+    if (copyOf[m] < 0 && std::binary_search(match.derived.begin(), match.derived.end(), m)) {
+      out[m].source = "derived point";
+      continue;
+    }
     const int entry =
         m < static_cast<int>(match.entryOfMarker.size()) ? match.entryOfMarker[m] : -1;
     if (entry < 0 || copyOf[m] >= 0) continue;
@@ -284,21 +288,32 @@ std::vector<MarkerAssignment> assignMarkers(const MarkerTrial& trial, const Mark
       out[m].source = "label";
     }
   }
-  // Sets: majority segment of labelled members.
+  // Sets: the segment of most of their labelled members, each voting with its marker-set weight,
+  // so that a marker over a joint (weight 0.5 in the bundled sets), rigid with both segments in
+  // a trial that bends the joint little, does not outvote a marker on the bone. A tie leaves the
+  // set on no segment: its unlabelled members are then left for the other sets to decide.
   std::vector<SetAssociation> sets;
   for (const auto& members : partition.sets) {
     SetAssociation association;
     association.markers = members;
-    std::map<int, int> votes;
+    std::map<int, double> votes;
     for (int m : members) {
-      if (labelSegment[m] >= 0) ++votes[labelSegment[m]];
+      if (labelSegment[m] >= 0) votes[labelSegment[m]] += out[m].weight;
     }
-    int best = 0;
-    for (auto [segment, count] : votes) {
-      if (count > best) {
-        best = count;
+    double best = 0.0, second = 0.0;
+    for (auto [segment, vote] : votes) {
+      if (vote > best) {
+        second = best;
+        best = vote;
         association.segment = segment;
+      } else {
+        second = std::max(second, vote);
       }
+    }
+    if (!(best > second)) association.segment = -1;
+    if (association.segment < 0) {
+      sets.push_back(std::move(association));
+      continue;
     }
     for (int m : members) {
       if (labelSegment[m] >= 0 && labelSegment[m] != association.segment) {
@@ -309,7 +324,7 @@ std::vector<MarkerAssignment> assignMarkers(const MarkerTrial& trial, const Mark
   }
   // Unlabelled markers: the segment of their associated sets, when those agree.
   for (int m = 0; m < n; ++m) {
-    if (!byRigidSets || out[m].segment >= 0 || copyOf[m] >= 0 || trial.isModelOutput(m)) continue;
+    if (!byRigidSets || out[m].segment >= 0 || !out[m].source.empty()) continue;
     int segment = -1;
     bool agree = true;
     for (const auto& set : sets) {

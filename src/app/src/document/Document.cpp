@@ -184,6 +184,11 @@ QString Document::segmentByRigidSetOfMarker(int marker) const {
   return (*rigidSetSegments_)[static_cast<size_t>(marker)];
 }
 
+bool Document::isDerivedPoint(int marker) const {
+  return trial_ && markerSet_ && marker >= 0 && marker < trial_->markerCount() &&
+         markerSet_->isDerivedPoint(trial_->labels()[static_cast<size_t>(marker)]);
+}
+
 int Document::assignedMarkerCount() const {
   return static_cast<int>(std::count_if(segmentOfMarker_.begin(), segmentOfMarker_.end(),
                                         [](int s) { return s >= 0; }));

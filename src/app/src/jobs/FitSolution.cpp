@@ -54,7 +54,8 @@ std::optional<FitSolution> solveFit(const MarkerTrial& recorded, const SkeletonT
                                     const MarkerSet& markerSet, const FitRequest& request,
                                     const LocalResult* previousLocal, const FitProgress& progress) {
   // Capture faults are found and their samples left out of both stages, as `skelfit fit` does.
-  const FaultReport faults = detectFaults(recorded, markerSetGroups(recorded, markerSet));
+  const FaultReport faults = detectFaults(
+      recorded, faultGroupsForFit(recorded, skeleton, markerSet, request.local));
   const MarkerTrial trial = withoutFaults(recorded, faults);
   const auto start = std::chrono::steady_clock::now();
   bool cancelled = false;

@@ -104,6 +104,7 @@ QVariant MarkerListModel::data(const QModelIndex& index, int role) const {
           if (trial.isModelOutput(marker)) {
             return tr("model output (%1)").arg(QString::fromStdString(trial.pointGroup(marker)));
           }
+          if (document_->isDerivedPoint(marker)) return tr("derived point");
           const QString fitted = segmentByRigidSet(marker);
           return fitted.isEmpty() ? tr("unassigned") : tr("%1 (rigid set)").arg(fitted);
         }
@@ -152,6 +153,14 @@ QVariant MarkerListModel::data(const QModelIndex& index, int role) const {
                   "to fit it as a marker all the same.")
             .arg(QString::fromStdString(trial.labels()[marker]),
                  QString::fromStdString(trial.pointGroup(marker)));
+      }
+      if (index.column() == kSegmentColumn && document_->segmentOfMarker(marker) < 0 &&
+          document_->isDerivedPoint(marker)) {
+        return tr("Marker set %1 lists %2 as a point its protocol's software computes (a segment "
+                  "axis, a joint centre), not a marker: the fit leaves it out. Choose a segment "
+                  "here to fit it as a marker all the same.")
+            .arg(QString::fromStdString(document_->markerSet()->name()),
+                 QString::fromStdString(trial.labels()[marker]));
       }
       if (index.column() == kSegmentColumn && document_->segmentOfMarker(marker) < 0 &&
           !segmentByRigidSet(marker).isEmpty()) {

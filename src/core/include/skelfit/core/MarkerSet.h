@@ -41,6 +41,9 @@ struct MarkerMatch {
   std::vector<int> unlabelled;
   /// Trial markers with a label the set does not know (extras like "RBAC-1").
   std::vector<int> unknown;
+  /// Trial markers of the subject whose label is one of the set's derived points
+  /// (MarkerSet::derivedPoints); they are neither matched nor unknown.
+  std::vector<int> derived;
   /// Entries of the set that no trial marker matched.
   std::vector<int> absent;
   /// Subject prefix of the matched markers ("Daniel" for "Daniel:LFHD"), empty when unprefixed.
@@ -74,6 +77,17 @@ class MarkerSet {
   /// True for unlabelled points: empty, "*12", "*0".
   static bool isUnlabelled(const std::string& label);
 
+  /// Points that the protocol's own software computes and writes beside the markers (Plug-in
+  /// Gait's segment axes PELO, LFEA, ...). They are rigid with their segments but are no markers,
+  /// so the fit leaves them out unless a manual association puts one on a segment.
+  const std::vector<std::string>& derivedPoints() const { return derivedPoints_; }
+  /// Appends a derived point; throws InputError (kInvalid) on an empty label, one with leading or
+  /// trailing spaces or a ':', one looking like an unlabelled point, or one that is already a
+  /// derived point or a marker of the set (ignoring case).
+  void addDerivedPoint(std::string label);
+  /// True when the label, without its subject prefix, names a derived point (ignoring case).
+  bool isDerivedPoint(const std::string& label) const;
+
   /// Matches trial labels to entries, through subject prefixes.
   MarkerMatch match(const std::vector<std::string>& trialLabels) const;
 
@@ -86,6 +100,7 @@ class MarkerSet {
   std::string templateName_;
   std::string description_;
   std::vector<MarkerSetEntry> entries_;
+  std::vector<std::string> derivedPoints_;
 };
 
 /// Copies the marker set's attachments (label, position, weight, noisy) onto the template's

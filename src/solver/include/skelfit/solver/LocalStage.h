@@ -237,6 +237,16 @@ LocalResult runLocalStage(const MarkerTrial& trial, const SkeletonTemplate& skel
                           const MarkerSet& markerSet, const LocalSettings& settings,
                           const ProgressCallback& progress = {});
 
+/// The trial markers on each segment that capture-fault detection (detectFaults) checks before a
+/// fit with these settings: the marker set's groups (markerSetGroups) when every other point is
+/// a model output, a derived point or is left out (fitExtras false) and there is no override;
+/// otherwise the segments runLocalStage's partition and assignment put the markers on, so that
+/// a point fitted through its rigid sets or a manual association is checked too.
+std::vector<std::vector<int>> faultGroupsForFit(const MarkerTrial& trial,
+                                                const SkeletonTemplate& skeleton,
+                                                const MarkerSet& markerSet,
+                                                const LocalSettings& settings);
+
 /// The joint-estimation part only (no adjustment), for a given marker assignment.
 std::vector<JointEstimate> estimateJoints(const MarkerTrial& trial,
                                           const SkeletonTemplate& skeleton,

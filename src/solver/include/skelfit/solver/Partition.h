@@ -125,10 +125,12 @@ PartitionResult searchThreshold(const SpreadMatrix& spreads, int expectedCount, 
                                 int minSetSize = 1, double minThreshold = 0.1,
                                 double maxThreshold = 500.0);
 
-/// Association of a rigid set with a template segment, from the marker set's labels.
+/// Association of a rigid set with a template segment, from the marker set's labels: the segment
+/// of most of its labelled members, each voting with its marker-set weight.
 struct SetAssociation {
   std::vector<int> markers;  ///< trial marker indices
-  int segment = -1;          ///< articulation index, -1 when no member is labelled
+  /// Articulation index; -1 when no member is labelled or when two segments' votes tie.
+  int segment = -1;
   /// Members whose label names another segment than the set's (mislabelled or not rigid).
   std::vector<int> disagreeing;
 };
@@ -139,8 +141,9 @@ struct MarkerAssignment {
   double weight = 1.0;
   bool noisy = false;
   /// How the segment was decided: "label", "override", "partition", "" (unassigned),
-  /// "duplicate" (unassigned: an exact copy of marker duplicateOf) or "model output" (unassigned:
-  /// a point the file lists as a program's output, MarkerTrial::isModelOutput).
+  /// "duplicate" (unassigned: an exact copy of marker duplicateOf), "model output" (unassigned:
+  /// a point the file lists as a program's output, MarkerTrial::isModelOutput) or "derived point"
+  /// (unassigned: a point the marker set lists as its protocol's, MarkerSet::derivedPoints).
   std::string source;
   /// The trial marker this one is an exact copy of (duplicateMarkers), or -1.
   int duplicateOf = -1;
@@ -154,12 +157,14 @@ struct MarkerOverride {
   int noisy = -1;        ///< -1 keeps the marker set's flag, 0/1 sets it
 };
 
-/// Associates sets with segments by majority of their labelled members, and assigns every trial
-/// marker a segment: the manual override, else the marker set's entry for its label (through
-/// subject prefixes), else the segment of the associated sets it belongs to when they all agree.
-/// Weights and noisy flags come from the marker set entry, then from the override. An exact copy
-/// of another marker (duplicateMarkers) and a model output are on no segment unless an override
-/// puts them on one; with byRigidSets false, neither is a marker the set does not name.
+/// Associates sets with segments by the weighted majority of their labelled members
+/// (SetAssociation), and assigns every trial marker a segment: the manual override, else the
+/// marker set's entry for its label (through subject prefixes), else the segment of the
+/// associated sets it belongs to when they all agree. Weights and noisy flags come from the
+/// marker set entry, then from the override. An exact copy of another marker
+/// (duplicateMarkers), a model output and a derived point of the marker set are on no segment
+/// unless an override puts them on one; with byRigidSets false, neither is a marker the set does
+/// not name.
 std::vector<MarkerAssignment> assignMarkers(const MarkerTrial& trial, const MarkerSet& markerSet,
                                             const SkeletonTemplate& skeleton,
                                             const PartitionResult& partition,

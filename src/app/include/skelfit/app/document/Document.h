@@ -89,6 +89,9 @@ class Document : public QObject {
   /// agree) applied to the partition's sets and the manual associations as they are now (the
   /// last fit's assignment while the partition has no sets); empty otherwise.
   QString segmentByRigidSetOfMarker(int marker) const;
+  /// True when the marker set lists the marker's label as one of its protocol's derived points
+  /// (MarkerSet::derivedPoints), which the fit leaves out unless an association places it.
+  bool isDerivedPoint(int marker) const;
   /// Number of distinct segment indices segmentOfMarker() can return (for colour palettes).
   int segmentCount() const;
 
