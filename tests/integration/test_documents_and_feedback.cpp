@@ -252,6 +252,7 @@ TEST(Feedback, FitPrintsOneSummaryLineAndNoProgressWhenStderrIsNotATerminal) {
 // serve carries Plug-in Gait's 39 markers, 32 of which cmu41 also names. The fit goes on with
 // cmu41, as asked, and says on stderr and in the report which set matches better; given a marker
 // set, or on a trial the default fits (HDM05's cmu41 labels), it says nothing of the kind.
+// A trial whose subject's Vicon subject file lies beside it is told to fit with that instead.
 TEST(Feedback, FitSaysWhenAnotherBundledMarkerSetMatchesTheTrialBetter) {
   const auto directory = scratchDirectory("markerset-advice");
   const std::string serve =
@@ -282,6 +283,34 @@ TEST(Feedback, FitSaysWhenAnotherBundledMarkerSetMatchesTheTrialBetter) {
       EXPECT_EQ(warning.get<std::string>().find("better than the default"), std::string::npos)
           << warning;
     }
+  }
+
+  // A Vicon trial whose subject's VSK lies beside it (Vicon keeps Nick01.vsk with the trials of
+  // subject Nick01): that is the advice, and no other; moved away from it, or given a marker set,
+  // the trial gets none.
+  const std::string nick = testDataFile("vicon/nick_freeform_001.c3d").string();
+  const std::string vsk = testDataFile("vicon/Nick01.vsk").string();
+  result = runSkelfit(
+      {"fit", nick, "--stage", "local", "--quiet", "--out", (directory / "nick").string()});
+  ASSERT_EQ(result.exitCode, 0) << result.standardError;
+  const std::string vskAdvice = nick + ": its subject's Vicon calibration " + vsk +
+                                " is beside it; give --markerset " + vsk +
+                                " to fit with its markers";
+  EXPECT_EQ(result.standardError, "skelfit: warning: " + vskAdvice + "\n");
+  report = Json::parse(readFileBytes(directory / "nick" / "report.json"));
+  EXPECT_NE(std::find(report["warnings"].begin(), report["warnings"].end(), vskAdvice),
+            report["warnings"].end());
+  const std::filesystem::path alone = directory / "nick_freeform_001.c3d";
+  std::filesystem::copy_file(nick, alone, std::filesystem::copy_options::overwrite_existing);
+  for (const auto& arguments : {std::vector<std::string>{alone.string()},
+                                std::vector<std::string>{nick, "--markerset", vsk}}) {
+    std::vector<std::string> command = {"fit", "--stage", "local", "--quiet", "--out",
+                                        (directory / "nick2").string()};
+    command.insert(command.begin() + 1, arguments.begin(), arguments.end());
+    result = runSkelfit(command);
+    ASSERT_EQ(result.exitCode, 0) << result.standardError;
+    EXPECT_EQ(result.standardError.find("Vicon calibration"), std::string::npos)
+        << result.standardError;
   }
 
   // A marker set that names none of the labels is refused, with the bundled set that does.
