@@ -38,7 +38,8 @@ namespace skelfit::cli {
 namespace {
 
 constexpr const char* kFitUsage =
-    "usage: skelfit fit TRIAL [--template humanoid|FILE] [--markerset cmu41|plugin-gait|FILE] "
+    "usage: skelfit fit TRIAL [--template humanoid|FILE] "
+    "[--markerset cmu41|plugin-gait|opensim-gait2354|FILE] "
     "[--stage local|global] [--symmetric] [--bvh-units mm|cm|m] "
     "[--envelope FILE.obj|.ply|.stl|.glb] [--project FILE.skelfit] [--smoothness W] "
     "[--huber MM] [--joint-limits] [--free-offsets|--length-only] [--sliding-markers none|noisy] "

@@ -12,7 +12,7 @@ namespace skelfit::cli {
 namespace {
 
 constexpr const char* kMarkerSetUsage =
-    "usage: skelfit markerset cmu41|plugin-gait|FILE.json|FILE.vsk|FILE.vst "
+    "usage: skelfit markerset cmu41|plugin-gait|opensim-gait2354|FILE.json|FILE.vsk|FILE.vst "
     "[--template humanoid|FILE]";
 
 }  // namespace

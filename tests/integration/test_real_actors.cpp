@@ -16,6 +16,7 @@
 #include "skelfit/core/TrialIO.h"
 #include "skelfit/solver/GlobalStage.h"
 #include "skelfit/solver/LocalStage.h"
+#include "skelfit/solver/TrialSolve.h"
 
 using namespace skelfit;
 using namespace skelfit::test;
@@ -414,4 +415,56 @@ TEST(RealActors, Cmu85FastMotionKeepsTrackOfThePelvis) {
   const auto solved =
       nlohmann::json::parse(readFileBytes(directory / "solved" / "gym" / "report.json"));
   EXPECT_NEAR(solved["residuals"]["rms"].get<double>(), rms, 0.5);
+}
+
+// OpenSim's example subject01 (gait2354 markers): the skeleton fitted to its 2.5 s walk, with the
+// bundled opensim-gait2354 set (nominal placements, not this subject's), solved on the static
+// trial, against the static trial's anatomical joint centres: the knee midway between the
+// femoral epicondyle markers, the ankle midway between the malleoli (markers the walk does not
+// carry). Measured: knees 20.0 (left) and 6.8 mm (right), ankles 23.9 and 28.1 mm, 19.7 mm
+// mean; marker residual 5.25 mm on the walk, 7.05 mm on the static trial.
+TEST(RealActors, OpenSimWalkAgainstTheStaticTrialsEpicondylesAndMalleoli) {
+  const MarkerSet opensim = loadMarkerSet("opensim-gait2354");
+  const MarkerTrial walk = readTrc(testDataFile("trc/opensim-gait2354/subject01_walk1.trc"));
+  ASSERT_EQ(walk.markerCount(), 41);
+  ASSERT_EQ(opensim.match(walk.labels()).matchedCount(), 41);
+  LocalSettings local;
+  local.adjustment.threads = 2;
+  const LocalResult localResult = runLocalStage(walk, loadTemplate("humanoid"), opensim, local);
+  ASSERT_TRUE(localResult.adjustment.done);
+  GlobalSettings global;
+  global.threads = 2;
+  const GlobalResult fit = runGlobalStage(walk, localResult, opensim, global);
+  EXPECT_LE(fit.rms, 7.0);
+
+  const MarkerTrial still = readTrc(testDataFile("trc/opensim-gait2354/subject01_static.trc"));
+  ASSERT_EQ(still.frameCount(), 300);
+  TrialSolveSettings solve;
+  solve.motion.threads = 2;
+  const TrialSolution solution = solveTrial(still, fit.skeleton, solve);
+  EXPECT_EQ(solution.unknownLabels.size(), 8u);  // the epicondyles and malleoli
+  double sum = 0.0;
+  for (const auto& [joint, lateral, medial] :
+       {std::tuple<std::string, std::string, std::string>{"LeftLeg", "L.Knee.Lat", "L.Knee.Med"},
+        {"RightLeg", "R.Knee.Lat", "R.Knee.Med"},
+        {"LeftFoot", "L.Ankle.Lat", "L.Ankle.Med"},
+        {"RightFoot", "R.Ankle.Lat", "R.Ankle.Med"}}) {
+    const int j = fit.skeleton.find(joint);
+    const int a = still.markerIndex(lateral), b = still.markerIndex(medial);
+    ASSERT_TRUE(j >= 0 && a >= 0 && b >= 0) << joint;
+    double distance = 0.0;
+    int frames = 0;
+    std::vector<Eigen::Isometry3d> world;
+    for (int f = 0; f < still.frameCount(); ++f) {
+      if (!solution.motion.posed[f] || still.isMissing(f, a) || still.isMissing(f, b)) continue;
+      forwardKinematics(fit.skeleton, solution.motion.poses[f], &world);
+      const Eigen::Vector3d centre = 0.5 * (still.position(f, a) + still.position(f, b));
+      distance += (world[j].translation() - centre).norm();
+      ++frames;
+    }
+    ASSERT_EQ(frames, still.frameCount()) << joint;
+    EXPECT_LE(distance / frames, 35.0) << joint;
+    sum += distance / frames;
+  }
+  EXPECT_LE(sum / 4.0, 25.0);
 }

@@ -242,7 +242,22 @@ TEST(MarkerSet, BundledSetsLoadAndFitTheHumanoid) {
   std::set<std::string> cmuLabels(k0101.begin(), k0101.end());
   cmuLabels.erase("RBAC-1");
   EXPECT_EQ(labelsOf(cmu), cmuLabels);
-  for (const MarkerSet* set : {&cmu, &gait}) {
+  // OpenSim's gait2354 set: the walking trial's 41 labels and the static trial's 8 medial and
+  // lateral knee and ankle markers, which are optional.
+  const MarkerSet opensim = loadMarkerSet("opensim-gait2354");
+  EXPECT_EQ(opensim.size(), 49);
+  EXPECT_TRUE(opensim.isCompatible(humanoid, &why)) << why;
+  int optional = 0;
+  for (const auto& entry : opensim.entries()) {
+    const bool epicondyle = entry.label.find(".Knee.") != std::string::npos ||
+                            entry.label.find(".Ankle.") != std::string::npos;
+    EXPECT_EQ(entry.optional, epicondyle) << entry.label;
+    optional += entry.optional;
+  }
+  EXPECT_EQ(optional, 8);
+  EXPECT_EQ(bundledMarkerSetNames(),
+            (std::vector<std::string>{"cmu41", "opensim-gait2354", "plugin-gait"}));
+  for (const MarkerSet* set : {&cmu, &gait, &opensim}) {
     for (const auto& entry : set->entries()) {
       EXPECT_TRUE(entry.localPosition.has_value()) << entry.label;
       EXPECT_FALSE(entry.description.empty()) << entry.label;
@@ -282,7 +297,7 @@ TEST(MarkerSet, PluginGaitSegmentsWeightsAndNoisyClass) {
 
 TEST(MarkerSet, NominalPositionsMirrorAndSitNearTheirBones) {
   const SkeletonTemplate humanoid = loadTemplate("humanoid");
-  for (const std::string name : {"cmu41", "plugin-gait"}) {
+  for (const std::string name : {"cmu41", "plugin-gait", "opensim-gait2354"}) {
     const MarkerSet set = loadMarkerSet(name);
     for (const auto& entry : set.entries()) {
       // Left markers have a right twin on the mirror segment at the mirrored place, except the
@@ -305,7 +320,10 @@ TEST(MarkerSet, NominalPositionsMirrorAndSitNearTheirBones) {
         } else {
           EXPECT_LT((mirrored - *right.localPosition).norm(), 1e-9) << entry.label;
         }
-        EXPECT_GE(entry.localPosition->x(), 0.0) << entry.label << " is on the actor's left";
+        // (A medial marker of the left leg or forearm sits toward the midline of the limb.)
+        if (entry.label.find(".Med") == std::string::npos) {
+          EXPECT_GE(entry.localPosition->x(), 0.0) << entry.label << " is on the actor's left";
+        }
       }
       // Within a hand's breadth of the segment's bones (joint to each child joint or end site).
       const int segment = humanoid.find(entry.segment);
@@ -419,7 +437,7 @@ TEST(MarkerSet, ValidationErrors) {
     loadMarkerSet("plugin-giat");
     FAIL() << "no error";
   } catch (const InputError& error) {
-    EXPECT_NE(std::string(error.what()).find("(bundled: cmu41, plugin-gait"), std::string::npos)
+    EXPECT_NE(std::string(error.what()).find("(bundled: cmu41, opensim-gait2354, plugin-gait"), std::string::npos)
         << error.what();
   }
 }
