@@ -350,7 +350,8 @@ class MainWindowTest : public QObject {
     QVERIFY(!window.document()->hasTrial());
   }
 
-  void aYUpTrcWithForeignLabelsOpensUnassignedAndYUp() {
+  // OpenSim's walk: Y up, and its gait2354 labels are those of the bundled opensim-gait2354 set.
+  void aYUpTrcOpensYUpWithTheMarkerSetItsLabelsMatch() {
     MainWindow window;
     window.setInteractive(false);
     window.resize(1000, 700);
@@ -364,7 +365,9 @@ class MainWindowTest : public QObject {
     QVERIFY2(finished.front().at(0).toBool(), qPrintable(finished.front().at(1).toString()));
     QCOMPARE(window.sceneView()->upAxis(), skelfit::viz::UpAxis::kY);
     QVERIFY(window.findChild<QAction*>("actionUpY")->isChecked());
-    QCOMPARE(window.document()->assignedMarkerCount(), 0);
+    QVERIFY(window.document()->markerSet());
+    QCOMPARE(window.document()->markerSet()->name(), std::string("opensim-gait2354"));
+    QCOMPARE(window.document()->assignedMarkerCount(), 41);
     QVERIFY(window.sceneView()->drawnMarkerCount() > 30);
   }
 
