@@ -6,6 +6,7 @@
 #include <cmath>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <tuple>
 
 #include "FaultInjection.h"
@@ -51,6 +52,18 @@ const Hdm05Cut& hdm05Cut() {
     return c;
   }();
   return cut;
+}
+
+// The local stage, then the global stage from it, on two threads with the default settings;
+// nothing when the local stage fits no skeleton.
+std::optional<GlobalResult> wholeFit(const MarkerTrial& trial, const MarkerSet& markerSet) {
+  LocalSettings local;
+  local.adjustment.threads = 2;
+  const LocalResult localResult = runLocalStage(trial, loadTemplate("humanoid"), markerSet, local);
+  if (!localResult.adjustment.done) return std::nullopt;
+  GlobalSettings global;
+  global.threads = 2;
+  return runGlobalStage(trial, localResult, markerSet, global);
 }
 
 }  // namespace
@@ -241,16 +254,11 @@ TEST(RealActors, PluginGaitWalkAgainstNexusWithTheFittedAxes) {
   const MarkerSet plugInGait = loadMarkerSet("plugin-gait");
   const MarkerTrial file = readC3d(testDataFile("real/plugin-gait/Movement_trial_cut.c3d"));
   const MarkerTrial trial = markerSetMarkersOnly(file, plugInGait);
-  LocalSettings local;
-  local.adjustment.threads = 2;
-  const LocalResult localResult = runLocalStage(trial, loadTemplate("humanoid"), plugInGait, local);
-  ASSERT_TRUE(localResult.adjustment.done);
-  GlobalSettings global;
-  global.threads = 2;
-  const GlobalResult fit = runGlobalStage(trial, localResult, plugInGait, global);
-  EXPECT_LE(fit.rms, 5.0);
+  const std::optional<GlobalResult> fit = wholeFit(trial, plugInGait);
+  ASSERT_TRUE(fit);
+  EXPECT_LE(fit->rms, 5.0);
   const std::vector<ChordComparison> rows =
-      compareWithChordCentres(file, fit.skeleton, fit.poses, fit.posed);
+      compareWithChordCentres(file, fit->skeleton, fit->poses, fit->posed);
   ASSERT_EQ(rows.size(), 6u);
   double kneesAndAnkles = 0.0;
   for (const ChordComparison& row : rows) {
@@ -428,13 +436,9 @@ TEST(RealActors, OpenSimWalkAgainstTheStaticTrialsEpicondylesAndMalleoli) {
   const MarkerTrial walk = readTrc(testDataFile("trc/opensim-gait2354/subject01_walk1.trc"));
   ASSERT_EQ(walk.markerCount(), 41);
   ASSERT_EQ(opensim.match(walk.labels()).matchedCount(), 41);
-  LocalSettings local;
-  local.adjustment.threads = 2;
-  const LocalResult localResult = runLocalStage(walk, loadTemplate("humanoid"), opensim, local);
-  ASSERT_TRUE(localResult.adjustment.done);
-  GlobalSettings global;
-  global.threads = 2;
-  const GlobalResult fit = runGlobalStage(walk, localResult, opensim, global);
+  const std::optional<GlobalResult> whole = wholeFit(walk, opensim);
+  ASSERT_TRUE(whole);
+  const GlobalResult& fit = *whole;
   EXPECT_LE(fit.rms, 7.0);
 
   const MarkerTrial still = readTrc(testDataFile("trc/opensim-gait2354/subject01_static.trc"));
