@@ -447,28 +447,15 @@ TEST(RealActors, OpenSimWalkAgainstTheStaticTrialsEpicondylesAndMalleoli) {
   solve.motion.threads = 2;
   const TrialSolution solution = solveTrial(still, fit.skeleton, solve);
   EXPECT_EQ(solution.unknownLabels.size(), 8u);  // the epicondyles and malleoli
+  std::vector<MidpointComparison> rows = openSimEpicondylesAndMalleoli();
+  compareWithMarkerMidpoints(still, fit.skeleton, solution.motion.poses, solution.motion.posed,
+                             &rows);
+  ASSERT_EQ(rows.size(), 4u);
   double sum = 0.0;
-  for (const auto& [joint, lateral, medial] :
-       {std::tuple<std::string, std::string, std::string>{"LeftLeg", "L.Knee.Lat", "L.Knee.Med"},
-        {"RightLeg", "R.Knee.Lat", "R.Knee.Med"},
-        {"LeftFoot", "L.Ankle.Lat", "L.Ankle.Med"},
-        {"RightFoot", "R.Ankle.Lat", "R.Ankle.Med"}}) {
-    const int j = fit.skeleton.find(joint);
-    const int a = still.markerIndex(lateral), b = still.markerIndex(medial);
-    ASSERT_TRUE(j >= 0 && a >= 0 && b >= 0) << joint;
-    double distance = 0.0;
-    int frames = 0;
-    std::vector<Eigen::Isometry3d> world;
-    for (int f = 0; f < still.frameCount(); ++f) {
-      if (!solution.motion.posed[f] || still.isMissing(f, a) || still.isMissing(f, b)) continue;
-      forwardKinematics(fit.skeleton, solution.motion.poses[f], &world);
-      const Eigen::Vector3d centre = 0.5 * (still.position(f, a) + still.position(f, b));
-      distance += (world[j].translation() - centre).norm();
-      ++frames;
-    }
-    ASSERT_EQ(frames, still.frameCount()) << joint;
-    EXPECT_LE(distance / frames, 35.0) << joint;
-    sum += distance / frames;
+  for (const MidpointComparison& row : rows) {
+    EXPECT_EQ(row.frames, still.frameCount()) << row.joint;
+    EXPECT_LE(row.mean, 35.0) << row.joint;
+    sum += row.mean;
   }
   EXPECT_LE(sum / 4.0, 25.0);
 }

@@ -249,6 +249,43 @@ std::vector<ChordComparison> compareWithChordCentres(const MarkerTrial& trial,
   return out;
 }
 
+std::vector<MidpointComparison> openSimEpicondylesAndMalleoli() {
+  std::vector<MidpointComparison> rows;
+  for (const std::string side : {"L", "R"}) {
+    const std::string name = side == "L" ? "Left" : "Right";
+    rows.push_back({name + "Leg", side + ".Knee.Lat", side + ".Knee.Med"});
+    rows.push_back({name + "Foot", side + ".Ankle.Lat", side + ".Ankle.Med"});
+  }
+  return rows;
+}
+
+void compareWithMarkerMidpoints(const MarkerTrial& trial, const SkeletonTemplate& skeleton,
+                                const std::vector<Pose>& poses,
+                                const std::vector<std::uint8_t>& posed,
+                                std::vector<MidpointComparison>* rows) {
+  std::vector<Eigen::Isometry3d> world;
+  for (MidpointComparison& row : *rows) {
+    const int j = skeleton.find(row.joint);
+    const int a = trial.markerIndex(row.lateral), b = trial.markerIndex(row.medial);
+    if (j < 0) throw std::invalid_argument("the skeleton has no joint " + row.joint);
+    if (a < 0 || b < 0) {
+      throw std::invalid_argument("the trial has no marker " + (a < 0 ? row.lateral : row.medial));
+    }
+    double sum = 0.0;
+    row.frames = 0;
+    for (int f = 0; f < trial.frameCount() && f < static_cast<int>(poses.size()); ++f) {
+      if (f >= static_cast<int>(posed.size()) || !posed[f] || trial.isMissing(f, a) ||
+          trial.isMissing(f, b)) {
+        continue;
+      }
+      forwardKinematics(skeleton, poses[f], &world);
+      sum += (world[j].translation() - 0.5 * (trial.position(f, a) + trial.position(f, b))).norm();
+      ++row.frames;
+    }
+    row.mean = row.frames > 0 ? sum / row.frames : NAN;
+  }
+}
+
 const std::vector<std::string>& nexusSegmentOrigins() {
   static const std::vector<std::string> origins = {
       "PELO", "LFEO", "LTIO", "LFOO", "LTOO", "RFEO", "RTIO", "RFOO", "RTOO", "HEDO", "LCLO",

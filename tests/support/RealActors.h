@@ -84,6 +84,27 @@ std::vector<ChordComparison> compareWithChordCentres(const MarkerTrial& trial,
                                                      const std::vector<Pose>& poses,
                                                      const std::vector<std::uint8_t>& posed);
 
+/// A fitted joint against the midpoint of two markers of a trial: OpenSim's static trial's
+/// femoral epicondyles for the knee, its malleoli for the ankle (compareWithMarkerMidpoints).
+struct MidpointComparison {
+  std::string joint;  ///< the humanoid template's: LeftLeg (knee), LeftFoot (ankle)...
+  std::string lateral, medial;  ///< the two markers
+  double mean = NAN;            ///< mean distance over the frames, mm
+  int frames = 0;
+};
+
+/// OpenSim gait2354's knees and ankles (left knee, left ankle, right knee, right ankle), each with
+/// its lateral and medial markers (L.Knee.Lat, L.Knee.Med, ...), `mean` and `frames` unset.
+std::vector<MidpointComparison> openSimEpicondylesAndMalleoli();
+
+/// Fills each row's mean distance of the fitted joint from the midpoint of its two markers over
+/// the frames where the fit is posed and both markers are seen. std::invalid_argument when the
+/// trial lacks a marker or the skeleton a joint.
+void compareWithMarkerMidpoints(const MarkerTrial& trial, const SkeletonTemplate& skeleton,
+                                const std::vector<Pose>& poses,
+                                const std::vector<std::uint8_t>& posed,
+                                std::vector<MidpointComparison>* rows);
+
 /// The Plug-in Gait segment origins kept in the cut trials (PELO, LFEO, ... RHNO: every *O point
 /// of the Plug-in Gait model outputs).
 const std::vector<std::string>& nexusSegmentOrigins();

@@ -13,7 +13,10 @@
 //   known, for the local stage's per-frame estimates and the whole fit, and the mean over knees
 //   and ankles; for the whole fit also the hips, knees and ankles against Plug-in Gait's
 //   definitions with the fitted flexion axes in place of the wands (compareWithChordCentres);
-//   then the static trial solved with the fitted skeleton (solveTrial), compared the same way.
+//   then the static trial solved with the fitted skeleton (solveTrial), compared the same way;
+// - OpenSim's subject01 (opensim-gait2354 marker set): the skeleton fitted to its walk, solved on
+//   its static trial, against the midpoints of that trial's femoral epicondyle and malleolus
+//   markers (the knees and ankles by their anatomical definitions; the walk lacks those markers).
 //
 //   skelfit-real-actors [--data DIR] [--threads N] [--global JSON]
 //   skelfit-real-actors --prepare SOURCE [--data DIR]
@@ -60,6 +63,9 @@ const char* kHdmTrial = "hdm05/HDM_bd_05-01_cut.c3d";
 const char* kHdmAsf = "hdm05/HDM_bd.asf";
 const char* kGaitMovement = "plugin-gait/Movement_trial_cut.c3d";
 const char* kGaitStatic = "plugin-gait/Static_trial_cut.c3d";
+// In tests/data, whatever --data says (the TRCs are kept whole, under trc/).
+const char* kOpenSimWalk = "trc/opensim-gait2354/subject01_walk1.trc";
+const char* kOpenSimStatic = "trc/opensim-gait2354/subject01_static.trc";
 
 struct AsfBone {
   const char* bone;  // the fit's "<Parent>-<Child>"
@@ -291,7 +297,7 @@ int main(int argc, char** argv) {
     return 2;
   }
 
-  MarkerTrial hdm, movement, still;
+  MarkerTrial hdm, movement, still, openSimWalk, openSimStatic;
   std::map<std::string, double> asf;
   try {
     if (!source.empty()) {
@@ -302,6 +308,8 @@ int main(int argc, char** argv) {
     asf = test::readAsfBoneLengths(data / kHdmAsf);
     movement = readC3d(data / kGaitMovement);
     still = readC3d(data / kGaitStatic);
+    openSimWalk = readTrc(test::testDataFile(kOpenSimWalk));
+    openSimStatic = readTrc(test::testDataFile(kOpenSimStatic));
   } catch (const std::exception& error) {
     std::cerr << "skelfit-real-actors: " << error.what() << "\n";
     return 2;
@@ -360,6 +368,31 @@ int main(int argc, char** argv) {
                          posedJoints(skeleton, solution.motion.poses, solution.motion.posed));
     printChordComparison(still, skeleton, solution.motion.poses, solution.motion.posed);
     std::printf("   marker residual RMS %.2f mm\n", solution.motion.rms);
+  } catch (const std::exception& error) {
+    std::printf("   fit failed: %s\n", error.what());
+    failed = true;
+  }
+
+  std::printf("== OpenSim subject01's walk (%s, %d frames at %g Hz, opensim-gait2354), solved on "
+              "its static trial, vs the epicondyle and malleolus midpoints\n",
+              kOpenSimWalk, openSimWalk.frameCount(), openSimWalk.rate());
+  try {
+    const Fit fit = fitTrial(openSimWalk, "opensim-gait2354", threads, global);
+    TrialSolveSettings solve;
+    solve.motion.threads = threads;
+    const TrialSolution solution = solveTrial(openSimStatic, fit.global.skeleton, solve);
+    std::vector<test::MidpointComparison> rows = test::openSimEpicondylesAndMalleoli();
+    test::compareWithMarkerMidpoints(openSimStatic, fit.global.skeleton, solution.motion.poses,
+                                     solution.motion.posed, &rows);
+    double sum = 0.0;
+    for (const test::MidpointComparison& row : rows) {
+      std::printf("     %-12s vs %s / %s  mean %6.1f mm over %4d frames\n", row.joint.c_str(),
+                  row.lateral.c_str(), row.medial.c_str(), row.mean, row.frames);
+      sum += row.mean / rows.size();
+    }
+    std::printf("     knees and ankles: mean %.1f mm\n", sum);
+    std::printf("   marker residual RMS %.2f mm on the walk, %.2f mm on the static trial\n",
+                fit.global.rms, solution.motion.rms);
   } catch (const std::exception& error) {
     std::printf("   fit failed: %s\n", error.what());
     failed = true;
