@@ -683,6 +683,34 @@ class MainWindowTest : public QObject {
              QStringLiteral("Bastia:LFHD"));
   }
 
+  // An exported marker set keeps its protocol's derived points, but one put on a segment by hand,
+  // which it writes as a marker (Plug-in Gait's walk, Nexus's knee centre LFEO on the thigh).
+  void anExportedMarkerSetKeepsTheDerivedPointsNotMappedByHand() {
+    MainWindow window;
+    window.setInteractive(false);
+    window.setRecordsRecentFiles(false);
+    QSignalSpy finished(&window, &MainWindow::loadFinished);
+    window.openFile(QStringLiteral(SKELFIT_TEST_DATA_DIR) +
+                    "/real/plugin-gait/Movement_trial_cut.c3d");
+    window.waitForLoad();
+    QVERIFY2(finished.front().at(0).toBool(), qPrintable(finished.front().at(1).toString()));
+    Document* document = window.document();
+    QVERIFY(document->markerSet());
+    QCOMPARE(document->markerSet()->name(), std::string("plugin-gait"));
+    const int lfeo = document->trial()->markerIndex("LFEO");
+    QVERIFY(lfeo >= 0 && document->isDerivedPoint(lfeo));
+    QVERIFY(window.markerListModel()->assignSegment({lfeo}, QStringLiteral("LeftUpLeg")));
+    const QString file = skelfit::test::guiScratchDirectory("derived") + "/mapped.json";
+    QString why;
+    QVERIFY2(window.exportMarkerSet(file, &why), qPrintable(why));
+    const skelfit::MarkerSet exported = skelfit::loadMarkerSet(file.toStdString());
+    QCOMPARE(exported.derivedPoints().size(), document->markerSet()->derivedPoints().size() - 1);
+    QVERIFY(!exported.isDerivedPoint("LFEO"));
+    QVERIFY(exported.isDerivedPoint("LTIO"));
+    QVERIFY(exported.find("LFEO") >= 0);
+    QCOMPARE(exported.entries()[exported.find("LFEO")].segment, std::string("LeftUpLeg"));
+  }
+
   // Issue 16: subject prefixes filled the labels. Hidden on request in every list: the Markers
   // and Weights lists and the Plots' marker choices (the same pair stays chosen).
   void subjectPrefixesAreHiddenInEveryList() {

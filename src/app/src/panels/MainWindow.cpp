@@ -819,6 +819,10 @@ std::optional<MarkerSet> MainWindow::effectiveMarkerSet() const {
   for (size_t e = 0; e < base.entries().size(); ++e) {
     if (!written[e]) result.addEntry(base.entries()[e]);
   }
+  // The protocol's derived points, but those the document put on a segment (now markers).
+  for (const std::string& point : base.derivedPoints()) {
+    if (result.find(point) < 0) result.addDerivedPoint(point);
+  }
   return result;
 }
 
