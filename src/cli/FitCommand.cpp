@@ -667,11 +667,12 @@ int runFit(const Arguments& arguments) {
       if (options.threads > 0) globalSettings.threads = options.threads;
       context = options.trial;
       const std::vector<GlobalMarker> markers = globalMarkers(trial, result, markerSet);
-      const GlobalResult global = runGlobalStage(
+      GlobalResult global = runGlobalStage(
           trial, result.adjustment.skeleton, result.adjustment.poses, markers, globalSettings,
           [&](const std::string& stage, double f, double) {
             return progress.update("global " + stage, f);
           });
+      addRigidSetPointWarnings(trial, result, markers, &global);
       progress.clear();
       context = options.out;
       addGlobalReport(trial, globalSettings, markers, global, &report);

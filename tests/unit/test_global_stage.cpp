@@ -389,3 +389,36 @@ TEST(GlobalStage, WholeFitIsBitIdenticalForAnyThreadCountAndOnRepeat) {
     EXPECT_LT(std::abs(error), 8.0) << bone;
   }
 }
+
+// A point outside the marker set, fitted on a segment through its rigid sets, that stays far from
+// the fitted skeleton is named: above the larger of 10 mm and three times the median marker RMS
+// of the marker set's markers. A marker of the set as far off, or such a point within the limit,
+// is not.
+TEST(GlobalStage, RigidSetPointsFarFromTheSkeletonAreNamed) {
+  const MarkerTrial trial({"LKNE", "LTHI", "LANK", "*3", "*4", "EXTRA"}, 1, 100.0);
+  LocalResult local;
+  local.assignments.resize(6);
+  const std::vector<std::string> sources = {"label", "label", "label", "partition", "partition",
+                                            "partition"};
+  for (int m = 0; m < 6; ++m) local.assignments[m].source = sources[m];
+  GlobalResult result;
+  result.skeleton = loadTemplate("humanoid");
+  const int thigh = result.skeleton.find("LeftUpLeg");
+  std::vector<GlobalMarker> markers;
+  for (int m = 0; m < 6; ++m) markers.push_back({m, thigh});
+  // Median 4 mm over LKNE, LTHI, LANK: the limit is 12 mm.
+  result.markerRms = {3.0, 4.0, 30.0, 12.5, 11.9, 40.0};
+  addRigidSetPointWarnings(trial, local, markers, &result);
+  ASSERT_EQ(result.warnings.size(), 2u);
+  EXPECT_EQ(result.warnings[0],
+            "point *3, fitted on LeftUpLeg through its rigid sets, stays 12.5 mm RMS from the "
+            "fitted skeleton (4.0 mm for the marker set's markers, median): it may not move with "
+            "that segment; leave it out with a manual association");
+  EXPECT_EQ(result.warnings[1].rfind("point EXTRA, fitted on LeftUpLeg ", 0), 0u);
+  // With well-fitted markers the limit is 10 mm.
+  result.warnings.clear();
+  result.markerRms = {1.0, 1.0, 1.0, 9.9, 10.5, 2.0};
+  addRigidSetPointWarnings(trial, local, markers, &result);
+  ASSERT_EQ(result.warnings.size(), 1u);
+  EXPECT_EQ(result.warnings[0].rfind("point *4, ", 0), 0u);
+}

@@ -13,6 +13,7 @@
 #include "MotionPass.h"
 #include "skelfit/core/Error.h"
 #include "skelfit/core/JsonDocument.h"
+#include "skelfit/core/Statistics.h"
 #include "skelfit/solver/PoseSolver.h"
 #include "skelfit/solver/TrialSolve.h"
 
@@ -1485,6 +1486,38 @@ std::vector<GlobalMarker> globalMarkers(const MarkerTrial& trial, const LocalRes
     markers.push_back(marker);
   }
   return markers;
+}
+
+void addRigidSetPointWarnings(const MarkerTrial& trial, const LocalResult& local,
+                              const std::vector<GlobalMarker>& markers, GlobalResult* result) {
+  const auto sourceOf = [&](const GlobalMarker& marker) -> const std::string& {
+    static const std::string none;
+    const int k = marker.trialMarker;
+    return k >= 0 && k < static_cast<int>(local.assignments.size()) ? local.assignments[k].source
+                                                                     : none;
+  };
+  std::vector<double> labelled;
+  for (size_t i = 0; i < markers.size() && i < result->markerRms.size(); ++i) {
+    if (sourceOf(markers[i]) == "label" && std::isfinite(result->markerRms[i])) {
+      labelled.push_back(result->markerRms[i]);
+    }
+  }
+  if (labelled.empty()) return;
+  const double typical = median(labelled);
+  const double limit = std::max(10.0, 3.0 * typical);
+  for (size_t i = 0; i < markers.size() && i < result->markerRms.size(); ++i) {
+    const double rms = result->markerRms[i];
+    if (sourceOf(markers[i]) != "partition" || !std::isfinite(rms) || rms <= limit) continue;
+    char figures[160];
+    std::snprintf(figures, sizeof figures, "%.1f mm RMS from the fitted skeleton (%.1f mm",
+                  rms, typical);
+    result->warnings.push_back(
+        "point " + trial.labels()[markers[i].trialMarker] + ", fitted on " +
+        result->skeleton.articulation(markers[i].segment).name +
+        " through its rigid sets, stays " + figures +
+        " for the marker set's markers, median): it may not move with that segment; leave it "
+        "out with a manual association");
+  }
 }
 
 GlobalResult runGlobalStage(const MarkerTrial& trial, const LocalResult& local,

@@ -100,6 +100,7 @@ std::optional<FitSolution> solveFit(const MarkerTrial& recorded, const SkeletonT
           return report(stage, base + (1.0 - base) * fraction);
         });
     if (cancelled || global.cancelled) return std::nullopt;
+    addRigidSetPointWarnings(trial, solution.local, solution.markers, &global);
     solution.global = std::move(global);
   }
   solution.results =

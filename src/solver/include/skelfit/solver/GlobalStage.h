@@ -292,6 +292,13 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
 std::vector<GlobalMarker> globalMarkers(const MarkerTrial& trial, const LocalResult& local,
                                         const MarkerSet& markerSet);
 
+/// Appends to `result`'s warnings one per point outside the marker set that the fit put on a
+/// segment through its rigid sets (assignment source "partition") and that stays far from the
+/// fitted skeleton: its marker RMS above the larger of 10 mm and three times the median of the
+/// marker set's markers' (a hindfoot marker of a multi-segment foot on the one-segment foot).
+void addRigidSetPointWarnings(const MarkerTrial& trial, const LocalResult& local,
+                              const std::vector<GlobalMarker>& markers, GlobalResult* result);
+
 /// The global stage initialised by the local stage: its adjusted skeleton (Fig. 10 coefficients)
 /// and per-frame poses, refined by a first marker fit with the nominal placements. Throws
 /// InputError (kInvalid) when the local stage produced no skeleton.
