@@ -452,16 +452,9 @@ void recordInProject(const MarkerTrial& trial, const ProjectResource<SkeletonTem
 }
 
 // The Vicon subject file of the trial's subject, when one lies beside the trial: the subject
-// prefix of its labels ("Nick01" of "Nick01:LFHD") with the extension .vsk, in the trial's folder.
+// (MarkerMatch::subject, "Nick01" of "Nick01:LFHD") with the extension .vsk, in the trial's folder.
 std::optional<std::filesystem::path> subjectFileBeside(const std::string& trial,
-                                                       const std::vector<std::string>& labels) {
-  std::string subject;
-  for (const std::string& label : labels) {
-    const size_t colon = label.rfind(':');
-    if (colon == std::string::npos) continue;
-    subject = label.substr(0, colon);
-    break;
-  }
+                                                       const std::string& subject) {
   // A subject name that is a plain file name (no folders, no dots only).
   if (subject.empty() || subject.find_first_of("/\\") != std::string::npos ||
       subject.find_first_not_of('.') == std::string::npos) {
@@ -572,7 +565,8 @@ int runFit(const Arguments& arguments) {
       printError(options.trial + ": the trial has no marker data");
       return kExitBadInput;
     }
-    const int matched = markerSet.match(recorded.labels()).matchedCount();
+    const MarkerMatch match = markerSet.match(recorded.labels());
+    const int matched = match.matchedCount();
     if (matched == 0) {
       // A bundled set may name them (a trial given a marker-set file of another lab).
       const std::optional<MarkerSetFit> best = bestBundledMarkerSet(recorded.labels());
@@ -589,24 +583,23 @@ int runFit(const Arguments& arguments) {
     // RBAK and RTIB on no segment): said on stderr and in the report, the fit going on as asked.
     std::optional<std::string> markerSetAdvice;
     if (!options.markerSetGiven && !project.markerSet) {
-      const std::optional<MarkerSetFit> best = bestBundledMarkerSet(recorded.labels());
-      if (const std::optional<std::filesystem::path> vsk = subjectFileBeside(options.trial,
-                                                                              recorded.labels())) {
+      if (const std::optional<std::filesystem::path> vsk =
+              subjectFileBeside(options.trial, match.subject)) {
         // Vicon keeps a subject's calibration beside its trials, named after the subject that
         // prefixes the labels (Nick01.vsk for "Nick01:LFHD"): its markers are the trial's.
         markerSetAdvice = options.trial + ": its subject's Vicon calibration " + vsk->string() +
                           " is beside it; give --markerset " + vsk->string() +
                           " to fit with its markers";
-        std::cerr << "skelfit: warning: " << *markerSetAdvice << "\n";
-      } else if (best && best->name != markerSet.name() && best->matched > matched) {
+      } else if (const std::optional<MarkerSetFit> best = bestBundledMarkerSet(recorded.labels());
+                 best && best->name != markerSet.name() && best->matched > matched) {
         markerSetAdvice = options.trial + ": its labels match marker set '" + best->name + "' (" +
                           std::to_string(best->matched) + " of its " +
                           std::to_string(best->entries) + " markers) better than the default '" +
                           markerSet.name() + "' (" + std::to_string(matched) + " of " +
                           std::to_string(markerSet.entries().size()) + "); give --markerset " +
                           best->name;
-        std::cerr << "skelfit: warning: " << *markerSetAdvice << "\n";
       }
+      if (markerSetAdvice) std::cerr << "skelfit: warning: " << *markerSetAdvice << "\n";
     }
     // The limits of the report's quality state: the project's (as the studio judges it).
     const QualityThresholds qualityLimits =
