@@ -34,9 +34,9 @@ Commands:
                    DIR/report.json (bones with uncertainty, per-joint precision, residuals,
                    warnings, timings) and, after the global stage, DIR/fitted.c3d (joint
                    centres and fitted markers); --template humanoid|FILE,
-                   --markerset cmu41|plugin-gait|opensim-gait2354|FILE, --stage
-                   local|global (default global:
-                   the local technique, then the whole-skeleton refinement),
+                   --markerset cmu41|plugin-gait|opensim-gait2354|FILE,
+                   --stage local|global (default global: the local technique, then the
+                   whole-skeleton refinement),
                    --symmetric (left/right bones equal), --bvh-units mm|cm|m (default cm),
                    --envelope FILE.obj|.ply|.stl|.glb (skin envelope), --project FILE.skelfit
                    (record the session; with no TRIAL, run it from the project), --threads N

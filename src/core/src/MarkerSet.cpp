@@ -125,12 +125,12 @@ MarkerMatch MarkerSet::match(const std::vector<std::string>& trialLabels) const 
       continue;
     }
     const int entry = candidate[i];
-    if (entry < 0 && subjectOf(trialLabels[i]) == result.subject &&
-        isDerivedPoint(trialLabels[i])) {
+    const bool ofSubject = subjectOf(trialLabels[i]) == result.subject;
+    if (entry < 0 && ofSubject && isDerivedPoint(trialLabels[i])) {
       result.derived.push_back(marker);
       continue;
     }
-    if (entry < 0 || taken[entry] || subjectOf(trialLabels[i]) != result.subject) {
+    if (entry < 0 || taken[entry] || !ofSubject) {
       result.unknown.push_back(marker);
       continue;
     }

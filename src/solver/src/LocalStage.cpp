@@ -925,9 +925,10 @@ LocalResult runLocalStage(const MarkerTrial& trial, const SkeletonTemplate& skel
     }
   }
   // Points the marker set does not name, fitted as markers of the segment of their rigid sets:
-  // one line, since a processed file's virtual points (Nexus's PELA, LFEO, its unnamed *N
-  // outputs) are rigid with their segments and taken for markers bias the fit (Plug-in Gait's
-  // walk with its 45 such points: joints 14.4 mm mean from the fit of its markers alone).
+  // one line, since a processed file's virtual points are rigid with their segments too and,
+  // taken for markers, bias the fit (Plug-in Gait's walk with Nexus's segment axes fitted so,
+  // before plugin-gait listed them as derived points: joints 14.4 mm mean from the fit of its
+  // markers alone).
   std::vector<std::string> byRigidSet;
   for (int m = 0; m < trial.markerCount(); ++m) {
     if (result.assignments[m].source == "partition") byRigidSet.push_back(trial.labels()[m]);

@@ -35,7 +35,7 @@ MarkerSet loadMarkerSet(const std::string& nameOrPath);
 /// Serialises a marker set to JSON text (round-trips through parseMarkerSet).
 std::string markerSetToJson(const MarkerSet& markerSet);
 
-/// Names of the bundled marker sets ("cmu41", "plugin-gait"), sorted.
+/// Names of the bundled marker sets ("cmu41", "opensim-gait2354", "plugin-gait"), sorted.
 std::vector<std::string> bundledMarkerSetNames();
 
 /// A bundled marker set and how many of its entries a trial's labels match (MarkerMatch).
