@@ -451,22 +451,6 @@ void recordInProject(const MarkerTrial& trial, const ProjectResource<SkeletonTem
   project->results = makeProjectResults(trial, localResult, global, markers);
 }
 
-// The Vicon subject file of the trial's subject, when one lies beside the trial: the subject
-// (MarkerMatch::subject, "Nick01" of "Nick01:LFHD") with the extension .vsk, in the trial's folder.
-std::optional<std::filesystem::path> subjectFileBeside(const std::string& trial,
-                                                       const std::string& subject) {
-  // A subject name that is a plain file name (no folders, no dots only).
-  if (subject.empty() || subject.find_first_of("/\\") != std::string::npos ||
-      subject.find_first_not_of('.') == std::string::npos) {
-    return std::nullopt;
-  }
-  const std::filesystem::path file =
-      std::filesystem::path(trial).parent_path() / (subject + ".vsk");
-  std::error_code error;
-  if (!std::filesystem::is_regular_file(file, error)) return std::nullopt;
-  return file;
-}
-
 // The line printed on success: "fit: stages local+global, 1500 frames, marker residual RMS
 // 2.31 mm, worst joint precision 3.10 mm (LeftKnee), 8.42 s -> DIR".
 std::string summaryLine(bool global, int frames, double residual, const LocalResult& local,
@@ -584,7 +568,7 @@ int runFit(const Arguments& arguments) {
     std::optional<std::string> markerSetAdvice;
     if (!options.markerSetGiven && !project.markerSet) {
       if (const std::optional<std::filesystem::path> vsk =
-              subjectFileBeside(options.trial, match.subject)) {
+              viconSubjectFileBeside(options.trial, match.subject)) {
         // Vicon keeps a subject's calibration beside its trials, named after the subject that
         // prefixes the labels (Nick01.vsk for "Nick01:LFHD"): its markers are the trial's.
         markerSetAdvice = options.trial + ": its subject's Vicon calibration " + vsk->string() +

@@ -9,6 +9,7 @@
 #include <QFile>
 #include <QFileInfo>
 #include <QSignalSpy>
+#include <QStatusBar>
 #include <QtTest>
 #include <cmath>
 #include <filesystem>
@@ -17,6 +18,7 @@
 #include "GuiTestSupport.h"
 #include "TestSupport.h"
 #include "skelfit/app/document/Document.h"
+#include "skelfit/app/document/TrialLoader.h"
 #include "skelfit/app/jobs/Exporter.h"
 #include "skelfit/app/jobs/FitSolution.h"
 #include "skelfit/app/panels/MainWindow.h"
@@ -110,6 +112,35 @@ class ViconExportTest : public QObject {
       QVERIFY2((subject.markers[i].position - cli.markers[i].position).norm() < 0.01,
                cli.markers[i].label.c_str());
     }
+  }
+
+  void openingATrialBesideItsSubjectsVskSaysSo() {
+    // Vicon keeps Nick01.vsk with the trials of subject Nick01: the studio says so on opening, as
+    // `skelfit fit` advises it; the same trial alone in a folder gets no such word.
+    const QString trial = QString::fromStdString(
+        skelfit::test::testDataFile("vicon/nick_freeform_001.c3d").string());
+    const skelfit::app::LoadedTrial beside = skelfit::app::loadTrialFile(trial);
+    QVERIFY2(beside.ok(), qPrintable(beside.error));
+    QCOMPARE(beside.subjectFile, QString::fromStdString(
+                                     skelfit::test::testDataFile("vicon/Nick01.vsk").string()));
+    MainWindow window;
+    window.setInteractive(false);
+    window.setRecordsRecentFiles(false);
+    window.openFile(trial);
+    window.waitForLoad();
+    const QString message = window.statusBar()->currentMessage();
+    QVERIFY2(message.contains("its subject's Vicon calibration Nick01.vsk is beside it: File > "
+                              "Import Marker Set to fit with its markers"),
+             qPrintable(message));
+
+    const QString alone = directory_ + "/alone";
+    QDir(alone).mkpath(".");
+    QFile::remove(alone + "/nick_freeform_001.c3d");
+    QVERIFY(QFile::copy(trial, alone + "/nick_freeform_001.c3d"));
+    const skelfit::app::LoadedTrial copy = skelfit::app::loadTrialFile(alone + "/nick_freeform_001.c3d");
+    QVERIFY2(copy.ok(), qPrintable(copy.error));
+    QVERIFY(copy.subjectFile.isEmpty());
+    QVERIFY(copy.markerSet.has_value());
   }
 
   void importingAVskRecordsItAsTheMarkerSetsSource() {

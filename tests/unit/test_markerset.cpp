@@ -662,3 +662,29 @@ TEST(MarkerSet, IsCompatibleAndAttach) {
   EXPECT_THROW(attachMarkerSet(tail, &humanoid), InputError);
   EXPECT_EQ(humanoid.segmentOfMarker("LTHI"), thigh);
 }
+
+TEST(MarkerSet, BestBundledSetMatchesMostLabelsAndTiesGoToTheSmallerSet) {
+  // Labels both cmu41 (41 entries) and plugin-gait (39) name: a tie, and the smaller set explains
+  // the same markers with fewer absent ones; the subject prefix comes along.
+  const std::vector<std::string> shared = {"Actor:LFHD", "Actor:RFHD", "Actor:C7", "Actor:LKNE",
+                                           "*3"};
+  std::optional<MarkerSetFit> best = bestBundledMarkerSet(shared);
+  ASSERT_TRUE(best.has_value());
+  EXPECT_EQ(best->name, "plugin-gait");
+  EXPECT_EQ(best->matched, 4);
+  EXPECT_EQ(best->entries, 39);
+  EXPECT_EQ(best->subject, "Actor");
+  // One label only cmu41 names breaks the tie its way.
+  std::vector<std::string> cmu = shared;
+  cmu.push_back("Actor:LFWT");
+  best = bestBundledMarkerSet(cmu);
+  ASSERT_TRUE(best.has_value());
+  EXPECT_EQ(best->name, "cmu41");
+  EXPECT_EQ(best->matched, 5);
+  best = bestBundledMarkerSet({"L.Knee.Lat", "R.Knee.Lat", "LKNE"});
+  ASSERT_TRUE(best.has_value());
+  EXPECT_EQ(best->name, "opensim-gait2354");
+  EXPECT_EQ(best->subject, "");
+  EXPECT_FALSE(bestBundledMarkerSet({"Foo", "*1"}).has_value());
+  EXPECT_FALSE(bestBundledMarkerSet({}).has_value());
+}

@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <map>
+#include <fstream>
 #include <random>
 
 #include "TestSupport.h"
@@ -665,4 +666,19 @@ TEST(ViconHostile, TooManySegmentsAreRefused) {
   skeleton += "</Segment>\n";
   EXPECT_EQ(errorOf([&] { parseViconSubject(wrap("", skeleton), "many.vsk"); }),
             "many.vsk: line 6: more than 10000 segments");
+}
+
+TEST(ViconSubjectFile, FoundBesideTheTrialUnderItsSubjectsName) {
+  const std::filesystem::path directory = scratchDirectory("vicon-beside");
+  const std::filesystem::path trial = directory / "walk.c3d";
+  { std::ofstream(directory / "Nick01.vsk") << "<KinematicModel/>"; }
+  std::filesystem::create_directories(directory / "Folder.vsk");
+  const std::optional<std::filesystem::path> found = viconSubjectFileBeside(trial, "Nick01");
+  ASSERT_TRUE(found.has_value());
+  EXPECT_EQ(*found, directory / "Nick01.vsk");
+  EXPECT_FALSE(viconSubjectFileBeside(trial, "Other").has_value());
+  EXPECT_FALSE(viconSubjectFileBeside(trial, "").has_value());        // unprefixed labels
+  EXPECT_FALSE(viconSubjectFileBeside(trial, "..").has_value());      // not a file name
+  EXPECT_FALSE(viconSubjectFileBeside(trial, "a/Nick01").has_value());
+  EXPECT_FALSE(viconSubjectFileBeside(trial, "Folder").has_value());  // a folder, not a file
 }

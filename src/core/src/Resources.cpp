@@ -820,10 +820,21 @@ std::vector<std::string> bundledMarkerSetNames() {
 std::optional<MarkerSetFit> bestBundledMarkerSet(const std::vector<std::string>& labels) {
   std::optional<MarkerSetFit> best;
   for (const std::string& name : bundledMarkerSetNames()) {
-    const MarkerSet set = loadMarkerSet(name);
-    const MarkerSetFit fit{name, set.match(labels).matchedCount(),
-                           static_cast<int>(set.entries().size())};
-    if (fit.matched > 0 && (!best || fit.matched > best->matched)) best = fit;
+    std::optional<MarkerSet> set;
+    try {
+      set = loadMarkerSet(name);
+    } catch (const InputError&) {
+      continue;  // a broken bundled file is not offered; it must not stop the trial's work
+    }
+    const MarkerMatch match = set->match(labels);
+    const MarkerSetFit fit{name, match.matchedCount(), static_cast<int>(set->entries().size()),
+                           match.subject};
+    // Ties go to the smaller set: it explains the same markers with fewer absent ones.
+    if (fit.matched > 0 &&
+        (!best || fit.matched > best->matched ||
+         (fit.matched == best->matched && fit.entries < best->entries))) {
+      best = fit;
+    }
   }
   return best;
 }

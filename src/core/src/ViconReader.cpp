@@ -534,6 +534,19 @@ bool isViconSubjectPath(const std::string& path) {
   return extension == ".vsk" || extension == ".vst";
 }
 
+std::optional<std::filesystem::path> viconSubjectFileBeside(const std::filesystem::path& trial,
+                                                            const std::string& subject) {
+  // A subject name that is a plain file name (no folders, no dots only).
+  if (subject.empty() || subject.find_first_of("/\\") != std::string::npos ||
+      subject.find_first_not_of('.') == std::string::npos) {
+    return std::nullopt;
+  }
+  const std::filesystem::path file = trial.parent_path() / (subject + ".vsk");
+  std::error_code error;
+  if (!std::filesystem::is_regular_file(file, error)) return std::nullopt;
+  return file;
+}
+
 ViconSubject parseViconSubject(const std::string& xml, const std::string& source) {
   return vicon::Document(xml, source).subject();
 }

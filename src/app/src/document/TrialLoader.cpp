@@ -62,25 +62,16 @@ std::optional<MarkerSet> bestBundledMarkerSet(const MarkerTrial& trial) {
   int labelled = 0;
   for (const std::string& label : trial.labels())
     labelled += MarkerSet::isUnlabelled(label) ? 0 : 1;
-
-  std::optional<MarkerSet> best;
-  int bestMatched = 0;
-  for (const QString& file : bundledMarkerSetFiles()) {
-    try {
-      MarkerSet candidate = loadMarkerSet(file.toStdString());
-      const int matched = candidate.match(trial.labels()).matchedCount();
-      // Ties go to the smaller set: it explains the same markers with fewer absent ones.
-      const bool better = matched > bestMatched ||
-                          (matched == bestMatched && best && candidate.size() < best->size());
-      if (matched >= 3 && 3 * matched >= labelled && better) {
-        bestMatched = matched;
-        best = std::move(candidate);
-      }
-    } catch (const std::exception&) {
-      // A broken bundled file must not stop the trial from opening; it just is not offered.
-    }
+  // The choice `skelfit fit` advises (skelfit::bestBundledMarkerSet), taken when it names enough
+  // of the trial's markers to be the trial's set.
+  const std::optional<MarkerSetFit> best = skelfit::bestBundledMarkerSet(trial.labels());
+  if (!best || best->matched < 3 || 3 * best->matched < labelled) return std::nullopt;
+  try {
+    return loadMarkerSet(best->name);
+  } catch (const std::exception&) {
+    // A broken bundled file must not stop the trial from opening; it just is not offered.
+    return std::nullopt;
   }
-  return best;
 }
 
 LoadedTrial loadTrialFile(const QString& path) {
@@ -91,6 +82,13 @@ LoadedTrial loadTrialFile(const QString& path) {
         std::make_shared<MarkerTrial>(readTrial(std::filesystem::path(path.toStdString())));
     try {
       result.markerSet = bestBundledMarkerSet(*trial);
+      if (result.markerSet) {
+        const std::string subject = result.markerSet->match(trial->labels()).subject;
+        if (const std::optional<std::filesystem::path> vsk =
+                viconSubjectFileBeside(path.toStdString(), subject)) {
+          result.subjectFile = QString::fromStdString(vsk->string());
+        }
+      }
       if (result.markerSet && !result.markerSet->templateName().empty()) {
         SkeletonTemplate skeleton = loadTemplate(result.markerSet->templateName());
         if (result.markerSet->isCompatible(skeleton, nullptr)) {

@@ -672,6 +672,11 @@ void MainWindow::onLoadFinished(const LoadedTrial& result) {
   } else {
     message += tr("; no bundled marker set matches its labels");
   }
+  if (!result.subjectFile.isEmpty()) {
+    message += tr("; its subject's Vicon calibration %1 is beside it: File > Import Marker Set "
+                  "to fit with its markers")
+                   .arg(QFileInfo(result.subjectFile).fileName());
+  }
   if (result.skeletonMotion) {
     message += tr("; fitted skeleton posed in %1 of %2 frames")
                    .arg(result.skeletonMotion->posedFrames)

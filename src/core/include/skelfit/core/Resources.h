@@ -41,11 +41,14 @@ std::vector<std::string> bundledMarkerSetNames();
 /// A bundled marker set and how many of its entries a trial's labels match (MarkerMatch).
 struct MarkerSetFit {
   std::string name;
-  int matched = 0;  ///< entries matched by a trial label
-  int entries = 0;  ///< entries of the set
+  int matched = 0;      ///< entries matched by a trial label
+  int entries = 0;      ///< entries of the set
+  std::string subject;  ///< the subject prefixing the matched labels (MarkerMatch::subject)
 };
-/// The bundled marker set whose entries the labels match most (the first by name among equals),
-/// or nullopt when there is none or no label matches any.
+/// The bundled marker set whose entries the labels match most (among equals the one with fewest
+/// entries, then the first by name), or nullopt when there is none or no label matches any.
+/// Bundled files that cannot be read are skipped. `skelfit fit`'s advice and the studio's choice
+/// of a marker set for an opened trial both rest on it.
 std::optional<MarkerSetFit> bestBundledMarkerSet(const std::vector<std::string>& labels);
 
 /// Reads a whole text file; InputError (kIo) naming the file when it cannot. Refuses files larger

@@ -18,6 +18,7 @@
 #include <filesystem>
 #include <functional>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -137,6 +138,13 @@ struct ViconSubject {
 
 /// True for paths ending in .vsk or .vst (any case).
 bool isViconSubjectPath(const std::string& path);
+
+/// The Vicon subject file of a trial's subject, when one lies beside the trial: `subject`
+/// (MarkerMatch::subject, "Nick01" of "Nick01:LFHD") with the extension .vsk, in the trial's
+/// folder, as Vicon keeps a subject's calibration with its trials. Nullopt for no such file or a
+/// subject that is not a plain file name.
+std::optional<std::filesystem::path> viconSubjectFileBeside(const std::filesystem::path& trial,
+                                                            const std::string& subject);
 
 /// Parses a subject document; `source` names it in errors. Throws InputError: kCorrupt
 /// (malformed XML, a DOCTYPE, nesting deeper than kMaxViconNesting), kUnsupported (an unknown

@@ -47,6 +47,10 @@ struct LoadedTrial {
   QString error;
   /// Something the user should know although loading succeeded (a project's trial changed).
   QString warning;
+  /// For a trial opened alone: its subject's Vicon calibration when one lies beside it
+  /// (viconSubjectFileBeside with the chosen marker set's MarkerMatch::subject, "Nick01.vsk" for
+  /// "Nick01:LFHD"), whose markers are the trial's: what `skelfit fit` advises too. Empty if none.
+  QString subjectFile;
 
   // --- Projects: the record, and what became of its gym trial ---
 
