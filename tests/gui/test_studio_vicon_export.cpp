@@ -89,7 +89,8 @@ class ViconExportTest : public QObject {
       QVERIFY2(hasSegment(subject, name), name);
     }
     // Nick01's parameters carry the fit: the knee's fitted offset, its component along the thigh
-    // in UpperLegLength and the two across it in new parameters (LeftLeg_X, LeftLeg_Z).
+    // in UpperLegLength and the one along the knee's axis in a new parameter (LeftLeg_X); the one
+    // across both, the thigh frame's gauge, is 0 and stays the file's literal.
     const skelfit::SkeletonTemplate& fitted = window.document()->fitSolution()->skeleton();
     const skelfit::Articulation& knee = fitted.articulation(fitted.find("LeftLeg"));
     const Eigen::Vector3d thigh = knee.lengthScale * knee.restTranslation;
@@ -97,8 +98,8 @@ class ViconExportTest : public QObject {
              qPrintable(QString::number(thigh.y())));
     QVERIFY2(std::abs(subject.parameters.value("LeftLeg_X", "") - thigh.x()) < 0.01,
              qPrintable(QString::number(thigh.x())));
-    QVERIFY2(std::abs(subject.parameters.value("LeftLeg_Z", "") - thigh.z()) < 0.01,
-             qPrintable(QString::number(thigh.z())));
+    QCOMPARE(thigh.z(), 0.0);
+    QVERIFY(subject.parameters.find("LeftLeg_Z") == nullptr);
     // The same subject as the command line's --vsk wrote from the same fit.
     const skelfit::ViconSubject cli = skelfit::readViconSubject(cliVsk_.toStdString());
     QCOMPARE(cli.segments.size(), subject.segments.size());

@@ -245,10 +245,10 @@ TEST(RealActors, ChordJointCentreIsPluginGaitsKneeCentreWithItsOwnAxis) {
 // reach 49 and 58 deg of varus, with flexion up to 103 and 87 deg, varus against flexion
 // correlated 0.92 and 0.94 over the walk (slopes 0.47 and 0.74: cross-talk from axes turned about
 // 25 and 37 deg), and the fitted knee axes lie 38 and 45 deg from Nexus's. Compared with its segment
-// origins, the fitted knees and ankles are 50.9 mm off, 53 and 63 mm of it across the fitted
+// origins, the fitted knees and ankles are 51.9 mm off, 54 and 65 mm of it across the fitted
 // axes. With Plug-in Gait's chord function turned to the fitted axes (the wands' planes through
-// them) they are 27.3 mm off (knees 24 and 29, ankles 34 and 23; the knees 18-20 mm nearer the
-// knee marker along the axis and 14-18 mm distal of its level), and the hips 3.6 and 8.1 mm from
+// them) they are 28.6 mm off (knees 26 and 31, ankles 34 and 23; the knees 19-23 mm nearer the
+// knee marker along the axis and 16-19 mm distal of its level), and the hips 7.4 and 13.4 mm from
 // Nexus's (its hip centres come from a regression on the pelvis). Bounds with margin.
 TEST(RealActors, PluginGaitWalkAgainstNexusWithTheFittedAxes) {
   const MarkerSet plugInGait = loadMarkerSet("plugin-gait");
@@ -429,8 +429,8 @@ TEST(RealActors, Cmu85FastMotionKeepsTrackOfThePelvis) {
 // bundled opensim-gait2354 set (nominal placements, not this subject's), solved on the static
 // trial, against the static trial's anatomical joint centres: the knee midway between the
 // femoral epicondyle markers, the ankle midway between the malleoli (markers the walk does not
-// carry). Measured: knees 20.0 (left) and 6.8 mm (right), ankles 23.9 and 28.1 mm, 19.7 mm
-// mean; marker residual 5.25 mm on the walk, 7.05 mm on the static trial.
+// carry). Measured: knees 19.6 (left) and 6.5 mm (right), ankles 26.5 and 29.5 mm, 20.5 mm
+// mean; marker residual 4.85 mm on the walk, 6.15 mm on the static trial.
 TEST(RealActors, OpenSimWalkAgainstTheStaticTrialsEpicondylesAndMalleoli) {
   const MarkerSet opensim = loadMarkerSet("opensim-gait2354");
   const MarkerTrial walk = readTrc(testDataFile("trc/opensim-gait2354/subject01_walk1.trc"));
@@ -440,6 +440,22 @@ TEST(RealActors, OpenSimWalkAgainstTheStaticTrialsEpicondylesAndMalleoli) {
   ASSERT_TRUE(whole);
   const GlobalResult& fit = *whole;
   EXPECT_LE(fit.rms, 7.0);
+  // The walk's knee angles are a walk's: each knee's flexion from about 0 deg at heel strike to
+  // about 65 deg in swing. Measured: -6.7 to 66.1 and -4.6 to 65.8 deg. The thigh's and the shank's turns about the knee's axis are gauges the offsets
+  // fix (global::parentGaugeAxis); when a prior held them, this walk ended with the thighs swept
+  // back 31 deg at rest and the knees reading 27 to 152 deg.
+  for (const std::string side : {"Left", "Right"}) {
+    const int knee = fit.skeleton.dofOffset(fit.skeleton.find(side + "Leg"));
+    double low = 1e9, high = -1e9;
+    for (const Pose& pose : fit.poses) {
+      low = std::min(low, pose.dofValues[knee] * 180.0 / M_PI);
+      high = std::max(high, pose.dofValues[knee] * 180.0 / M_PI);
+    }
+    EXPECT_GE(low, -15.0) << side;
+    EXPECT_LE(low, 10.0) << side;
+    EXPECT_GE(high, 50.0) << side;
+    EXPECT_LE(high, 80.0) << side;
+  }
 
   const MarkerTrial still = readTrc(testDataFile("trc/opensim-gait2354/subject01_static.trc"));
   ASSERT_EQ(still.frameCount(), 300);

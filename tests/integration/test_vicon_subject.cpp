@@ -232,11 +232,13 @@ TEST(ViconCli, FitNick01WithItsVskUsesAll53MarkersAndWritesTheCalibratedSubject)
   const double forearm = back.articulation(back.find("RightHand")).restTranslation.norm();
   EXPECT_NEAR(forearm, report["bones"]["RightForeArm-RightHand"].get<double>(), 0.01);
   // The knee's free offset keeps the subject's form: UpperLegLength takes its component along
-  // the thigh, and new parameters the two across it ("LeftLeg_X -UpperLegLength LeftLeg_Z").
+  // the thigh, a new parameter the one along the knee's axis ("LeftLeg_X -UpperLegLength 0");
+  // the one across both is the thigh frame's gauge, 0, and stays the file's literal.
   const auto& knee = report["joint_offsets"]["LeftLeg"]["offset"];
   EXPECT_NEAR(subject.parameters.value("UpperLegLength", ""), -knee[1].get<double>(), 0.01);
   EXPECT_NEAR(subject.parameters.value("LeftLeg_X", ""), knee[0].get<double>(), 0.01);
-  EXPECT_NEAR(subject.parameters.value("LeftLeg_Z", ""), knee[2].get<double>(), 0.01);
+  EXPECT_EQ(knee[2].get<double>(), 0.0);
+  EXPECT_EQ(subject.parameters.find("LeftLeg_Z"), nullptr);
 }
 
 // A subject as the template: its own segments (renamed where the table knows them), and its

@@ -167,10 +167,15 @@ TEST(GlobalModel, TheKneesAxesAreFittedAndNotTheMarkerFreeToes) {
   for (const auto& axis : axes.axes) names.push_back(skeleton.articulation(axis.articulation).name);
   EXPECT_EQ(names, (std::vector<std::string>{"LeftLeg", "RightLeg"}));
   EXPECT_EQ(axes.count, 4);
-  // With a fitted axis the knee's offset is free in 3-D (held on the plane by HingePlaneCost).
+  // With a fitted axis the knee's offset is free along the thigh and along the axis (held on the
+  // plane by HingePlaneCost); across both it is the thigh frame's gauge (parentGaugeAxis).
   const global::OffsetModel model = global::offsetModel(skeleton, false, true, markers, &axes);
   EXPECT_EQ(model.free[skeleton.find("LeftLeg")], global::kFreeOffset);
-  EXPECT_EQ(model.terms[skeleton.find("LeftLeg")].size(), 3u);
+  ASSERT_EQ(model.terms[skeleton.find("LeftLeg")].size(), 2u);
+  EXPECT_LT((model.terms[skeleton.find("LeftLeg")][0].basis - Eigen::Vector3d(0, -420, 0)).norm(),
+            1e-9);
+  EXPECT_LT((model.terms[skeleton.find("LeftLeg")][1].basis - Eigen::Vector3d(420, 0, 0)).norm(),
+            1e-9);
   // phi tilts the axis: (0.1, 0) turns it by atan(0.1) toward e0, and apply() writes it.
   const double phi[4] = {0.1, 0.0, 0.0, -0.05};
   const Eigen::Vector3d rest = skeleton.articulation(skeleton.find("LeftLeg")).dofs[0].axis;
@@ -253,4 +258,46 @@ TEST(GlobalModel, MarkerCostWithFittedAxesAndHingePlaneCostJacobiansMatchNumeric
   global::HingePlaneCost nearest(skeleton, model, axes, 0, 3.0, false);
   ASSERT_TRUE(nearest.Evaluate(movedParameters, &residual, nullptr));
   EXPECT_NEAR(residual, 3.0 * 8.0, 1e-6);
+}
+
+TEST(GlobalModel, TurnsOfAParentFrameItsJointsTakeAreGaugesTheOffsetsLeaveOut) {
+  // A turn of the thigh's frame about the knee's axis is taken by the hip (a ball joint) and the
+  // knee's flexion; of the shank's about the ankle's dorsiflexion axis by the knee's flexion
+  // (the same axis) and the ankle's dorsiflexion; of the upper arm's about the elbow's flexion
+  // axis by the shoulder and the elbow. Not so for the wrist (the forearm's last DOF, its twist,
+  // is about another axis), the toes (the ankle ends with its inversion), a ball joint or a joint
+  // whose parent segment has other bones (the sternoclavicular joints on the thorax).
+  const SkeletonTemplate skeleton = loadTemplate("humanoid");
+  auto gauge = [&](const char* name) { return global::parentGaugeAxis(skeleton, skeleton.find(name)); };
+  for (const auto& [name, axis] :
+       std::vector<std::pair<const char*, Eigen::Vector3d>>{{"LeftLeg", {1, 0, 0}},
+                                                            {"RightLeg", {1, 0, 0}},
+                                                            {"LeftFoot", {-1, 0, 0}},
+                                                            {"RightFoot", {-1, 0, 0}},
+                                                            {"LeftForeArm", {0, -1, 0}},
+                                                            {"RightForeArm", {0, 1, 0}}}) {
+    const std::optional<Eigen::Vector3d> found = gauge(name);
+    ASSERT_TRUE(found.has_value()) << name;
+    EXPECT_LT((*found - axis).norm(), 1e-12) << name;
+  }
+  for (const char* name : {"Hips", "Spine", "Neck", "LeftShoulder", "LeftArm", "LeftHand",
+                           "RightHand", "LeftUpLeg", "LeftToeBase", "RightToeBase"}) {
+    EXPECT_FALSE(gauge(name).has_value()) << name;
+  }
+  // The free offsets keep the rest direction and the axis, not the direction across both: the
+  // ankle below the knee (0, -410, 0) with dorsiflexion about -x, the elbow (290, 0, 0) about -y.
+  std::vector<int> markers(skeleton.articulationCount(), 3);
+  const global::OffsetModel model = global::offsetModel(skeleton, false, true, markers);
+  const auto& ankle = model.terms[skeleton.find("LeftFoot")];
+  ASSERT_EQ(ankle.size(), 2u);
+  EXPECT_LT((ankle[0].basis - Eigen::Vector3d(0, -410, 0)).norm(), 1e-9);
+  EXPECT_LT((ankle[1].basis - Eigen::Vector3d(-410, 0, 0)).norm(), 1e-9);
+  const auto& elbow = model.terms[skeleton.find("LeftForeArm")];
+  ASSERT_EQ(elbow.size(), 2u);
+  EXPECT_LT((elbow[0].basis - Eigen::Vector3d(290, 0, 0)).norm(), 1e-9);
+  EXPECT_LT((elbow[1].basis - Eigen::Vector3d(0, -290, 0)).norm(), 1e-9);
+  EXPECT_EQ(model.terms[skeleton.find("LeftHand")].size(), 3u);  // the wrist: free in 3-D
+  // A knee without a fitted axis: in its plane, on the rest direction's line, its length only.
+  EXPECT_EQ(model.free[skeleton.find("LeftLeg")], global::kPlaneOffset);
+  EXPECT_EQ(model.terms[skeleton.find("LeftLeg")].size(), 1u);
 }

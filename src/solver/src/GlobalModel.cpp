@@ -297,6 +297,29 @@ std::vector<std::uint8_t> freeOffsetJoints(const SkeletonTemplate& skeleton,
   return free;
 }
 
+std::optional<Eigen::Vector3d> parentGaugeAxis(const SkeletonTemplate& skeleton, int articulation) {
+  const Articulation& a = skeleton.articulation(articulation);
+  if (a.parent < 0 || a.dofs.empty() || a.dofs.size() > 2) return std::nullopt;
+  const Articulation& parent = skeleton.articulation(a.parent);
+  if (parent.parent < 0 || parent.dofs.empty()) return std::nullopt;
+  for (int child : skeleton.children(a.parent)) {
+    if (child != articulation && skeleton.articulation(child).restTranslation.norm() > 1e-9) {
+      return std::nullopt;  // another bone of the parent's segment sees the parent frame's turn
+    }
+  }
+  const Eigen::Vector3d axis = a.restRotation * a.dofs[0].axis;
+  if (!(axis.norm() > 1e-9)) return std::nullopt;
+  // The parent's joint takes a turn of its segment's frame about the axis when it is a ball
+  // joint, or when its last DOF (the one next to the segment's frame) turns about the same axis:
+  // the knee's flexion before the ankle's dorsiflexion.
+  const Eigen::Vector3d last = parent.dofs.back().axis;
+  if (parent.dofs.size() != 3 &&
+      !(last.norm() > 1e-9 && last.normalized().cross(axis.normalized()).norm() < 1e-6)) {
+    return std::nullopt;
+  }
+  return Eigen::Vector3d(axis.normalized());
+}
+
 OffsetModel offsetModel(const SkeletonTemplate& skeleton, bool symmetric, bool freeOffsets,
                         const std::vector<int>& markersOnSegment, const AxisModel* axes) {
   const int n = skeleton.articulationCount();
@@ -332,10 +355,28 @@ OffsetModel offsetModel(const SkeletonTemplate& skeleton, bool symmetric, bool f
       continue;
     }
     const double length = rest.norm();
-    if (model.free[i] == kFreeOffset) {
+    const std::optional<Eigen::Vector3d> gauge = parentGaugeAxis(skeleton, i);
+    if (model.free[i] == kFreeOffset && gauge) {
+      // The parent frame's turn about this joint's first axis is its gauge (the parent's ball
+      // joint and this joint's first DOF take it): the offset keeps no component across the plane
+      // of the rest direction and that axis (the knee directly below the hip in the thigh's
+      // frame, as in the template, so that the rest pose and the hip's angles are the template's
+      // kind). Free along the bone and along the axis.
+      Eigen::Vector3d along = rest - *gauge * gauge->dot(rest);
+      if (along.norm() < 1e-6 * length) along = gauge->unitOrthogonal();
+      along.normalize();
+      model.terms[i].push_back({model.count++, length * along});
+      model.terms[i].push_back({model.count++, length * *gauge});
+    } else if (model.free[i] == kFreeOffset) {
       for (int c = 0; c < 3; ++c) {
         model.terms[i].push_back({model.count++, length * Eigen::Vector3d::Unit(c)});
       }
+    } else if (model.free[i] == kPlaneOffset && gauge) {
+      // In the plane normal to the hinge's axis, without the parent frame's gauge (above): the
+      // hinge's joint on the rest direction's line in that plane, at any distance.
+      Eigen::Vector3d along = rest - *gauge * gauge->dot(rest);
+      if (along.norm() < 1e-6 * length) along = gauge->unitOrthogonal();
+      model.terms[i].push_back({model.count++, length * along.normalized()});
     } else if (model.free[i] == kPlaneOffset) {
       // The plane through the parent joint normal to the hinge's axis (in the parent's frame):
       // the rest direction and the direction normal to it and to the axis.

@@ -17,6 +17,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 #include "skelfit/core/SkeletonTemplate.h"
@@ -133,6 +134,13 @@ inline constexpr std::uint8_t kLengthOffset = 0;  ///< its length only, the temp
 inline constexpr std::uint8_t kPlaneOffset = 2;   ///< in the plane normal to its hinge's axis
 inline constexpr std::uint8_t kFreeOffset = 3;    ///< free in 3-D
 
+/// For a joint with one or two DOFs whose parent segment has this single bone and whose parent
+/// joint is a ball joint or ends with a DOF about the same axis: its first DOF's axis in the
+/// parent's frame (unit), about which a turn of the parent's frame is a gauge;
+/// the offset model leaves out the offset's component normal to that axis and the rest offset.
+/// Nullopt for other joints.
+std::optional<Eigen::Vector3d> parentGaugeAxis(const SkeletonTemplate& skeleton, int articulation);
+
 /// The offset model of a template. With `freeOffsets`, the articulations get the
 /// parameterisation freeOffsetJoints() gives them, else all are length-only; `symmetric` shares
 /// the parameters of Articulation::symmetricWith pairs. A hinge whose axis `axes` fits is free in
@@ -159,8 +167,12 @@ OffsetModel offsetModel(const SkeletonTemplate& skeleton, bool symmetric, bool f
 ///  - every other joint is free in 3-D: the lumbar pivot, the neck and the sternoclavicular
 ///    joints, each gleno-humeral joint from its clavicle, the elbow in the upper arm (a carrying
 ///    angle), the wrist in the forearm, the ankle in the shank.
-/// What gauge remains (the thorax's rotation, the thigh's about the knee's axis) is held by the
-/// offsets' prior toward the template.
+/// The parent frame's turn about the first axis of a hinge or two-DOF joint whose parent segment
+/// has that single bone is a gauge too when the parent's joint can take it (a ball joint, or one
+/// whose last DOF has that axis) and the joint's first DOF the reverse: the thigh's about the
+/// knee's axis, the upper arm's about the elbow's flexion axis, the shank's about the ankle's
+/// dorsiflexion axis (the knee's). offsetModel() fixes it explicitly (parentGaugeAxis); what gauge remains (the thorax's
+/// rotation) is held by the offsets' prior toward the template.
 std::vector<std::uint8_t> freeOffsetJoints(const SkeletonTemplate& skeleton,
                                            const std::vector<int>& markersOnSegment);
 
