@@ -553,7 +553,8 @@ int runFit(const Arguments& arguments) {
     const int matched = match.matchedCount();
     if (matched == 0) {
       // A bundled set may name them (a trial given a marker-set file of another lab).
-      const std::optional<MarkerSetFit> best = bestBundledMarkerSet(recorded.labels());
+      std::optional<MarkerSetFit> best = bestBundledMarkerSet(recorded.labels());
+      if (best && !best->namesTheTrial()) best.reset();  // one shared "Sternum" is no advice
       printError(options.trial + ": no marker label matches marker set '" + markerSet.name() +
                  "'" +
                  (best ? "; marker set '" + best->name + "' names " +
@@ -575,7 +576,8 @@ int runFit(const Arguments& arguments) {
                           " is beside it; give --markerset " + vsk->string() +
                           " to fit with its markers";
       } else if (const std::optional<MarkerSetFit> best = bestBundledMarkerSet(recorded.labels());
-                 best && best->name != markerSet.name() && best->matched > matched) {
+                 best && best->name != markerSet.name() && best->matched > matched &&
+                 best->namesTheTrial()) {
         markerSetAdvice = options.trial + ": its labels match marker set '" + best->name + "' (" +
                           std::to_string(best->matched) + " of its " +
                           std::to_string(best->entries) + " markers) better than the default '" +

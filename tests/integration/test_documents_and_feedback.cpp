@@ -325,6 +325,23 @@ TEST(Feedback, FitSaysWhenAnotherBundledMarkerSetMatchesTheTrialBetter) {
   EXPECT_EQ(result.standardError,
             "skelfit: " + hdm + ": no marker label matches marker set 'other'; marker set "
             "'cmu41' names 41 of them: give --markerset cmu41\n");
+  // A bundled set that names too few of them to be the trial's is no advice: a wheelchair
+  // trial's one "Sternum" among its probes, clusters and epicondyles (opensim-gait2354 has a
+  // Sternum too).
+  MarkerTrial wheelchair({"Probe1", "ScapulaL1", "Sternum", "ArmL1", "LateralEpicondyleL",
+                          "ForearmL1", "GloveL1"},
+                         3, 100.0);
+  for (int f = 0; f < 3; ++f) {
+    for (int m = 0; m < wheelchair.markerCount(); ++m) {
+      wheelchair.setPosition(f, m, Eigen::Vector3d(100.0 * m, 50.0 * f, 1000.0));
+    }
+  }
+  writeC3d(wheelchair, directory / "wheelchair.c3d");
+  const std::string chair = (directory / "wheelchair.c3d").string();
+  result = runSkelfit({"fit", chair, "--out", (directory / "chair").string()});
+  EXPECT_EQ(result.exitCode, 2);
+  EXPECT_EQ(result.standardError,
+            "skelfit: " + chair + ": no marker label matches marker set 'cmu41'\n");
 }
 
 // --extras: the Plug-in Gait walk's cut keeps Nexus's joint centres (LFEO, LTIO, ...), which are

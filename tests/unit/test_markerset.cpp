@@ -687,4 +687,19 @@ TEST(MarkerSet, BestBundledSetMatchesMostLabelsAndTiesGoToTheSmallerSet) {
   EXPECT_EQ(best->subject, "");
   EXPECT_FALSE(bestBundledMarkerSet({"Foo", "*1"}).has_value());
   EXPECT_FALSE(bestBundledMarkerSet({}).has_value());
+  // Enough to be offered for the trial: three markers and a third of the labelled ones (the
+  // unlabelled "*3" does not count).
+  EXPECT_EQ(bestBundledMarkerSet(shared)->labelled, 4);
+  EXPECT_TRUE(bestBundledMarkerSet(shared)->namesTheTrial());
+  const std::vector<std::string> chair = {"Probe1", "Probe2", "Sternum", "ArmL1", "GloveL1"};
+  best = bestBundledMarkerSet(chair);
+  ASSERT_TRUE(best.has_value());
+  EXPECT_EQ(best->name, "opensim-gait2354");
+  EXPECT_EQ(best->matched, 1);
+  EXPECT_FALSE(best->namesTheTrial());
+  std::vector<std::string> many = shared;  // 4 of 13 labelled markers: under a third
+  for (int i = 0; i < 9; ++i) many.push_back("Extra" + std::to_string(i));
+  EXPECT_FALSE(bestBundledMarkerSet(many)->namesTheTrial());
+  many.pop_back();  // 4 of 12: a third
+  EXPECT_TRUE(bestBundledMarkerSet(many)->namesTheTrial());
 }

@@ -818,6 +818,8 @@ std::vector<std::string> bundledMarkerSetNames() {
 }
 
 std::optional<MarkerSetFit> bestBundledMarkerSet(const std::vector<std::string>& labels) {
+  int labelled = 0;
+  for (const std::string& label : labels) labelled += MarkerSet::isUnlabelled(label) ? 0 : 1;
   std::optional<MarkerSetFit> best;
   for (const std::string& name : bundledMarkerSetNames()) {
     std::optional<MarkerSet> set;
@@ -828,7 +830,7 @@ std::optional<MarkerSetFit> bestBundledMarkerSet(const std::vector<std::string>&
     }
     const MarkerMatch match = set->match(labels);
     const MarkerSetFit fit{name, match.matchedCount(), static_cast<int>(set->entries().size()),
-                           match.subject};
+                           match.subject, labelled};
     // Ties go to the smaller set: it explains the same markers with fewer absent ones.
     if (fit.matched > 0 &&
         (!best || fit.matched > best->matched ||

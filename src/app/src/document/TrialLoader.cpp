@@ -59,13 +59,10 @@ std::pair<MarkerSet, std::optional<SkeletonTemplate>> loadMarkerSetWithTemplate(
 }
 
 std::optional<MarkerSet> bestBundledMarkerSet(const MarkerTrial& trial) {
-  int labelled = 0;
-  for (const std::string& label : trial.labels())
-    labelled += MarkerSet::isUnlabelled(label) ? 0 : 1;
   // The choice `skelfit fit` advises (skelfit::bestBundledMarkerSet), taken when it names enough
   // of the trial's markers to be the trial's set.
   const std::optional<MarkerSetFit> best = skelfit::bestBundledMarkerSet(trial.labels());
-  if (!best || best->matched < 3 || 3 * best->matched < labelled) return std::nullopt;
+  if (!best || !best->namesTheTrial()) return std::nullopt;
   try {
     return loadMarkerSet(best->name);
   } catch (const std::exception&) {

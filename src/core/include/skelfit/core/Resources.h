@@ -44,6 +44,11 @@ struct MarkerSetFit {
   int matched = 0;      ///< entries matched by a trial label
   int entries = 0;      ///< entries of the set
   std::string subject;  ///< the subject prefixing the matched labels (MarkerMatch::subject)
+  int labelled = 0;     ///< the trial's labelled markers (not unlabelled points)
+
+  /// Whether the set names enough of the trial to be offered for it: at least three markers and
+  /// a third of the labelled ones (a set naming one "Sternum" of a wheelchair trial's 41 is not).
+  bool namesTheTrial() const { return matched >= 3 && 3 * matched >= labelled; }
 };
 /// The bundled marker set whose entries the labels match most (among equals the one with fewest
 /// entries, then the first by name), or nullopt when there is none or no label matches any.
