@@ -144,7 +144,8 @@ std::optional<Eigen::Vector3d> parentGaugeAxis(const SkeletonTemplate& skeleton,
 /// The offset model of a template. With `freeOffsets`, the articulations get the
 /// parameterisation freeOffsetJoints() gives them, else all are length-only; `symmetric` shares
 /// the parameters of Articulation::symmetricWith pairs. A hinge whose axis `axes` fits is free in
-/// 3-D, which HingePlaneCost holds on the plane normal to the fitted axis.
+/// 3-D but for the parent frame's gauge (parentGaugeAxis): along the bone and along the axis,
+/// which HingePlaneCost holds on the plane normal to the fitted axis.
 OffsetModel offsetModel(const SkeletonTemplate& skeleton, bool symmetric, bool freeOffsets,
                         const std::vector<int>& markersOnSegment,
                         const AxisModel* axes = nullptr);
@@ -160,7 +161,7 @@ OffsetModel offsetModel(const SkeletonTemplate& skeleton, bool symmetric, bool f
 ///    keeps the convention that a hinge's joint is the point of its axis nearest the parent
 ///    joint (its place along the axis is a gauge); the axis itself stays where the template
 ///    puts it in the parent's frame, and the parent frame turns to meet the actor's axis (with
-///    a fitted axis, AxisModel, offsetModel() frees the offset in 3-D instead and
+///    a fitted axis, AxisModel, offsetModel() frees the offset along the axis too and
 ///    HingePlaneCost holds it midway along the fitted axis between the parent and the child
 ///    joint, or on the plane through the parent joint normal to it);
 ///  - a bone to a segment with neither markers nor children (the toes) keeps its length only;
