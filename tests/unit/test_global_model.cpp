@@ -300,4 +300,11 @@ TEST(GlobalModel, TurnsOfAParentFrameItsJointsTakeAreGaugesTheOffsetsLeaveOut) {
   // A knee without a fitted axis: in its plane, on the rest direction's line, its length only.
   EXPECT_EQ(model.free[skeleton.find("LeftLeg")], global::kPlaneOffset);
   EXPECT_EQ(model.terms[skeleton.find("LeftLeg")].size(), 1u);
+  // A hinge about its own bone (a twist joint): a turn about the bone moves no offset, so there
+  // is no gauge to leave out and the hinge keeps its plane.
+  SkeletonTemplate twist = skeleton;
+  twist.articulation(twist.find("LeftLeg")).dofs[0].axis = Eigen::Vector3d(0, -1, 0);
+  EXPECT_FALSE(global::parentGaugeAxis(twist, twist.find("LeftLeg")).has_value());
+  EXPECT_EQ(global::offsetModel(twist, false, true, markers).terms[twist.find("LeftLeg")].size(),
+            2u);
 }

@@ -317,6 +317,10 @@ std::optional<Eigen::Vector3d> parentGaugeAxis(const SkeletonTemplate& skeleton,
       !(last.norm() > 1e-9 && last.normalized().cross(axis.normalized()).norm() < 1e-6)) {
     return std::nullopt;
   }
+  // A turn about the bone itself moves no offset (a twist hinge along its bone): nothing to fix.
+  if (axis.normalized().cross(a.restTranslation).norm() < 1e-6 * a.restTranslation.norm()) {
+    return std::nullopt;
+  }
   return Eigen::Vector3d(axis.normalized());
 }
 
