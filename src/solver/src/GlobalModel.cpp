@@ -359,16 +359,16 @@ OffsetModel offsetModel(const SkeletonTemplate& skeleton, bool symmetric, bool f
       continue;
     }
     const double length = rest.norm();
+    // The parent frame's turn about this joint's first axis, when it is a gauge (the parent's
+    // joint and this joint's first DOF take it; parentGaugeAxis): the offset keeps no component
+    // across the plane of the rest direction and that axis, so that the knee lies straight below
+    // the hip in the thigh's frame as in the template and the rest pose and the angles are the
+    // template's kind. `along` is the rest direction normal to the axis (never zero there).
     const std::optional<Eigen::Vector3d> gauge = parentGaugeAxis(skeleton, i);
+    const Eigen::Vector3d along =
+        gauge ? Eigen::Vector3d((rest - *gauge * gauge->dot(rest)).normalized()) : rest;
     if (model.free[i] == kFreeOffset && gauge) {
-      // The parent frame's turn about this joint's first axis is its gauge (the parent's ball
-      // joint and this joint's first DOF take it): the offset keeps no component across the plane
-      // of the rest direction and that axis (the knee directly below the hip in the thigh's
-      // frame, as in the template, so that the rest pose and the hip's angles are the template's
-      // kind). Free along the bone and along the axis.
-      Eigen::Vector3d along = rest - *gauge * gauge->dot(rest);
-      if (along.norm() < 1e-6 * length) along = gauge->unitOrthogonal();
-      along.normalize();
+      // Free along the bone and along the axis.
       model.terms[i].push_back({model.count++, length * along});
       model.terms[i].push_back({model.count++, length * *gauge});
     } else if (model.free[i] == kFreeOffset) {
@@ -376,20 +376,18 @@ OffsetModel offsetModel(const SkeletonTemplate& skeleton, bool symmetric, bool f
         model.terms[i].push_back({model.count++, length * Eigen::Vector3d::Unit(c)});
       }
     } else if (model.free[i] == kPlaneOffset && gauge) {
-      // In the plane normal to the hinge's axis, without the parent frame's gauge (above): the
-      // hinge's joint on the rest direction's line in that plane, at any distance.
-      Eigen::Vector3d along = rest - *gauge * gauge->dot(rest);
-      if (along.norm() < 1e-6 * length) along = gauge->unitOrthogonal();
-      model.terms[i].push_back({model.count++, length * along.normalized()});
+      // In the plane normal to the hinge's axis, without the gauge: the hinge's joint on the rest
+      // direction's line in that plane, at any distance.
+      model.terms[i].push_back({model.count++, length * along});
     } else if (model.free[i] == kPlaneOffset) {
       // The plane through the parent joint normal to the hinge's axis (in the parent's frame):
       // the rest direction and the direction normal to it and to the axis.
       const Eigen::Vector3d axis = (a.restRotation * a.dofs[0].axis).normalized();
-      Eigen::Vector3d along = rest - axis * axis.dot(rest);
-      if (along.norm() < 1e-6 * length) along = axis.unitOrthogonal();
-      along.normalize();
-      const Eigen::Vector3d across = axis.cross(along).normalized();
-      model.terms[i].push_back({model.count++, length * along});
+      Eigen::Vector3d inPlane = rest - axis * axis.dot(rest);
+      if (inPlane.norm() < 1e-6 * length) inPlane = axis.unitOrthogonal();
+      inPlane.normalize();
+      const Eigen::Vector3d across = axis.cross(inPlane).normalized();
+      model.terms[i].push_back({model.count++, length * inPlane});
       model.terms[i].push_back({model.count++, length * across});
     } else {
       model.terms[i].push_back({model.count++, rest});
