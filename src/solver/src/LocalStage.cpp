@@ -941,9 +941,10 @@ LocalResult runLocalStage(const MarkerTrial& trial, const SkeletonTemplate& skel
     if (shown < labels.size()) names += " and " + std::to_string(labels.size() - shown) + " more";
     return names;
   };
-  const auto points = [](size_t count) {
-    return std::to_string(count) + (count == 1 ? " point" : " points") +
-           " outside the marker set " + (count == 1 ? "is" : "are");
+  // "3 points <which> are" (one: "point ... is").
+  const auto points = [](size_t count, const std::string& which = "outside the marker set") {
+    return std::to_string(count) + (count == 1 ? " point " : " points ") + which +
+           (count == 1 ? " is" : " are");
   };
   if (!byRigidSet.empty()) {
     result.warnings.push_back(
@@ -959,10 +960,10 @@ LocalResult runLocalStage(const MarkerTrial& trial, const SkeletonTemplate& skel
   }
   if (!derived.empty()) {
     result.warnings.push_back(
-        std::to_string(derived.size()) + (derived.size() == 1 ? " point" : " points") + " that " +
-        markerSet.name() + " lists as its protocol's derived points (computed, not markers) " +
-        (derived.size() == 1 ? "is" : "are") + " left out of the fit: " + someOf(derived) +
-        "; a manual association puts one on a segment");
+        points(derived.size(), "that " + markerSet.name() +
+                                   " lists as its protocol's derived points (computed, not "
+                                   "markers)") +
+        " left out of the fit: " + someOf(derived) + "; a manual association puts one on a segment");
   }
   if (!report("partition", 1.0)) return cancelled();
 
