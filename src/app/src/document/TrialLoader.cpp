@@ -58,10 +58,11 @@ std::pair<MarkerSet, std::optional<SkeletonTemplate>> loadMarkerSetWithTemplate(
   return {std::move(markerSet), std::move(skeleton)};
 }
 
-std::optional<MarkerSet> bestBundledMarkerSet(const MarkerTrial& trial) {
-  // The choice `skelfit fit` advises (skelfit::bestBundledMarkerSet), taken when it names enough
-  // of the trial's markers to be the trial's set.
-  const std::optional<MarkerSetFit> best = skelfit::bestBundledMarkerSet(trial.labels());
+namespace {
+
+// The bundled set `skelfit fit` advises (skelfit::bestBundledMarkerSet), taken when it names
+// enough of the trial's markers to be the trial's set.
+std::optional<MarkerSet> offeredMarkerSet(const std::optional<MarkerSetFit>& best) {
   if (!best || !best->namesTheTrial()) return std::nullopt;
   try {
     return loadMarkerSet(best->name);
@@ -71,6 +72,12 @@ std::optional<MarkerSet> bestBundledMarkerSet(const MarkerTrial& trial) {
   }
 }
 
+}  // namespace
+
+std::optional<MarkerSet> bestBundledMarkerSet(const MarkerTrial& trial) {
+  return offeredMarkerSet(skelfit::bestBundledMarkerSet(trial.labels()));
+}
+
 LoadedTrial loadTrialFile(const QString& path) {
   LoadedTrial result;
   result.path = path;
@@ -78,11 +85,11 @@ LoadedTrial loadTrialFile(const QString& path) {
     auto trial =
         std::make_shared<MarkerTrial>(readTrial(std::filesystem::path(path.toStdString())));
     try {
-      result.markerSet = bestBundledMarkerSet(*trial);
+      const std::optional<MarkerSetFit> best = skelfit::bestBundledMarkerSet(trial->labels());
+      result.markerSet = offeredMarkerSet(best);
       if (result.markerSet) {
-        const std::string subject = result.markerSet->match(trial->labels()).subject;
         if (const std::optional<std::filesystem::path> vsk =
-                viconSubjectFileBeside(path.toStdString(), subject)) {
+                viconSubjectFileBeside(path.toStdString(), best->subject)) {
           result.subjectFile = QString::fromStdString(vsk->string());
         }
       }
