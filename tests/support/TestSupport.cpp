@@ -120,6 +120,12 @@ const std::vector<std::string>& limbBoneNames() {
   return names;
 }
 
+const std::vector<std::string>& trunkJointNames() {
+  static const std::vector<std::string> names = {"Spine", "Spine1",       "Neck",
+                                                 "Head",  "LeftShoulder", "RightShoulder"};
+  return names;
+}
+
 const std::vector<std::string>& evaluatedJointNames() {
   static const std::vector<std::string> names = {
       "LeftUpLeg", "RightUpLeg", "LeftLeg",      "RightLeg",     "LeftFoot", "RightFoot",

@@ -47,6 +47,11 @@ double jointTrackRms(const std::vector<std::vector<Eigen::Vector3d>>& joints, in
 /// knees, ankles, gleno-humeral joints, elbows and wrists (the humanoid template's names).
 const std::vector<std::string>& limbBoneNames();
 const std::vector<std::string>& evaluatedJointNames();
+/// The joints of the trunk and the shoulder girdle whose placement the zoo varies or which
+/// follow from it: the lumbar pivot (Spine), the thoracic joint (Spine1), the neck, the head's
+/// joint and the sternoclavicular joints (LeftShoulder, RightShoulder). Fewer markers place
+/// them than the limbs' joints; the accuracy tool reports them beside the evaluated joints.
+const std::vector<std::string>& trunkJointNames();
 
 /// How far one `skelfit fit` output directory lies from another of the same trial (a faulted
 /// trial's fit against the intact one's).

@@ -22,7 +22,9 @@
 // whole fit, the marker residual, how many of the 8 limb bones lie within 2 standard deviations
 // (GlobalResult::boneLengthSd) of the truth, the global stage's time; then a line of means, the
 // mean RMS of each joint over the actors for both stages and, per bone, over how many actors it
-// was within 2 SD.
+// was within 2 SD; then the same per-joint means for the trunk and shoulder-girdle joints
+// (test::trunkJointNames: lumbar, thoracic, neck, head and sternoclavicular joints; nan where the
+// local stage does not estimate one) and the whole fit's mean and worst over all 18 joints.
 // --extended prints that table for template actors too. --noise-only is the preset of 0.2 mm
 // noise, no skin artefact and no gaps (explicit --noise, --artefact, --gaps still override it).
 
@@ -49,21 +51,22 @@ namespace {
 const char* kBoneColumns[] = {"LThigh", "RThigh", "LShank", "RShank",
                               "LUpArm", "RUpArm", "LFore",  "RFore"};
 
-/// Mean and worst (named) of the 12 joints' RMS distances to the truth over the frames where the
-/// joint is known.
+/// Mean and worst (named) of some joints' RMS distances to the truth over the frames where the
+/// joint is known (by default the 12 evaluated joints).
 struct JointFigures {
   double mean = 0.0;
   double worst = 0.0;
   std::string worstName;
-  std::vector<double> rms;  ///< per joint of test::evaluatedJointNames()
+  std::vector<double> rms;  ///< per joint of `names`
 };
 
 JointFigures jointFigures(const std::vector<std::vector<Eigen::Vector3d>>& truth,
                           const std::vector<std::vector<Eigen::Vector3d>>& estimate,
-                          const SkeletonTemplate& skeleton) {
+                          const SkeletonTemplate& skeleton,
+                          const std::vector<std::string>& names = test::evaluatedJointNames()) {
   JointFigures out;
   double sum = 0.0;
-  for (const std::string& name : test::evaluatedJointNames()) {
+  for (const std::string& name : names) {
     const int j = skeleton.find(name);
     double squares = 0.0;
     int frames = 0;
@@ -81,7 +84,7 @@ JointFigures jointFigures(const std::vector<std::vector<Eigen::Vector3d>>& truth
       out.worstName = name;
     }
   }
-  out.mean = sum / test::evaluatedJointNames().size();
+  out.mean = sum / names.size();
   return out;
 }
 
@@ -168,7 +171,11 @@ int main(int argc, char** argv) {
   int actors = 0, within = 0, bonesCounted = 0;
   std::vector<int> withinPerBone(test::limbBoneNames().size(), 0);
   std::vector<double> localPerJoint(test::evaluatedJointNames().size(), 0.0),
-      wholePerJoint(test::evaluatedJointNames().size(), 0.0);
+      wholePerJoint(test::evaluatedJointNames().size(), 0.0),
+      localPerTrunkJoint(test::trunkJointNames().size(), 0.0),
+      wholePerTrunkJoint(test::trunkJointNames().size(), 0.0);
+  // Over the evaluated and the trunk joints together: the whole fit's mean and worst per actor.
+  double sumAllMean = 0.0, sumAllWorst = 0.0;
   double sumBone = 0.0, sumAbsBone = 0.0, sumLocalMean = 0.0, sumLocalWorst = 0.0, sumMean = 0.0,
          sumWorst = 0.0, sumResidual = 0.0;
   for (unsigned seed : seeds) {
@@ -226,6 +233,18 @@ int main(int argc, char** argv) {
         }
       }
       const JointFigures localFigures = jointFigures(gym.truth.joints, localJoints, humanoid);
+      const JointFigures localTrunk =
+          jointFigures(gym.truth.joints, localJoints, humanoid, test::trunkJointNames());
+      const JointFigures wholeTrunk =
+          jointFigures(gym.truth.joints, fittedJoints, fitted, test::trunkJointNames());
+      for (size_t j = 0; j < test::trunkJointNames().size(); ++j) {
+        localPerTrunkJoint[j] += localTrunk.rms[j];
+        wholePerTrunkJoint[j] += wholeTrunk.rms[j];
+      }
+      const double evaluated = static_cast<double>(test::evaluatedJointNames().size());
+      const double trunk = static_cast<double>(test::trunkJointNames().size());
+      sumAllMean += (whole.mean * evaluated + wholeTrunk.mean * trunk) / (evaluated + trunk);
+      sumAllWorst += std::max(whole.worst, wholeTrunk.worst);
       std::printf(" %7.2f %7.2f %7.2f %7.2f %7.2f %7.2f %2d/8 %7.2f  %-12s %s\n", seedBone,
                   localFigures.mean, localFigures.worst, whole.mean, whole.worst, result.rms,
                   seedWithin, globalSeconds, localFigures.worstName.c_str(),
@@ -267,6 +286,16 @@ int main(int argc, char** argv) {
                   localPerJoint[j] / actors, wholePerJoint[j] / actors);
     }
     std::printf("\n");
+    std::printf("trunk and shoulder girdle joints, RMS mean over actors (local / whole fit):");
+    for (size_t j = 0; j < test::trunkJointNames().size(); ++j) {
+      std::printf(" %s %.1f/%.1f", test::trunkJointNames()[j].c_str(),
+                  localPerTrunkJoint[j] / actors, wholePerTrunkJoint[j] / actors);
+    }
+    std::printf("\n");
+    std::printf("all %zu joints (evaluated and trunk), whole fit: mean %.2f mm, worst %.2f mm "
+                "(means over actors)\n",
+                test::evaluatedJointNames().size() + test::trunkJointNames().size(),
+                sumAllMean / actors, sumAllWorst / actors);
     std::printf("within 2 SD per bone:");
     for (size_t b = 0; b < test::limbBoneNames().size(); ++b) {
       std::printf(" %s %d/%d", kBoneColumns[b], withinPerBone[b], actors);
