@@ -442,8 +442,13 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   // d phi); the skeleton holds the current axes (AxisModel::apply).
   // The prior holding a fitted axis's tilts toward the template's, mm per radian per frame: the
   // offsets' prior times the hinge's bone length.
-  // Every prior's weight is multiplied by priorScale (1 until the calibration has measured the
-  // residual; GlobalSettings::priorNoiseMm).
+  // Every prior on the skeleton's shape, its axes and its landmarks has its weight multiplied
+  // by priorScale (1 until the calibration has measured the residual;
+  // GlobalSettings::priorNoiseMm). The per-frame rest prior on the poses (FramePriorCost) keeps
+  // settings.restWeight. Scaled as well, it brought the zoo's noise-only actors' joints from
+  // 0.49 to 0.45 mm (their sternoclavicular joints 2.7 to 2.0 mm), but took those with skin
+  // artefact from 5.11 to 5.14 mm (the worst limb bone 8.81 to 8.87 mm) and Plug-in Gait's
+  // static trial, solved with its walk's skeleton, from 9.83 to 10.06 mm.
   double priorScale = 1.0;
   // lambda_p or lambda_o of shape parameter g, and lambda_m, as the current scale has them.
   auto shapePriorWeight = [&](int g) { return priorScale * priorWeight[g]; };
