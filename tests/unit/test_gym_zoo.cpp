@@ -534,8 +534,12 @@ TEST(GymZoo, ACalibrationWithWeakenedPriorsRunsToConvergence) {
 // Weakened further, to (scale / 0.1)^2 of its share below a tenth, the landmark prior no longer
 // holds a noise-only actor's wrists where the marker set puts its wrist markers relative to
 // them (this zoo actor's sit up to 20 mm off): seed 3's right wrist came out 1.72 mm from the
-// truth, against the local stage's 0.3 mm; 1.08 mm now, and every joint within 1.5 mm.
-TEST(GymZoo, ANoiseOnlyFitKeepsEveryJointWithinAMillimetreAndAHalf) {
+// truth, against the local stage's 0.3 mm; 1.08 mm now, and every limb joint within 1.5 mm. So
+// are the trunk's four joints (lumbar, thoracic, neck, head). The sternoclavicular joints are
+// not: this actor's come out 2.6 and 4.7 mm from the truth, where the local stage, from the
+// acromion markers' spheres alone, puts them 0.5 and 1.0 mm off (the target, max(local + 0.5,
+// 1.5) mm, is not met there; see the README). The bound below holds them where they are now.
+TEST(GymZoo, ANoiseOnlyFitKeepsTheLimbAndTrunkJointsWithinAMillimetreAndAHalf) {
   GymOptions options = zooGymOptions(3);
   makeNoiseOnly(&options);
   const GymTrial gym = generateGym(options);
@@ -547,6 +551,14 @@ TEST(GymZoo, ANoiseOnlyFitKeepsEveryJointWithinAMillimetreAndAHalf) {
     ASSERT_GT(frames, 0) << name;
     std::printf("%s %.2f mm\n", name.c_str(), rms);
     EXPECT_LT(rms, 1.5) << name;
+  }
+  for (const std::string& name : trunkJointNames()) {
+    int frames = 0;
+    const double rms = jointRmsAgainstTruth(whole.fit, gym, name, &frames);
+    ASSERT_GT(frames, 0) << name;
+    std::printf("%s %.2f mm\n", name.c_str(), rms);
+    const bool clavicle = name.find("Shoulder") != std::string::npos;
+    EXPECT_LT(rms, clavicle ? 6.0 : 1.5) << name;
   }
 }
 
