@@ -341,12 +341,22 @@ OffsetModel offsetModel(const SkeletonTemplate& skeleton, bool symmetric, bool f
     const Eigen::Vector3d rest = a.restTranslation;
     if (rest.norm() < 1e-9) continue;
     int shared = -1;
-    if (symmetric && !a.symmetricWith.empty()) {
+    if (!a.symmetricWith.empty()) {
       const int m = skeleton.find(a.symmetricWith);
-      if (m >= 0 && m < i && !model.terms[m].empty() && model.free[m] == model.free[i] &&
-          (!model.free[i] ||
-           (rest - mirror.cwiseProduct(skeleton.articulation(m).restTranslation)).norm() <
-               1e-6 * rest.norm())) {
+      const bool mirrored =
+          m >= 0 && (rest - mirror.cwiseProduct(skeleton.articulation(m).restTranslation)).norm() <
+                        1e-6 * rest.norm();
+      // The root's mirrored length-only pair (the hips) always shares its coefficient, so that
+      // the pelvis origin stays midway between the hip centres: sliding it along their axis,
+      // one hip's offset lengthened as much as the other's shortened and the pelvis's content
+      // moved back, changes no marker, and was left to the priors (a zoo actor's hips came out
+      // 115 and 65 mm from the origin, the truth's both 90).
+      const bool rootPair = m >= 0 && a.parent >= 0 &&
+                            skeleton.articulation(a.parent).parent < 0 &&
+                            skeleton.articulation(m).parent == a.parent && !model.free[i] &&
+                            !model.free[m] && mirrored;
+      if ((symmetric || rootPair) && m >= 0 && m < i && !model.terms[m].empty() &&
+          model.free[m] == model.free[i] && (!model.free[i] || mirrored)) {
         shared = m;
       }
     }

@@ -143,7 +143,9 @@ std::optional<Eigen::Vector3d> parentGaugeAxis(const SkeletonTemplate& skeleton,
 
 /// The offset model of a template. With `freeOffsets`, the articulations get the
 /// parameterisation freeOffsetJoints() gives them, else all are length-only; `symmetric` shares
-/// the parameters of Articulation::symmetricWith pairs. A hinge whose axis `axes` fits is free in
+/// the parameters of Articulation::symmetricWith pairs. The root's length-only mirrored pair
+/// (the hips) shares its coefficient always: the pelvis origin midway between the hip centres
+/// is the pelvis frame's gauge. A hinge whose axis `axes` fits is free in
 /// 3-D but for the parent frame's gauge (parentGaugeAxis): along the bone and along the axis,
 /// which HingePlaneCost holds on the plane normal to the fitted axis.
 OffsetModel offsetModel(const SkeletonTemplate& skeleton, bool symmetric, bool freeOffsets,
