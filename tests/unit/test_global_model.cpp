@@ -114,6 +114,34 @@ TEST(GlobalModel, OffsetModelReproducesAndAppliesOffsets) {
   EXPECT_NEAR(fitted.articulation(left).restTranslation.norm(), length, 1e-9);
 }
 
+// The pelvis origin midway between the hip centres is the pelvis frame's gauge: the hips share
+// one length coefficient whether or not the bones are symmetric, so that no prior chooses where
+// along their axis the origin sits. Not when the template's hips are not mirror images (the
+// origin is not midway there), and no other pair without `symmetric`.
+TEST(GlobalModel, TheHipsShareOneCoefficientSoThePelvisOriginStaysMidway) {
+  SkeletonTemplate skeleton = loadTemplate("humanoid");
+  const std::vector<int> markers(skeleton.articulationCount(), 3);
+  const int left = skeleton.find("LeftUpLeg"), right = skeleton.find("RightUpLeg");
+  for (const bool freeOffsets : {true, false}) {
+    const global::OffsetModel model = global::offsetModel(skeleton, false, freeOffsets, markers);
+    ASSERT_EQ(model.terms[left].size(), 1u);
+    ASSERT_EQ(model.terms[right].size(), 1u);
+    EXPECT_EQ(model.terms[left][0].parameter, model.terms[right][0].parameter);
+    EXPECT_LT((model.terms[right][0].basis - Eigen::Vector3d(-88, 0, 0)).norm(), 1e-9);
+    // One coefficient: the two hips as long as each other, the origin between them.
+    std::vector<double> theta = model.parametersOf(skeleton);
+    theta[model.terms[left][0].parameter] = 1.07;
+    EXPECT_LT((model.offset(skeleton, left, theta.data()) +
+               model.offset(skeleton, right, theta.data())).norm(), 1e-9);
+    // The knees (a symmetric pair below the root's children) keep their own parameters.
+    const int leftKnee = skeleton.find("LeftLeg"), rightKnee = skeleton.find("RightLeg");
+    EXPECT_NE(model.terms[leftKnee][0].parameter, model.terms[rightKnee][0].parameter);
+  }
+  skeleton.articulation(right).restTranslation = Eigen::Vector3d(-80, 0, 0);
+  const global::OffsetModel uneven = global::offsetModel(skeleton, false, true, markers);
+  EXPECT_NE(uneven.terms[left][0].parameter, uneven.terms[right][0].parameter);
+}
+
 TEST(GlobalModel, LandmarkPriorIsZeroWithinItsToleranceAndItsJacobianMatchesNumeric) {
   const SkeletonTemplate skeleton = loadTemplate("humanoid");
   const std::vector<int> markers(skeleton.articulationCount(), 3);
