@@ -1011,7 +1011,6 @@ LocalResult runLocalStage(const MarkerTrial& trial, const SkeletonTemplate& skel
     const int frames = trial.frameCount();
     std::vector<Eigen::Isometry3d> rootGuess(frames, Eigen::Isometry3d::Identity());
     std::vector<std::uint8_t> rootValid(frames, 0);
-    const MarkerMatch match = markerSet.match(trial.labels());
     std::vector<int> rootMarkers;
     std::vector<Eigen::Vector3d> nominal;
     for (int m = 0; m < trial.markerCount(); ++m) {
