@@ -38,6 +38,17 @@ Eigen::Vector3d quaternionLog(Eigen::Quaterniond q) {
   return 2.0 * std::atan2(s, q.w()) * q.vec() / s;
 }
 
+// The mirror partner of the root's child `articulation` when both are the root's children (the
+// hips, whose midpoint and axis are the pelvis frame's origin and lateral axis), else -1.
+int rootSymmetricPartner(const SkeletonTemplate& skeleton, int articulation) {
+  const Articulation& a = skeleton.articulation(articulation);
+  if (a.parent < 0 || skeleton.articulation(a.parent).parent >= 0 || a.symmetricWith.empty()) {
+    return -1;
+  }
+  const int m = skeleton.find(a.symmetricWith);
+  return m >= 0 && skeleton.articulation(m).parent == a.parent ? m : -1;
+}
+
 }  // namespace
 
 PoseLayout::PoseLayout(const SkeletonTemplate& skeleton) {
@@ -281,10 +292,7 @@ std::vector<std::uint8_t> freeOffsetJoints(const SkeletonTemplate& skeleton,
     // A segment with neither markers nor children (the toes): only its length is asked of it.
     if (markersOnSegment[i] == 0 && skeleton.children(i).empty()) continue;
     // The root's symmetric children fix the pelvis frame: origin between them, axis through them.
-    if (parent.parent < 0 && !a.symmetricWith.empty() && skeleton.find(a.symmetricWith) >= 0 &&
-        skeleton.articulation(skeleton.find(a.symmetricWith)).parent == a.parent) {
-      continue;
-    }
+    if (rootSymmetricPartner(skeleton, i) >= 0) continue;
     if (a.dofs.size() == 1) {
       free[i] = kPlaneOffset;  // a hinge: its joint is the axis' point nearest the parent joint
       continue;
@@ -351,10 +359,8 @@ OffsetModel offsetModel(const SkeletonTemplate& skeleton, bool symmetric, bool f
       // one hip's offset lengthened as much as the other's shortened and the pelvis's content
       // moved back, changes no marker, and was left to the priors (a zoo actor's hips came out
       // 115 and 65 mm from the origin, the truth's both 90).
-      const bool rootPair = m >= 0 && a.parent >= 0 &&
-                            skeleton.articulation(a.parent).parent < 0 &&
-                            skeleton.articulation(m).parent == a.parent && !model.free[i] &&
-                            !model.free[m] && mirrored;
+      const bool rootPair = m >= 0 && rootSymmetricPartner(skeleton, i) == m &&
+                            !model.free[i] && !model.free[m] && mirrored;
       if ((symmetric || rootPair) && m >= 0 && m < i && !model.terms[m].empty() &&
           model.free[m] == model.free[i] && (!model.free[i] || mirrored)) {
         shared = m;

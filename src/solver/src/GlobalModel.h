@@ -145,9 +145,9 @@ std::optional<Eigen::Vector3d> parentGaugeAxis(const SkeletonTemplate& skeleton,
 /// parameterisation freeOffsetJoints() gives them, else all are length-only; `symmetric` shares
 /// the parameters of Articulation::symmetricWith pairs. The root's length-only mirrored pair
 /// (the hips) shares its coefficient always: the pelvis origin midway between the hip centres
-/// is the pelvis frame's gauge. A hinge whose axis `axes` fits is free in
-/// 3-D but for the parent frame's gauge (parentGaugeAxis): along the bone and along the axis,
-/// which HingePlaneCost holds on the plane normal to the fitted axis.
+/// is the pelvis frame's gauge. A hinge whose axis `axes` fits is free in 3-D but for the parent
+/// frame's gauge (parentGaugeAxis): along the bone and along the axis, which HingePlaneCost holds
+/// on the plane normal to the fitted axis.
 OffsetModel offsetModel(const SkeletonTemplate& skeleton, bool symmetric, bool freeOffsets,
                         const std::vector<int>& markersOnSegment,
                         const AxisModel* axes = nullptr);
@@ -174,8 +174,8 @@ OffsetModel offsetModel(const SkeletonTemplate& skeleton, bool symmetric, bool f
 /// has that single bone is a gauge too when the parent's joint can take it (a ball joint, or one
 /// whose last DOF has that axis) and the joint's first DOF the reverse: the thigh's about the
 /// knee's axis, the upper arm's about the elbow's flexion axis, the shank's about the ankle's
-/// dorsiflexion axis (the knee's). offsetModel() fixes it explicitly (parentGaugeAxis); what gauge remains (the thorax's
-/// rotation) is held by the offsets' prior toward the template.
+/// dorsiflexion axis (the knee's). offsetModel() fixes it explicitly (parentGaugeAxis); what
+/// gauge remains (the thorax's rotation) is held by the offsets' prior toward the template.
 std::vector<std::uint8_t> freeOffsetJoints(const SkeletonTemplate& skeleton,
                                            const std::vector<int>& markersOnSegment);
 
