@@ -354,9 +354,18 @@ void addGlobalReport(const MarkerTrial& trial, const GlobalSettings& settings,
   int posedFrames = 0;
   for (auto p : result.posed) posedFrames += p;
   const double coverage = trial.frameCount() ? double(posedFrames) / trial.frameCount() : 0.0;
+  // Its precision, the whole fit's: its centre in the parent's frame (null where the prior
+  // rather than the data places it).
   nlohmann::ordered_json joints = nlohmann::ordered_json::object();
   for (const Articulation& a : skeleton.articulations()) {
+    const GlobalResult::JointOffset* offset = nullptr;
+    for (const GlobalResult::JointOffset& joint : result.jointOffsets) {
+      if (joint.name == a.name) offset = &joint;
+    }
     joints[a.name] = {{"coverage", coverage},
+                      {"precision", offset ? finite(offset->precision) : nullptr},
+                      {"precision_statistical",
+                       offset ? finite(offset->precisionStatistical) : nullptr},
                       {"local", local["joints"].contains(a.name)
                                     ? local["joints"][a.name]
                                     : nlohmann::ordered_json(nullptr)}};
@@ -452,26 +461,38 @@ void recordInProject(const MarkerTrial& trial, const ProjectResource<SkeletonTem
 }
 
 // The line printed on success: "fit: stages local+global, 1500 frames, marker residual RMS
-// 2.31 mm, worst joint precision 3.10 mm (LeftKnee), 8.42 s -> DIR".
-std::string summaryLine(bool global, int frames, double residual, const LocalResult& local,
-                        const std::string& out, double seconds) {
-  const JointEstimate* worst = nullptr;
-  for (const JointEstimate& joint : local.joints) {
-    if (joint.estimated() && std::isfinite(joint.precision) &&
-        (worst == nullptr || joint.precision > worst->precision)) {
-      worst = &joint;
+// 2.31 mm, worst joint precision 3.10 mm (LeftKnee), 8.42 s -> DIR". The precision is the
+// stage's that made the skeleton: the whole fit's (GlobalResult::JointOffset::precision) after
+// the global stage, else the local stage's eq. 11.
+std::string summaryLine(const GlobalResult* global, int frames, double residual,
+                        const LocalResult& local, const std::string& out, double seconds) {
+  double worst = -1.0;
+  std::string worstName;
+  const auto consider = [&](const std::string& name, double value) {
+    if (std::isfinite(value) && value > worst) {
+      worst = value;
+      worstName = name;
+    }
+  };
+  if (global != nullptr) {
+    for (const GlobalResult::JointOffset& joint : global->jointOffsets) {
+      consider(joint.name, joint.precision);
+    }
+  } else {
+    for (const JointEstimate& joint : local.joints) {
+      if (joint.estimated()) consider(joint.name, joint.precision);
     }
   }
   char precision[160] = "n/a";
-  if (worst != nullptr) {
-    std::snprintf(precision, sizeof precision, "%.2f mm (%s)", worst->precision,
-                  worst->name.c_str());
+  if (worst >= 0.0) {
+    std::snprintf(precision, sizeof precision, "%.2f mm (%s)", worst, worstName.c_str());
   }
   char line[512];
   std::snprintf(line, sizeof line,
                 "fit: stages %s, %d frames, marker residual RMS %.2f mm, worst joint precision "
                 "%s, %.2f s -> ",
-                global ? "local+global" : "local", frames, residual, precision, seconds);
+                global != nullptr ? "local+global" : "local", frames, residual, precision,
+                seconds);
   return line + out + "\n";
 }
 
@@ -699,7 +720,7 @@ int runFit(const Arguments& arguments) {
                         &global, &markers, &project);
         saveProject(project, options.project);
       }
-      std::cout << summaryLine(true, trial.frameCount(), global.rms, result, options.out,
+      std::cout << summaryLine(&global, trial.frameCount(), global.rms, result, options.out,
                                secondsTaken())
                 << std::flush;
       return kExitOk;
@@ -725,7 +746,7 @@ int runFit(const Arguments& arguments) {
       printError(options.trial + ": no joint could be estimated; skeleton.bvh was not written");
       return kExitFailed;
     }
-    std::cout << summaryLine(false, trial.frameCount(), result.adjustment.rmsResidual, result,
+    std::cout << summaryLine(nullptr, trial.frameCount(), result.adjustment.rmsResidual, result,
                              options.out, secondsTaken())
               << std::flush;
     return kExitOk;

@@ -298,19 +298,25 @@ class SolverTest : public QObject {
                qPrintable(label));
       QCOMPARE(document()->results()->bones.at(name).length, fit->results.bones.at(name).length);
     }
-    // Joints: precision and coverage.
+    // Joints: the whole fit's precision, and its coverage (the share of frames it posed).
     QTableWidget* joints = panel()->jointsTable();
+    int posed = 0;
+    for (std::uint8_t p : global.posed) posed += p != 0;
+    int withPrecision = 0;
     for (const skelfit::JointEstimate& joint : localResult.joints) {
       const QString label = QString::fromStdString(joint.name);
       QVERIFY2(std::abs(tableValue(joints, label, SolverPanel::kJointCoverage) -
-                        100.0 * joint.coverage) < 1e-9,
+                        100.0 * posed / trial.frameCount()) < 1e-9,
                qPrintable(label));
-      if (joint.estimated() && std::isfinite(joint.precision)) {
+      for (const skelfit::GlobalResult::JointOffset& offset : global.jointOffsets) {
+        if (offset.name != joint.name || !std::isfinite(offset.precision)) continue;
         QVERIFY2(std::abs(tableValue(joints, label, SolverPanel::kJointPrecision) -
-                          joint.precision) < 1e-6,
+                          offset.precision) < 1e-6,
                  qPrintable(label));
+        ++withPrecision;
       }
     }
+    QVERIFY(withPrecision >= 12);
     // Residuals per marker.
     QTableWidget* residuals = panel()->markersTable();
     for (size_t k = 0; k < markers.size(); ++k) {

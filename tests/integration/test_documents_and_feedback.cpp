@@ -221,8 +221,14 @@ TEST(Feedback, FitPrintsOneSummaryLineAndNoProgressWhenStderrIsNotATerminal) {
   EXPECT_EQ(result.standardError, "");  // stderr is a pipe here: no progress
   Json report = Json::parse(readFileBytes(std::filesystem::path(out) / "report.json"));
   expectSummary(result.standardOutput, "local+global", report["frames"].get<int>(),
-                report["residuals"]["rms"].get<double>(), worstPrecision(report["local"]["joints"]),
-                out);
+                report["residuals"]["rms"].get<double>(), worstPrecision(report["joints"]), out);
+  // The whole fit's precision, not the local stage's, in the report and in the project.
+  EXPECT_NE(worstPrecision(report["joints"]), worstPrecision(report["local"]["joints"]));
+  const Json saved = Json::parse(readFileBytes(project));
+  for (auto it = report["joints"].begin(); it != report["joints"].end(); ++it) {
+    EXPECT_EQ(saved["results"]["joints"][it.key()]["precision"], it.value()["precision"])
+        << it.key();
+  }
 
   // The local stage alone, quiet: the same line with its stages and residual.
   const std::string localOut = (directory / "local").string();

@@ -169,6 +169,9 @@ int main(int argc, char** argv) {
   double worstBone = 0.0, worstMean = 0.0, worstJoint = 0.0, worstResidual = 0.0;
   // Sums for the extended table's line of means.
   int actors = 0, within = 0, bonesCounted = 0;
+  // Joints (evaluated and trunk) whose RMS error is within twice their precision
+  // (GlobalResult::JointOffset::precision), and those that have one.
+  int jointsWithin = 0, jointsWithPrecision = 0;
   std::vector<int> withinPerBone(test::limbBoneNames().size(), 0);
   std::vector<double> localPerJoint(test::evaluatedJointNames().size(), 0.0),
       wholePerJoint(test::evaluatedJointNames().size(), 0.0),
@@ -245,6 +248,17 @@ int main(int argc, char** argv) {
       const double trunk = static_cast<double>(test::trunkJointNames().size());
       sumAllMean += (whole.mean * evaluated + wholeTrunk.mean * trunk) / (evaluated + trunk);
       sumAllWorst += std::max(whole.worst, wholeTrunk.worst);
+      const auto countWithin = [&](const std::vector<std::string>& names, const JointFigures& f) {
+        for (size_t j = 0; j < names.size(); ++j) {
+          for (const GlobalResult::JointOffset& joint : result.jointOffsets) {
+            if (joint.name != names[j] || !std::isfinite(joint.precision)) continue;
+            ++jointsWithPrecision;
+            if (f.rms[j] <= 2.0 * joint.precision) ++jointsWithin;
+          }
+        }
+      };
+      countWithin(test::evaluatedJointNames(), whole);
+      countWithin(test::trunkJointNames(), wholeTrunk);
       std::printf(" %7.2f %7.2f %7.2f %7.2f %7.2f %7.2f %2d/8 %7.2f  %-12s %s\n", seedBone,
                   localFigures.mean, localFigures.worst, whole.mean, whole.worst, result.rms,
                   seedWithin, globalSeconds, localFigures.worstName.c_str(),
@@ -296,6 +310,9 @@ int main(int argc, char** argv) {
                 "(means over actors)\n",
                 test::evaluatedJointNames().size() + test::trunkJointNames().size(),
                 sumAllMean / actors, sumAllWorst / actors);
+    std::printf("joints within twice their precision: %d/%d (%.0f %%)\n", jointsWithin,
+                jointsWithPrecision,
+                jointsWithPrecision > 0 ? 100.0 * jointsWithin / jointsWithPrecision : 0.0);
     std::printf("within 2 SD per bone:");
     for (size_t b = 0; b < test::limbBoneNames().size(); ++b) {
       std::printf(" %s %d/%d", kBoneColumns[b], withinPerBone[b], actors);

@@ -610,3 +610,38 @@ TEST(GymZoo, BoneStandardDeviationsCoverTheSkinArtefactsBias) {
   EXPECT_GE(withinTotal, 7);
   EXPECT_LE(withinStatistical, 4);
 }
+
+// The joints' precision after the global stage, built as the bones' SD is: on the same actor
+// (12 mm artefact) the whole fit's RMS error of the 12 limb and 6 trunk joints is within twice
+// that precision for 17 of them, within twice its statistical part alone for 14 (measured; over
+// the zoo see the README). Each joint the data place has one, at least its statistical part.
+TEST(GymZoo, JointPrecisionsCoverTheWholeFitsJointError) {
+  const GymTrial gym = generateGym(zooGymOptions(5));
+  const ZooFit whole = fitZooGym(gym, GlobalSettings());
+  ASSERT_TRUE(whole.start.adjustment.done);
+  const GlobalResult& fit = whole.fit;
+  int joints = 0, withinTotal = 0, withinStatistical = 0;
+  std::vector<std::string> names = evaluatedJointNames();
+  for (const std::string& name : trunkJointNames()) names.push_back(name);
+  for (const std::string& name : names) {
+    const GlobalResult::JointOffset* joint = nullptr;
+    for (const GlobalResult::JointOffset& j : fit.jointOffsets) {
+      if (j.name == name) joint = &j;
+    }
+    ASSERT_NE(joint, nullptr) << name;
+    ASSERT_TRUE(std::isfinite(joint->precision)) << name;
+    EXPECT_GE(joint->precision, joint->precisionStatistical) << name;
+    EXPECT_GT(joint->precisionStatistical, 0.0) << name;
+    int frames = 0;
+    const double rms = jointRmsAgainstTruth(fit, gym, name, &frames);
+    ASSERT_GT(frames, 0) << name;
+    std::printf("%s error %.2f mm, precision %.2f mm (statistical %.2f)\n", name.c_str(), rms,
+                joint->precision, joint->precisionStatistical);
+    ++joints;
+    withinTotal += rms <= 2.0 * joint->precision;
+    withinStatistical += rms <= 2.0 * joint->precisionStatistical;
+  }
+  std::printf("within twice the precision: %d of %d (the statistical part alone: %d)\n",
+              withinTotal, joints, withinStatistical);
+  EXPECT_GE(withinTotal, 16);
+}

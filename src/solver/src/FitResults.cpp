@@ -1,6 +1,7 @@
 #include "skelfit/solver/FitResults.h"
 
 #include <cmath>
+#include <limits>
 
 namespace skelfit {
 
@@ -32,6 +33,22 @@ ProjectResults makeProjectResults(const MarkerTrial& trial, const LocalResult& l
     }
     record.hinge = j.hinge;
     results.joints[j.name] = record;
+  }
+  // After the global stage, a joint's precision is the whole fit's (none where the prior places
+  // it) and its coverage the share of frames the fit posed; the spread and arc stay the local
+  // estimate's.
+  if (global) {
+    int posed = 0;
+    for (std::uint8_t p : global->posed) posed += p != 0;
+    const double coverage =
+        trial.frameCount() > 0 ? static_cast<double>(posed) / trial.frameCount() : 0.0;
+    for (auto& [name, record] : results.joints) {
+      record.precision = std::numeric_limits<double>::quiet_NaN();
+      for (const GlobalResult::JointOffset& joint : global->jointOffsets) {
+        if (joint.name == name) record.precision = joint.precision;
+      }
+      record.coverage = coverage;
+    }
   }
   if (global && markers) {
     results.residualRms = global->rms;

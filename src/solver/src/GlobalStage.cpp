@@ -966,6 +966,9 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   // parameter, the share of its information that comes from its prior.
   const auto startCovariance = Clock::now();
   std::vector<double> priorShare(std::max(groupCount, 1), 1.0);
+  // Per articulation: the statistical variance of its centre in the parent's frame, mm^2 (the
+  // trace of its 3x3 covariance; NaN without one).
+  std::vector<double> jointVarianceStatistical(n, std::numeric_limits<double>::quiet_NaN());
   // The shared unknowns: theta, then phi, then the markers' positions (3 each, from markerBase).
   const int axisCount = axes.count;
   const int markerBase = groupCount + axisCount;
@@ -1084,6 +1087,27 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
           gradient.dot(sandwich.topLeftCorner(groupCount, groupCount) * gradient);
       result.boneLengthSdStatistical[skeleton.articulation(a.parent).name + "-" + a.name] =
           std::sqrt(std::max({0.0, noise, spread}));
+      // The joint's centre relative to its parent segment's markers, t_j(theta) - mean_k m_k
+      // in the parent's frame (t_j alone when no marker of the parent was seen): a shift of the
+      // parent's origin that moves its markers and its child offsets together leaves it alone.
+      // d = J d(theta, m), its variance the trace of J C J^T.
+      std::vector<int> parentMarkers;
+      for (int m = 0; m < markerCount; ++m) {
+        if (markers[m].segment == a.parent && result.markerLocal[m].allFinite() &&
+            reduced(markerBase + 3 * m, markerBase + 3 * m) != 1.0) {
+          parentMarkers.push_back(m);
+        }
+      }
+      Eigen::MatrixXd jacobian = Eigen::MatrixXd::Zero(3, shared);
+      for (const auto& term : offsets.terms[i]) jacobian.col(term.parameter) += term.basis;
+      for (int m : parentMarkers) {
+        jacobian.block<3, 3>(0, markerBase + 3 * m) -=
+            Eigen::Matrix3d::Identity() / static_cast<double>(parentMarkers.size());
+      }
+      const auto variance3 = [&](const Eigen::MatrixXd& c) {
+        return (jacobian * c * jacobian.transpose()).trace();
+      };
+      jointVarianceStatistical[i] = std::max({0.0, variance3(covariance), variance3(sandwich)});
     }
   }
 
@@ -1356,25 +1380,25 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
                           &result.markerRms, &result.frameRms, &result.rms);
   // Bone uncertainty: the statistical part and the skin artefact's, kappa times the residual RMS
   // of the markers on the bone's segment, its parent and its child (the two joints' segments).
+  const auto artefactSd = [&](int child) {
+    if (child < 0 || !(settings.artefactSdFactor > 0.0)) return 0.0;
+    const int segment = skeleton.articulation(child).parent;
+    const int grand = segment >= 0 ? skeleton.articulation(segment).parent : -1;
+    double sum = 0.0;
+    int count = 0;
+    for (int k = 0; k < markerCount; ++k) {
+      const int s = markers[k].segment;
+      if ((s == segment || s == child || (grand >= 0 && s == grand)) &&
+          std::isfinite(result.markerRms[k])) {
+        sum += result.markerRms[k] * result.markerRms[k];
+        ++count;
+      }
+    }
+    return count > 0 ? settings.artefactSdFactor * std::sqrt(sum / count) : 0.0;
+  };
   for (const auto& [name, statistical] : result.boneLengthSdStatistical) {
     const int child = skeleton.find(name.substr(name.find('-') + 1));
-    double artefact = 0.0;
-    if (child >= 0 && settings.artefactSdFactor > 0.0) {
-      const int segment = skeleton.articulation(child).parent;
-      const int grand = segment >= 0 ? skeleton.articulation(segment).parent : -1;
-      double sum = 0.0;
-      int count = 0;
-      for (int k = 0; k < markerCount; ++k) {
-        const int s = markers[k].segment;
-        if ((s == segment || s == child || (grand >= 0 && s == grand)) &&
-            std::isfinite(result.markerRms[k])) {
-          sum += result.markerRms[k] * result.markerRms[k];
-          ++count;
-        }
-      }
-      if (count > 0) artefact = settings.artefactSdFactor * std::sqrt(sum / count);
-    }
-    result.boneLengthSd[name] = std::hypot(statistical, artefact);
+    result.boneLengthSd[name] = std::hypot(statistical, artefactSd(child));
   }
   // Per joint: the fitted offset beside the template's.
   for (int i = 0; i < n; ++i) {
@@ -1399,6 +1423,13 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     }
     for (const auto& term : offsets.terms[i]) joint.priorShare += priorShare[term.parameter];
     joint.priorShare /= static_cast<double>(offsets.terms[i].size());
+    // Its precision, as the bone's SD: the statistical part and the skin artefact's (the same
+    // markers as the bone's), unless the prior rather than the data places it.
+    if (std::isfinite(jointVarianceStatistical[i]) && joint.priorShare < kDataPlacedShare) {
+      const double artefact = artefactSd(i);
+      joint.precisionStatistical = std::sqrt(jointVarianceStatistical[i]);
+      joint.precision = std::sqrt(jointVarianceStatistical[i] + artefact * artefact);
+    }
     result.jointOffsets.push_back(joint);
   }
   // Per landmark: how far from the marker set's nominal spot relative to its joint it ended.

@@ -146,7 +146,8 @@ SolverSettingsPanel::SolverSettingsPanel(QWidget* parent) : QWidget(parent) {
        1000.0, 1, [](SolverSettings& s) -> double& { return s.quality.markerRmsCheckMm; },
        [](SolverSettings& s) -> double& { return s.quality.markerRmsBadMm; });
   pair("precisionCheckMm", "precisionBadMm", tr("Worst joint precision (mm)"),
-       tr("The largest precision (eq. 11) of the fitted joints but the shoulder girdle's"),
+       tr("The largest precision of the fitted joints but the shoulder girdle's (the whole "
+          "fit's, or eq. 11 after the local stage alone)"),
        1000.0, 1, [](SolverSettings& s) -> double& { return s.quality.precisionCheckMm; },
        [](SolverSettings& s) -> double& { return s.quality.precisionBadMm; });
   pair("shoulderPrecisionCheckMm", "shoulderPrecisionBadMm", tr("Worst shoulder precision (mm)"),

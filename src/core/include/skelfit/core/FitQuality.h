@@ -6,11 +6,12 @@
 //
 // A fit is judged by
 //   - the marker residual RMS (global stage; after the local stage only, the joint RMS),
-//   - the worst joint precision (eq. 11) and the lowest joint coverage of the joints fitted (a
-//     joint without a precision was not estimated: the template placed it); the joints of the
+//   - the worst joint precision (the whole fit's after the global stage, eq. 11 after the local
+//     stage alone) and the lowest joint coverage of the joints fitted (a joint without a
+//     precision was not estimated: the template or the prior placed it); the joints of the
 //     shoulder girdle (isShoulderGirdleJoint) have limits of their own: on realistic generated
-//     gyms (0.5 mm noise, 12 mm skin artefact) their precision is 30-56 mm in fits whose marker
-//     RMS is 2 mm, while the other joints stay below 25 mm,
+//     gyms (0.5 mm noise, 12 mm skin artefact) their eq. 11 precision is 30-56 mm in fits whose
+//     marker RMS is 2 mm, while the other joints stay below 25 mm,
 //   - each bone's length against the template's: the ratio length / template length, relative
 //     to the median ratio of all bones (the actor may be taller than the template, but one bone
 //     twice as long as the others is wrong),

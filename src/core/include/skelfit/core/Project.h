@@ -129,7 +129,9 @@ struct BoneLengthRecord {
 
 /// Figures of one joint from the fit. NaN where unknown (written as null).
 struct JointRecord {
-  double precision = std::numeric_limits<double>::quiet_NaN();   ///< eq. 11, mm
+  /// mm: the local stage's eq. 11, or after the global stage the whole fit's (its centre in the
+  /// parent's frame; NaN where the prior places it)
+  double precision = std::numeric_limits<double>::quiet_NaN();
   double coverage = std::numeric_limits<double>::quiet_NaN();    ///< share of frames, 0..1
   double rmsSpread = std::numeric_limits<double>::quiet_NaN();   ///< mm
   double arcDegrees = std::numeric_limits<double>::quiet_NaN();  ///< widest arc of its fits

@@ -218,6 +218,10 @@ struct GlobalMarker {
 /// and the current cost. Return false to cancel.
 using GlobalProgress = std::function<bool(const std::string& stage, double fraction, double cost)>;
 
+/// A joint whose offset draws at least this share of its information from the prior toward the
+/// template is placed by the prior, not by the data: it has no precision.
+inline constexpr double kDataPlacedShare = 0.5;
+
 /// Everything the global stage produces.
 struct GlobalResult {
   bool cancelled = false;
@@ -253,6 +257,13 @@ struct GlobalResult {
     /// A hinge with a fitted axis: the angle between its fitted axis and the template's, degrees
     /// (NaN when the axis is the template's).
     double axisTiltDegrees = std::numeric_limits<double>::quiet_NaN();
+    /// How precisely the fit places the joint's centre in its parent's frame, mm: the RMS over
+    /// the three axes together, sqrt(trace of its covariance + artefact^2), from the larger of
+    /// the residual-noise covariance and the sandwich and the skin artefact's part as the bone's
+    /// (boneLengthSd). NaN when the prior rather than the data places it (priorShare at least
+    /// kDataPlacedShare).
+    double precision = std::numeric_limits<double>::quiet_NaN();
+    double precisionStatistical = std::numeric_limits<double>::quiet_NaN();  ///< without artefact
   };
   std::vector<JointOffset> jointOffsets;
   /// Per anatomical landmark (a marker the landmark prior holds): how far the fit put it from
