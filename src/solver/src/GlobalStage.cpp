@@ -689,13 +689,21 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   // made one femur 323 mm long and the other 497 mm, and 535 mm with a few hundred samples less),
   // and the prior would carry that into the objective itself, so that the fit's result depended
   // on its start through the prior and not only through the basin.
+  // A landmark as near one of a mirrored pair of child joints as the other (within
+  // kLandmarkTieMm on the template: a midline marker between the sternoclavicular joints, the
+  // jugular notch's or the sternum's) is placed from both: from the first alone, the other
+  // joint of the pair would be held by nothing but the weak offset prior (HDM05 bd's right
+  // sternoclavicular joint settled 177 mm below the left one).
   struct LandmarkPrior {
+    int marker = -1;                                     // the model marker k
     std::vector<global::OffsetModel::Term> jointTerms;  // empty: the segment's origin
     Eigen::Vector3d nominal;                             // relative to the joint
     int joint = -1;                                      // the articulation of that joint
   };
+  constexpr double kLandmarkTieMm = 1.0;
   const double actorScale = medianScale > 0 ? medianScale : 1.0;
-  std::vector<std::optional<LandmarkPrior>> landmarkPrior(markerCount);
+  std::vector<LandmarkPrior> landmarkPriors;
+  std::vector<std::uint8_t> landmarkPrior(markerCount, 0);  // per marker: has a prior
   for (int k = 0; k < markerCount; ++k) {
     if (!markers[k].nominal || !markers[k].landmark) continue;
     const int s = markers[k].segment;
@@ -703,22 +711,34 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     // coefficient of the segment's bone).
     const double from = initial.articulation(scaleOf[s]).lengthScale;
     const Eigen::Vector3d placed = *markers[k].nominal / (from > 0 ? from : 1.0);
-    LandmarkPrior prior{{}, actorScale * placed, s};
+    LandmarkPrior prior{k, {}, actorScale * placed, s};
     double nearest = placed.norm();
+    const auto childPrior = [&](int child) {
+      const Eigen::Vector3d joint = initial.articulation(child).restTranslation;
+      return LandmarkPrior{k, offsets.terms[child], actorScale * (placed - joint), child};
+    };
     for (int child : skeleton.children(s)) {
       if (offsets.terms[child].empty()) continue;
       const Eigen::Vector3d joint = initial.articulation(child).restTranslation;
       if ((placed - joint).norm() < nearest) {
         nearest = (placed - joint).norm();
-        prior = LandmarkPrior{offsets.terms[child], actorScale * (placed - joint), child};
+        prior = childPrior(child);
       }
     }
-    landmarkPrior[k] = prior;
+    landmarkPriors.push_back(prior);
+    landmarkPrior[k] = 1;
+    if (prior.joint == s) continue;
+    const int mirror = skeleton.find(skeleton.articulation(prior.joint).symmetricWith);
+    if (mirror >= 0 && mirror != prior.joint && skeleton.articulation(mirror).parent == s &&
+        !offsets.terms[mirror].empty() &&
+        (placed - initial.articulation(mirror).restTranslation).norm() <=
+            nearest + kLandmarkTieMm) {
+      landmarkPriors.push_back(childPrior(mirror));
+    }
   }
-  auto landmarkCost = [&](int k, double lambda) {
-    return new global::LandmarkPriorCost(groupCount, landmarkPrior[k]->jointTerms,
-                                         landmarkPrior[k]->nominal, settings.landmarkToleranceMm,
-                                         lambda);
+  auto landmarkCost = [&](const LandmarkPrior& prior, double lambda) {
+    return new global::LandmarkPriorCost(groupCount, prior.jointTerms, prior.nominal,
+                                         settings.landmarkToleranceMm, lambda);
   };
   // Landmark k's prior (weight lambda) at the shape `theta` and its position m: its residual and
   // Jacobians (3 x groupCount and 3 x 3), for the covariance's and the polish's rows.
@@ -727,10 +747,11 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     Eigen::Matrix<double, 3, Eigen::Dynamic, Eigen::RowMajor> dTheta;
     Eigen::Matrix<double, 3, 3, Eigen::RowMajor> dLocal;
   };
-  auto linearisedLandmark = [&](int k, double lambda, const double* theta, const double* m) {
+  auto linearisedLandmark = [&](const LandmarkPrior& prior, double lambda, const double* theta,
+                                const double* m) {
     LandmarkLinearised out;
     out.dTheta.resize(3, groupCount);
-    std::unique_ptr<global::LandmarkPriorCost> cost(landmarkCost(k, lambda));
+    std::unique_ptr<global::LandmarkPriorCost> cost(landmarkCost(prior, lambda));
     const double* parameters[2] = {theta, m};
     double* jacobians[2] = {out.dTheta.data(), out.dLocal.data()};
     cost->Evaluate(parameters, out.residual.data(), jacobians);
@@ -879,9 +900,11 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
       // The landmark priors, as in the polish (lambda_m^2 per frame).
       if (settings.markerPriorWeight > 0.0) {
         const double w = landmarkPriorWeight() * std::sqrt(double(calibration.size()));
-        for (int k = 0; k < markerCount; ++k) {
-          if (!landmarkPrior[k] || !problem.HasParameterBlock(&local[k * 3])) continue;
-          problem.AddResidualBlock(landmarkCost(k, w), nullptr, {scales.data(), &local[k * 3]});
+        for (const LandmarkPrior& prior : landmarkPriors) {
+          const int k = prior.marker;
+          if (!problem.HasParameterBlock(&local[k * 3])) continue;
+          problem.AddResidualBlock(landmarkCost(prior, w), nullptr,
+                                   {scales.data(), &local[k * 3]});
         }
       }
       // The shared blocks each in a group of its own: Ceres orders the blocks of one group by
@@ -1038,9 +1061,10 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     // The landmark priors' rows where they are active (the calibration's weights).
     if (settings.markerPriorWeight > 0.0) {
       const double w = landmarkPriorWeight() * std::sqrt(double(calibration.size()));
-      for (int k = 0; k < markerCount; ++k) {
-        if (!landmarkPrior[k] || !result.markerLocal[k].allFinite()) continue;
-        const LandmarkLinearised l = linearisedLandmark(k, w, scales.data(), &local[k * 3]);
+      for (const LandmarkPrior& prior : landmarkPriors) {
+        const int k = prior.marker;
+        if (!result.markerLocal[k].allFinite()) continue;
+        const LandmarkLinearised l = linearisedLandmark(prior, w, scales.data(), &local[k * 3]);
         for (int r = 0; r < 3; ++r) {
           Eigen::VectorXd row = Eigen::VectorXd::Zero(shared);
           row.head(groupCount) = l.dTheta.row(r).transpose();
@@ -1316,13 +1340,14 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     // current p0 = (theta, m_k), so its rows J and target J p0 - r0.
     if (settings.markerPriorWeight > 0.0) {
       const double w2 = std::pow(landmarkPriorWeight(), 2) * posedFrames;
-      for (int k = 0; k < markerCount; ++k) {
-        if (!landmarkPrior[k] || models[k].model != TargetModel::kFixed ||
-            !result.markerLocal[k].allFinite() || models[k].weight <= 0) {
+      for (const LandmarkPrior& prior : landmarkPriors) {
+        const int k = prior.marker;
+        if (models[k].model != TargetModel::kFixed || !result.markerLocal[k].allFinite() ||
+            models[k].weight <= 0) {
           continue;
         }
         const LandmarkLinearised l =
-            linearisedLandmark(k, 1.0, scales.data(), result.markerLocal[k].data());
+            linearisedLandmark(prior, 1.0, scales.data(), result.markerLocal[k].data());
         if (l.residual.isZero(0.0)) continue;  // inside its tolerance
         for (int r = 0; r < 3; ++r) {
           Eigen::VectorXd row = Eigen::VectorXd::Zero(shared);
@@ -1432,14 +1457,22 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     }
     result.jointOffsets.push_back(joint);
   }
-  // Per landmark: how far from the marker set's nominal spot relative to its joint it ended.
+  // Per landmark: how far from the marker set's nominal spot relative to its joint it ended
+  // (placed from two joints: the farther).
   for (int k = 0; k < markerCount; ++k) {
     if (!landmarkPrior[k] || !result.markerLocal[k].allFinite()) continue;
-    std::unique_ptr<global::LandmarkPriorCost> cost(landmarkCost(k, 1.0));
     GlobalResult::Landmark landmark;
     landmark.label = trial.labels()[markers[k].trialMarker];
-    landmark.joint = skeleton.articulation(landmarkPrior[k]->joint).name;
-    landmark.distanceMm = cost->excess(scales.data(), result.markerLocal[k].data()).norm();
+    landmark.distanceMm = -1.0;
+    for (const LandmarkPrior& prior : landmarkPriors) {
+      if (prior.marker != k) continue;
+      std::unique_ptr<global::LandmarkPriorCost> cost(landmarkCost(prior, 1.0));
+      const double distance = cost->excess(scales.data(), result.markerLocal[k].data()).norm();
+      if (distance > landmark.distanceMm) {
+        landmark.distanceMm = distance;
+        landmark.joint = skeleton.articulation(prior.joint).name;
+      }
+    }
     landmark.beyondMm = std::max(0.0, landmark.distanceMm - settings.landmarkToleranceMm);
     result.landmarks.push_back(landmark);
   }
