@@ -306,6 +306,38 @@ TEST(RealActors, Hdm05FitStaysWithinTodaysDistanceOfTheAsf) {
   EXPECT_LE(result.rms, 8.5);
 }
 
+// cmu41's CLAV and STRN sit midway between the sternoclavicular joints, and the landmark prior
+// holds them relative to both. Held from the left joint alone, the right one, which nothing else
+// pins on this trial, settled 132 mm below the left (the clavicles 231 and 112 mm from the
+// thorax's origin, the fit judged bad for their asymmetry); now they are at one level, 213 and
+// 221 mm from it.
+TEST(RealActors, Hdm05SternoclavicularJointsSitAtOneLevel) {
+  const Hdm05Cut& cut = hdm05Cut();
+  ASSERT_TRUE(cut.local.adjustment.done);
+  GlobalSettings global;
+  global.threads = 2;
+  const GlobalResult result = runGlobalStage(cut.trial, cut.local, cut.cmu41, global);
+  const Articulation& left = result.skeleton.articulation(result.skeleton.find("LeftShoulder"));
+  const Articulation& right = result.skeleton.articulation(result.skeleton.find("RightShoulder"));
+  const Eigen::Vector3d l = left.lengthScale * left.restTranslation;
+  const Eigen::Vector3d r = right.lengthScale * right.restTranslation;
+  std::printf("sternoclavicular joints in the thorax: (%.1f, %.1f, %.1f) and (%.1f, %.1f, %.1f)\n",
+              l.x(), l.y(), l.z(), r.x(), r.y(), r.z());
+  EXPECT_LT(std::abs(l.y() - r.y()), 20.0);  // the template's up
+  EXPECT_GT(l.x(), r.x());                    // each on its own side
+  EXPECT_LT(std::abs(l.norm() - r.norm()) / (0.5 * (l.norm() + r.norm())), 0.1);
+  int midline = 0;
+  for (const GlobalResult::Landmark& landmark : result.landmarks) {
+    const std::string& label = landmark.label;
+    if (label.size() >= 4 && (label.compare(label.size() - 4, 4, "CLAV") == 0 ||
+                              label.compare(label.size() - 4, 4, "STRN") == 0)) {
+      EXPECT_LT(landmark.distanceMm, 30.0) << label << " from " << landmark.joint;
+      ++midline;
+    }
+  }
+  EXPECT_EQ(midline, 2);
+}
+
 // The calibration reaches its minimum within its default 10 iterations on a real actor whose
 // landmarks sit far from the marker set's nominal spots: with the landmark prior's residual its
 // length |v| - tolerance rather than the vector, Gauss-Newton took every sideways move of a
