@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <regex>
 #include <cstdio>
 #include <cstdlib>
 #include <map>
@@ -211,6 +212,41 @@ TEST(LocalStage, PointsOutsideTheMarkerSetAreNamedAndModelOutputsLeftOut) {
   EXPECT_EQ(leftOut, 1);
   EXPECT_FALSE(localSettingsFromJson(localSettingsToJson(markersOnly), "test").fitExtras);
   EXPECT_TRUE(localSettingsFromJson("{}", "test").fitExtras);
+}
+
+// The local stage's warnings about its joints and bones say that they are its own (a global
+// stage run after it refits both), with its limits written as given.
+TEST(LocalStage, JointAndBoneWarningsNameTheLocalStageAndItsLimits) {
+  GymOptions options;
+  options.seed = 11;
+  options.durationSeconds = 8.0;
+  options.noiseMm = 0.2;
+  const GymTrial gym = generateGym(options);
+  LocalSettings settings = testSettings();
+  settings.maxPrecisionMm = 0.01;  // every fitted joint is worse than that
+  settings.adjustment.minScale = 0.5;
+  settings.adjustment.maxScale = 1.01;  // some of the actor's bones are longer than that
+  const LocalResult result =
+      runLocalStage(gym.trial, loadTemplate("humanoid"), loadMarkerSet("cmu41"), settings);
+  ASSERT_TRUE(result.adjustment.done);
+  ASSERT_FALSE(result.adjustment.clamped.empty());
+  int precision = 0, clamped = 0;
+  const std::regex precisionLine(
+      R"(local stage: joint [A-Za-z]+: precision [0-9.]+ mm \(eq\. 11\) is worse than 0\.01 mm; )"
+      R"(exercise it over a wider range)");
+  const std::regex clampedLine(
+      R"(local stage: bone [A-Za-z0-9]+-[A-Za-z0-9]+: its fitted length is implausible for the )"
+      R"(template and was clamped to the range 0\.5 to 1\.01 times the template length)");
+  for (const std::string& warning : result.warnings) {
+    precision += std::regex_match(warning, precisionLine);
+    clamped += std::regex_match(warning, clampedLine);
+    if (warning.find("precision") != std::string::npos ||
+        warning.find("clamped") != std::string::npos) {
+      EXPECT_EQ(warning.rfind("local stage: ", 0), 0u) << warning;
+    }
+  }
+  EXPECT_GE(precision, 10);
+  EXPECT_EQ(clamped, static_cast<int>(result.adjustment.clamped.size()));
 }
 
 TEST(LocalStage, PartitionOfACleanGymRecoversSegmentGroups) {

@@ -747,12 +747,13 @@ void jointWarnings(const std::vector<JointEstimate>& joints, const LocalSettings
       std::ostringstream out;
       out.precision(3);
       if (j.arcDegrees < settings.minArcDegrees) {
-        out << "joint " << j.name << ": the gym moves it over only " << j.arcDegrees
+        out << "local stage: joint " << j.name << ": the gym moves it over only " << j.arcDegrees
             << " degrees (< " << settings.minArcDegrees << "); its centre cannot be trusted";
         warnings->push_back(out.str());
       } else if (j.precision > settings.maxPrecisionMm) {
-        out << "joint " << j.name << ": precision " << j.precision << " mm (eq. 11) is worse than "
-            << settings.maxPrecisionMm << " mm; exercise it over a wider range";
+        out << "local stage: joint " << j.name << ": precision " << j.precision
+            << " mm (eq. 11) is worse than " << settings.maxPrecisionMm
+            << " mm; exercise it over a wider range";
         warnings->push_back(out.str());
       }
     }
@@ -1054,21 +1055,21 @@ LocalResult runLocalStage(const MarkerTrial& trial, const SkeletonTemplate& skel
                         fitted.articulation(bone.child).restTranslation.norm();
       }
       for (int a : result.adjustment.unconstrained) {
-        result.warnings.push_back("bone " +
+        result.warnings.push_back("local stage: bone " +
                                   skeleton.articulation(skeleton.articulation(a).parent).name +
                                   "-" + skeleton.articulation(a).name +
                                   ": no estimated joint constrains it; scaled by the median "
                                   "coefficient");
       }
       for (int a : result.adjustment.clamped) {
-        result.warnings.push_back("bone " +
-                                  skeleton.articulation(skeleton.articulation(a).parent).name +
-                                  "-" + skeleton.articulation(a).name +
-                                  ": its fitted length is implausible for the template and was "
-                                  "clamped to " +
-                                  std::to_string(settings.adjustment.minScale) + ".." +
-                                  std::to_string(settings.adjustment.maxScale) +
-                                  " times the template length");
+        std::ostringstream text;
+        text << "local stage: bone "
+             << skeleton.articulation(skeleton.articulation(a).parent).name << "-"
+             << skeleton.articulation(a).name
+             << ": its fitted length is implausible for the template and was clamped to the range "
+             << settings.adjustment.minScale << " to " << settings.adjustment.maxScale
+             << " times the template length";
+        result.warnings.push_back(text.str());
       }
     }
     result.timings.emplace_back("adjustment", secondsSince(start));
