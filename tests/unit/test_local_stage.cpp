@@ -112,6 +112,16 @@ LocalSettings testSettings() {
   return settings;
 }
 
+// The generator's gym of `seed` over `seconds` with 0.2 mm noise (skin artefact and gaps as
+// the generator's defaults).
+GymTrial lowNoiseGym(unsigned seed, double seconds) {
+  GymOptions options;
+  options.seed = seed;
+  options.durationSeconds = seconds;
+  options.noiseMm = 0.2;
+  return generateGym(options);
+}
+
 TEST(LocalStage, NoiseOnlyGymRecoversJointCentresAndBones) {
   GymOptions options;
   options.seed = 11;
@@ -217,11 +227,7 @@ TEST(LocalStage, PointsOutsideTheMarkerSetAreNamedAndModelOutputsLeftOut) {
 // The local stage's warnings about its joints and bones say that they are its own (a global
 // stage run after it refits both), with its limits written as given.
 TEST(LocalStage, JointAndBoneWarningsNameTheLocalStageAndItsLimits) {
-  GymOptions options;
-  options.seed = 11;
-  options.durationSeconds = 8.0;
-  options.noiseMm = 0.2;
-  const GymTrial gym = generateGym(options);
+  const GymTrial gym = lowNoiseGym(11, 8.0);
   LocalSettings settings = testSettings();
   settings.maxPrecisionMm = 0.01;  // every fitted joint is worse than that
   settings.adjustment.minScale = 0.5;
@@ -250,11 +256,7 @@ TEST(LocalStage, JointAndBoneWarningsNameTheLocalStageAndItsLimits) {
 }
 
 TEST(LocalStage, PartitionOfACleanGymRecoversSegmentGroups) {
-  GymOptions options;
-  options.seed = 13;
-  options.durationSeconds = 12.0;
-  options.noiseMm = 0.2;
-  const GymTrial gym = generateGym(options);
+  const GymTrial gym = lowNoiseGym(13, 12.0);
   const SpreadMatrix spreads = computeSpreadMatrix(gym.trial);
   const PartitionResult partition = partitionMarkers(spreads, 4.0);
   // Every segment's markers lie together in one maximal set (a marker on a joint axis, like the
