@@ -6,6 +6,7 @@
 
 #include "skelfit/core/Error.h"
 #include "skelfit/core/FitQuality.h"
+#include "skelfit/core/Resources.h"
 
 using namespace skelfit;
 
@@ -51,4 +52,40 @@ TEST(FitQuality, ThresholdsReadBackAndWrongOnesAreRefusedNamingTheField) {
   EXPECT_EQ(refusal(R"({"coverageBad": -1})"),
             "p.skelfit: solver.quality: coverageBad must be a finite number >= 0");
   EXPECT_EQ(refusal("[1]"), "p.skelfit: solver.quality: not a JSON object");
+}
+
+// The most asymmetric pair of a bad fit decides the advice: a shoulder girdle's pair (the split
+// between clavicle and upper arm, which a gym that hardly moves the shoulders leaves to chance)
+// asks for the shoulders to be exercised; a limb's asks for the template and the partition.
+TEST(FitQuality, TheAdviceForAnAsymmetricPairFollowsItsPartOfTheBody) {
+  const SkeletonTemplate nominal = loadTemplate("humanoid");
+  ProjectResults results;
+  results.stage = "global";
+  results.residualRms = 1.5;
+  for (const Articulation& a : nominal.articulations()) {
+    if (a.parent < 0 || a.restTranslation.norm() < 1.0) continue;
+    results.bones[nominal.articulation(a.parent).name + "-" + a.name].length =
+        1.1 * a.restTranslation.norm();  // an actor 10 % taller than the template
+  }
+  const QualityThresholds limits;
+  ASSERT_EQ(judgeFit(results, &nominal, limits).quality, Quality::kGood);
+  for (const std::string& bone : {std::string("LeftShoulder-LeftArm"),
+                                  std::string("LeftForeArm-LeftHand")}) {
+    ProjectResults asymmetric = results;
+    ASSERT_TRUE(asymmetric.bones.count(bone)) << bone;
+    asymmetric.bones[bone].length *= 1.3;  // 26 % longer than its mirror, 30 % off proportions
+    const QualityAssessment assessed = judgeFit(asymmetric, &nominal, limits);
+    EXPECT_EQ(assessed.quality, Quality::kBad) << bone;
+    ASSERT_EQ(assessed.reasons.size(), 1u) << bone;
+    const bool shoulder = bone.rfind("LeftShoulder", 0) == 0;
+    EXPECT_EQ(assessed.reasons[0],
+              std::string("bones ") + (shoulder ? "LeftArm/RightArm" : "LeftHand/RightHand") +
+                  " asymmetric by 26 % (bad above 25 %)");
+    EXPECT_EQ(assessed.advice,
+              shoulder ? "What to do: the shoulder girdle is placed by how far the gym moves the "
+                         "shoulders: re-capture it with shrugs and arm circles, or check the "
+                         "acromion markers."
+                       : "What to do: check the template matches the actor and the partition's "
+                         "sets are associated with the right segments.");
+  }
 }

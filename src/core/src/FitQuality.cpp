@@ -247,6 +247,7 @@ QualityAssessment judgeFit(const ProjectResults& results, const SkeletonTemplate
   }
 
   // Bones against the template's proportions, and against their mirror.
+  bool shoulderAsymmetry = false;  // the most asymmetric pair is of the shoulder girdle
   if (nominal) {
     struct Bone {
       std::string name;
@@ -301,6 +302,8 @@ QualityAssessment judgeFit(const ProjectResults& results, const SkeletonTemplate
     }
     judge.above(worstAsymmetry, thresholds.asymmetryCheckPercent, thresholds.asymmetryBadPercent,
                 "bones " + asymmetricBone + " asymmetric by", "%", 0);
+    shoulderAsymmetry = !asymmetricBone.empty() &&
+                        isShoulderGirdleJoint(asymmetricBone.substr(0, asymmetricBone.find('/')));
   }
 
   assessment.quality = judge.worst();
@@ -317,7 +320,15 @@ QualityAssessment judgeFit(const ProjectResults& results, const SkeletonTemplate
           "the gym must move every joint through a wide range: re-capture or trim it, or mark "
           "the wobbling markers noisy");
     }
-    if (judge.hasBad("off the template's proportions") || judge.hasBad(" asymmetric by ")) {
+    const bool asymmetric = judge.hasBad(" asymmetric by ");
+    if (asymmetric && shoulderAsymmetry) {
+      // A shoulder girdle the gym hardly moves (a walk) leaves the split between clavicle and
+      // upper arm to chance; the gleno-humeral joints themselves may well be symmetric.
+      steps.push_back(
+          "the shoulder girdle is placed by how far the gym moves the shoulders: re-capture it "
+          "with shrugs and arm circles, or check the acromion markers");
+    }
+    if (judge.hasBad("off the template's proportions") || (asymmetric && !shoulderAsymmetry)) {
       steps.push_back(
           "check the template matches the actor and the partition's sets are associated with "
           "the right segments");
