@@ -24,7 +24,9 @@
 // mean RMS of each joint over the actors for both stages and, per bone, over how many actors it
 // was within 2 SD; then the same per-joint means for the trunk and shoulder-girdle joints
 // (test::trunkJointNames: lumbar, thoracic, neck, head and sternoclavicular joints; nan where the
-// local stage does not estimate one) and the whole fit's mean and worst over all 18 joints.
+// local stage does not estimate one), the whole fit's mean and worst over all 18 joints, and how
+// many of those joints' RMS errors lie within twice their precision
+// (GlobalResult::JointOffset::precision).
 // --extended prints that table for template actors too. --noise-only is the preset of 0.2 mm
 // noise, no skin artefact and no gaps (explicit --noise, --artefact, --gaps still override it).
 
