@@ -298,8 +298,15 @@ class SolverTest : public QObject {
                qPrintable(label));
       QCOMPARE(document()->results()->bones.at(name).length, fit->results.bones.at(name).length);
     }
-    // Joints: the whole fit's precision, and its coverage (the share of frames it posed).
+    // Joints: the whole fit's precision, and its coverage (the share of frames it posed); the
+    // headers say which figures are whose.
     QTableWidget* joints = panel()->jointsTable();
+    QVERIFY(joints->horizontalHeaderItem(SolverPanel::kJointPrecision)
+                ->toolTip()
+                .startsWith(QStringLiteral("Global stage: how precisely the whole fit")));
+    QVERIFY(joints->horizontalHeaderItem(SolverPanel::kJointSpread)
+                ->toolTip()
+                .startsWith(QStringLiteral("The local stage's")));
     int posed = 0;
     for (std::uint8_t p : global.posed) posed += p != 0;
     int withPrecision = 0;

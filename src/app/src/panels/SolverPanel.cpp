@@ -83,6 +83,18 @@ SolverPanel::SolverPanel(QWidget* parent) : QWidget(parent), runner_(new FitRunn
   joints_ = makeTable({tr("Joint"), tr("Coverage (%)"), tr("Precision (mm)"), tr("Spread (mm)"),
                        tr("Arc (\u00b0)"), tr("Hinge"), tr("Warning")},
                       tabs);
+  joints_->horizontalHeaderItem(kJointCoverage)
+      ->setToolTip(tr("Global stage: share of the frames the fit posed. Local stage only: share "
+                      "of the frames the joint's centre was estimated in."));
+  joints_->horizontalHeaderItem(kJointPrecision)
+      ->setToolTip(tr("Global stage: how precisely the whole fit places the joint's centre "
+                      "relative to its parent segment's markers (RMS over the three axes, skin "
+                      "artefact included); empty where the template's prior places it. Local "
+                      "stage only: eq. 11 of its centre fits."));
+  joints_->horizontalHeaderItem(kJointSpread)
+      ->setToolTip(tr("The local stage's: RMS spread of the joint's per-frame centre estimates."));
+  joints_->horizontalHeaderItem(kJointArc)
+      ->setToolTip(tr("The local stage's: the widest arc of its centre fits."));
   markers_ = makeTable({tr("Marker"), tr("Segment"), tr("Residual RMS (mm)")}, tabs);
   log_ = new QPlainTextEdit(tabs);
   log_->setReadOnly(true);
