@@ -358,10 +358,7 @@ void addGlobalReport(const MarkerTrial& trial, const GlobalSettings& settings,
   // rather than the data places it).
   nlohmann::ordered_json joints = nlohmann::ordered_json::object();
   for (const Articulation& a : skeleton.articulations()) {
-    const GlobalResult::JointOffset* offset = nullptr;
-    for (const GlobalResult::JointOffset& joint : result.jointOffsets) {
-      if (joint.name == a.name) offset = &joint;
-    }
+    const GlobalResult::JointOffset* offset = result.jointOffset(a.name);
     joints[a.name] = {{"coverage", coverage},
                       {"precision", offset ? finite(offset->precision) : nullptr},
                       {"precision_statistical",

@@ -252,11 +252,10 @@ int main(int argc, char** argv) {
       sumAllWorst += std::max(whole.worst, wholeTrunk.worst);
       const auto countWithin = [&](const std::vector<std::string>& names, const JointFigures& f) {
         for (size_t j = 0; j < names.size(); ++j) {
-          for (const GlobalResult::JointOffset& joint : result.jointOffsets) {
-            if (joint.name != names[j] || !std::isfinite(joint.precision)) continue;
-            ++jointsWithPrecision;
-            if (f.rms[j] <= 2.0 * joint.precision) ++jointsWithin;
-          }
+          const GlobalResult::JointOffset* joint = result.jointOffset(names[j]);
+          if (joint == nullptr || !std::isfinite(joint->precision)) continue;
+          ++jointsWithPrecision;
+          if (f.rms[j] <= 2.0 * joint->precision) ++jointsWithin;
         }
       };
       countWithin(test::evaluatedJointNames(), whole);

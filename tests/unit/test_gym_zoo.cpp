@@ -624,10 +624,7 @@ TEST(GymZoo, JointPrecisionsCoverTheWholeFitsJointError) {
   std::vector<std::string> names = evaluatedJointNames();
   for (const std::string& name : trunkJointNames()) names.push_back(name);
   for (const std::string& name : names) {
-    const GlobalResult::JointOffset* joint = nullptr;
-    for (const GlobalResult::JointOffset& j : fit.jointOffsets) {
-      if (j.name == name) joint = &j;
-    }
+    const GlobalResult::JointOffset* joint = fit.jointOffset(name);
     ASSERT_NE(joint, nullptr) << name;
     ASSERT_TRUE(std::isfinite(joint->precision)) << name;
     EXPECT_GE(joint->precision, joint->precisionStatistical) << name;

@@ -280,7 +280,7 @@ QualityAssessment judgeFit(const ProjectResults& results, const SkeletonTemplate
                 "bone " + worstBone + " off the template's proportions by", "%", 0);
 
     double worstAsymmetry = 0.0;
-    std::string asymmetricBone;
+    std::string asymmetricBone, asymmetricJoint;
     for (const Articulation& a : nominal->articulations()) {
       if (a.parent < 0 || a.symmetricWith.empty()) continue;
       const int mirror = nominal->find(a.symmetricWith);
@@ -298,12 +298,12 @@ QualityAssessment judgeFit(const ProjectResults& results, const SkeletonTemplate
       if (asymmetry > worstAsymmetry) {
         worstAsymmetry = asymmetry;
         asymmetricBone = a.name + "/" + nominal->articulation(mirror).name;
+        asymmetricJoint = a.name;
       }
     }
     judge.above(worstAsymmetry, thresholds.asymmetryCheckPercent, thresholds.asymmetryBadPercent,
                 "bones " + asymmetricBone + " asymmetric by", "%", 0);
-    shoulderAsymmetry = !asymmetricBone.empty() &&
-                        isShoulderGirdleJoint(asymmetricBone.substr(0, asymmetricBone.find('/')));
+    shoulderAsymmetry = !asymmetricJoint.empty() && isShoulderGirdleJoint(asymmetricJoint);
   }
 
   assessment.quality = judge.worst();

@@ -38,16 +38,10 @@ ProjectResults makeProjectResults(const MarkerTrial& trial, const LocalResult& l
   // it) and its coverage the share of frames the fit posed; the spread and arc stay the local
   // estimate's.
   if (global) {
-    int posed = 0;
-    for (std::uint8_t p : global->posed) posed += p != 0;
-    const double coverage =
-        trial.frameCount() > 0 ? static_cast<double>(posed) / trial.frameCount() : 0.0;
     for (auto& [name, record] : results.joints) {
-      record.precision = std::numeric_limits<double>::quiet_NaN();
-      for (const GlobalResult::JointOffset& joint : global->jointOffsets) {
-        if (joint.name == name) record.precision = joint.precision;
-      }
-      record.coverage = coverage;
+      const GlobalResult::JointOffset* joint = global->jointOffset(name);
+      record.precision = joint ? joint->precision : std::numeric_limits<double>::quiet_NaN();
+      record.coverage = global->posedShare();
     }
   }
   if (global && markers) {

@@ -702,8 +702,7 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   };
   constexpr double kLandmarkTieMm = 1.0;
   const double actorScale = medianScale > 0 ? medianScale : 1.0;
-  std::vector<LandmarkPrior> landmarkPriors;
-  std::vector<std::uint8_t> landmarkPrior(markerCount, 0);  // per marker: has a prior
+  std::vector<LandmarkPrior> landmarkPriors;  // a marker's one or two in turn
   for (int k = 0; k < markerCount; ++k) {
     if (!markers[k].nominal || !markers[k].landmark) continue;
     const int s = markers[k].segment;
@@ -726,7 +725,6 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
       }
     }
     landmarkPriors.push_back(prior);
-    landmarkPrior[k] = 1;
     if (prior.joint == s) continue;
     const int mirror = skeleton.find(skeleton.articulation(prior.joint).symmetricWith);
     if (mirror >= 0 && mirror != prior.joint && skeleton.articulation(mirror).parent == s &&
@@ -1074,6 +1072,10 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
       }
     }
     // Markers absent from the calibration frames carry no information: keep them out.
+    std::vector<std::uint8_t> calibrated(markerCount, 0);
+    for (int m = 0; m < markerCount; ++m) {
+      calibrated[m] = reduced(markerBase + 3 * m, markerBase + 3 * m) > 0.0;
+    }
     for (int i = groupCount; i < shared; ++i) {
       if (reduced(i, i) <= 0.0) reduced(i, i) = 1.0;
     }
@@ -1118,7 +1120,7 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
       std::vector<int> parentMarkers;
       for (int m = 0; m < markerCount; ++m) {
         if (markers[m].segment == a.parent && result.markerLocal[m].allFinite() &&
-            reduced(markerBase + 3 * m, markerBase + 3 * m) != 1.0) {
+            calibrated[m]) {
           parentMarkers.push_back(m);
         }
       }
@@ -1459,22 +1461,20 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   }
   // Per landmark: how far from the marker set's nominal spot relative to its joint it ended
   // (placed from two joints: the farther).
-  for (int k = 0; k < markerCount; ++k) {
-    if (!landmarkPrior[k] || !result.markerLocal[k].allFinite()) continue;
-    GlobalResult::Landmark landmark;
-    landmark.label = trial.labels()[markers[k].trialMarker];
-    landmark.distanceMm = -1.0;
-    for (const LandmarkPrior& prior : landmarkPriors) {
-      if (prior.marker != k) continue;
-      std::unique_ptr<global::LandmarkPriorCost> cost(landmarkCost(prior, 1.0));
-      const double distance = cost->excess(scales.data(), result.markerLocal[k].data()).norm();
-      if (distance > landmark.distanceMm) {
-        landmark.distanceMm = distance;
-        landmark.joint = skeleton.articulation(prior.joint).name;
-      }
+  for (const LandmarkPrior& prior : landmarkPriors) {
+    const int k = prior.marker;
+    if (!result.markerLocal[k].allFinite()) continue;
+    std::unique_ptr<global::LandmarkPriorCost> cost(landmarkCost(prior, 1.0));
+    const double distance = cost->excess(scales.data(), result.markerLocal[k].data()).norm();
+    const std::string& label = trial.labels()[markers[k].trialMarker];
+    if (result.landmarks.empty() || result.landmarks.back().label != label) {
+      result.landmarks.push_back({label, skeleton.articulation(prior.joint).name, distance, 0.0});
+    } else if (distance > result.landmarks.back().distanceMm) {
+      result.landmarks.back().distanceMm = distance;
+      result.landmarks.back().joint = skeleton.articulation(prior.joint).name;
     }
+    GlobalResult::Landmark& landmark = result.landmarks.back();
     landmark.beyondMm = std::max(0.0, landmark.distanceMm - settings.landmarkToleranceMm);
-    result.landmarks.push_back(landmark);
   }
   if (std::isfinite(result.startRms) && result.rms > result.startRms) {
     char text[200];
@@ -1495,6 +1495,20 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   }
   result.timings.emplace_back("global", secondsSince(startAll));
   return result;
+}
+
+const GlobalResult::JointOffset* GlobalResult::jointOffset(const std::string& name) const {
+  for (const JointOffset& joint : jointOffsets) {
+    if (joint.name == name) return &joint;
+  }
+  return nullptr;
+}
+
+double GlobalResult::posedShare() const {
+  if (posed.empty()) return 0.0;
+  int count = 0;
+  for (std::uint8_t p : posed) count += p != 0;
+  return static_cast<double>(count) / static_cast<double>(posed.size());
 }
 
 MarkerTrial fittedTrial(const MarkerTrial& source, const GlobalResult& result,

@@ -288,6 +288,11 @@ struct GlobalResult {
   double initialCost = 0.0, finalCost = 0.0;  ///< of stage 1
   std::vector<std::string> warnings;
   std::vector<std::pair<std::string, double>> timings;
+
+  /// The JointOffset of the articulation `name`, or null (the root, a joint without a bone).
+  const JointOffset* jointOffset(const std::string& name) const;
+  /// The share of the trial's frames the fit posed (0 for none).
+  double posedShare() const;
 };
 
 /// Runs the global stage. `initial` carries the starting coefficients (lengthScale), `poses`
