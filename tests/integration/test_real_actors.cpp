@@ -250,11 +250,27 @@ TEST(RealActors, ChordJointCentreIsPluginGaitsKneeCentreWithItsOwnAxis) {
 // them) they are 28.6 mm off (knees 26 and 31, ankles 34 and 23; the knees 19-23 mm nearer the
 // knee marker along the axis and 16-19 mm distal of its level), and the hips 7.4 and 13.4 mm from
 // Nexus's (its hip centres come from a regression on the pelvis). Bounds with margin.
+// The Plug-in Gait walk as the file holds it (markers and Nexus's outputs) and its whole fit on
+// the marker set's markers, computed once.
+struct PluginGaitWalk {
+  MarkerTrial file;
+  std::optional<GlobalResult> fit;
+};
+
+const PluginGaitWalk& pluginGaitWalk() {
+  static const PluginGaitWalk walk = [] {
+    PluginGaitWalk w;
+    const MarkerSet plugInGait = loadMarkerSet("plugin-gait");
+    w.file = readC3d(testDataFile("real/plugin-gait/Movement_trial_cut.c3d"));
+    w.fit = wholeFit(markerSetMarkersOnly(w.file, plugInGait), plugInGait);
+    return w;
+  }();
+  return walk;
+}
+
 TEST(RealActors, PluginGaitWalkAgainstNexusWithTheFittedAxes) {
-  const MarkerSet plugInGait = loadMarkerSet("plugin-gait");
-  const MarkerTrial file = readC3d(testDataFile("real/plugin-gait/Movement_trial_cut.c3d"));
-  const MarkerTrial trial = markerSetMarkersOnly(file, plugInGait);
-  const std::optional<GlobalResult> fit = wholeFit(trial, plugInGait);
+  const MarkerTrial& file = pluginGaitWalk().file;
+  const std::optional<GlobalResult>& fit = pluginGaitWalk().fit;
   ASSERT_TRUE(fit);
   EXPECT_LE(fit->rms, 5.0);
   const std::vector<ChordComparison> rows =
@@ -275,6 +291,29 @@ TEST(RealActors, PluginGaitWalkAgainstNexusWithTheFittedAxes) {
         << row.joint;
   }
   EXPECT_LE(kneesAndAnkles, 35.0);
+}
+
+// The walk's hip and knee flexion, frame by frame, against the angles Nexus's own joint centres
+// give (this actor walks crouched: hips 27-59 deg, knees 1-99 deg). Today the curves differ by
+// an offset of 6-13 deg (where the knee centres sit: Nexus's are 54-64 mm from the fitted ones)
+// and otherwise follow each other to an SD of 0.7-3.2 deg, correlation 0.992 to 0.999.
+TEST(RealActors, PluginGaitWalkFlexionFollowsNexus) {
+  const std::optional<GlobalResult>& fit = pluginGaitWalk().fit;
+  ASSERT_TRUE(fit);
+  const std::vector<FlexionComparison> rows =
+      compareFlexionWithNexus(pluginGaitWalk().file, fit->skeleton, fit->poses, fit->posed);
+  ASSERT_EQ(rows.size(), 4u);
+  const char* joints[] = {"LeftUpLeg", "LeftLeg", "RightUpLeg", "RightLeg"};
+  for (int r = 0; r < 4; ++r) {
+    const FlexionComparison& row = rows[r];
+    EXPECT_EQ(row.joint, joints[r]);
+    EXPECT_EQ(row.frames, 323) << row.joint;
+    EXPECT_GE(row.correlation, 0.98) << row.joint;
+    EXPECT_LE(row.sd, 5.0) << row.joint;
+    EXPECT_LE(std::abs(row.offset), 20.0) << row.joint;
+    // The range Nexus's centres give: a crouched walk's.
+    EXPECT_GT(row.nexusHigh - row.nexusLow, r % 2 == 0 ? 20.0 : 80.0) << row.joint;
+  }
 }
 
 // The whole fit of HDM05 bd against the lab's ASF. The bounds hold the solver to what it gives

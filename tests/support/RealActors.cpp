@@ -1,5 +1,6 @@
 #include "RealActors.h"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <set>
@@ -242,6 +243,89 @@ std::vector<ChordComparison> compareWithChordCentres(const MarkerTrial& trial,
       row.frames = frames;
       for (double* value : {&row.mean, &row.inward, &row.proximal, &row.axisAngleDeg}) {
         *value = frames > 0 && std::isfinite(*value) ? *value / frames : NAN;
+      }
+      out.push_back(row);
+    }
+  }
+  return out;
+}
+
+std::vector<FlexionComparison> compareFlexionWithNexus(const MarkerTrial& trial,
+                                                       const SkeletonTemplate& skeleton,
+                                                       const std::vector<Pose>& poses,
+                                                       const std::vector<std::uint8_t>& posed) {
+  const auto point = [&](const std::string& label) {
+    const int m = trial.markerIndex(label);
+    if (m < 0) throw std::invalid_argument("the trial has no point " + label);
+    return m;
+  };
+  const auto joint = [&](const std::string& name) {
+    const int j = skeleton.find(name);
+    if (j < 0) throw std::invalid_argument("the skeleton has no joint " + name);
+    return j;
+  };
+  const int lasi = point("LASI"), rasi = point("RASI"), lpsi = point("LPSI"), rpsi = point("RPSI");
+  constexpr double kDegrees = 180.0 / M_PI;
+  std::vector<FlexionComparison> out;
+  std::vector<Eigen::Isometry3d> world;
+  for (const std::string side : {"L", "R"}) {
+    const std::string name = side == "L" ? "Left" : "Right";
+    const int hip = point(side + "FEP"), knee = point(side + "FEO"), ankle = point(side + "TIO");
+    const int hipJoint = joint(name + "UpLeg"), kneeJoint = joint(name + "Leg"),
+              ankleJoint = joint(name + "Foot");
+    // Per row (hip, knee): the fitted and Nexus's angle of every frame used.
+    std::vector<double> fitted[2], nexus[2];
+    for (int f = 0; f < trial.frameCount() && f < static_cast<int>(poses.size()); ++f) {
+      if (f >= static_cast<int>(posed.size()) || !posed[f]) continue;
+      bool seen = true;
+      for (int m : {lasi, rasi, lpsi, rpsi, hip, knee, ankle}) seen = seen && !trial.isMissing(f, m);
+      if (!seen) continue;
+      const auto at = [&](int m) { return Eigen::Vector3d(trial.position(f, m)); };
+      const Eigen::Vector3d y = (at(lasi) - at(rasi)).normalized();
+      Eigen::Vector3d x = 0.5 * (at(lasi) + at(rasi) - at(lpsi) - at(rpsi));
+      x = (x - y * y.dot(x)).normalized();
+      const Eigen::Vector3d z = x.cross(y);
+      const auto hipFlexion = [&](const Eigen::Vector3d& thigh) {
+        return std::atan2(thigh.dot(x), -thigh.dot(z)) * kDegrees;
+      };
+      const auto kneeFlexion = [&](const Eigen::Vector3d& thigh, const Eigen::Vector3d& shank) {
+        return std::atan2(thigh.cross(shank).norm(), thigh.dot(shank)) * kDegrees;
+      };
+      forwardKinematics(skeleton, poses[f], &world);
+      const Eigen::Vector3d fitThigh =
+          world[kneeJoint].translation() - world[hipJoint].translation();
+      const Eigen::Vector3d fitShank =
+          world[ankleJoint].translation() - world[kneeJoint].translation();
+      const Eigen::Vector3d nexusThigh = at(knee) - at(hip), nexusShank = at(ankle) - at(knee);
+      fitted[0].push_back(hipFlexion(fitThigh));
+      nexus[0].push_back(hipFlexion(nexusThigh));
+      fitted[1].push_back(kneeFlexion(fitThigh, fitShank));
+      nexus[1].push_back(kneeFlexion(nexusThigh, nexusShank));
+    }
+    for (int r = 0; r < 2; ++r) {
+      FlexionComparison row;
+      row.joint = name + (r == 0 ? "UpLeg" : "Leg");
+      const int n = static_cast<int>(fitted[r].size());
+      row.frames = n;
+      if (n >= 2) {
+        double meanFit = 0.0, meanNexus = 0.0;
+        row.nexusLow = row.nexusHigh = nexus[r][0];
+        for (int i = 0; i < n; ++i) {
+          meanFit += fitted[r][i] / n;
+          meanNexus += nexus[r][i] / n;
+          row.nexusLow = std::min(row.nexusLow, nexus[r][i]);
+          row.nexusHigh = std::max(row.nexusHigh, nexus[r][i]);
+        }
+        double fitVar = 0.0, nexusVar = 0.0, covariance = 0.0;
+        for (int i = 0; i < n; ++i) {
+          const double a = fitted[r][i] - meanFit, b = nexus[r][i] - meanNexus;
+          fitVar += a * a;
+          nexusVar += b * b;
+          covariance += a * b;
+        }
+        row.offset = meanFit - meanNexus;
+        row.sd = std::sqrt(std::max(0.0, fitVar + nexusVar - 2.0 * covariance) / (n - 1));
+        row.correlation = covariance / std::sqrt(fitVar * nexusVar);
       }
       out.push_back(row);
     }

@@ -84,6 +84,32 @@ std::vector<ChordComparison> compareWithChordCentres(const MarkerTrial& trial,
                                                      const std::vector<Pose>& poses,
                                                      const std::vector<std::uint8_t>& posed);
 
+/// A fitted flexion angle against the one Nexus's joint centres give, frame by frame
+/// (compareFlexionWithNexus).
+struct FlexionComparison {
+  std::string joint;   ///< LeftUpLeg: the hip's flexion, LeftLeg: the knee's; then the right
+  double nexusLow = NAN, nexusHigh = NAN;  ///< Nexus's range over the frames, degrees
+  double offset = NAN;       ///< mean of fit - Nexus, degrees
+  double sd = NAN;           ///< standard deviation of fit - Nexus over the frames, degrees
+  double correlation = NAN;  ///< of the two angle curves
+  int frames = 0;
+};
+
+/// The hips' and knees' flexion of a Plug-in Gait trial, fitted against Nexus's, both computed
+/// the same way from joint centres: the hip's is the thigh line (hip centre to knee centre)
+/// turned forward from straight down in Plug-in Gait's pelvis frame (origin midway between
+/// LASI and RASI, y toward LASI, x forward toward it from the PSIS' midpoint, z = x × y), and
+/// the knee's the angle between the thigh line and the shank line (knee centre to ankle
+/// centre), 0 for a straight leg. Nexus's centres are its femur's proximal point (the hip),
+/// FEO (the knee) and TIO (the ankle). The offset between the curves is where the centres sit;
+/// the spread of the difference is how the motion is followed. Per frame where the fit is posed
+/// and the points are seen; order left hip, knee, then right. std::invalid_argument when the
+/// trial lacks a point or the skeleton a joint.
+std::vector<FlexionComparison> compareFlexionWithNexus(const MarkerTrial& trial,
+                                                       const SkeletonTemplate& skeleton,
+                                                       const std::vector<Pose>& poses,
+                                                       const std::vector<std::uint8_t>& posed);
+
 /// A fitted joint against the midpoint of two markers of a trial: OpenSim's static trial's
 /// femoral epicondyles for the knee, its malleoli for the ankle (compareWithMarkerMidpoints).
 struct MidpointComparison {

@@ -12,8 +12,9 @@
 //   elbows, LRAO/RRAO the wrists): per joint the mean distance over the frames where both are
 //   known, for the local stage's per-frame estimates and the whole fit, and the mean over knees
 //   and ankles; for the whole fit also the hips, knees and ankles against Plug-in Gait's
-//   definitions with the fitted flexion axes in place of the wands (compareWithChordCentres);
-//   then the static trial solved with the fitted skeleton (solveTrial), compared the same way;
+//   definitions with the fitted flexion axes in place of the wands (compareWithChordCentres),
+//   and the hips' and knees' flexion against the angles Nexus's centres give
+//   (compareFlexionWithNexus); then the static trial solved with the fitted skeleton (solveTrial), compared the same way;
 // - OpenSim's subject01 (opensim-gait2354 marker set): the skeleton fitted to its walk, solved on
 //   its static trial, against the midpoints of that trial's femoral epicondyle and malleolus
 //   markers (the knees and ankles by their anatomical definitions; the walk lacks those markers).
@@ -232,6 +233,19 @@ double printChordComparison(const MarkerTrial& trial, const SkeletonTemplate& sk
   return mean;
 }
 
+/// The hips' and knees' flexion against the angles Nexus's joint centres give
+/// (test::compareFlexionWithNexus).
+void printFlexionComparison(const MarkerTrial& trial, const SkeletonTemplate& skeleton,
+                            const std::vector<Pose>& poses, const std::vector<std::uint8_t>& posed) {
+  std::printf("   flexion against the angles of Nexus's joint centres (hip: in Plug-in Gait's pelvis)\n");
+  for (const test::FlexionComparison& row : test::compareFlexionWithNexus(trial, skeleton, poses, posed)) {
+    std::printf("     %-13s %s Nexus %+6.1f to %+6.1f deg, fit - Nexus %+5.1f deg, SD %.1f deg, "
+                "correlation %.3f over %d frames\n",
+                row.joint.c_str(), row.joint.find("UpLeg") != std::string::npos ? "hip " : "knee",
+                row.nexusLow, row.nexusHigh, row.offset, row.sd, row.correlation, row.frames);
+  }
+}
+
 void prepare(const fs::path& source, const fs::path& data) {
   fs::create_directories(data / "hdm05");
   fs::create_directories(data / "plugin-gait");
@@ -350,6 +364,7 @@ int main(int argc, char** argv) {
                          posedJoints(skeleton, fit.global.poses, fit.global.posed),
                          &fit.global.poses, &fit.global.posed);
     printChordComparison(movement, skeleton, fit.global.poses, fit.global.posed);
+    printFlexionComparison(movement, skeleton, fit.global.poses, fit.global.posed);
     std::printf("   knee and ankle landmarks from their nominal spots:");
     for (const GlobalResult::Landmark& landmark : fit.global.landmarks) {
       const std::string& label = landmark.label;
@@ -367,6 +382,7 @@ int main(int argc, char** argv) {
     printNexusComparison("solved", still, skeleton,
                          posedJoints(skeleton, solution.motion.poses, solution.motion.posed));
     printChordComparison(still, skeleton, solution.motion.poses, solution.motion.posed);
+    printFlexionComparison(still, skeleton, solution.motion.poses, solution.motion.posed);
     std::printf("   marker residual RMS %.2f mm\n", solution.motion.rms);
   } catch (const std::exception& error) {
     std::printf("   fit failed: %s\n", error.what());
