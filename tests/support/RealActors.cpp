@@ -24,6 +24,23 @@ double positiveNumber(const std::string& text, const std::string& file, const st
   return value;
 }
 
+/// The index of the point `label` in `trial`, or std::invalid_argument naming it.
+int pointIn(const MarkerTrial& trial, const std::string& label) {
+  const int m = trial.markerIndex(label);
+  if (m < 0) throw std::invalid_argument("the trial has no point " + label);
+  return m;
+}
+
+/// The index of the joint `name` in `skeleton` (with a DOF when `withDof`), or
+/// std::invalid_argument naming it.
+int jointIn(const SkeletonTemplate& skeleton, const std::string& name, bool withDof) {
+  const int j = skeleton.find(name);
+  if (j < 0 || (withDof && skeleton.articulation(j).dofs.empty())) {
+    throw std::invalid_argument("the skeleton has no joint " + name + (withDof ? " with a DOF" : ""));
+  }
+  return j;
+}
+
 }  // namespace
 
 std::map<std::string, double> readAsfBoneLengths(const std::filesystem::path& path) {
@@ -173,18 +190,8 @@ std::vector<ChordComparison> compareWithChordCentres(const MarkerTrial& trial,
                                                      const SkeletonTemplate& skeleton,
                                                      const std::vector<Pose>& poses,
                                                      const std::vector<std::uint8_t>& posed) {
-  const auto point = [&](const std::string& label) {
-    const int m = trial.markerIndex(label);
-    if (m < 0) throw std::invalid_argument("the trial has no point " + label);
-    return m;
-  };
-  const auto joint = [&](const std::string& name) {
-    const int j = skeleton.find(name);
-    if (j < 0 || skeleton.articulation(j).dofs.empty()) {
-      throw std::invalid_argument("the skeleton has no joint " + name + " with a DOF");
-    }
-    return j;
-  };
+  const auto point = [&](const std::string& label) { return pointIn(trial, label); };
+  const auto joint = [&](const std::string& name) { return jointIn(skeleton, name, true); };
   // The world direction of a joint's first DOF axis (a hinge's; for the ankle the talocrural).
   const auto firstAxis = [&](const std::vector<Eigen::Isometry3d>& world, int j) {
     const Articulation& a = skeleton.articulation(j);
@@ -254,16 +261,8 @@ std::vector<FlexionComparison> compareFlexionWithNexus(const MarkerTrial& trial,
                                                        const SkeletonTemplate& skeleton,
                                                        const std::vector<Pose>& poses,
                                                        const std::vector<std::uint8_t>& posed) {
-  const auto point = [&](const std::string& label) {
-    const int m = trial.markerIndex(label);
-    if (m < 0) throw std::invalid_argument("the trial has no point " + label);
-    return m;
-  };
-  const auto joint = [&](const std::string& name) {
-    const int j = skeleton.find(name);
-    if (j < 0) throw std::invalid_argument("the skeleton has no joint " + name);
-    return j;
-  };
+  const auto point = [&](const std::string& label) { return pointIn(trial, label); };
+  const auto joint = [&](const std::string& name) { return jointIn(skeleton, name, false); };
   const int lasi = point("LASI"), rasi = point("RASI"), lpsi = point("LPSI"), rpsi = point("RPSI");
   constexpr double kDegrees = 180.0 / M_PI;
   std::vector<FlexionComparison> out;
