@@ -239,10 +239,12 @@ void printFlexionComparison(const MarkerTrial& trial, const SkeletonTemplate& sk
                             const std::vector<Pose>& poses, const std::vector<std::uint8_t>& posed) {
   std::printf("   flexion against the angles of Nexus's joint centres (hip: in Plug-in Gait's pelvis)\n");
   for (const test::FlexionComparison& row : test::compareFlexionWithNexus(trial, skeleton, poses, posed)) {
-    std::printf("     %-13s %s Nexus %+6.1f to %+6.1f deg, fit - Nexus %+5.1f deg, SD %.1f deg, "
-                "correlation %.3f over %d frames\n",
+    std::printf("     %-13s %s Nexus %+6.1f to %+6.1f deg, fit - Nexus %+5.1f deg, SD %.1f deg",
                 row.joint.c_str(), row.joint.find("UpLeg") != std::string::npos ? "hip " : "knee",
-                row.nexusLow, row.nexusHigh, row.offset, row.sd, row.correlation, row.frames);
+                row.nexusLow, row.nexusHigh, row.offset, row.sd);
+    // A still trial's angles hardly move: their correlation would be noise.
+    if (row.nexusHigh - row.nexusLow >= 10.0) std::printf(", correlation %.3f", row.correlation);
+    std::printf(" over %d frames\n", row.frames);
   }
 }
 
