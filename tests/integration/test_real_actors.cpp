@@ -293,26 +293,57 @@ TEST(RealActors, PluginGaitWalkAgainstNexusWithTheFittedAxes) {
   EXPECT_LE(kneesAndAnkles, 35.0);
 }
 
-// The walk's hip and knee flexion, frame by frame, against the angles Nexus's own joint centres
-// give (this actor walks crouched: hips 27-59 deg, knees 1-99 deg). Today the curves differ by
-// an offset of 6-13 deg (where the knee centres sit: Nexus's are 54-64 mm from the fitted ones)
-// and otherwise follow each other to an SD of 0.7-3.2 deg, correlation 0.992 to 0.999.
+// The walk's hip, knee and elbow flexion, frame by frame, against the angles Nexus's own joint
+// centres give (this actor walks crouched: hips 27-59 deg, knees 1-99 deg; its elbows move
+// 9-15 deg). Today the curves differ by an offset (hips +7 / +9, knees +6 / +13, elbows -11 / -8
+// deg: where the centres sit; Nexus's knees are 54-64 mm from the fitted ones) and otherwise
+// follow each other to an SD of 0.7-3.2 deg, correlation 0.992 to 0.999 for hips and knees.
 TEST(RealActors, PluginGaitWalkFlexionFollowsNexus) {
   const std::optional<GlobalResult>& fit = pluginGaitWalk().fit;
   ASSERT_TRUE(fit);
   const std::vector<FlexionComparison> rows =
       compareFlexionWithNexus(pluginGaitWalk().file, fit->skeleton, fit->poses, fit->posed);
-  ASSERT_EQ(rows.size(), 4u);
-  const char* joints[] = {"LeftUpLeg", "LeftLeg", "RightUpLeg", "RightLeg"};
-  for (int r = 0; r < 4; ++r) {
+  ASSERT_EQ(rows.size(), 6u);
+  const char* joints[] = {"LeftUpLeg", "LeftLeg", "LeftForeArm",
+                          "RightUpLeg", "RightLeg", "RightForeArm"};
+  const double leastRange[] = {20.0, 80.0, 5.0};  // Nexus's: a crouched walk's
+  for (int r = 0; r < 6; ++r) {
     const FlexionComparison& row = rows[r];
     EXPECT_EQ(row.joint, joints[r]);
     EXPECT_EQ(row.frames, 323) << row.joint;
-    EXPECT_GE(row.correlation, 0.98) << row.joint;
+    if (r % 3 != 2) {
+      EXPECT_GE(row.correlation, 0.98) << row.joint;
+    }
     EXPECT_LE(row.sd, 5.0) << row.joint;
     EXPECT_LE(std::abs(row.offset), 20.0) << row.joint;
-    // The range Nexus's centres give: a crouched walk's.
-    EXPECT_GT(row.nexusHigh - row.nexusLow, r % 2 == 0 ? 20.0 : 80.0) << row.joint;
+    EXPECT_GT(row.nexusHigh - row.nexusLow, leastRange[r % 3]) << row.joint;
+  }
+}
+
+// The walk's gleno-humeral centres against Nexus's shoulder joint centres (CLO, which Plug-in
+// Gait places below the shoulder marker by its offset): today 5.5 mm (left) and 22.8 mm (right,
+// 21 mm higher than Nexus's; the local stage's 37 and 193 mm). Bounds with margin.
+TEST(RealActors, PluginGaitWalkShouldersNearNexus) {
+  const MarkerTrial& file = pluginGaitWalk().file;
+  const std::optional<GlobalResult>& fit = pluginGaitWalk().fit;
+  ASSERT_TRUE(fit);
+  std::vector<Eigen::Isometry3d> world;
+  for (const auto& [point, joint, bound] :
+       {std::tuple<const char*, const char*, double>{"LCLO", "LeftArm", 12.0},
+        std::tuple<const char*, const char*, double>{"RCLO", "RightArm", 35.0}}) {
+    const int m = file.markerIndex(point), j = fit->skeleton.find(joint);
+    ASSERT_GE(m, 0) << point;
+    ASSERT_GE(j, 0) << joint;
+    double sum = 0.0;
+    int frames = 0;
+    for (int f = 0; f < file.frameCount(); ++f) {
+      if (!fit->posed[f] || file.isMissing(f, m)) continue;
+      forwardKinematics(fit->skeleton, fit->poses[f], &world);
+      sum += (world[j].translation() - file.position(f, m)).norm();
+      ++frames;
+    }
+    EXPECT_EQ(frames, 323) << joint;
+    EXPECT_LT(sum / std::max(1, frames), bound) << joint;
   }
 }
 

@@ -162,7 +162,8 @@ const std::vector<NexusJointCentre>& nexusJointCentres() {
   static const std::vector<NexusJointCentre> centres = {
       {"LFEO", "LeftLeg"},      {"RFEO", "RightLeg"},      {"LTIO", "LeftFoot"},
       {"RTIO", "RightFoot"},    {"LHUO", "LeftForeArm"},   {"RHUO", "RightForeArm"},
-      {"LRAO", "LeftHand"},     {"RRAO", "RightHand"}};
+      {"LRAO", "LeftHand"},     {"RRAO", "RightHand"},     {"LCLO", "LeftArm"},
+      {"RCLO", "RightArm"}};
   return centres;
 }
 
@@ -269,15 +270,19 @@ std::vector<FlexionComparison> compareFlexionWithNexus(const MarkerTrial& trial,
   std::vector<Eigen::Isometry3d> world;
   for (const std::string side : {"L", "R"}) {
     const std::string name = side == "L" ? "Left" : "Right";
-    const int hip = point(side + "FEP"), knee = point(side + "FEO"), ankle = point(side + "TIO");
+    const int hip = point(side + "FEP"), knee = point(side + "FEO"), ankle = point(side + "TIO"),
+              shoulder = point(side + "CLO"), elbow = point(side + "HUO"), wrist = point(side + "RAO");
     const int hipJoint = joint(name + "UpLeg"), kneeJoint = joint(name + "Leg"),
-              ankleJoint = joint(name + "Foot");
-    // Per row (hip, knee): the fitted and Nexus's angle of every frame used.
-    std::vector<double> fitted[2], nexus[2];
+              ankleJoint = joint(name + "Foot"), shoulderJoint = joint(name + "Arm"),
+              elbowJoint = joint(name + "ForeArm"), wristJoint = joint(name + "Hand");
+    // Per row (hip, knee, elbow): the fitted and Nexus's angle of every frame used.
+    std::vector<double> fitted[3], nexus[3];
     for (int f = 0; f < trial.frameCount() && f < static_cast<int>(poses.size()); ++f) {
       if (f >= static_cast<int>(posed.size()) || !posed[f]) continue;
       bool seen = true;
-      for (int m : {lasi, rasi, lpsi, rpsi, hip, knee, ankle}) seen = seen && !trial.isMissing(f, m);
+      for (int m : {lasi, rasi, lpsi, rpsi, hip, knee, ankle, shoulder, elbow, wrist}) {
+        seen = seen && !trial.isMissing(f, m);
+      }
       if (!seen) continue;
       const auto at = [&](int m) { return Eigen::Vector3d(trial.position(f, m)); };
       const Eigen::Vector3d y = (at(lasi) - at(rasi)).normalized();
@@ -287,23 +292,24 @@ std::vector<FlexionComparison> compareFlexionWithNexus(const MarkerTrial& trial,
       const auto hipFlexion = [&](const Eigen::Vector3d& thigh) {
         return std::atan2(thigh.dot(x), -thigh.dot(z)) * kDegrees;
       };
-      const auto kneeFlexion = [&](const Eigen::Vector3d& thigh, const Eigen::Vector3d& shank) {
-        return std::atan2(thigh.cross(shank).norm(), thigh.dot(shank)) * kDegrees;
+      const auto between = [&](const Eigen::Vector3d& upper, const Eigen::Vector3d& lower) {
+        return std::atan2(upper.cross(lower).norm(), upper.dot(lower)) * kDegrees;
       };
+      const auto centre = [&](int j) { return Eigen::Vector3d(world[j].translation()); };
       forwardKinematics(skeleton, poses[f], &world);
-      const Eigen::Vector3d fitThigh =
-          world[kneeJoint].translation() - world[hipJoint].translation();
-      const Eigen::Vector3d fitShank =
-          world[ankleJoint].translation() - world[kneeJoint].translation();
-      const Eigen::Vector3d nexusThigh = at(knee) - at(hip), nexusShank = at(ankle) - at(knee);
+      const Eigen::Vector3d fitThigh = centre(kneeJoint) - centre(hipJoint);
+      const Eigen::Vector3d nexusThigh = at(knee) - at(hip);
       fitted[0].push_back(hipFlexion(fitThigh));
       nexus[0].push_back(hipFlexion(nexusThigh));
-      fitted[1].push_back(kneeFlexion(fitThigh, fitShank));
-      nexus[1].push_back(kneeFlexion(nexusThigh, nexusShank));
+      fitted[1].push_back(between(fitThigh, centre(ankleJoint) - centre(kneeJoint)));
+      nexus[1].push_back(between(nexusThigh, at(ankle) - at(knee)));
+      fitted[2].push_back(between(centre(elbowJoint) - centre(shoulderJoint),
+                                  centre(wristJoint) - centre(elbowJoint)));
+      nexus[2].push_back(between(at(elbow) - at(shoulder), at(wrist) - at(elbow)));
     }
-    for (int r = 0; r < 2; ++r) {
+    for (int r = 0; r < 3; ++r) {
       FlexionComparison row;
-      row.joint = name + (r == 0 ? "UpLeg" : "Leg");
+      row.joint = name + (r == 0 ? "UpLeg" : r == 1 ? "Leg" : "ForeArm");
       const int n = static_cast<int>(fitted[r].size());
       row.frames = n;
       if (n >= 2) {

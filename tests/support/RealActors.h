@@ -40,8 +40,9 @@ MarkerTrial markerSetMarkersOnly(const MarkerTrial& trial, const MarkerSet& mark
 /// Plug-in Gait's segment origins that Vicon Nexus writes as points beside the markers, and the
 /// humanoid template's joint each one is: FEO the femur's origin = the knee joint centre, TIO the
 /// tibia's = the ankle joint centre, HUO the humerus's = the elbow joint centre, RAO the radius's
-/// = the wrist joint centre (Plug-in Gait reference guide: a segment's origin is its distal joint
-/// centre).
+/// = the wrist joint centre, CLO the clavicle's = the shoulder (gleno-humeral) joint centre
+/// (Plug-in Gait reference guide: a segment's origin is its distal joint centre; the humerus's
+/// proximal point, which Nexus writes as HUP, is CLO sample for sample).
 struct NexusJointCentre {
   std::string point;  ///< e.g. "LFEO"
   std::string joint;  ///< e.g. "LeftLeg"
@@ -87,7 +88,8 @@ std::vector<ChordComparison> compareWithChordCentres(const MarkerTrial& trial,
 /// A fitted flexion angle against the one Nexus's joint centres give, frame by frame
 /// (compareFlexionWithNexus).
 struct FlexionComparison {
-  std::string joint;   ///< LeftUpLeg: the hip's flexion, LeftLeg: the knee's; then the right
+  std::string joint;   ///< LeftUpLeg: the hip's flexion, LeftLeg: the knee's, LeftForeArm: the
+                       ///< elbow's; then the right
   double nexusLow = NAN, nexusHigh = NAN;  ///< Nexus's range over the frames, degrees
   double offset = NAN;       ///< mean of fit - Nexus, degrees
   double sd = NAN;           ///< standard deviation of fit - Nexus over the frames, degrees
@@ -95,16 +97,17 @@ struct FlexionComparison {
   int frames = 0;
 };
 
-/// The hips' and knees' flexion of a Plug-in Gait trial, fitted against Nexus's, both computed
-/// the same way from joint centres: the hip's is the thigh line (hip centre to knee centre)
-/// turned forward from straight down in Plug-in Gait's pelvis frame (origin midway between
-/// LASI and RASI, y toward LASI, x forward toward it from the PSIS' midpoint, z = x × y), and
-/// the knee's the angle between the thigh line and the shank line (knee centre to ankle
-/// centre), 0 for a straight leg. Nexus's centres are its femur's proximal point (the hip),
-/// FEO (the knee) and TIO (the ankle). The offset between the curves is where the centres sit;
-/// the spread of the difference is how the motion is followed. Per frame where the fit is posed
-/// and the points are seen; order left hip, knee, then right. std::invalid_argument when the
-/// trial lacks a point or the skeleton a joint.
+/// The hips', knees' and elbows' flexion of a Plug-in Gait trial, fitted against Nexus's, both
+/// computed the same way from joint centres: the hip's is the thigh line (hip centre to knee
+/// centre) turned forward from straight down in Plug-in Gait's pelvis frame (origin midway
+/// between LASI and RASI, y toward LASI, x forward toward it from the PSIS' midpoint,
+/// z = x × y); the knee's the angle between the thigh line and the shank line (knee centre to
+/// ankle centre), 0 for a straight leg; the elbow's the same between the upper arm (shoulder to
+/// elbow) and the forearm (elbow to wrist). Nexus's centres are its femur's proximal point (the
+/// hip), FEO, TIO, CLO (the shoulder), HUO and RAO. The offset between the curves is where the
+/// centres sit; the spread of the difference is how the motion is followed. Per frame where the
+/// fit is posed and the points are seen; order left hip, knee, elbow, then right.
+/// std::invalid_argument when the trial lacks a point or the skeleton a joint.
 std::vector<FlexionComparison> compareFlexionWithNexus(const MarkerTrial& trial,
                                                        const SkeletonTemplate& skeleton,
                                                        const std::vector<Pose>& poses,

@@ -9,11 +9,11 @@
 //   and the marker residual RMS;
 // - the Plug-in Gait movement trial (plugin-gait marker set) against the joint centres Vicon
 //   Nexus wrote into the same file (LFEO/RFEO the knees, LTIO/RTIO the ankles, LHUO/RHUO the
-//   elbows, LRAO/RRAO the wrists): per joint the mean distance over the frames where both are
+//   elbows, LRAO/RRAO the wrists, LCLO/RCLO the shoulders): per joint the mean distance over the frames where both are
 //   known, for the local stage's per-frame estimates and the whole fit, and the mean over knees
 //   and ankles; for the whole fit also the hips, knees and ankles against Plug-in Gait's
 //   definitions with the fitted flexion axes in place of the wands (compareWithChordCentres),
-//   and the hips' and knees' flexion against the angles Nexus's centres give
+//   and the hips', knees' and elbows' flexion against the angles Nexus's centres give
 //   (compareFlexionWithNexus); then the static trial solved with the fitted skeleton (solveTrial), compared the same way;
 // - OpenSim's subject01 (opensim-gait2354 marker set): the skeleton fitted to its walk, solved on
 //   its static trial, against the midpoints of that trial's femoral epicondyle and malleolus
@@ -240,7 +240,9 @@ void printFlexionComparison(const MarkerTrial& trial, const SkeletonTemplate& sk
   std::printf("   flexion against the angles of Nexus's joint centres (hip: in Plug-in Gait's pelvis)\n");
   for (const test::FlexionComparison& row : test::compareFlexionWithNexus(trial, skeleton, poses, posed)) {
     std::printf("     %-13s %s Nexus %+6.1f to %+6.1f deg, fit - Nexus %+5.1f deg, SD %.1f deg",
-                row.joint.c_str(), row.joint.find("UpLeg") != std::string::npos ? "hip " : "knee",
+                row.joint.c_str(), row.joint.find("UpLeg") != std::string::npos  ? "hip  "
+                : row.joint.find("Arm") != std::string::npos ? "elbow"
+                                                              : "knee ",
                 row.nexusLow, row.nexusHigh, row.offset, row.sd);
     // A still trial's angles hardly move: their correlation would be noise.
     if (row.nexusHigh - row.nexusLow >= 10.0) std::printf(", correlation %.3f", row.correlation);
