@@ -87,6 +87,16 @@ TEST(JsonDocument, SyntaxErrorsNameTheLineAndColumn) {
   EXPECT_EQ(error.problem(),
             "the document ends early (truncated?): line 1, column 12: syntax error while parsing "
             "array - unexpected end of input; expected ']'");
+  // Cut inside a token: a key, a string value, a number, a literal.
+  for (const char* cut : {"{\"a\": 1, \"descript", "{\"a\": \"left acro", "{\"a\": [1, 2.",
+                          "{\"a\": tr", "{\"a\": -"}) {
+    error = errorOf([&] { parseJsonDocument(cut, "cut.json"); });
+    EXPECT_EQ(error.kind(), ErrorKind::kTruncated) << cut << ": " << error.what();
+    EXPECT_EQ(error.problem().rfind("the document ends early (truncated?): ", 0), 0u) << cut;
+  }
+  // Text after a whole document is no cut.
+  error = errorOf([] { parseJsonDocument("{\"a\": 1}x", "tail.json"); });
+  EXPECT_EQ(error.kind(), ErrorKind::kCorrupt) << error.what();
 }
 
 TEST(JsonDocument, MessagesStayShortWhateverTheInput) {

@@ -541,7 +541,7 @@ TEST(ProjectHostile, TruncatedAndNonJsonDocuments) {
   const std::string whole = test::readFileBytes(file);
   test::writeFileBytes(file, whole.substr(0, whole.size() / 2));
   InputError error = loadError(file);
-  EXPECT_EQ(error.kind(), ErrorKind::kTruncated);
+  EXPECT_EQ(error.kind(), ErrorKind::kTruncated) << error.what();
   EXPECT_EQ(error.file(), file.string());
 
   test::writeFileBytes(file, "");

@@ -1,6 +1,8 @@
 #include "skelfit/core/JsonDocument.h"
 
+#include <cctype>
 #include <set>
+#include <string>
 #include <vector>
 
 #include "TrialLabels.h"
@@ -199,9 +201,32 @@ Json parseJsonDocument(std::string_view text, const std::string& source) {
     return Json::parse(text.begin(), text.end(), callback);
   } catch (const Json::parse_error& error) {
     const std::string message = libraryMessage(error);
-    // A document cut short fails at the end of the input.
-    const bool atEnd =
-        error.byte >= text.size() && message.find("end of input") != std::string::npos;
+    // A document cut short fails at the end of the input: between tokens ("unexpected end of
+    // input") or inside one that the text ends in: a string, a number, or a literal of which
+    // the text ends with a proper prefix. Text after a whole document ("unexpected 'x';
+    // expected end of input") or a bad token that happens to end it ("tru}") is no cut.
+    const auto endsInToken = [&]() {
+      if (message.find("missing closing quote") != std::string::npos) return true;
+      const char last = text.empty() ? '\0' : text.back();
+      if (message.find("invalid number") != std::string::npos) {
+        return std::isdigit(static_cast<unsigned char>(last)) || last == '.' || last == '-' ||
+               last == '+' || last == 'e' || last == 'E';
+      }
+      if (message.find("invalid literal") != std::string::npos) {
+        size_t start = text.size();
+        while (start > 0 && std::isalpha(static_cast<unsigned char>(text[start - 1]))) --start;
+        const std::string tail(text.substr(start));
+        for (const std::string word : {"true", "false", "null"}) {
+          if (!tail.empty() && tail.size() < word.size() && word.compare(0, tail.size(), tail) == 0) {
+            return true;
+          }
+        }
+      }
+      return false;
+    };
+    const bool atEnd = error.byte >= text.size() &&
+                       (message.find("unexpected end of input") != std::string::npos ||
+                        endsInToken());
     throw InputError(
         atEnd ? ErrorKind::kTruncated : ErrorKind::kCorrupt, source,
         (atEnd ? "the document ends early (truncated?): " : "not valid JSON: ") + message);
