@@ -321,16 +321,18 @@ TEST(RealActors, PluginGaitWalkFlexionFollowsNexus) {
 }
 
 // The walk's gleno-humeral centres against Nexus's shoulder joint centres (CLO, which Plug-in
-// Gait places below the shoulder marker by its offset): today 5.5 mm (left) and 22.8 mm (right,
-// 21 mm higher than Nexus's; the local stage's 37 and 193 mm). Bounds with margin.
+// Gait places below the shoulder marker by its offset): today 14.1 mm (left) and 7.0 mm (right;
+// 5.5 and 22.8 mm, the right 21 mm higher than Nexus's, while the marker sets put the acromion
+// 45 mm above the joint instead of Rab's 61 mm; the local stage's 37 and 193 mm). Bounds with
+// margin.
 TEST(RealActors, PluginGaitWalkShouldersNearNexus) {
   const MarkerTrial& file = pluginGaitWalk().file;
   const std::optional<GlobalResult>& fit = pluginGaitWalk().fit;
   ASSERT_TRUE(fit);
   std::vector<Eigen::Isometry3d> world;
   for (const auto& [point, joint, bound] :
-       {std::tuple<const char*, const char*, double>{"LCLO", "LeftArm", 12.0},
-        std::tuple<const char*, const char*, double>{"RCLO", "RightArm", 35.0}}) {
+       {std::tuple<const char*, const char*, double>{"LCLO", "LeftArm", 20.0},
+        std::tuple<const char*, const char*, double>{"RCLO", "RightArm", 15.0}}) {
     const int m = file.markerIndex(point), j = fit->skeleton.find(joint);
     ASSERT_GE(m, 0) << point;
     ASSERT_GE(j, 0) << joint;
