@@ -329,23 +329,18 @@ TEST(RealActors, PluginGaitWalkShouldersNearNexus) {
   const MarkerTrial& file = pluginGaitWalk().file;
   const std::optional<GlobalResult>& fit = pluginGaitWalk().fit;
   ASSERT_TRUE(fit);
-  std::vector<Eigen::Isometry3d> world;
+  const std::vector<std::vector<Eigen::Vector3d>> joints =
+      posedJoints(fit->skeleton, fit->poses, fit->posed);
   for (const auto& [point, joint, bound] :
        {std::tuple<const char*, const char*, double>{"LCLO", "LeftArm", 20.0},
         std::tuple<const char*, const char*, double>{"RCLO", "RightArm", 15.0}}) {
-    const int m = file.markerIndex(point), j = fit->skeleton.find(joint);
-    ASSERT_GE(m, 0) << point;
+    const int j = fit->skeleton.find(joint);
+    ASSERT_GE(file.markerIndex(point), 0) << point;
     ASSERT_GE(j, 0) << joint;
-    double sum = 0.0;
     int frames = 0;
-    for (int f = 0; f < file.frameCount(); ++f) {
-      if (!fit->posed[f] || file.isMissing(f, m)) continue;
-      forwardKinematics(fit->skeleton, fit->poses[f], &world);
-      sum += (world[j].translation() - file.position(f, m)).norm();
-      ++frames;
-    }
+    const double mean = meanDistance(file, point, j, joints, &frames);
     EXPECT_EQ(frames, 323) << joint;
-    EXPECT_LT(sum / std::max(1, frames), bound) << joint;
+    EXPECT_LT(mean, bound) << joint;
   }
 }
 

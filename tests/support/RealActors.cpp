@@ -338,6 +338,30 @@ std::vector<FlexionComparison> compareFlexionWithNexus(const MarkerTrial& trial,
   return out;
 }
 
+std::vector<std::vector<Eigen::Vector3d>> posedJoints(const SkeletonTemplate& skeleton,
+                                                      const std::vector<Pose>& poses,
+                                                      const std::vector<std::uint8_t>& posed) {
+  std::vector<std::vector<Eigen::Vector3d>> joints(poses.size());
+  for (size_t f = 0; f < poses.size(); ++f) {
+    if (posed[f]) joints[f] = jointPositions(skeleton, poses[f]);
+  }
+  return joints;
+}
+
+double meanDistance(const MarkerTrial& trial, const std::string& point, int joint,
+                    const std::vector<std::vector<Eigen::Vector3d>>& joints, int* frames) {
+  const int m = trial.markerIndex(point);
+  double sum = 0.0;
+  *frames = 0;
+  if (m < 0) return NAN;
+  for (int f = 0; f < trial.frameCount() && f < static_cast<int>(joints.size()); ++f) {
+    if (trial.isMissing(f, m) || joints[f].empty() || !joints[f][joint].allFinite()) continue;
+    sum += (joints[f][joint] - trial.position(f, m)).norm();
+    ++*frames;
+  }
+  return *frames > 0 ? sum / *frames : NAN;
+}
+
 std::vector<MidpointComparison> openSimEpicondylesAndMalleoli() {
   std::vector<MidpointComparison> rows;
   for (const std::string side : {"L", "R"}) {

@@ -113,6 +113,17 @@ std::vector<FlexionComparison> compareFlexionWithNexus(const MarkerTrial& trial,
                                                        const std::vector<Pose>& poses,
                                                        const std::vector<std::uint8_t>& posed);
 
+/// Per frame the joint positions of the posed frames (empty rows elsewhere).
+std::vector<std::vector<Eigen::Vector3d>> posedJoints(const SkeletonTemplate& skeleton,
+                                                      const std::vector<Pose>& poses,
+                                                      const std::vector<std::uint8_t>& posed);
+
+/// Mean distance (mm) of joint `joint` (rows of `joints`, as posedJoints gives them) from the
+/// trial's point `point` over the frames where both are known, their count in `frames`; NaN
+/// when there is no such frame or no such point.
+double meanDistance(const MarkerTrial& trial, const std::string& point, int joint,
+                    const std::vector<std::vector<Eigen::Vector3d>>& joints, int* frames);
+
 /// A fitted joint against the midpoint of two markers of a trial: OpenSim's static trial's
 /// femoral epicondyles for the knee, its malleoli for the ankle (compareWithMarkerMidpoints).
 struct MidpointComparison {

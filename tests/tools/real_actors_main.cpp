@@ -9,12 +9,13 @@
 //   and the marker residual RMS;
 // - the Plug-in Gait movement trial (plugin-gait marker set) against the joint centres Vicon
 //   Nexus wrote into the same file (LFEO/RFEO the knees, LTIO/RTIO the ankles, LHUO/RHUO the
-//   elbows, LRAO/RRAO the wrists, LCLO/RCLO the shoulders): per joint the mean distance over the frames where both are
-//   known, for the local stage's per-frame estimates and the whole fit, and the mean over knees
-//   and ankles; for the whole fit also the hips, knees and ankles against Plug-in Gait's
-//   definitions with the fitted flexion axes in place of the wands (compareWithChordCentres),
-//   and the hips', knees' and elbows' flexion against the angles Nexus's centres give
-//   (compareFlexionWithNexus); then the static trial solved with the fitted skeleton (solveTrial), compared the same way;
+//   elbows, LRAO/RRAO the wrists, LCLO/RCLO the shoulders): per joint the mean distance over the
+//   frames where both are known, for the local stage's per-frame estimates and the whole fit, and
+//   the mean over knees and ankles; for the whole fit also the hips, knees and ankles against
+//   Plug-in Gait's definitions with the fitted flexion axes in place of the wands
+//   (compareWithChordCentres), and the hips', knees' and elbows' flexion against the angles
+//   Nexus's centres give (compareFlexionWithNexus); then the static trial solved with the fitted
+//   skeleton (solveTrial), compared the same way;
 // - OpenSim's subject01 (opensim-gait2354 marker set): the skeleton fitted to its walk, solved on
 //   its static trial, against the midpoints of that trial's femoral epicondyle and malleolus
 //   markers (the knees and ankles by their anatomical definitions; the walk lacks those markers).
@@ -106,17 +107,6 @@ double boneLength(const SkeletonTemplate& skeleton, const std::string& bone) {
   return a.lengthScale * a.restTranslation.norm();
 }
 
-/// Per frame the joints of posed frames (empty rows elsewhere).
-std::vector<std::vector<Eigen::Vector3d>> posedJoints(const SkeletonTemplate& skeleton,
-                                                      const std::vector<Pose>& poses,
-                                                      const std::vector<std::uint8_t>& posed) {
-  std::vector<std::vector<Eigen::Vector3d>> joints(poses.size());
-  for (size_t f = 0; f < poses.size(); ++f) {
-    if (posed[f]) joints[f] = jointPositions(skeleton, poses[f]);
-  }
-  return joints;
-}
-
 std::vector<std::vector<Eigen::Vector3d>> localJoints(const LocalResult& local, int frames,
                                                       int articulations) {
   std::vector<std::vector<Eigen::Vector3d>> joints(
@@ -128,22 +118,6 @@ std::vector<std::vector<Eigen::Vector3d>> localJoints(const LocalResult& local, 
     }
   }
   return joints;
-}
-
-/// Mean distance (mm) of a joint to a Nexus point over the frames where both are known; NaN
-/// when there is no such frame.
-double meanDistance(const MarkerTrial& trial, const std::string& point, int joint,
-                    const std::vector<std::vector<Eigen::Vector3d>>& joints, int* frames) {
-  const int m = trial.markerIndex(point);
-  double sum = 0.0;
-  *frames = 0;
-  if (m < 0) return NAN;
-  for (int f = 0; f < trial.frameCount() && f < static_cast<int>(joints.size()); ++f) {
-    if (trial.isMissing(f, m) || joints[f].empty() || !joints[f][joint].allFinite()) continue;
-    sum += (joints[f][joint] - trial.position(f, m)).norm();
-    ++*frames;
-  }
-  return *frames > 0 ? sum / *frames : NAN;
 }
 
 /// Mean over frames of the difference (fit - Nexus) along the knee's flexion axis, signed toward
@@ -184,7 +158,8 @@ double printNexusComparison(const char* title, const MarkerTrial& trial,
   int counted = 0;
   for (const test::NexusJointCentre& centre : test::nexusJointCentres()) {
     int frames = 0;
-    const double mean = meanDistance(trial, centre.point, skeleton.find(centre.joint), joints, &frames);
+    const double mean =
+        test::meanDistance(trial, centre.point, skeleton.find(centre.joint), joints, &frames);
     std::printf("     %-13s vs %s  mean %7.1f mm over %4d frames", centre.joint.c_str(),
                 centre.point.c_str(), mean, frames);
     double along = NAN, across = NAN;
@@ -233,7 +208,7 @@ double printChordComparison(const MarkerTrial& trial, const SkeletonTemplate& sk
   return mean;
 }
 
-/// The hips' and knees' flexion against the angles Nexus's joint centres give
+/// The hips', knees' and elbows' flexion against the angles Nexus's joint centres give
 /// (test::compareFlexionWithNexus).
 void printFlexionComparison(const MarkerTrial& trial, const SkeletonTemplate& skeleton,
                             const std::vector<Pose>& poses, const std::vector<std::uint8_t>& posed) {
@@ -365,7 +340,7 @@ int main(int argc, char** argv) {
     printNexusComparison("local stage", movement, skeleton,
                          localJoints(fit.local, movement.frameCount(), skeleton.articulationCount()));
     printNexusComparison("whole fit", movement, skeleton,
-                         posedJoints(skeleton, fit.global.poses, fit.global.posed),
+                         test::posedJoints(skeleton, fit.global.poses, fit.global.posed),
                          &fit.global.poses, &fit.global.posed);
     printChordComparison(movement, skeleton, fit.global.poses, fit.global.posed);
     printFlexionComparison(movement, skeleton, fit.global.poses, fit.global.posed);
@@ -384,7 +359,7 @@ int main(int argc, char** argv) {
     std::printf("== Plug-in Gait static trial solved with that skeleton (%s, %d frames)\n",
                 kGaitStatic, still.frameCount());
     printNexusComparison("solved", still, skeleton,
-                         posedJoints(skeleton, solution.motion.poses, solution.motion.posed));
+                         test::posedJoints(skeleton, solution.motion.poses, solution.motion.posed));
     printChordComparison(still, skeleton, solution.motion.poses, solution.motion.posed);
     printFlexionComparison(still, skeleton, solution.motion.poses, solution.motion.posed);
     std::printf("   marker residual RMS %.2f mm\n", solution.motion.rms);

@@ -2,7 +2,7 @@
 
 #include <cctype>
 #include <set>
-#include <string>
+#include <string_view>
 #include <vector>
 
 #include "TrialLabels.h"
@@ -215,9 +215,9 @@ Json parseJsonDocument(std::string_view text, const std::string& source) {
       if (message.find("invalid literal") != std::string::npos) {
         size_t start = text.size();
         while (start > 0 && std::isalpha(static_cast<unsigned char>(text[start - 1]))) --start;
-        const std::string tail(text.substr(start));
-        for (const std::string word : {"true", "false", "null"}) {
-          if (!tail.empty() && tail.size() < word.size() && word.compare(0, tail.size(), tail) == 0) {
+        const std::string_view tail = text.substr(start);
+        for (const std::string_view word : {"true", "false", "null"}) {
+          if (!tail.empty() && tail.size() < word.size() && word.substr(0, tail.size()) == tail) {
             return true;
           }
         }

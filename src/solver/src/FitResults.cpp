@@ -38,10 +38,11 @@ ProjectResults makeProjectResults(const MarkerTrial& trial, const LocalResult& l
   // it) and its coverage the share of frames the fit posed; the spread and arc stay the local
   // estimate's.
   if (global) {
+    const double coverage = global->posedShare();
     for (auto& [name, record] : results.joints) {
       const GlobalResult::JointOffset* joint = global->jointOffset(name);
       record.precision = joint ? joint->precision : std::numeric_limits<double>::quiet_NaN();
-      record.coverage = global->posedShare();
+      record.coverage = coverage;
     }
   }
   if (global && markers) {
