@@ -356,7 +356,7 @@ TEST(Feedback, FitSaysWhenAnotherBundledMarkerSetMatchesTheTrialBetter) {
 TEST(Feedback, FitExtrasNoneLeavesOutThePointsOutsideTheMarkerSet) {
   const auto directory = scratchDirectory("extras");
   const std::string walk = testDataFile("real/plugin-gait/Movement_trial_cut.c3d").string();
-  // The walk's 23 Nexus segment-axis points (PELO, LFEO, ...), and the plugin-gait set without
+  // The walk's 27 Nexus segment-axis points (PELO, LFEO, ...), and the plugin-gait set without
   // its list of them, so that they are points outside the set.
   Json withoutDerived = Json::parse(markerSetToJson(loadMarkerSet("plugin-gait")));
   ASSERT_EQ(withoutDerived["derivedPoints"].size(), 76u);
@@ -386,9 +386,9 @@ TEST(Feedback, FitExtrasNoneLeavesOutThePointsOutsideTheMarkerSet) {
     const auto [derived, derivedMarkers] = warningsOf("plugin-gait", extra);
     ASSERT_EQ(derived.size(), 1u);
     EXPECT_EQ(derived[0],
-              "23 points that plugin-gait lists as its protocol's derived points (computed, not "
-              "markers) are left out of the fit: PELO, LFEO, LFEL, LFEP, LTIO, LFOO, LTOO, RFEO "
-              "and 15 more; a manual association puts one on a segment");
+              "27 points that plugin-gait lists as its protocol's derived points (computed, not "
+              "markers) are left out of the fit: PELO, LFEO, LFEL, LFEP, LTIO, LTIL, LTIP, LFOO "
+              "and 19 more; a manual association puts one on a segment");
     EXPECT_TRUE(derivedMarkers["LFEO"]["segment"].is_null());
     EXPECT_EQ(derivedMarkers["LFEO"]["source"], "derived point");
     EXPECT_EQ(derivedMarkers["LKNE"]["source"], "label");
@@ -407,8 +407,8 @@ TEST(Feedback, FitExtrasNoneLeavesOutThePointsOutsideTheMarkerSet) {
   const auto [leftOut, leftOutMarkers] = warningsOf(bare, {"--extras", "none"});
   ASSERT_EQ(leftOut.size(), 1u);
   EXPECT_EQ(leftOut[0],
-            "23 points outside the marker set are left out of the fit (fitExtras false): PELO, "
-            "LFEO, LFEL, LFEP, LTIO, LFOO, LTOO, RFEO and 15 more");
+            "27 points outside the marker set are left out of the fit (fitExtras false): PELO, "
+            "LFEO, LFEL, LFEP, LTIO, LTIL, LTIP, LFOO and 19 more");
   EXPECT_TRUE(leftOutMarkers["LFEO"]["segment"].is_null());
   EXPECT_EQ(leftOutMarkers["LFEO"]["source"], "");
 

@@ -166,7 +166,7 @@ TEST(RealActors, PluginGaitCutsKeepTheMarkersAndNexusSegmentOrigins) {
     EXPECT_EQ(trial.frameCount(), frames) << file;
     EXPECT_EQ(trial.firstFrame(), first) << file;
     EXPECT_EQ(trial.rate(), 120.0) << file;
-    EXPECT_EQ(trial.markerCount(), 62) << file;
+    EXPECT_EQ(trial.markerCount(), 66) << file;
     EXPECT_EQ(plugInGait.match(trial.labels()).matchedCount(), 39) << file;
     for (const std::string& origin : nexusSegmentOrigins()) {
       const int m = trial.markerIndex(origin);
@@ -174,6 +174,10 @@ TEST(RealActors, PluginGaitCutsKeepTheMarkersAndNexusSegmentOrigins) {
       EXPECT_EQ(trial.seenCount(m), frames) << origin << " in " << file;
     }
     for (const std::string& point : nexusFemurAxisPoints()) {
+      EXPECT_EQ(trial.seenCount(trial.markerIndex(point)), frames) << point << " in " << file;
+    }
+    for (const std::string& point : nexusTibiaAxisPoints()) {
+      ASSERT_GE(trial.markerIndex(point), 0) << point << " in " << file;
       EXPECT_EQ(trial.seenCount(trial.markerIndex(point)), frames) << point << " in " << file;
     }
     for (const NexusJointCentre& centre : nexusJointCentres()) {
@@ -317,6 +321,32 @@ TEST(RealActors, PluginGaitWalkFlexionFollowsNexus) {
     EXPECT_LE(row.sd, 5.0) << row.joint;
     EXPECT_LE(std::abs(row.offset), 20.0) << row.joint;
     EXPECT_GT(row.nexusHigh - row.nexusLow, leastRange[r % 3]) << row.joint;
+  }
+}
+
+// The walk's knee flexion axes against the axes Nexus's own femur and tibia frames turn about.
+// Nexus's knee axis (its femur's lateral axis) follows the thigh wand; the functional axis of its
+// frames does not (a frame turned on its bone by a constant rotation leaves the relative turn's
+// axis where it is). Today: the fitted axes 8.5 and 8.1 deg from the functional ones, Nexus's
+// own 34.5 and 43.4 deg (0.95 and 0.96 of the turn about that one axis; the same from the raw
+// file's FEA-based frames by an independent script: 34.5 and 43.2 deg). With Nexus's knee
+// centres 79.0 and 76.5 mm from the knee markers along its axes, that angle alone puts them
+// 47 and 57 mm from centres on the functional axes: most of the 54 and 64 mm the fitted knees
+// are from Nexus's. Bounds with margin.
+TEST(RealActors, PluginGaitWalkKneeAxesAreTheKneesNotTheWands) {
+  const std::optional<GlobalResult>& fit = pluginGaitWalk().fit;
+  ASSERT_TRUE(fit);
+  const std::vector<KneeAxisComparison> rows = compareKneeAxesWithNexusSegments(
+      pluginGaitWalk().file, fit->skeleton, fit->poses, fit->posed);
+  ASSERT_EQ(rows.size(), 2u);
+  EXPECT_EQ(rows[0].joint, "LeftLeg");
+  EXPECT_EQ(rows[1].joint, "RightLeg");
+  for (const KneeAxisComparison& row : rows) {
+    EXPECT_EQ(row.frames, 323) << row.joint;
+    EXPECT_GE(row.share, 0.9) << row.joint;  // the knee turns about one axis
+    EXPECT_LE(row.fitToFunctionalDeg, 12.0) << row.joint;
+    EXPECT_GE(row.nexusToFunctionalDeg, 30.0) << row.joint;
+    EXPECT_GE(row.fitToNexusDeg, 30.0) << row.joint;
   }
 }
 

@@ -7,6 +7,9 @@
 #include <sstream>
 #include <stdexcept>
 
+#include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
+
 #include "TestSupport.h"
 #include "skelfit/core/Error.h"
 
@@ -338,6 +341,77 @@ std::vector<FlexionComparison> compareFlexionWithNexus(const MarkerTrial& trial,
   return out;
 }
 
+std::vector<KneeAxisComparison> compareKneeAxesWithNexusSegments(
+    const MarkerTrial& trial, const SkeletonTemplate& skeleton, const std::vector<Pose>& poses,
+    const std::vector<std::uint8_t>& posed) {
+  const auto point = [&](const std::string& label) { return pointIn(trial, label); };
+  constexpr double kDegrees = 180.0 / M_PI;
+  const auto axisAngle = [&](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+    return std::acos(std::min(1.0, std::abs(a.normalized().dot(b.normalized())))) * kDegrees;
+  };
+  std::vector<KneeAxisComparison> out;
+  std::vector<Eigen::Isometry3d> world;
+  for (const std::string side : {"L", "R"}) {
+    KneeAxisComparison row;
+    row.joint = (side == "L" ? "Left" : "Right") + std::string("Leg");
+    const int knee = jointIn(skeleton, row.joint, true);
+    const int fo = point(side + "FEO"), fl = point(side + "FEL"), fp = point(side + "FEP"),
+              to = point(side + "TIO"), tl = point(side + "TIL"), tp = point(side + "TIP");
+    // Per usable frame: the femur's and the tibia's rotation (columns forward, lateral, up).
+    std::vector<int> frames;
+    std::vector<Eigen::Matrix3d> femur, tibia;
+    const auto frameOf = [&](int f, int o, int l, int p) {
+      const Eigen::Vector3d origin = trial.position(f, o);
+      const Eigen::Vector3d y = (trial.position(f, l) - origin).normalized();
+      Eigen::Vector3d z = trial.position(f, p) - origin;
+      z = (z - y * y.dot(z)).normalized();
+      Eigen::Matrix3d r;
+      r << y.cross(z), y, z;
+      return r;
+    };
+    for (int f = 0; f < trial.frameCount() && f < static_cast<int>(poses.size()); ++f) {
+      if (f >= static_cast<int>(posed.size()) || !posed[f]) continue;
+      bool seen = true;
+      for (int m : {fo, fl, fp, to, tl, tp}) seen = seen && !trial.isMissing(f, m);
+      if (!seen) continue;
+      frames.push_back(f);
+      femur.push_back(frameOf(f, fo, fl, fp));
+      tibia.push_back(frameOf(f, to, tl, tp));
+    }
+    row.frames = static_cast<int>(frames.size());
+    // The tibia in the femur's frame; the rotation from frame i to frame j in femur coordinates.
+    Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+    for (size_t i = 0; i < frames.size(); ++i) {
+      const Eigen::Matrix3d ri = femur[i].transpose() * tibia[i];
+      for (size_t j = i + 1; j < frames.size(); ++j) {
+        const Eigen::AngleAxisd turn(femur[j].transpose() * tibia[j] * ri.transpose());
+        if (turn.angle() < 20.0 / kDegrees) continue;
+        scatter += turn.angle() * turn.axis() * turn.axis().transpose();
+      }
+    }
+    if (!(scatter.trace() > 0.0)) {
+      out.push_back(row);
+      continue;
+    }
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(scatter);
+    const Eigen::Vector3d functional = eigen.eigenvectors().col(2);  // in the femur's frame
+    row.share = eigen.eigenvalues()(2) / eigen.eigenvalues().sum();
+    row.nexusToFunctionalDeg = axisAngle(functional, Eigen::Vector3d::UnitY());
+    const Articulation& a = skeleton.articulation(knee);
+    double toFunctional = 0.0, toNexus = 0.0;
+    for (size_t i = 0; i < frames.size(); ++i) {
+      forwardKinematics(skeleton, poses[frames[i]], &world);
+      const Eigen::Vector3d fitted = world[a.parent].linear() * (a.restRotation * a.dofs[0].axis);
+      toFunctional += axisAngle(fitted, femur[i] * functional);
+      toNexus += axisAngle(fitted, femur[i].col(1));
+    }
+    row.fitToFunctionalDeg = toFunctional / frames.size();
+    row.fitToNexusDeg = toNexus / frames.size();
+    out.push_back(row);
+  }
+  return out;
+}
+
 std::vector<std::vector<Eigen::Vector3d>> posedJoints(const SkeletonTemplate& skeleton,
                                                       const std::vector<Pose>& poses,
                                                       const std::vector<std::uint8_t>& posed) {
@@ -408,6 +482,11 @@ const std::vector<std::string>& nexusSegmentOrigins() {
 
 const std::vector<std::string>& nexusFemurAxisPoints() {
   static const std::vector<std::string> points = {"LFEP", "LFEL", "RFEP", "RFEL"};
+  return points;
+}
+
+const std::vector<std::string>& nexusTibiaAxisPoints() {
+  static const std::vector<std::string> points = {"LTIL", "LTIP", "RTIL", "RTIP"};
   return points;
 }
 

@@ -113,6 +113,31 @@ std::vector<FlexionComparison> compareFlexionWithNexus(const MarkerTrial& trial,
                                                        const std::vector<Pose>& poses,
                                                        const std::vector<std::uint8_t>& posed);
 
+/// A fitted knee flexion axis against the axis Nexus's own femur and tibia turn about
+/// (compareKneeAxesWithNexusSegments).
+struct KneeAxisComparison {
+  std::string joint;               ///< LeftLeg or RightLeg
+  double nexusToFunctionalDeg = NAN;  ///< Nexus's knee axis (FEO to FEL, the thigh wand's) from
+                                      ///< the axis its femur and tibia frames turn about
+  double fitToFunctionalDeg = NAN;    ///< mean over the frames of the fitted axis from that one
+  double fitToNexusDeg = NAN;         ///< mean over the frames of the fitted axis from Nexus's
+  double share = NAN;  ///< how much of the relative rotation is about that one axis (1: a hinge)
+  int frames = 0;
+};
+
+/// The knee flexion axes of a Plug-in Gait trial with Nexus's femur and tibia frames (the femur's
+/// FEO, FEL and FEP, the tibia's TIO, TIL and TIP: origin, lateral and proximal points): the
+/// functional axis is the dominant direction of the rotations of the tibia relative to the femur
+/// between pairs of frames at least 20 degrees apart (eigenvector of the sum of angle * u u^T
+/// over the pairs' rotation axes u, in the femur's frame), and does not depend on how Nexus's
+/// frames are turned on their bones (a wand set off a few degrees turns a frame by a constant
+/// rotation). Angles between axes are in [0, 90] degrees (axes, not directions). Per frame where
+/// the fit is posed and the points are seen; order left, right. std::invalid_argument when the
+/// trial lacks a point or the skeleton a joint.
+std::vector<KneeAxisComparison> compareKneeAxesWithNexusSegments(
+    const MarkerTrial& trial, const SkeletonTemplate& skeleton, const std::vector<Pose>& poses,
+    const std::vector<std::uint8_t>& posed);
+
 /// Per frame the joint positions of the posed frames (empty rows elsewhere).
 std::vector<std::vector<Eigen::Vector3d>> posedJoints(const SkeletonTemplate& skeleton,
                                                       const std::vector<Pose>& poses,
@@ -156,5 +181,9 @@ const std::vector<std::string>& nexusSegmentOrigins();
 /// pelvis frame, 112.3 mm either side of its origin in both trials); the lateral point gives
 /// Plug-in Gait's knee flexion axis (the plane of the thigh wand).
 const std::vector<std::string>& nexusFemurAxisPoints();
+
+/// The tibias' lateral and proximal axis points that the cut trials keep beside their origins
+/// (LTIL, LTIP, RTIL, RTIP): with TIO they give Nexus's tibia frames.
+const std::vector<std::string>& nexusTibiaAxisPoints();
 
 }  // namespace skelfit::test

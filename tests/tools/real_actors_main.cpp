@@ -14,8 +14,9 @@
 //   the mean over knees and ankles; for the whole fit also the hips, knees and ankles against
 //   Plug-in Gait's definitions with the fitted flexion axes in place of the wands
 //   (compareWithChordCentres), and the hips', knees' and elbows' flexion against the angles
-//   Nexus's centres give (compareFlexionWithNexus); then the static trial solved with the fitted
-//   skeleton (solveTrial), compared the same way;
+//   Nexus's centres give (compareFlexionWithNexus), and the knee axes against the axes Nexus's
+//   own femur and tibia frames turn about (compareKneeAxesWithNexusSegments); then the static
+//   trial solved with the fitted skeleton (solveTrial), compared the same way;
 // - OpenSim's subject01 (opensim-gait2354 marker set): the skeleton fitted to its walk, solved on
 //   its static trial, against the midpoints of that trial's femoral epicondyle and malleolus
 //   markers (the knees and ankles by their anatomical definitions; the walk lacks those markers).
@@ -225,6 +226,20 @@ void printFlexionComparison(const MarkerTrial& trial, const SkeletonTemplate& sk
   }
 }
 
+/// The fitted knee axes against the axes Nexus's own femur and tibia frames turn about
+/// (test::compareKneeAxesWithNexusSegments).
+void printKneeAxes(const MarkerTrial& trial, const SkeletonTemplate& skeleton,
+                   const std::vector<Pose>& poses, const std::vector<std::uint8_t>& posed) {
+  std::printf("   knee axes against the axis Nexus's femur and tibia frames turn about\n");
+  for (const test::KneeAxisComparison& row :
+       test::compareKneeAxesWithNexusSegments(trial, skeleton, poses, posed)) {
+    std::printf("     %-13s fitted %.1f deg from it, Nexus's (the thigh wand's) %.1f deg "
+                "(%.2f of the turn about it) over %d frames\n",
+                row.joint.c_str(), row.fitToFunctionalDeg, row.nexusToFunctionalDeg, row.share,
+                row.frames);
+  }
+}
+
 void prepare(const fs::path& source, const fs::path& data) {
   fs::create_directories(data / "hdm05");
   fs::create_directories(data / "plugin-gait");
@@ -237,6 +252,7 @@ void prepare(const fs::path& source, const fs::path& data) {
   for (const MarkerSetEntry& entry : plugInGait.entries()) keep.push_back(entry.label);
   for (const std::string& origin : test::nexusSegmentOrigins()) keep.push_back(origin);
   for (const std::string& point : test::nexusFemurAxisPoints()) keep.push_back(point);
+  for (const std::string& point : test::nexusTibiaAxisPoints()) keep.push_back(point);
   for (const auto& [from, to] : {std::pair<const char*, const char*>{"Movement_trial.c3d", kGaitMovement},
                                  {"Static_trial.c3d", kGaitStatic}}) {
     const MarkerTrial trial = readC3d(source / "plugin-gait" / from);
@@ -344,6 +360,7 @@ int main(int argc, char** argv) {
                          &fit.global.poses, &fit.global.posed);
     printChordComparison(movement, skeleton, fit.global.poses, fit.global.posed);
     printFlexionComparison(movement, skeleton, fit.global.poses, fit.global.posed);
+    printKneeAxes(movement, skeleton, fit.global.poses, fit.global.posed);
     std::printf("   knee and ankle landmarks from their nominal spots:");
     for (const GlobalResult::Landmark& landmark : fit.global.landmarks) {
       const std::string& label = landmark.label;
