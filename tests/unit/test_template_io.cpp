@@ -280,6 +280,37 @@ TEST(TemplateIo, RoundTripKeepsEverything) {
   EXPECT_EQ(templateToJson(parseTemplate(again, "again.json")), again);
 }
 
+// A fitted skeleton's axes and rotations are unit to rounding but not always fixed points of
+// normalisation: read back, they were normalised again and changed in their last bits, so a
+// project's skeleton read back had another digest than the one it was solved with, and `skelfit
+// solve --project` wrote another report than the studio's export of the same trial.
+TEST(TemplateIo, FittedAxesAndRotationsReadBackBitForBit) {
+  SkeletonTemplate original = loadTemplate("humanoid");
+  // Unit vectors that normalising once more changes (found by search, so the test holds
+  // whichever rounding the platform's square root does).
+  std::vector<Eigen::Vector3d> moved;
+  std::vector<Eigen::Quaterniond> turned;
+  for (int i = 1; i < 2000 && (moved.size() < 2 || turned.empty()); ++i) {
+    const Eigen::Vector3d v = Eigen::Vector3d(1.0, 0.01 * i, 0.003 * i * i).normalized();
+    if (moved.size() < 2 && (v / v.norm()) != v) moved.push_back(v);
+    const Eigen::Quaterniond q(
+        Eigen::AngleAxisd(0.001 * i, Eigen::Vector3d(1, 2, 3 + i).normalized()));
+    if (turned.empty() && q.coeffs() != q.normalized().coeffs()) turned.push_back(q);
+  }
+  ASSERT_EQ(moved.size(), 2u);
+  ASSERT_EQ(turned.size(), 1u);
+  original.articulation(original.find("LeftLeg")).dofs[0].axis = moved[0];
+  original.articulation(original.find("RightLeg")).dofs[0].axis = moved[1];
+  original.articulation(original.find("LeftArm")).restRotation = turned[0];
+  const SkeletonTemplate copy = parseTemplate(templateToJson(original), "copy.json");
+  EXPECT_EQ(copy.articulation(copy.find("LeftLeg")).dofs[0].axis, moved[0]);
+  EXPECT_EQ(copy.articulation(copy.find("RightLeg")).dofs[0].axis, moved[1]);
+  EXPECT_EQ(copy.articulation(copy.find("LeftArm")).restRotation.coeffs(), turned[0].coeffs());
+  EXPECT_EQ(templateToJson(copy), templateToJson(original));
+  // (Axes and rotations that are not unit are still made so:
+  // RotationAsQuaternionOrAxisAngleAndNonUnitAxes.)
+}
+
 TEST(TemplateIo, ArticulationsInAnyOrderAreSortedParentsFirst) {
   Json document = smallTemplate();
   Json& list = document["articulations"];

@@ -261,7 +261,8 @@ Eigen::Quaterniond parseRotation(const Json& value, const Where& where) {
     if (std::abs(norm - 1.0) > 1e-3) {
       where.fail("\"rotation\" quaternion is not unit (norm " + std::to_string(norm) + ")");
     }
-    rotation.normalize();
+    // Unit to rounding already: kept bit for bit (a written skeleton reads back the same).
+    if (std::abs(norm - 1.0) > 1e-14) rotation.normalize();
     return rotation;
   }
   if (value.is_object()) {

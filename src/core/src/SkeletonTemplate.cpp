@@ -7,6 +7,12 @@
 #include "skelfit/core/Error.h"
 
 namespace skelfit {
+namespace {
+
+// A norm this near 1 is unit to rounding: normalising it again could change its last bits.
+constexpr double kUnitTolerance = 1e-14;
+
+}  // namespace
 
 int SkeletonTemplate::find(const std::string& name) const {
   for (size_t i = 0; i < articulations_.size(); ++i) {
@@ -51,13 +57,17 @@ int SkeletonTemplate::addArticulation(Articulation articulation) {
   for (auto& dof : articulation.dofs) {
     const double norm = dof.axis.norm();
     if (!std::isfinite(norm) || norm < 1e-9) fail("DOF '" + dof.name + "' has a zero axis");
-    dof.axis /= norm;
+    // Unit to rounding already (a fitted axis, a file written from one): kept bit for bit, so
+    // that a skeleton written and read back is the same skeleton (its digest too).
+    if (std::abs(norm - 1.0) > kUnitTolerance) dof.axis /= norm;
     if (!(dof.lowerLimit <= dof.upperLimit)) fail("DOF '" + dof.name + "' has lower > upper");
   }
   if (!(articulation.lengthScale > 0.0) || !std::isfinite(articulation.lengthScale)) {
     fail("length scale must be positive");
   }
-  articulation.restRotation.normalize();
+  if (std::abs(articulation.restRotation.norm() - 1.0) > kUnitTolerance) {
+    articulation.restRotation.normalize();
+  }
   articulations_.push_back(std::move(articulation));
   return static_cast<int>(articulations_.size()) - 1;
 }
