@@ -26,7 +26,9 @@
 // (test::trunkJointNames: lumbar, thoracic, neck, head and sternoclavicular joints; nan where the
 // local stage does not estimate one), the whole fit's mean and worst over all 18 joints, and how
 // many of those joints' RMS errors lie within twice their precision
-// (GlobalResult::JointOffset::precision).
+// (GlobalResult::JointOffset::precision); without skin artefact also how many lie within
+// max(local + 0.5, 1.5) mm (the noise-only bound; 1.5 mm where the local stage has no
+// estimate), naming those beyond it.
 // --extended prints that table for template actors too. --noise-only is the preset of 0.2 mm
 // noise, no skin artefact and no gaps (explicit --noise, --artefact, --gaps still override it).
 
@@ -174,6 +176,9 @@ int main(int argc, char** argv) {
   // Joints (evaluated and trunk) whose RMS error is within twice their precision
   // (GlobalResult::JointOffset::precision), and those that have one.
   int jointsWithin = 0, jointsWithPrecision = 0;
+  // Joints whose RMS is within max(local + 0.5, 1.5) mm, of those counted; the others, named.
+  int jointsWithinBound = 0, jointsBounded = 0;
+  std::string beyondBound;
   std::vector<int> withinPerBone(test::limbBoneNames().size(), 0);
   std::vector<double> localPerJoint(test::evaluatedJointNames().size(), 0.0),
       wholePerJoint(test::evaluatedJointNames().size(), 0.0),
@@ -260,6 +265,25 @@ int main(int argc, char** argv) {
       };
       countWithin(test::evaluatedJointNames(), whole);
       countWithin(test::trunkJointNames(), wholeTrunk);
+      // The noise-only bound: every joint's RMS within max(local + 0.5, 1.5) mm (1.5 where the
+      // local stage has no estimate).
+      const auto countBound = [&](const std::vector<std::string>& names, const JointFigures& l,
+                                  const JointFigures& w) {
+        for (size_t j = 0; j < names.size(); ++j) {
+          const double bound = std::isfinite(l.rms[j]) ? std::max(l.rms[j] + 0.5, 1.5) : 1.5;
+          ++jointsBounded;
+          if (w.rms[j] <= bound) {
+            ++jointsWithinBound;
+          } else {
+            char text[96];
+            std::snprintf(text, sizeof text, " %u:%s %.2f (local %.2f)", seed, names[j].c_str(),
+                          w.rms[j], l.rms[j]);
+            beyondBound += text;
+          }
+        }
+      };
+      countBound(test::evaluatedJointNames(), localFigures, whole);
+      countBound(test::trunkJointNames(), localTrunk, wholeTrunk);
       std::printf(" %7.2f %7.2f %7.2f %7.2f %7.2f %7.2f %2d/8 %7.2f  %-12s %s\n", seedBone,
                   localFigures.mean, localFigures.worst, whole.mean, whole.worst, result.rms,
                   seedWithin, globalSeconds, localFigures.worstName.c_str(),
@@ -314,6 +338,11 @@ int main(int argc, char** argv) {
     std::printf("joints within twice their precision: %d/%d (%.0f %%)\n", jointsWithin,
                 jointsWithPrecision,
                 jointsWithPrecision > 0 ? 100.0 * jointsWithin / jointsWithPrecision : 0.0);
+    if (options.skinArtefactMm == 0.0) {
+      std::printf("joints within max(local + 0.5, 1.5) mm: %d/%d; beyond (seed:joint whole fit):%s\n",
+                  jointsWithinBound, jointsBounded,
+                  beyondBound.empty() ? " none" : beyondBound.c_str());
+    }
     std::printf("within 2 SD per bone:");
     for (size_t b = 0; b < test::limbBoneNames().size(); ++b) {
       std::printf(" %s %d/%d", kBoneColumns[b], withinPerBone[b], actors);

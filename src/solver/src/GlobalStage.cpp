@@ -444,22 +444,34 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   // offsets' prior times the hinge's bone length.
   // Every prior on the skeleton's shape, its axes and its landmarks has its weight multiplied
   // by priorScale (1 until the calibration has measured the residual;
-  // GlobalSettings::priorNoiseMm). The per-frame rest prior on the poses (FramePriorCost) keeps
-  // settings.restWeight. Scaled as well, it brought the zoo's noise-only actors' joints from
-  // 0.49 to 0.45 mm (their sternoclavicular joints 2.7 to 2.0 mm), but took those with skin
-  // artefact from 5.11 to 5.14 mm (the worst limb bone 8.81 to 8.87 mm) and Plug-in Gait's
-  // static trial, solved with its walk's skeleton, from 9.83 to 10.06 mm.
+  // GlobalSettings::priorNoiseMm). The per-frame priors on the poses, the rest prior
+  // (FramePriorCost) and the smoothness of the motion passes that feed the polish, keep
+  // settings.restWeight and settings.smoothnessWeight down to kCleanPriorScale, and below it
+  // weaken with the square of the scale's share of kCleanPriorScale (framePriorShare). Scaled
+  // with priorScale itself, the rest prior brought the zoo's noise-only actors' joints from 0.49
+  // to 0.45 mm (their sternoclavicular joints 2.7 to 2.0 mm), but took those with skin artefact
+  // from 5.11 to 5.14 mm (the worst limb bone 8.81 to 8.87 mm) and Plug-in Gait's static trial,
+  // solved with its walk's skeleton, from 9.83 to 10.06 mm; weakened below kCleanPriorScale only,
+  // it leaves every fit whose residual is above a tenth of priorNoiseMm as it was.
   double priorScale = 1.0;
+  // The scale's share of kCleanPriorScale (1 above it).
+  auto cleanShare = [&]() { return std::min(1.0, priorScale / kCleanPriorScale); };
+  // The factor of the per-frame pose priors: on the zoo's noise-only actors 1 left the
+  // sternoclavicular joints 2.4 and 2.8 mm RMS from the truth (local stage 1.3 and 0.7 mm) and
+  // 13 of 144 joints beyond max(local + 0.5, 1.5) mm; with this and the landmark prior's fourth
+  // power below, 1.1 and 1.2 mm and 4 of 144 (seeds 9-16: 7 of 144, from 15).
+  auto framePriorShare = [&]() { return cleanShare() * cleanShare(); };
   // lambda_p or lambda_o of shape parameter g, and lambda_m, as the current scale has them.
   auto shapePriorWeight = [&](int g) { return priorScale * priorWeight[g]; };
   // The landmark prior holds joints against the drift that skin artefact causes; below
   // kCleanPriorScale (a residual under a tenth of priorNoiseMm) there is little artefact to hold
-  // against and it weakens with the square of the scale's share of kCleanPriorScale as well, so
-  // that markers placed off the marker set's nominal positions do not pull clean fits' joints
-  // (noise-only zoo actors' wrists 1.7 mm off with it at the plain scale, 1.1 mm without).
+  // against and it weakens with the fourth power of the scale's share of kCleanPriorScale as
+  // well, so that markers placed off the marker set's nominal positions do not pull clean fits'
+  // joints (noise-only zoo actors' wrists 1.7 mm off with it at the plain scale, 1.1 mm without;
+  // with the square, a sternoclavicular joint 5.0 mm off, 1.6 mm with the fourth power).
   auto landmarkPriorWeight = [&]() {
-    const double clean = std::min(1.0, priorScale / kCleanPriorScale);
-    return priorScale * clean * clean * settings.markerPriorWeight;
+    const double clean = cleanShare();
+    return priorScale * clean * clean * clean * clean * settings.markerPriorWeight;
   };
   auto axisPriorWeight = [&](const global::AxisModel::Axis& axis) {
     const Articulation& a = skeleton.articulation(axis.articulation);
@@ -859,7 +871,9 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
           }
         }
         if (layout.tangentSize > 6) {
-          problem.AddResidualBlock(new global::FramePriorCost(skeleton, layout, settings.restWeight,
+          problem.AddResidualBlock(new global::FramePriorCost(skeleton, layout,
+                                                              settings.restWeight *
+                                                                  framePriorShare(),
                                                               settings.jointLimits,
                                                               settings.limitWeight),
                                    nullptr, x);
@@ -1010,7 +1024,8 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
       Eigen::MatrixXd hfs = Eigen::MatrixXd::Zero(layout.tangentSize, shared);
       Eigen::VectorXd gradientShared = Eigen::VectorXd::Zero(shared);
       Eigen::VectorXd gradientPose = Eigen::VectorXd::Zero(layout.tangentSize);
-      for (int i = 6; i < layout.tangentSize; ++i) hff(i, i) += settings.restWeight * settings.restWeight;
+      const double rest = settings.restWeight * framePriorShare();
+      for (int i = 6; i < layout.tangentSize; ++i) hff(i, i) += rest * rest;
       for (int m = 0; m < markerCount; ++m) {
         if (trial.isMissing(f, markers[m].trialMarker) || !result.markerLocal[m].allFinite()) {
           continue;
@@ -1194,8 +1209,15 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
       pass.smoothFirstSweep = false;
       pass.smoothingSweeps = kTrialSmoothingSweeps;
     }
-    if (!motion::solveMotion(skeleton, makeTargets(), *observations, markers, settings, threads,
-                             &result.poses, &result.posed, progress, pass)) {
+    // The passes that feed the polish with the calibration's per-frame priors; the last one as
+    // `skelfit solve` tracks the trial.
+    GlobalSettings passSettings = settings;
+    if (!pass.finalPass) {
+      passSettings.restWeight *= framePriorShare();
+      passSettings.smoothnessWeight *= framePriorShare();
+    }
+    if (!motion::solveMotion(skeleton, makeTargets(), *observations, markers, passSettings,
+                             threads, &result.poses, &result.posed, progress, pass)) {
       result.cancelled = true;
       return result;
     }

@@ -36,10 +36,14 @@
 // the bone's length: on HDM05 actor bd the earlier prior, "bone coefficient x nominal placement"
 // along the bone, lengthened a femur by 130 mm on its own.
 //
-// Every prior's lambda above is multiplied by the prior scale s = sigma / sigma_ref (at most 1,
-// at least 0.02), sigma the calibration's marker residual RMS measured after 40 % of its
-// iterations and sigma_ref GlobalSettings::priorNoiseMm: the priors are stated for the residual
-// of a real actor's gym; a gym the model fits better carries more information per sample.
+// The shape, axis and landmark priors' lambdas above are multiplied by the prior scale
+// s = sigma / sigma_ref (at most 1, at least 0.02), sigma the calibration's marker residual RMS
+// measured after 40 % of its iterations and sigma_ref GlobalSettings::priorNoiseMm: the priors
+// are stated for the residual of a real actor's gym; a gym the model fits better carries more
+// information per sample. Below s = 0.1 (data nearly free of skin artefact) the landmark prior
+// is weakened by a further (s / 0.1)^4, and the per-frame priors of the calibration and of the
+// motion passes before the last (lambda_rest, lambda_s) by (s / 0.1)^2; above it they keep
+// their weights.
 //
 // Soft tissue (softTissueWeight > 0, applied in the polish): a fixed marker's position in its
 // segment frame is m_k + B_k (phi_k(f) - mean phi_k), phi_k(f) the DOF values of the segment's
@@ -180,10 +184,12 @@ struct GlobalSettings {
   /// as given. The marker term is in mm, so a prior of fixed weight stands for a fixed noise
   /// level; a gym whose residual is smaller carries more information per sample than that. After
   /// 40 % of the calibration's iterations its residual RMS sigma is measured, and when
-  /// sigma / sigma_ref (at least 0.02) is below 0.7 times the current scale, every prior is
-  /// weakened to it and the calibration goes on from where it is (at most twice); the covariance
-  /// and the polish use the last scale. Below a scale of 0.1 the landmark prior is weakened by
-  /// a further (scale / 0.1)^2 and the calibration runs twice maxIterations. Empirical Bayes: the
+  /// sigma / sigma_ref (at least 0.02) is below 0.7 times the current scale, the shape, axis
+  /// and landmark priors are weakened to it and the calibration goes on from where it is (at
+  /// most twice); the covariance and the polish use the last scale. Below a scale of 0.1 the
+  /// landmark prior is weakened by a further (scale / 0.1)^4, the rest and smoothness priors of
+  /// the calibration and of the motion passes that feed the polish by (scale / 0.1)^2, and the
+  /// calibration runs twice maxIterations. Empirical Bayes: the
   /// noise level estimated from the fit itself. 0: fixed priors. 10 mm leaves real actors' fits
   /// as they were (their calibrations measure 7.7 to 8.7 mm) and frees generated ones (0.4 to
   /// 2 mm).
