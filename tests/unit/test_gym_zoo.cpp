@@ -531,14 +531,16 @@ TEST(GymZoo, ACalibrationWithWeakenedPriorsRunsToConvergence) {
   EXPECT_LT(worst, 1.2);
 }
 
-// Weakened further, to (scale / 0.1)^2 of its share below a tenth, the landmark prior no longer
-// holds a noise-only actor's wrists where the marker set puts its wrist markers relative to
-// them (this zoo actor's sit up to 20 mm off): seed 3's right wrist came out 1.72 mm from the
-// truth, against the local stage's 0.3 mm; 1.08 mm now, and every limb joint within 1.5 mm. So
-// are the trunk's four joints (lumbar, thoracic, neck, head). The sternoclavicular joints are
-// not: this actor's come out 2.6 and 4.7 mm from the truth, where the local stage, from the
-// acromion markers' spheres alone, puts them 0.5 and 1.0 mm off (the target, max(local + 0.5,
-// 1.5) mm, is not met there; see the README). The bound below holds them where they are now.
+// Weakened further below a tenth (now to the fourth power of the scale's share of 0.1), the
+// landmark prior no longer holds a noise-only actor's wrists where the marker set puts its
+// wrist markers relative to them (this zoo actor's sit up to 20 mm off): seed 3's right wrist
+// came out 1.72 mm from the truth, against the local stage's 0.3 mm; 0.55 mm now, and every
+// limb joint within 1.5 mm. So are the trunk's four joints (lumbar, thoracic, neck, head). The
+// sternoclavicular joints came out 2.38 and 6.01 mm from the truth while the per-frame pose
+// priors kept their weights; 0.19 and 2.44 mm with those weakened too, where the local stage,
+// from the acromion markers' spheres alone, puts them 0.78 and 0.57 mm off (the target,
+// max(local + 0.5, 1.5) mm, is met by the left one, not the right; see the README). The
+// bounds below: 1.5 mm, and 3.5 mm for the right one.
 TEST(GymZoo, ANoiseOnlyFitKeepsTheLimbAndTrunkJointsWithinAMillimetreAndAHalf) {
   GymOptions options = zooGymOptions(3);
   makeNoiseOnly(&options);
@@ -557,8 +559,7 @@ TEST(GymZoo, ANoiseOnlyFitKeepsTheLimbAndTrunkJointsWithinAMillimetreAndAHalf) {
     const double rms = jointRmsAgainstTruth(whole.fit, gym, name, &frames);
     ASSERT_GT(frames, 0) << name;
     std::printf("%s %.2f mm\n", name.c_str(), rms);
-    const bool clavicle = name.find("Shoulder") != std::string::npos;
-    EXPECT_LT(rms, clavicle ? 6.0 : 1.5) << name;
+    EXPECT_LT(rms, name == "RightShoulder" ? 3.5 : 1.5) << name;
   }
 }
 
