@@ -207,6 +207,67 @@ TEST(RealActors, PluginGaitCutsKeepTheMarkersAndNexusSegmentOrigins) {
   }
 }
 
+// compareKneeAxesWithNexusSegments on a made knee: Nexus's femur frame fixed, its lateral axis
+// the rest pose's knee axis, and the tibia turning 0 to 90 degrees about an axis 30 degrees from
+// it (turned about the femur's long axis): the functional axis is that one, 30 degrees from both
+// the wand's and the fitted axis, the turn entirely about it.
+TEST(RealActors, KneeAxesAgainstNexusSegmentsFindTheAxisTheTibiaTurnsAbout) {
+  const SkeletonTemplate skeleton = loadTemplate("humanoid");
+  const int frames = 40;
+  std::vector<std::string> labels;
+  for (const char* side : {"L", "R"}) {
+    for (const char* point : {"FEO", "FEL", "FEP", "TIO", "TIL", "TIP"}) {
+      labels.push_back(side + std::string(point));
+    }
+  }
+  MarkerTrial trial(labels, frames, 100.0);
+  Pose rest;
+  rest.dofValues.assign(skeleton.dofCount(), 0.0);
+  std::vector<Eigen::Isometry3d> world;
+  forwardKinematics(skeleton, rest, &world);
+  constexpr double kTilt = 30.0 * M_PI / 180.0;
+  for (int s = 0; s < 2; ++s) {
+    const Articulation& knee = skeleton.articulation(skeleton.find(s == 0 ? "LeftLeg" : "RightLeg"));
+    const Eigen::Vector3d lateral =
+        (world[knee.parent].linear() * (knee.restRotation * knee.dofs[0].axis)).normalized();
+    Eigen::Vector3d up = Eigen::Vector3d::UnitY() - lateral * lateral.y();
+    up.normalize();
+    const Eigen::Vector3d turnAxis = std::cos(kTilt) * lateral + std::sin(kTilt) * up.cross(lateral);
+    const Eigen::Vector3d origin(100.0 * (s == 0 ? 1 : -1), 500.0, 0.0);
+    for (int f = 0; f < frames; ++f) {
+      const Eigen::Matrix3d turn =
+          Eigen::AngleAxisd(0.5 * M_PI * f / (frames - 1), turnAxis).toRotationMatrix();
+      const Eigen::Vector3d points[6] = {origin,
+                                         origin + 50.0 * lateral,
+                                         origin + 400.0 * up,
+                                         origin + turn * (-400.0 * up),
+                                         origin + turn * (-400.0 * up + 50.0 * lateral),
+                                         origin + turn * (-300.0 * up)};
+      for (int k = 0; k < 6; ++k) trial.setPosition(f, 6 * s + k, points[k]);
+    }
+  }
+  const std::vector<Pose> poses(frames, rest);
+  const std::vector<std::uint8_t> posed(frames, 1);
+  const std::vector<KneeAxisComparison> rows =
+      compareKneeAxesWithNexusSegments(trial, skeleton, poses, posed);
+  ASSERT_EQ(rows.size(), 2u);
+  for (const KneeAxisComparison& row : rows) {
+    EXPECT_EQ(row.frames, frames) << row.joint;
+    EXPECT_NEAR(row.share, 1.0, 1e-9) << row.joint;
+    EXPECT_NEAR(row.nexusToFunctionalDeg, 30.0, 1e-6) << row.joint;
+    EXPECT_NEAR(row.fitToFunctionalDeg, 30.0, 1e-6) << row.joint;
+    EXPECT_NEAR(row.fitToNexusDeg, 0.0, 1e-6) << row.joint;
+  }
+  // A trial without the tibia's points is refused, naming the point.
+  MarkerTrial without({"LFEO"}, 1, 100.0);
+  try {
+    compareKneeAxesWithNexusSegments(without, skeleton, {rest}, {1});
+    ADD_FAILURE() << "a trial without LFEL was compared";
+  } catch (const std::invalid_argument& error) {
+    EXPECT_STREQ(error.what(), "the trial has no point LFEL");
+  }
+}
+
 // chordJointCentre is Plug-in Gait's chord function: given Nexus's own knee flexion axis (its
 // femur's lateral axis, into the knee), its hip centre (the femur's proximal axis point) and the
 // knee marker, it gives back Nexus's knee centre in every
