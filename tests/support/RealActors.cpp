@@ -44,6 +44,19 @@ int jointIn(const SkeletonTemplate& skeleton, const std::string& name, bool with
   return j;
 }
 
+/// The lab direction of articulation j's first DOF axis in a pose whose segment frames are
+/// `world` (a hinge's; for the ankle the talocrural).
+Eigen::Vector3d firstDofAxis(const SkeletonTemplate& skeleton,
+                             const std::vector<Eigen::Isometry3d>& world, int j) {
+  const Articulation& a = skeleton.articulation(j);
+  return world[a.parent].linear() * (a.restRotation * a.dofs[0].axis);
+}
+
+/// The angle between two axes (not directions), degrees in [0, 90].
+double axisAngleDegrees(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  return std::acos(std::min(1.0, std::abs(a.normalized().dot(b.normalized())))) * 180.0 / M_PI;
+}
+
 }  // namespace
 
 std::map<std::string, double> readAsfBoneLengths(const std::filesystem::path& path) {
@@ -196,11 +209,6 @@ std::vector<ChordComparison> compareWithChordCentres(const MarkerTrial& trial,
                                                      const std::vector<std::uint8_t>& posed) {
   const auto point = [&](const std::string& label) { return pointIn(trial, label); };
   const auto joint = [&](const std::string& name) { return jointIn(skeleton, name, true); };
-  // The world direction of a joint's first DOF axis (a hinge's; for the ankle the talocrural).
-  const auto firstAxis = [&](const std::vector<Eigen::Isometry3d>& world, int j) {
-    const Articulation& a = skeleton.articulation(j);
-    return Eigen::Vector3d(world[a.parent].linear() * (a.restRotation * a.dofs[0].axis));
-  };
   std::vector<ChordComparison> out;
   for (const std::string side : {"L", "R"}) {
     const std::string name = side == "L" ? "Left" : "Right";
@@ -223,8 +231,8 @@ std::vector<ChordComparison> compareWithChordCentres(const MarkerTrial& trial,
         const Eigen::Vector3d unit = axis.normalized();
         return Eigen::Vector3d((at(centre) - at(marker)).dot(unit) < 0.0 ? -unit : unit);
       };
-      const Eigen::Vector3d kneeAxis = inward(firstAxis(world, kneeJoint), kne, knee);
-      const Eigen::Vector3d ankleAxis = inward(firstAxis(world, ankleJoint), ank, ankle);
+      const Eigen::Vector3d kneeAxis = inward(firstDofAxis(skeleton, world, kneeJoint), kne, knee);
+      const Eigen::Vector3d ankleAxis = inward(firstDofAxis(skeleton, world, ankleJoint), ank, ankle);
       const Eigen::Vector3d chordKnee =
           chordJointCentre(at(hip), at(kne), (at(knee) - at(kne)).norm(), kneeAxis);
       const Eigen::Vector3d chordAnkle =
@@ -246,8 +254,7 @@ std::vector<ChordComparison> compareWithChordCentres(const MarkerTrial& trial,
         sums[r].proximal += d.dot((up - a * a.dot(up)).normalized());
       }
       const Eigen::Vector3d nexusAxis = (at(lateral) - at(knee)).normalized();
-      sums[1].axisAngleDeg +=
-          std::acos(std::min(1.0, std::abs(nexusAxis.dot(kneeAxis)))) * 180.0 / M_PI;
+      sums[1].axisAngleDeg += axisAngleDegrees(nexusAxis, kneeAxis);
       ++frames;
     }
     for (ChordComparison& row : sums) {
@@ -346,9 +353,6 @@ std::vector<KneeAxisComparison> compareKneeAxesWithNexusSegments(
     const std::vector<std::uint8_t>& posed) {
   const auto point = [&](const std::string& label) { return pointIn(trial, label); };
   constexpr double kDegrees = 180.0 / M_PI;
-  const auto axisAngle = [&](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
-    return std::acos(std::min(1.0, std::abs(a.normalized().dot(b.normalized())))) * kDegrees;
-  };
   std::vector<KneeAxisComparison> out;
   std::vector<Eigen::Isometry3d> world;
   for (const std::string side : {"L", "R"}) {
@@ -396,14 +400,13 @@ std::vector<KneeAxisComparison> compareKneeAxesWithNexusSegments(
     const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(scatter);
     const Eigen::Vector3d functional = eigen.eigenvectors().col(2);  // in the femur's frame
     row.share = eigen.eigenvalues()(2) / eigen.eigenvalues().sum();
-    row.nexusToFunctionalDeg = axisAngle(functional, Eigen::Vector3d::UnitY());
-    const Articulation& a = skeleton.articulation(knee);
+    row.nexusToFunctionalDeg = axisAngleDegrees(functional, Eigen::Vector3d::UnitY());
     double toFunctional = 0.0, toNexus = 0.0;
     for (size_t i = 0; i < frames.size(); ++i) {
       forwardKinematics(skeleton, poses[frames[i]], &world);
-      const Eigen::Vector3d fitted = world[a.parent].linear() * (a.restRotation * a.dofs[0].axis);
-      toFunctional += axisAngle(fitted, femur[i] * functional);
-      toNexus += axisAngle(fitted, femur[i].col(1));
+      const Eigen::Vector3d fitted = firstDofAxis(skeleton, world, knee);
+      toFunctional += axisAngleDegrees(fitted, femur[i] * functional);
+      toNexus += axisAngleDegrees(fitted, femur[i].col(1));
     }
     row.fitToFunctionalDeg = toFunctional / frames.size();
     row.fitToNexusDeg = toNexus / frames.size();

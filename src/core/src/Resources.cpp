@@ -255,14 +255,13 @@ Eigen::Quaterniond parseRotation(const Json& value, const Where& where) {
       if (!value[i].is_number()) where.fail("\"rotation\" quaternion must hold 4 numbers");
       q[i] = value[i].get<double>();
     }
-    Eigen::Quaterniond rotation(q[0], q[1], q[2], q[3]);
+    const Eigen::Quaterniond rotation(q[0], q[1], q[2], q[3]);
     const double norm = rotation.norm();
     if (!std::isfinite(norm) || norm < 1e-9) where.fail("\"rotation\" quaternion is zero");
     if (std::abs(norm - 1.0) > 1e-3) {
       where.fail("\"rotation\" quaternion is not unit (norm " + std::to_string(norm) + ")");
     }
-    // Unit to rounding already: kept bit for bit (a written skeleton reads back the same).
-    if (std::abs(norm - 1.0) > 1e-14) rotation.normalize();
+    // SkeletonTemplate::addArticulation normalises it (and keeps one unit to rounding as it is).
     return rotation;
   }
   if (value.is_object()) {

@@ -1017,6 +1017,7 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     // (the pose eliminated): their spread is the sandwich estimator's meat.
     const int stretches = std::clamp(static_cast<int>(calibration.size()) / 5, 2, 10);
     std::vector<Eigen::VectorXd> stretchGradient(stretches, Eigen::VectorXd::Zero(shared));
+    const double rest = settings.restWeight * framePriorShare();  // the calibration's
     for (size_t c = 0; c < calibration.size(); ++c) {
       const int f = calibration[c];
       const double* x = &blocks[c * layout.ambientSize];
@@ -1024,7 +1025,6 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
       Eigen::MatrixXd hfs = Eigen::MatrixXd::Zero(layout.tangentSize, shared);
       Eigen::VectorXd gradientShared = Eigen::VectorXd::Zero(shared);
       Eigen::VectorXd gradientPose = Eigen::VectorXd::Zero(layout.tangentSize);
-      const double rest = settings.restWeight * framePriorShare();
       for (int i = 6; i < layout.tangentSize; ++i) hff(i, i) += rest * rest;
       for (int m = 0; m < markerCount; ++m) {
         if (trial.isMissing(f, markers[m].trialMarker) || !result.markerLocal[m].allFinite()) {
