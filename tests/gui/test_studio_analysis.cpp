@@ -210,6 +210,15 @@ class AnalysisTest : public QObject {
     QVERIFY(document()->solverSettings().local.hingesMidway);
     QVERIFY(midway->isChecked());
     midway->setChecked(false);
+    // The twist axes fitted: on by default, undoable.
+    auto* twists = editor<QCheckBox>("fitTwists");
+    QVERIFY(twists != nullptr);
+    QVERIFY(twists->isChecked());
+    twists->setChecked(false);
+    QVERIFY(!document()->solverSettings().global.fitTwists);
+    stack->undo();
+    QVERIFY(document()->solverSettings().global.fitTwists);
+    QVERIFY(twists->isChecked());
     // The points outside the marker set: fitted on their rigid sets' segment by default.
     auto* extras = editor<QCheckBox>("fitExtras");
     QVERIFY(extras != nullptr);

@@ -190,7 +190,7 @@ TEST(GlobalModel, TheKneesAxesAreFittedAndNotTheMarkerFreeToes) {
   std::vector<int> markers(skeleton.articulationCount(), 3);
   markers[skeleton.find("LeftToeBase")] = 0;
   markers[skeleton.find("RightToeBase")] = 0;
-  const global::AxisModel axes = global::axisModel(skeleton, markers);
+  const global::AxisModel axes = global::axisModel(skeleton, markers, true, false);
   std::vector<std::string> names;
   for (const auto& axis : axes.axes) names.push_back(skeleton.articulation(axis.articulation).name);
   EXPECT_EQ(names, (std::vector<std::string>{"LeftLeg", "RightLeg"}));
@@ -218,6 +218,50 @@ TEST(GlobalModel, TheKneesAxesAreFittedAndNotTheMarkerFreeToes) {
               std::atan(0.05), 1e-12);
 }
 
+TEST(GlobalModel, TwistAxesTiltTowardTheFirstAxisOnlyAndNeedTwoMarkersOnEachSide) {
+  const SkeletonTemplate skeleton = loadTemplate("humanoid");
+  std::vector<int> markers(skeleton.articulationCount(), 3);
+  markers[skeleton.find("LeftToeBase")] = 0;
+  markers[skeleton.find("RightToeBase")] = 0;
+  markers[skeleton.find("RightLeg")] = 1;  // the right foot's twist needs two on the shank
+  const global::AxisModel axes = global::axisModel(skeleton, markers);
+  std::vector<std::string> names;
+  for (const auto& axis : axes.axes) names.push_back(skeleton.articulation(axis.articulation).name);
+  // The knees' hinges (two parameters each), then the forearms' and the left foot's twists (one
+  // each); not the hands (no child joint), the clavicles (their second axis is not along the
+  // clavicle) or the right foot.
+  EXPECT_EQ(names, (std::vector<std::string>{"LeftLeg", "RightLeg", "LeftForeArm", "RightForeArm",
+                                             "LeftFoot"}));
+  EXPECT_EQ(axes.count, 2 + 2 + 1 + 1 + 1);
+  const int forearm = skeleton.find("LeftForeArm");
+  const global::AxisModel::Axis& twist = axes.axes[axes.of[forearm]];
+  EXPECT_EQ(twist.dof, 1);
+  EXPECT_EQ(twist.parameters, 1);
+  EXPECT_FALSE(twist.hinge);
+  const Articulation& elbow = skeleton.articulation(forearm);
+  EXPECT_LT((twist.rest - elbow.dofs[1].axis.normalized()).norm(), 1e-12);
+  // e0 is the flexion axis (normal to the twist's here): the carrying angle's direction.
+  EXPECT_LT((twist.e0 - elbow.dofs[0].axis.normalized()).norm(), 1e-12);
+  std::vector<double> phi(axes.count, 0.0);
+  phi[twist.parameter] = std::tan(10.0 * M_PI / 180.0);
+  const Eigen::Vector3d tilted = axes.axis(axes.of[forearm], phi.data());
+  EXPECT_NEAR(std::acos(tilted.dot(twist.rest)) * 180.0 / M_PI, 10.0, 1e-9);
+  EXPECT_NEAR(tilted.dot(twist.e1), 0.0, 1e-12);
+  SkeletonTemplate fitted = skeleton;
+  axes.apply(phi.data(), &fitted);
+  EXPECT_LT((fitted.articulation(forearm).dofs[1].axis - tilted).norm(), 1e-12);
+  EXPECT_LT((fitted.articulation(forearm).dofs[0].axis - elbow.dofs[0].axis).norm(), 1e-12);
+  // A twist leaves the elbow's offset as it was (length only below the shoulder's ball joint).
+  const global::OffsetModel model = global::offsetModel(skeleton, false, true, markers, &axes);
+  const global::OffsetModel without =
+      global::offsetModel(skeleton, false, true, markers, nullptr);
+  EXPECT_EQ(model.free[forearm], without.free[forearm]);
+  EXPECT_EQ(model.terms[forearm].size(), without.terms[forearm].size());
+  // Without the flag, no twist.
+  EXPECT_EQ(global::axisModel(skeleton, markers, true, false).axes.size(), 2u);
+  EXPECT_EQ(global::axisModel(skeleton, markers, false, true).axes.size(), 3u);
+}
+
 TEST(GlobalModel, MarkerCostWithFittedAxesAndHingePlaneCostJacobiansMatchNumeric) {
   SkeletonTemplate skeleton = loadTemplate("humanoid");
   const global::PoseLayout layout(skeleton);
@@ -235,8 +279,12 @@ TEST(GlobalModel, MarkerCostWithFittedAxesAndHingePlaneCostJacobiansMatchNumeric
   for (double& p : phi) p = tilt(random);
   double local[3] = {-30, -150, 45};
   global::PoseManifold manifold(layout);
-  // Points below a knee (the shank, the foot), and one above it, which the axes do not move.
-  for (const char* segment : {"LeftLeg", "LeftFoot", "RightFoot", "LeftUpLeg"}) {
+  // Points below a knee (the shank, the foot), below a twist (the forearm, the hand, the toes),
+  // and one above them all, which the axes do not move.
+  ASSERT_GE(axes.of[skeleton.find("LeftForeArm")], 0);
+  ASSERT_GE(axes.of[skeleton.find("LeftFoot")], 0);
+  for (const char* segment : {"LeftLeg", "LeftFoot", "RightFoot", "LeftForeArm", "LeftHand",
+                              "RightToeBase", "LeftUpLeg"}) {
     global::MarkerCost cost(skeleton, layout, model, skeleton.find(segment),
                             Eigen::Vector3d(10, 20, 900), 0.7, &axes);
     ASSERT_EQ(cost.parameter_block_sizes().size(), 4u);
@@ -248,6 +296,7 @@ TEST(GlobalModel, MarkerCostWithFittedAxesAndHingePlaneCostJacobiansMatchNumeric
     EXPECT_TRUE(checker.Probe(parameters, 1e-6, &results)) << segment << ": " << results.error_log;
   }
   for (int i = 0; i < static_cast<int>(axes.axes.size()); ++i) {
+    if (!axes.axes[i].hinge) continue;
     global::HingePlaneCost cost(skeleton, model, axes, i, 3.0);
     const std::vector<const ceres::Manifold*> manifolds = {nullptr, nullptr};
     ceres::NumericDiffOptions options;

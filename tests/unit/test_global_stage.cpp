@@ -307,6 +307,13 @@ TEST(GlobalStage, SettingsJsonCarriesTheSlidingModelAndRejectsUnknownOnes) {
                   .hingesMidway);
   settings.hingesMidway = false;
   EXPECT_FALSE(globalSettingsFromJson(globalSettingsToJson(settings), "p.skelfit").hingesMidway);
+  // The twist axes fitted: the default; a project written before keeps the template's.
+  EXPECT_TRUE(globalSettingsFromJson("{}", "p.skelfit").fitTwists);
+  EXPECT_FALSE(globalSettingsFromProject(R"({"free_offsets": true})", "p.skelfit").fitTwists);
+  EXPECT_TRUE(globalSettingsFromProject(globalSettingsToJson(GlobalSettings{}), "p.skelfit")
+                  .fitTwists);
+  settings.fitTwists = false;
+  EXPECT_FALSE(globalSettingsFromProject(globalSettingsToJson(settings), "p.skelfit").fitTwists);
   for (const char* bad : {R"({"soft_tissue_weight": -1})", R"({"marker_prior": -0.5})",
                           R"({"landmark_tolerance_mm": -1})", R"({"offset_prior": -1})",
                           R"({"artefact_sd_factor": -1})", R"({"prior_noise_mm": -1})"}) {

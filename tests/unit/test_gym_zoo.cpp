@@ -461,17 +461,33 @@ TEST(GymZoo, GlobalStageWithFreeOffsetsFitsTheTiltedKneeAxesAndMeetsTheNoiseOnly
   }
   std::printf("joints %.2f-%.2f mm, worst bone %.2f mm, knee axes within %.2f degrees\n",
               bestJoint, worstJoint, worstBone, worstAxis);
-  // The report's joint offsets give each fitted axis's tilt from the template's.
-  int tilted = 0;
+  // The report's joint offsets give each fitted axis's tilt from the template's: the knees'
+  // flexion axes (tilted 1-5 deg) to within 0.6 deg; the twist axes, the feet's (not tilted) to
+  // within 0.6 deg, the forearms' (their carrying angles, 5-15 deg) part of the way: their prior
+  // is weakPriorFactor times a hinge's (measured here, the prior fixed: 2.3 of 5.6 and 5.7 of
+  // 11.3 deg; 4.6 and 10.0 with a hinge's prior, which lets the feet's drift 3.1 and 1.6 deg).
+  std::vector<std::string> tilted;
   for (const GlobalResult::JointOffset& joint : fit.jointOffsets) {
     if (!std::isfinite(joint.axisTiltDegrees)) continue;
-    ++tilted;
-    const int knee = fitted.find(joint.name);
-    const double truthTilt = angleBetween(gym.truth.skeleton.articulation(knee).dofs[0].axis,
-                                          humanoid.articulation(knee).dofs[0].axis);
-    EXPECT_NEAR(joint.axisTiltDegrees, truthTilt / kDegree, 0.6) << joint.name;
+    tilted.push_back(joint.name);
+    const int j = fitted.find(joint.name);
+    const size_t dof = humanoid.articulation(j).dofs.size() == 1 ? 0 : 1;
+    const Eigen::Vector3d truthAxis = gym.truth.skeleton.articulation(j).dofs[dof].axis;
+    const double truthTilt = angleBetween(truthAxis, humanoid.articulation(j).dofs[dof].axis);
+    std::printf("%s: axis tilted %.2f deg (truth %.2f)\n", joint.name.c_str(),
+                joint.axisTiltDegrees, truthTilt / kDegree);
+    if (joint.name.find("ForeArm") == std::string::npos) {
+      EXPECT_NEAR(joint.axisTiltDegrees, truthTilt / kDegree, 0.6) << joint.name;
+      continue;
+    }
+    EXPECT_GT(truthTilt / kDegree, 4.9) << joint.name;
+    // Toward the truth's axis, by at least a quarter of the carrying angle.
+    const double left = angleBetween(fitted.articulation(j).dofs[dof].axis, truthAxis);
+    EXPECT_LT(left, 0.75 * truthTilt) << joint.name;
+    EXPECT_LT(joint.axisTiltDegrees, truthTilt / kDegree) << joint.name;
   }
-  EXPECT_EQ(tilted, 2);
+  EXPECT_EQ(tilted, (std::vector<std::string>{"LeftForeArm", "RightForeArm", "LeftLeg",
+                                              "LeftFoot", "RightLeg", "RightFoot"}));
 }
 
 // The priors are weighed against the residual the calibration measures (priorNoiseMm): on a

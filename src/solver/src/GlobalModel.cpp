@@ -340,7 +340,9 @@ OffsetModel offsetModel(const SkeletonTemplate& skeleton, bool symmetric, bool f
   model.free = freeOffsets ? freeOffsetJoints(skeleton, markersOnSegment)
                            : std::vector<std::uint8_t>(n, 0);
   if (freeOffsets && axes) {
-    for (const AxisModel::Axis& axis : axes->axes) model.free[axis.articulation] = kFreeOffset;
+    for (const AxisModel::Axis& axis : axes->axes) {
+      if (axis.hinge) model.free[axis.articulation] = kFreeOffset;
+    }
   }
   // The mirror of a symmetric pair negates the lateral (x) axis of the parent's frame.
   const Eigen::Vector3d mirror(-1.0, 1.0, 1.0);
@@ -414,18 +416,20 @@ OffsetModel offsetModel(const SkeletonTemplate& skeleton, bool symmetric, bool f
 
 Eigen::Vector3d AxisModel::axis(int index, const double* phi) const {
   const Axis& a = axes[index];
-  return (a.rest + phi[a.parameter] * a.e0 + phi[a.parameter + 1] * a.e1).normalized();
+  const double second = a.parameters > 1 ? phi[a.parameter + 1] : 0.0;
+  return (a.rest + phi[a.parameter] * a.e0 + second * a.e1).normalized();
 }
 
 Eigen::Matrix<double, 3, 2> AxisModel::axisJacobian(int index, const double* phi) const {
   const Axis& a = axes[index];
-  const Eigen::Vector3d u = a.rest + phi[a.parameter] * a.e0 + phi[a.parameter + 1] * a.e1;
+  const double second = a.parameters > 1 ? phi[a.parameter + 1] : 0.0;
+  const Eigen::Vector3d u = a.rest + phi[a.parameter] * a.e0 + second * a.e1;
   const double norm = u.norm();
   const Eigen::Vector3d n = u / norm;
   const Eigen::Matrix3d projector = (Eigen::Matrix3d::Identity() - n * n.transpose()) / norm;
   Eigen::Matrix<double, 3, 2> j;
   j.col(0) = projector * a.e0;
-  j.col(1) = projector * a.e1;
+  j.col(1) = a.parameters > 1 ? Eigen::Vector3d(projector * a.e1) : Eigen::Vector3d::Zero();
   return j;
 }
 
@@ -442,14 +446,22 @@ Eigen::Matrix<double, 3, 2> AxisModel::pointJacobian(int index, const double* ph
 
 void AxisModel::apply(const double* phi, SkeletonTemplate* skeleton) const {
   for (size_t i = 0; i < axes.size(); ++i) {
-    skeleton->articulation(axes[i].articulation).dofs[0].axis = axis(static_cast<int>(i), phi);
+    skeleton->articulation(axes[i].articulation).dofs[axes[i].dof].axis =
+        axis(static_cast<int>(i), phi);
   }
 }
 
-AxisModel axisModel(const SkeletonTemplate& skeleton, const std::vector<int>& markersOnSegment) {
+namespace {
+/// |cos| of the angle between a two-DOF articulation's second axis and its bone above which that
+/// axis is a twist about the bone (the forearm's pronation, the foot's inversion).
+constexpr double kTwistAlongBone = 0.8;
+}  // namespace
+
+AxisModel axisModel(const SkeletonTemplate& skeleton, const std::vector<int>& markersOnSegment,
+                    bool hinges, bool twists) {
   AxisModel model;
   model.of.assign(skeleton.articulationCount(), -1);
-  for (int i = 0; i < skeleton.articulationCount(); ++i) {
+  for (int i = 0; hinges && i < skeleton.articulationCount(); ++i) {
     const Articulation& a = skeleton.articulation(i);
     if (a.parent < 0 || a.dofs.size() != 1 || markersOnSegment[i] == 0 ||
         markersOnSegment[a.parent] == 0 || a.restTranslation.norm() < 1e-9) {
@@ -464,6 +476,35 @@ AxisModel axisModel(const SkeletonTemplate& skeleton, const std::vector<int>& ma
     model.of[i] = static_cast<int>(model.axes.size());
     model.axes.push_back(axis);
     model.count += 2;
+  }
+  for (int i = 0; twists && i < skeleton.articulationCount(); ++i) {
+    const Articulation& a = skeleton.articulation(i);
+    if (a.parent < 0 || a.dofs.size() != 2 || markersOnSegment[i] < 2 ||
+        markersOnSegment[a.parent] < 2) {
+      continue;
+    }
+    const std::vector<int> children = skeleton.children(i);
+    if (children.size() != 1) continue;
+    const Eigen::Vector3d bone = skeleton.articulation(children[0]).restTranslation;
+    const Eigen::Vector3d twist = a.dofs[1].axis.normalized();
+    if (bone.norm() < 1e-9 || std::abs(twist.dot(bone.normalized())) < kTwistAlongBone) continue;
+    AxisModel::Axis axis;
+    axis.articulation = i;
+    axis.dof = 1;
+    axis.parameter = model.count;
+    axis.parameters = 1;
+    axis.hinge = false;
+    axis.rest = twist;
+    // The twist's axis tilts toward the first DOF's: a tilt about the first axis only shifts the
+    // first angle's zero (a gauge).
+    const Eigen::Vector3d first = a.dofs[0].axis.normalized();
+    const Eigen::Vector3d toward = first - twist * twist.dot(first);
+    if (toward.norm() < 1e-6) continue;
+    axis.e0 = toward.normalized();
+    axis.e1 = twist.cross(axis.e0).normalized();
+    model.of[i] = static_cast<int>(model.axes.size());
+    model.axes.push_back(axis);
+    model.count += 1;
   }
   return model;
 }
@@ -505,7 +546,7 @@ void evaluatePoint(const SkeletonTemplate& skeleton, const PoseLayout& layout,
         const double angle = layout.ambient[j] >= 0 ? x[layout.ambient[j] + k]
                                                     : a.dofs[k].restValue;
         Eigen::Vector3d dofAxis = a.dofs[k].axis;
-        if (k == 0 && fittedIndex[level] >= 0) {
+        if (fittedIndex[level] >= 0 && static_cast<int>(k) == axes->axes[fittedIndex[level]].dof) {
           dofAxis = axes->axis(fittedIndex[level], phi);
           fittedBefore[level] = r;
           fittedAngle[level] = angle;
@@ -543,9 +584,12 @@ void evaluatePoint(const SkeletonTemplate& skeleton, const PoseLayout& layout,
       const Eigen::Vector3d w =
           (before * Eigen::AngleAxisd(angle, fittedAxis[level]).toRotationMatrix()).transpose() *
           (p - origin[level]);
-      const int parameter = axes->axes[fittedIndex[level]].parameter;
-      out->dAxes.middleCols<2>(parameter) +=
+      const AxisModel::Axis& fitted = axes->axes[fittedIndex[level]];
+      const Eigen::Matrix<double, 3, 2> block =
           axes->pointJacobian(fittedIndex[level], phi, before, angle, w);
+      for (int c = 0; c < fitted.parameters; ++c) {
+        out->dAxes.col(fitted.parameter + c) += block.col(c);
+      }
     }
     const int t = layout.tangent[j];
     if (t < 0) continue;

@@ -61,30 +61,34 @@ class PoseManifold : public ceres::Manifold {
 /// P(q) of the header comment.
 Eigen::Matrix<double, 4, 3> quaternionPlusJacobian(const double* q);
 
-/// Fitted hinge axes (the knee's flexion axis): a hinge's axis, in its articulation's frame as
-/// Dof::axis, is
+/// Fitted axes (the knee's flexion axis, the forearm's twist axis): a DOF's axis, in its
+/// articulation's frame (after the DOFs before it) as Dof::axis, is
 ///
 ///   a(phi) = (a0 + phi_0 e_0 + phi_1 e_1) / |a0 + phi_0 e_0 + phi_1 e_1|,
 ///
 /// a0 the skeleton's axis when the model was made and e_0, e_1 unit vectors normal to it, so the
 /// two parameters tilt the axis (radians, to first order) while the child segment's frame at a
 /// zero angle stays where it is: the axis moves relative to both segments, as a real knee's does
-/// relative to the template's. Only the angle's axis moves; a ball joint needs no such model (its
-/// rotation takes any axis).
+/// relative to the template's. A twist has phi_0 alone (e_0 toward the first DOF's axis). Only
+/// the angle's axis moves; a ball joint needs no such model (its rotation takes any axis).
 struct AxisModel {
   struct Axis {
     int articulation = -1;
-    int parameter = -1;  ///< first of its two parameters
+    int dof = 0;         ///< the articulation's DOF whose axis this is
+    int parameter = -1;  ///< first of its parameters
+    int parameters = 2;  ///< two for a hinge's axis, one for a twist's (toward the first axis)
+    /// A hinge (a one-DOF articulation), whose joint HingePlaneCost places along its axis.
+    bool hinge = true;
     Eigen::Vector3d rest = Eigen::Vector3d::UnitX();
     Eigen::Vector3d e0 = Eigen::Vector3d::UnitY(), e1 = Eigen::Vector3d::UnitZ();
   };
   std::vector<Axis> axes;
   std::vector<int> of;  ///< per articulation: index into `axes`, or -1
-  int count = 0;        ///< parameters (two per axis)
+  int count = 0;        ///< parameters (two per hinge, one per twist)
 
   /// a(phi) of axes[index].
   Eigen::Vector3d axis(int index, const double* phi) const;
-  /// d a / d phi of axes[index] (3 x 2).
+  /// d a / d phi of axes[index] (3 x 2; the second column zero for a one-parameter axis).
   Eigen::Matrix<double, 3, 2> axisJacobian(int index, const double* phi) const;
   /// Writes a(phi) into the skeleton's DOF axes.
   void apply(const double* phi, SkeletonTemplate* skeleton) const;
@@ -95,9 +99,16 @@ struct AxisModel {
                                             const Eigen::Vector3d& w) const;
 };
 
-/// The hinges whose axes the data place: one-DOF articulations with markers on the segment they
-/// move and on its parent (the knees; not the marker-free toes).
-AxisModel axisModel(const SkeletonTemplate& skeleton, const std::vector<int>& markersOnSegment);
+/// The axes the data place. `hinges`: one-DOF articulations with markers on the segment they
+/// move and on its parent (the knees; not the marker-free toes), two parameters each. `twists`:
+/// two-DOF articulations whose second axis lies along the segment's bone (within 37 deg), with
+/// at least two markers on the segment and on its parent (the forearms' pronation, the feet's
+/// inversion; not a hand with its one marker), one parameter each: the tilt toward the first
+/// DOF's axis, the carrying angle of an elbow. A tilt about the first axis is a gauge: R_1(a)
+/// R_u'(b) with u' = R_1(c) u equals R_1(a + c) R_u(b) R_1(-c), the first angle's zero shifted
+/// and the segment's content turned, so it is not a parameter.
+AxisModel axisModel(const SkeletonTemplate& skeleton, const std::vector<int>& markersOnSegment,
+                    bool hinges = true, bool twists = true);
 
 /// The skeleton's shape parameters theta (P_skel of section 4.1): each articulation's rest offset
 /// in its parent's frame is linear in them,

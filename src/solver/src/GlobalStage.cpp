@@ -257,6 +257,7 @@ std::string globalSettingsToJson(const GlobalSettings& s) {
   j["free_offsets"] = s.freeOffsets;
   j["offset_prior"] = s.offsetPriorWeight;
   j["fit_axes"] = s.fitAxes;
+  j["fit_twists"] = s.fitTwists;
   j["hinges_midway"] = s.hingesMidway;
   j["artefact_sd_factor"] = s.artefactSdFactor;
   j["prior_noise_mm"] = s.priorNoiseMm;
@@ -300,6 +301,7 @@ GlobalSettings globalSettingsFromObject(const nlohmann::ordered_json& j, GlobalS
     s.freeOffsets = j.value("free_offsets", s.freeOffsets);
     s.offsetPriorWeight = j.value("offset_prior", s.offsetPriorWeight);
     s.fitAxes = j.value("fit_axes", s.fitAxes);
+    s.fitTwists = j.value("fit_twists", s.fitTwists);
     s.hingesMidway = j.value("hinges_midway", s.hingesMidway);
     s.artefactSdFactor = j.value("artefact_sd_factor", s.artefactSdFactor);
     s.priorNoiseMm = j.value("prior_noise_mm", s.priorNoiseMm);
@@ -330,6 +332,7 @@ GlobalSettings globalSettingsFromProject(const std::string& json, const std::str
   GlobalSettings defaults;
   if (!j.contains("prior_noise_mm")) defaults.priorNoiseMm = 0.0;
   if (!j.contains("hinges_midway")) defaults.hingesMidway = false;
+  if (!j.contains("fit_twists")) defaults.fitTwists = false;
   return globalSettingsFromObject(j, defaults, source);
 }
 
@@ -362,10 +365,12 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   // determine them (settings.freeOffsets).
   std::vector<int> markersOnSegment(n, 0);
   for (const auto& m : markers) ++markersOnSegment[m.segment];
-  // Fitted hinge axes (with free offsets): two tilt parameters per hinge, phi.
-  const global::AxisModel axes = settings.freeOffsets && settings.fitAxes
-                                     ? global::axisModel(skeleton, markersOnSegment)
-                                     : global::AxisModel{};
+  // Fitted hinge and twist axes (with free offsets): two tilt parameters per hinge, one per
+  // twist, phi.
+  const global::AxisModel axes =
+      settings.freeOffsets && (settings.fitAxes || settings.fitTwists)
+          ? global::axisModel(skeleton, markersOnSegment, settings.fitAxes, settings.fitTwists)
+          : global::AxisModel{};
   std::vector<double> phi(std::max(axes.count, 1), 0.0);
   const global::OffsetModel offsets = global::offsetModel(
       skeleton, settings.symmetric, settings.freeOffsets, markersOnSegment, &axes);
@@ -475,11 +480,16 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   };
   auto axisPriorWeight = [&](const global::AxisModel::Axis& axis) {
     const Articulation& a = skeleton.articulation(axis.articulation);
-    return priorScale * settings.offsetPriorWeight * a.lengthScale * a.restTranslation.norm();
+    // A twist's tilt is observable only as far as the trial turns about it (a walk hardly
+    // pronates the forearms): weakPriorFactor times the hinge's prior.
+    const double factor = axis.hinge ? 1.0 : settings.weakPriorFactor;
+    return factor * priorScale * settings.offsetPriorWeight * a.lengthScale *
+           a.restTranslation.norm();
   };
   auto hingePlaneRows = [&]() {
     std::vector<Eigen::VectorXd> rows;
     for (size_t i = 0; i < axes.axes.size(); ++i) {
+      if (!axes.axes[i].hinge) continue;
       const global::HingePlaneCost cost(skeleton, offsets, axes, static_cast<int>(i), 1.0,
                                         settings.hingesMidway);
       Eigen::VectorXd row(groupCount + axes.count);
@@ -892,12 +902,13 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
         std::vector<double> axisLambda(axes.count);
         for (const auto& axis : axes.axes) {
           const double l = axisPriorWeight(axis) * std::sqrt(double(calibration.size()));
-          axisLambda[axis.parameter] = axisLambda[axis.parameter + 1] = l;
+          for (int c = 0; c < axis.parameters; ++c) axisLambda[axis.parameter + c] = l;
         }
         problem.AddResidualBlock(
             new global::ScalePriorCost(axisLambda, std::vector<double>(axes.count, 0.0)), nullptr,
             phi.data());
         for (size_t i = 0; i < axes.axes.size(); ++i) {
+          if (!axes.axes[i].hinge) continue;
           problem.AddResidualBlock(
               new global::HingePlaneCost(skeleton, offsets, axes, static_cast<int>(i),
                                          kHingePlaneWeight * std::sqrt(double(calibration.size())),
@@ -1064,8 +1075,9 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     // The axes' prior and the hinges' plane condition, as in the calibration.
     for (const auto& axis : axes.axes) {
       const double l = axisPriorWeight(axis) * std::sqrt(double(calibration.size()));
-      reduced(groupCount + axis.parameter, groupCount + axis.parameter) += l * l;
-      reduced(groupCount + axis.parameter + 1, groupCount + axis.parameter + 1) += l * l;
+      for (int c = 0; c < axis.parameters; ++c) {
+        reduced(groupCount + axis.parameter + c, groupCount + axis.parameter + c) += l * l;
+      }
     }
     for (const auto& row : hingePlaneRows()) {
       const double l = kHingePlaneWeight * std::sqrt(double(calibration.size()));
@@ -1291,13 +1303,22 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
             const int index = axes.of[j];
             if (index < 0) continue;
             const Articulation& a = skeleton.articulation(j);
-            const Eigen::Matrix3d before =
-                world[a.parent].linear() * a.restRotation.toRotationMatrix();
+            const global::AxisModel::Axis& fitted = axes.axes[index];
+            // The rotation before the fitted DOF's angle (the DOFs before it included) and the
+            // point behind it, in the frame after it.
+            Eigen::Matrix3d before = world[a.parent].linear() * a.restRotation.toRotationMatrix();
+            const double* angles = &result.poses[f].dofValues[skeleton.dofOffset(j)];
+            for (int d = 0; d < fitted.dof; ++d) {
+              before = before * Eigen::AngleAxisd(angles[d], a.dofs[d].axis).toRotationMatrix();
+            }
+            Eigen::Matrix3d after =
+                before * Eigen::AngleAxisd(angles[fitted.dof], a.dofs[fitted.dof].axis)
+                             .toRotationMatrix();
             const Eigen::Vector3d w =
-                world[j].linear().transpose() * (predicted - world[j].translation());
-            const Eigen::Matrix<double, 3, 2> block = axes.pointJacobian(
-                index, phi.data(), before, result.poses[f].dofValues[skeleton.dofOffset(j)], w);
-            for (int c = 0; c < 2; ++c) {
+                after.transpose() * (predicted - world[j].translation());
+            const Eigen::Matrix<double, 3, 2> block =
+                axes.pointJacobian(index, phi.data(), before, angles[fitted.dof], w);
+            for (int c = 0; c < fitted.parameters; ++c) {
               columns.push_back(groupCount + axes.axes[index].parameter + c);
               compact.col(count++) = block.col(c);
             }
@@ -1353,7 +1374,7 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     }
     for (const auto& axis : axes.axes) {
       const double l2 = std::pow(axisPriorWeight(axis), 2) * posedFrames;
-      for (int c = 0; c < 2; ++c) {
+      for (int c = 0; c < axis.parameters; ++c) {
         const int column = groupCount + axis.parameter + c;
         normal(column, column) += l2;
         rhs[column] -= l2 * phi[axis.parameter + c];
@@ -1465,8 +1486,9 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
           (joint.offset - joint.templateOffset.normalized() * joint.offset.norm()).norm();
     }
     if (axes.count > 0 && axes.of[i] >= 0) {
-      const Eigen::Vector3d fitted = a.dofs[0].axis.normalized();
-      const Eigen::Vector3d original = initial.articulation(i).dofs[0].axis.normalized();
+      const int dof = axes.axes[axes.of[i]].dof;
+      const Eigen::Vector3d fitted = a.dofs[dof].axis.normalized();
+      const Eigen::Vector3d original = initial.articulation(i).dofs[dof].axis.normalized();
       joint.axisTiltDegrees =
           std::acos(std::clamp(fitted.dot(original), -1.0, 1.0)) * 180.0 / M_PI;
     }

@@ -50,6 +50,13 @@ SolverSettingsPanel::SolverSettingsPanel(QWidget* parent) : QWidget(parent) {
         s.local.hingesMidway = on;
       },
       [](const SolverSettings& s) { return s.global.hingesMidway; });
+  addFlag(
+      global, "fitTwists", tr("Twist axes"),
+      tr("Fit each forearm's pronation axis (its carrying angle) and each foot's inversion axis "
+         "with free joint offsets; off: the template's, as projects saved before this setting "
+         "were fitted"),
+      [](SolverSettings& s, bool on) { s.global.fitTwists = on; },
+      [](const SolverSettings& s) { return s.global.fitTwists; });
   addDouble(global, "landmarkToleranceMm", tr("Landmark tolerance (mm)"),
             tr("How far an anatomical landmark may sit from the marker set's nominal spot "
                "relative to its joint before the prior holds it"),

@@ -165,6 +165,18 @@ struct GlobalSettings {
   /// radian of tilt, times the bone's length); each hinge's joint is held where hingesMidway
   /// says along its fitted axis.
   bool fitAxes = true;
+  /// With freeOffsets: the twist axes of two-DOF articulations whose second DOF turns about the
+  /// segment's bone (the forearm's pronation after the elbow's flexion, the foot's inversion
+  /// after the ankle's dorsiflexion) are fitted too, one tilt each toward the first DOF's axis
+  /// (global::AxisModel; a tilt about that axis would only shift the first angle's zero), held
+  /// toward the template's by weakPriorFactor times a hinge's prior (a walk hardly turns a
+  /// forearm about its twist). A real elbow's pronation axis leaves the humerus's line by its
+  /// carrying angle; the template's cannot, and the arm's chain bent to make up for it (on the
+  /// zoo's noise-only actors, whose carrying angles are 5-15 deg, limb joints 0.36 -> 0.29 mm
+  /// RMS, the elbow markers' residual 0.67 / 0.99 -> 0.36 / 0.38 mm on seed 9; on OpenSim's
+  /// subject01 walk the elbow markers' 6.5 / 8.3 -> 1.8 / 2.2 mm). Projects written before the
+  /// setting existed keep false (globalSettingsFromProject).
+  bool fitTwists = true;
   /// With fitAxes: each hinge's joint is held midway along its fitted axis between its parent
   /// joint and its one child joint (the knee between the hip and the ankle; global::
   /// HingePlaneCost), where the axis meets the line from hip to ankle of the extended leg, so an
