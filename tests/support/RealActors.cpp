@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <initializer_list>
 #include <set>
 #include <sstream>
 #include <stdexcept>
@@ -55,6 +56,23 @@ Eigen::Vector3d firstDofAxis(const SkeletonTemplate& skeleton,
 /// The angle between two axes (not directions), degrees in [0, 90].
 double axisAngleDegrees(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
   return std::acos(std::min(1.0, std::abs(a.normalized().dot(b.normalized())))) * 180.0 / M_PI;
+}
+
+/// The frames of `trial` that `posed` marks as fitted in `poses` and in which every one of
+/// `markers` is seen.
+std::vector<int> posedFramesSeeing(const MarkerTrial& trial, const std::vector<Pose>& poses,
+                                   const std::vector<std::uint8_t>& posed,
+                                   std::initializer_list<int> markers) {
+  std::vector<int> frames;
+  const int n = std::min({trial.frameCount(), static_cast<int>(poses.size()),
+                          static_cast<int>(posed.size())});
+  for (int f = 0; f < n; ++f) {
+    if (!posed[f]) continue;
+    bool seen = true;
+    for (int m : markers) seen = seen && !trial.isMissing(f, m);
+    if (seen) frames.push_back(f);
+  }
+  return frames;
 }
 
 }  // namespace
@@ -220,11 +238,7 @@ std::vector<ChordComparison> compareWithChordCentres(const MarkerTrial& trial,
                                {name + "Foot", 0, 0, 0}};
     int frames = 0;
     std::vector<Eigen::Isometry3d> world;
-    for (int f = 0; f < trial.frameCount() && f < static_cast<int>(poses.size()); ++f) {
-      if (f >= static_cast<int>(posed.size()) || !posed[f]) continue;
-      bool seen = true;
-      for (int m : {hip, lateral, knee, ankle, kne, ank}) seen = seen && !trial.isMissing(f, m);
-      if (!seen) continue;
+    for (int f : posedFramesSeeing(trial, poses, posed, {hip, lateral, knee, ankle, kne, ank})) {
       forwardKinematics(skeleton, poses[f], &world);
       const auto at = [&](int m) { return Eigen::Vector3d(trial.position(f, m)); };
       const auto inward = [&](const Eigen::Vector3d& axis, int marker, int centre) {
@@ -287,13 +301,8 @@ std::vector<FlexionComparison> compareFlexionWithNexus(const MarkerTrial& trial,
               elbowJoint = joint(name + "ForeArm"), wristJoint = joint(name + "Hand");
     // Per row (hip, knee, elbow): the fitted and Nexus's angle of every frame used.
     std::vector<double> fitted[3], nexus[3];
-    for (int f = 0; f < trial.frameCount() && f < static_cast<int>(poses.size()); ++f) {
-      if (f >= static_cast<int>(posed.size()) || !posed[f]) continue;
-      bool seen = true;
-      for (int m : {lasi, rasi, lpsi, rpsi, hip, knee, ankle, shoulder, elbow, wrist}) {
-        seen = seen && !trial.isMissing(f, m);
-      }
-      if (!seen) continue;
+    for (int f : posedFramesSeeing(trial, poses, posed, {lasi, rasi, lpsi, rpsi, hip, knee, ankle,
+                                                          shoulder, elbow, wrist})) {
       const auto at = [&](int m) { return Eigen::Vector3d(trial.position(f, m)); };
       const Eigen::Vector3d y = (at(lasi) - at(rasi)).normalized();
       Eigen::Vector3d x = 0.5 * (at(lasi) + at(rasi) - at(lpsi) - at(rpsi));
@@ -362,7 +371,8 @@ std::vector<KneeAxisComparison> compareKneeAxesWithNexusSegments(
     const int fo = point(side + "FEO"), fl = point(side + "FEL"), fp = point(side + "FEP"),
               to = point(side + "TIO"), tl = point(side + "TIL"), tp = point(side + "TIP");
     // Per usable frame: the femur's and the tibia's rotation (columns forward, lateral, up).
-    std::vector<int> frames;
+    const std::vector<int> frames =
+        posedFramesSeeing(trial, poses, posed, {fo, fl, fp, to, tl, tp});
     std::vector<Eigen::Matrix3d> femur, tibia;
     const auto frameOf = [&](int f, int o, int l, int p) {
       const Eigen::Vector3d origin = trial.position(f, o);
@@ -373,12 +383,7 @@ std::vector<KneeAxisComparison> compareKneeAxesWithNexusSegments(
       r << y.cross(z), y, z;
       return r;
     };
-    for (int f = 0; f < trial.frameCount() && f < static_cast<int>(poses.size()); ++f) {
-      if (f >= static_cast<int>(posed.size()) || !posed[f]) continue;
-      bool seen = true;
-      for (int m : {fo, fl, fp, to, tl, tp}) seen = seen && !trial.isMissing(f, m);
-      if (!seen) continue;
-      frames.push_back(f);
+    for (int f : frames) {
       femur.push_back(frameOf(f, fo, fl, fp));
       tibia.push_back(frameOf(f, to, tl, tp));
     }
@@ -463,11 +468,7 @@ void compareWithMarkerMidpoints(const MarkerTrial& trial, const SkeletonTemplate
     }
     double sum = 0.0;
     row.frames = 0;
-    for (int f = 0; f < trial.frameCount() && f < static_cast<int>(poses.size()); ++f) {
-      if (f >= static_cast<int>(posed.size()) || !posed[f] || trial.isMissing(f, a) ||
-          trial.isMissing(f, b)) {
-        continue;
-      }
+    for (int f : posedFramesSeeing(trial, poses, posed, {a, b})) {
       forwardKinematics(skeleton, poses[f], &world);
       sum += (world[j].translation() - 0.5 * (trial.position(f, a) + trial.position(f, b))).norm();
       ++row.frames;
