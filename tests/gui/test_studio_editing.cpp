@@ -52,7 +52,7 @@ struct State {
 std::string exactTemplateText(const std::optional<SkeletonTemplate>& skeleton) {
   if (!skeleton) return "none";
   std::string text = templateToJson(*skeleton);
-  char buffer[64];
+  char buffer[160];  // five %.17g of up to 24 characters each
   for (const Articulation& a : skeleton->articulations()) {
     text += a.name + ":" + std::to_string(a.parent);
     for (int k = 0; k < 3; ++k) {

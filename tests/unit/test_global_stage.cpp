@@ -299,21 +299,19 @@ TEST(GlobalStage, SettingsJsonCarriesTheSlidingModelAndRejectsUnknownOnes) {
   settings.priorNoiseMm = 6.5;
   EXPECT_EQ(globalSettingsFromProject(globalSettingsToJson(settings), "p.skelfit").priorNoiseMm,
             6.5);
-  // The hinges midway along their axes: the default; a project written before keeps the point
-  // nearest the parent joint, one written since what it stored.
-  EXPECT_TRUE(globalSettingsFromJson("{}", "p.skelfit").hingesMidway);
-  EXPECT_FALSE(globalSettingsFromProject(R"({"free_offsets": true})", "p.skelfit").hingesMidway);
-  EXPECT_TRUE(globalSettingsFromProject(globalSettingsToJson(GlobalSettings{}), "p.skelfit")
-                  .hingesMidway);
-  settings.hingesMidway = false;
-  EXPECT_FALSE(globalSettingsFromJson(globalSettingsToJson(settings), "p.skelfit").hingesMidway);
-  // The twist axes fitted: the default; a project written before keeps the template's.
-  EXPECT_TRUE(globalSettingsFromJson("{}", "p.skelfit").fitTwists);
-  EXPECT_FALSE(globalSettingsFromProject(R"({"free_offsets": true})", "p.skelfit").fitTwists);
-  EXPECT_TRUE(globalSettingsFromProject(globalSettingsToJson(GlobalSettings{}), "p.skelfit")
-                  .fitTwists);
-  settings.fitTwists = false;
-  EXPECT_FALSE(globalSettingsFromProject(globalSettingsToJson(settings), "p.skelfit").fitTwists);
+  // The hinges midway along their axes and the twist axes fitted: the defaults; a project
+  // written before either setting keeps the earlier model (the point nearest the parent joint,
+  // the template's twist axes), one written since what it stored.
+  for (bool GlobalSettings::*member : {&GlobalSettings::hingesMidway, &GlobalSettings::fitTwists}) {
+    EXPECT_TRUE(globalSettingsFromJson("{}", "p.skelfit").*member);
+    EXPECT_FALSE(globalSettingsFromProject(R"({"free_offsets": true})", "p.skelfit").*member);
+    EXPECT_TRUE(globalSettingsFromProject(globalSettingsToJson(GlobalSettings{}), "p.skelfit")
+                    .*member);
+    GlobalSettings off = settings;
+    off.*member = false;
+    EXPECT_FALSE(globalSettingsFromJson(globalSettingsToJson(off), "p.skelfit").*member);
+    EXPECT_FALSE(globalSettingsFromProject(globalSettingsToJson(off), "p.skelfit").*member);
+  }
   for (const char* bad : {R"({"soft_tissue_weight": -1})", R"({"marker_prior": -0.5})",
                           R"({"landmark_tolerance_mm": -1})", R"({"offset_prior": -1})",
                           R"({"artefact_sd_factor": -1})", R"({"prior_noise_mm": -1})"}) {
@@ -412,7 +410,12 @@ TEST(GlobalStage, RigidSetPointsFarFromTheSkeletonAreNamed) {
   result.skeleton = loadTemplate("humanoid");
   const int thigh = result.skeleton.find("LeftUpLeg");
   std::vector<GlobalMarker> markers;
-  for (int m = 0; m < 6; ++m) markers.push_back({m, thigh});
+  for (int m = 0; m < 6; ++m) {
+    GlobalMarker marker;
+    marker.trialMarker = m;
+    marker.segment = thigh;
+    markers.push_back(marker);
+  }
   // Median 4 mm over LKNE, LTHI, LANK: the limit is 12 mm.
   result.markerRms = {3.0, 4.0, 30.0, 12.5, 11.9, 40.0};
   addRigidSetPointWarnings(trial, local, markers, &result);
