@@ -9,7 +9,7 @@
 //   skelfit-bone-accuracy [--seeds 31,4,12,77] [--seconds S] [--noise MM] [--artefact MM]
 //                         [--gaps FRACTION] [--range FRACTION] [--global JSON]
 //                         [--zoo] [--lab zup|yup|alternate] [--heading DEG] [--noise-only]
-//                         [--extended]
+//                         [--extended] [--truth-start]
 //
 // --global takes global settings as the project file stores them (globalSettingsFromJson), e.g.
 // '{"huber_mm": 20}', to compare settings without rebuilding.
@@ -31,6 +31,9 @@
 // estimate), naming those beyond it.
 // --extended prints that table for template actors too. --noise-only is the preset of 0.2 mm
 // noise, no skin artefact and no gaps (explicit --noise, --artefact, --gaps still override it).
+// --truth-start hands the global stage the generator's true skeleton in place of the local
+// stage's (the local stage's poses and joint estimates stay): a fit that ends where it ends from
+// its own start has found the least-squares optimum of the markers, not a basin its start chose.
 
 #include <algorithm>
 #include <cmath>
@@ -98,7 +101,7 @@ std::string labName(test::GymLab lab) { return lab == test::GymLab::kYUp ? "Yup"
 
 int main(int argc, char** argv) {
   // Flags (options without a value) first, so that the presets they select can be overridden.
-  bool zoo = false, noiseOnly = false, extended = false;
+  bool zoo = false, noiseOnly = false, extended = false, truthStart = false;
   std::vector<char*> rest = {argv[0]};
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
@@ -108,6 +111,8 @@ int main(int argc, char** argv) {
       noiseOnly = true;
     } else if (arg == "--extended") {
       extended = true;
+    } else if (arg == "--truth-start") {
+      truthStart = true;
     } else {
       rest.push_back(argv[i]);
     }
@@ -196,7 +201,8 @@ int main(int argc, char** argv) {
     gym.trial = test::throughC3dFile(gym.trial, "bone-accuracy");
     LocalSettings local;
     local.adjustment.threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-    const LocalResult localResult = runLocalStage(gym.trial, humanoid, markerSet, local);
+    LocalResult localResult = runLocalStage(gym.trial, humanoid, markerSet, local);
+    if (truthStart) localResult.adjustment.skeleton = gym.truth.skeleton;
     if (!localResult.adjustment.done) {
       std::printf("%5u  local stage produced no skeleton\n", seed);
       continue;
