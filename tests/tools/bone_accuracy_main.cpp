@@ -34,6 +34,9 @@
 // --truth-start hands the global stage the generator's true skeleton in place of the local
 // stage's (the local stage's poses and joint estimates stay): a fit that ends where it ends from
 // its own start has found the least-squares optimum of the markers, not a basin its start chose.
+// The landmark prior then measures the marker set's nominal placements from the true joints, so
+// where the actor's joints sit far from the template's relative to the markers (a forearm's
+// carrying angle turns its wrist 20-65 mm off the template's line) that prior pulls the fit.
 
 #include <algorithm>
 #include <cmath>
