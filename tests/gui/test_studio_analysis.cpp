@@ -210,24 +210,23 @@ class AnalysisTest : public QObject {
     QVERIFY(document()->solverSettings().local.hingesMidway);
     QVERIFY(midway->isChecked());
     midway->setChecked(false);
-    // The twist axes fitted: on by default, undoable.
-    auto* twists = editor<QCheckBox>("fitTwists");
-    QVERIFY(twists != nullptr);
-    QVERIFY(twists->isChecked());
-    twists->setChecked(false);
-    QVERIFY(!document()->solverSettings().global.fitTwists);
-    stack->undo();
-    QVERIFY(document()->solverSettings().global.fitTwists);
-    QVERIFY(twists->isChecked());
-    // The points outside the marker set: fitted on their rigid sets' segment by default.
-    auto* extras = editor<QCheckBox>("fitExtras");
-    QVERIFY(extras != nullptr);
-    QVERIFY(extras->isChecked());
-    extras->setChecked(false);
-    QVERIFY(!document()->solverSettings().local.fitExtras);
-    stack->undo();
-    QVERIFY(document()->solverSettings().local.fitExtras);
-    QVERIFY(extras->isChecked());
+    // Flags on by default whose unchecking the undo stack takes back: the twist axes fitted, and
+    // the points outside the marker set fitted on their rigid sets' segment.
+    const auto onByDefaultAndUndoable = [&](const char* key, auto setting) {
+      auto* flag = editor<QCheckBox>(key);
+      QVERIFY2(flag != nullptr, key);
+      QVERIFY2(flag->isChecked(), key);
+      flag->setChecked(false);
+      QVERIFY2(!setting(document()->solverSettings()), key);
+      stack->undo();
+      QVERIFY2(setting(document()->solverSettings()), key);
+      QVERIFY2(flag->isChecked(), key);
+    };
+    using skelfit::app::SolverSettings;
+    onByDefaultAndUndoable("fitTwists",
+                           [](const SolverSettings& s) { return s.global.fitTwists; });
+    onByDefaultAndUndoable("fitExtras",
+                           [](const SolverSettings& s) { return s.local.fitExtras; });
     QCOMPARE(document()->solverSettings().global.slidingMarkers, skelfit::SlidingMarkers::kNoisy);
     QCOMPARE(document()->solverSettings().local.noisyWeight, 0.5);
     // The partition's threshold and a manual weight go into the fit too.
