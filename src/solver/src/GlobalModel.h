@@ -74,7 +74,9 @@ Eigen::Matrix<double, 4, 3> quaternionPlusJacobian(const double* q);
 struct AxisModel {
   struct Axis {
     int articulation = -1;
-    int dof = 0;         ///< the articulation's DOF whose axis this is
+    /// The articulation's DOF whose axis this is: its last one (a hinge's only DOF, a two-DOF
+    /// joint's twist), so the segment's frame is the one right after that angle.
+    int dof = 0;
     int parameter = -1;  ///< first of its parameters
     int parameters = 2;  ///< two for a hinge's axis, one for a twist's (toward the first axis)
     /// A hinge (a one-DOF articulation), whose joint HingePlaneCost places along its axis.

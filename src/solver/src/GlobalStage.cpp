@@ -1305,21 +1305,19 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
             const Articulation& a = skeleton.articulation(j);
             const global::AxisModel::Axis& fitted = axes.axes[index];
             // The rotation before the fitted DOF's angle (the DOFs before it included) and the
-            // point behind it, in the frame after it.
+            // point behind it in the frame after it: the fitted DOF is the articulation's last
+            // (AxisModel::Axis::dof), so that frame is the segment's own.
             Eigen::Matrix3d before = world[a.parent].linear() * a.restRotation.toRotationMatrix();
             const double* angles = &result.poses[f].dofValues[skeleton.dofOffset(j)];
             for (int d = 0; d < fitted.dof; ++d) {
               before = before * Eigen::AngleAxisd(angles[d], a.dofs[d].axis).toRotationMatrix();
             }
-            Eigen::Matrix3d after =
-                before * Eigen::AngleAxisd(angles[fitted.dof], a.dofs[fitted.dof].axis)
-                             .toRotationMatrix();
             const Eigen::Vector3d w =
-                after.transpose() * (predicted - world[j].translation());
+                world[j].linear().transpose() * (predicted - world[j].translation());
             const Eigen::Matrix<double, 3, 2> block =
                 axes.pointJacobian(index, phi.data(), before, angles[fitted.dof], w);
             for (int c = 0; c < fitted.parameters; ++c) {
-              columns.push_back(groupCount + axes.axes[index].parameter + c);
+              columns.push_back(groupCount + fitted.parameter + c);
               compact.col(count++) = block.col(c);
             }
           }
