@@ -45,6 +45,8 @@ int jointIn(const SkeletonTemplate& skeleton, const std::string& name, bool with
   return j;
 }
 
+constexpr double kDegrees = 180.0 / M_PI;
+
 /// The lab direction of articulation j's first DOF axis in a pose whose segment frames are
 /// `world` (a hinge's; for the ankle the talocrural).
 Eigen::Vector3d firstDofAxis(const SkeletonTemplate& skeleton,
@@ -55,7 +57,7 @@ Eigen::Vector3d firstDofAxis(const SkeletonTemplate& skeleton,
 
 /// The angle between two axes (not directions), degrees in [0, 90].
 double axisAngleDegrees(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
-  return std::acos(std::min(1.0, std::abs(a.normalized().dot(b.normalized())))) * 180.0 / M_PI;
+  return std::acos(std::min(1.0, std::abs(a.normalized().dot(b.normalized())))) * kDegrees;
 }
 
 /// The frames of `trial` that `posed` marks as fitted in `poses` and in which every one of
@@ -246,7 +248,8 @@ std::vector<ChordComparison> compareWithChordCentres(const MarkerTrial& trial,
         return Eigen::Vector3d((at(centre) - at(marker)).dot(unit) < 0.0 ? -unit : unit);
       };
       const Eigen::Vector3d kneeAxis = inward(firstDofAxis(skeleton, world, kneeJoint), kne, knee);
-      const Eigen::Vector3d ankleAxis = inward(firstDofAxis(skeleton, world, ankleJoint), ank, ankle);
+      const Eigen::Vector3d ankleAxis =
+          inward(firstDofAxis(skeleton, world, ankleJoint), ank, ankle);
       const Eigen::Vector3d chordKnee =
           chordJointCentre(at(hip), at(kne), (at(knee) - at(kne)).norm(), kneeAxis);
       const Eigen::Vector3d chordAnkle =
@@ -289,7 +292,6 @@ std::vector<FlexionComparison> compareFlexionWithNexus(const MarkerTrial& trial,
   const auto point = [&](const std::string& label) { return pointIn(trial, label); };
   const auto joint = [&](const std::string& name) { return jointIn(skeleton, name, false); };
   const int lasi = point("LASI"), rasi = point("RASI"), lpsi = point("LPSI"), rpsi = point("RPSI");
-  constexpr double kDegrees = 180.0 / M_PI;
   std::vector<FlexionComparison> out;
   std::vector<Eigen::Isometry3d> world;
   for (const std::string side : {"L", "R"}) {
@@ -361,7 +363,6 @@ std::vector<KneeAxisComparison> compareKneeAxesWithNexusSegments(
     const MarkerTrial& trial, const SkeletonTemplate& skeleton, const std::vector<Pose>& poses,
     const std::vector<std::uint8_t>& posed) {
   const auto point = [&](const std::string& label) { return pointIn(trial, label); };
-  constexpr double kDegrees = 180.0 / M_PI;
   std::vector<KneeAxisComparison> out;
   std::vector<Eigen::Isometry3d> world;
   for (const std::string side : {"L", "R"}) {
