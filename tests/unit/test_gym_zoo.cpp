@@ -471,7 +471,7 @@ TEST(GymZoo, GlobalStageWithFreeOffsetsFitsTheTiltedKneeAxesAndMeetsTheNoiseOnly
     if (!std::isfinite(joint.axisTiltDegrees)) continue;
     tilted.push_back(joint.name);
     const int j = fitted.find(joint.name);
-    const size_t dof = humanoid.articulation(j).dofs.size() == 1 ? 0 : 1;
+    const size_t dof = humanoid.articulation(j).dofs.size() - 1;  // the fitted DOF: the last
     const Eigen::Vector3d truthAxis = gym.truth.skeleton.articulation(j).dofs[dof].axis;
     const double truthTilt = angleBetween(truthAxis, humanoid.articulation(j).dofs[dof].axis);
     std::printf("%s: axis tilted %.2f deg (truth %.2f)\n", joint.name.c_str(),
