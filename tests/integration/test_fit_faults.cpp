@@ -40,6 +40,23 @@ const Gym& gym() {
   return g;
 }
 
+// The same seed's realistic gym (0.5 mm noise, 12 mm skin artefact, 3 % gaps) with the faults
+// injected, and the intact gym with the samples they corrupt hidden instead (hideInjectedFaults),
+// as C3D files in the same folder.
+void writeRealisticGym() {
+  static const bool written = [] {
+    const GymTrial realistic = generateGym(realisticGymOptions(31, 20.0));
+    InjectedFaults injected;
+    const FaultInjection injection;
+    writeC3d(injectFaults(realistic.trial, injection, &injected),
+             gym().directory / "realistic-faulted.c3d");
+    writeC3d(hideInjectedFaults(realistic.trial, injection, injected),
+             gym().directory / "realistic-hidden.c3d");
+    return true;
+  }();
+  (void)written;
+}
+
 // `skelfit fit` of one of the gym's files into DIR/out (once per test process).
 const CommandResult& fit(const std::string& trial, const std::string& out,
                          const std::vector<std::string>& extra = {}) {
@@ -124,11 +141,38 @@ TEST(FitFaults, ReportNamesEveryInjectedFaultAndStaysCloseToTheIntactFit) {
   EXPECT_EQ(report("faulted")["fault_detection"], true);
 
   // Issue 14's target: limb bones within 2 mm and joint centres within 1.5 mm (mean) of the
-  // intact fit. Measured 0.12 mm and 0.19 mm (with the faults ignored: 5.3 mm and 3.9 mm).
+  // intact fit. Measured 0.35 mm and 0.08 mm (with the faults ignored: 2.4 mm and 6.0 mm).
   const auto [bone, joints] = difference("intact", "faulted");
   std::printf("  faults detected: worst limb bone %.2f mm, joints mean %.2f mm\n", bone, joints);
   EXPECT_LT(bone, 2.0);
   EXPECT_LT(joints, 1.5);
+}
+
+TEST(FitFaults, WithSkinArtefactTheFitIsThatOfTheFaultySamplesHiddenExactly) {
+  // Under skin artefact the lost samples themselves move the fit: the intact trial's fit and the
+  // one with the faulty samples hidden differ by 4.8 mm on the right forearm-and-hand bone (the
+  // hand's one marker, RFIN, seen in half the frames). The detector cannot do better than
+  // knowing exactly which samples are faulty; it does that well: measured 0.03 mm on the worst
+  // bone and 0.07 mm on the joints' mean between the two fits (with the faults ignored: 11.7 mm
+  // and 6.9 mm from the intact fit).
+  writeRealisticGym();
+  const CommandResult& faulted = fit("realistic-faulted.c3d", "realistic-faulted");
+  ASSERT_EQ(faulted.exitCode, 0) << faulted.standardError;
+  const CommandResult& hidden = fit("realistic-hidden.c3d", "realistic-hidden");
+  ASSERT_EQ(hidden.exitCode, 0) << hidden.standardError;
+  const nlohmann::json faultedReport = report("realistic-faulted");
+  std::map<std::string, std::string> kinds;
+  for (const auto& fault : faultedReport["faults"]) kinds[fault["marker"]] = fault["kind"];
+  EXPECT_EQ(kinds, (std::map<std::string, std::string>{{"LFWT", "ghost"},
+                                                        {"LKNE", "swap"},
+                                                        {"LTHI", "swap"},
+                                                        {"LUPA", "detached"},
+                                                        {"RFIN", "gap"}}));
+  const auto [bone, joints] = difference("realistic-hidden", "realistic-faulted");
+  std::printf("  faults detected against hidden exactly: worst limb bone %.2f mm, joints mean "
+              "%.2f mm\n", bone, joints);
+  EXPECT_LT(bone, 0.5);
+  EXPECT_LT(joints, 0.3);
 }
 
 TEST(FitFaults, IgnoredFaultsMoveTheFit) {

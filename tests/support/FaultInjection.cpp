@@ -110,4 +110,23 @@ MarkerTrial injectFaults(const MarkerTrial& trial, const FaultInjection& injecti
   return out;
 }
 
+MarkerTrial hideInjectedFaults(const MarkerTrial& trial, const FaultInjection& injection,
+                               const InjectedFaults& injected) {
+  MarkerTrial out = trial;
+  const int frames = trial.frameCount();
+  auto hide = [&](const std::string& label, int first, int last) {
+    const int m = markerByLabel(trial, label);
+    if (m < 0) return;
+    for (int f = std::max(0, first); f <= std::min(frames - 1, last); ++f) out.setMissing(f, m);
+  };
+  for (const FrameRange& range : injected.swap) {
+    hide(injection.swapA, range.first, range.last);
+    hide(injection.swapB, range.first, range.last);
+  }
+  for (int f : injected.ghostFrames) hide(injection.ghost, f, f);
+  if (injected.detachedFrom >= 0) hide(injection.detached, injected.detachedFrom, frames - 1);
+  for (const FrameRange& range : injected.dropped) hide(injection.dropped, range.first, range.last);
+  return out;
+}
+
 }  // namespace skelfit::test

@@ -45,6 +45,13 @@ struct InjectedFaults {
 MarkerTrial injectFaults(const MarkerTrial& trial, const FaultInjection& injection,
                          InjectedFaults* injected = nullptr);
 
+/// The intact trial with the samples that `injected` corrupted hidden instead (both swapped
+/// markers over the swap, the ghost frames, the detached marker from its fall on, the dropped
+/// stretches): the fit a detector that found every fault exactly, and nothing else, would make.
+/// Its distance from the intact trial's fit is what the lost samples cost, whatever the detection.
+MarkerTrial hideInjectedFaults(const MarkerTrial& trial, const FaultInjection& injection,
+                               const InjectedFaults& injected);
+
 /// The index of the marker whose label, without any subject prefix, is `label`, or -1.
 int markerByLabel(const MarkerTrial& trial, const std::string& label);
 

@@ -5,10 +5,14 @@
 //
 //   skelfit-inject-faults IN OUT [--seed N] [--swap A,B] [--ghost M] [--detach M] [--drop M]
 //                         [--drop-seconds S] [--ghost-frames N] [--up x|y|z]
+//                         [--as-gaps]
 //
 // --drop-seconds sets the length of the dropped marker's alternate stretches (default 1 s; one
 // frame's time drops every other frame).
 // A label may be given without the file's subject prefix; "-" injects nothing of that kind.
+// --as-gaps writes the intact trial with the samples those faults would corrupt hidden instead
+// (test::hideInjectedFaults): fitted and compared with the intact trial's fit, it measures what
+// the lost samples alone cost, the floor under any fault detection.
 
 #include <cstdio>
 #include <iostream>
@@ -23,14 +27,21 @@ using namespace skelfit;
 int main(int argc, char** argv) {
   if (argc < 3) {
     std::cerr << "usage: skelfit-inject-faults IN OUT [--seed N] [--swap A,B] [--ghost M] "
-                 "[--detach M] [--drop M] [--drop-seconds S] [--ghost-frames N] [--up x|y|z]\n";
+                 "[--detach M] [--drop M] [--drop-seconds S] [--ghost-frames N] [--up x|y|z] "
+                 "[--as-gaps]\n";
     return 2;
   }
   const std::string in = argv[1], out = argv[2];
   test::FaultInjection injection;
+  bool asGaps = false;
   try {
     for (int i = 3; i < argc; i += 2) {
       const std::string option = argv[i];
+      if (option == "--as-gaps") {
+        asGaps = true;
+        --i;  // a flag: no value follows
+        continue;
+      }
       if (i + 1 >= argc) throw std::invalid_argument(option + ": no value given");
       std::string value = argv[i + 1];
       const std::string label = value == "-" ? std::string() : value;
@@ -68,7 +79,8 @@ int main(int argc, char** argv) {
     const MarkerTrial trial = readTrial(in);
     test::InjectedFaults injected;
     const MarkerTrial faulted = test::injectFaults(trial, injection, &injected);
-    writeC3d(faulted, out);
+    writeC3d(asGaps ? test::hideInjectedFaults(trial, injection, injected) : faulted, out);
+    if (asGaps) std::printf("as gaps: the faults' samples hidden, nothing corrupted\n");
     const int first = trial.firstFrame();
     if (!injected.swap.empty()) {
       std::printf("swap %s,%s frames %d-%d\n", injection.swapA.c_str(), injection.swapB.c_str(),
