@@ -43,8 +43,9 @@ const Gym& gym() {
 // The same seed's realistic gym (0.5 mm noise, 12 mm skin artefact, 3 % gaps) with the faults
 // injected, and the intact gym with the samples they corrupt hidden instead (hideInjectedFaults),
 // as C3D files in the same folder.
-void writeRealisticGym() {
-  static const bool written = [] {
+// Returns what was injected.
+const InjectedFaults& writeRealisticGym() {
+  static const InjectedFaults written = [] {
     const GymTrial realistic = generateGym(realisticGymOptions(31, 20.0));
     InjectedFaults injected;
     const FaultInjection injection;
@@ -52,9 +53,9 @@ void writeRealisticGym() {
              gym().directory / "realistic-faulted.c3d");
     writeC3d(hideInjectedFaults(realistic.trial, injection, injected),
              gym().directory / "realistic-hidden.c3d");
-    return true;
+    return injected;
   }();
-  (void)written;
+  return written;
 }
 
 // `skelfit fit` of one of the gym's files into DIR/out (once per test process).
@@ -152,10 +153,10 @@ TEST(FitFaults, WithSkinArtefactTheFitIsThatOfTheFaultySamplesHiddenExactly) {
   // Under skin artefact the lost samples themselves move the fit: the intact trial's fit and the
   // one with the faulty samples hidden differ by 4.8 mm on the right forearm-and-hand bone (the
   // hand's one marker, RFIN, seen in half the frames). The detector cannot do better than
-  // knowing exactly which samples are faulty; it does that well: measured 0.03 mm on the worst
-  // bone and 0.07 mm on the joints' mean between the two fits (with the faults ignored: 11.7 mm
+  // knowing exactly which samples are faulty; it does that well: measured 0.05 mm on the worst
+  // bone and 0.03 mm on the joints' mean between the two fits (with the faults ignored: 11.7 mm
   // and 6.9 mm from the intact fit).
-  writeRealisticGym();
+  const InjectedFaults& injected = writeRealisticGym();
   const CommandResult& faulted = fit("realistic-faulted.c3d", "realistic-faulted");
   ASSERT_EQ(faulted.exitCode, 0) << faulted.standardError;
   const CommandResult& hidden = fit("realistic-hidden.c3d", "realistic-hidden");
@@ -168,6 +169,15 @@ TEST(FitFaults, WithSkinArtefactTheFitIsThatOfTheFaultySamplesHiddenExactly) {
                                                         {"LTHI", "swap"},
                                                         {"LUPA", "detached"},
                                                         {"RFIN", "gap"}}));
+  // LUPA from within 0.05 s of its fall's start, though the falling marker passes the elbow
+  // marker at its usual distance (measured 3 frames after it; 15 while the onset followed the
+  // distance's drift threshold, which the 45 % of the trial spent on the floor had widened).
+  for (const auto& fault : faultedReport["faults"]) {
+    if (fault["marker"] != "LUPA") continue;
+    const int from = fault["frames"][0][0].get<int>() - 1;
+    EXPECT_GE(from, injected.detachedFrom);
+    EXPECT_LE(from, injected.detachedFrom + 6);
+  }
   const auto [bone, joints] = difference("realistic-hidden", "realistic-faulted");
   std::printf("  faults detected against hidden exactly: worst limb bone %.2f mm, joints mean "
               "%.2f mm\n", bone, joints);

@@ -548,10 +548,12 @@ TEST(RealActors, Hdm05ExactCopiesOfMarkersAreIgnoredAndNamed) {
 
 // Issue 14's faults (LKNE and LTHI swapped for 5 s, LFWT on a ghost in 40 frames, LUPA coming
 // off, RFIN missing half the time) injected into the HDM05 cut: every one is named, and the fit
-// stays near the intact trial's. Measured: worst limb bone 8.3 mm, joints 5.0 mm mean (21.0 and
-// 6.9 mm while the landmark prior scaled with the start's coefficient of its bone, which this
-// trial's local stage gets 100-200 mm wrong in different ways with and without the faulty
-// samples; the target, 2 and 1.5 mm, is met on generated gyms, not here).
+// stays near the intact trial's. Measured: worst limb bone 8.2 mm, joints 5.0 mm mean (8.7 and
+// 5.4 mm while a detached stretch's start followed the distances' drift thresholds; 21.0 and 6.9 mm
+// while the landmark prior scaled with the start's coefficient of its bone, which this trial's
+// local stage gets 100-200 mm wrong in different ways with and without the faulty samples). The
+// target, 2 and 1.5 mm, is met on generated gyms, not here, and no detector could meet it: the
+// faulty samples hidden exactly (hideInjectedFaults) leave 8.1 and 5.3 mm.
 TEST(RealActors, Hdm05WithCaptureFaultsStaysNearTheIntactFit) {
   const std::filesystem::path dir = scratchDirectory("hdm05-faults");
   const MarkerTrial intact = readC3d(testDataFile("real/hdm05/HDM_bd_05-01_cut.c3d"));

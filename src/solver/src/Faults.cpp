@@ -38,6 +38,9 @@ constexpr double kMatchMm = 10.0;
 constexpr double kBridgedSeconds = 0.1;
 // ... and the usual distances are measured over at most about this many frames.
 constexpr int kUsualFrames = 1000;
+// A detached stretch's start moves back over runs of at most this many frames where the
+// marker's distances to its mates are back at their level before it came off, frames.
+constexpr int kOnsetBridge = 3;
 
 double quantileOf(std::vector<double> values, double q) {
   if (values.empty()) return kNan;
@@ -870,6 +873,68 @@ FaultReport detectFaults(const MarkerTrial& trial, const std::vector<std::vector
         }
         for (int m : culprits) detached.emplace_back(m, std::vector<FrameRange>{run});
       }
+    }
+    // A marker's distances to its mates show its coming off later than it happens when its way
+    // passes them at their usual distances (a marker falling past the elbow's level keeps its
+    // distance to the elbow marker for a few frames), and a marker off for much of the trial
+    // widens its distances' spreads and so their drift thresholds: back from a stretch's first
+    // frame, by at most `minimum` frames, the stretch starts at the earliest frame that, within
+    // kOnsetBridge frames of the next, has most of the marker's distances (all of one or two)
+    // off their level before: each one's median over the `minimum` frames before the earliest
+    // possible start, by more than 4 of its robust spreads there and breakFloorMm / 3, and at
+    // most its drift threshold.
+    struct Level {
+      size_t pair;
+      double distance, tolerance;
+    };
+    auto onset = [&](int m, int first) {
+      const int earliest = std::max(0, first - minimum);
+      const int window = std::max(0, earliest - minimum);
+      std::vector<Level> levels;
+      for (size_t p = 0; p < pairs.size(); ++p) {
+        if (!involves(p, m)) continue;
+        std::vector<double> distances;
+        for (int f = window; f < earliest; ++f) {
+          if (state[p][f] == 0) continue;
+          distances.push_back(
+              (trial.position(f, pairs[p].a) - trial.position(f, pairs[p].b)).norm());
+        }
+        if (4 * distances.size() < static_cast<size_t>(minimum)) continue;
+        const double level = skelfit::median(distances);
+        for (double& d : distances) d = std::abs(d - level);
+        const double spread = kMadToSd * skelfit::median(distances);
+        levels.push_back({p, level,
+                          std::min(pairs[p].driftAt,
+                                   std::max(4.0 * spread, settings.breakFloorMm / 3.0))});
+      }
+      if (levels.empty()) return first;
+      auto off = [&](int f) {
+        int usablePairs = 0, beyond = 0;
+        for (const Level& l : levels) {
+          if (state[l.pair][f] == 0) continue;
+          ++usablePairs;
+          const double d =
+              (trial.position(f, pairs[l.pair].a) - trial.position(f, pairs[l.pair].b)).norm();
+          beyond += std::abs(d - l.distance) > l.tolerance;
+        }
+        return usablePairs > 0 &&
+               (2 * beyond > usablePairs || (usablePairs <= 2 && beyond == usablePairs));
+      };
+      int start = first;
+      for (bool moved = true; moved;) {
+        moved = false;
+        for (int f = start - 1; f >= earliest && f >= start - 1 - kOnsetBridge; --f) {
+          if (off(f)) {
+            start = f;
+            moved = true;
+            break;
+          }
+        }
+      }
+      return start;
+    };
+    for (auto& [m, runs] : detached) {
+      for (FrameRange& run : runs) run.first = onset(m, run.first);
     }
     // One fault per marker, its stretches merged.
     std::map<int, std::vector<FrameRange>> rangesOfMarker;

@@ -19,7 +19,9 @@
 //    the frames where most of its distances to its segment mates (all of one or two) break
 //    (beyond breakSpread spreads and breakFloorMm) while some distance between its mates holds,
 //    for at least detachedMinSeconds, widened to where any of them starts to drift (4 spreads,
-//    breakFloorMm / 3). With two markers on a segment the one that lies still (or,
+//    breakFloorMm / 3), and its start moved back (by at most detachedMinSeconds, over a few
+//    frames where the marker passes its mates at their usual distances) to where most of those
+//    distances leave their level of the moments before. With two markers on a segment the one that lies still (or,
 //    failing that, whose distances to the markers of other segments change) is the one detached;
 //    when the data cannot tell, both are. Also detached: a label carrying a hidden marker of
 //    another segment (a relabelled trajectory) for detachedMinSeconds, whose distances to two or
