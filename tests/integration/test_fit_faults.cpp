@@ -58,6 +58,10 @@ const InjectedFaults& writeRealisticGym() {
   return written;
 }
 
+// The kind report.json gives each marker that the default FaultInjection faults.
+const std::map<std::string, std::string> kInjectedKinds = {
+    {"LFWT", "ghost"}, {"LKNE", "swap"}, {"LTHI", "swap"}, {"LUPA", "detached"}, {"RFIN", "gap"}};
+
 // `skelfit fit` of one of the gym's files into DIR/out (once per test process).
 const CommandResult& fit(const std::string& trial, const std::string& out,
                          const std::vector<std::string>& extra = {}) {
@@ -164,11 +168,7 @@ TEST(FitFaults, WithSkinArtefactTheFitIsThatOfTheFaultySamplesHiddenExactly) {
   const nlohmann::json faultedReport = report("realistic-faulted");
   std::map<std::string, std::string> kinds;
   for (const auto& fault : faultedReport["faults"]) kinds[fault["marker"]] = fault["kind"];
-  EXPECT_EQ(kinds, (std::map<std::string, std::string>{{"LFWT", "ghost"},
-                                                        {"LKNE", "swap"},
-                                                        {"LTHI", "swap"},
-                                                        {"LUPA", "detached"},
-                                                        {"RFIN", "gap"}}));
+  EXPECT_EQ(kinds, kInjectedKinds);
   // LUPA from within 0.05 s of its fall's start, though the falling marker passes the elbow
   // marker at its usual distance (measured 3 frames after it; 15 while the onset followed the
   // distance's drift threshold, which the 45 % of the trial spent on the floor had widened).
@@ -218,11 +218,7 @@ TEST(FitFaults, SolveNamesTheFaultsAndFillsThem) {
   const auto solveReport = nlohmann::json::parse(readFileBytes(out / "faulted" / "report.json"));
   std::map<std::string, std::string> kinds;
   for (const auto& fault : solveReport["faults"]) kinds[fault["marker"]] = fault["kind"];
-  EXPECT_EQ(kinds, (std::map<std::string, std::string>{{"LFWT", "ghost"},
-                                                        {"LKNE", "swap"},
-                                                        {"LTHI", "swap"},
-                                                        {"LUPA", "detached"},
-                                                        {"RFIN", "gap"}}));
+  EXPECT_EQ(kinds, kInjectedKinds);
   EXPECT_EQ(solveReport["warnings"].size(), 5u);
   const MarkerTrial filled = readTrial(out / "faulted" / "filled.c3d");
   const int m = filled.markerIndex("LFWT");
