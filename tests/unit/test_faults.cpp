@@ -88,15 +88,17 @@ void expectInjectedFound(const MarkerTrial& intact, const MarkerTrial& faulted,
     EXPECT_EQ(faults[0]->kind, FaultKind::kGhost);
     EXPECT_EQ(framesOf(*faults[0]), injected.ghostFrames);
   }
-  // The detached marker: from within 0.15 s of the fall's start to the end (it falls across the
-  // arm, so its distance to LELB changes slowly at first); its segment mate LELB is not faulted.
+  // The detached marker: from within 0.05 s of the fall's start to the end (measured 3 frames at
+  // 120 Hz on both gyms; it falls across the arm, past LELB at its usual distance, so that
+  // distance's drift threshold alone found it 15 frames late under skin artefact); its segment
+  // mate LELB is not faulted.
   {
     const auto faults = faultsOf(report, "LUPA");
     ASSERT_EQ(faults.size(), 1u);
     EXPECT_EQ(faults[0]->kind, FaultKind::kDetached);
     ASSERT_EQ(faults[0]->frames.size(), 1u);
     EXPECT_GE(faults[0]->frames[0].first, injected.detachedFrom);
-    EXPECT_LE(faults[0]->frames[0].first, injected.detachedFrom + static_cast<int>(0.15 * rate));
+    EXPECT_LE(faults[0]->frames[0].first, injected.detachedFrom + static_cast<int>(0.05 * rate));
     EXPECT_EQ(faults[0]->frames[0].last, faulted.frameCount() - 1);
     EXPECT_TRUE(faultsOf(report, "LELB").empty());
   }
@@ -183,7 +185,8 @@ TEST(Faults, RealTrialFaultsFoundAndIntactTrialClean) {
   EXPECT_EQ(arm.kind, FaultKind::kDetached);
   ASSERT_EQ(arm.frames.size(), 1u);
   EXPECT_GE(arm.frames[0].first, injected.detachedFrom);
-  EXPECT_LE(arm.frames[0].first, injected.detachedFrom + static_cast<int>(0.15 * faulted.rate()));
+  // Within 0.1 s of its fall's start (measured 5 frames at 60 Hz).
+  EXPECT_LE(arm.frames[0].first, injected.detachedFrom + static_cast<int>(0.1 * faulted.rate()));
   EXPECT_EQ(arm.frames[0].last, faulted.frameCount() - 1);
   EXPECT_EQ(finger.kind, FaultKind::kGap);
   EXPECT_EQ(finger.frames, longGaps(faulted, faulted.markerIndex("Bastian:RFIN"), 60));

@@ -39,7 +39,8 @@ constexpr double kBridgedSeconds = 0.1;
 // ... and the usual distances are measured over at most about this many frames.
 constexpr int kUsualFrames = 1000;
 // A detached stretch's start moves back over runs of at most this many frames where the
-// marker's distances to its mates are back at their level before it came off, frames.
+// marker's distances to its mates are back at their level before it came off (and over gaps),
+// frames.
 constexpr int kOnsetBridge = 3;
 
 double quantileOf(std::vector<double> values, double q) {
@@ -882,7 +883,7 @@ FaultReport detectFaults(const MarkerTrial& trial, const std::vector<std::vector
     // kOnsetBridge frames of the next, has most of the marker's distances (all of one or two)
     // off their level before: each one's median over the `minimum` frames before the earliest
     // possible start, by more than 4 of its robust spreads there and breakFloorMm / 3, and at
-    // most its drift threshold.
+    // most its drift threshold. Frames where none of those distances is seen are passed over.
     struct Level {
       size_t pair;
       double distance, tolerance;
@@ -908,6 +909,7 @@ FaultReport detectFaults(const MarkerTrial& trial, const std::vector<std::vector
                                    std::max(4.0 * spread, settings.breakFloorMm / 3.0))});
       }
       if (levels.empty()) return first;
+      // 1 off its level, 0 at it, -1 no distance usable.
       auto off = [&](int f) {
         int usablePairs = 0, beyond = 0;
         for (const Level& l : levels) {
@@ -917,18 +919,19 @@ FaultReport detectFaults(const MarkerTrial& trial, const std::vector<std::vector
               (trial.position(f, pairs[l.pair].a) - trial.position(f, pairs[l.pair].b)).norm();
           beyond += std::abs(d - l.distance) > l.tolerance;
         }
-        return usablePairs > 0 &&
-               (2 * beyond > usablePairs || (usablePairs <= 2 && beyond == usablePairs));
+        if (usablePairs == 0) return -1;
+        return 2 * beyond > usablePairs || (usablePairs <= 2 && beyond == usablePairs) ? 1 : 0;
       };
-      int start = first;
-      for (bool moved = true; moved;) {
-        moved = false;
-        for (int f = start - 1; f >= earliest && f >= start - 1 - kOnsetBridge; --f) {
-          if (off(f)) {
-            start = f;
-            moved = true;
-            break;
-          }
+      // Back over frames at the level (at most kOnsetBridge in a row) and frames where no
+      // distance is seen (any number: a gap tells nothing).
+      int start = first, atLevel = 0;
+      for (int f = first - 1; f >= earliest && atLevel <= kOnsetBridge; --f) {
+        const int where = off(f);
+        if (where == 1) {
+          start = f;
+          atLevel = 0;
+        } else if (where == 0) {
+          ++atLevel;
         }
       }
       return start;
