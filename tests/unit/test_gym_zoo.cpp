@@ -529,9 +529,12 @@ TEST(GymZoo, PriorsWeakenedToTheMeasuredResidualFreeANoiseOnlyFit) {
   EXPECT_LT(scaledFit.fit.rms, fixedFit.fit.rms);
 }
 
-// With the priors weakened to a tenth or less (a residual under 1 mm) the calibration runs twice
-// its iterations: in the default 10 it had not converged on this noise-only zoo actor (seed 9,
-// 20 s, Y-up lab), whose left thigh came out 2.36 mm long; 0.47 mm with 20.
+// With the priors weakened to a tenth or less (a residual under 1 mm) the calibration runs four
+// times its iterations and may rescale its priors a third time: in the default 10 it had not
+// converged on this noise-only zoo actor (seed 9, 20 s, Y-up lab), whose left thigh came out
+// 2.36 mm long (0.47 mm with 20), and with twice the iterations and two rescales its
+// sternoclavicular joints ended 4.2 and 7.6 mm from the truth, where the local stage puts them
+// 0.35 and 0.79 mm off.
 TEST(GymZoo, ACalibrationWithWeakenedPriorsRunsToConvergence) {
   GymOptions options = zooGymOptions(9);
   makeNoiseOnly(&options);
@@ -540,11 +543,18 @@ TEST(GymZoo, ACalibrationWithWeakenedPriorsRunsToConvergence) {
   const ZooFit whole = fitZooGym(gym, settings);
   ASSERT_TRUE(whole.start.adjustment.done);
   EXPECT_LE(whole.fit.priorScale, 0.1);
-  EXPECT_GE(whole.fit.iterations, 2 * settings.maxIterations);
+  EXPECT_GE(whole.fit.iterations, 4 * settings.maxIterations);
   const double worst = worstLimbBoneError(whole.fit.skeleton, gym);
   std::printf("worst limb bone %.2f mm after %d calibration iterations\n", worst,
               whole.fit.iterations);
   EXPECT_LT(worst, 1.2);
+  for (const char* name : {"LeftShoulder", "RightShoulder"}) {
+    int frames = 0;
+    const double rms = jointRmsAgainstTruth(whole.fit, gym, name, &frames);
+    ASSERT_GT(frames, 0) << name;
+    std::printf("%s %.2f mm\n", name, rms);
+    EXPECT_LT(rms, 3.5) << name;
+  }
 }
 
 // Weakened further below a tenth (now to the fourth power of the scale's share of 0.1), the
@@ -553,10 +563,11 @@ TEST(GymZoo, ACalibrationWithWeakenedPriorsRunsToConvergence) {
 // came out 1.72 mm from the truth, against the local stage's 0.3 mm; 0.55 mm now, and every
 // limb joint within 1.5 mm. So are the trunk's four joints (lumbar, thoracic, neck, head). The
 // sternoclavicular joints came out 2.38 and 6.01 mm from the truth while the per-frame pose
-// priors kept their weights; 0.19 and 2.44 mm with those weakened too, where the local stage,
-// from the acromion markers' spheres alone, puts them 0.78 and 0.57 mm off (the target,
-// max(local + 0.5, 1.5) mm, is met by the left one, not the right; see the README). The
-// bounds below: 1.5 mm, and 3.5 mm for the right one.
+// priors kept their weights; 0.19 and 2.44 mm with those weakened too, and 0.44 and 0.56 mm
+// with the clean calibration's fourfold iterations and third rescale, where the local stage,
+// from the acromion markers' spheres alone, puts them 0.78 and 0.57 mm off: the target,
+// max(local + 0.5, 1.5) mm, is met by both now (over the zoo, see the README). The bound
+// below: 1.5 mm for every joint.
 TEST(GymZoo, ANoiseOnlyFitKeepsTheLimbAndTrunkJointsWithinAMillimetreAndAHalf) {
   GymOptions options = zooGymOptions(3);
   makeNoiseOnly(&options);
@@ -575,7 +586,7 @@ TEST(GymZoo, ANoiseOnlyFitKeepsTheLimbAndTrunkJointsWithinAMillimetreAndAHalf) {
     const double rms = jointRmsAgainstTruth(whole.fit, gym, name, &frames);
     ASSERT_GT(frames, 0) << name;
     std::printf("%s %.2f mm\n", name.c_str(), rms);
-    EXPECT_LT(rms, name == "RightShoulder" ? 3.5 : 1.5) << name;
+    EXPECT_LT(rms, 1.5) << name;
   }
 }
 

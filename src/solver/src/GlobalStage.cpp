@@ -61,15 +61,22 @@ constexpr double kMaxAxisTilt = 0.35;
 // The prior scale's floor and how often the calibration changes it (see
 // GlobalSettings::priorNoiseMm): only when it falls below kPriorScaleStep times the last one.
 constexpr double kMinPriorScale = 0.02;
-constexpr int kMaxPriorRescales = 2;
+constexpr int kMaxPriorRescales = 3;
 constexpr double kPriorScaleStep = 0.7;
 // A calibration whose priors the residual weakened to at most kCleanPriorScale (a residual under
 // a tenth of GlobalSettings::priorNoiseMm: data nearly free of skin artefact) runs
 // kCleanIterationFactor times the iterations: with the priors that weak the problem is less well
 // conditioned and is not converged in the default 10 (on noise-only zoo actors a thigh 2.4 mm off
-// at 10 iterations, 0.3 mm at 20).
+// at 10 iterations, 0.3 mm at 20). The shoulder girdle converges slower still, and where it ends
+// depends on the priors' last scale: with twice the iterations and two rescales seed 9's
+// sternoclavicular joints ended 4.2 and 7.6 mm from the truth; with four times and three
+// rescales (the third brings the scale to the residual the calibration reaches), 1.3 and 2.7 mm.
+// Over the noise-only zoo that took the worst of all 18 joints (mean over the actors) from 1.39
+// to 1.14 mm on seeds 1-8 and from 2.36 to 1.54 mm on seeds 9-16, for 2.1 times the global
+// stage's time on those fits (median over the 16). Fits with skin artefact (the zoo's) and the
+// real actors are the same to the last digit: none of them rescales a third time.
 constexpr double kCleanPriorScale = 0.1;
-constexpr int kCleanIterationFactor = 2;
+constexpr int kCleanIterationFactor = 4;
 
 // Unit direction of the bone below a segment (in its frame) when it has exactly one child joint
 // away from its origin; none otherwise (branching or end segments have no single bone axis).
@@ -820,7 +827,8 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     // calibration goes on from where it is with the priors weakened, at most kMaxPriorRescales
     // times, each further solve of at least as many iterations. A calibration whose scale stays
     // is one uninterrupted solve of maxIterations, as without it; one that rescales twice takes
-    // at most 20 % more iterations, unless its scale falls to kCleanPriorScale (then twice).
+    // at most 20 % more iterations (three times, 60 %), unless its scale falls to
+    // kCleanPriorScale (then kCleanIterationFactor times as many).
     const bool scaled = settings.priorNoiseMm > 0.0;
     const int checkAt = std::max(1, (2 * settings.maxIterations + 4) / 5);
     int used = 0;
