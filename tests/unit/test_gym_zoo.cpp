@@ -641,7 +641,8 @@ TEST(GymZoo, BoneStandardDeviationsCoverTheSkinArtefactsBias) {
 
 // The joints' precision after the global stage, built as the bones' SD is: on the same actor
 // (12 mm artefact) the whole fit's RMS error of the 12 limb and 6 trunk joints is within twice
-// that precision for 17 of them, within twice its statistical part alone for 14 (measured; over
+// that precision for 16 of them, within twice its statistical part alone for 11 (measured; 17
+// and 14 while a turn of the parent's frame that carries its markers along still counted; over
 // the zoo see the README). Each joint the data place has one, at least its statistical part.
 TEST(GymZoo, JointPrecisionsCoverTheWholeFitsJointError) {
   const GymTrial gym = generateGym(zooGymOptions(5));
@@ -668,5 +669,5 @@ TEST(GymZoo, JointPrecisionsCoverTheWholeFitsJointError) {
   }
   std::printf("within twice the precision: %d of %d (the statistical part alone: %d)\n",
               withinTotal, joints, withinStatistical);
-  EXPECT_GE(withinTotal, 16);
+  EXPECT_GE(withinTotal, 15);
 }

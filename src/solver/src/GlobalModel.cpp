@@ -7,13 +7,13 @@
 
 namespace skelfit::global {
 
-namespace {
-
 Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
   Eigen::Matrix3d m;
   m << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
   return m;
 }
+
+namespace {
 
 Eigen::Quaterniond quaternionAt(const double* q) { return Eigen::Quaterniond(q[0], q[1], q[2], q[3]); }
 

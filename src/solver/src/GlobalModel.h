@@ -24,6 +24,9 @@
 
 namespace skelfit::global {
 
+/// The matrix of the cross product: skew(v) * u = v x u.
+Eigen::Matrix3d skew(const Eigen::Vector3d& v);
+
 struct PoseLayout {
   explicit PoseLayout(const SkeletonTemplate& skeleton);
 

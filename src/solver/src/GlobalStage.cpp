@@ -1159,11 +1159,38 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
           parentMarkers.push_back(m);
         }
       }
+      // A turn of the parent's frame that carries its markers and child offsets along does not
+      // count either (the pelvis turning about the axis through its hips, which fixes only two
+      // of its frame's three turns, holds the hips' centres and moves its markers): the markers'
+      // small rigid motion, least squares, their mean shift v and turn w = A^+ sum_k p_k x dm_k
+      // (p_k a marker from the markers' centroid c, A = sum_k |p_k|^2 I - p_k p_k^T, rank 2 for
+      // two markers), is taken off the joint's change, d = dt - v - w x (t - c).
       Eigen::MatrixXd jacobian = Eigen::MatrixXd::Zero(3, shared);
       for (const auto& term : offsets.terms[i]) jacobian.col(term.parameter) += term.basis;
+      Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+      for (int m : parentMarkers) centroid += result.markerLocal[m];
+      if (!parentMarkers.empty()) centroid /= static_cast<double>(parentMarkers.size());
+      Eigen::Matrix3d inertia = Eigen::Matrix3d::Zero();
       for (int m : parentMarkers) {
-        jacobian.block<3, 3>(0, markerBase + 3 * m) -=
-            Eigen::Matrix3d::Identity() / static_cast<double>(parentMarkers.size());
+        const Eigen::Vector3d p = result.markerLocal[m] - centroid;
+        inertia += p.squaredNorm() * Eigen::Matrix3d::Identity() - p * p.transpose();
+      }
+      Eigen::Matrix3d turnOf = Eigen::Matrix3d::Zero();  // A^+
+      if (parentMarkers.size() >= 2) {
+        const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(inertia);
+        const double largest = eigen.eigenvalues().maxCoeff();
+        for (int e = 0; e < 3; ++e) {
+          const double value = eigen.eigenvalues()[e];
+          if (value > 1e-6 * largest) {
+            turnOf += eigen.eigenvectors().col(e) * eigen.eigenvectors().col(e).transpose() / value;
+          }
+        }
+      }
+      const Eigen::Matrix3d lever = global::skew(t - centroid);
+      for (int m : parentMarkers) {
+        jacobian.block<3, 3>(0, markerBase + 3 * m) +=
+            -Eigen::Matrix3d::Identity() / static_cast<double>(parentMarkers.size()) +
+            lever * turnOf * global::skew(result.markerLocal[m] - centroid);
       }
       const auto variance3 = [&](const Eigen::MatrixXd& c) {
         return (jacobian * c * jacobian.transpose()).trace();

@@ -275,7 +275,8 @@ struct GlobalResult {
     /// A hinge with a fitted axis: the angle between its fitted axis and the template's, degrees
     /// (NaN when the axis is the template's).
     double axisTiltDegrees = std::numeric_limits<double>::quiet_NaN();
-    /// How precisely the fit places the joint's centre in its parent's frame, mm: the RMS over
+    /// How precisely the fit places the joint's centre in its parent's frame, mm, relative to
+    /// the parent's markers (their small rigid motion, shift and turn, taken off): the RMS over
     /// the three axes together, sqrt(trace of its covariance + artefact^2), from the larger of
     /// the residual-noise covariance and the sandwich and the skin artefact's part as the bone's
     /// (boneLengthSd). NaN when the prior rather than the data places it (priorShare at least
