@@ -555,6 +555,18 @@ TEST(GymZoo, ACalibrationWithWeakenedPriorsRunsToConvergence) {
     std::printf("%s %.2f mm\n", name, rms);
     EXPECT_LT(rms, 3.5) << name;
   }
+  // The hips' precision relative to the pelvis markers, whose statistical part the pelvis
+  // frame's turn about the axis through the hips (held by nothing but these weak priors) no
+  // longer inflates: measured about 0.2 mm (6.07 mm while the turn counted), 0.8 mm with the
+  // artefact part, at a 0.15 mm error.
+  for (const char* name : {"LeftUpLeg", "RightUpLeg"}) {
+    const GlobalResult::JointOffset* joint = whole.fit.jointOffset(name);
+    ASSERT_NE(joint, nullptr) << name;
+    std::printf("%s precision %.2f mm (statistical %.2f)\n", name, joint->precision,
+                joint->precisionStatistical);
+    EXPECT_LT(joint->precisionStatistical, 0.6) << name;
+    EXPECT_LT(joint->precision, 1.2) << name;
+  }
 }
 
 // Weakened further below a tenth (now to the fourth power of the scale's share of 0.1), the
