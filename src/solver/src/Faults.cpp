@@ -401,14 +401,20 @@ struct PairStats {
   double breakAt, driftAt;
 };
 
+// The pair's distance in frame f (both samples seen).
+double pairDistance(const MarkerTrial& trial, const PairStats& pair, int f) {
+  return (trial.position(f, pair.a) - trial.position(f, pair.b)).norm();
+}
+
 // 0 unusable, 1 intact, 2 drifting, 3 broken.
 int pairState(const MarkerTrial& trial, const Usable& usable, const PairStats& pair, int f) {
   if (!usable(f, pair.a) || !usable(f, pair.b)) return 0;
-  const double d =
-      std::abs((trial.position(f, pair.a) - trial.position(f, pair.b)).norm() -
-               pair.spread.reference);
+  const double d = std::abs(pairDistance(trial, pair, f) - pair.spread.reference);
   return d > pair.breakAt ? 3 : d > pair.driftAt ? 2 : 1;
 }
+
+// Whether `at` of a marker's `total` distances are most of them (all of one or two).
+bool mostOf(int at, int total) { return 2 * at > total || (total <= 2 && at == total); }
 
 // Runs of frames where `core(f)` holds, continued through frames where `neutral(f)` holds, with
 // at least `minimum` core frames; each widened while `wide(f)` (or neutral) holds.
@@ -818,7 +824,7 @@ FaultReport detectFaults(const MarkerTrial& trial, const std::vector<std::vector
       int total = 0;
       const int at = count(m, f, level, &total);
       if (total == 0) return -1;
-      return 2 * at > total || (total <= 2 && at == total) ? 1 : 0;
+      return mostOf(at, total) ? 1 : 0;
     };
     auto othersHold = [&](int m, int f) {
       for (size_t p = 0; p < pairs.size(); ++p) {
@@ -897,8 +903,7 @@ FaultReport detectFaults(const MarkerTrial& trial, const std::vector<std::vector
         std::vector<double> distances;
         for (int f = window; f < earliest; ++f) {
           if (state[p][f] == 0) continue;
-          distances.push_back(
-              (trial.position(f, pairs[p].a) - trial.position(f, pairs[p].b)).norm());
+          distances.push_back(pairDistance(trial, pairs[p], f));
         }
         if (4 * distances.size() < static_cast<size_t>(minimum)) continue;
         const double level = skelfit::median(distances);
@@ -915,12 +920,10 @@ FaultReport detectFaults(const MarkerTrial& trial, const std::vector<std::vector
         for (const Level& l : levels) {
           if (state[l.pair][f] == 0) continue;
           ++usablePairs;
-          const double d =
-              (trial.position(f, pairs[l.pair].a) - trial.position(f, pairs[l.pair].b)).norm();
-          beyond += std::abs(d - l.distance) > l.tolerance;
+          beyond += std::abs(pairDistance(trial, pairs[l.pair], f) - l.distance) > l.tolerance;
         }
         if (usablePairs == 0) return -1;
-        return 2 * beyond > usablePairs || (usablePairs <= 2 && beyond == usablePairs) ? 1 : 0;
+        return mostOf(beyond, usablePairs) ? 1 : 0;
       };
       // Back over frames at the level (at most kOnsetBridge in a row) and frames where no
       // distance is seen (any number: a gap tells nothing).

@@ -21,12 +21,13 @@
 //    for at least detachedMinSeconds, widened to where any of them starts to drift (4 spreads,
 //    breakFloorMm / 3), and its start moved back (by at most detachedMinSeconds, over a few
 //    frames where the marker passes its mates at their usual distances) to where most of those
-//    distances leave their level of the moments before. With two markers on a segment the one that lies still (or,
-//    failing that, whose distances to the markers of other segments change) is the one detached;
-//    when the data cannot tell, both are. Also detached: a label carrying a hidden marker of
-//    another segment (a relabelled trajectory) for detachedMinSeconds, whose distances to two or
-//    more of that segment's markers stay rigid, beyond the range they keep elsewhere and at the
-//    hidden marker's usual distances to them, while its own mates are hidden or broken from it.
+//    distances leave their level of the moments before. With two markers on a segment the one
+//    that lies still (or, failing that, whose distances to the markers of other segments change)
+//    is the one detached; when the data cannot tell, both are. Also detached: a label carrying a
+//    hidden marker of another segment (a relabelled trajectory) for detachedMinSeconds, whose
+//    distances to two or more of that segment's markers stay rigid, beyond the range they keep
+//    elsewhere and at the hidden marker's usual distances to them, while its own mates are
+//    hidden or broken from it.
 //  - gap: a marker missing for at least gapMinSeconds (reported only; the samples are missing
 //    already).
 //
