@@ -88,6 +88,24 @@ double jointRmsAgainstTruth(const GlobalResult& fit, const GymTrial& gym, const 
   return std::sqrt(squares / std::max(*frames, 1));
 }
 
+/// The 12 evaluated limb joints, then the 6 trunk and shoulder-girdle joints.
+std::vector<std::string> limbAndTrunkJointNames() {
+  std::vector<std::string> names = evaluatedJointNames();
+  for (const std::string& name : trunkJointNames()) names.push_back(name);
+  return names;
+}
+
+/// Expects the fit's joint `name` within `boundMm` RMS of the truth (and posed in some frame),
+/// printing its error.
+void expectJointWithin(const GlobalResult& fit, const GymTrial& gym, const std::string& name,
+                       double boundMm) {
+  int frames = 0;
+  const double rms = jointRmsAgainstTruth(fit, gym, name, &frames);
+  ASSERT_GT(frames, 0) << name;
+  std::printf("%s %.2f mm\n", name.c_str(), rms);
+  EXPECT_LT(rms, boundMm) << name;
+}
+
 }  // namespace
 
 TEST(GymZoo, JointPlacementMovesWithinTheStatedBounds) {
@@ -549,11 +567,7 @@ TEST(GymZoo, ACalibrationWithWeakenedPriorsRunsToConvergence) {
               whole.fit.iterations);
   EXPECT_LT(worst, 1.2);
   for (const char* name : {"LeftShoulder", "RightShoulder"}) {
-    int frames = 0;
-    const double rms = jointRmsAgainstTruth(whole.fit, gym, name, &frames);
-    ASSERT_GT(frames, 0) << name;
-    std::printf("%s %.2f mm\n", name, rms);
-    EXPECT_LT(rms, 3.5) << name;
+    expectJointWithin(whole.fit, gym, name, 3.5);
   }
   // The hips' precision relative to the pelvis markers, whose statistical part the pelvis
   // frame's turn about the axis through the hips (held by nothing but these weak priors) no
@@ -586,19 +600,8 @@ TEST(GymZoo, ANoiseOnlyFitKeepsTheLimbAndTrunkJointsWithinAMillimetreAndAHalf) {
   const GymTrial gym = generateGym(options);
   const ZooFit whole = fitZooGym(gym, GlobalSettings());
   ASSERT_TRUE(whole.start.adjustment.done);
-  for (const std::string& name : evaluatedJointNames()) {
-    int frames = 0;
-    const double rms = jointRmsAgainstTruth(whole.fit, gym, name, &frames);
-    ASSERT_GT(frames, 0) << name;
-    std::printf("%s %.2f mm\n", name.c_str(), rms);
-    EXPECT_LT(rms, 1.5) << name;
-  }
-  for (const std::string& name : trunkJointNames()) {
-    int frames = 0;
-    const double rms = jointRmsAgainstTruth(whole.fit, gym, name, &frames);
-    ASSERT_GT(frames, 0) << name;
-    std::printf("%s %.2f mm\n", name.c_str(), rms);
-    EXPECT_LT(rms, 1.5) << name;
+  for (const std::string& name : limbAndTrunkJointNames()) {
+    expectJointWithin(whole.fit, gym, name, 1.5);
   }
 }
 
@@ -662,9 +665,7 @@ TEST(GymZoo, JointPrecisionsCoverTheWholeFitsJointError) {
   ASSERT_TRUE(whole.start.adjustment.done);
   const GlobalResult& fit = whole.fit;
   int joints = 0, withinTotal = 0, withinStatistical = 0;
-  std::vector<std::string> names = evaluatedJointNames();
-  for (const std::string& name : trunkJointNames()) names.push_back(name);
-  for (const std::string& name : names) {
+  for (const std::string& name : limbAndTrunkJointNames()) {
     const GlobalResult::JointOffset* joint = fit.jointOffset(name);
     ASSERT_NE(joint, nullptr) << name;
     ASSERT_TRUE(std::isfinite(joint->precision)) << name;
