@@ -122,7 +122,10 @@ TEST(FitFaults, ReportNamesEveryInjectedFaultAndStaysCloseToTheIntactFit) {
   EXPECT_EQ(byMarker["LTHI"]["kind"], "swap");
   EXPECT_EQ(byMarker["LTHI"]["partner"], "LKNE");
   EXPECT_EQ(byMarker["LTHI"]["frames"], ranges(f.injected.swap));
+  EXPECT_EQ(byMarker["LKNE"]["repaired"], true);
+  EXPECT_EQ(byMarker["LTHI"]["repaired"], true);
   EXPECT_EQ(byMarker["LFWT"]["kind"], "ghost");
+  EXPECT_FALSE(byMarker["LFWT"].contains("repaired"));
   std::vector<FrameRange> ghosts;
   for (int g : f.injected.ghostFrames) ghosts.push_back({g, g});
   EXPECT_EQ(byMarker["LFWT"]["frames"], ranges(ghosts));
@@ -141,25 +144,53 @@ TEST(FitFaults, ReportNamesEveryInjectedFaultAndStaysCloseToTheIntactFit) {
   EXPECT_EQ(warnings[3].get<std::string>(),
             "marker LTHI: label swapped with LKNE in frames " +
                 std::to_string(f.injected.swap[0].first + 1) + "-" +
-                std::to_string(f.injected.swap[0].last + 1) + " (600 frames); left out of the fit");
+                std::to_string(f.injected.swap[0].last + 1) + " (600 frames); labels exchanged back");
   EXPECT_EQ(warnings[4].get<std::string>().rfind("marker LKNE: label swapped with LTHI", 0), 0u);
   EXPECT_EQ(report("faulted")["fault_detection"], true);
 
   // Issue 14's target: limb bones within 2 mm and joint centres within 1.5 mm (mean) of the
-  // intact fit. Measured 0.35 mm and 0.08 mm (with the faults ignored: 2.4 mm and 6.0 mm).
+  // intact fit. Measured 0.35 mm and 0.06 mm (0.08 mm while the swap's samples were left out;
+  // with the faults ignored: 2.4 mm and 6.0 mm).
   const auto [bone, joints] = difference("intact", "faulted");
   std::printf("  faults detected: worst limb bone %.2f mm, joints mean %.2f mm\n", bone, joints);
   EXPECT_LT(bone, 2.0);
   EXPECT_LT(joints, 1.5);
 }
 
+// A swap found is repaired, not lost: the trial with only the swap injected fits to the intact
+// trial's skeleton and joints, byte for byte.
+TEST(FitFaults, ASwapAloneFitsAsTheIntactTrial) {
+  const Gym& f = gym();
+  ASSERT_EQ(intactFit().exitCode, 0) << intactFit().standardError;
+  FaultInjection swapOnly;
+  swapOnly.ghost = swapOnly.detached = swapOnly.dropped = "";
+  InjectedFaults injected;
+  writeC3d(injectFaults(f.gym.trial, swapOnly, &injected), f.directory / "swapped.c3d");
+  ASSERT_EQ(injected.swap.size(), 1u);
+  const CommandResult& swapped =
+      fit("swapped.c3d", "swapped", {"--project", (f.directory / "swapped.skelfit").string()});
+  ASSERT_EQ(swapped.exitCode, 0) << swapped.standardError;
+  const auto faults = report("swapped")["faults"];
+  ASSERT_EQ(faults.size(), 2u) << faults.dump();
+  for (const auto& fault : faults) {
+    EXPECT_EQ(fault["kind"], "swap");
+    EXPECT_EQ(fault["repaired"], true);
+    EXPECT_EQ(fault["frames"], ranges(injected.swap));
+  }
+  for (const char* file : {"skeleton.bvh", "joints.csv"}) {
+    EXPECT_EQ(readFileBytes(f.directory / "swapped" / file),
+              readFileBytes(f.directory / "intact" / file))
+        << file;
+  }
+}
+
 TEST(FitFaults, WithSkinArtefactTheFitIsThatOfTheFaultySamplesHiddenExactly) {
   // Under skin artefact the lost samples themselves move the fit: the intact trial's fit and the
-  // one with the faulty samples hidden differ by 4.8 mm on the right forearm-and-hand bone (the
-  // hand's one marker, RFIN, seen in half the frames). The detector cannot do better than
-  // knowing exactly which samples are faulty; it does that well: measured 0.05 mm on the worst
-  // bone and 0.03 mm on the joints' mean between the two fits (with the faults ignored: 11.7 mm
-  // and 6.9 mm from the intact fit).
+  // one with the lost samples hidden (the swap's exchanged back) differ by 4.8 mm on the right
+  // forearm-and-hand bone (the hand's one marker, RFIN, seen in half the frames). The detector
+  // cannot do better than knowing exactly which samples are faulty; it does that well: measured
+  // 0.05 mm on the worst bone and 0.03 mm on the joints' mean between the two fits (with the
+  // faults ignored: 11.7 mm and 6.9 mm from the intact fit).
   const InjectedFaults& injected = writeRealisticGym();
   const CommandResult& faulted = fit("realistic-faulted.c3d", "realistic-faulted");
   ASSERT_EQ(faulted.exitCode, 0) << faulted.standardError;
@@ -225,5 +256,15 @@ TEST(FitFaults, SolveNamesTheFaultsAndFillsThem) {
   for (int g : f.injected.ghostFrames) {
     ASSERT_FALSE(filled.isMissing(g, m));
     EXPECT_LT((filled.position(g, m) - f.gym.truth.cleanMarkers.position(g, m)).norm(), 3.0) << g;
+  }
+  // The swap's samples written back under their own labels: the intact file's, exactly.
+  const MarkerTrial intact = readTrial(f.directory / "gym.c3d");
+  for (const char* label : {"LKNE", "LTHI"}) {
+    const int k = filled.markerIndex(label);
+    for (int g = f.injected.swap[0].first; g <= f.injected.swap[0].last; ++g) {
+      ASSERT_FALSE(filled.isMissing(g, k));
+      ASSERT_EQ(filled.position(g, k), intact.position(g, intact.markerIndex(label)))
+          << label << " " << g;
+    }
   }
 }

@@ -119,10 +119,6 @@ MarkerTrial hideInjectedFaults(const MarkerTrial& trial, const FaultInjection& i
     if (m < 0) return;
     for (int f = std::max(0, first); f <= std::min(frames - 1, last); ++f) out.setMissing(f, m);
   };
-  for (const FrameRange& range : injected.swap) {
-    hide(injection.swapA, range.first, range.last);
-    hide(injection.swapB, range.first, range.last);
-  }
   for (int f : injected.ghostFrames) hide(injection.ghost, f, f);
   if (injected.detachedFrom >= 0) hide(injection.detached, injected.detachedFrom, frames - 1);
   for (const FrameRange& range : injected.dropped) hide(injection.dropped, range.first, range.last);

@@ -45,10 +45,11 @@ struct InjectedFaults {
 MarkerTrial injectFaults(const MarkerTrial& trial, const FaultInjection& injection,
                          InjectedFaults* injected = nullptr);
 
-/// The intact trial with the samples that `injected` corrupted hidden instead (both swapped
-/// markers over the swap, the ghost frames, the detached marker from its fall on, the dropped
-/// stretches): the fit a detector that found every fault exactly, and nothing else, would make.
-/// Its distance from the intact trial's fit is what the lost samples cost, whatever the detection.
+/// The intact trial with the samples that `injected` lost hidden instead (the ghost frames, the
+/// detached marker from its fall on, the dropped stretches; a swap loses none, since its labels
+/// can be exchanged back): the fit a detector that found every fault exactly, and nothing else,
+/// would make. Its distance from the intact trial's fit is what the lost samples cost, whatever
+/// the detection.
 MarkerTrial hideInjectedFaults(const MarkerTrial& trial, const FaultInjection& injection,
                                const InjectedFaults& injected);
 

@@ -10,9 +10,10 @@
 // --drop-seconds sets the length of the dropped marker's alternate stretches (default 1 s; one
 // frame's time drops every other frame).
 // A label may be given without the file's subject prefix; "-" injects nothing of that kind.
-// --as-gaps writes the intact trial with the samples those faults would corrupt hidden instead
-// (test::hideInjectedFaults): fitted and compared with the intact trial's fit, it measures what
-// the lost samples alone cost, the floor under any fault detection.
+// --as-gaps writes the intact trial with the samples those faults lose hidden instead
+// (test::hideInjectedFaults; a swap loses none, its labels exchanged back): fitted and compared
+// with the intact trial's fit, it measures what the lost samples alone cost, the floor under any
+// fault detection.
 
 #include <cstdio>
 #include <iostream>

@@ -257,19 +257,30 @@ TEST(Faults, SwapAcrossSegmentsEndingWithTheTrial) {
   EXPECT_EQ(report.faults[0].partner, "RANK");
 }
 
-TEST(Faults, WithoutFaultsMissesTheFaultedSamplesOnly) {
+// withoutFaults leaves the faulted samples out and gives the swapped ones back their labels: in
+// the swap's frames both markers' samples are the intact trial's, to the bit.
+TEST(Faults, WithoutFaultsMissesTheFaultedSamplesAndExchangesSwapsBack) {
   const test::GymTrial g = gym(false);
   test::InjectedFaults injected;
   const MarkerTrial faulted = test::injectFaults(g.trial, {}, &injected);
   const FaultReport report = detect(faulted);
   const MarkerTrial clean = withoutFaults(faulted, report);
   const std::vector<int> kinds = faultKindPerSample(faulted, report);
-  int removed = 0;
+  int removed = 0, exchanged = 0;
+  for (const MarkerFault& fault : report.faults) {
+    EXPECT_EQ(fault.repaired, fault.kind == FaultKind::kSwap) << fault.label;
+  }
   for (int f = 0; f < faulted.frameCount(); ++f) {
     for (int m = 0; m < faulted.markerCount(); ++m) {
       const int kind = kinds[static_cast<size_t>(f) * faulted.markerCount() + m];
       const bool faultedSample = kind >= 0 && kind != static_cast<int>(FaultKind::kGap);
-      if (faultedSample) {
+      if (kind == static_cast<int>(FaultKind::kSwap)) {
+        ASSERT_EQ(clean.isMissing(f, m), g.trial.isMissing(f, m)) << f << " " << m;
+        if (!clean.isMissing(f, m)) {
+          ASSERT_EQ(clean.position(f, m), g.trial.position(f, m)) << f << " " << m;
+          ++exchanged;
+        }
+      } else if (faultedSample) {
         EXPECT_TRUE(clean.isMissing(f, m));
         removed += !faulted.isMissing(f, m);
       } else {
@@ -281,6 +292,8 @@ TEST(Faults, WithoutFaultsMissesTheFaultedSamplesOnly) {
     }
   }
   EXPECT_EQ(removed, report.excludedSamples());
+  EXPECT_EQ(exchanged, report.repairedSamples());  // the gym has no gaps in the swap
+  EXPECT_EQ(exchanged, 2 * (injected.swap[0].last - injected.swap[0].first + 1));
   EXPECT_EQ(kinds[static_cast<size_t>(injected.ghostFrames[0]) * faulted.markerCount() +
                   faulted.markerIndex("LFWT")],
             static_cast<int>(FaultKind::kGhost));
@@ -303,11 +316,22 @@ TEST(Faults, WarningsAndJson) {
             "marker B: long gap in frames 111-230, 241-250, 252-253, 261-262, ... (5 stretches) "
             "(174 frames)");
   EXPECT_EQ(faultsJson(report, trial),
-            "[{\"marker\":\"A\",\"kind\":\"swap\",\"partner\":\"B\",\"frames\":[[21,30]],"
-            "\"frame_count\":10},{\"marker\":\"B\",\"kind\":\"ghost\",\"frames\":[[14,14],[51,52]],"
-            "\"frame_count\":3},{\"marker\":\"B\",\"kind\":\"gap\",\"frames\":[[111,230],[241,250],"
-            "[252,253],[261,262],[271,310]],\"frame_count\":174}]");
+            "[{\"marker\":\"A\",\"kind\":\"swap\",\"partner\":\"B\",\"repaired\":false,"
+            "\"frames\":[[21,30]],\"frame_count\":10},{\"marker\":\"B\",\"kind\":\"ghost\","
+            "\"frames\":[[14,14],[51,52]],\"frame_count\":3},{\"marker\":\"B\",\"kind\":\"gap\","
+            "\"frames\":[[111,230],[241,250],[252,253],[261,262],[271,310]],\"frame_count\":174}]");
   EXPECT_EQ(report.excludedSamples(), 13);
+  EXPECT_EQ(report.repairedSamples(), 0);
+  // A repaired swap: its samples are exchanged back, not left out.
+  report.faults[0].repaired = true;
+  EXPECT_EQ(faultWarning(report.faults[0], trial),
+            "marker A: label swapped with B in frames 21-30 (10 frames); labels exchanged back");
+  const std::string json = faultsJson(report, trial);
+  EXPECT_EQ(json.substr(0, json.find("},") + 2),
+            "[{\"marker\":\"A\",\"kind\":\"swap\",\"partner\":\"B\",\"repaired\":true,"
+            "\"frames\":[[21,30]],\"frame_count\":10},");
+  EXPECT_EQ(report.excludedSamples(), 3);
+  EXPECT_EQ(report.repairedSamples(), 10);
 }
 
 TEST(Faults, SettingsAndGroups) {

@@ -548,7 +548,15 @@ bool FaultSettings::isValid(std::string* why) const {
 int FaultReport::excludedSamples() const {
   int count = 0;
   for (const MarkerFault& fault : faults) {
-    if (fault.kind != FaultKind::kGap) count += fault.frameCount();
+    if (fault.kind != FaultKind::kGap && !fault.repaired) count += fault.frameCount();
+  }
+  return count;
+}
+
+int FaultReport::repairedSamples() const {
+  int count = 0;
+  for (const MarkerFault& fault : faults) {
+    if (fault.repaired) count += fault.frameCount();
   }
   return count;
 }
@@ -1086,6 +1094,21 @@ FaultReport detectFaults(const MarkerTrial& trial, const std::vector<std::vector
     add(m, FaultKind::kGap, gaps);
   }
 
+  // Swaps found on both markers of a pair over the same frames are repaired: the evidence is the
+  // pair's (both labels jumping to where the other was heading, or each keeping the other's usual
+  // distances), and a label found carrying another's marker while that one's label is hidden
+  // (an exchange seen from one side only) stays left out.
+  for (MarkerFault& fault : found) {
+    if (fault.kind != FaultKind::kSwap) continue;
+    const int partner = trial.markerIndex(fault.partner);
+    fault.repaired =
+        partner >= 0 && partner != fault.marker &&
+        std::any_of(found.begin(), found.end(), [&](const MarkerFault& g) {
+          return g.kind == FaultKind::kSwap && g.marker == partner && g.partner == fault.label &&
+                 g.frames == fault.frames;
+        });
+  }
+
   std::stable_sort(found.begin(), found.end(), [](const MarkerFault& x, const MarkerFault& y) {
     if (x.marker != y.marker) return x.marker < y.marker;
     return static_cast<int>(x.kind) < static_cast<int>(y.kind);
@@ -1100,9 +1123,14 @@ MarkerTrial withoutFaults(const MarkerTrial& trial, const FaultReport& report) {
     if (fault.kind == FaultKind::kGap || fault.marker < 0 || fault.marker >= trial.markerCount()) {
       continue;
     }
+    const int partner = fault.repaired ? trial.markerIndex(fault.partner) : -1;
     for (const FrameRange& r : fault.frames) {
       for (int f = std::max(0, r.first); f <= std::min(r.last, trial.frameCount() - 1); ++f) {
-        out.setMissing(f, fault.marker);
+        if (partner >= 0 && !trial.isMissing(f, partner)) {
+          out.setPosition(f, fault.marker, trial.position(f, partner));
+        } else {
+          out.setMissing(f, fault.marker);
+        }
       }
     }
   }
@@ -1133,8 +1161,10 @@ std::string faultWarning(const MarkerFault& fault, const MarkerTrial& trial) {
     case FaultKind::kDetached: what = "came off its segment " + where; break;
     case FaultKind::kGap: what = "long gap " + where; break;
   }
-  return "marker " + fault.label + ": " + what +
-         (fault.kind == FaultKind::kGap ? "" : "; left out of the fit");
+  const char* treatment = fault.kind == FaultKind::kGap ? ""
+                          : fault.repaired               ? "; labels exchanged back"
+                                                         : "; left out of the fit";
+  return "marker " + fault.label + ": " + what + treatment;
 }
 
 std::string faultsJson(const FaultReport& report, const MarkerTrial& trial) {
@@ -1143,7 +1173,10 @@ std::string faultsJson(const FaultReport& report, const MarkerTrial& trial) {
     nlohmann::ordered_json entry;
     entry["marker"] = fault.label;
     entry["kind"] = faultKindName(fault.kind);
-    if (!fault.partner.empty()) entry["partner"] = fault.partner;
+    if (fault.kind == FaultKind::kSwap) {
+      entry["partner"] = fault.partner;
+      entry["repaired"] = fault.repaired;
+    }
     nlohmann::ordered_json ranges = nlohmann::ordered_json::array();
     for (const FrameRange& r : fault.frames) {
       ranges.push_back({r.first + trial.firstFrame(), r.last + trial.firstFrame()});

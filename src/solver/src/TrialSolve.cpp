@@ -214,7 +214,7 @@ TrialSolution solveTrial(const MarkerTrial& trial, const SkeletonTemplate& fitte
   }
   // Capture faults among the skeleton's markers: their samples are solved as missing.
   solution.faults = detectFaults(trial, skeletonGroups(trial, fitted), settings.faults);
-  if (solution.faults.excludedSamples() == 0) {
+  if (solution.faults.excludedSamples() == 0 && solution.faults.repairedSamples() == 0) {
     return solveMatched(trial, fitted, settings, progress, start, std::move(solution), attachments);
   }
   const MarkerTrial withoutFaulted = withoutFaults(trial, solution.faults);
@@ -238,16 +238,14 @@ FilledTrial gapFilledTrial(const MarkerTrial& source, const TrialSolution& solut
   filled.trial.setSourceFile(source.sourceFile());
   filled.filledMask.assign(static_cast<size_t>(source.frameCount()) * points, false);
   filled.filledSamples.assign(markerCount, 0);
-  // A faulted sample (swap, ghost, detached marker) is a gap too: filled from the skeleton.
-  const std::vector<int> faultKinds = faultKindPerSample(source, solution.faults);
-  auto isGap = [&](int f, int k) {
-    const int kind = faultKinds[static_cast<size_t>(f) * markerCount + k];
-    return source.isMissing(f, k) || (kind >= 0 && kind != static_cast<int>(FaultKind::kGap));
-  };
+  // A faulted sample (ghost, detached marker, swap not repaired) is a gap too: filled from the
+  // skeleton; a repaired swap's samples are written under their own labels.
+  const MarkerTrial measured = withoutFaults(source, solution.faults);
+  auto isGap = [&](int f, int k) { return measured.isMissing(f, k); };
   std::vector<Eigen::Isometry3d> world;
   for (int f = 0; f < source.frameCount(); ++f) {
     for (int k = 0; k < markerCount; ++k) {
-      if (!isGap(f, k)) filled.trial.setPosition(f, k, source.position(f, k));
+      if (!isGap(f, k)) filled.trial.setPosition(f, k, measured.position(f, k));
     }
     if (f >= static_cast<int>(solution.motion.posed.size()) || !solution.motion.posed[f]) continue;
     forwardKinematics(skeleton, solution.motion.poses[f], &world);

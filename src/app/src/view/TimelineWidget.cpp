@@ -222,16 +222,17 @@ void TimelineWidget::onSelectionChanged(int marker) {
     const QString count = gaps == 1 ? tr("1 gap") : tr("%1 gaps").arg(gaps);
     text = tr("%1: %2, %3% missing").arg(label, count).arg(share, 0, 'f', 1);
   }
-  if (!strip_->faultRuns().empty()) {
-    int faulted = 0;
-    QStringList kinds;
-    for (const FaultRun& run : strip_->faultRuns()) {
-      faulted += run.last - run.first + 1;
-      const QString kind = QString::fromLatin1(faultKindName(run.kind));
-      if (!kinds.contains(kind)) kinds << kind;
-    }
+  int faulted = 0, repaired = 0;
+  QStringList kinds;
+  for (const FaultRun& run : strip_->faultRuns()) {
+    (run.repaired ? repaired : faulted) += run.last - run.first + 1;
+    const QString kind = QString::fromLatin1(faultKindName(run.kind));
+    if (!run.repaired && !kinds.contains(kind)) kinds << kind;
+  }
+  if (faulted > 0) {
     text += tr("; %1 frames faulted (%2), left out of the fit").arg(faulted).arg(kinds.join(", "));
   }
+  if (repaired > 0) text += tr("; %1 frames of swapped labels exchanged back").arg(repaired);
   gapLabel_->setText(text);
 }
 
