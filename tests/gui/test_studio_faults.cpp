@@ -85,9 +85,9 @@ class FaultsTest : public QObject {
     QCOMPARE(run.partner, QString("LTHI"));
     QCOMPARE(run.first, injected_.swap[0].first);
     QCOMPARE(run.last, injected_.swap[0].last);
-    QVERIFY(run.repaired);  // found on both labels: exchanged back, not left out
+    // Its samples given to the partner, not left out.
     QVERIFY2(timeline.gapLabel()->text().endsWith(
-                 QString("; %1 frames of swapped labels exchanged back").arg(run.last - run.first + 1)),
+                 QString("; %1 frames swapped, samples given to LTHI").arg(run.last - run.first + 1)),
              qPrintable(timeline.gapLabel()->text()));
     QVERIFY(!timeline.gapLabel()->text().contains("left out"));
     const QImage image = strip->grab().toImage();

@@ -122,10 +122,7 @@ TEST(FitFaults, ReportNamesEveryInjectedFaultAndStaysCloseToTheIntactFit) {
   EXPECT_EQ(byMarker["LTHI"]["kind"], "swap");
   EXPECT_EQ(byMarker["LTHI"]["partner"], "LKNE");
   EXPECT_EQ(byMarker["LTHI"]["frames"], ranges(f.injected.swap));
-  EXPECT_EQ(byMarker["LKNE"]["repaired"], true);
-  EXPECT_EQ(byMarker["LTHI"]["repaired"], true);
   EXPECT_EQ(byMarker["LFWT"]["kind"], "ghost");
-  EXPECT_FALSE(byMarker["LFWT"].contains("repaired"));
   std::vector<FrameRange> ghosts;
   for (int g : f.injected.ghostFrames) ghosts.push_back({g, g});
   EXPECT_EQ(byMarker["LFWT"]["frames"], ranges(ghosts));
@@ -144,7 +141,7 @@ TEST(FitFaults, ReportNamesEveryInjectedFaultAndStaysCloseToTheIntactFit) {
   EXPECT_EQ(warnings[3].get<std::string>(),
             "marker LTHI: label swapped with LKNE in frames " +
                 std::to_string(f.injected.swap[0].first + 1) + "-" +
-                std::to_string(f.injected.swap[0].last + 1) + " (600 frames); labels exchanged back");
+                std::to_string(f.injected.swap[0].last + 1) + " (600 frames); samples given to LKNE");
   EXPECT_EQ(warnings[4].get<std::string>().rfind("marker LKNE: label swapped with LTHI", 0), 0u);
   EXPECT_EQ(report("faulted")["fault_detection"], true);
 
@@ -157,8 +154,8 @@ TEST(FitFaults, ReportNamesEveryInjectedFaultAndStaysCloseToTheIntactFit) {
   EXPECT_LT(joints, 1.5);
 }
 
-// A swap found is repaired, not lost: the trial with only the swap injected fits to the intact
-// trial's skeleton and joints, byte for byte.
+// A swap found loses nothing: its samples exchanged back, the trial with only the swap injected
+// fits to the intact trial's skeleton and joints, byte for byte.
 TEST(FitFaults, ASwapAloneFitsAsTheIntactTrial) {
   const Gym& f = gym();
   ASSERT_EQ(intactFit().exitCode, 0) << intactFit().standardError;
@@ -174,7 +171,6 @@ TEST(FitFaults, ASwapAloneFitsAsTheIntactTrial) {
   ASSERT_EQ(faults.size(), 2u) << faults.dump();
   for (const auto& fault : faults) {
     EXPECT_EQ(fault["kind"], "swap");
-    EXPECT_EQ(fault["repaired"], true);
     EXPECT_EQ(fault["frames"], ranges(injected.swap));
   }
   for (const char* file : {"skeleton.bvh", "joints.csv"}) {

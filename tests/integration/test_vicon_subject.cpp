@@ -157,8 +157,11 @@ TEST(ViconCli, FitNick01WithItsVskUsesAll53MarkersAndWritesTheCalibratedSubject)
   EXPECT_TRUE(report["residuals"]["rms"].is_number());
 
   // Thigh, shank, upper arm and forearm against Nick01.vsk's calibrated lengths (UpperLegLength
-  // 429.072, LowerLegLength 388.764, UpperArmLength 265.116, LowerArmLength 247.536 mm): today,
-  // with the free joint offsets, 6.0 mm mean, 12.8 mm worst (9.2 and 14.2 mm length-only; 7.8 and
+  // 429.072, LowerLegLength 388.764, UpperArmLength 265.116, LowerArmLength 247.536 mm): today
+  // 7.9 mm mean, 12.6 mm worst, with the swapped labels' samples given to their markers (7.0 and
+  // 10.4 mm while they were left out: the 126 samples RIWR gets back fit as its others do, 3.49
+  // against 3.45 mm RMS, and still move the legs by up to 2 mm; earlier, with the free joint
+  // offsets, 6.0 and 12.8 mm; 9.2 and 14.2 mm length-only; 7.8 and
   // 14.0 mm before the initial tracking kept to the joint limits, which untwisted the right upper
   // arm and took the residual from 18.6 to 10.4 mm; 13.7 and 71.8 mm when the shoulder markers
   // were landmarks and the head and toe markers were scaled along their end sites).
@@ -174,7 +177,7 @@ TEST(ViconCli, FitNick01WithItsVskUsesAll53MarkersAndWritesTheCalibratedSubject)
     EXPECT_LT(std::abs(difference), 15.0) << bone;
     sum += std::abs(difference);
   }
-  EXPECT_LT(sum / vskLength.size(), 8.0);
+  EXPECT_LT(sum / vskLength.size(), 9.0);
   // The front and back shoulder markers follow the shoulders: 10.3 to 16.3 mm today (10.5 to
   // 24.2 mm length-only, 97 to 127 mm for three of them as landmarks on the clavicles).
   for (const char* label : {"Nick01:LFSH", "Nick01:LBSH", "Nick01:RFSH", "Nick01:RBSH"}) {
@@ -183,10 +186,10 @@ TEST(ViconCli, FitNick01WithItsVskUsesAll53MarkersAndWritesTheCalibratedSubject)
   // RTOE is another marker in the last 126 frames (975-1100: the trial's labels give RIWR's
   // trajectory to RTOE while RIWR and the right foot's other markers are unseen; 306 mm RMS when
   // fitted): the capture-fault detection finds RTOE's label carrying RIWR's marker there and
-  // leaves it out (found as detached, without the partner, before labels exchanged over a whole
-  // stretch of visibility were looked for). The trial also starts with LIWR's and LOHAND's labels
-  // exchanged until both are hidden in frame 198 (LIWR 20.9 mm RMS while that went unseen, 3.3 mm
-  // now). The right upper arm settled twisted by half a turn in the first 208 frames (RIEL
+  // gives those samples to RIWR (found as detached, without the partner, before labels exchanged
+  // over a whole stretch of visibility were looked for). The trial also starts with LIWR's and
+  // LOHAND's labels exchanged until both are hidden in frame 198 (LIWR 20.9 mm RMS while that
+  // went unseen, 3.3 mm now), their samples exchanged back. The right upper arm settled twisted by half a turn in the first 208 frames (RIEL
   // 116 mm) until the initial tracking kept to the joint limits (RIEL 6.7 mm). The residual over
   // the markers other than RTOE and RIEL: 6.8 mm today (7.7 mm with LIWR's first frames fitted,
   // 10.6 mm length-only, 31.5 mm before the shoulder markers stopped being landmarks); the whole

@@ -267,9 +267,6 @@ TEST(Faults, WithoutFaultsMissesTheFaultedSamplesAndExchangesSwapsBack) {
   const MarkerTrial clean = withoutFaults(faulted, report);
   const std::vector<int> kinds = faultKindPerSample(faulted, report);
   int removed = 0, exchanged = 0;
-  for (const MarkerFault& fault : report.faults) {
-    EXPECT_EQ(fault.repaired, fault.kind == FaultKind::kSwap) << fault.label;
-  }
   for (int f = 0; f < faulted.frameCount(); ++f) {
     for (int m = 0; m < faulted.markerCount(); ++m) {
       const int kind = kinds[static_cast<size_t>(f) * faulted.markerCount() + m];
@@ -292,7 +289,7 @@ TEST(Faults, WithoutFaultsMissesTheFaultedSamplesAndExchangesSwapsBack) {
     }
   }
   EXPECT_EQ(removed, report.excludedSamples());
-  EXPECT_EQ(exchanged, report.repairedSamples());  // the gym has no gaps in the swap
+  EXPECT_EQ(exchanged, report.relabelledSamples());  // the gym has no gaps in the swap
   EXPECT_EQ(exchanged, 2 * (injected.swap[0].last - injected.swap[0].first + 1));
   EXPECT_EQ(kinds[static_cast<size_t>(injected.ghostFrames[0]) * faulted.markerCount() +
                   faulted.markerIndex("LFWT")],
@@ -308,7 +305,7 @@ TEST(Faults, WarningsAndJson) {
   report.faults.push_back(
       {1, "B", FaultKind::kGap, "", {{100, 219}, {230, 239}, {241, 242}, {250, 251}, {260, 299}}});
   EXPECT_EQ(faultWarning(report.faults[0], trial),
-            "marker A: label swapped with B in frames 21-30 (10 frames); left out of the fit");
+            "marker A: label swapped with B in frames 21-30 (10 frames); samples given to B");
   EXPECT_EQ(faultWarning(report.faults[1], trial),
             "marker B: ghost (jumps away and back) in frames 14, 51-52 (3 frames); left out of the "
             "fit");
@@ -316,22 +313,52 @@ TEST(Faults, WarningsAndJson) {
             "marker B: long gap in frames 111-230, 241-250, 252-253, 261-262, ... (5 stretches) "
             "(174 frames)");
   EXPECT_EQ(faultsJson(report, trial),
-            "[{\"marker\":\"A\",\"kind\":\"swap\",\"partner\":\"B\",\"repaired\":false,"
+            "[{\"marker\":\"A\",\"kind\":\"swap\",\"partner\":\"B\","
             "\"frames\":[[21,30]],\"frame_count\":10},{\"marker\":\"B\",\"kind\":\"ghost\","
             "\"frames\":[[14,14],[51,52]],\"frame_count\":3},{\"marker\":\"B\",\"kind\":\"gap\","
             "\"frames\":[[111,230],[241,250],[252,253],[261,262],[271,310]],\"frame_count\":174}]");
-  EXPECT_EQ(report.excludedSamples(), 13);
-  EXPECT_EQ(report.repairedSamples(), 0);
-  // A repaired swap: its samples are exchanged back, not left out.
-  report.faults[0].repaired = true;
-  EXPECT_EQ(faultWarning(report.faults[0], trial),
-            "marker A: label swapped with B in frames 21-30 (10 frames); labels exchanged back");
-  const std::string json = faultsJson(report, trial);
-  EXPECT_EQ(json.substr(0, json.find("},") + 2),
-            "[{\"marker\":\"A\",\"kind\":\"swap\",\"partner\":\"B\",\"repaired\":true,"
-            "\"frames\":[[21,30]],\"frame_count\":10},");
   EXPECT_EQ(report.excludedSamples(), 3);
-  EXPECT_EQ(report.repairedSamples(), 10);
+  EXPECT_EQ(report.relabelledSamples(), 10);
+}
+
+// withoutFaults gives a swapped label's samples to its partner where the partner has none left:
+// seen from one side (A carrying B's marker while B's label is hidden) B gets them where its
+// label is missing and keeps its own; seen from both, the pair's samples are exchanged.
+TEST(Faults, WithoutFaultsGivesASwappedLabelsSamplesToItsPartner) {
+  MarkerTrial trial({"A", "B", "C"}, 30, 100.0);
+  const auto at = [](int f, int m) { return Eigen::Vector3d(f, m, 1.0); };
+  for (int f = 0; f < 30; ++f) {
+    for (int m = 0; m < 3; ++m) {
+      if (m != 1 || f < 10 || f >= 15) trial.setPosition(f, m, at(f, m));
+    }
+  }
+  FaultReport oneSided;
+  oneSided.faults.push_back({0, "A", FaultKind::kSwap, "B", {{10, 19}}});
+  MarkerTrial out = withoutFaults(trial, oneSided);
+  for (int f = 0; f < 30; ++f) {
+    const bool inSwap = f >= 10 && f <= 19;
+    EXPECT_EQ(out.isMissing(f, 0), inSwap) << f;
+    if (!inSwap) {
+      EXPECT_EQ(out.position(f, 0), at(f, 0)) << f;
+    }
+    ASSERT_FALSE(out.isMissing(f, 1)) << f;
+    EXPECT_EQ(out.position(f, 1), f >= 10 && f < 15 ? at(f, 0) : at(f, 1)) << f;
+    EXPECT_EQ(out.position(f, 2), at(f, 2)) << f;
+  }
+  FaultReport pair = oneSided;
+  pair.faults.push_back({1, "B", FaultKind::kSwap, "A", {{10, 19}}});
+  out = withoutFaults(trial, pair);
+  for (int f = 0; f < 30; ++f) {
+    const bool inSwap = f >= 10 && f <= 19;
+    EXPECT_EQ(out.position(f, 1), inSwap ? at(f, 0) : at(f, 1)) << f;
+    // A's label gets B's samples where B's label has them (frames 15-19).
+    EXPECT_EQ(out.isMissing(f, 0), f >= 10 && f < 15) << f;
+    if (!out.isMissing(f, 0)) {
+      EXPECT_EQ(out.position(f, 0), inSwap ? at(f, 1) : at(f, 0)) << f;
+    }
+  }
+  EXPECT_EQ(pair.excludedSamples(), 0);
+  EXPECT_EQ(pair.relabelledSamples(), 20);
 }
 
 TEST(Faults, SettingsAndGroups) {

@@ -548,15 +548,17 @@ bool FaultSettings::isValid(std::string* why) const {
 int FaultReport::excludedSamples() const {
   int count = 0;
   for (const MarkerFault& fault : faults) {
-    if (fault.kind != FaultKind::kGap && !fault.repaired) count += fault.frameCount();
+    if (fault.kind != FaultKind::kGap && fault.kind != FaultKind::kSwap) {
+      count += fault.frameCount();
+    }
   }
   return count;
 }
 
-int FaultReport::repairedSamples() const {
+int FaultReport::relabelledSamples() const {
   int count = 0;
   for (const MarkerFault& fault : faults) {
-    if (fault.repaired) count += fault.frameCount();
+    if (fault.kind == FaultKind::kSwap) count += fault.frameCount();
   }
   return count;
 }
@@ -1094,21 +1096,6 @@ FaultReport detectFaults(const MarkerTrial& trial, const std::vector<std::vector
     add(m, FaultKind::kGap, gaps);
   }
 
-  // Swaps found on both markers of a pair over the same frames are repaired: the evidence is the
-  // pair's (both labels jumping to where the other was heading, or each keeping the other's usual
-  // distances), and a label found carrying another's marker while that one's label is hidden
-  // (an exchange seen from one side only) stays left out.
-  for (MarkerFault& fault : found) {
-    if (fault.kind != FaultKind::kSwap) continue;
-    const int partner = trial.markerIndex(fault.partner);
-    fault.repaired =
-        partner >= 0 && partner != fault.marker &&
-        std::any_of(found.begin(), found.end(), [&](const MarkerFault& g) {
-          return g.kind == FaultKind::kSwap && g.marker == partner && g.partner == fault.label &&
-                 g.frames == fault.frames;
-        });
-  }
-
   std::stable_sort(found.begin(), found.end(), [](const MarkerFault& x, const MarkerFault& y) {
     if (x.marker != y.marker) return x.marker < y.marker;
     return static_cast<int>(x.kind) < static_cast<int>(y.kind);
@@ -1119,20 +1106,30 @@ FaultReport detectFaults(const MarkerTrial& trial, const std::vector<std::vector
 
 MarkerTrial withoutFaults(const MarkerTrial& trial, const FaultReport& report) {
   MarkerTrial out = trial;
-  for (const MarkerFault& fault : report.faults) {
+  auto forFrames = [&](const MarkerFault& fault, auto&& apply) {
     if (fault.kind == FaultKind::kGap || fault.marker < 0 || fault.marker >= trial.markerCount()) {
-      continue;
+      return;
     }
-    const int partner = fault.repaired ? trial.markerIndex(fault.partner) : -1;
     for (const FrameRange& r : fault.frames) {
       for (int f = std::max(0, r.first); f <= std::min(r.last, trial.frameCount() - 1); ++f) {
-        if (partner >= 0 && !trial.isMissing(f, partner)) {
-          out.setPosition(f, fault.marker, trial.position(f, partner));
-        } else {
-          out.setMissing(f, fault.marker);
-        }
+        apply(f);
       }
     }
+  };
+  for (const MarkerFault& fault : report.faults) {
+    forFrames(fault, [&](int f) { out.setMissing(f, fault.marker); });
+  }
+  // A swapped label's samples belong to its partner: given to it where it has none left (both
+  // labels of a pair cleared above, so a pair's samples are exchanged back).
+  for (const MarkerFault& fault : report.faults) {
+    if (fault.kind != FaultKind::kSwap) continue;
+    const int partner = trial.markerIndex(fault.partner);
+    if (partner < 0 || partner == fault.marker) continue;
+    forFrames(fault, [&](int f) {
+      if (!trial.isMissing(f, fault.marker) && out.isMissing(f, partner)) {
+        out.setPosition(f, partner, trial.position(f, fault.marker));
+      }
+    });
   }
   return out;
 }
@@ -1161,9 +1158,9 @@ std::string faultWarning(const MarkerFault& fault, const MarkerTrial& trial) {
     case FaultKind::kDetached: what = "came off its segment " + where; break;
     case FaultKind::kGap: what = "long gap " + where; break;
   }
-  const char* treatment = fault.kind == FaultKind::kGap ? ""
-                          : fault.repaired               ? "; labels exchanged back"
-                                                         : "; left out of the fit";
+  const std::string treatment = fault.kind == FaultKind::kGap    ? std::string()
+                                : fault.kind == FaultKind::kSwap ? "; samples given to " + fault.partner
+                                                                 : "; left out of the fit";
   return "marker " + fault.label + ": " + what + treatment;
 }
 
@@ -1173,10 +1170,7 @@ std::string faultsJson(const FaultReport& report, const MarkerTrial& trial) {
     nlohmann::ordered_json entry;
     entry["marker"] = fault.label;
     entry["kind"] = faultKindName(fault.kind);
-    if (fault.kind == FaultKind::kSwap) {
-      entry["partner"] = fault.partner;
-      entry["repaired"] = fault.repaired;
-    }
+    if (!fault.partner.empty()) entry["partner"] = fault.partner;
     nlohmann::ordered_json ranges = nlohmann::ordered_json::array();
     for (const FrameRange& r : fault.frames) {
       ranges.push_back({r.first + trial.firstFrame(), r.last + trial.firstFrame()});

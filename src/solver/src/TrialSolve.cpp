@@ -214,7 +214,7 @@ TrialSolution solveTrial(const MarkerTrial& trial, const SkeletonTemplate& fitte
   }
   // Capture faults among the skeleton's markers: their samples are solved as missing.
   solution.faults = detectFaults(trial, skeletonGroups(trial, fitted), settings.faults);
-  if (solution.faults.excludedSamples() == 0 && solution.faults.repairedSamples() == 0) {
+  if (solution.faults.excludedSamples() == 0 && solution.faults.relabelledSamples() == 0) {
     return solveMatched(trial, fitted, settings, progress, start, std::move(solution), attachments);
   }
   const MarkerTrial withoutFaulted = withoutFaults(trial, solution.faults);
@@ -238,8 +238,8 @@ FilledTrial gapFilledTrial(const MarkerTrial& source, const TrialSolution& solut
   filled.trial.setSourceFile(source.sourceFile());
   filled.filledMask.assign(static_cast<size_t>(source.frameCount()) * points, false);
   filled.filledSamples.assign(markerCount, 0);
-  // A faulted sample (ghost, detached marker, swap not repaired) is a gap too: filled from the
-  // skeleton; a repaired swap's samples are written under their own labels.
+  // A faulted sample (ghost, detached marker) is a gap too: filled from the skeleton; a swapped
+  // label's samples are written under the label they belong to (withoutFaults).
   const MarkerTrial measured = withoutFaults(source, solution.faults);
   auto isGap = [&](int f, int k) { return measured.isMissing(f, k); };
   std::vector<Eigen::Isometry3d> world;

@@ -76,8 +76,7 @@ void MissingStrip::updateRuns() {
       if (fault.label != trial_->labels()[marker_]) continue;
       for (const FrameRange& r : fault.frames) {
         if (r.first < 0 || r.last >= trial_->frameCount()) continue;
-        faultRuns_.push_back({r.first, r.last, fault.kind, QString::fromStdString(fault.partner),
-                              fault.repaired});
+        faultRuns_.push_back({r.first, r.last, fault.kind, QString::fromStdString(fault.partner)});
       }
     }
     std::sort(faultRuns_.begin(), faultRuns_.end(),
@@ -175,10 +174,7 @@ bool MissingStrip::event(QEvent* event) {
                                        .arg(trial_->firstFrame() + run.last);
       switch (run.kind) {
         case FaultKind::kSwap:
-          text += run.repaired ? tr(": label swapped with %1 in %2 (labels exchanged back)")
-                                     .arg(run.partner, frames)
-                               : tr(": label swapped with %1 in %2 (left out of the fit)")
-                                     .arg(run.partner, frames);
+          text += tr(": label swapped with %1 in %2 (samples given to %1)").arg(run.partner, frames);
           break;
         case FaultKind::kGhost:
           text += tr(": ghost in %1 (left out of the fit)").arg(frames);

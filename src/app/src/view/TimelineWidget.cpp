@@ -222,17 +222,21 @@ void TimelineWidget::onSelectionChanged(int marker) {
     const QString count = gaps == 1 ? tr("1 gap") : tr("%1 gaps").arg(gaps);
     text = tr("%1: %2, %3% missing").arg(label, count).arg(share, 0, 'f', 1);
   }
-  int faulted = 0, repaired = 0;
-  QStringList kinds;
+  int faulted = 0, swapped = 0;
+  QStringList kinds, partners;
   for (const FaultRun& run : strip_->faultRuns()) {
-    (run.repaired ? repaired : faulted) += run.last - run.first + 1;
+    const bool swap = run.kind == FaultKind::kSwap;
+    (swap ? swapped : faulted) += run.last - run.first + 1;
     const QString kind = QString::fromLatin1(faultKindName(run.kind));
-    if (!run.repaired && !kinds.contains(kind)) kinds << kind;
+    if (!swap && !kinds.contains(kind)) kinds << kind;
+    if (swap && !partners.contains(run.partner)) partners << run.partner;
   }
   if (faulted > 0) {
     text += tr("; %1 frames faulted (%2), left out of the fit").arg(faulted).arg(kinds.join(", "));
   }
-  if (repaired > 0) text += tr("; %1 frames of swapped labels exchanged back").arg(repaired);
+  if (swapped > 0) {
+    text += tr("; %1 frames swapped, samples given to %2").arg(swapped).arg(partners.join(", "));
+  }
   gapLabel_->setText(text);
 }
 

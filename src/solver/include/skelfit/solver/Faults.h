@@ -31,10 +31,10 @@
 //  - gap: a marker missing for at least gapMinSeconds (reported only; the samples are missing
 //    already).
 //
-// A swap found on both markers of the pair over the same frames is repaired: the two labels'
-// samples are exchanged back in those frames (withoutFaults), so the fit keeps the measurements.
-// Other faulted samples are left out, as missing (a label found carrying another's marker while
-// that one's label is hidden too).
+// A swap loses no measurement: withoutFaults gives each swapped label's samples to its partner's
+// label (where that label has none of its own: the pair's samples exchanged back, or a label
+// carrying a hidden marker's trajectory handing it over). Other faulted samples are left out, as
+// missing.
 //
 // Thresholds are relative to each trajectory's or pair's own robust spread, with floors in mm
 // above skin artefact (12 mm on a thigh marker moves its distances by less than breakFloorMm).
@@ -67,8 +67,6 @@ struct MarkerFault {
   FaultKind kind = FaultKind::kGhost;
   std::string partner;  ///< swap: the label of the other marker of the pair
   std::vector<FrameRange> frames;  ///< ascending, disjoint
-  /// swap: its samples and the partner's are exchanged back (withoutFaults) rather than left out.
-  bool repaired = false;
   int frameCount() const;
 };
 
@@ -96,10 +94,10 @@ struct FaultSettings {
 struct FaultReport {
   /// Ordered by marker (trial order), then kind (swap, ghost, detached, gap).
   std::vector<MarkerFault> faults;
-  /// Samples left out of the fit (swaps not repaired, ghosts, detached; gaps are missing already).
+  /// Samples left out of the fit (ghosts, detached; gaps are missing already).
   int excludedSamples() const;
-  /// Samples given back their own label (repaired swaps, both markers of each pair counted).
-  int repairedSamples() const;
+  /// Samples of swapped labels, given to the partner's label (each label of a pair counted).
+  int relabelledSamples() const;
 };
 
 /// The trial markers on each segment of a marker set (matched as the fit matches them), one
@@ -116,22 +114,22 @@ std::vector<std::vector<int>> skeletonGroups(const MarkerTrial& trial,
 FaultReport detectFaults(const MarkerTrial& trial, const std::vector<std::vector<int>>& groups,
                          const FaultSettings& settings = {});
 
-/// The trial with every faulted sample (swap, ghost, detached) marked missing, except repaired
-/// swaps: there the pair's samples are exchanged back (a sample the partner's label misses is
-/// missing).
+/// The trial with every faulted sample (swap, ghost, detached) marked missing, then each swapped
+/// label's samples given to its partner's label in the frames where that one has none left (a
+/// pair's exchanged back; a label that carried a hidden marker hands it over).
 MarkerTrial withoutFaults(const MarkerTrial& trial, const FaultReport& report);
 
 /// Per sample (frame-major, frames x markers): the kind of fault covering it, or -1. For displays.
 std::vector<int> faultKindPerSample(const MarkerTrial& trial, const FaultReport& report);
 
 /// One warning line per fault, frames as the file numbers them (firstFrame-based):
-/// "marker LKNE: label swapped with LTHI in frames 601-1200 (600 frames); left out of the fit", or
-/// for a repaired swap "...; labels exchanged back".
+/// "marker LFWT: ghost (jumps away and back) in frames 14, 51-52 (3 frames); left out of the fit",
+/// "marker LKNE: label swapped with LTHI in frames 601-1200 (600 frames); samples given to LTHI".
 std::string faultWarning(const MarkerFault& fault, const MarkerTrial& trial);
 
-/// report.json's `faults`: a JSON array of {"marker", "kind", ["partner", "repaired",] "frames",
+/// report.json's `faults`: a JSON array of {"marker", "kind", ["partner",] "frames",
 /// "frame_count"} with `frames` the ranges [[first, last], ...] as the file numbers its frames
-/// (inclusive); `partner` and `repaired` for swaps.
+/// (inclusive); `partner` for swaps.
 std::string faultsJson(const FaultReport& report, const MarkerTrial& trial);
 
 }  // namespace skelfit

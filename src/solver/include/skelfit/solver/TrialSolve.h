@@ -52,8 +52,8 @@ struct TrialSolveSettings {
   /// stage's rule.
   int minimumSeen = 0;
   /// Capture faults among the skeleton's markers (detectFaults over skeletonGroups): their
-  /// samples are solved as missing, and filled from the skeleton in gapFilledTrial; a repaired
-  /// swap's samples are solved and written under their own labels.
+  /// samples are solved as missing, and filled from the skeleton in gapFilledTrial; a swapped
+  /// label's samples are solved and written under the label they belong to (withoutFaults).
   FaultSettings faults;
 
   bool isValid(std::string* why) const;
@@ -94,7 +94,7 @@ TrialSolution solveTrial(const MarkerTrial& trial, const SkeletonTemplate& fitte
 /// The trial's markers with their gaps filled from the solved skeleton, then the joint centres.
 struct FilledTrial {
   /// The source's markers (all of them, same labels and order; a seen sample is copied
-  /// unchanged, a repaired swap's sample from the partner's label, a missing or faulted
+  /// unchanged, a swapped label's under the label it belongs to, a missing or faulted
   /// (TrialSolution::faults) sample of a model marker in a posed frame is predicted, a faulted
   /// sample of another marker left missing), then one point
   /// per joint (the joint's name, or `<name>_joint` when the trial has a marker of that name) in

@@ -21,7 +21,6 @@ struct FaultRun {
   int last = 0;
   FaultKind kind = FaultKind::kGhost;
   QString partner;  ///< a swap's other label
-  bool repaired = false;  ///< a swap whose labels were exchanged back (MarkerFault::repaired)
 };
 
 /// The colour a fault of that kind is painted in: swaps violet, ghosts amber, detached markers
