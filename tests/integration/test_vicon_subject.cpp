@@ -189,13 +189,14 @@ TEST(ViconCli, FitNick01WithItsVskUsesAll53MarkersAndWritesTheCalibratedSubject)
   // gives those samples to RIWR (found as detached, without the partner, before labels exchanged
   // over a whole stretch of visibility were looked for). The trial also starts with LIWR's and
   // LOHAND's labels exchanged until both are hidden in frame 198 (LIWR 20.9 mm RMS while that
-  // went unseen, 3.3 mm now), their samples exchanged back. The right upper arm settled twisted by half a turn in the first 208 frames (RIEL
-  // 116 mm) until the initial tracking kept to the joint limits (RIEL 6.7 mm). The residual over
-  // the markers other than RTOE and RIEL: 6.8 mm today (7.7 mm with LIWR's first frames fitted,
-  // 10.6 mm length-only, 31.5 mm before the shoulder markers stopped being landmarks); the whole
-  // residual 6.8 mm, within the target of 10 mm (7.6 mm with LIWR's first frames fitted, 10.4 mm
-  // length-only, 18.6 mm with the twisted arm, 44.1 mm with RTOE's stretch fitted as well,
-  // 52.6 mm before).
+  // went unseen, 3.8 mm now), their samples exchanged back. The right upper arm settled twisted
+  // by half a turn in the first 208 frames (RIEL 116 mm) until the initial tracking kept to the
+  // joint limits (RIEL 6.7 mm). The residual over the markers other than RTOE and RIEL: 6.7 mm
+  // today (6.8 mm while the swapped labels' samples were left out, 7.7 mm with LIWR's first
+  // frames fitted under the wrong label, 10.6 mm length-only, 31.5 mm before the shoulder
+  // markers stopped being landmarks); the whole residual 6.7 mm, within the target of 10 mm
+  // (6.8; 7.6; 10.4 mm length-only; 18.6 mm with the twisted arm, 44.1 mm with RTOE's stretch
+  // fitted as well, 52.6 mm before).
   std::map<std::string, std::string> swaps;
   for (const auto& fault : report["faults"]) {
     if (fault["kind"] != "swap") continue;
