@@ -53,7 +53,8 @@ std::vector<std::string> FitSolution::warnings() const {
 std::optional<FitSolution> solveFit(const MarkerTrial& recorded, const SkeletonTemplate& skeleton,
                                     const MarkerSet& markerSet, const FitRequest& request,
                                     const LocalResult* previousLocal, const FitProgress& progress) {
-  // Capture faults are found and their samples left out of both stages, as `skelfit fit` does.
+  // Capture faults are found and their samples left out of both stages (a swapped label's given
+  // to the label they belong to), as `skelfit fit` does.
   const FaultReport faults = detectFaults(
       recorded, faultGroupsForFit(recorded, skeleton, markerSet, request.local));
   const MarkerTrial trial = withoutFaults(recorded, faults);

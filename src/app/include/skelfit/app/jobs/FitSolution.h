@@ -54,7 +54,8 @@ struct FitSolution {
   /// What the project stores (makeProjectResults).
   ProjectResults results;
   /// The trial's capture faults (detectFaults over the marker set's segments, as `skelfit fit`
-  /// finds them): their samples were left out of both stages. One warning per fault.
+  /// finds them): their samples were left out of both stages, a swapped label's given to the
+  /// label they belong to (withoutFaults). One warning per fault.
   FaultReport faults;
   std::vector<std::string> faultWarnings;
   /// The fitted skeleton posed in every frame, for the 3D view.
