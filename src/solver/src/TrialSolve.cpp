@@ -212,7 +212,8 @@ TrialSolution solveTrial(const MarkerTrial& trial, const SkeletonTemplate& fitte
     throw InputError(ErrorKind::kInvalid, trial.sourceFile(),
                      "none of the trial's markers is placed on the fitted skeleton");
   }
-  // Capture faults among the skeleton's markers: their samples are solved as missing.
+  // Capture faults among the skeleton's markers: their samples are solved as missing, a swapped
+  // label's under the label they belong to (withoutFaults).
   solution.faults = detectFaults(trial, skeletonGroups(trial, fitted), settings.faults);
   if (solution.faults.excludedSamples() == 0 && solution.faults.relabelledSamples() == 0) {
     return solveMatched(trial, fitted, settings, progress, start, std::move(solution), attachments);
