@@ -1,7 +1,6 @@
 // detectFaults (capture faults found from the data: label swaps, ghosts, markers that came off,
 // long gaps) on generated gyms with faults injected: each kind found on the right marker and
-// frames, nothing found on intact gyms with skin artefact; withoutFaults, the per-sample kinds,
-// the warnings and the report's JSON; solveTrial leaving faulted samples out and filling them.
+// frames, nothing found on intact gyms with skin artefact; withoutFaults, the warnings and the report's JSON; solveTrial leaving faulted samples out and filling them.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -20,6 +19,22 @@
 using namespace skelfit;
 
 namespace {
+
+// Per sample (frame-major, frames x markers): the kind of fault covering it (a non-gap kind over
+// a gap), or -1.
+std::vector<int> faultKindPerSample(const MarkerTrial& trial, const FaultReport& report) {
+  std::vector<int> kinds(static_cast<size_t>(trial.frameCount()) * trial.markerCount(), -1);
+  for (const MarkerFault& fault : report.faults) {
+    if (fault.marker < 0 || fault.marker >= trial.markerCount()) continue;
+    for (const FrameRange& r : fault.frames) {
+      for (int f = std::max(0, r.first); f <= std::min(r.last, trial.frameCount() - 1); ++f) {
+        int& k = kinds[static_cast<size_t>(f) * trial.markerCount() + fault.marker];
+        if (k < 0 || fault.kind != FaultKind::kGap) k = static_cast<int>(fault.kind);
+      }
+    }
+  }
+  return kinds;
+}
 
 // A 12 s gym of seed 31: noise only, or realistic (0.5 mm noise, 12 mm skin artefact, 3 % gaps).
 test::GymTrial gym(bool realistic, unsigned seed = 31) {

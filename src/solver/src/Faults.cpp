@@ -1134,20 +1134,6 @@ MarkerTrial withoutFaults(const MarkerTrial& trial, const FaultReport& report) {
   return out;
 }
 
-std::vector<int> faultKindPerSample(const MarkerTrial& trial, const FaultReport& report) {
-  std::vector<int> kinds(static_cast<size_t>(trial.frameCount()) * trial.markerCount(), -1);
-  for (const MarkerFault& fault : report.faults) {
-    if (fault.marker < 0 || fault.marker >= trial.markerCount()) continue;
-    for (const FrameRange& r : fault.frames) {
-      for (int f = std::max(0, r.first); f <= std::min(r.last, trial.frameCount() - 1); ++f) {
-        int& k = kinds[static_cast<size_t>(f) * trial.markerCount() + fault.marker];
-        if (k < 0 || fault.kind != FaultKind::kGap) k = static_cast<int>(fault.kind);
-      }
-    }
-  }
-  return kinds;
-}
-
 std::string faultWarning(const MarkerFault& fault, const MarkerTrial& trial) {
   const std::string where = "in frames " + framesText(fault.frames, trial.firstFrame()) + " (" +
                             std::to_string(fault.frameCount()) + " frames)";

@@ -242,17 +242,16 @@ FilledTrial gapFilledTrial(const MarkerTrial& source, const TrialSolution& solut
   // A faulted sample (ghost, detached marker) is a gap too: filled from the skeleton; a swapped
   // label's samples are written under the label they belong to (withoutFaults).
   const MarkerTrial measured = withoutFaults(source, solution.faults);
-  auto isGap = [&](int f, int k) { return measured.isMissing(f, k); };
   std::vector<Eigen::Isometry3d> world;
   for (int f = 0; f < source.frameCount(); ++f) {
     for (int k = 0; k < markerCount; ++k) {
-      if (!isGap(f, k)) filled.trial.setPosition(f, k, measured.position(f, k));
+      if (!measured.isMissing(f, k)) filled.trial.setPosition(f, k, measured.position(f, k));
     }
     if (f >= static_cast<int>(solution.motion.posed.size()) || !solution.motion.posed[f]) continue;
     forwardKinematics(skeleton, solution.motion.poses[f], &world);
     for (size_t m = 0; m < solution.markers.size(); ++m) {
       const int k = solution.markers[m].trialMarker;
-      if (!isGap(f, k)) continue;
+      if (!measured.isMissing(f, k)) continue;
       filled.trial.setPosition(f, k,
                                world[solution.markers[m].segment] * solution.motion.markerLocal[m]);
       filled.filledMask[static_cast<size_t>(f) * points + k] = true;

@@ -119,9 +119,6 @@ FaultReport detectFaults(const MarkerTrial& trial, const std::vector<std::vector
 /// pair's exchanged back; a label that carried a hidden marker hands it over).
 MarkerTrial withoutFaults(const MarkerTrial& trial, const FaultReport& report);
 
-/// Per sample (frame-major, frames x markers): the kind of fault covering it, or -1. For displays.
-std::vector<int> faultKindPerSample(const MarkerTrial& trial, const FaultReport& report);
-
 /// One warning line per fault, frames as the file numbers them (firstFrame-based):
 /// "marker LFWT: ghost (jumps away and back) in frames 14, 51-52 (3 frames); left out of the fit",
 /// "marker LKNE: label swapped with LTHI in frames 601-1200 (600 frames); samples given to LTHI".
