@@ -1,4 +1,5 @@
-// `skelfit fit` and `skelfit solve` on a generated gym with issue 14's capture faults injected
+// `skelfit fit` and `skelfit solve` on a generated gym (and a zoo actor in a Y-up lab) with issue
+// 14's capture faults injected
 // (LKNE and LTHI swapped for 5 s, LFWT on a ghost 80 mm away in 40 scattered frames, LUPA coming
 // off and lying on the floor, RFIN missing in alternate 1 s stretches): report.json names every
 // fault with its frames, the warnings say so, and the fit stays close to the intact trial's fit
@@ -212,9 +213,47 @@ TEST(FitFaults, WithSkinArtefactTheFitIsThatOfTheFaultySamplesHiddenExactly) {
   EXPECT_LT(joints, 0.3);
 }
 
+// The same faults on an actor shaped unlike the template (a zoo actor: joints and markers off the
+// template's, its motion varied) in a Y-up lab at a seeded heading, with the realistic gym's noise,
+// skin artefact and gaps: the detector is tied neither to the template's actor nor to a Z-up lab
+// (the detached marker lies on a floor along y). Measured: every fault named, LUPA's fall found
+// 3 frames after it starts, and 0.11 mm on the worst bone and 0.02 mm on the joints' mean from the
+// fit with the lost samples hidden exactly; that fit is 2.61 mm and 1.09 mm from the intact one.
+TEST(FitFaults, OnAZooActorInAYUpLabTheFitIsThatOfTheFaultySamplesHidden) {
+  const auto directory = gym().directory;
+  const GymOptions options = zooGymOptions(3, 20.0);
+  ASSERT_EQ(options.lab, GymLab::kYUp);
+  const GymTrial zoo = generateGym(options);
+  FaultInjection injection;
+  injection.up = 1;
+  InjectedFaults injected;
+  writeC3d(injectFaults(zoo.trial, injection, &injected), directory / "zoo-faulted.c3d");
+  writeC3d(hideInjectedFaults(zoo.trial, injection, injected), directory / "zoo-hidden.c3d");
+  const CommandResult& faulted = fit("zoo-faulted.c3d", "zoo-faulted");
+  ASSERT_EQ(faulted.exitCode, 0) << faulted.standardError;
+  const CommandResult& hidden = fit("zoo-hidden.c3d", "zoo-hidden");
+  ASSERT_EQ(hidden.exitCode, 0) << hidden.standardError;
+  const nlohmann::json faultedReport = report("zoo-faulted");
+  std::map<std::string, std::string> kinds;
+  for (const auto& fault : faultedReport["faults"]) {
+    kinds[fault["marker"]] = fault["kind"];
+    if (fault["marker"] == "LUPA") {
+      const int from = fault["frames"][0][0].get<int>() - 1;
+      EXPECT_GE(from, injected.detachedFrom);
+      EXPECT_LE(from, injected.detachedFrom + 6);
+    }
+  }
+  EXPECT_EQ(kinds, kInjectedKinds) << faultedReport["faults"].dump();
+  const auto [bone, joints] = difference("zoo-hidden", "zoo-faulted");
+  std::printf("  zoo actor, Y up: faults detected against hidden exactly: worst limb bone %.2f mm, "
+              "joints mean %.2f mm\n", bone, joints);
+  EXPECT_LT(bone, 0.5);
+  EXPECT_LT(joints, 0.3);
+}
+
 TEST(FitFaults, IgnoredFaultsMoveTheFit) {
   // --faults ignore: nothing reported, and the local stage's skeleton is far from the intact
-  // trial's (measured: 196 mm on the left thigh, joints 64 mm on average; 1.5 mm and 1.0 mm with
+  // trial's (measured: 206 mm on the left thigh, joints 53 mm on average; 1.7 mm and 0.9 mm with
   // the faults found).
   const CommandResult intact =
       runSkelfit({"fit", (gym().directory / "gym.c3d").string(), "--stage", "local", "--out",
