@@ -181,32 +181,44 @@ TEST(FitFaults, ASwapAloneFitsAsTheIntactTrial) {
   }
 }
 
+namespace {
+
+// Fits STEM-faulted.c3d and STEM-hidden.c3d of the gym's folder, expects every injected fault
+// named, the detached marker from within 0.05 s of its fall's start, and returns the worst limb
+// bone and the joints' mean between the two fits.
+std::pair<double, double> faultedAgainstHidden(const std::string& stem,
+                                               const InjectedFaults& injected) {
+  const CommandResult& faulted = fit(stem + "-faulted.c3d", stem + "-faulted");
+  EXPECT_EQ(faulted.exitCode, 0) << faulted.standardError;
+  const CommandResult& hidden = fit(stem + "-hidden.c3d", stem + "-hidden");
+  EXPECT_EQ(hidden.exitCode, 0) << hidden.standardError;
+  if (faulted.exitCode != 0 || hidden.exitCode != 0) return {NAN, NAN};
+  const nlohmann::json faultedReport = report(stem + "-faulted");
+  std::map<std::string, std::string> kinds;
+  for (const auto& fault : faultedReport["faults"]) {
+    kinds[fault["marker"]] = fault["kind"];
+    if (fault["marker"] != "LUPA") continue;
+    const int from = fault["frames"][0][0].get<int>() - 1;
+    EXPECT_GE(from, injected.detachedFrom);
+    EXPECT_LE(from, injected.detachedFrom + 6);
+  }
+  EXPECT_EQ(kinds, kInjectedKinds) << faultedReport["faults"].dump();
+  return difference(stem + "-hidden", stem + "-faulted");
+}
+
+}  // namespace
+
 TEST(FitFaults, WithSkinArtefactTheFitIsThatOfTheFaultySamplesHiddenExactly) {
   // Under skin artefact the lost samples themselves move the fit: the intact trial's fit and the
   // one with the lost samples hidden (the swap's exchanged back) differ by 4.8 mm on the right
   // forearm-and-hand bone (the hand's one marker, RFIN, seen in half the frames). The detector
   // cannot do better than knowing exactly which samples are faulty; it does that well: measured
   // 0.05 mm on the worst bone and 0.03 mm on the joints' mean between the two fits (with the
-  // faults ignored: 11.7 mm and 6.9 mm from the intact fit).
-  const InjectedFaults& injected = writeRealisticGym();
-  const CommandResult& faulted = fit("realistic-faulted.c3d", "realistic-faulted");
-  ASSERT_EQ(faulted.exitCode, 0) << faulted.standardError;
-  const CommandResult& hidden = fit("realistic-hidden.c3d", "realistic-hidden");
-  ASSERT_EQ(hidden.exitCode, 0) << hidden.standardError;
-  const nlohmann::json faultedReport = report("realistic-faulted");
-  std::map<std::string, std::string> kinds;
-  for (const auto& fault : faultedReport["faults"]) kinds[fault["marker"]] = fault["kind"];
-  EXPECT_EQ(kinds, kInjectedKinds);
-  // LUPA from within 0.05 s of its fall's start, though the falling marker passes the elbow
-  // marker at its usual distance (measured 3 frames after it; 15 while the onset followed the
-  // distance's drift threshold, which the 45 % of the trial spent on the floor had widened).
-  for (const auto& fault : faultedReport["faults"]) {
-    if (fault["marker"] != "LUPA") continue;
-    const int from = fault["frames"][0][0].get<int>() - 1;
-    EXPECT_GE(from, injected.detachedFrom);
-    EXPECT_LE(from, injected.detachedFrom + 6);
-  }
-  const auto [bone, joints] = difference("realistic-hidden", "realistic-faulted");
+  // faults ignored: 11.7 mm and 6.9 mm from the intact fit). LUPA is found from 3 frames after
+  // its fall's start, though the falling marker passes the elbow marker at its usual distance
+  // (15 while the onset followed the distance's drift threshold, which the 45 % of the trial
+  // spent on the floor had widened).
+  const auto [bone, joints] = faultedAgainstHidden("realistic", writeRealisticGym());
   std::printf("  faults detected against hidden exactly: worst limb bone %.2f mm, joints mean "
               "%.2f mm\n", bone, joints);
   EXPECT_LT(bone, 0.5);
@@ -229,22 +241,7 @@ TEST(FitFaults, OnAZooActorInAYUpLabTheFitIsThatOfTheFaultySamplesHidden) {
   InjectedFaults injected;
   writeC3d(injectFaults(zoo.trial, injection, &injected), directory / "zoo-faulted.c3d");
   writeC3d(hideInjectedFaults(zoo.trial, injection, injected), directory / "zoo-hidden.c3d");
-  const CommandResult& faulted = fit("zoo-faulted.c3d", "zoo-faulted");
-  ASSERT_EQ(faulted.exitCode, 0) << faulted.standardError;
-  const CommandResult& hidden = fit("zoo-hidden.c3d", "zoo-hidden");
-  ASSERT_EQ(hidden.exitCode, 0) << hidden.standardError;
-  const nlohmann::json faultedReport = report("zoo-faulted");
-  std::map<std::string, std::string> kinds;
-  for (const auto& fault : faultedReport["faults"]) {
-    kinds[fault["marker"]] = fault["kind"];
-    if (fault["marker"] == "LUPA") {
-      const int from = fault["frames"][0][0].get<int>() - 1;
-      EXPECT_GE(from, injected.detachedFrom);
-      EXPECT_LE(from, injected.detachedFrom + 6);
-    }
-  }
-  EXPECT_EQ(kinds, kInjectedKinds) << faultedReport["faults"].dump();
-  const auto [bone, joints] = difference("zoo-hidden", "zoo-faulted");
+  const auto [bone, joints] = faultedAgainstHidden("zoo", injected);
   std::printf("  zoo actor, Y up: faults detected against hidden exactly: worst limb bone %.2f mm, "
               "joints mean %.2f mm\n", bone, joints);
   EXPECT_LT(bone, 0.5);
