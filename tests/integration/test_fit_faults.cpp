@@ -101,6 +101,29 @@ nlohmann::json ranges(const std::vector<FrameRange>& frames) {
   return out;
 }
 
+// Fits STEM-faulted.c3d and STEM-hidden.c3d of the gym's folder, expects every injected fault
+// named, the detached marker from within 0.05 s of its fall's start, and returns the worst limb
+// bone and the joints' mean between the two fits.
+std::pair<double, double> faultedAgainstHidden(const std::string& stem,
+                                               const InjectedFaults& injected) {
+  const CommandResult& faulted = fit(stem + "-faulted.c3d", stem + "-faulted");
+  EXPECT_EQ(faulted.exitCode, 0) << faulted.standardError;
+  const CommandResult& hidden = fit(stem + "-hidden.c3d", stem + "-hidden");
+  EXPECT_EQ(hidden.exitCode, 0) << hidden.standardError;
+  if (faulted.exitCode != 0 || hidden.exitCode != 0) return {NAN, NAN};
+  const nlohmann::json faultedReport = report(stem + "-faulted");
+  std::map<std::string, std::string> kinds;
+  for (const auto& fault : faultedReport["faults"]) {
+    kinds[fault["marker"]] = fault["kind"];
+    if (fault["marker"] != "LUPA") continue;
+    const int from = fault["frames"][0][0].get<int>() - 1;
+    EXPECT_GE(from, injected.detachedFrom);
+    EXPECT_LE(from, injected.detachedFrom + 6);
+  }
+  EXPECT_EQ(kinds, kInjectedKinds) << faultedReport["faults"].dump();
+  return difference(stem + "-hidden", stem + "-faulted");
+}
+
 }  // namespace
 
 TEST(FitFaults, ReportNamesEveryInjectedFaultAndStaysCloseToTheIntactFit) {
@@ -142,7 +165,8 @@ TEST(FitFaults, ReportNamesEveryInjectedFaultAndStaysCloseToTheIntactFit) {
   EXPECT_EQ(warnings[3].get<std::string>(),
             "marker LTHI: label swapped with LKNE in frames " +
                 std::to_string(f.injected.swap[0].first + 1) + "-" +
-                std::to_string(f.injected.swap[0].last + 1) + " (600 frames); samples given to LKNE");
+                std::to_string(f.injected.swap[0].last + 1) +
+                " (600 frames); samples given to LKNE");
   EXPECT_EQ(warnings[4].get<std::string>().rfind("marker LKNE: label swapped with LTHI", 0), 0u);
   EXPECT_EQ(report("faulted")["fault_detection"], true);
 
@@ -180,33 +204,6 @@ TEST(FitFaults, ASwapAloneFitsAsTheIntactTrial) {
         << file;
   }
 }
-
-namespace {
-
-// Fits STEM-faulted.c3d and STEM-hidden.c3d of the gym's folder, expects every injected fault
-// named, the detached marker from within 0.05 s of its fall's start, and returns the worst limb
-// bone and the joints' mean between the two fits.
-std::pair<double, double> faultedAgainstHidden(const std::string& stem,
-                                               const InjectedFaults& injected) {
-  const CommandResult& faulted = fit(stem + "-faulted.c3d", stem + "-faulted");
-  EXPECT_EQ(faulted.exitCode, 0) << faulted.standardError;
-  const CommandResult& hidden = fit(stem + "-hidden.c3d", stem + "-hidden");
-  EXPECT_EQ(hidden.exitCode, 0) << hidden.standardError;
-  if (faulted.exitCode != 0 || hidden.exitCode != 0) return {NAN, NAN};
-  const nlohmann::json faultedReport = report(stem + "-faulted");
-  std::map<std::string, std::string> kinds;
-  for (const auto& fault : faultedReport["faults"]) {
-    kinds[fault["marker"]] = fault["kind"];
-    if (fault["marker"] != "LUPA") continue;
-    const int from = fault["frames"][0][0].get<int>() - 1;
-    EXPECT_GE(from, injected.detachedFrom);
-    EXPECT_LE(from, injected.detachedFrom + 6);
-  }
-  EXPECT_EQ(kinds, kInjectedKinds) << faultedReport["faults"].dump();
-  return difference(stem + "-hidden", stem + "-faulted");
-}
-
-}  // namespace
 
 TEST(FitFaults, WithSkinArtefactTheFitIsThatOfTheFaultySamplesHiddenExactly) {
   // Under skin artefact the lost samples themselves move the fit: the intact trial's fit and the

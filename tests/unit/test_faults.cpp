@@ -1,6 +1,7 @@
 // detectFaults (capture faults found from the data: label swaps, ghosts, markers that came off,
 // long gaps) on generated gyms with faults injected: each kind found on the right marker and
-// frames, nothing found on intact gyms with skin artefact; withoutFaults, the warnings and the report's JSON; solveTrial leaving faulted samples out and filling them.
+// frames, nothing found on intact gyms with skin artefact; withoutFaults, the warnings and the
+// report's JSON; solveTrial leaving faulted samples out and filling them.
 #include <gtest/gtest.h>
 
 #include <algorithm>

@@ -1144,9 +1144,10 @@ std::string faultWarning(const MarkerFault& fault, const MarkerTrial& trial) {
     case FaultKind::kDetached: what = "came off its segment " + where; break;
     case FaultKind::kGap: what = "long gap " + where; break;
   }
-  const std::string treatment = fault.kind == FaultKind::kGap    ? std::string()
-                                : fault.kind == FaultKind::kSwap ? "; samples given to " + fault.partner
-                                                                 : "; left out of the fit";
+  const std::string treatment =
+      fault.kind == FaultKind::kGap    ? std::string()
+      : fault.kind == FaultKind::kSwap ? "; samples given to " + fault.partner
+                                       : "; left out of the fit";
   return "marker " + fault.label + ": " + what + treatment;
 }
 

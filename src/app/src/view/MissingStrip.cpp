@@ -174,7 +174,8 @@ bool MissingStrip::event(QEvent* event) {
                                        .arg(trial_->firstFrame() + run.last);
       switch (run.kind) {
         case FaultKind::kSwap:
-          text += tr(": label swapped with %1 in %2 (samples given to %1)").arg(run.partner, frames);
+          text +=
+              tr(": label swapped with %1 in %2 (samples given to %1)").arg(run.partner, frames);
           break;
         case FaultKind::kGhost:
           text += tr(": ghost in %1 (left out of the fit)").arg(frames);
