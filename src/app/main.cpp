@@ -12,6 +12,8 @@
 #include <vector>
 
 #include "skelfit/app/document/Document.h"
+#include "skelfit/app/jobs/EnvelopeBuilder.h"
+#include "skelfit/app/panels/EnvelopeToolBar.h"
 #include "skelfit/app/panels/MainWindow.h"
 #include "skelfit/app/view/SceneView.h"
 #include "skelfit/app/view/Screenshot.h"
@@ -40,6 +42,7 @@ struct ScreenshotSettings {
   skelfit::viz::CameraPreset view = skelfit::viz::CameraPreset::kPerspective;
   QString selectedLabel;
   QString output;
+  bool envelope = true;  ///< the fit's envelope drawn (View > Envelope)
 };
 
 // Opens the file (if any), renders one frame and writes the window as a PNG.
@@ -83,6 +86,9 @@ int takeScreenshot(skelfit::app::MainWindow& window, const QString& file,
     }
     document->setSelectedMarker(marker);
   }
+  // A fit's envelope is built in the background once the file is open (EnvelopeToolBar): wait
+  // for it, so that the picture shows the window as it settles, envelope included.
+  if (settings.envelope) window.envelopeToolBar()->builder()->waitForFinished();
   // Let the layout settle at its final size, then frame the data for that size and draw.
   waitMilliseconds(150);
   window.sceneView()->applyCameraPreset(settings.view);
@@ -129,6 +135,9 @@ struct StudioOptions {
       QStringLiteral("select"),
       QStringLiteral("Select the marker with this label (its trajectory and gaps are shown)."),
       QStringLiteral("LABEL")};
+  QCommandLineOption noEnvelope{
+      QStringLiteral("no-envelope"),
+      QStringLiteral("Draw no envelope over the fitted skeleton (View > Envelope off).")};
   QCommandLineOption help{QStringList{QStringLiteral("h"), QStringLiteral("help")},
                           QStringLiteral("Show this help and exit.")};
   QCommandLineOption version{QStringList{QStringLiteral("v"), QStringLiteral("version")},
@@ -150,6 +159,7 @@ struct StudioOptions {
     parser->addOption(size);
     parser->addOption(view);
     parser->addOption(select);
+    parser->addOption(noEnvelope);
   }
 };
 
@@ -249,6 +259,7 @@ int main(int argc, char** argv) {
   settings.frame = frame;
   settings.selectedLabel = parser.value(selectOption);
   settings.output = parser.value(screenshotOption);
+  settings.envelope = !parser.isSet(options.noEnvelope);
   {
     const QString view = parser.value(viewOption).toLower();
     if (view == QLatin1String("perspective")) {
@@ -269,6 +280,7 @@ int main(int argc, char** argv) {
   const bool screenshot = parser.isSet(screenshotOption);
 
   skelfit::app::MainWindow window;
+  if (!settings.envelope) window.envelopeToolBar()->showAction()->setChecked(false);
   if (screenshot) {
     window.setInteractive(false);
     window.setRecordsRecentFiles(false);

@@ -69,6 +69,25 @@ int colouredPixels(const QImage& image) {
   return total;
 }
 
+// Pixels of the view in the envelope's skin tone (viz::MeshActor's colour, 0.86 / 0.72 / 0.62,
+// hue 24 degrees, saturation 28 %, shaded): no marker, bone, label or floor colour is as pale an
+// orange.
+int skinPixels(const QImage& image) {
+  const QRect area = viewInterior(image);
+  int count = 0;
+  for (int y = area.top(); y <= area.bottom(); ++y) {
+    for (int x = area.left(); x <= area.right(); ++x) {
+      const QColor pixel = image.pixelColor(x, y);
+      const int hue = pixel.hsvHue();
+      if (hue >= 10 && hue <= 40 && pixel.hsvSaturation() >= 35 &&
+          pixel.hsvSaturation() <= 130 && pixel.value() > 50) {
+        ++count;
+      }
+    }
+  }
+  return count;
+}
+
 }  // namespace
 
 class ProjectTest : public QObject {
@@ -260,9 +279,10 @@ class ProjectTest : public QObject {
     QVERIFY(QFileInfo(directory_ + "/reopened.glb").size() > 10000);
   }
 
-  void theScreenshotShowsTheSkeleton() {
+  void theScreenshotShowsTheSkeletonAndItsEnvelope() {
     const QString withProject = directory_ + "/project.png";
-    const Run run = runStudio({projectPath_, "--screenshot", withProject, "--frame", "100"});
+    const Run run = runStudio(
+        {projectPath_, "--screenshot", withProject, "--frame", "100", "--no-envelope"});
     QVERIFY2(run.exitCode == 0, qPrintable(run.standardError));
     const QString trialOnly = directory_ + "/trial.png";
     const Run trialRun = runStudio({gymPath_, "--screenshot", trialOnly, "--frame", "100"});
@@ -279,6 +299,25 @@ class ProjectTest : public QObject {
                                 .arg(markersOnly);
     qInfo().noquote() << summary;
     QVERIFY2(withSkeleton > markersOnly + 1000, qPrintable(summary));
+
+    // By default the envelope, which the window builds in the background once the project is
+    // open, is in the picture too: the screenshot waits for it (taken at once, it had none).
+    const QString withEnvelope = directory_ + "/envelope.png";
+    const Run envelopeRun =
+        runStudio({projectPath_, "--screenshot", withEnvelope, "--frame", "100"});
+    QVERIFY2(envelopeRun.exitCode == 0, qPrintable(envelopeRun.standardError));
+    const QImage envelope(withEnvelope);
+    QVERIFY(!envelope.isNull());
+    const int skin = skinPixels(envelope), skinWithout = skinPixels(project),
+              skinTrial = skinPixels(trial);
+    const QString skinSummary = QStringLiteral(
+                                    "skin-coloured %1 with the envelope, %2 with --no-envelope, "
+                                    "%3 for the trial alone")
+                                    .arg(skin)
+                                    .arg(skinWithout)
+                                    .arg(skinTrial);
+    qInfo().noquote() << skinSummary;
+    QVERIFY2(skin > skinWithout + 5000 && skin > skinTrial + 5000, qPrintable(skinSummary));
   }
 
   void aProjectWhoseGymMovedFailsNamingTheProject() {

@@ -189,7 +189,8 @@ class ScreenshotTest : public QObject {
     QVERIFY2(help.standardOutput.startsWith("Usage: skelfit-studio [options] [PROJECT|TRIAL]"),
              qPrintable(help.standardOutput));
     for (const char* option : {"--screenshot <PNG>", "--frame <N>", "--size <WxH>",
-                               "--view <VIEW>", "--select <LABEL>", "--version"}) {
+                               "--view <VIEW>", "--select <LABEL>", "--no-envelope",
+                               "--version"}) {
       QVERIFY2(help.standardOutput.contains(option), option);
     }
     QVERIFY2(help.standardError.isEmpty(), qPrintable(help.standardError));
