@@ -26,7 +26,9 @@
 // (test::trunkJointNames: lumbar, thoracic, neck, head and sternoclavicular joints; nan where the
 // local stage does not estimate one), the whole fit's mean and worst over all 18 joints, and how
 // many of those joints' RMS errors lie within twice their precision
-// (GlobalResult::JointOffset::precision); without skin artefact also how many lie within
+// (GlobalResult::JointOffset::precision), the ratio of error to precision over them (median, RMS,
+// 90th percentile: 1 where the precision says what the error is) and those beyond twice it,
+// named with their error and precision; without skin artefact also how many lie within
 // max(local + 0.5, 1.5) mm (the noise-only bound; 1.5 mm where the local stage has no
 // estimate), naming those beyond it.
 // --extended prints that table for template actors too. --noise-only is the preset of 0.2 mm
@@ -184,6 +186,8 @@ int main(int argc, char** argv) {
   // Joints (evaluated and trunk) whose RMS error is within twice their precision
   // (GlobalResult::JointOffset::precision), and those that have one.
   int jointsWithin = 0, jointsWithPrecision = 0;
+  std::string beyondPrecision;  // the others: seed, joint, RMS error (precision)
+  std::vector<double> precisionRatios;  // RMS error / precision, per joint with one
   // Joints whose RMS is within max(local + 0.5, 1.5) mm, of those counted; the others, named.
   int jointsWithinBound = 0, jointsBounded = 0;
   std::string beyondBound;
@@ -269,7 +273,15 @@ int main(int argc, char** argv) {
           const GlobalResult::JointOffset* joint = result.jointOffset(names[j]);
           if (joint == nullptr || !std::isfinite(joint->precision)) continue;
           ++jointsWithPrecision;
-          if (f.rms[j] <= 2.0 * joint->precision) ++jointsWithin;
+          precisionRatios.push_back(f.rms[j] / joint->precision);
+          if (f.rms[j] <= 2.0 * joint->precision) {
+            ++jointsWithin;
+          } else {
+            char text[96];
+            std::snprintf(text, sizeof text, " %u:%s %.1f (%.1f)", seed, names[j].c_str(),
+                          f.rms[j], joint->precision);
+            beyondPrecision += text;
+          }
         }
       };
       countWithin(test::evaluatedJointNames(), whole);
@@ -347,6 +359,18 @@ int main(int argc, char** argv) {
     std::printf("joints within twice their precision: %d/%d (%.0f %%)\n", jointsWithin,
                 jointsWithPrecision,
                 jointsWithPrecision > 0 ? 100.0 * jointsWithin / jointsWithPrecision : 0.0);
+    if (!precisionRatios.empty()) {
+      std::vector<double> sorted = precisionRatios;
+      std::sort(sorted.begin(), sorted.end());
+      double squares = 0.0;
+      for (double r : sorted) squares += r * r;
+      std::printf("RMS error / precision over those joints: median %.2f, RMS %.2f, 90th "
+                  "percentile %.2f\n",
+                  sorted[sorted.size() / 2], std::sqrt(squares / sorted.size()),
+                  sorted[std::min(sorted.size() - 1, sorted.size() * 9 / 10)]);
+    }
+    std::printf("beyond twice their precision (seed:joint RMS (precision), mm):%s\n",
+                beyondPrecision.empty() ? " none" : beyondPrecision.c_str());
     if (options.skinArtefactMm == 0.0) {
       std::printf("joints within max(local + 0.5, 1.5) mm: %d/%d; beyond (seed:joint whole fit):%s\n",
                   jointsWithinBound, jointsBounded,
