@@ -202,8 +202,10 @@ int main(int argc, char** argv) {
          sumWorst = 0.0, sumResidual = 0.0;
   for (unsigned seed : seeds) {
     options.seed = seed;
-    if (zoo && lab == "alternate") options.lab = seed % 2 == 1 ? test::GymLab::kYUp : test::GymLab::kZUp;
-    if (zoo && lab != "alternate") options.lab = lab == "yup" ? test::GymLab::kYUp : test::GymLab::kZUp;
+    if (zoo) {
+      const bool yUp = lab == "alternate" ? seed % 2 == 1 : lab == "yup";
+      options.lab = yUp ? test::GymLab::kYUp : test::GymLab::kZUp;
+    }
     test::GymTrial gym = test::generateGym(options);
     gym.trial = test::throughC3dFile(gym.trial, "bone-accuracy");
     LocalSettings local;
@@ -372,7 +374,8 @@ int main(int argc, char** argv) {
     std::printf("beyond twice their precision (seed:joint RMS (precision), mm):%s\n",
                 beyondPrecision.empty() ? " none" : beyondPrecision.c_str());
     if (options.skinArtefactMm == 0.0) {
-      std::printf("joints within max(local + 0.5, 1.5) mm: %d/%d; beyond (seed:joint whole fit):%s\n",
+      std::printf("joints within max(local + 0.5, 1.5) mm: %d/%d; beyond (seed:joint whole "
+                  "fit):%s\n",
                   jointsWithinBound, jointsBounded,
                   beyondBound.empty() ? " none" : beyondBound.c_str());
     }
