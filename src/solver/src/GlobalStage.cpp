@@ -343,13 +343,131 @@ GlobalSettings globalSettingsFromProject(const std::string& json, const std::str
   return globalSettingsFromObject(j, defaults, source);
 }
 
-GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& initial,
-                            const std::vector<Pose>& initialPoses,
-                            const std::vector<GlobalMarker>& markers,
-                            const GlobalSettings& settings, const GlobalProgress& progress) {
+namespace {
+
+// The global stage's state through its stages (runGlobalStage): the inputs, the shape parameters
+// and their priors, the calibration's frames and pose blocks, and the result being built. Each
+// stage is a method, run in order by run(); one that returns false was cancelled.
+struct GlobalFit {
+  GlobalFit(const MarkerTrial& trial, const SkeletonTemplate& initial,
+            const std::vector<Pose>& initialPoses, const std::vector<GlobalMarker>& markers,
+            const GlobalSettings& settings, const GlobalProgress& progress);
+  GlobalFit(const GlobalFit&) = delete;
+  GlobalFit& operator=(const GlobalFit&) = delete;
+
+  GlobalResult run();
+
+  // The stages.
+  void setUpShape();
+  void chooseCalibrationFrames();
+  bool chooseStart();
+  void makeLandmarkPriors();
+  bool calibrate();
+  void estimateCovariance();
+  bool solvePosesAndPolish();
+  void report();
+
+  // The current shape parameters into the skeleton (the axes' tilts go in by AxisModel::apply).
+  void applyScales() { offsets.apply(scales.data(), &skeleton); }
+  // The priors' weights as the current prior scale has them (see the definitions).
+  double cleanShare() const;
+  double framePriorShare() const;
+  double shapePriorWeight(int g) const;
+  double landmarkPriorWeight() const;
+  double axisPriorWeight(const global::AxisModel::Axis& axis) const;
+  std::vector<Eigen::VectorXd> hingePlaneRows() const;
+
+  // A candidate start of the calibration (chooseStart): its skeleton and shape parameters, the
+  // marker set's placements scaled to it, the poses tracked from them, each marker's mean
+  // position in its segment's frame and the marker residual they leave.
+  struct Start {
+    std::string name;
+    SkeletonTemplate skeleton;
+    std::vector<double> theta;
+    std::vector<std::optional<Eigen::Vector3d>> nominal;
+    std::vector<Pose> poses;
+    std::vector<std::uint8_t> posed;
+    std::vector<Eigen::Vector3d> markerLocal;
+    std::vector<std::string> warnings;
+    double rms = kNaN;
+  };
+  // An anatomical landmark's prior (makeLandmarkPriors): its marker's position relative to one
+  // joint, within the tolerance.
+  struct LandmarkPrior {
+    int marker = -1;                                     // the model marker k
+    std::vector<global::OffsetModel::Term> jointTerms;  // empty: the segment's origin
+    Eigen::Vector3d nominal;                             // relative to the joint
+    int joint = -1;                                      // the articulation of that joint
+  };
+  // Landmark k's prior (weight lambda) at the shape `theta` and its position m: its residual and
+  // Jacobians (3 x groupCount and 3 x 3), for the covariance's and the polish's rows.
+  struct LandmarkLinearised {
+    Eigen::Vector3d residual;
+    Eigen::Matrix<double, 3, Eigen::Dynamic, Eigen::RowMajor> dTheta;
+    Eigen::Matrix<double, 3, 3, Eigen::RowMajor> dLocal;
+  };
+  global::LandmarkPriorCost* landmarkCost(const LandmarkPrior& prior, double lambda) const;
+  LandmarkLinearised linearisedLandmark(const LandmarkPrior& prior, double lambda,
+                                        const double* theta, const double* m) const;
+
+  // The inputs.
+  const MarkerTrial& trial;
+  const SkeletonTemplate& initial;
+  const std::vector<Pose>& initialPoses;
+  const std::vector<GlobalMarker>& markers;
+  const GlobalSettings& settings;
+  const GlobalProgress& progress;
+  Clock::time_point startAll;
+  int frames = 0;
+  int threads = 1;
+  int markerCount = 0;
+  int n = 0;  // articulations
+  GlobalResult result;
+  SkeletonTemplate& skeleton = result.skeleton;
+
+  // Shape parameters and their priors (setUpShape).
+  std::vector<int> markersOnSegment;
+  global::AxisModel axes;
+  std::vector<double> phi;
+  global::OffsetModel offsets;
+  int groupCount = 0;
+  std::vector<double> scales;
+  std::vector<double> groupLength;
+  std::vector<double> priorWeight;
+  std::vector<std::uint8_t> weak;
+  std::vector<std::uint8_t> weakJoint;
+  double medianScale = 0.0;
+  double priorScale = 1.0;
+
+  // Frames (chooseCalibrationFrames), the start (chooseStart) and the landmarks' priors.
+  std::vector<int> calibration;
+  std::vector<std::uint8_t> active;
+  std::vector<int> scaleOf;
+  std::vector<double> startScales;
+  std::vector<LandmarkPrior> landmarkPriors;
+
+  // The calibration's pose blocks and marker positions (calibrate), the shape parameters'
+  // prior shares and the joints' statistical variances (estimateCovariance).
+  std::optional<global::PoseLayout> poseLayout;
+  std::vector<double> blocks;
+  std::vector<double> local;
+  std::vector<double> priorShare;
+  std::vector<double> jointVarianceStatistical;
+};
+
+GlobalFit::GlobalFit(const MarkerTrial& trial, const SkeletonTemplate& initial,
+                     const std::vector<Pose>& initialPoses,
+                     const std::vector<GlobalMarker>& markers, const GlobalSettings& settings,
+                     const GlobalProgress& progress)
+    : trial(trial),
+      initial(initial),
+      initialPoses(initialPoses),
+      markers(markers),
+      settings(settings),
+      progress(progress) {
   std::string why;
   if (!settings.isValid(&why)) throw InputError(ErrorKind::kInvalid, "", "global settings: " + why);
-  const int frames = trial.frameCount();
+  frames = trial.frameCount();
   if (static_cast<int>(initialPoses.size()) != frames) {
     throw InputError(ErrorKind::kInvalid, trial.sourceFile(),
                      "global stage: one starting pose per frame is needed");
@@ -357,35 +475,56 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   if (markers.empty()) {
     throw InputError(ErrorKind::kInvalid, trial.sourceFile(), "global stage: no marker to fit");
   }
-  const auto startAll = Clock::now();
-  const int threads = settings.threads > 0
+  startAll = Clock::now();
+  threads = settings.threads > 0
                           ? settings.threads
                           : std::max(1u, std::thread::hardware_concurrency());
-  GlobalResult result;
   result.skeleton = initial;
-  SkeletonTemplate& skeleton = result.skeleton;
   result.poses = initialPoses;
-  const int markerCount = static_cast<int>(markers.size());
-  const int n = skeleton.articulationCount();
+  markerCount = static_cast<int>(markers.size());
+  n = skeleton.articulationCount();
+}
 
+GlobalResult GlobalFit::run() {
+  setUpShape();
+  chooseCalibrationFrames();
+  if (!chooseStart()) {
+    result.cancelled = true;
+    return std::move(result);
+  }
+  makeLandmarkPriors();
+  if (!calibrate()) {
+    result.cancelled = true;
+    return std::move(result);
+  }
+  estimateCovariance();
+  if (!solvePosesAndPolish()) {
+    result.cancelled = true;
+    return std::move(result);
+  }
+  report();
+  return std::move(result);
+}
+
+void GlobalFit::setUpShape() {
   // Shape parameters (OffsetModel): length coefficients, and free 3-D offsets where the data
   // determine them (settings.freeOffsets).
-  std::vector<int> markersOnSegment(n, 0);
+  markersOnSegment.assign(n, 0);
   for (const auto& m : markers) ++markersOnSegment[m.segment];
   // Fitted hinge and twist axes (with free offsets): two tilt parameters per hinge, one per
   // twist, phi.
-  const global::AxisModel axes =
+  axes =
       settings.freeOffsets && (settings.fitAxes || settings.fitTwists)
           ? global::axisModel(skeleton, markersOnSegment, settings.fitAxes, settings.fitTwists)
           : global::AxisModel{};
-  std::vector<double> phi(std::max(axes.count, 1), 0.0);
-  const global::OffsetModel offsets = global::offsetModel(
+  phi.assign(std::max(axes.count, 1), 0.0);
+  offsets = global::offsetModel(
       skeleton, settings.symmetric, settings.freeOffsets, markersOnSegment, &axes);
-  const int groupCount = offsets.count;
-  std::vector<double> scales = offsets.parametersOf(skeleton);
+  groupCount = offsets.count;
+  scales = offsets.parametersOf(skeleton);
   if (scales.empty()) scales.push_back(0.0);
   // Per parameter: the length (mm) that one unit of it moves a joint by.
-  std::vector<double> groupLength(std::max(groupCount, 1), 0.0);
+  groupLength.assign(std::max(groupCount, 1), 0.0);
   for (int i = 0; i < n; ++i) {
     for (const auto& term : offsets.terms[i]) groupLength[term.parameter] = term.basis.norm();
   }
@@ -393,10 +532,10 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   // clavicle with its one acromion marker, or marker-free spine and neck segments) get a prior
   // weakPriorFactor times stronger, toward the median coefficient of the well observed bones:
   // the template's proportions scaled to the actor.
-  std::vector<double> priorWeight(std::max(groupCount, 1), settings.lengthPriorWeight);
-  std::vector<std::uint8_t> weak(std::max(groupCount, 1), 0);
-  std::vector<std::uint8_t> weakJoint(n, 0);
-  double medianScale = 0.0;  // of the well observed bones
+  priorWeight.assign(std::max(groupCount, 1), settings.lengthPriorWeight);
+  weak.assign(std::max(groupCount, 1), 0);
+  weakJoint.assign(n, 0);
+  medianScale = 0.0;  // of the well observed bones
   {
     std::vector<double> strong;
     for (int i = 0; i < n; ++i) {
@@ -446,76 +585,84 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
       }
     }
   }
-  auto applyScales = [&]() { offsets.apply(scales.data(), &skeleton); };
   applyScales();
-  // Per hinge with a fitted axis, the row r of r . (theta, d phi): global::HingePlaneCost's
-  // Jacobian at the current shape and axes (with lambda 1). Its residual is linear in theta, so
-  // r . theta is the condition itself, linearised in the axes (a(phi + d phi) ~ a + da/dphi
-  // d phi); the skeleton holds the current axes (AxisModel::apply).
-  // The prior holding a fitted axis's tilts toward the template's, mm per radian per frame: the
-  // offsets' prior times the hinge's bone length.
-  // Every prior on the skeleton's shape, its axes and its landmarks has its weight multiplied
-  // by priorScale (1 until the calibration has measured the residual;
-  // GlobalSettings::priorNoiseMm). The per-frame priors on the poses, the rest prior
-  // (FramePriorCost) and the smoothness of the motion passes that feed the polish, keep
-  // settings.restWeight and settings.smoothnessWeight down to kCleanPriorScale, and below it
-  // weaken with the square of the scale's share of kCleanPriorScale (framePriorShare). Scaled
-  // with priorScale itself, the rest prior brought the zoo's noise-only actors' joints from 0.49
-  // to 0.45 mm (their sternoclavicular joints 2.7 to 2.0 mm), but took those with skin artefact
-  // from 5.11 to 5.14 mm (the worst limb bone 8.81 to 8.87 mm) and Plug-in Gait's static trial,
-  // solved with its walk's skeleton, from 9.83 to 10.06 mm; weakened below kCleanPriorScale only,
-  // it leaves every fit whose residual is above a tenth of priorNoiseMm as it was.
-  double priorScale = 1.0;
-  // The scale's share of kCleanPriorScale (1 above it).
-  auto cleanShare = [&]() { return std::min(1.0, priorScale / kCleanPriorScale); };
-  // The factor of the per-frame pose priors: on the zoo's noise-only actors 1 left the
-  // sternoclavicular joints 2.4 and 2.8 mm RMS from the truth (local stage 1.3 and 0.7 mm) and
-  // 13 of 144 joints beyond max(local + 0.5, 1.5) mm; with this and the landmark prior's fourth
-  // power below, 1.1 and 1.2 mm and 4 of 144 (seeds 9-16: 7 of 144, from 15).
-  auto framePriorShare = [&]() { return cleanShare() * cleanShare(); };
-  // lambda_p or lambda_o of shape parameter g, and lambda_m, as the current scale has them.
-  auto shapePriorWeight = [&](int g) { return priorScale * priorWeight[g]; };
-  // The landmark prior holds joints against the drift that skin artefact causes; below
-  // kCleanPriorScale (a residual under a tenth of priorNoiseMm) there is little artefact to hold
-  // against and it weakens with the fourth power of the scale's share of kCleanPriorScale as
-  // well, so that markers placed off the marker set's nominal positions do not pull clean fits'
-  // joints (noise-only zoo actors' wrists 1.7 mm off with it at the plain scale, 1.1 mm without;
-  // with the square, a sternoclavicular joint 5.0 mm off, 1.6 mm with the fourth power).
-  auto landmarkPriorWeight = [&]() {
-    const double clean = cleanShare();
-    return priorScale * clean * clean * clean * clean * settings.markerPriorWeight;
-  };
-  auto axisPriorWeight = [&](const global::AxisModel::Axis& axis) {
-    const Articulation& a = skeleton.articulation(axis.articulation);
-    // A twist's tilt is observable only as far as the trial turns about it (a walk hardly
-    // pronates the forearms): weakPriorFactor times the hinge's prior.
-    const double factor = axis.hinge ? 1.0 : settings.weakPriorFactor;
-    return factor * priorScale * settings.offsetPriorWeight * a.lengthScale *
-           a.restTranslation.norm();
-  };
-  auto hingePlaneRows = [&]() {
-    std::vector<Eigen::VectorXd> rows;
-    for (size_t i = 0; i < axes.axes.size(); ++i) {
-      if (!axes.axes[i].hinge) continue;
-      const global::HingePlaneCost cost(skeleton, offsets, axes, static_cast<int>(i), 1.0,
-                                        settings.hingesMidway);
-      Eigen::VectorXd row(groupCount + axes.count);
-      const double* parameters[2] = {scales.data(), phi.data()};
-      double* jacobians[2] = {row.data(), row.data() + groupCount};
-      double residual = 0.0;
-      cost.Evaluate(parameters, &residual, jacobians);
-      rows.push_back(row);
-    }
-    return rows;
-  };
+}
 
+// Every prior on the skeleton's shape, its axes and its landmarks has its weight multiplied by
+// priorScale (1 until the calibration has measured the residual; GlobalSettings::priorNoiseMm).
+// The per-frame priors on the poses, the rest prior (FramePriorCost) and the smoothness of the
+// motion passes that feed the polish, keep settings.restWeight and settings.smoothnessWeight down
+// to kCleanPriorScale, and below it weaken with the square of the scale's share of
+// kCleanPriorScale (framePriorShare). Scaled with priorScale itself, the rest prior brought the
+// zoo's noise-only actors' joints from 0.49 to 0.45 mm (their sternoclavicular joints 2.7 to
+// 2.0 mm), but took those with skin artefact from 5.11 to 5.14 mm (the worst limb bone 8.81 to
+// 8.87 mm) and Plug-in Gait's static trial, solved with its walk's skeleton, from 9.83 to
+// 10.06 mm; weakened below kCleanPriorScale only, it leaves every fit whose residual is above a
+// tenth of priorNoiseMm as it was.
+
+// The scale's share of kCleanPriorScale (1 above it).
+double GlobalFit::cleanShare() const { return std::min(1.0, priorScale / kCleanPriorScale); }
+
+// The factor of the per-frame pose priors: on the zoo's noise-only actors 1 left the
+// sternoclavicular joints 2.4 and 2.8 mm RMS from the truth (local stage 1.3 and 0.7 mm) and
+// 13 of 144 joints beyond max(local + 0.5, 1.5) mm; with this and the landmark prior's fourth
+// power below, 1.1 and 1.2 mm and 4 of 144 (seeds 9-16: 7 of 144, from 15).
+double GlobalFit::framePriorShare() const { return cleanShare() * cleanShare(); }
+
+// lambda_p or lambda_o of shape parameter g, as the current scale has it.
+double GlobalFit::shapePriorWeight(int g) const { return priorScale * priorWeight[g]; }
+
+// lambda_m as the current scale has it. The landmark prior holds joints against the drift that
+// skin artefact causes; below kCleanPriorScale (a residual under a tenth of priorNoiseMm) there
+// is little artefact to hold against and it weakens with the fourth power of the scale's share of
+// kCleanPriorScale as well, so that markers placed off the marker set's nominal positions do not
+// pull clean fits' joints (noise-only zoo actors' wrists 1.7 mm off with it at the plain scale,
+// 1.1 mm without; with the square, a sternoclavicular joint 5.0 mm off, 1.6 mm with the fourth
+// power).
+double GlobalFit::landmarkPriorWeight() const {
+  const double clean = cleanShare();
+  return priorScale * clean * clean * clean * clean * settings.markerPriorWeight;
+}
+
+// The prior holding a fitted axis's tilts toward the template's, mm per radian per frame: the
+// offsets' prior times the hinge's bone length.
+double GlobalFit::axisPriorWeight(const global::AxisModel::Axis& axis) const {
+  const Articulation& a = skeleton.articulation(axis.articulation);
+  // A twist's tilt is observable only as far as the trial turns about it (a walk hardly
+  // pronates the forearms): weakPriorFactor times the hinge's prior.
+  const double factor = axis.hinge ? 1.0 : settings.weakPriorFactor;
+  return factor * priorScale * settings.offsetPriorWeight * a.lengthScale *
+         a.restTranslation.norm();
+}
+
+// Per hinge with a fitted axis, the row r of r . (theta, d phi): global::HingePlaneCost's
+// Jacobian at the current shape and axes (with lambda 1). Its residual is linear in theta, so
+// r . theta is the condition itself, linearised in the axes (a(phi + d phi) ~ a + da/dphi
+// d phi); the skeleton holds the current axes (AxisModel::apply).
+std::vector<Eigen::VectorXd> GlobalFit::hingePlaneRows() const {
+  std::vector<Eigen::VectorXd> rows;
+  for (size_t i = 0; i < axes.axes.size(); ++i) {
+    if (!axes.axes[i].hinge) continue;
+    const global::HingePlaneCost cost(skeleton, offsets, axes, static_cast<int>(i), 1.0,
+                                      settings.hingesMidway);
+    Eigen::VectorXd row(groupCount + axes.count);
+    const double* parameters[2] = {scales.data(), phi.data()};
+    double* jacobians[2] = {row.data(), row.data() + groupCount};
+    double residual = 0.0;
+    cost.Evaluate(parameters, &residual, jacobians);
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+void GlobalFit::chooseCalibrationFrames() {
   std::vector<int> candidates;
   for (int f = 0; f < frames; ++f) {
     int seen = 0;
     for (const auto& m : markers) seen += !trial.isMissing(f, m.trialMarker);
     if (seen >= settings.minSeenShare * markerCount) candidates.push_back(f);
   }
-  std::vector<int> calibration;
+  calibration.clear();
   const int wanted = std::min<int>(settings.calibrationFrames, static_cast<int>(candidates.size()));
   for (int i = 0; i < wanted; ++i) {
     calibration.push_back(candidates[static_cast<size_t>((long long)i * candidates.size() / wanted)]);
@@ -527,10 +674,12 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   // Frames the first fit solves and the marker positions are averaged over: every
   // `averagingStride`-th frame and the calibration frames.
   const int averagingStride = std::max(1, frames / 2000);
-  std::vector<std::uint8_t> active(frames, 0);
+  active.assign(frames, 0);
   for (int f = 0; f < frames; f += averagingStride) active[f] = 1;
   for (int f : calibration) active[f] = 1;
+}
 
+bool GlobalFit::chooseStart() {
   // Stage 0, from each candidate start: with the nominal placements, a first per-frame fit gives
   // poses that are consistent with the markers (orientations of leaf segments included); each
   // marker's starting position is then its mean observed position in its segment's frame, and
@@ -542,7 +691,7 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   // global stage's basin.
   // Nominal placements scale with the coefficient of their segment's bone, as globalMarkers()
   // scaled them for the local stage's skeleton.
-  std::vector<int> scaleOf(n, -1);  // the articulation whose coefficient a segment's markers follow
+  scaleOf.assign(n, -1);  // the articulation whose coefficient a segment's markers follow
   for (int s = 0; s < n; ++s) {
     scaleOf[s] = s;
     for (int child : skeleton.children(s)) {
@@ -552,17 +701,6 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
       }
     }
   }
-  struct Start {
-    std::string name;
-    SkeletonTemplate skeleton;
-    std::vector<double> theta;
-    std::vector<std::optional<Eigen::Vector3d>> nominal;
-    std::vector<Pose> poses;
-    std::vector<std::uint8_t> posed;
-    std::vector<Eigen::Vector3d> markerLocal;
-    std::vector<std::string> warnings;
-    double rms = kNaN;
-  };
   bool anyNominal = false;
   for (const auto& m : markers) anyNominal = anyNominal || m.nominal.has_value();
   auto runStart = [&](Start* start) -> bool {
@@ -685,10 +823,7 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   const auto startInitial = Clock::now();
   size_t best = 0;
   for (size_t c = 0; c < starts.size(); ++c) {
-    if (!runStart(&starts[c])) {
-      result.cancelled = true;
-      return result;
-    }
+    if (!runStart(&starts[c])) return false;
     if (std::isfinite(starts[c].rms) && !(starts[c].rms >= starts[best].rms)) best = c;
   }
   if (anyNominal) result.timings.emplace_back("global_initialisation", secondsSince(startInitial));
@@ -708,8 +843,11 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   result.markerLocal = std::move(chosen.markerLocal);
   result.startRms = chosen.rms;
   for (std::string& warning : chosen.warnings) result.warnings.push_back(std::move(warning));
-  const std::vector<double> startScales = scales;
+  startScales = scales;
+  return true;
+}
 
+void GlobalFit::makeLandmarkPriors() {
   // Landmark priors: per anatomical landmark (a fixed marker with a nominal placement), its
   // position relative to its nearest joint (the segment's origin or one of its child joints) as
   // the marker set puts it on the template, within a tolerance. That vector is scaled by the
@@ -723,15 +861,9 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   // jugular notch's or the sternum's) is placed from both: from the first alone, the other
   // joint of the pair would be held by nothing but the weak offset prior (HDM05 bd's right
   // sternoclavicular joint settled 177 mm below the left one).
-  struct LandmarkPrior {
-    int marker = -1;                                     // the model marker k
-    std::vector<global::OffsetModel::Term> jointTerms;  // empty: the segment's origin
-    Eigen::Vector3d nominal;                             // relative to the joint
-    int joint = -1;                                      // the articulation of that joint
-  };
   constexpr double kLandmarkTieMm = 1.0;
   const double actorScale = medianScale > 0 ? medianScale : 1.0;
-  std::vector<LandmarkPrior> landmarkPriors;  // a marker's one or two in turn
+  landmarkPriors.clear();  // a marker's one or two in turn
   for (int k = 0; k < markerCount; ++k) {
     if (!markers[k].nominal || !markers[k].landmark) continue;
     const int s = markers[k].segment;
@@ -763,35 +895,36 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
       landmarkPriors.push_back(childPrior(mirror));
     }
   }
-  auto landmarkCost = [&](const LandmarkPrior& prior, double lambda) {
-    return new global::LandmarkPriorCost(groupCount, prior.jointTerms, prior.nominal,
-                                         settings.landmarkToleranceMm, lambda);
-  };
-  // Landmark k's prior (weight lambda) at the shape `theta` and its position m: its residual and
-  // Jacobians (3 x groupCount and 3 x 3), for the covariance's and the polish's rows.
-  struct LandmarkLinearised {
-    Eigen::Vector3d residual;
-    Eigen::Matrix<double, 3, Eigen::Dynamic, Eigen::RowMajor> dTheta;
-    Eigen::Matrix<double, 3, 3, Eigen::RowMajor> dLocal;
-  };
-  auto linearisedLandmark = [&](const LandmarkPrior& prior, double lambda, const double* theta,
-                                const double* m) {
-    LandmarkLinearised out;
-    out.dTheta.resize(3, groupCount);
-    std::unique_ptr<global::LandmarkPriorCost> cost(landmarkCost(prior, lambda));
-    const double* parameters[2] = {theta, m};
-    double* jacobians[2] = {out.dTheta.data(), out.dLocal.data()};
-    cost->Evaluate(parameters, out.residual.data(), jacobians);
-    return out;
-  };
+}
+
+global::LandmarkPriorCost* GlobalFit::landmarkCost(const LandmarkPrior& prior,
+                                                   double lambda) const {
+  return new global::LandmarkPriorCost(groupCount, prior.jointTerms, prior.nominal,
+                                       settings.landmarkToleranceMm, lambda);
+}
+
+GlobalFit::LandmarkLinearised GlobalFit::linearisedLandmark(const LandmarkPrior& prior,
+                                                            double lambda, const double* theta,
+                                                            const double* m) const {
+  LandmarkLinearised out;
+  out.dTheta.resize(3, groupCount);
+  std::unique_ptr<global::LandmarkPriorCost> cost(landmarkCost(prior, lambda));
+  const double* parameters[2] = {theta, m};
+  double* jacobians[2] = {out.dTheta.data(), out.dLocal.data()};
+  cost->Evaluate(parameters, out.residual.data(), jacobians);
+  return out;
+}
+
+bool GlobalFit::calibrate() {
   // ---- Stage 1: calibration on evenly spaced frames (Ceres, Schur elimination of the poses).
   const auto startCalibration = Clock::now();
-  global::PoseLayout layout(skeleton);
-  std::vector<double> blocks(calibration.size() * layout.ambientSize);
+  poseLayout.emplace(skeleton);
+  const global::PoseLayout& layout = *poseLayout;
+  blocks.assign(calibration.size() * layout.ambientSize, 0.0);
   for (size_t c = 0; c < calibration.size(); ++c) {
     layout.encode(skeleton, result.poses[calibration[c]], &blocks[c * layout.ambientSize]);
   }
-  std::vector<double> local(static_cast<size_t>(markerCount) * 3);
+  local.assign(static_cast<size_t>(markerCount) * 3, 0.0);
   for (int k = 0; k < markerCount; ++k) {
     for (int c = 0; c < 3; ++c) {
       local[k * 3 + c] = result.markerLocal[k].allFinite() ? result.markerLocal[k][c] : 0.0;
@@ -1011,18 +1144,18 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     layout.decode(skeleton, &blocks[c * layout.ambientSize], &hint, &result.poses[f]);
   }
   result.timings.emplace_back("global_calibration", secondsSince(startCalibration));
-  if (cancelled) {
-    result.cancelled = true;
-    return result;
-  }
+  return !cancelled;
+}
 
+void GlobalFit::estimateCovariance() {
+  const global::PoseLayout& layout = *poseLayout;
   // Bone-length uncertainty: Schur complement of J^T J over the calibration frames; per shape
   // parameter, the share of its information that comes from its prior.
   const auto startCovariance = Clock::now();
-  std::vector<double> priorShare(std::max(groupCount, 1), 1.0);
+  priorShare.assign(std::max(groupCount, 1), 1.0);
   // Per articulation: the statistical variance of its centre in the parent's frame, mm^2 (the
   // trace of its 3x3 covariance; NaN without one).
-  std::vector<double> jointVarianceStatistical(n, std::numeric_limits<double>::quiet_NaN());
+  jointVarianceStatistical.assign(n, std::numeric_limits<double>::quiet_NaN());
   // The shared unknowns: theta, then phi, then the markers' positions (3 each, from markerBase).
   const int axisCount = axes.count;
   const int markerBase = groupCount + axisCount;
@@ -1200,7 +1333,10 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   }
 
   result.timings.emplace_back("global_covariance", secondsSince(startCovariance));
+}
 
+bool GlobalFit::solvePosesAndPolish() {
+  const int axisCount = axes.count;
   // ---- Stages 2 and 3: every frame's pose, then all-frame linear refinement of the skeleton.
   // How each marker sits on its segment. Sliding markers start on the circle through their
   // calibrated position; the polish then refines its centre and radius with every frame.
@@ -1265,8 +1401,7 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     }
     if (!motion::solveMotion(skeleton, makeTargets(), *observations, markers, passSettings,
                              threads, &result.poses, &result.posed, progress, pass)) {
-      result.cancelled = true;
-      return result;
+      return false;
     }
     if (round + 1 == rounds) break;
     if (settings.softTissueWeight > 0.0) {
@@ -1481,6 +1616,11 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
   // Residuals and the fitted skeleton's marker attachments.
   motion::motionResiduals(skeleton, *observations, markers, models, result.poses, result.posed,
                           &result.markerRms, &result.frameRms, &result.rms);
+  return true;
+}
+
+void GlobalFit::report() {
+  std::vector<PointTarget>& models = result.markerModels;
   // Bone uncertainty: the statistical part and the skin artefact's, kappa times the residual RMS
   // of the markers on the bone's segment, its parent and its child (the two joints' segments).
   const auto artefactSd = [&](int child) {
@@ -1571,7 +1711,16 @@ GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& in
     skeleton.articulation(markers[k].segment).markers.push_back(attachment);
   }
   result.timings.emplace_back("global", secondsSince(startAll));
-  return result;
+}
+
+}  // namespace
+
+GlobalResult runGlobalStage(const MarkerTrial& trial, const SkeletonTemplate& initial,
+                            const std::vector<Pose>& initialPoses,
+                            const std::vector<GlobalMarker>& markers,
+                            const GlobalSettings& settings, const GlobalProgress& progress) {
+  GlobalFit fit(trial, initial, initialPoses, markers, settings, progress);
+  return fit.run();
 }
 
 const GlobalResult::JointOffset* GlobalResult::jointOffset(const std::string& name) const {
