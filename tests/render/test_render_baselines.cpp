@@ -22,6 +22,7 @@
 #include <filesystem>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -81,6 +82,13 @@ void writePng(const Picture& picture, const fs::path& file) {
   writer->SetFileName(file.string().c_str());
   writer->SetInputData(image);
   writer->Write();
+}
+
+Picture readPng(const fs::path& file) {
+  vtkNew<vtkPNGReader> reader;
+  reader->SetFileName(file.string().c_str());
+  reader->Update();
+  return fromImage(reader->GetOutput());
 }
 
 /// Draws what `scene` adds to a renderer with the studio's background.
@@ -145,7 +153,7 @@ bool updatingBaselines() {
   return update != nullptr && std::string(update) == "1";
 }
 
-/// Renders `scene` and holds it against baselines/<name>.png (see the top of the file).
+/// Holds the picture against baselines/<name>.png (see the top of the file).
 ::testing::AssertionResult matchesBaseline(const std::string& name, const Picture& got) {
   const fs::path baseline = fs::path(SKELFIT_RENDER_BASELINE_DIR) / (name + ".png");
   const fs::path output = fs::path(SKELFIT_RENDER_OUTPUT_DIR) / (name + ".png");
@@ -161,10 +169,7 @@ bool updatingBaselines() {
            << "no baseline " << baseline << "; the picture drawn is " << output
            << " (SKELFIT_UPDATE_RENDER_BASELINES=1 writes it as the baseline)";
   }
-  vtkNew<vtkPNGReader> reader;
-  reader->SetFileName(baseline.string().c_str());
-  reader->Update();
-  const Picture expected = fromImage(reader->GetOutput());
+  const Picture expected = readPng(baseline);
   if (expected.width != got.width || expected.height != got.height) {
     writePng(got, output);
     return ::testing::AssertionFailure()
@@ -226,17 +231,16 @@ std::vector<viz::Color> segmentColours(const MarkerTrial& trial, const SkeletonT
   return colours;
 }
 
-// The markers of a gym frame in their segments' colours, the skeleton's joints and bones in the
-// same colours, and the Z-up lab's floor grid and axes, seen in perspective.
-TEST(RenderBaselines, MarkersSkeletonAndLabFrameOfAGymFrame) {
-  SKIP_WITHOUT_DISPLAY();
+// The markers of gym frame 60 in their segments' colours, the skeleton's joints and bones in the
+// same colours (or all in `uniform`), and the Z-up lab's floor grid and axes, seen in perspective.
+Picture renderGymFrame(const std::optional<viz::Color>& uniform = std::nullopt) {
   const test::GymTrial& trial = gym();
   const int frame = 60;
   auto markers = std::make_shared<MarkerTrial>(trial.trial);
   viz::MarkersActor markersActor;
   viz::SkeletonActor skeletonActor;
   viz::LabFrameActor lab;
-  const Picture got = render([&](vtkRenderer* renderer) {
+  return render([&](vtkRenderer* renderer) {
     markersActor.setTrial(markers);
     markersActor.setFrame(frame);
     markersActor.setMarkerColors(
@@ -244,6 +248,7 @@ TEST(RenderBaselines, MarkersSkeletonAndLabFrameOfAGymFrame) {
     markersActor.setLabelsVisible(false);
     markersActor.addTo(renderer);
     skeletonActor.setSkeleton(trial.truth.joints[frame], parentsOf(trial.truth.skeleton));
+    if (uniform) skeletonActor.setUniformColor(*uniform);
     skeletonActor.addTo(renderer);
     lab.setUpAxis(viz::UpAxis::kZ);
     lab.setGrid(Eigen::Vector3d::Zero(), 3000.0, 250.0);
@@ -251,7 +256,11 @@ TEST(RenderBaselines, MarkersSkeletonAndLabFrameOfAGymFrame) {
     viz::applyCameraPreset(renderer, viz::CameraPreset::kPerspective, viz::UpAxis::kZ,
                            trial.truth.joints[frame], double(kWidth) / kHeight);
   });
-  EXPECT_TRUE(matchesBaseline("markers-skeleton-lab", got));
+}
+
+TEST(RenderBaselines, MarkersSkeletonAndLabFrameOfAGymFrame) {
+  SKIP_WITHOUT_DISPLAY();
+  EXPECT_TRUE(matchesBaseline("markers-skeleton-lab", renderGymFrame()));
 }
 
 // The envelope (muscles and skin) over the humanoid template at rest, seen from the front.
@@ -313,39 +322,15 @@ TEST(RenderBaselines, RotationFitAndATrajectoryWithAGap) {
   EXPECT_TRUE(matchesBaseline("rotation-fit-trajectory", got));
 }
 
-// The comparison can fail: the gym frame's skeleton drawn in one colour instead of its segments'
-// is not the baseline's picture.
+// The comparison can fail: the gym frame's skeleton drawn in white instead of its segments'
+// colours is not the baseline's picture.
 TEST(RenderBaselines, ASkeletonInOtherColoursDiffersFromTheBaseline) {
   SKIP_WITHOUT_DISPLAY();
   if (updatingBaselines()) GTEST_SKIP() << "writing baselines";
-  const test::GymTrial& trial = gym();
-  const int frame = 60;
-  auto markers = std::make_shared<MarkerTrial>(trial.trial);
-  viz::MarkersActor markersActor;
-  viz::SkeletonActor skeletonActor;
-  viz::LabFrameActor lab;
-  const Picture got = render([&](vtkRenderer* renderer) {
-    markersActor.setTrial(markers);
-    markersActor.setFrame(frame);
-    markersActor.setMarkerColors(
-        segmentColours(trial.trial, trial.truth.skeleton, trial.truth.markerSet));
-    markersActor.setLabelsVisible(false);
-    markersActor.addTo(renderer);
-    skeletonActor.setSkeleton(trial.truth.joints[frame], parentsOf(trial.truth.skeleton));
-    skeletonActor.setUniformColor(viz::Color{1.0, 1.0, 1.0});
-    skeletonActor.addTo(renderer);
-    lab.setUpAxis(viz::UpAxis::kZ);
-    lab.setGrid(Eigen::Vector3d::Zero(), 3000.0, 250.0);
-    lab.addTo(renderer);
-    viz::applyCameraPreset(renderer, viz::CameraPreset::kPerspective, viz::UpAxis::kZ,
-                           trial.truth.joints[frame], double(kWidth) / kHeight);
-  });
+  const Picture got = renderGymFrame(viz::Color{1.0, 1.0, 1.0});
   const fs::path baseline = fs::path(SKELFIT_RENDER_BASELINE_DIR) / "markers-skeleton-lab.png";
   ASSERT_TRUE(fs::exists(baseline)) << baseline;
-  vtkNew<vtkPNGReader> reader;
-  reader->SetFileName(baseline.string().c_str());
-  reader->Update();
-  const Comparison comparison = compare(got, fromImage(reader->GetOutput()));
+  const Comparison comparison = compare(got, readPng(baseline));
   std::printf("white skeleton: %d pixels differ from the baseline\n", comparison.differing);
   EXPECT_GT(comparison.differing, kDifferingShare * kWidth * kHeight * 5);
 }
