@@ -147,6 +147,57 @@ TEST(Envelope, BareTemplateWithoutMarkersGetsItsShapeFromTheProportions) {
   EXPECT_LT(highest - lowest, 1900.f);
 }
 
+// The body's breadth (lateral, x) and depth (forward, z) where the rest mesh crosses the height
+// y: the extent of its triangles' edges cut by that plane, arms (beyond 260 mm of the midline)
+// left out. (The decimated mesh has few vertices along a smooth stretch of body.)
+Eigen::Vector2d breadthAndDepthAt(const Envelope& envelope, float y) {
+  float xMin = 1e9f, xMax = -1e9f, zMin = 1e9f, zMax = -1e9f;
+  for (const auto& triangle : envelope.triangles) {
+    for (int e = 0; e < 3; ++e) {
+      const Eigen::Vector3f& a = envelope.vertices[triangle[e]];
+      const Eigen::Vector3f& b = envelope.vertices[triangle[(e + 1) % 3]];
+      if ((a.y() - y) * (b.y() - y) > 0.f || a.y() == b.y()) continue;
+      const Eigen::Vector3f cut = a + (y - a.y()) / (b.y() - a.y()) * (b - a);
+      if (std::abs(cut.x()) > 260.f) continue;
+      xMin = std::min(xMin, cut.x());
+      xMax = std::max(xMax, cut.x());
+      zMin = std::min(zMin, cut.z());
+      zMax = std::max(zMax, cut.z());
+    }
+  }
+  return Eigen::Vector2d(xMax - xMin, zMax - zMin);
+}
+
+// The lumbar segment carries no marker and a fit places its length loosely (HDM05 actor bd's
+// came out 255 mm against the template's 180 mm); the waist, where no marker decides, took its
+// breadth from that length and grew into a 378 x 312 mm barrel. It scales with the pelvis now:
+// the template with its lumbar bone 40 % longer keeps its waist (measured 281 x 198 mm against
+// 281 x 201 mm; it was 393 x 277 mm).
+TEST(Envelope, ALongerLumbarSegmentKeepsTheWaistOfItsPelvis) {
+  const SkeletonTemplate humanoid = loadTemplate("humanoid");
+  SkeletonTemplate longer = humanoid;
+  const int lumbar = longer.find("Spine1");
+  ASSERT_GE(lumbar, 0);
+  longer.articulation(lumbar).restTranslation *= 1.4;
+  const Envelope reference = buildEnvelope(humanoid);
+  const Envelope stretched = buildEnvelope(longer);
+  // Halfway up each abdomen, between the Spine and Spine1 joints of the rest pose.
+  const auto midAbdomen = [&](const SkeletonTemplate& skeleton) {
+    std::vector<Eigen::Isometry3d> world;
+    forwardKinematics(skeleton, restPose(skeleton), &world);
+    return static_cast<float>(
+        0.5 * (world[skeleton.find("Spine")].translation().y() + world[lumbar].translation().y()));
+  };
+  const Eigen::Vector2d waist = breadthAndDepthAt(reference, midAbdomen(humanoid));
+  const Eigen::Vector2d longWaist = breadthAndDepthAt(stretched, midAbdomen(longer));
+  std::printf("waist %.0f x %.0f mm, with the lumbar bone 40 %% longer %.0f x %.0f mm\n",
+              waist.x(), waist.y(), longWaist.x(), longWaist.y());
+  ASSERT_GT(waist.x(), 200.0);
+  ASSERT_GT(waist.y(), 120.0);
+  EXPECT_NEAR(longWaist.x() / waist.x(), 1.0, 0.08);
+  EXPECT_NEAR(longWaist.y() / waist.y(), 1.0, 0.08);
+}
+
 TEST(Envelope, RespectsTheFaceBudget) {
   EXPECT_LE(actor(1).envelope.triangles.size(), 20000u);
   const test::GymTruth& truth = actor(1).truth;

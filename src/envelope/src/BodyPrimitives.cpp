@@ -62,7 +62,8 @@ BodyPart classify(const std::string& name, bool isRoot, bool isHub) {
 }
 
 // Proportions of a part relative to its reference length L (the bone length; for the pelvis the
-// largest distance of a hip joint from the axis). Radii (u lateral or, for arms, vertical; v the
+// largest distance of a hip joint from the axis; for the abdomen's cross-section, the pelvis's
+// times kAbdomenPerHipSpread). Radii (u lateral or, for arms, vertical; v the
 // other cross-section axis, forward or up), axis offsets along v and axis extensions, start then
 // end. Values for an adult from standard anthropometric tables (segment breadths, depths and
 // circumferences over segment lengths), rounded; they only matter where no marker decides.
@@ -115,6 +116,13 @@ constexpr double kExtensionSigma = 0.1;
 constexpr double kTaperSigma = 0.15;
 // A segment without a bone (a leaf without end site) is a ball of this radius, mm.
 constexpr double kPointRadiusMm = 30.0;
+// The abdomen's cross-section scales with the pelvis, not with its own bone: the lumbar segment
+// carries no marker, and a fit places its length loosely between two ball joints (HDM05 actor
+// bd's came out 255 mm against the template's 180 mm, and its waist, from 0.78 of that, 378 mm
+// broad and 312 mm deep; 296 x 227 mm this way). Its reference length for the cross-section is the hip joints' spread around the
+// pelvis's axis times this, the humanoid template's ratio (lumbar bone 180 mm over a spread of
+// 88 mm), so that the template's abdomen is as before.
+constexpr double kAbdomenPerHipSpread = 180.0 / 88.0;
 
 Eigen::Vector3d perpendicularTo(const Eigen::Vector3d& direction, const Eigen::Vector3d& axis) {
   return (axis - axis.dot(direction) * direction).normalized();
@@ -167,6 +175,7 @@ std::vector<BodyPrimitive> makeBodyPrimitives(const SkeletonTemplate& skeleton,
                                               const std::vector<Eigen::Isometry3d>& segmentToRest) {
   std::vector<BodyPrimitive> primitives;
   const int n = skeleton.articulationCount();
+  double hipSpread = 0.0;  // the pelvis's reference length
   for (int i = 0; i < n; ++i) {
     const Articulation& articulation = skeleton.articulation(i);
     const Eigen::Vector3d joint = segmentToRest[i].translation();
@@ -218,7 +227,11 @@ std::vector<BodyPrimitive> makeBodyPrimitives(const SkeletonTemplate& skeleton,
         spread = std::max(spread, (r - r.dot(d) * d).norm());
       }
       if (spread > 1e-6) referenceLength = spread;
+      if (hipSpread == 0.0) hipSpread = spread;
     }
+    // Radii and the axis' offset scale with `cross`, the extensions along the bone with the bone.
+    double cross = referenceLength;
+    if (part == BodyPart::kAbdomen && hipSpread > 1e-6) cross = kAbdomenPerHipSpread * hipSpread;
     const Proportions p = proportionsOf(part);
     PrimitiveParameters& prior = primitive.prior;
     PrimitiveParameters& sigma = primitive.priorSigma;
@@ -228,12 +241,12 @@ std::vector<BodyPrimitive> makeBodyPrimitives(const SkeletonTemplate& skeleton,
       sigma.head<4>().setConstant(kLogRadiusSigma);
       sigma.tail<4>().setConstant(0.1 * kPointRadiusMm);
     } else {
-      const double l = referenceLength;
-      prior << std::log(p.radiusUStart * l), std::log(p.radiusVStart * l),
-          std::log(p.radiusUEnd * l), std::log(p.radiusVEnd * l), p.offsetVStart * l,
-          p.offsetVEnd * l, p.extensionStart * l, p.extensionEnd * l;
-      sigma << kLogRadiusSigma, kLogRadiusSigma, kLogRadiusSigma, kLogRadiusSigma, kOffsetSigma * l,
-          kOffsetSigma * l, kExtensionSigma * l, kExtensionSigma * l;
+      const double l = referenceLength, c = cross;
+      prior << std::log(p.radiusUStart * c), std::log(p.radiusVStart * c),
+          std::log(p.radiusUEnd * c), std::log(p.radiusVEnd * c), p.offsetVStart * c,
+          p.offsetVEnd * c, p.extensionStart * l, p.extensionEnd * l;
+      sigma << kLogRadiusSigma, kLogRadiusSigma, kLogRadiusSigma, kLogRadiusSigma, kOffsetSigma * c,
+          kOffsetSigma * c, kExtensionSigma * l, kExtensionSigma * l;
     }
     primitive.parameters = prior;
     primitives.push_back(primitive);
