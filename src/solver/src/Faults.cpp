@@ -599,14 +599,47 @@ std::vector<std::vector<int>> skeletonGroups(const MarkerTrial& trial,
   return groups;
 }
 
-FaultReport detectFaults(const MarkerTrial& trial, const std::vector<std::vector<int>>& groups,
-                         const FaultSettings& settings) {
-  FaultReport report;
-  if (!settings.enabled || trial.frameCount() == 0 || trial.markerCount() == 0) return report;
-  const int frames = trial.frameCount();
-  const int markerCount = trial.markerCount();
-  std::vector<int> groupOf(markerCount, -1);
-  std::vector<std::vector<int>> cleanGroups;
+namespace {
+
+// The search for one trial's faults (detectFaults): the trial and its segments' marker groups,
+// the markers examined, which of their samples are still usable and the faults found so far. Each
+// kind of fault is a method, run in detectFaults' order: a fault's samples (a gap's excepted) are
+// not usable to the searches that follow it.
+struct FaultSearch {
+  FaultSearch(const MarkerTrial& trial, const std::vector<std::vector<int>>& groups,
+              const FaultSettings& settings);
+  FaultSearch(const FaultSearch&) = delete;
+  FaultSearch& operator=(const FaultSearch&) = delete;
+
+  // Records a fault of marker m over `ranges` and excludes its samples (unless it is a gap).
+  void add(int m, FaultKind kind, std::vector<FrameRange> ranges, std::string partner = {});
+  void findSwaps();
+  void findExchangedStretches();
+  void findGhosts();
+  void findDetached();
+  void findTakenOver();
+  void findLongGaps();
+  // The faults found, by marker and then by kind.
+  std::vector<MarkerFault> sortedFaults();
+
+  const MarkerTrial& trial;
+  const FaultSettings& settings;
+  int frames = 0;
+  int markerCount = 0;
+  std::vector<int> groupOf;                   // per trial marker: its group, or -1
+  std::vector<std::vector<int>> cleanGroups;  // the groups, each marker in its first one only
+  std::vector<int> examined;                  // the markers of a group that are ever seen
+  Usable usable;
+  int minimum = 2;  // shortest stretch of a detached or exchanged marker, frames
+  std::vector<MarkerFault> found;
+};
+
+FaultSearch::FaultSearch(const MarkerTrial& trial, const std::vector<std::vector<int>>& groups,
+                         const FaultSettings& settings)
+    : trial(trial), settings(settings), usable(trial) {
+  frames = trial.frameCount();
+  markerCount = trial.markerCount();
+  groupOf.assign(markerCount, -1);
   for (const std::vector<int>& group : groups) {
     std::vector<int> members;
     for (int m : group) {
@@ -617,174 +650,171 @@ FaultReport detectFaults(const MarkerTrial& trial, const std::vector<std::vector
     }
     if (!members.empty()) cleanGroups.push_back(members);
   }
-  std::vector<int> examined;
   for (int m = 0; m < markerCount; ++m) {
     if (groupOf[m] >= 0 && trial.seenCount(m) > 0) examined.push_back(m);
   }
-  Usable usable(trial);
-  std::vector<MarkerFault> found;
-  auto add = [&](int m, FaultKind kind, std::vector<FrameRange> ranges, std::string partner = {}) {
-    if (ranges.empty()) return;
-    MarkerFault fault;
-    fault.marker = m;
-    fault.label = trial.labels()[m];
-    fault.kind = kind;
-    fault.partner = std::move(partner);
-    fault.frames = std::move(ranges);
-    if (kind != FaultKind::kGap) {
-      for (const FrameRange& r : fault.frames) {
-        for (int f = r.first; f <= r.last; ++f) usable.exclude(f, m);
-      }
-    }
-    found.push_back(std::move(fault));
-  };
+  minimum = std::max(2, static_cast<int>(std::ceil(settings.detachedMinSeconds * trial.rate())));
+}
 
-  // 1. Swaps: pairs of simultaneous jumps that exchange the trajectories, toggled on and off.
-  {
-    const std::vector<SwapEvent> events = swapEvents(trial, usable, examined, settings);
-    std::map<std::pair<int, int>, std::vector<int>> togglesOfPair;
-    for (const SwapEvent& e : events) togglesOfPair[{e.a, e.b}].push_back(e.frame);
-    for (const auto& [pair, toggles] : togglesOfPair) {
-      std::vector<FrameRange> stretches;
-      for (size_t i = 0; i < toggles.size(); i += 2) {
-        const int last = i + 1 < toggles.size() ? toggles[i + 1] - 1 : frames - 1;
-        stretches.push_back({toggles[i], last});
-      }
-      add(pair.first, FaultKind::kSwap, stretches, trial.labels()[pair.second]);
-      add(pair.second, FaultKind::kSwap, stretches, trial.labels()[pair.first]);
+void FaultSearch::add(int m, FaultKind kind, std::vector<FrameRange> ranges, std::string partner) {
+  if (ranges.empty()) return;
+  MarkerFault fault;
+  fault.marker = m;
+  fault.label = trial.labels()[m];
+  fault.kind = kind;
+  fault.partner = std::move(partner);
+  fault.frames = std::move(ranges);
+  if (kind != FaultKind::kGap) {
+    for (const FrameRange& r : fault.frames) {
+      for (int f = r.first; f <= r.last; ++f) usable.exclude(f, m);
     }
   }
+  found.push_back(std::move(fault));
+}
 
-  // Shortest stretch of a detached or exchanged marker, frames.
-  const int minimum =
-      std::max(2, static_cast<int>(std::ceil(settings.detachedMinSeconds * trial.rate())));
+void FaultSearch::findSwaps() {
+  // 1. Swaps: pairs of simultaneous jumps that exchange the trajectories, toggled on and off.
+  const std::vector<SwapEvent> events = swapEvents(trial, usable, examined, settings);
+  std::map<std::pair<int, int>, std::vector<int>> togglesOfPair;
+  for (const SwapEvent& e : events) togglesOfPair[{e.a, e.b}].push_back(e.frame);
+  for (const auto& [pair, toggles] : togglesOfPair) {
+    std::vector<FrameRange> stretches;
+    for (size_t i = 0; i < toggles.size(); i += 2) {
+      const int last = i + 1 < toggles.size() ? toggles[i + 1] - 1 : frames - 1;
+      stretches.push_back({toggles[i], last});
+    }
+    add(pair.first, FaultKind::kSwap, stretches, trial.labels()[pair.second]);
+    add(pair.second, FaultKind::kSwap, stretches, trial.labels()[pair.first]);
+  }
+}
 
+void FaultSearch::findExchangedStretches() {
   // 1b. Labels exchanged over a whole stretch of visibility, from the trial's first frame or a gap
   // to its last frame or a gap, so that no jump shows it (Vicon's Nick01 trial starts with LIWR's
   // and LOHAND's labels exchanged, until both are hidden in frame 198): over such a stretch a
   // label's distances to the markers near-rigid with another marker B are B's usual ones, and none
   // is its own.
-  {
-    const int e = static_cast<int>(examined.size());
-    // Per pair of examined markers: the reference and spread of their distance over the trial
-    // (over at most kUsualFrames evenly spaced frames, which bounds the work on long trials).
-    std::vector<Spread> usual(static_cast<size_t>(e) * e);
-    const int stride = std::max(1, frames / kUsualFrames);
-    for (int i = 0; i < e; ++i) {
-      for (int j = i + 1; j < e; ++j) {
-        usual[i * e + j] = usual[j * e + i] =
-            distanceSpread(trial, usable, examined[i], examined[j], stride);
-      }
-    }
-    // Per other marker x: the median distance of `m`'s samples in `run` to x (NaN when fewer
-    // than `least` frames see both).
-    auto medians = [&](int m, const FrameRange& run, size_t least,
-                       const std::vector<int>* only = nullptr) {
-      std::vector<double> out(e, kNan);
-      for (int x = 0; x < e; ++x) {
-        if (examined[x] == m || (only && !std::binary_search(only->begin(), only->end(), x))) {
-          continue;
-        }
-        std::vector<double> distances;
-        for (int f = run.first; f <= run.last; ++f) {
-          if (usable(f, m) && usable(f, examined[x])) {
-            distances.push_back((trial.position(f, m) - trial.position(f, examined[x])).norm());
-          }
-        }
-        if (distances.size() >= least) out[x] = skelfit::median(distances);
-      }
-      return out;
-    };
-    // How many of the markers x near-rigid with a or b whose usual distances to a and b differ
-    // see the distances `d` as a's usual ones (*likeA) and as b's (*likeB).
-    auto likeness = [&](int a, int b, const std::vector<double>& d, int* likeA, int* likeB) {
-      *likeA = *likeB = 0;
-      for (int x = 0; x < e; ++x) {
-        if (x == a || x == b || !std::isfinite(d[x])) continue;
-        const Spread& ua = usual[a * e + x];
-        const Spread& ub = usual[b * e + x];
-        if (!std::isfinite(ua.sd) || !std::isfinite(ub.sd)) continue;
-        if (!(std::min(ua.sd, ub.sd) <= kNearRigidSd)) continue;
-        const double tolA = std::max(3.0 * ua.sd, kMatchMm);
-        const double tolB = std::max(3.0 * ub.sd, kMatchMm);
-        if (std::abs(ua.reference - ub.reference) <= tolA + tolB) continue;  // tells nothing
-        const bool nearA = std::abs(d[x] - ua.reference) <= tolA;
-        const bool nearB = std::abs(d[x] - ub.reference) <= tolB;
-        *likeA += nearA && !nearB;
-        *likeB += nearB && !nearA;
-      }
-    };
-    const int bridged =
-        std::max(kPredictionReach, static_cast<int>(std::lround(kBridgedSeconds * trial.rate())));
-    std::map<std::pair<int, int>, std::vector<FrameRange>> exchanged;
-    for (int a = 0; a < e; ++a) {
-      const int m = examined[a];
-      // Its stretches of visibility, gaps of up to kBridgedSeconds bridged (an occlusion that
-      // short does not end a labelling).
-      std::vector<FrameRange> runs;
-      for (int f = 0; f < frames; ++f) {
-        if (!usable(f, m)) continue;
-        if (!runs.empty() && f - runs.back().last <= bridged + 1) {
-          runs.back().last = f;
-        } else {
-          runs.push_back({f, f});
-        }
-      }
-      int seen = 0;
-      for (int f = 0; f < frames; ++f) seen += usable(f, m);
-      // The markers near-rigid with it.
-      std::vector<int> rigid;
-      for (int x = 0; x < e; ++x) {
-        if (x != a && usual[a * e + x].sd <= kNearRigidSd) rigid.push_back(x);
-      }
-      const size_t least = static_cast<size_t>(minimum) / 2;
-      for (const FrameRange& run : runs) {
-        // A stretch holding most of the label's samples sets its usual distances itself.
-        if (run.last - run.first + 1 < minimum || 2 * (run.last - run.first + 1) > seen) continue;
-        // A label that keeps its usual distance to every near-rigid mate seen there is its own.
-        const std::vector<double> own = medians(m, run, least, &rigid);
-        int compared = 0, kept = 0;
-        for (int x : rigid) {
-          if (!std::isfinite(own[x])) continue;
-          ++compared;
-          const Spread& u = usual[a * e + x];
-          kept += std::abs(own[x] - u.reference) <= std::max(3.0 * u.sd, kMatchMm);
-        }
-        if (compared > 0 && kept == compared) continue;
-        const std::vector<double> d = medians(m, run, least);
-        int best = -1, bestLike = 1;
-        for (int b = 0; b < e; ++b) {
-          if (b == a) continue;
-          int likeA = 0, likeB = 0;
-          likeness(a, b, d, &likeA, &likeB);
-          if (likeA == 0 && likeB > bestLike) {
-            best = b;
-            bestLike = likeB;
-          }
-        }
-        if (best < 0) continue;
-        const int partner = examined[best];
-        // An exchange leaves the partner's label hidden in the stretch (at most a fifth of its
-        // frames seen), or carrying m's marker there; a partner seen as itself means m's label
-        // merely lies where it would (a marker fallen to the floor beside a foot's).
-        int partnerSeen = 0;
-        for (int f = run.first; f <= run.last; ++f) partnerSeen += usable(f, partner);
-        const std::vector<double> dPartner = medians(partner, run, 1);
-        int partnerOwn = 0, partnerLikeM = 0;
-        likeness(best, a, dPartner, &partnerOwn, &partnerLikeM);
-        const bool carriesM = partnerLikeM > 0 && partnerOwn == 0;
-        if (!carriesM && 5 * partnerSeen > run.last - run.first + 1) continue;
-        exchanged[{m, partner}].push_back(run);
-        if (carriesM) exchanged[{partner, m}].push_back(run);
-      }
-    }
-    // One fault per marker and partner, its stretches merged (each label's own stretches and its
-    // partner's can overlap).
-    for (const auto& [pair, ranges] : exchanged) {
-      add(pair.first, FaultKind::kSwap, mergedRanges(ranges), trial.labels()[pair.second]);
+  const int e = static_cast<int>(examined.size());
+  // Per pair of examined markers: the reference and spread of their distance over the trial
+  // (over at most kUsualFrames evenly spaced frames, which bounds the work on long trials).
+  std::vector<Spread> usual(static_cast<size_t>(e) * e);
+  const int stride = std::max(1, frames / kUsualFrames);
+  for (int i = 0; i < e; ++i) {
+    for (int j = i + 1; j < e; ++j) {
+      usual[i * e + j] = usual[j * e + i] =
+          distanceSpread(trial, usable, examined[i], examined[j], stride);
     }
   }
+  // Per other marker x: the median distance of `m`'s samples in `run` to x (NaN when fewer
+  // than `least` frames see both).
+  auto medians = [&](int m, const FrameRange& run, size_t least,
+                     const std::vector<int>* only = nullptr) {
+    std::vector<double> out(e, kNan);
+    for (int x = 0; x < e; ++x) {
+      if (examined[x] == m || (only && !std::binary_search(only->begin(), only->end(), x))) {
+        continue;
+      }
+      std::vector<double> distances;
+      for (int f = run.first; f <= run.last; ++f) {
+        if (usable(f, m) && usable(f, examined[x])) {
+          distances.push_back((trial.position(f, m) - trial.position(f, examined[x])).norm());
+        }
+      }
+      if (distances.size() >= least) out[x] = skelfit::median(distances);
+    }
+    return out;
+  };
+  // How many of the markers x near-rigid with a or b whose usual distances to a and b differ
+  // see the distances `d` as a's usual ones (*likeA) and as b's (*likeB).
+  auto likeness = [&](int a, int b, const std::vector<double>& d, int* likeA, int* likeB) {
+    *likeA = *likeB = 0;
+    for (int x = 0; x < e; ++x) {
+      if (x == a || x == b || !std::isfinite(d[x])) continue;
+      const Spread& ua = usual[a * e + x];
+      const Spread& ub = usual[b * e + x];
+      if (!std::isfinite(ua.sd) || !std::isfinite(ub.sd)) continue;
+      if (!(std::min(ua.sd, ub.sd) <= kNearRigidSd)) continue;
+      const double tolA = std::max(3.0 * ua.sd, kMatchMm);
+      const double tolB = std::max(3.0 * ub.sd, kMatchMm);
+      if (std::abs(ua.reference - ub.reference) <= tolA + tolB) continue;  // tells nothing
+      const bool nearA = std::abs(d[x] - ua.reference) <= tolA;
+      const bool nearB = std::abs(d[x] - ub.reference) <= tolB;
+      *likeA += nearA && !nearB;
+      *likeB += nearB && !nearA;
+    }
+  };
+  const int bridged =
+      std::max(kPredictionReach, static_cast<int>(std::lround(kBridgedSeconds * trial.rate())));
+  std::map<std::pair<int, int>, std::vector<FrameRange>> exchanged;
+  for (int a = 0; a < e; ++a) {
+    const int m = examined[a];
+    // Its stretches of visibility, gaps of up to kBridgedSeconds bridged (an occlusion that
+    // short does not end a labelling).
+    std::vector<FrameRange> runs;
+    for (int f = 0; f < frames; ++f) {
+      if (!usable(f, m)) continue;
+      if (!runs.empty() && f - runs.back().last <= bridged + 1) {
+        runs.back().last = f;
+      } else {
+        runs.push_back({f, f});
+      }
+    }
+    int seen = 0;
+    for (int f = 0; f < frames; ++f) seen += usable(f, m);
+    // The markers near-rigid with it.
+    std::vector<int> rigid;
+    for (int x = 0; x < e; ++x) {
+      if (x != a && usual[a * e + x].sd <= kNearRigidSd) rigid.push_back(x);
+    }
+    const size_t least = static_cast<size_t>(minimum) / 2;
+    for (const FrameRange& run : runs) {
+      // A stretch holding most of the label's samples sets its usual distances itself.
+      if (run.last - run.first + 1 < minimum || 2 * (run.last - run.first + 1) > seen) continue;
+      // A label that keeps its usual distance to every near-rigid mate seen there is its own.
+      const std::vector<double> own = medians(m, run, least, &rigid);
+      int compared = 0, kept = 0;
+      for (int x : rigid) {
+        if (!std::isfinite(own[x])) continue;
+        ++compared;
+        const Spread& u = usual[a * e + x];
+        kept += std::abs(own[x] - u.reference) <= std::max(3.0 * u.sd, kMatchMm);
+      }
+      if (compared > 0 && kept == compared) continue;
+      const std::vector<double> d = medians(m, run, least);
+      int best = -1, bestLike = 1;
+      for (int b = 0; b < e; ++b) {
+        if (b == a) continue;
+        int likeA = 0, likeB = 0;
+        likeness(a, b, d, &likeA, &likeB);
+        if (likeA == 0 && likeB > bestLike) {
+          best = b;
+          bestLike = likeB;
+        }
+      }
+      if (best < 0) continue;
+      const int partner = examined[best];
+      // An exchange leaves the partner's label hidden in the stretch (at most a fifth of its
+      // frames seen), or carrying m's marker there; a partner seen as itself means m's label
+      // merely lies where it would (a marker fallen to the floor beside a foot's).
+      int partnerSeen = 0;
+      for (int f = run.first; f <= run.last; ++f) partnerSeen += usable(f, partner);
+      const std::vector<double> dPartner = medians(partner, run, 1);
+      int partnerOwn = 0, partnerLikeM = 0;
+      likeness(best, a, dPartner, &partnerOwn, &partnerLikeM);
+      const bool carriesM = partnerLikeM > 0 && partnerOwn == 0;
+      if (!carriesM && 5 * partnerSeen > run.last - run.first + 1) continue;
+      exchanged[{m, partner}].push_back(run);
+      if (carriesM) exchanged[{partner, m}].push_back(run);
+    }
+  }
+  // One fault per marker and partner, its stretches merged (each label's own stretches and its
+  // partner's can overlap).
+  for (const auto& [pair, ranges] : exchanged) {
+    add(pair.first, FaultKind::kSwap, mergedRanges(ranges), trial.labels()[pair.second]);
+  }
+}
 
+void FaultSearch::findGhosts() {
   // 2. Ghosts: short excursions from the median-filtered trajectory that leave the segment.
   for (int m : examined) {
     std::vector<int> mates;
@@ -793,7 +823,9 @@ FaultReport detectFaults(const MarkerTrial& trial, const std::vector<std::vector
     }
     add(m, FaultKind::kGhost, rangesOf(ghostFrames(trial, usable, m, mates, settings)));
   }
+}
 
+void FaultSearch::findDetached() {
   // 3. Detached markers: every distance to the segment mates broken.
   for (const std::vector<int>& group : cleanGroups) {
     if (group.size() < 2) continue;
@@ -962,7 +994,9 @@ FaultReport detectFaults(const MarkerTrial& trial, const std::vector<std::vector
       add(m, FaultKind::kDetached, mergedRanges(ranges));
     }
   }
+}
 
+void FaultSearch::findTakenOver() {
   // 3b. Markers taken over by another segment: a label that carries another segment's marker for a
   // stretch (a relabelled trajectory, as a toe label taking a wrist marker's while that marker
   // and the foot are hidden) keeps rigid distances to two or more markers of that segment, at
@@ -1078,7 +1112,9 @@ FaultReport detectFaults(const MarkerTrial& trial, const std::vector<std::vector
     adopted.erase(std::unique(adopted.begin(), adopted.end()), adopted.end());
     add(m, FaultKind::kDetached, rangesOf(adopted));
   }
+}
 
+void FaultSearch::findLongGaps() {
   // 4. Long gaps.
   const int gapFrames =
       std::max(1, static_cast<int>(std::ceil(settings.gapMinSeconds * trial.rate())));
@@ -1095,12 +1131,30 @@ FaultReport detectFaults(const MarkerTrial& trial, const std::vector<std::vector
     }
     add(m, FaultKind::kGap, gaps);
   }
+}
 
+std::vector<MarkerFault> FaultSearch::sortedFaults() {
   std::stable_sort(found.begin(), found.end(), [](const MarkerFault& x, const MarkerFault& y) {
     if (x.marker != y.marker) return x.marker < y.marker;
     return static_cast<int>(x.kind) < static_cast<int>(y.kind);
   });
-  report.faults = std::move(found);
+  return std::move(found);
+}
+
+}  // namespace
+
+FaultReport detectFaults(const MarkerTrial& trial, const std::vector<std::vector<int>>& groups,
+                         const FaultSettings& settings) {
+  FaultReport report;
+  if (!settings.enabled || trial.frameCount() == 0 || trial.markerCount() == 0) return report;
+  FaultSearch search(trial, groups, settings);
+  search.findSwaps();
+  search.findExchangedStretches();
+  search.findGhosts();
+  search.findDetached();
+  search.findTakenOver();
+  search.findLongGaps();
+  report.faults = search.sortedFaults();
   return report;
 }
 
