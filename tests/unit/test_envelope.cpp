@@ -198,6 +198,53 @@ TEST(Envelope, ALongerLumbarSegmentKeepsTheWaistOfItsPelvis) {
   EXPECT_NEAR(longWaist.y() / waist.y(), 1.0, 0.08);
 }
 
+// A headband's four markers (as HDM05 actor bd's sit on its fitted head: ahead and behind, 60 to
+// 75 mm to either side) are met as well by a narrow, deep ellipsoid as by a round one, and the
+// fit took a narrow one and turned it with its axis' two offsets: 159 mm broad and 384 mm deep
+// (markers up to 8.6 mm off the skin). The head's short axis keeps the bone's direction and its
+// cross-section the prior's aspect within kAspectSigma: measured 177 x 262 mm (9.5 mm).
+TEST(Envelope, AHeadbandsFourMarkersGiveAHeadNotAnElongatedEllipsoid) {
+  SkeletonTemplate humanoid = loadTemplate("humanoid");
+  const int head = humanoid.find("Head");
+  ASSERT_GE(head, 0);
+  const std::vector<std::pair<std::string, Eigen::Vector3d>> band = {
+      {"LFHD", {63, 101, 73}}, {"RFHD", {-60, 104, 87}}, {"LBHD", {64, 85, -72}},
+      {"RBHD", {-75, 90, -94}}};
+  for (const auto& [label, local] : band) {
+    MarkerAttachment marker;
+    marker.label = label;
+    marker.localPosition = local;
+    humanoid.articulation(head).markers.push_back(marker);
+  }
+  const Envelope envelope = buildEnvelope(humanoid);
+  std::vector<Eigen::Isometry3d> world;
+  forwardKinematics(humanoid, restPose(humanoid), &world);
+  const float joint = static_cast<float>(world[head].translation().y());
+  float xMin = 1e9f, xMax = -1e9f, zMin = 1e9f, zMax = -1e9f, top = -1e9f;
+  for (const Eigen::Vector3f& v : envelope.vertices) {
+    if (v.y() < joint + 30.f) continue;  // the head above its joint and the neck's top
+    xMin = std::min(xMin, v.x());
+    xMax = std::max(xMax, v.x());
+    zMin = std::min(zMin, v.z());
+    zMax = std::max(zMax, v.z());
+    top = std::max(top, v.y());
+  }
+  double worst = 0.0;
+  for (const Eigen::Vector3d& marker : envelope.markerPositions) {
+    worst = std::max(worst, pointMeshDistance(marker, envelope.vertices, envelope.triangles));
+  }
+  std::printf("head %.0f mm broad, %.0f mm deep, its top %.0f mm above its joint; markers up to "
+              "%.1f mm off the skin\n",
+              xMax - xMin, zMax - zMin, top - joint, worst);
+  EXPECT_GT(xMax - xMin, 140.f);
+  EXPECT_LT(xMax - xMin, 220.f);
+  EXPECT_GT(zMax - zMin, 170.f);
+  EXPECT_LT(zMax - zMin, 300.f);
+  EXPECT_LT((zMax - zMin) / (xMax - xMin), 1.7f);
+  EXPECT_LT(top - joint, 230.f);
+  EXPECT_LT(worst, 12.0);
+}
+
 TEST(Envelope, RespectsTheFaceBudget) {
   EXPECT_LE(actor(1).envelope.triangles.size(), 20000u);
   const test::GymTruth& truth = actor(1).truth;

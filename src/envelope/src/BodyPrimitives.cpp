@@ -114,14 +114,18 @@ constexpr double kExtensionSigma = 0.1;
 // Spread of the taper (log of the end radius over the start radius) around the prior's: the
 // fit does not trade a short primitive's shape for a cone.
 constexpr double kTaperSigma = 0.15;
+// Spread of an ellipsoid's cross-section aspect (log of its V radius over its U radius) around
+// the prior's, and of its axis' offset (a share of the bone).
+constexpr double kAspectSigma = 0.15;
+constexpr double kEllipsoidOffsetSigma = 0.25;
 // A segment without a bone (a leaf without end site) is a ball of this radius, mm.
 constexpr double kPointRadiusMm = 30.0;
 // The abdomen's cross-section scales with the pelvis, not with its own bone: the lumbar segment
 // carries no marker, and a fit places its length loosely between two ball joints (HDM05 actor
 // bd's came out 255 mm against the template's 180 mm, and its waist, from 0.78 of that, 378 mm
-// broad and 312 mm deep; 296 x 227 mm this way). Its reference length for the cross-section is the hip joints' spread around the
-// pelvis's axis times this, the humanoid template's ratio (lumbar bone 180 mm over a spread of
-// 88 mm), so that the template's abdomen is as before.
+// broad and 312 mm deep; 296 x 227 mm this way). Its reference length for the cross-section is
+// the hip joints' spread around the pelvis's axis times this, the humanoid template's ratio
+// (lumbar bone 180 mm over a spread of 88 mm), so that the template's abdomen is as before.
 constexpr double kAbdomenPerHipSpread = 180.0 / 88.0;
 
 Eigen::Vector3d perpendicularTo(const Eigen::Vector3d& direction, const Eigen::Vector3d& axis) {
@@ -151,8 +155,12 @@ PrimitiveShape BodyPrimitive::shapeFor(const PrimitiveParameters& theta) const {
   // Extensions may shorten the axis, but never past its midpoint.
   const double extensionStart = std::max(theta[kExtensionStart], -0.45 * boneLength);
   const double extensionEnd = std::max(theta[kExtensionEnd], -0.45 * boneLength);
-  s.start = boneStart - extensionStart * direction + theta[kOffsetVStart] * other;
-  const Eigen::Vector3d end = boneEnd + extensionEnd * direction + theta[kOffsetVEnd] * other;
+  double offsetStart = theta[kOffsetVStart], offsetEnd = theta[kOffsetVEnd];
+  // An ellipsoid's short axis would turn with any difference of its two offsets, its
+  // cross-section and caps with it: it moves by their mean and keeps the bone's direction.
+  if (ellipsoid) offsetStart = offsetEnd = 0.5 * (offsetStart + offsetEnd);
+  s.start = boneStart - extensionStart * direction + offsetStart * other;
+  const Eigen::Vector3d end = boneEnd + extensionEnd * direction + offsetEnd * other;
   s.axis = end - s.start;
   const double lengthSquared = s.axis.squaredNorm();
   s.inverseLengthSquared = lengthSquared > 1e-9 ? 1.0 / lengthSquared : 0.0;
@@ -245,8 +253,11 @@ std::vector<BodyPrimitive> makeBodyPrimitives(const SkeletonTemplate& skeleton,
       prior << std::log(p.radiusUStart * c), std::log(p.radiusVStart * c),
           std::log(p.radiusUEnd * c), std::log(p.radiusVEnd * c), p.offsetVStart * c,
           p.offsetVEnd * c, p.extensionStart * l, p.extensionEnd * l;
-      sigma << kLogRadiusSigma, kLogRadiusSigma, kLogRadiusSigma, kLogRadiusSigma, kOffsetSigma * c,
-          kOffsetSigma * c, kExtensionSigma * l, kExtensionSigma * l;
+      // An ellipsoid: its prior shortens its axis to less than a quarter of its bone (the head's).
+      primitive.ellipsoid = 1.0 + p.extensionStart + p.extensionEnd < 0.25;
+      const double offsetSigma = primitive.ellipsoid ? kEllipsoidOffsetSigma : kOffsetSigma;
+      sigma << kLogRadiusSigma, kLogRadiusSigma, kLogRadiusSigma, kLogRadiusSigma, offsetSigma * c,
+          offsetSigma * c, kExtensionSigma * l, kExtensionSigma * l;
     }
     primitive.parameters = prior;
     primitives.push_back(primitive);
@@ -266,14 +277,25 @@ double unionField(const std::vector<PrimitiveShape>& shapes, const Eigen::Vector
 
 namespace {
 
-// Taper residuals pair the log radii at the end with those at the start.
-constexpr std::array<std::pair<int, int>, 2> kTaperPairs{
-    {{kLogRadiusUEnd, kLogRadiusUStart}, {kLogRadiusVEnd, kLogRadiusVStart}}};
+// Residuals on the difference of two log radii against the prior's: the taper (each radius at
+// the end against the same at the start, kTaperSigma) and, for an ellipsoid (the head's), the
+// cross-section's aspect (V against U at either end, kAspectSigma).
+struct RadiusPair {
+  int a, b;
+  double sigma;
+  bool aspect;  // an ellipsoid's only
+};
+constexpr std::array<RadiusPair, 4> kRadiusPairs{
+    {{kLogRadiusUEnd, kLogRadiusUStart, kTaperSigma, false},
+     {kLogRadiusVEnd, kLogRadiusVStart, kTaperSigma, false},
+     {kLogRadiusVStart, kLogRadiusUStart, kAspectSigma, true},
+     {kLogRadiusVEnd, kLogRadiusUEnd, kAspectSigma, true}}};
 
-double taperResidual(const BodyPrimitive& primitive, int end, int start) {
-  const double taper = primitive.parameters[end] - primitive.parameters[start];
-  const double priorTaper = primitive.prior[end] - primitive.prior[start];
-  return (taper - priorTaper) / kTaperSigma;
+double pairResidual(const BodyPrimitive& primitive, const RadiusPair& pair) {
+  if (pair.aspect && !primitive.ellipsoid) return 0.0;
+  const double difference = primitive.parameters[pair.a] - primitive.parameters[pair.b];
+  const double priorDifference = primitive.prior[pair.a] - primitive.prior[pair.b];
+  return (difference - priorDifference) / pair.sigma;
 }
 
 }  // namespace
@@ -307,9 +329,7 @@ void fitBodyPrimitives(const std::vector<Eigen::Vector3d>& markers,
     for (const BodyPrimitive& primitive : *primitives) {
       c += ((primitive.parameters - primitive.prior).cwiseQuotient(primitive.priorSigma))
                .squaredNorm();
-      for (const auto& [end, start] : kTaperPairs) {
-        c += std::pow(taperResidual(primitive, end, start), 2);
-      }
+      for (const RadiusPair& pair : kRadiusPairs) c += std::pow(pairResidual(primitive, pair), 2);
     }
     return c;
   };
@@ -351,9 +371,10 @@ void fitBodyPrimitives(const std::vector<Eigen::Vector3d>& markers,
     }
     for (int p = 0; p < primitiveCount; ++p) {
       const BodyPrimitive& primitive = (*primitives)[p];
-      for (const auto& [end, start] : kTaperPairs) {
-        const int a = p * kPrimitiveParameters + end, b = p * kPrimitiveParameters + start;
-        const double r = taperResidual(primitive, end, start), s = 1.0 / kTaperSigma;
+      for (const RadiusPair& pair : kRadiusPairs) {
+        if (pair.aspect && !primitive.ellipsoid) continue;
+        const int a = p * kPrimitiveParameters + pair.a, b = p * kPrimitiveParameters + pair.b;
+        const double r = pairResidual(primitive, pair), s = 1.0 / pair.sigma;
         normal(a, a) += s * s;
         normal(b, b) += s * s;
         normal(a, b) -= s * s;

@@ -48,6 +48,10 @@ struct BodyPrimitive {
   Eigen::Vector3d boneStart, boneEnd;         ///< a, b in the rest frame, mm
   Eigen::Vector3d direction, lateral, other;  ///< d, u, v of the bone
   PrimitiveParameters parameters, prior, priorSigma;
+  /// An ellipsoid around mid-bone (the head's): its axis keeps the bone's direction and its
+  /// cross-section the prior's aspect within a spread (a ring of markers around it fits a narrow
+  /// and deep one as well as a round one).
+  bool ellipsoid = false;
 
   PrimitiveShape shape() const { return shapeFor(parameters); }
   PrimitiveShape shapeFor(const PrimitiveParameters& theta) const;
