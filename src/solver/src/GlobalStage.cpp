@@ -426,7 +426,6 @@ struct GlobalFit {
   SkeletonTemplate& skeleton = result.skeleton;
 
   // Shape parameters and their priors (setUpShape).
-  std::vector<int> markersOnSegment;
   global::AxisModel axes;
   std::vector<double> phi;
   global::OffsetModel offsets;
@@ -434,8 +433,6 @@ struct GlobalFit {
   std::vector<double> scales;
   std::vector<double> groupLength;
   std::vector<double> priorWeight;
-  std::vector<std::uint8_t> weak;
-  std::vector<std::uint8_t> weakJoint;
   double medianScale = 0.0;
   double priorScale = 1.0;
 
@@ -488,28 +485,27 @@ GlobalFit::GlobalFit(const MarkerTrial& trial, const SkeletonTemplate& initial,
 GlobalResult GlobalFit::run() {
   setUpShape();
   chooseCalibrationFrames();
-  if (!chooseStart()) {
-    result.cancelled = true;
-    return std::move(result);
+  bool done = chooseStart();
+  if (done) {
+    makeLandmarkPriors();
+    done = calibrate();
   }
-  makeLandmarkPriors();
-  if (!calibrate()) {
-    result.cancelled = true;
-    return std::move(result);
+  if (done) {
+    estimateCovariance();
+    done = solvePosesAndPolish();
   }
-  estimateCovariance();
-  if (!solvePosesAndPolish()) {
+  if (done) {
+    report();
+  } else {
     result.cancelled = true;
-    return std::move(result);
   }
-  report();
   return std::move(result);
 }
 
 void GlobalFit::setUpShape() {
   // Shape parameters (OffsetModel): length coefficients, and free 3-D offsets where the data
   // determine them (settings.freeOffsets).
-  markersOnSegment.assign(n, 0);
+  std::vector<int> markersOnSegment(n, 0);
   for (const auto& m : markers) ++markersOnSegment[m.segment];
   // Fitted hinge and twist axes (with free offsets): two tilt parameters per hinge, one per
   // twist, phi.
@@ -533,8 +529,8 @@ void GlobalFit::setUpShape() {
   // weakPriorFactor times stronger, toward the median coefficient of the well observed bones:
   // the template's proportions scaled to the actor.
   priorWeight.assign(std::max(groupCount, 1), settings.lengthPriorWeight);
-  weak.assign(std::max(groupCount, 1), 0);
-  weakJoint.assign(n, 0);
+  std::vector<std::uint8_t> weak(std::max(groupCount, 1), 0);
+  std::vector<std::uint8_t> weakJoint(n, 0);
   medianScale = 0.0;  // of the well observed bones
   {
     std::vector<double> strong;
