@@ -63,10 +63,10 @@ BodyPart classify(const std::string& name, bool isRoot, bool isHub) {
 
 // Proportions of a part relative to its reference length L (the bone length; for the pelvis the
 // largest distance of a hip joint from the axis; for the abdomen's cross-section, the pelvis's
-// times kAbdomenPerHipSpread). Radii (u lateral or, for arms, vertical; v the
-// other cross-section axis, forward or up), axis offsets along v and axis extensions, start then
-// end. Values for an adult from standard anthropometric tables (segment breadths, depths and
-// circumferences over segment lengths), rounded; they only matter where no marker decides.
+// times kAbdomenPerHipSpread). Radii (u lateral or, for arms, vertical; v the other cross-section
+// axis, forward or up), axis offsets along v and axis extensions, start then end. Values for an
+// adult from standard anthropometric tables (segment breadths, depths and circumferences over
+// segment lengths), rounded; they only matter where no marker decides.
 struct Proportions {
   double radiusUStart, radiusVStart, radiusUEnd, radiusVEnd;
   double offsetVStart, offsetVEnd;
@@ -291,8 +291,12 @@ constexpr std::array<RadiusPair, 4> kRadiusPairs{
      {kLogRadiusVStart, kLogRadiusUStart, kAspectSigma, true},
      {kLogRadiusVEnd, kLogRadiusUEnd, kAspectSigma, true}}};
 
+// Whether the pair's residual holds the primitive (an aspect pair holds an ellipsoid only).
+bool holds(const RadiusPair& pair, const BodyPrimitive& primitive) {
+  return !pair.aspect || primitive.ellipsoid;
+}
+
 double pairResidual(const BodyPrimitive& primitive, const RadiusPair& pair) {
-  if (pair.aspect && !primitive.ellipsoid) return 0.0;
   const double difference = primitive.parameters[pair.a] - primitive.parameters[pair.b];
   const double priorDifference = primitive.prior[pair.a] - primitive.prior[pair.b];
   return (difference - priorDifference) / pair.sigma;
@@ -329,7 +333,9 @@ void fitBodyPrimitives(const std::vector<Eigen::Vector3d>& markers,
     for (const BodyPrimitive& primitive : *primitives) {
       c += ((primitive.parameters - primitive.prior).cwiseQuotient(primitive.priorSigma))
                .squaredNorm();
-      for (const RadiusPair& pair : kRadiusPairs) c += std::pow(pairResidual(primitive, pair), 2);
+      for (const RadiusPair& pair : kRadiusPairs) {
+        if (holds(pair, primitive)) c += std::pow(pairResidual(primitive, pair), 2);
+      }
     }
     return c;
   };
@@ -372,7 +378,7 @@ void fitBodyPrimitives(const std::vector<Eigen::Vector3d>& markers,
     for (int p = 0; p < primitiveCount; ++p) {
       const BodyPrimitive& primitive = (*primitives)[p];
       for (const RadiusPair& pair : kRadiusPairs) {
-        if (pair.aspect && !primitive.ellipsoid) continue;
+        if (!holds(pair, primitive)) continue;
         const int a = p * kPrimitiveParameters + pair.a, b = p * kPrimitiveParameters + pair.b;
         const double r = pairResidual(primitive, pair), s = 1.0 / pair.sigma;
         normal(a, a) += s * s;
