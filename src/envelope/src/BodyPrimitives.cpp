@@ -253,8 +253,9 @@ std::vector<BodyPrimitive> makeBodyPrimitives(const SkeletonTemplate& skeleton,
       prior << std::log(p.radiusUStart * c), std::log(p.radiusVStart * c),
           std::log(p.radiusUEnd * c), std::log(p.radiusVEnd * c), p.offsetVStart * c,
           p.offsetVEnd * c, p.extensionStart * l, p.extensionEnd * l;
-      // An ellipsoid: its prior shortens its axis to less than a quarter of its bone (the head's).
-      primitive.ellipsoid = 1.0 + p.extensionStart + p.extensionEnd < 0.25;
+      // The head is an ellipsoid. The abdomen's axis is short too, but its two offsets may lean
+      // it and its cross-section is the pelvis's, not held to an aspect.
+      primitive.ellipsoid = part == BodyPart::kHead;
       const double offsetSigma = primitive.ellipsoid ? kEllipsoidOffsetSigma : kOffsetSigma;
       sigma << kLogRadiusSigma, kLogRadiusSigma, kLogRadiusSigma, kLogRadiusSigma, offsetSigma * c,
           offsetSigma * c, kExtensionSigma * l, kExtensionSigma * l;
