@@ -2,6 +2,7 @@
 
 #include <Eigen/Cholesky>
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 #include "skelfit/core/Error.h"
@@ -227,322 +228,398 @@ struct State {
 
 }  // namespace
 
-PoseFitReport PoseSolver::solve(const Eigen::Vector3d* observed, const std::uint8_t* seen,
-                                Pose* pose, const Pose* prior) const {
-  const int n = skeleton_.articulationCount();
-  const int m = tangentSize_;
-  PoseFitReport report;
-  if (static_cast<int>(pose->dofValues.size()) != skeleton_.dofCount()) {
-    pose->dofValues = skeleton_.restDofValues();
-  }
+// One frame's solve: its observations, its state and the kinematics of that state, and the
+// steps of the Levenberg-Marquardt iteration (PoseSolver::solve).
+class PoseSolver::Solve {
+ public:
+  Solve(const PoseSolver& solver, const Eigen::Vector3d* observed, const std::uint8_t* seen,
+        const Pose& start, const Pose* prior);
 
-  auto axesOf = [&](int i) {
+  /// Iterates from the start; the report's iterations and convergence.
+  PoseFitReport run();
+  /// Writes the state into `pose` (ball joints decomposed near its current DOF values) and the
+  /// report's seen targets and RMS distance.
+  void finish(Pose* pose, PoseFitReport* report) const;
+
+ private:
+  std::array<Eigen::Vector3d, 3> axesOf(int i) const {
     const auto& d = skeleton_.articulation(i).dofs;
-    return std::array<Eigen::Vector3d, 3>{d[0].axis, d[1].axis, d[2].axis};
-  };
-
-  State state;
-  state.rootPosition = pose->rootPosition;
-  state.rootRotation = pose->rootOrientation.normalized().toRotationMatrix();
-  state.angles = pose->dofValues;
-  state.ballRotation.assign(n, Eigen::Matrix3d::Identity());
-  // Root articulation DOFs are held at rest.
-  for (size_t k = 0; k < skeleton_.articulation(0).dofs.size(); ++k) {
-    state.angles[k] = skeleton_.articulation(0).dofs[k].restValue;
+    return {d[0].axis, d[1].axis, d[2].axis};
   }
-  for (int i = 0; i < n; ++i) {
-    if (!ballJoint_[i]) continue;
-    const auto axes = axesOf(i);
-    const double* q = &state.angles[dofOffset_[i]];
-    state.ballRotation[i] = composeAngles(axes[0], axes[1], axes[2], Eigen::Vector3d(q[0], q[1], q[2]));
-  }
-  // Prior and rest rotations of ball joints.
-  std::vector<Eigen::Matrix3d> priorBall(n), restBall(n);
-  Eigen::Matrix3d priorRoot = Eigen::Matrix3d::Identity();
-  for (int i = 0; i < n; ++i) {
-    if (!ballJoint_[i]) continue;
-    const auto axes = axesOf(i);
-    const auto& d = skeleton_.articulation(i).dofs;
-    restBall[i] = composeAngles(axes[0], axes[1], axes[2],
-                                Eigen::Vector3d(d[0].restValue, d[1].restValue, d[2].restValue));
-    if (prior) {
-      const double* q = &prior->dofValues[dofOffset_[i]];
-      priorBall[i] = composeAngles(axes[0], axes[1], axes[2], Eigen::Vector3d(q[0], q[1], q[2]));
-    }
-  }
-  if (prior) priorRoot = prior->rootOrientation.normalized().toRotationMatrix();
-
-  std::vector<Eigen::Isometry3d> world(n);
-  // World axis of each free parameter and the joint it rotates about.
-  std::vector<Eigen::Vector3d> parameterAxis(m);
-  std::vector<int> parameterJoint(m, -1);
-
-  auto kinematics = [&](const State& s, bool withAxes) {
-    for (int i = 0; i < n; ++i) {
-      const Articulation& a = skeleton_.articulation(i);
-      Eigen::Isometry3d parent = Eigen::Isometry3d::Identity();
-      if (a.parent < 0) {
-        parent.translation() = s.rootPosition;
-        parent.linear() = s.rootRotation;
-      } else {
-        parent = world[a.parent];
-      }
-      Eigen::Isometry3d local = Eigen::Isometry3d::Identity();
-      local.translation() = a.lengthScale * a.restTranslation;
-      Eigen::Matrix3d rotation = parent.linear() * a.restRotation.toRotationMatrix();
-      const int t = tangentOffset_[i];
-      if (ballJoint_[i]) {
-        rotation = rotation * s.ballRotation[i];
-        if (withAxes) {
-          for (int k = 0; k < 3; ++k) {
-            parameterAxis[t + k] = rotation.col(k);
-            parameterJoint[t + k] = i;
-          }
-        }
-      } else {
-        for (size_t k = 0; k < a.dofs.size(); ++k) {
-          if (withAxes && t >= 0) {
-            parameterAxis[t + k] = rotation * a.dofs[k].axis;
-            parameterJoint[t + k] = i;
-          }
-          rotation = rotation * Eigen::AngleAxisd(s.angles[dofOffset_[i] + k], a.dofs[k].axis)
-                                    .toRotationMatrix();
-        }
-      }
-      world[i].translation() = parent * local.translation();
-      world[i].linear() = rotation;
-    }
-  };
-
+  // Forward kinematics of `s` into world_; with `withAxes`, each free parameter's world axis
+  // too.
+  void kinematics(const State& s, bool withAxes);
   // Lab position of target k's model point for the current kinematics: a sliding target's
   // point nearest its observation. Linearising about that point (held fixed in the segment
   // frame) majorises the distance to the circle or sphere; each step is accepted only when it
   // lowers the cost.
-  auto modelPoint = [&](size_t k) -> Eigen::Vector3d {
-    const PointTarget& target = targets_[k];
-    const Eigen::Isometry3d& frame = world[target.segment];
-    if (target.model == TargetModel::kFixed) return frame * target.local;
-    return frame * target.nearestPoint(frame.inverse() * observed[k]);
-  };
-  const double huber = settings_.huberMm;
+  Eigen::Vector3d modelPoint(size_t k) const;
   // Cost of a state: robust data term + priors (evaluated after kinematics()).
-  auto cost = [&](const State& s) {
-    double total = 0.0;
-    for (size_t k = 0; k < targets_.size(); ++k) {
-      if (!seen[k]) continue;
-      const PointTarget& target = targets_[k];
-      const double d = target.weight * (observed[k] - modelPoint(k)).norm();
-      total += (huber > 0.0 && d > huber) ? 2.0 * huber * d - huber * huber : d * d;
+  double cost(const State& s) const;
+  void applyStep(const State& from, const Eigen::VectorXd& step, State* to) const;
+  // The normal equations at state_ (after kinematics(state_, true)): the targets', then the
+  // priors'.
+  void formNormalEquations();
+  void addTarget(size_t k);
+  void addPriors();
+  // Levenberg-Marquardt: retries with more damping until the cost decreases (at most 8 times).
+  // Whether it did; `step` is the last step tried.
+  bool dampedStep(Eigen::VectorXd* step);
+
+  const PoseSolver& solver_;
+  const SkeletonTemplate& skeleton_;
+  const PoseSolverSettings& settings_;
+  const Eigen::Vector3d* observed_;
+  const std::uint8_t* seen_;
+  const Pose* prior_;
+  const int n_, m_;
+  const double lp_, lr_;  // the prior's and the rest's squared weights
+
+  State state_, candidate_;
+  double currentCost_ = 0.0;
+  double lambda_ = 1e-3;
+  // Prior and rest rotations of ball joints.
+  std::vector<Eigen::Matrix3d> priorBall_, restBall_;
+  Eigen::Matrix3d priorRoot_ = Eigen::Matrix3d::Identity();
+  std::vector<Eigen::Isometry3d> world_;
+  // World axis of each free parameter.
+  std::vector<Eigen::Vector3d> parameterAxis_;
+
+  Eigen::MatrixXd hessian_;
+  Eigen::VectorXd gradient_;
+  Eigen::Matrix<double, 3, Eigen::Dynamic> compact_;
+  Eigen::MatrixXd damped_;
+  std::vector<int> columns_;
+};
+
+PoseSolver::Solve::Solve(const PoseSolver& solver, const Eigen::Vector3d* observed,
+                         const std::uint8_t* seen, const Pose& start, const Pose* prior)
+    : solver_(solver),
+      skeleton_(solver.skeleton_),
+      settings_(solver.settings_),
+      observed_(observed),
+      seen_(seen),
+      prior_(prior),
+      n_(solver.skeleton_.articulationCount()),
+      m_(solver.tangentSize_),
+      lp_(settings_.priorWeight * settings_.priorWeight),
+      lr_(settings_.restWeight * settings_.restWeight),
+      priorBall_(n_),
+      restBall_(n_),
+      world_(n_),
+      parameterAxis_(m_),
+      hessian_(m_, m_),
+      gradient_(m_),
+      compact_(3, m_),
+      damped_(m_, m_) {
+  state_.rootPosition = start.rootPosition;
+  state_.rootRotation = start.rootOrientation.normalized().toRotationMatrix();
+  state_.angles = start.dofValues;
+  state_.ballRotation.assign(n_, Eigen::Matrix3d::Identity());
+  // Root articulation DOFs are held at rest.
+  for (size_t k = 0; k < skeleton_.articulation(0).dofs.size(); ++k) {
+    state_.angles[k] = skeleton_.articulation(0).dofs[k].restValue;
+  }
+  for (int i = 0; i < n_; ++i) {
+    if (!solver_.ballJoint_[i]) continue;
+    const auto axes = axesOf(i);
+    const double* q = &state_.angles[solver_.dofOffset_[i]];
+    state_.ballRotation[i] =
+        composeAngles(axes[0], axes[1], axes[2], Eigen::Vector3d(q[0], q[1], q[2]));
+  }
+  for (int i = 0; i < n_; ++i) {
+    if (!solver_.ballJoint_[i]) continue;
+    const auto axes = axesOf(i);
+    const auto& d = skeleton_.articulation(i).dofs;
+    restBall_[i] = composeAngles(axes[0], axes[1], axes[2],
+                                 Eigen::Vector3d(d[0].restValue, d[1].restValue, d[2].restValue));
+    if (prior_) {
+      const double* q = &prior_->dofValues[solver_.dofOffset_[i]];
+      priorBall_[i] = composeAngles(axes[0], axes[1], axes[2], Eigen::Vector3d(q[0], q[1], q[2]));
     }
-    const double lp = settings_.priorWeight * settings_.priorWeight;
-    const double lr = settings_.restWeight * settings_.restWeight;
-    if (prior && lp > 0) {
-      total += lp * (s.rootPosition - prior->rootPosition).squaredNorm();
-      total += lp * kRootLeverSquared * logMap(s.rootRotation * priorRoot.transpose()).squaredNorm();
+  }
+  if (prior_) priorRoot_ = prior_->rootOrientation.normalized().toRotationMatrix();
+  candidate_ = state_;
+  columns_.reserve(m_);
+}
+
+void PoseSolver::Solve::kinematics(const State& s, bool withAxes) {
+  for (int i = 0; i < n_; ++i) {
+    const Articulation& a = skeleton_.articulation(i);
+    Eigen::Isometry3d parent = Eigen::Isometry3d::Identity();
+    if (a.parent < 0) {
+      parent.translation() = s.rootPosition;
+      parent.linear() = s.rootRotation;
+    } else {
+      parent = world_[a.parent];
     }
-    for (int i = 0; i < n; ++i) {
-      if (tangentOffset_[i] < 0) continue;
-      if (ballJoint_[i]) {
-        if (prior && lp > 0) total += lp * logMap(priorBall[i].transpose() * s.ballRotation[i]).squaredNorm();
-        total += lr * logMap(restBall[i].transpose() * s.ballRotation[i]).squaredNorm();
-      } else {
-        const auto& dofs = skeleton_.articulation(i).dofs;
-        for (size_t k = 0; k < dofs.size(); ++k) {
-          const double q = s.angles[dofOffset_[i] + k];
-          if (prior && lp > 0) {
-            const double dq = q - prior->dofValues[dofOffset_[i] + k];
-            total += lp * dq * dq;
-          }
-          total += lr * (q - dofs[k].restValue) * (q - dofs[k].restValue);
-        }
+    Eigen::Isometry3d local = Eigen::Isometry3d::Identity();
+    local.translation() = a.lengthScale * a.restTranslation;
+    Eigen::Matrix3d rotation = parent.linear() * a.restRotation.toRotationMatrix();
+    const int t = solver_.tangentOffset_[i];
+    if (solver_.ballJoint_[i]) {
+      rotation = rotation * s.ballRotation[i];
+      if (withAxes) {
+        for (int k = 0; k < 3; ++k) parameterAxis_[t + k] = rotation.col(k);
+      }
+    } else {
+      for (size_t k = 0; k < a.dofs.size(); ++k) {
+        if (withAxes && t >= 0) parameterAxis_[t + k] = rotation * a.dofs[k].axis;
+        rotation = rotation * Eigen::AngleAxisd(s.angles[solver_.dofOffset_[i] + k], a.dofs[k].axis)
+                                  .toRotationMatrix();
       }
     }
-    return total;
-  };
+    world_[i].translation() = parent * local.translation();
+    world_[i].linear() = rotation;
+  }
+}
 
-  auto applyStep = [&](const State& from, const Eigen::VectorXd& step, State* result) {
-    State& to = *result;
-    to = from;
-    to.rootPosition += step.segment<3>(0);
-    to.rootRotation = expMap(step.segment<3>(3)) * from.rootRotation;
-    for (int i = 0; i < n; ++i) {
-      const int t = tangentOffset_[i];
-      if (t < 0) continue;
-      if (ballJoint_[i]) {
-        to.ballRotation[i] = from.ballRotation[i] * expMap(step.segment<3>(t));
-      } else {
-        const auto& dofs = skeleton_.articulation(i).dofs;
-        for (size_t k = 0; k < dofs.size(); ++k) {
-          double& q = to.angles[dofOffset_[i] + k];
-          q += step[t + static_cast<int>(k)];
-          if (settings_.respectLimits) q = std::clamp(q, dofs[k].lowerLimit, dofs[k].upperLimit);
+Eigen::Vector3d PoseSolver::Solve::modelPoint(size_t k) const {
+  const PointTarget& target = solver_.targets_[k];
+  const Eigen::Isometry3d& frame = world_[target.segment];
+  if (target.model == TargetModel::kFixed) return frame * target.local;
+  return frame * target.nearestPoint(frame.inverse() * observed_[k]);
+}
+
+double PoseSolver::Solve::cost(const State& s) const {
+  const double huber = settings_.huberMm;
+  double total = 0.0;
+  for (size_t k = 0; k < solver_.targets_.size(); ++k) {
+    if (!seen_[k]) continue;
+    const PointTarget& target = solver_.targets_[k];
+    const double d = target.weight * (observed_[k] - modelPoint(k)).norm();
+    total += (huber > 0.0 && d > huber) ? 2.0 * huber * d - huber * huber : d * d;
+  }
+  if (prior_ && lp_ > 0) {
+    total += lp_ * (s.rootPosition - prior_->rootPosition).squaredNorm();
+    total += lp_ * kRootLeverSquared * logMap(s.rootRotation * priorRoot_.transpose()).squaredNorm();
+  }
+  for (int i = 0; i < n_; ++i) {
+    if (solver_.tangentOffset_[i] < 0) continue;
+    if (solver_.ballJoint_[i]) {
+      if (prior_ && lp_ > 0) {
+        total += lp_ * logMap(priorBall_[i].transpose() * s.ballRotation[i]).squaredNorm();
+      }
+      total += lr_ * logMap(restBall_[i].transpose() * s.ballRotation[i]).squaredNorm();
+    } else {
+      const auto& dofs = skeleton_.articulation(i).dofs;
+      for (size_t k = 0; k < dofs.size(); ++k) {
+        const double q = s.angles[solver_.dofOffset_[i] + k];
+        if (prior_ && lp_ > 0) {
+          const double dq = q - prior_->dofValues[solver_.dofOffset_[i] + k];
+          total += lp_ * dq * dq;
         }
+        total += lr_ * (q - dofs[k].restValue) * (q - dofs[k].restValue);
       }
     }
-  };
+  }
+  return total;
+}
 
-  Eigen::MatrixXd hessian(m, m);
-  Eigen::VectorXd gradient(m);
-  Eigen::Matrix<double, 3, Eigen::Dynamic> compact(3, m);
-  Eigen::MatrixXd damped(m, m);
-  State candidate = state;
-  std::vector<int> columns;
-  columns.reserve(m);
-  double lambda = 1e-3;
+void PoseSolver::Solve::applyStep(const State& from, const Eigen::VectorXd& step,
+                                  State* result) const {
+  State& to = *result;
+  to = from;
+  to.rootPosition += step.segment<3>(0);
+  to.rootRotation = expMap(step.segment<3>(3)) * from.rootRotation;
+  for (int i = 0; i < n_; ++i) {
+    const int t = solver_.tangentOffset_[i];
+    if (t < 0) continue;
+    if (solver_.ballJoint_[i]) {
+      to.ballRotation[i] = from.ballRotation[i] * expMap(step.segment<3>(t));
+    } else {
+      const auto& dofs = skeleton_.articulation(i).dofs;
+      for (size_t k = 0; k < dofs.size(); ++k) {
+        double& q = to.angles[solver_.dofOffset_[i] + k];
+        q += step[t + static_cast<int>(k)];
+        if (settings_.respectLimits) q = std::clamp(q, dofs[k].lowerLimit, dofs[k].upperLimit);
+      }
+    }
+  }
+}
 
-  kinematics(state, true);
-  double currentCost = cost(state);
+void PoseSolver::Solve::addTarget(size_t k) {
+  const PointTarget& target = solver_.targets_[k];
+  const Eigen::Vector3d p = modelPoint(k);
+  const Eigen::Vector3d r = target.weight * (observed_[k] - p);
+  const double w = huberWeight(r.norm(), settings_.huberMm);
+  // Columns touched: root (0..5) and the parameters of the target's ancestors, gathered in a
+  // compact block then scattered into the normal equations.
+  columns_.clear();
+  int count = 0;
+  for (int c = 0; c < 3; ++c) {
+    compact_.col(count++) = Eigen::Vector3d::Unit(c);
+    columns_.push_back(c);
+  }
+  const Eigen::Vector3d fromRoot = p - state_.rootPosition;
+  for (int c = 0; c < 3; ++c) {
+    compact_.col(count++) = Eigen::Vector3d::Unit(c).cross(fromRoot);
+    columns_.push_back(3 + c);
+  }
+  for (int j : solver_.ancestors_[target.segment]) {
+    const int t = solver_.tangentOffset_[j];
+    if (t < 0) continue;
+    const int size =
+        solver_.ballJoint_[j] ? 3 : static_cast<int>(skeleton_.articulation(j).dofs.size());
+    const Eigen::Vector3d arm = p - world_[j].translation();
+    for (int c = 0; c < size; ++c) {
+      compact_.col(count++) = parameterAxis_[t + c].cross(arm);
+      columns_.push_back(t + c);
+    }
+  }
+  // On a circle, the distance does not change to first order as the nearest point slides along
+  // the circle's tangent u (the angle is free per frame): the Gauss-Newton Jacobian of the
+  // distance is the point's with its component along u taken out, (I - u u^T) J. Without it
+  // every step also turns the segment to drag the point along the circle, and the solve
+  // converges several times more slowly.
+  if (target.model == TargetModel::kCircle) {
+    const Eigen::Isometry3d& frame = world_[target.segment];
+    const Eigen::Vector3d radial = frame.inverse() * p - target.local;
+    const Eigen::Vector3d tangent = frame.linear() * target.axis.cross(radial);
+    if (tangent.norm() > 1e-9) {
+      const Eigen::Vector3d u = tangent.normalized();
+      for (int a = 0; a < count; ++a) compact_.col(a) -= u * u.dot(compact_.col(a));
+    }
+  }
+  // Only the lower triangle of the normal equations is formed (the Cholesky reads no more);
+  // with three rows per target, dot products beat a general matrix product.
+  const double ww = w * target.weight * target.weight;
+  const double wr = w * target.weight;
+  for (int a = 0; a < count; ++a) {
+    const Eigen::Vector3d ca = compact_.col(a);
+    const int ia = columns_[a];
+    gradient_[ia] += wr * ca.dot(r);
+    for (int b = a; b < count; ++b) {
+      const int ib = columns_[b];
+      const double v = ww * ca.dot(compact_.col(b));
+      if (ia >= ib) {
+        hessian_(ia, ib) += v;
+      } else {
+        hessian_(ib, ia) += v;
+      }
+    }
+  }
+}
+
+// Priors: residual lambda * (x - x0) with unit Jacobian in the tangent.
+void PoseSolver::Solve::addPriors() {
+  if (prior_ && lp_ > 0) {
+    for (int c = 0; c < 3; ++c) hessian_(c, c) += lp_;
+    gradient_.segment<3>(0) -= lp_ * (state_.rootPosition - prior_->rootPosition);
+    for (int c = 0; c < 3; ++c) hessian_(3 + c, 3 + c) += lp_ * kRootLeverSquared;
+    gradient_.segment<3>(3) -=
+        lp_ * kRootLeverSquared * logMap(state_.rootRotation * priorRoot_.transpose());
+  }
+  for (int i = 0; i < n_; ++i) {
+    const int t = solver_.tangentOffset_[i];
+    if (t < 0) continue;
+    if (solver_.ballJoint_[i]) {
+      for (int c = 0; c < 3; ++c) hessian_(t + c, t + c) += lr_ + (prior_ ? lp_ : 0.0);
+      gradient_.segment<3>(t) -= lr_ * logMap(restBall_[i].transpose() * state_.ballRotation[i]);
+      if (prior_ && lp_ > 0) {
+        gradient_.segment<3>(t) -=
+            lp_ * logMap(priorBall_[i].transpose() * state_.ballRotation[i]);
+      }
+    } else {
+      const auto& dofs = skeleton_.articulation(i).dofs;
+      for (size_t k = 0; k < dofs.size(); ++k) {
+        const int c = t + static_cast<int>(k);
+        const double q = state_.angles[solver_.dofOffset_[i] + k];
+        hessian_(c, c) += lr_ + (prior_ ? lp_ : 0.0);
+        gradient_[c] -= lr_ * (q - dofs[k].restValue);
+        if (prior_ && lp_ > 0) gradient_[c] -= lp_ * (q - prior_->dofValues[solver_.dofOffset_[i] + k]);
+      }
+    }
+  }
+}
+
+void PoseSolver::Solve::formNormalEquations() {
+  hessian_.setZero();
+  gradient_.setZero();
+  for (size_t k = 0; k < solver_.targets_.size(); ++k) {
+    if (seen_[k]) addTarget(k);
+  }
+  addPriors();
+}
+
+bool PoseSolver::Solve::dampedStep(Eigen::VectorXd* step) {
+  for (int attempt = 0; attempt < 8; ++attempt) {
+    damped_ = hessian_;
+    for (int c = 0; c < m_; ++c) damped_(c, c) += lambda_ * (hessian_(c, c) + 1e-6);
+    if (!solveCholesky(&damped_, gradient_, step)) {
+      lambda_ *= 10;
+      continue;
+    }
+    applyStep(state_, *step, &candidate_);
+    kinematics(candidate_, false);
+    const double candidateCost = cost(candidate_);
+    if (candidateCost <= currentCost_) {
+      state_ = candidate_;
+      currentCost_ = candidateCost;
+      lambda_ = std::max(lambda_ * 0.3, 1e-7);
+      return true;
+    }
+    lambda_ *= 10;
+  }
+  return false;
+}
+
+PoseFitReport PoseSolver::Solve::run() {
+  PoseFitReport report;
+  kinematics(state_, true);
+  currentCost_ = cost(state_);
+  Eigen::VectorXd step;
   for (int iteration = 0; iteration < settings_.maxIterations; ++iteration) {
     report.iterations = iteration + 1;
-    hessian.setZero();
-    gradient.setZero();
-    for (size_t k = 0; k < targets_.size(); ++k) {
-      if (!seen[k]) continue;
-      const PointTarget& target = targets_[k];
-      const Eigen::Vector3d p = modelPoint(k);
-      const Eigen::Vector3d r = target.weight * (observed[k] - p);
-      const double w = huberWeight(r.norm(), huber);
-      // Columns touched: root (0..5) and the parameters of the target's ancestors, gathered in
-      // a compact block then scattered into the normal equations.
-      columns.clear();
-      int count = 0;
-      for (int c = 0; c < 3; ++c) {
-        compact.col(count++) = Eigen::Vector3d::Unit(c);
-        columns.push_back(c);
-      }
-      const Eigen::Vector3d fromRoot = p - state.rootPosition;
-      for (int c = 0; c < 3; ++c) {
-        compact.col(count++) = Eigen::Vector3d::Unit(c).cross(fromRoot);
-        columns.push_back(3 + c);
-      }
-      for (int j : ancestors_[target.segment]) {
-        const int t = tangentOffset_[j];
-        if (t < 0) continue;
-        const int size = ballJoint_[j] ? 3 : static_cast<int>(skeleton_.articulation(j).dofs.size());
-        const Eigen::Vector3d arm = p - world[j].translation();
-        for (int c = 0; c < size; ++c) {
-          compact.col(count++) = parameterAxis[t + c].cross(arm);
-          columns.push_back(t + c);
-        }
-      }
-      // On a circle, the distance does not change to first order as the nearest point slides
-      // along the circle's tangent u (the angle is free per frame): the Gauss-Newton Jacobian of
-      // the distance is the point's with its component along u taken out, (I - u u^T) J. Without
-      // it every step also turns the segment to drag the point along the circle, and the solve
-      // converges several times more slowly.
-      if (target.model == TargetModel::kCircle) {
-        const Eigen::Isometry3d& frame = world[target.segment];
-        const Eigen::Vector3d radial = frame.inverse() * p - target.local;
-        const Eigen::Vector3d tangent = frame.linear() * target.axis.cross(radial);
-        if (tangent.norm() > 1e-9) {
-          const Eigen::Vector3d u = tangent.normalized();
-          for (int a = 0; a < count; ++a) compact.col(a) -= u * u.dot(compact.col(a));
-        }
-      }
-      // Only the lower triangle of the normal equations is formed (the Cholesky reads no more);
-      // with three rows per target, dot products beat a general matrix product.
-      const double ww = w * target.weight * target.weight;
-      const double wr = w * target.weight;
-      for (int a = 0; a < count; ++a) {
-        const Eigen::Vector3d ca = compact.col(a);
-        const int ia = columns[a];
-        gradient[ia] += wr * ca.dot(r);
-        for (int b = a; b < count; ++b) {
-          const int ib = columns[b];
-          const double v = ww * ca.dot(compact.col(b));
-          if (ia >= ib) {
-            hessian(ia, ib) += v;
-          } else {
-            hessian(ib, ia) += v;
-          }
-        }
-      }
-    }
-    // Priors: residual lambda * (x - x0) with unit Jacobian in the tangent.
-    const double lp = settings_.priorWeight * settings_.priorWeight;
-    const double lr = settings_.restWeight * settings_.restWeight;
-    if (prior && lp > 0) {
-      for (int c = 0; c < 3; ++c) hessian(c, c) += lp;
-      gradient.segment<3>(0) -= lp * (state.rootPosition - prior->rootPosition);
-      for (int c = 0; c < 3; ++c) hessian(3 + c, 3 + c) += lp * kRootLeverSquared;
-      gradient.segment<3>(3) -= lp * kRootLeverSquared * logMap(state.rootRotation * priorRoot.transpose());
-    }
-    for (int i = 0; i < n; ++i) {
-      const int t = tangentOffset_[i];
-      if (t < 0) continue;
-      if (ballJoint_[i]) {
-        for (int c = 0; c < 3; ++c) hessian(t + c, t + c) += lr + (prior ? lp : 0.0);
-        gradient.segment<3>(t) -= lr * logMap(restBall[i].transpose() * state.ballRotation[i]);
-        if (prior && lp > 0) {
-          gradient.segment<3>(t) -= lp * logMap(priorBall[i].transpose() * state.ballRotation[i]);
-        }
-      } else {
-        const auto& dofs = skeleton_.articulation(i).dofs;
-        for (size_t k = 0; k < dofs.size(); ++k) {
-          const int c = t + static_cast<int>(k);
-          const double q = state.angles[dofOffset_[i] + k];
-          hessian(c, c) += lr + (prior ? lp : 0.0);
-          gradient[c] -= lr * (q - dofs[k].restValue);
-          if (prior && lp > 0) gradient[c] -= lp * (q - prior->dofValues[dofOffset_[i] + k]);
-        }
-      }
-    }
-
-    // Levenberg-Marquardt: retry with more damping until the cost decreases.
-    bool improved = false;
-    const double costBefore = currentCost;
-    Eigen::VectorXd step;
-    for (int attempt = 0; attempt < 8 && !improved; ++attempt) {
-      damped = hessian;
-      for (int c = 0; c < m; ++c) damped(c, c) += lambda * (hessian(c, c) + 1e-6);
-      if (!solveCholesky(&damped, gradient, &step)) {
-        lambda *= 10;
-        continue;
-      }
-      applyStep(state, step, &candidate);
-      kinematics(candidate, false);
-      const double candidateCost = cost(candidate);
-      if (candidateCost <= currentCost) {
-        state = candidate;
-        currentCost = candidateCost;
-        improved = true;
-        lambda = std::max(lambda * 0.3, 1e-7);
-      } else {
-        lambda *= 10;
-      }
-    }
-    kinematics(state, true);
+    formNormalEquations();
+    const double costBefore = currentCost_;
+    const bool improved = dampedStep(&step);
+    kinematics(state_, true);
     if (!improved || step.lpNorm<Eigen::Infinity>() < settings_.stepTolerance ||
-        costBefore - currentCost <= settings_.costTolerance * costBefore) {
+        costBefore - currentCost_ <= settings_.costTolerance * costBefore) {
       report.converged = true;
       break;
     }
   }
+  return report;
+}
 
+void PoseSolver::Solve::finish(Pose* pose, PoseFitReport* report) const {
   // Back to the template's DOF values.
-  pose->rootPosition = state.rootPosition;
-  pose->rootOrientation = Eigen::Quaterniond(state.rootRotation).normalized();
-  for (int i = 0; i < n; ++i) {
-    if (!ballJoint_[i]) continue;
+  pose->rootPosition = state_.rootPosition;
+  pose->rootOrientation = Eigen::Quaterniond(state_.rootRotation).normalized();
+  std::vector<double> angles = state_.angles;
+  for (int i = 0; i < n_; ++i) {
+    if (!solver_.ballJoint_[i]) continue;
     const auto axes = axesOf(i);
-    double* q = &state.angles[dofOffset_[i]];
-    const Eigen::Vector3d hint(pose->dofValues[dofOffset_[i]], pose->dofValues[dofOffset_[i] + 1],
-                               pose->dofValues[dofOffset_[i] + 2]);
-    const Eigen::Vector3d angles =
-        decomposeRotation(state.ballRotation[i], axes[0], axes[1], axes[2], &hint);
-    q[0] = angles[0];
-    q[1] = angles[1];
-    q[2] = angles[2];
+    double* q = &angles[solver_.dofOffset_[i]];
+    const int o = solver_.dofOffset_[i];
+    const Eigen::Vector3d hint(pose->dofValues[o], pose->dofValues[o + 1], pose->dofValues[o + 2]);
+    const Eigen::Vector3d decomposed =
+        decomposeRotation(state_.ballRotation[i], axes[0], axes[1], axes[2], &hint);
+    q[0] = decomposed[0];
+    q[1] = decomposed[1];
+    q[2] = decomposed[2];
   }
-  pose->dofValues = state.angles;
+  pose->dofValues = angles;
 
   double sum = 0.0;
-  for (size_t k = 0; k < targets_.size(); ++k) {
-    if (!seen[k]) continue;
-    sum += (observed[k] - modelPoint(k)).squaredNorm();
-    ++report.seenTargets;
+  for (size_t k = 0; k < solver_.targets_.size(); ++k) {
+    if (!seen_[k]) continue;
+    sum += (observed_[k] - modelPoint(k)).squaredNorm();
+    ++report->seenTargets;
   }
-  report.rmsMm = report.seenTargets ? std::sqrt(sum / report.seenTargets) : 0.0;
+  report->rmsMm = report->seenTargets ? std::sqrt(sum / report->seenTargets) : 0.0;
+}
+
+PoseFitReport PoseSolver::solve(const Eigen::Vector3d* observed, const std::uint8_t* seen,
+                                Pose* pose, const Pose* prior) const {
+  if (static_cast<int>(pose->dofValues.size()) != skeleton_.dofCount()) {
+    pose->dofValues = skeleton_.restDofValues();
+  }
+  Solve solve(*this, observed, seen, *pose, prior);
+  PoseFitReport report = solve.run();
+  solve.finish(pose, &report);
   return report;
 }
 

@@ -129,6 +129,8 @@ class PoseSolver {
   void predict(const Pose& pose, std::vector<Eigen::Vector3d>* positions) const;
 
  private:
+  class Solve;  // one frame's solve (PoseSolver.cpp)
+
   const SkeletonTemplate& skeleton_;
   std::vector<PointTarget> targets_;
   PoseSolverSettings settings_;
