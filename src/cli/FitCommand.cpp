@@ -493,6 +493,192 @@ std::string summaryLine(const GlobalResult* global, int frames, double residual,
   return line + out + "\n";
 }
 
+// An exit of the fit before it could run, its message already printed.
+struct FitStopped {
+  int code;
+};
+
+// The trial a fit without one on its command line takes from its project: the project's gym,
+// checked against the file on disk.
+std::string projectGymTrial(const FitOptions& options, const Project& project, bool haveProject) {
+  if (!project.gym) {
+    printError(options.project + (haveProject ? ": the project has no gym trial; give one"
+                                              : ": no such project; give a trial to start it"));
+    throw FitStopped{kExitBadInput};
+  }
+  const TrialCheck check =
+      checkTrial(kGymTrialId, *project.gym, std::filesystem::path(options.project).parent_path());
+  if (check.status == TrialStatus::kMissing || check.status == TrialStatus::kMoved) {
+    printError(options.project + ": " + check.message);
+    throw FitStopped{kExitBadInput};
+  }
+  if (check.status == TrialStatus::kChanged) {
+    std::cerr << "skelfit: warning: " << options.project << ": " << check.message << "\n";
+  }
+  return project.gym->path.string();
+}
+
+// The template and marker set a fit uses, as the project records them, and the Vicon subject
+// given as either (its structure is also the one --vsk writes).
+struct FitResources {
+  std::optional<ViconSubject> subject;
+  ProjectResource<SkeletonTemplate> templateRecord;
+  ProjectResource<MarkerSet> markerSetRecord;
+};
+
+// The command line's template and marker set, else the project's. `context` names the file
+// being read, for an error's message.
+FitResources fitResources(const FitOptions& options, const Project& project,
+                          std::string* context) {
+  FitResources resources;
+  *context = options.templateName;
+  const bool viconTemplateGiven =
+      options.templateGiven && isViconSubjectPath(options.templateName);
+  const bool viconMarkerSetGiven = options.markerSetGiven && isViconSubjectPath(options.markerSet);
+  if (viconTemplateGiven) resources.subject = readViconSubject(options.templateName);
+  resources.templateRecord =
+      (project.skeletonTemplate && !options.templateGiven) ? *project.skeletonTemplate
+      : viconTemplateGiven ? viconTemplateResource(*resources.subject, options.templateName)
+                           : templateResource(options.templateName);
+  const SkeletonTemplate& skeleton = resources.templateRecord.value;
+  *context = options.markerSet;
+  std::optional<ViconSubject> markerSubject;
+  if (viconMarkerSetGiven) markerSubject = readViconSubject(options.markerSet);
+  if (!resources.subject && markerSubject) resources.subject = markerSubject;
+  resources.markerSetRecord =
+      (project.markerSet && !options.markerSetGiven) ? *project.markerSet
+      : viconMarkerSetGiven ? viconMarkerSetResource(*markerSubject, skeleton, options.markerSet)
+                            : markerSetResource(options.markerSet);
+  return resources;
+}
+
+// Stops the fit of a trial with no marker data or none the marker set names (a bundled set may
+// name them: a trial given a marker-set file of another lab). The number of markers it names.
+int checkMarkersMatch(const FitOptions& options, const MarkerTrial& recorded,
+                      const MarkerSet& markerSet) {
+  if (recorded.frameCount() == 0 || recorded.markerCount() == 0) {
+    printError(options.trial + ": the trial has no marker data");
+    throw FitStopped{kExitBadInput};
+  }
+  const int matched = markerSet.match(recorded.labels()).matchedCount();
+  if (matched == 0) {
+    std::string hint;
+    const std::optional<MarkerSetFit> best = bestBundledMarkerSet(recorded.labels());
+    if (best && best->namesTheTrial()) {  // one shared "Sternum" is no advice
+      hint = "; marker set '" + best->name + "' names " + std::to_string(best->matched) +
+             " of them: give --markerset " + best->name;
+    }
+    printError(options.trial + ": no marker label matches marker set '" + markerSet.name() + "'" +
+               hint);
+    throw FitStopped{kExitBadInput};
+  }
+  return matched;
+}
+
+// The default marker set on a trial labelled for another (kineticstoolkit's Plug-in Gait tennis
+// serve: cmu41 names 32 of its 39 markers and leaves the pelvis's four, RBAK and RTIB on no
+// segment), or a trial with its subject's Vicon calibration beside it: the advice, which the
+// fit says on stderr and in the report and then goes on as asked.
+std::optional<std::string> markerSetAdvice(const FitOptions& options, const MarkerTrial& recorded,
+                                           const MarkerSet& markerSet, int matched) {
+  const MarkerMatch match = markerSet.match(recorded.labels());
+  if (const std::optional<std::filesystem::path> vsk =
+          viconSubjectFileBeside(options.trial, match.subject)) {
+    // Vicon keeps a subject's calibration beside its trials, named after the subject that
+    // prefixes the labels (Nick01.vsk for "Nick01:LFHD"): its markers are the trial's.
+    return options.trial + ": its subject's Vicon calibration " + vsk->string() +
+           " is beside it; give --markerset " + vsk->string() + " to fit with its markers";
+  }
+  const std::optional<MarkerSetFit> best = bestBundledMarkerSet(recorded.labels());
+  if (best && best->name != markerSet.name() && best->matched > matched && best->namesTheTrial()) {
+    return options.trial + ": its labels match marker set '" + best->name + "' (" +
+           std::to_string(best->matched) + " of its " + std::to_string(best->entries) +
+           " markers) better than the default '" + markerSet.name() + "' (" +
+           std::to_string(matched) + " of " + std::to_string(markerSet.entries().size()) +
+           "); give --markerset " + best->name;
+  }
+  return std::nullopt;
+}
+
+// The local stage's settings: the project's, with the command line's symmetry, extras and
+// threads.
+LocalSettings localSettingsFor(const FitOptions& options, const Project& project) {
+  LocalSettings settings;
+  if (!project.solver.local.empty()) {
+    settings = localSettingsFromProject(project.solver.local, options.project);
+  }
+  settings.adjustment.symmetric = options.symmetric || settings.adjustment.symmetric;
+  if (options.fitExtras) settings.fitExtras = *options.fitExtras;
+  settings.adjustment.threads =
+      options.threads > 0
+          ? std::min(options.threads, 64)
+          : static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 64u));
+  return settings;
+}
+
+// The global stage's settings: the project's, with what the command line gives.
+GlobalSettings globalSettingsFor(const FitOptions& options, const Project& project) {
+  GlobalSettings settings;
+  if (!project.solver.global.empty()) {
+    settings = globalSettingsFromProject(project.solver.global, options.project);
+  }
+  settings.symmetric = options.symmetric;
+  if (options.smoothness) settings.smoothnessWeight = *options.smoothness;
+  if (options.huberMm) settings.huberMm = *options.huberMm;
+  if (options.jointLimits) settings.jointLimits = true;
+  if (options.freeOffsets) settings.freeOffsets = *options.freeOffsets;
+  if (options.slidingMarkers) settings.slidingMarkers = *options.slidingMarkers;
+  if (options.threads > 0) settings.threads = options.threads;
+  return settings;
+}
+
+// The envelope over the fitted skeleton and markers: a rest-pose mesh, or with .glb the rigged
+// envelope with the skeleton and the solved motion; its size and time in the report.
+void writeEnvelope(const FitOptions& options, const MarkerTrial& trial, const GlobalResult& global,
+                   LabUpAxis labUp, nlohmann::ordered_json* report) {
+  const envelope::Envelope skin = envelope::buildEnvelope(global.skeleton);
+  if (lowerExtension(options.envelope) == ".glb") {
+    envelope::writeGlb(skin, global.skeleton, global.poses, trial.rate(), options.envelope,
+                       labUp == LabUpAxis::kY ? envelope::LabUpAxis::kY : envelope::LabUpAxis::kZ);
+  } else {
+    envelope::writeMesh(skin, options.envelope);
+  }
+  const auto& t = skin.timings;
+  (*report)["timings"]["envelope"] = t.fit + t.sample + t.polygonise + t.process + t.skinning;
+  (*report)["envelope"] = {{"file", options.envelope},
+                           {"faces", static_cast<int>(skin.triangles.size())},
+                           {"vertices", static_cast<int>(skin.vertices.size())}};
+}
+
+// The global stage's outputs besides report.json: joints.csv, skeleton.bvh, fitted.c3d, and the
+// calibrated Vicon subject and the envelope when asked for.
+void writeGlobalOutputs(const FitOptions& options, const MarkerTrial& trial,
+                        const GlobalResult& global, const std::vector<GlobalMarker>& markers,
+                        const std::optional<ViconSubject>& subject,
+                        nlohmann::ordered_json* report, std::string* context) {
+  const std::filesystem::path out(options.out);
+  writeFileAtomically(out / "joints.csv", posedJointsCsv(trial, global));
+  BvhOptions bvh;
+  bvh.units = options.bvhUnits;
+  bvh.labUp = detectLabUp(global.poses, global.posed);
+  writeBvh(global.skeleton, global.poses, trial.rate(), bvh, out / "skeleton.bvh");
+  writeC3d(fittedTrial(trial, global, markers), out / "fitted.c3d");
+  if (!options.vsk.empty()) {
+    // The calibrated subject: the given subject's structure, else one built from the fit.
+    *context = options.vsk;
+    const std::string name = std::filesystem::path(options.trial).stem().string();
+    writeFileAtomically(options.vsk, subject ? viconSubjectWithFit(*subject, global.skeleton)
+                                             : viconSubjectFromSkeleton(global.skeleton, name));
+    (*report)["vsk"] = options.vsk;
+    *context = options.out;
+  }
+  if (!options.envelope.empty()) {
+    *context = options.envelope;
+    writeEnvelope(options, trial, global, bvh.labUp, report);
+    *context = options.out;
+  }
+}
+
 }  // namespace
 
 int runFit(const Arguments& arguments) {
@@ -514,48 +700,12 @@ int runFit(const Arguments& arguments) {
     Project project;
     const bool haveProject = !options.project.empty() && std::filesystem::exists(options.project);
     if (haveProject) project = loadProject(options.project);
-    if (options.trial.empty()) {
-      if (!project.gym) {
-        printError(options.project + (haveProject ? ": the project has no gym trial; give one"
-                                                  : ": no such project; give a trial to start it"));
-        return kExitBadInput;
-      }
-      const TrialCheck check =
-          checkTrial(kGymTrialId, *project.gym, std::filesystem::path(options.project).parent_path());
-      if (check.status == TrialStatus::kMissing || check.status == TrialStatus::kMoved) {
-        printError(options.project + ": " + check.message);
-        return kExitBadInput;
-      }
-      if (check.status == TrialStatus::kChanged) {
-        std::cerr << "skelfit: warning: " << options.project << ": " << check.message << "\n";
-      }
-      options.trial = project.gym->path.string();
-    }
+    if (options.trial.empty()) options.trial = projectGymTrial(options, project, haveProject);
     context = options.trial;
     const MarkerTrial recorded = readTrial(options.trial);
-    context = options.templateName;
-    // A Vicon subject given as template or marker set: its structure is also the one --vsk
-    // writes.
-    std::optional<ViconSubject> subject;
-    const bool viconTemplateGiven =
-        options.templateGiven && isViconSubjectPath(options.templateName);
-    const bool viconMarkerSetGiven =
-        options.markerSetGiven && isViconSubjectPath(options.markerSet);
-    if (viconTemplateGiven) subject = readViconSubject(options.templateName);
-    ProjectResource<SkeletonTemplate> templateRecord =
-        (project.skeletonTemplate && !options.templateGiven) ? *project.skeletonTemplate
-        : viconTemplateGiven ? viconTemplateResource(*subject, options.templateName)
-                             : templateResource(options.templateName);
-    const SkeletonTemplate& skeleton = templateRecord.value;
-    context = options.markerSet;
-    std::optional<ViconSubject> markerSubject;
-    if (viconMarkerSetGiven) markerSubject = readViconSubject(options.markerSet);
-    if (!subject && markerSubject) subject = markerSubject;
-    ProjectResource<MarkerSet> markerSetRecord =
-        (project.markerSet && !options.markerSetGiven) ? *project.markerSet
-        : viconMarkerSetGiven ? viconMarkerSetResource(*markerSubject, skeleton, options.markerSet)
-                              : markerSetResource(options.markerSet);
-    const MarkerSet& markerSet = markerSetRecord.value;
+    const FitResources resources = fitResources(options, project, &context);
+    const SkeletonTemplate& skeleton = resources.templateRecord.value;
+    const MarkerSet& markerSet = resources.markerSetRecord.value;
     options.templateName = skeleton.name();
     options.markerSet = markerSet.name();
     if (!markerSet.isCompatible(skeleton, &why)) {
@@ -563,64 +713,19 @@ int runFit(const Arguments& arguments) {
       return kExitBadInput;
     }
     context = options.trial;
-    if (recorded.frameCount() == 0 || recorded.markerCount() == 0) {
-      printError(options.trial + ": the trial has no marker data");
-      return kExitBadInput;
-    }
-    const MarkerMatch match = markerSet.match(recorded.labels());
-    const int matched = match.matchedCount();
-    if (matched == 0) {
-      // A bundled set may name them (a trial given a marker-set file of another lab).
-      std::optional<MarkerSetFit> best = bestBundledMarkerSet(recorded.labels());
-      if (best && !best->namesTheTrial()) best.reset();  // one shared "Sternum" is no advice
-      printError(options.trial + ": no marker label matches marker set '" + markerSet.name() +
-                 "'" +
-                 (best ? "; marker set '" + best->name + "' names " +
-                             std::to_string(best->matched) + " of them: give --markerset " +
-                             best->name
-                       : std::string()));
-      return kExitBadInput;
-    }
-    // The default marker set on a trial labelled for another bundled one (kineticstoolkit's
-    // Plug-in Gait tennis serve: cmu41 names 32 of its 39 markers and leaves the pelvis's four,
-    // RBAK and RTIB on no segment): said on stderr and in the report, the fit going on as asked.
-    std::optional<std::string> markerSetAdvice;
+    const int matched = checkMarkersMatch(options, recorded, markerSet);
+    std::optional<std::string> advice;
     if (!options.markerSetGiven && !project.markerSet) {
-      if (const std::optional<std::filesystem::path> vsk =
-              viconSubjectFileBeside(options.trial, match.subject)) {
-        // Vicon keeps a subject's calibration beside its trials, named after the subject that
-        // prefixes the labels (Nick01.vsk for "Nick01:LFHD"): its markers are the trial's.
-        markerSetAdvice = options.trial + ": its subject's Vicon calibration " + vsk->string() +
-                          " is beside it; give --markerset " + vsk->string() +
-                          " to fit with its markers";
-      } else if (const std::optional<MarkerSetFit> best = bestBundledMarkerSet(recorded.labels());
-                 best && best->name != markerSet.name() && best->matched > matched &&
-                 best->namesTheTrial()) {
-        markerSetAdvice = options.trial + ": its labels match marker set '" + best->name + "' (" +
-                          std::to_string(best->matched) + " of its " +
-                          std::to_string(best->entries) + " markers) better than the default '" +
-                          markerSet.name() + "' (" + std::to_string(matched) + " of " +
-                          std::to_string(markerSet.entries().size()) + "); give --markerset " +
-                          best->name;
-      }
-      if (markerSetAdvice) std::cerr << "skelfit: warning: " << *markerSetAdvice << "\n";
+      advice = markerSetAdvice(options, recorded, markerSet, matched);
+      if (advice) std::cerr << "skelfit: warning: " << *advice << "\n";
     }
     // The limits of the report's quality state: the project's (as the studio judges it).
     const QualityThresholds qualityLimits =
         project.solver.quality.empty()
             ? QualityThresholds()
             : qualityThresholdsFromJson(project.solver.quality, options.project);
-    LocalSettings settings;
-    if (!project.solver.local.empty()) {
-      settings = localSettingsFromProject(project.solver.local, options.project);
-    }
-    settings.adjustment.symmetric = options.symmetric || settings.adjustment.symmetric;
-    if (options.fitExtras) settings.fitExtras = *options.fitExtras;
+    const LocalSettings settings = localSettingsFor(options, project);
     options.symmetric = settings.adjustment.symmetric;
-    settings.adjustment.threads =
-        options.threads > 0
-            ? std::min(options.threads, 64)
-            : static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 64u));
     // Capture faults (swapped labels, ghosts, markers that came off, long gaps): their samples
     // are left out of both stages, as missing.
     FaultSettings faultSettings;
@@ -647,21 +752,11 @@ int runFit(const Arguments& arguments) {
     const std::filesystem::path out(options.out);
     nlohmann::ordered_json report = reportJson(options, trial, skeleton, settings, result);
     addFaultReport(recorded, faults, options.detectFaults, &report);
-    if (markerSetAdvice) report["warnings"].push_back(*markerSetAdvice);
+    if (advice) report["warnings"].push_back(*advice);
     report["timings"]["faults"] = faultSeconds;
     report["timings"]["total"] = report["timings"]["total"].get<double>() + faultSeconds;
     if (options.stage == "global" && result.adjustment.done) {
-      GlobalSettings globalSettings;
-      if (!project.solver.global.empty()) {
-        globalSettings = globalSettingsFromProject(project.solver.global, options.project);
-      }
-      globalSettings.symmetric = options.symmetric;
-      if (options.smoothness) globalSettings.smoothnessWeight = *options.smoothness;
-      if (options.huberMm) globalSettings.huberMm = *options.huberMm;
-      if (options.jointLimits) globalSettings.jointLimits = true;
-      if (options.freeOffsets) globalSettings.freeOffsets = *options.freeOffsets;
-      if (options.slidingMarkers) globalSettings.slidingMarkers = *options.slidingMarkers;
-      if (options.threads > 0) globalSettings.threads = options.threads;
+      GlobalSettings globalSettings = globalSettingsFor(options, project);
       context = options.trial;
       const std::vector<GlobalMarker> markers = globalMarkers(trial, result, markerSet);
       GlobalResult global = runGlobalStage(
@@ -675,46 +770,12 @@ int runFit(const Arguments& arguments) {
       addGlobalReport(trial, globalSettings, markers, global, &report);
       addQuality(makeProjectResults(trial, result, &global, &markers), skeleton, qualityLimits,
                  &report);
-      writeFileAtomically(out / "joints.csv", posedJointsCsv(trial, global));
-      BvhOptions bvh;
-      bvh.units = options.bvhUnits;
-      bvh.labUp = detectLabUp(global.poses, global.posed);
-      writeBvh(global.skeleton, global.poses, trial.rate(), bvh, out / "skeleton.bvh");
-      writeC3d(fittedTrial(trial, global, markers), out / "fitted.c3d");
-      if (!options.vsk.empty()) {
-        // The calibrated subject: the given subject's structure, else one built from the fit.
-        context = options.vsk;
-        const std::string name = std::filesystem::path(options.trial).stem().string();
-        writeFileAtomically(options.vsk, subject
-                                             ? viconSubjectWithFit(*subject, global.skeleton)
-                                             : viconSubjectFromSkeleton(global.skeleton, name));
-        report["vsk"] = options.vsk;
-        context = options.out;
-      }
-      if (!options.envelope.empty()) {
-        // The envelope over the fitted skeleton and markers: a rest-pose mesh, or with .glb the
-        // rigged envelope with the skeleton and the solved motion.
-        const envelope::Envelope skin = envelope::buildEnvelope(global.skeleton);
-        context = options.envelope;
-        if (lowerExtension(options.envelope) == ".glb") {
-          envelope::writeGlb(skin, global.skeleton, global.poses, trial.rate(), options.envelope,
-                             bvh.labUp == LabUpAxis::kY ? envelope::LabUpAxis::kY
-                                                        : envelope::LabUpAxis::kZ);
-        } else {
-          envelope::writeMesh(skin, options.envelope);
-        }
-        const auto& t = skin.timings;
-        report["timings"]["envelope"] = t.fit + t.sample + t.polygonise + t.process + t.skinning;
-        report["envelope"] = {{"file", options.envelope},
-                              {"faces", static_cast<int>(skin.triangles.size())},
-                              {"vertices", static_cast<int>(skin.vertices.size())}};
-        context = options.out;
-      }
+      writeGlobalOutputs(options, trial, global, markers, resources.subject, &report, &context);
       writeFileAtomically(out / "report.json", report.dump(2) + "\n");
       if (!options.project.empty()) {
         context = options.project;
-        recordInProject(trial, templateRecord, markerSetRecord, settings, &globalSettings, result,
-                        &global, &markers, &project);
+        recordInProject(trial, resources.templateRecord, resources.markerSetRecord, settings,
+                        &globalSettings, result, &global, &markers, &project);
         saveProject(project, options.project);
       }
       std::cout << summaryLine(&global, trial.frameCount(), global.rms, result, options.out,
@@ -735,8 +796,8 @@ int runFit(const Arguments& arguments) {
     writeFileAtomically(out / "report.json", report.dump(2) + "\n");
     if (!options.project.empty() && result.adjustment.done) {
       context = options.project;
-      recordInProject(trial, templateRecord, markerSetRecord, settings, nullptr, result, nullptr,
-                      nullptr, &project);
+      recordInProject(trial, resources.templateRecord, resources.markerSetRecord, settings,
+                      nullptr, result, nullptr, nullptr, &project);
       saveProject(project, options.project);
     }
     if (!result.adjustment.done) {
@@ -747,6 +808,9 @@ int runFit(const Arguments& arguments) {
                              options.out, secondsTaken())
               << std::flush;
     return kExitOk;
+  } catch (const FitStopped& stopped) {
+    progress.clear();
+    return stopped.code;
   } catch (const std::exception& error) {
     progress.clear();
     printError(errorMessage(error, context));
