@@ -377,6 +377,18 @@ struct GlobalFit {
   double axisPriorWeight(const global::AxisModel::Axis& axis) const;
   std::vector<Eigen::VectorXd> hingePlaneRows() const;
 
+  // Stages 2 and 3 (solvePosesAndPolish): the markers' models on their segments, a round's
+  // motion pass, and the polish's linear refinement of the shape, the markers and the axes.
+  void makeMarkerModels();
+  motion::MotionPassOptions motionPass(int round, int rounds,
+                                       const std::vector<std::uint8_t>* polishActive) const;
+  struct PolishSystem;
+  PolishSystem polishSystem() const;
+  void addPolishFrame(int f, const MarkerTrial& observations, PolishSystem* system) const;
+  void addPolishPriors(PolishSystem* system) const;
+  void applyPolish(const Eigen::VectorXd& solution, const PolishSystem& system);
+  void polish(const MarkerTrial& observations, const std::vector<std::uint8_t>& polishActive);
+
   // A candidate start of the calibration (chooseStart): its skeleton and shape parameters, the
   // marker set's placements scaled to it, the poses tracked from them, each marker's mean
   // position in its segment's frame and the marker residual they leave.
@@ -1331,9 +1343,7 @@ void GlobalFit::estimateCovariance() {
   result.timings.emplace_back("global_covariance", secondsSince(startCovariance));
 }
 
-bool GlobalFit::solvePosesAndPolish() {
-  const int axisCount = axes.count;
-  // ---- Stages 2 and 3: every frame's pose, then all-frame linear refinement of the skeleton.
+void GlobalFit::makeMarkerModels() {
   // How each marker sits on its segment. Sliding markers start on the circle through their
   // calibrated position; the polish then refines its centre and radius with every frame.
   std::vector<PointTarget>& models = result.markerModels;
@@ -1355,7 +1365,284 @@ bool GlobalFit::solvePosesAndPolish() {
     models[k].radius = radial.norm();
     models[k].reference = radial.normalized();
   }
-  auto makeTargets = [&]() { return models; };
+}
+
+motion::MotionPassOptions GlobalFit::motionPass(int round, int rounds,
+                                                const std::vector<std::uint8_t>* polishActive) const {
+  motion::MotionPassOptions pass;
+  pass.progressBase = double(round) / rounds;
+  pass.progressSpan = 1.0 / rounds;
+  pass.finalPass = round + 1 == rounds;
+  if (!pass.finalPass) pass.active = polishActive;
+  if (pass.finalPass) {
+    // The motion the fit outputs is tracked as `skelfit solve` tracks a trial with the fitted
+    // skeleton: each chunk from a rigid start, articulations left far off restarted from a
+    // grid, frames fitted to their markers and then smoothed both ways. Warm-started from the
+    // initialisation's poses instead, a pose lost there stays lost: CMU's 85_02 kept its pelvis
+    // and thighs 100 to 250 mm off for 1.8 s of fast motion (frame residuals up to 73 mm,
+    // 21.7 mm over the trial; 8.8 mm now, as its solve gives). The skeleton is the same; on the
+    // 60 s benchmark gym the fit takes 4 % longer.
+    pass.coldStart = true;
+    pass.smoothFirstSweep = false;
+    pass.smoothingSweeps = kTrialSmoothingSweeps;
+  }
+  return pass;
+}
+
+// The polish's linear least squares in (coefficients, axes' tilts, marker positions), each
+// posed frame's root position eliminated: its columns and normal equations.
+struct GlobalFit::PolishSystem {
+  // Unknowns per marker: a fixed one's position (3), a circle's centre along the bone and
+  // radius (2), with each frame's angle held at its observation's.
+  std::vector<int> markerColumn;
+  int shared = 0;
+  std::vector<Eigen::Vector3d> referenceSum;  // a circle's radial directions over the frames
+  Eigen::MatrixXd normal;
+  Eigen::VectorXd rhs;
+  int posedFrames = 0;
+  // Per-frame scratch.
+  std::vector<Eigen::Isometry3d> world;
+  std::vector<int> columns;
+  Eigen::Matrix<double, 3, Eigen::Dynamic> compact;
+  Eigen::MatrixXd products;
+  Eigen::Matrix<double, 3, Eigen::Dynamic> sumA;
+};
+
+GlobalFit::PolishSystem GlobalFit::polishSystem() const {
+  PolishSystem system;
+  const std::vector<PointTarget>& models = result.markerModels;
+  system.markerColumn.resize(markerCount);
+  system.shared = groupCount + axes.count;
+  for (int k = 0; k < markerCount; ++k) {
+    system.markerColumn[k] = system.shared;
+    system.shared += models[k].model == TargetModel::kCircle ? 2 : 3;
+  }
+  system.referenceSum.assign(markerCount, Eigen::Vector3d::Zero());
+  system.normal = Eigen::MatrixXd::Zero(system.shared, system.shared);
+  system.rhs = Eigen::VectorXd::Zero(system.shared);
+  system.compact.resize(3, system.shared);
+  system.sumA.resize(3, system.shared);
+  return system;
+}
+
+void GlobalFit::addPolishFrame(int f, const MarkerTrial& observations,
+                               PolishSystem* system) const {
+  const std::vector<PointTarget>& models = result.markerModels;
+  const int axisCount = axes.count;
+  std::vector<Eigen::Isometry3d>& world = system->world;
+  std::vector<int>& columns = system->columns;
+  auto& compact = system->compact;
+  auto& sumA = system->sumA;
+  ++system->posedFrames;
+  forwardKinematics(skeleton, result.poses[f], &world);
+  double totalWeight = 0.0;
+  Eigen::Vector3d weightedObservations = Eigen::Vector3d::Zero();
+  sumA.setZero();
+  for (int k = 0; k < markerCount; ++k) {
+    if (observations.isMissing(f, markers[k].trialMarker) || models[k].weight <= 0 ||
+        !result.markerLocal[k].allFinite()) {
+      continue;
+    }
+    const Eigen::Vector3d o = observations.position(f, markers[k].trialMarker);
+    const int s = markers[k].segment;
+    // x = r + sum_j R_parent(j) t_j p_g(j) + R_s m_k: a few group columns and the marker's
+    // own three, gathered compactly.
+    columns.clear();
+    int count = 0;
+    for (int j = s; j >= 0; j = skeleton.articulation(j).parent) {
+      if (offsets.terms[j].empty()) continue;
+      const int parent = skeleton.articulation(j).parent;
+      const Eigen::Matrix3d parentRotation =
+          parent >= 0 ? world[parent].linear()
+                      : Eigen::Matrix3d(result.poses[f].rootOrientation.normalized());
+      for (const auto& term : offsets.terms[j]) {
+        const Eigen::Vector3d column = parentRotation * term.basis;
+        const auto existing = std::find(columns.begin(), columns.end(), term.parameter);
+        if (existing != columns.end()) {
+          compact.col(existing - columns.begin()) += column;
+        } else {
+          columns.push_back(term.parameter);
+          compact.col(count++) = column;
+        }
+      }
+    }
+    const PointTarget& model = models[k];
+    const Eigen::Vector3d observedLocal = world[s].inverse() * o;
+    const Eigen::Vector3d predicted = world[s] * model.nearestPoint(observedLocal);
+    if (axisCount > 0) {
+      for (int j = s; j >= 0; j = skeleton.articulation(j).parent) {
+        const int index = axes.of[j];
+        if (index < 0) continue;
+        const Articulation& a = skeleton.articulation(j);
+        const global::AxisModel::Axis& fitted = axes.axes[index];
+        // The rotation before the fitted DOF's angle (the DOFs before it included) and the
+        // point behind it in the frame after it: the fitted DOF is the articulation's last
+        // (AxisModel::Axis::dof), so that frame is the segment's own.
+        Eigen::Matrix3d before = world[a.parent].linear() * a.restRotation.toRotationMatrix();
+        const double* angles = &result.poses[f].dofValues[skeleton.dofOffset(j)];
+        for (int d = 0; d < fitted.dof; ++d) {
+          before = before * Eigen::AngleAxisd(angles[d], a.dofs[d].axis).toRotationMatrix();
+        }
+        const Eigen::Vector3d w =
+            world[j].linear().transpose() * (predicted - world[j].translation());
+        const Eigen::Matrix<double, 3, 2> block =
+            axes.pointJacobian(index, phi.data(), before, angles[fitted.dof], w);
+        for (int c = 0; c < fitted.parameters; ++c) {
+          columns.push_back(groupCount + fitted.parameter + c);
+          compact.col(count++) = block.col(c);
+        }
+      }
+    }
+    const int markerColumn = system->markerColumn[k];
+    if (model.model == TargetModel::kCircle) {
+      // x = ... + R_s (t a + r n_f), n_f the unit radial direction toward the observation.
+      const Eigen::Vector3d radial = model.nearestPoint(observedLocal) - model.local;
+      if (!(radial.norm() > 1e-9)) continue;
+      const Eigen::Vector3d direction = radial.normalized();
+      system->referenceSum[k] += direction;
+      columns.push_back(markerColumn);
+      compact.col(count++) = world[s].linear() * model.axis;
+      columns.push_back(markerColumn + 1);
+      compact.col(count++) = world[s].linear() * direction;
+    } else {
+      for (int c = 0; c < 3; ++c) {
+        columns.push_back(markerColumn + c);
+        compact.col(count++) = world[s].linear().col(c);
+      }
+    }
+    const double distance = models[k].weight * (o - predicted).norm();
+    const double robust = huberWeight(distance, settings.huberMm);
+    const double c = robust * models[k].weight * models[k].weight;
+    const auto block = compact.leftCols(count);
+    system->products.noalias() = c * block.transpose() * block;
+    const Eigen::VectorXd projected = c * (block.transpose() * o);
+    for (int a = 0; a < count; ++a) {
+      system->rhs[columns[a]] += projected[a];
+      sumA.col(columns[a]) += c * block.col(a);
+      for (int b = 0; b < count; ++b) {
+        system->normal(columns[a], columns[b]) += system->products(a, b);
+      }
+    }
+    weightedObservations += c * o;
+    totalWeight += c;
+  }
+  if (totalWeight <= 0) return;
+  // Eliminate the frame's root position r = (sum c o - sum c A s) / sum c.
+  system->normal.noalias() -= sumA.transpose() * sumA / totalWeight;
+  system->rhs.noalias() -= sumA.transpose() * weightedObservations / totalWeight;
+}
+
+void GlobalFit::addPolishPriors(PolishSystem* system) const {
+  const std::vector<PointTarget>& models = result.markerModels;
+  Eigen::MatrixXd& normal = system->normal;
+  Eigen::VectorXd& rhs = system->rhs;
+  const int posedFrames = system->posedFrames;
+  for (int g = 0; g < groupCount; ++g) {
+    const double l2 = std::pow(shapePriorWeight(g) * groupLength[g], 2) * posedFrames;
+    normal(g, g) += l2;
+    rhs[g] += l2 * startScales[g];
+  }
+  // Each hinge with a fitted axis keeps its joint where HingePlaneCost puts it along that axis,
+  // and the axes' tilts are held toward the template's as in the calibration (the step d phi
+  // toward -phi).
+  const int hingeColumns = groupCount + axes.count;
+  for (const auto& row : hingePlaneRows()) {
+    normal.topLeftCorner(hingeColumns, hingeColumns).noalias() +=
+        kHingePlaneWeight * kHingePlaneWeight * posedFrames * row * row.transpose();
+  }
+  for (const auto& axis : axes.axes) {
+    const double l2 = std::pow(axisPriorWeight(axis), 2) * posedFrames;
+    for (int c = 0; c < axis.parameters; ++c) {
+      const int column = groupCount + axis.parameter + c;
+      normal(column, column) += l2;
+      rhs[column] -= l2 * phi[axis.parameter + c];
+    }
+  }
+  // Landmark priors (lambda_m^2 F per frame), linearised where they are active: the residual
+  // r(theta, m_k) ~ r0 + J (p - p0), LandmarkPriorCost's own Jacobian J (lambda 1) at the
+  // current p0 = (theta, m_k), so its rows J and target J p0 - r0.
+  if (settings.markerPriorWeight <= 0.0) return;
+  const double w2 = std::pow(landmarkPriorWeight(), 2) * posedFrames;
+  for (const LandmarkPrior& prior : landmarkPriors) {
+    const int k = prior.marker;
+    if (models[k].model != TargetModel::kFixed || !result.markerLocal[k].allFinite() ||
+        models[k].weight <= 0) {
+      continue;
+    }
+    const LandmarkLinearised l =
+        linearisedLandmark(prior, 1.0, scales.data(), result.markerLocal[k].data());
+    if (l.residual.isZero(0.0)) continue;  // inside its tolerance
+    for (int r = 0; r < 3; ++r) {
+      Eigen::VectorXd row = Eigen::VectorXd::Zero(system->shared);
+      row.head(groupCount) = l.dTheta.row(r).transpose();
+      row.segment<3>(system->markerColumn[k]) = l.dLocal.row(r).transpose();
+      double target = -l.residual[r];
+      for (int g = 0; g < groupCount; ++g) target += l.dTheta(r, g) * scales[g];
+      for (int c = 0; c < 3; ++c) target += l.dLocal(r, c) * result.markerLocal[k][c];
+      normal.noalias() += w2 * row * row.transpose();
+      rhs.noalias() += w2 * target * row;
+    }
+  }
+}
+
+void GlobalFit::applyPolish(const Eigen::VectorXd& solution, const PolishSystem& system) {
+  std::vector<PointTarget>& models = result.markerModels;
+  for (int i = 0; i < n; ++i) {
+    for (const auto& term : offsets.terms[i]) {
+      scales[term.parameter] = std::clamp(
+          solution[term.parameter], offsets.free[i] != global::kLengthOffset ? -2.0 : 0.5, 2.0);
+    }
+  }
+  for (int k = 0; k < markerCount; ++k) {
+    if (!result.markerLocal[k].allFinite()) continue;
+    PointTarget& model = models[k];
+    const int column = system.markerColumn[k];
+    if (model.model == TargetModel::kCircle) {
+      const double along = solution[column];
+      const double radius = solution[column + 1];
+      if (!(radius > 0.0)) continue;  // no frame saw it: keep the circle it had
+      model.local = model.axis * along;
+      model.radius = radius;
+      const Eigen::Vector3d reference =
+          system.referenceSum[k] - model.axis * model.axis.dot(system.referenceSum[k]);
+      if (reference.norm() > 1e-9) model.reference = reference.normalized();
+      result.markerLocal[k] = model.restPoint();
+    } else {
+      result.markerLocal[k] = solution.segment<3>(column);
+      model.local = result.markerLocal[k];
+    }
+  }
+  applyScales();
+  for (int q = 0; q < axes.count; ++q) {
+    phi[q] = std::clamp(phi[q] + solution[groupCount + q], -kMaxAxisTilt, kMaxAxisTilt);
+  }
+  axes.apply(phi.data(), &skeleton);
+}
+
+void GlobalFit::polish(const MarkerTrial& observations,
+                       const std::vector<std::uint8_t>& polishActive) {
+  // Linear least squares in (coefficients, marker positions, root positions) with the rotations
+  // of every posed frame fixed; IRLS weights for the Huber loss. With fitted axes, a
+  // Gauss-Newton step of their tilts (axes.count columns after theta), the marker's lab position
+  // linearised in them at the current axes.
+  PolishSystem system = polishSystem();
+  for (int f = 0; f < frames; ++f) {
+    if (result.posed[f] && polishActive[f]) addPolishFrame(f, observations, &system);
+  }
+  addPolishPriors(&system);
+  for (int i = 0; i < system.shared; ++i) system.normal(i, i) += 1e-9;
+  const Eigen::VectorXd solution = system.normal.ldlt().solve(system.rhs);
+  if (solution.allFinite()) {
+    applyPolish(solution, system);
+  } else {
+    result.warnings.push_back("global polish: the linear refinement was singular; skipped");
+  }
+}
+
+bool GlobalFit::solvePosesAndPolish() {
+  // ---- Stages 2 and 3: every frame's pose, then all-frame linear refinement of the skeleton.
+  makeMarkerModels();
+  const std::vector<PointTarget>& models = result.markerModels;
   // Soft tissue: the observations with each marker's modelled displacement taken away (the trial
   // itself until the first estimate).
   SoftTissueModel softTissue(skeleton, markers, models);
@@ -1370,24 +1657,8 @@ bool GlobalFit::solvePosesAndPolish() {
   std::vector<std::uint8_t> polishActive(frames, 0);
   for (int f = 0; f < frames; f += polishStride) polishActive[f] = 1;
   for (int round = 0; round < rounds; ++round) {
-    const double base = double(round) / rounds;
-    motion::MotionPassOptions pass;
-    pass.progressBase = base;
-    pass.progressSpan = 1.0 / rounds;
-    pass.finalPass = round + 1 == rounds;
-    if (!pass.finalPass && polishStride > 1) pass.active = &polishActive;
-    if (pass.finalPass) {
-      // The motion the fit outputs is tracked as `skelfit solve` tracks a trial with the fitted
-      // skeleton: each chunk from a rigid start, articulations left far off restarted from a
-      // grid, frames fitted to their markers and then smoothed both ways. Warm-started from the
-      // initialisation's poses instead, a pose lost there stays lost: CMU's 85_02 kept its pelvis
-      // and thighs 100 to 250 mm off for 1.8 s of fast motion (frame residuals up to 73 mm,
-      // 21.7 mm over the trial; 8.8 mm now, as its solve gives). The skeleton is the same; on the
-      // 60 s benchmark gym the fit takes 4 % longer.
-      pass.coldStart = true;
-      pass.smoothFirstSweep = false;
-      pass.smoothingSweeps = kTrialSmoothingSweeps;
-    }
+    const motion::MotionPassOptions pass =
+        motionPass(round, rounds, polishStride > 1 ? &polishActive : nullptr);
     // The passes that feed the polish with the calibration's per-frame priors; the last one as
     // `skelfit solve` tracks the trial.
     GlobalSettings passSettings = settings;
@@ -1395,8 +1666,8 @@ bool GlobalFit::solvePosesAndPolish() {
       passSettings.restWeight *= framePriorShare();
       passSettings.smoothnessWeight *= framePriorShare();
     }
-    if (!motion::solveMotion(skeleton, makeTargets(), *observations, markers, passSettings,
-                             threads, &result.poses, &result.posed, progress, pass)) {
+    if (!motion::solveMotion(skeleton, models, *observations, markers, passSettings, threads,
+                             &result.poses, &result.posed, progress, pass)) {
       return false;
     }
     if (round + 1 == rounds) break;
@@ -1405,207 +1676,7 @@ bool GlobalFit::solvePosesAndPolish() {
       corrected = softTissue.corrected(trial, result.poses, result.posed);
       observations = &corrected;
     }
-    // Linear least squares in (coefficients, marker positions, root positions) with the
-    // rotations of every posed frame fixed; IRLS weights for the Huber loss.
-    // Unknowns per marker: a fixed one's position (3), a circle's centre along the bone and
-    // radius (2), with each frame's angle held at its observation's.
-    // With fitted axes, a Gauss-Newton step of their tilts (axisCount columns after theta), the
-    // marker's lab position linearised in them at the current axes.
-    std::vector<int> markerColumn(markerCount);
-    int shared = groupCount + axisCount;
-    for (int k = 0; k < markerCount; ++k) {
-      markerColumn[k] = shared;
-      shared += models[k].model == TargetModel::kCircle ? 2 : 3;
-    }
-    std::vector<Eigen::Vector3d> referenceSum(markerCount, Eigen::Vector3d::Zero());
-    Eigen::MatrixXd normal = Eigen::MatrixXd::Zero(shared, shared);
-    Eigen::VectorXd rhs = Eigen::VectorXd::Zero(shared);
-    std::vector<Eigen::Isometry3d> world;
-    std::vector<int> columns;
-    Eigen::Matrix<double, 3, Eigen::Dynamic> compact(3, shared);
-    Eigen::MatrixXd products;
-    Eigen::Matrix<double, 3, Eigen::Dynamic> sumA(3, shared);
-    int posedFrames = 0;
-    for (int f = 0; f < frames; ++f) {
-      if (!result.posed[f] || !polishActive[f]) continue;
-      ++posedFrames;
-      forwardKinematics(skeleton, result.poses[f], &world);
-      double totalWeight = 0.0;
-      Eigen::Vector3d weightedObservations = Eigen::Vector3d::Zero();
-      sumA.setZero();
-      for (int k = 0; k < markerCount; ++k) {
-        if (observations->isMissing(f, markers[k].trialMarker) || models[k].weight <= 0 ||
-            !result.markerLocal[k].allFinite()) {
-          continue;
-        }
-        const Eigen::Vector3d o = observations->position(f, markers[k].trialMarker);
-        const int s = markers[k].segment;
-        // x = r + sum_j R_parent(j) t_j p_g(j) + R_s m_k: a few group columns and the marker's
-        // own three, gathered compactly.
-        columns.clear();
-        int count = 0;
-        for (int j = s; j >= 0; j = skeleton.articulation(j).parent) {
-          if (offsets.terms[j].empty()) continue;
-          const int parent = skeleton.articulation(j).parent;
-          const Eigen::Matrix3d parentRotation =
-              parent >= 0 ? world[parent].linear()
-                          : Eigen::Matrix3d(result.poses[f].rootOrientation.normalized());
-          for (const auto& term : offsets.terms[j]) {
-            const Eigen::Vector3d column = parentRotation * term.basis;
-            const auto existing = std::find(columns.begin(), columns.end(), term.parameter);
-            if (existing != columns.end()) {
-              compact.col(existing - columns.begin()) += column;
-            } else {
-              columns.push_back(term.parameter);
-              compact.col(count++) = column;
-            }
-          }
-        }
-        const PointTarget& model = models[k];
-        const Eigen::Vector3d observedLocal = world[s].inverse() * o;
-        const Eigen::Vector3d predicted = world[s] * model.nearestPoint(observedLocal);
-        if (axisCount > 0) {
-          for (int j = s; j >= 0; j = skeleton.articulation(j).parent) {
-            const int index = axes.of[j];
-            if (index < 0) continue;
-            const Articulation& a = skeleton.articulation(j);
-            const global::AxisModel::Axis& fitted = axes.axes[index];
-            // The rotation before the fitted DOF's angle (the DOFs before it included) and the
-            // point behind it in the frame after it: the fitted DOF is the articulation's last
-            // (AxisModel::Axis::dof), so that frame is the segment's own.
-            Eigen::Matrix3d before = world[a.parent].linear() * a.restRotation.toRotationMatrix();
-            const double* angles = &result.poses[f].dofValues[skeleton.dofOffset(j)];
-            for (int d = 0; d < fitted.dof; ++d) {
-              before = before * Eigen::AngleAxisd(angles[d], a.dofs[d].axis).toRotationMatrix();
-            }
-            const Eigen::Vector3d w =
-                world[j].linear().transpose() * (predicted - world[j].translation());
-            const Eigen::Matrix<double, 3, 2> block =
-                axes.pointJacobian(index, phi.data(), before, angles[fitted.dof], w);
-            for (int c = 0; c < fitted.parameters; ++c) {
-              columns.push_back(groupCount + fitted.parameter + c);
-              compact.col(count++) = block.col(c);
-            }
-          }
-        }
-        if (model.model == TargetModel::kCircle) {
-          // x = ... + R_s (t a + r n_f), n_f the unit radial direction toward the observation.
-          const Eigen::Vector3d radial = model.nearestPoint(observedLocal) - model.local;
-          if (!(radial.norm() > 1e-9)) continue;
-          const Eigen::Vector3d direction = radial.normalized();
-          referenceSum[k] += direction;
-          columns.push_back(markerColumn[k]);
-          compact.col(count++) = world[s].linear() * model.axis;
-          columns.push_back(markerColumn[k] + 1);
-          compact.col(count++) = world[s].linear() * direction;
-        } else {
-          for (int c = 0; c < 3; ++c) {
-            columns.push_back(markerColumn[k] + c);
-            compact.col(count++) = world[s].linear().col(c);
-          }
-        }
-        const double distance = models[k].weight * (o - predicted).norm();
-        const double robust = huberWeight(distance, settings.huberMm);
-        const double c = robust * models[k].weight * models[k].weight;
-        const auto block = compact.leftCols(count);
-        products.noalias() = c * block.transpose() * block;
-        const Eigen::VectorXd projected = c * (block.transpose() * o);
-        for (int a = 0; a < count; ++a) {
-          rhs[columns[a]] += projected[a];
-          sumA.col(columns[a]) += c * block.col(a);
-          for (int b = 0; b < count; ++b) normal(columns[a], columns[b]) += products(a, b);
-        }
-        weightedObservations += c * o;
-        totalWeight += c;
-      }
-      if (totalWeight <= 0) continue;
-      // Eliminate the frame's root position r = (sum c o - sum c A s) / sum c.
-      normal.noalias() -= sumA.transpose() * sumA / totalWeight;
-      rhs.noalias() -= sumA.transpose() * weightedObservations / totalWeight;
-    }
-    for (int g = 0; g < groupCount; ++g) {
-      const double l2 = std::pow(shapePriorWeight(g) * groupLength[g], 2) * posedFrames;
-      normal(g, g) += l2;
-      rhs[g] += l2 * startScales[g];
-    }
-    // Each hinge with a fitted axis keeps its joint where HingePlaneCost puts it along that axis,
-    // and the axes' tilts are held toward the template's as in the calibration (the step d phi
-    // toward -phi).
-    const int hingeColumns = groupCount + axisCount;
-    for (const auto& row : hingePlaneRows()) {
-      normal.topLeftCorner(hingeColumns, hingeColumns).noalias() +=
-          kHingePlaneWeight * kHingePlaneWeight * posedFrames * row * row.transpose();
-    }
-    for (const auto& axis : axes.axes) {
-      const double l2 = std::pow(axisPriorWeight(axis), 2) * posedFrames;
-      for (int c = 0; c < axis.parameters; ++c) {
-        const int column = groupCount + axis.parameter + c;
-        normal(column, column) += l2;
-        rhs[column] -= l2 * phi[axis.parameter + c];
-      }
-    }
-    // Landmark priors (lambda_m^2 F per frame), linearised where they are active: the residual
-    // r(theta, m_k) ~ r0 + J (p - p0), LandmarkPriorCost's own Jacobian J (lambda 1) at the
-    // current p0 = (theta, m_k), so its rows J and target J p0 - r0.
-    if (settings.markerPriorWeight > 0.0) {
-      const double w2 = std::pow(landmarkPriorWeight(), 2) * posedFrames;
-      for (const LandmarkPrior& prior : landmarkPriors) {
-        const int k = prior.marker;
-        if (models[k].model != TargetModel::kFixed || !result.markerLocal[k].allFinite() ||
-            models[k].weight <= 0) {
-          continue;
-        }
-        const LandmarkLinearised l =
-            linearisedLandmark(prior, 1.0, scales.data(), result.markerLocal[k].data());
-        if (l.residual.isZero(0.0)) continue;  // inside its tolerance
-        for (int r = 0; r < 3; ++r) {
-          Eigen::VectorXd row = Eigen::VectorXd::Zero(shared);
-          row.head(groupCount) = l.dTheta.row(r).transpose();
-          row.segment<3>(markerColumn[k]) = l.dLocal.row(r).transpose();
-          double target = -l.residual[r];
-          for (int g = 0; g < groupCount; ++g) target += l.dTheta(r, g) * scales[g];
-          for (int c = 0; c < 3; ++c) target += l.dLocal(r, c) * result.markerLocal[k][c];
-          normal.noalias() += w2 * row * row.transpose();
-          rhs.noalias() += w2 * target * row;
-        }
-      }
-    }
-    for (int i = 0; i < shared; ++i) normal(i, i) += 1e-9;
-    const Eigen::VectorXd solution = normal.ldlt().solve(rhs);
-    if (solution.allFinite()) {
-      for (int i = 0; i < n; ++i) {
-        for (const auto& term : offsets.terms[i]) {
-          scales[term.parameter] =
-              std::clamp(solution[term.parameter],
-                         offsets.free[i] != global::kLengthOffset ? -2.0 : 0.5, 2.0);
-        }
-      }
-      for (int k = 0; k < markerCount; ++k) {
-        if (!result.markerLocal[k].allFinite()) continue;
-        PointTarget& model = models[k];
-        if (model.model == TargetModel::kCircle) {
-          const double along = solution[markerColumn[k]];
-          const double radius = solution[markerColumn[k] + 1];
-          if (!(radius > 0.0)) continue;  // no frame saw it: keep the circle it had
-          model.local = model.axis * along;
-          model.radius = radius;
-          const Eigen::Vector3d reference =
-              referenceSum[k] - model.axis * model.axis.dot(referenceSum[k]);
-          if (reference.norm() > 1e-9) model.reference = reference.normalized();
-          result.markerLocal[k] = model.restPoint();
-        } else {
-          result.markerLocal[k] = solution.segment<3>(markerColumn[k]);
-          model.local = result.markerLocal[k];
-        }
-      }
-      applyScales();
-      for (int q = 0; q < axisCount; ++q) {
-        phi[q] = std::clamp(phi[q] + solution[groupCount + q], -kMaxAxisTilt, kMaxAxisTilt);
-      }
-      axes.apply(phi.data(), &skeleton);
-    } else {
-      result.warnings.push_back("global polish: the linear refinement was singular; skipped");
-    }
+    polish(*observations, polishActive);
   }
   result.timings.emplace_back("global_motion", secondsSince(startMotion));
 
