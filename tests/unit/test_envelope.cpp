@@ -54,6 +54,28 @@ double pointMeshDistance(const Eigen::Vector3d& p, const std::vector<Eigen::Vect
   return best;
 }
 
+// Whether p is inside the closed mesh: its winding number (the triangles' solid angles seen from
+// p, Van Oosterom and Strackee's formula, over 4 pi) is 1 inside and 0 outside.
+bool insideMesh(const Eigen::Vector3d& p, const std::vector<Eigen::Vector3f>& vertices,
+                const std::vector<std::array<int, 3>>& triangles) {
+  double solidAngle = 0.0;
+  for (const auto& t : triangles) {
+    const Eigen::Vector3d a = vertices[t[0]].cast<double>() - p;
+    const Eigen::Vector3d b = vertices[t[1]].cast<double>() - p;
+    const Eigen::Vector3d c = vertices[t[2]].cast<double>() - p;
+    const double la = a.norm(), lb = b.norm(), lc = c.norm();
+    solidAngle += 2.0 * std::atan2(a.dot(b.cross(c)),
+                                   la * lb * lc + a.dot(b) * lc + b.dot(c) * la + c.dot(a) * lb);
+  }
+  return solidAngle > 2.0 * M_PI;
+}
+
+// A marker's distance from the skin, negative when it is inside.
+double markerToSkin(const Eigen::Vector3d& p, const Envelope& envelope) {
+  const double d = pointMeshDistance(p, envelope.vertices, envelope.triangles);
+  return insideMesh(p, envelope.vertices, envelope.triangles) ? -d : d;
+}
+
 // The fitted skeleton of a generated actor, and its envelope (built once per seed).
 struct Actor {
   test::GymTruth truth;
@@ -103,25 +125,36 @@ TEST_P(EnvelopeOfGymActor, IsOneClosedOutwardGenusZeroManifold) {
             << envelope.timings.process << ", skinning " << envelope.timings.skinning << ")\n";
 }
 
-TEST_P(EnvelopeOfGymActor, FittedMarkersLieOnTheSkin) {
+// Each fitted marker stands its standoff (the marker's radius and base) off the skin, outside.
+// Measured on seeds 1 and 7: 1.3 and 1.7 mm mean from it, 5.5 and 5.8 mm worst (a wrist's and a
+// finger's), the nearest 3.6 and 3.2 mm off the skin. With the skin through the markers' centres
+// they were 0.9 and 1.0 mm from it, some 3 mm inside.
+TEST_P(EnvelopeOfGymActor, FittedMarkersStandTheirStandoffOffTheSkin) {
   const Envelope& envelope = actor(GetParam()).envelope;
   ASSERT_EQ(envelope.markerPositions.size(), 41u);
-  double sum = 0.0, worst = 0.0;
-  std::string worstLabel;
+  const double standoff = EnvelopeSettings().markerStandoffMm;
+  double sum = 0.0, worst = 0.0, nearest = std::numeric_limits<double>::infinity();
+  std::string worstLabel, nearestLabel;
   for (size_t j = 0; j < envelope.markerPositions.size(); ++j) {
-    const double d =
-        pointMeshDistance(envelope.markerPositions[j], envelope.vertices, envelope.triangles);
-    sum += d;
-    if (d > worst) {
-      worst = d;
+    const double d = markerToSkin(envelope.markerPositions[j], envelope);
+    const double off = std::abs(d - standoff);
+    sum += off;
+    if (off > worst) {
+      worst = off;
       worstLabel = envelope.markerLabels[j];
+    }
+    if (d < nearest) {
+      nearest = d;
+      nearestLabel = envelope.markerLabels[j];
     }
   }
   const double mean = sum / static_cast<double>(envelope.markerPositions.size());
-  std::cout << "marker to skin: mean " << mean << " mm, worst " << worst << " mm (" << worstLabel
-            << ")\n";
-  EXPECT_LT(mean, 10.0);
-  EXPECT_LT(worst, 40.0) << worstLabel;
+  std::cout << "marker to skin, from the " << standoff << " mm standoff: mean " << mean
+            << " mm, worst " << worst << " mm (" << worstLabel << "); nearest marker " << nearest
+            << " mm off the skin (" << nearestLabel << ")\n";
+  EXPECT_LT(mean, 3.0);
+  EXPECT_LT(worst, 10.0) << worstLabel;
+  EXPECT_GT(nearest, 0.0) << nearestLabel << " is inside the skin";
 }
 
 INSTANTIATE_TEST_SUITE_P(Seeds, EnvelopeOfGymActor, ::testing::Values(1u, 7u));
@@ -202,7 +235,8 @@ TEST(Envelope, ALongerLumbarSegmentKeepsTheWaistOfItsPelvis) {
 // 75 mm to either side) are met as well by a narrow, deep ellipsoid as by a round one, and the
 // fit took a narrow one and turned it with its axis' two offsets: 159 mm broad and 384 mm deep
 // (markers up to 8.6 mm off the skin). The head's short axis keeps the bone's direction and its
-// cross-section the prior's aspect within kAspectSigma: measured 177 x 262 mm (9.5 mm).
+// cross-section the prior's aspect within kAspectSigma: measured 177 x 262 mm (9.5 mm), and
+// 160 x 238 mm with the markers standing their 9 mm off the skin (9.8 mm from that).
 TEST(Envelope, AHeadbandsFourMarkersGiveAHeadNotAnElongatedEllipsoid) {
   SkeletonTemplate humanoid = loadTemplate("humanoid");
   const int head = humanoid.find("Head");
@@ -229,12 +263,13 @@ TEST(Envelope, AHeadbandsFourMarkersGiveAHeadNotAnElongatedEllipsoid) {
     zMax = std::max(zMax, v.z());
     top = std::max(top, v.y());
   }
+  const double standoff = EnvelopeSettings().markerStandoffMm;
   double worst = 0.0;
   for (const Eigen::Vector3d& marker : envelope.markerPositions) {
-    worst = std::max(worst, pointMeshDistance(marker, envelope.vertices, envelope.triangles));
+    worst = std::max(worst, std::abs(markerToSkin(marker, envelope) - standoff));
   }
   std::printf("head %.0f mm broad, %.0f mm deep, its top %.0f mm above its joint; markers up to "
-              "%.1f mm off the skin\n",
+              "%.1f mm off their standoff from the skin\n",
               xMax - xMin, zMax - zMin, top - joint, worst);
   EXPECT_GT(xMax - xMin, 140.f);
   EXPECT_LT(xMax - xMin, 220.f);

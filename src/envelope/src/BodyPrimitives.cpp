@@ -324,7 +324,8 @@ void fitBodyPrimitives(const std::vector<Eigen::Vector3d>& markers,
   const auto markerResiduals = [&](Eigen::VectorXd* r) {
     r->resize(markerCount);
     for (int j = 0; j < markerCount; ++j) {
-      (*r)[j] = markerScale[j] * unionField(shapes, markers[j], settings.blendMm);
+      (*r)[j] = markerScale[j] *
+                (unionField(shapes, markers[j], settings.blendMm) - settings.markerStandoffMm);
     }
   };
   const auto cost = [&]() {
@@ -358,7 +359,8 @@ void fitBodyPrimitives(const std::vector<Eigen::Vector3d>& markers,
         theta[k] += step;
         shapes[p] = primitive.shapeFor(theta);
         for (int j = 0; j < markerCount; ++j) {
-          const double rj = markerScale[j] * unionField(shapes, markers[j], settings.blendMm);
+          const double rj = markerScale[j] * (unionField(shapes, markers[j], settings.blendMm) -
+                                              settings.markerStandoffMm);
           jacobian(j, p * kPrimitiveParameters + k) = (rj - r0[j]) / step;
         }
       }

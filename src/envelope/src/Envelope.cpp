@@ -35,6 +35,9 @@ bool EnvelopeSettings::isValid(std::string* why) const {
   if (!(markerSigmaMm > 0.0 && markerSigmaMm <= 1000.0)) {
     return fail("markerSigmaMm must be within (0, 1000] mm");
   }
+  if (!(markerStandoffMm >= 0.0 && markerStandoffMm <= 50.0)) {
+    return fail("markerStandoffMm must be within [0, 50] mm");
+  }
   if (fitIterations < 0 || fitIterations > 1000) return fail("fitIterations must be in [0, 1000]");
   if (!(skinningFalloffMm > 0.0 && skinningFalloffMm <= 1000.0)) {
     return fail("skinningFalloffMm must be within (0, 1000] mm");

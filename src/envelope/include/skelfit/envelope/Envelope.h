@@ -63,6 +63,9 @@ struct EnvelopeSettings {
   double blendMm = 25.0;
   /// Distance scale sigma_m of a marker off the skin in the fit, mm.
   double markerSigmaMm = 3.0;
+  /// How far a marker's centre stands off the skin under it, mm: a 14 mm marker on a 2 mm base
+  /// (0: the skin through the markers' centres).
+  double markerStandoffMm = 9.0;
   /// Levenberg-Marquardt iterations of the primitive fit; 0 keeps the anthropometric priors.
   int fitIterations = 30;
   /// Skinning: beyond this distance (mm) past the nearest segment a segment has no influence.
