@@ -845,6 +845,224 @@ std::vector<std::vector<int>> faultGroupsForFit(const MarkerTrial& trial,
   return groups;
 }
 
+namespace {
+
+// A marker whose label disagrees with every rigid set it is in (a marker on a joint axis is rigid
+// with both segments: no warning for it), and overrides naming no segment of the template.
+void warnAboutAssociations(const MarkerTrial& trial, const SkeletonTemplate& skeleton,
+                           const LocalSettings& settings, LocalResult* result) {
+  for (const MarkerOverride& o : settings.overrides) {
+    if (!o.segment.empty() && skeleton.find(o.segment) < 0) {
+      result->warnings.push_back("override of " + o.label + ": the template has no segment '" +
+                                 o.segment + "'");
+    }
+  }
+  for (int m = 0; m < trial.markerCount(); ++m) {
+    const int labelled = result->assignments[m].segment;
+    bool agrees = false, disagrees = false;
+    std::string other;
+    for (const SetAssociation& set : result->associations) {
+      if (set.markers.size() < 2 || set.segment < 0 ||
+          !std::binary_search(set.markers.begin(), set.markers.end(), m)) {
+        continue;
+      }
+      if (set.segment == labelled) {
+        agrees = true;
+      } else {
+        disagrees = true;
+        other = skeleton.articulation(set.segment).name;
+      }
+    }
+    if (labelled >= 0 && disagrees && !agrees) {
+      result->warnings.push_back("marker " + trial.labels()[m] + " is rigid only with markers of " +
+                                 other + " but is on " + skeleton.articulation(labelled).name +
+                                 " (mislabelled, or theta too large)");
+    }
+  }
+}
+
+// "PELA, PELP, ... and 37 more".
+std::string someOf(const std::vector<std::string>& labels) {
+  std::string names;
+  const size_t shown = std::min<size_t>(labels.size(), 8);
+  for (size_t i = 0; i < shown; ++i) names += (i ? ", " : "") + labels[i];
+  if (shown < labels.size()) names += " and " + std::to_string(labels.size() - shown) + " more";
+  return names;
+}
+
+// "3 points <which> are" (one: "point ... is").
+std::string points(size_t count, const std::string& which = "outside the marker set") {
+  return std::to_string(count) + (count == 1 ? " point " : " points ") + which +
+         (count == 1 ? " is" : " are");
+}
+
+// The trial's points that the fit leaves out (copies, points on no segment, derived points, and
+// with fitExtras false those outside the marker set) and those it fits through their rigid sets.
+void warnAboutPointsOffTheMarkerSet(const MarkerTrial& trial, const MarkerSet& markerSet,
+                                    const MarkerMatch& match, const LocalSettings& settings,
+                                    LocalResult* result) {
+  std::vector<std::string> leftOut;  // outside the marker set, with fitExtras false
+  std::vector<std::string> derived;  // the marker set's derived points
+  for (int m = 0; m < trial.markerCount(); ++m) {
+    const MarkerAssignment& assignment = result->assignments[m];
+    // Model outputs (angles, forces, a centre of mass) were never markers: listed by `skelfit
+    // info` and in report.json's markers, not one warning each.
+    if (assignment.segment >= 0 || trial.isModelOutput(m)) continue;
+    if (assignment.source == "derived point") {
+      derived.push_back(trial.labels()[m]);
+      continue;
+    }
+    if (!settings.fitExtras && assignment.duplicateOf < 0 && assignment.source.empty() &&
+        match.entryOfMarker[m] < 0) {
+      leftOut.push_back(trial.labels()[m]);
+    } else if (assignment.duplicateOf >= 0) {
+      result->warnings.push_back("marker " + trial.labels()[m] + " is an exact copy of " +
+                                 trial.labels()[assignment.duplicateOf] +
+                                 " (the same position in every frame where both are seen); it "
+                                 "is ignored");
+    } else {
+      result->warnings.push_back("marker " + trial.labels()[m] +
+                                 " is on no segment; it is ignored");
+    }
+  }
+  // Points the marker set does not name, fitted as markers of the segment of their rigid sets:
+  // one line, since a processed file's virtual points are rigid with their segments too and,
+  // taken for markers, bias the fit (Plug-in Gait's walk with Nexus's segment axes fitted so,
+  // before plugin-gait listed them as derived points: joints 14.4 mm mean from the fit of its
+  // markers alone).
+  std::vector<std::string> byRigidSet;
+  for (int m = 0; m < trial.markerCount(); ++m) {
+    if (result->assignments[m].source == "partition") byRigidSet.push_back(trial.labels()[m]);
+  }
+  if (!byRigidSet.empty()) {
+    result->warnings.push_back(
+        points(byRigidSet.size()) + " fitted as markers of the segments of their rigid sets (" +
+        someOf(byRigidSet) +
+        "); a point that is not a marker (a virtual point of another program) biases the fit: "
+        "leave it out with a manual association, or all of them with fitExtras false "
+        "(skelfit fit --extras none)");
+  }
+  if (!leftOut.empty()) {
+    result->warnings.push_back(points(leftOut.size()) +
+                               " left out of the fit (fitExtras false): " + someOf(leftOut));
+  }
+  if (!derived.empty()) {
+    result->warnings.push_back(
+        points(derived.size(), "that " + markerSet.name() +
+                                   " lists as its protocol's derived points (computed, not "
+                                   "markers)") +
+        " left out of the fit: " + someOf(derived) + "; a manual association puts one on a segment");
+  }
+}
+
+// The per-marker report: segment, weight, the sphere and circle fits it took part in and their
+// RMS residual, its deformation.
+std::vector<MarkerReport> markerReports(const MarkerTrial& trial, const SkeletonTemplate& skeleton,
+                                        const LocalResult& result,
+                                        const std::vector<double>& deformation) {
+  std::vector<double> residualSum(trial.markerCount(), 0.0);
+  std::vector<int> fitCount(trial.markerCount(), 0);
+  for (const JointEstimate& j : result.joints) {
+    for (const JointDirection& d : j.directions) {
+      for (const CentreFit& fit : d.fits) {
+        if (fit.marker < 0 || !fit.fit.valid) continue;
+        residualSum[fit.marker] += fit.fit.rmsResidual * fit.fit.rmsResidual;
+        ++fitCount[fit.marker];
+      }
+    }
+  }
+  std::vector<MarkerReport> markers;
+  for (int m = 0; m < trial.markerCount(); ++m) {
+    MarkerReport marker;
+    marker.label = trial.labels()[m];
+    const MarkerAssignment& a = result.assignments[m];
+    if (a.segment >= 0) marker.segment = skeleton.articulation(a.segment).name;
+    marker.source = a.source;
+    marker.weight = a.weight;
+    marker.noisy = a.noisy;
+    marker.fits = fitCount[m];
+    marker.fitResidual = fitCount[m] ? std::sqrt(residualSum[m] / fitCount[m]) : 0.0;
+    marker.deformation = deformation[m];
+    markers.push_back(marker);
+  }
+  return markers;
+}
+
+// The root's pose in each frame, guessed by a rigid fit of the root segment's markers at their
+// nominal positions; valid where the fit could be made.
+struct RootGuess {
+  std::vector<Eigen::Isometry3d> poses;
+  std::vector<std::uint8_t> valid;
+};
+
+RootGuess rootPoseGuess(const MarkerTrial& trial, const MarkerSet& markerSet,
+                        const MarkerMatch& match, LocalResult* result) {
+  const int frames = trial.frameCount();
+  RootGuess guess{std::vector<Eigen::Isometry3d>(frames, Eigen::Isometry3d::Identity()),
+                  std::vector<std::uint8_t>(frames, 0)};
+  std::vector<int> rootMarkers;
+  std::vector<Eigen::Vector3d> nominal;
+  for (int m = 0; m < trial.markerCount(); ++m) {
+    const int entry =
+        m < static_cast<int>(match.entryOfMarker.size()) ? match.entryOfMarker[m] : -1;
+    if (entry < 0 || result->assignments[m].segment != 0) continue;
+    const auto& position = markerSet.entries()[entry].localPosition;
+    if (!position) continue;
+    rootMarkers.push_back(m);
+    nominal.push_back(*position);
+  }
+  if (rootMarkers.size() < 3) {
+    result->warnings.push_back(
+        "fewer than three root markers with nominal positions: the root pose starts at rest");
+    return guess;
+  }
+  std::vector<Eigen::Vector3d> seen(rootMarkers.size());
+  std::vector<double> weights(rootMarkers.size());
+  for (int f = 0; f < frames; ++f) {
+    for (size_t k = 0; k < rootMarkers.size(); ++k) {
+      const bool missing = trial.isMissing(f, rootMarkers[k]);
+      seen[k] = missing ? Eigen::Vector3d::Zero() : trial.position(f, rootMarkers[k]);
+      weights[k] = missing ? 0.0 : 1.0;
+    }
+    guess.valid[f] = fitRigidTransform(nominal, seen, weights, &guess.poses[f]);
+  }
+  return guess;
+}
+
+// The adjustment's results in the bones' report, and its warnings: bones no estimated joint
+// constrains, lengths clamped.
+void reportAdjustment(const SkeletonTemplate& skeleton, const LocalSettings& settings,
+                      LocalResult* result) {
+  if (!result->adjustment.done) {
+    result->warnings.push_back("the skeleton adjustment could not run (no joint estimates)");
+    return;
+  }
+  const SkeletonTemplate& fitted = result->adjustment.skeleton;
+  for (BoneEstimate& bone : result->bones) {
+    bone.adjusted = fitted.articulation(bone.child).lengthScale *
+                    fitted.articulation(bone.child).restTranslation.norm();
+  }
+  const auto boneName = [&](int a) {
+    return skeleton.articulation(skeleton.articulation(a).parent).name + "-" +
+           skeleton.articulation(a).name;
+  };
+  for (int a : result->adjustment.unconstrained) {
+    result->warnings.push_back("local stage: bone " + boneName(a) +
+                               ": no estimated joint constrains it; scaled by the median "
+                               "coefficient");
+  }
+  for (int a : result->adjustment.clamped) {
+    std::ostringstream text;
+    text << "local stage: bone " << boneName(a)
+         << ": its fitted length is implausible for the template and was clamped to the range "
+         << settings.adjustment.minScale << " to " << settings.adjustment.maxScale
+         << " times the template length";
+    result->warnings.push_back(text.str());
+  }
+}
+
+}  // namespace
+
 LocalResult runLocalStage(const MarkerTrial& trial, const SkeletonTemplate& skeleton,
                           const MarkerSet& markerSet, const LocalSettings& settings,
                           const ProgressCallback& progress) {
@@ -871,101 +1089,9 @@ LocalResult runLocalStage(const MarkerTrial& trial, const SkeletonTemplate& skel
   result.assignments = assignMarkers(trial, markerSet, skeleton, result.partition,
                                      settings.overrides, &result.associations, settings.fitExtras);
   result.timings.emplace_back("partition", secondsSince(start));
-  for (const MarkerOverride& o : settings.overrides) {
-    if (!o.segment.empty() && skeleton.find(o.segment) < 0) {
-      result.warnings.push_back("override of " + o.label + ": the template has no segment '" +
-                                o.segment + "'");
-    }
-  }
-  // A marker whose label disagrees with every rigid set it is in (a marker on a joint axis is
-  // rigid with both segments: no warning for it).
-  for (int m = 0; m < trial.markerCount(); ++m) {
-    const int labelled = result.assignments[m].segment;
-    bool agrees = false, disagrees = false;
-    std::string other;
-    for (const SetAssociation& set : result.associations) {
-      if (set.markers.size() < 2 || set.segment < 0 ||
-          !std::binary_search(set.markers.begin(), set.markers.end(), m)) {
-        continue;
-      }
-      if (set.segment == labelled) {
-        agrees = true;
-      } else {
-        disagrees = true;
-        other = skeleton.articulation(set.segment).name;
-      }
-    }
-    if (labelled >= 0 && disagrees && !agrees) {
-      result.warnings.push_back("marker " + trial.labels()[m] + " is rigid only with markers of " +
-                                other + " but is on " + skeleton.articulation(labelled).name +
-                                " (mislabelled, or theta too large)");
-    }
-  }
+  warnAboutAssociations(trial, skeleton, settings, &result);
   const MarkerMatch match = markerSet.match(trial.labels());
-  std::vector<std::string> leftOut;  // outside the marker set, with fitExtras false
-  std::vector<std::string> derived;  // the marker set's derived points
-  for (int m = 0; m < trial.markerCount(); ++m) {
-    const MarkerAssignment& assignment = result.assignments[m];
-    // Model outputs (angles, forces, a centre of mass) were never markers: listed by `skelfit
-    // info` and in report.json's markers, not one warning each.
-    if (assignment.segment >= 0 || trial.isModelOutput(m)) continue;
-    if (assignment.source == "derived point") {
-      derived.push_back(trial.labels()[m]);
-      continue;
-    }
-    if (!settings.fitExtras && assignment.duplicateOf < 0 && assignment.source.empty() &&
-        match.entryOfMarker[m] < 0) {
-      leftOut.push_back(trial.labels()[m]);
-    } else if (assignment.duplicateOf >= 0) {
-      result.warnings.push_back("marker " + trial.labels()[m] + " is an exact copy of " +
-                                trial.labels()[assignment.duplicateOf] +
-                                " (the same position in every frame where both are seen); it "
-                                "is ignored");
-    } else {
-      result.warnings.push_back("marker " + trial.labels()[m] + " is on no segment; it is ignored");
-    }
-  }
-  // Points the marker set does not name, fitted as markers of the segment of their rigid sets:
-  // one line, since a processed file's virtual points are rigid with their segments too and,
-  // taken for markers, bias the fit (Plug-in Gait's walk with Nexus's segment axes fitted so,
-  // before plugin-gait listed them as derived points: joints 14.4 mm mean from the fit of its
-  // markers alone).
-  std::vector<std::string> byRigidSet;
-  for (int m = 0; m < trial.markerCount(); ++m) {
-    if (result.assignments[m].source == "partition") byRigidSet.push_back(trial.labels()[m]);
-  }
-  // "PELA, PELP, ... and 37 more".
-  const auto someOf = [](const std::vector<std::string>& labels) {
-    std::string names;
-    const size_t shown = std::min<size_t>(labels.size(), 8);
-    for (size_t i = 0; i < shown; ++i) names += (i ? ", " : "") + labels[i];
-    if (shown < labels.size()) names += " and " + std::to_string(labels.size() - shown) + " more";
-    return names;
-  };
-  // "3 points <which> are" (one: "point ... is").
-  const auto points = [](size_t count, const std::string& which = "outside the marker set") {
-    return std::to_string(count) + (count == 1 ? " point " : " points ") + which +
-           (count == 1 ? " is" : " are");
-  };
-  if (!byRigidSet.empty()) {
-    result.warnings.push_back(
-        points(byRigidSet.size()) + " fitted as markers of the segments of their rigid sets (" +
-        someOf(byRigidSet) +
-        "); a point that is not a marker (a virtual point of another program) biases the fit: "
-        "leave it out with a manual association, or all of them with fitExtras false "
-        "(skelfit fit --extras none)");
-  }
-  if (!leftOut.empty()) {
-    result.warnings.push_back(points(leftOut.size()) + " left out of the fit (fitExtras false): " +
-                              someOf(leftOut));
-  }
-  if (!derived.empty()) {
-    result.warnings.push_back(
-        points(derived.size(), "that " + markerSet.name() +
-                                   " lists as its protocol's derived points (computed, not "
-                                   "markers)") +
-        " left out of the fit: " + someOf(derived) + "; a manual association puts one on a segment");
-  }
+  warnAboutPointsOffTheMarkerSet(trial, markerSet, match, settings, &result);
   if (!report("partition", 1.0)) return cancelled();
 
   // Joints.
@@ -973,32 +1099,7 @@ LocalResult runLocalStage(const MarkerTrial& trial, const SkeletonTemplate& skel
   JointEstimator estimator(trial, skeleton, result.assignments, settings);
   result.joints = estimator.run();
   jointWarnings(result.joints, settings, &result.warnings);
-  // Per-marker report.
-  const std::vector<double> deformation = estimator.markerDeformation();
-  std::vector<double> residualSum(trial.markerCount(), 0.0);
-  std::vector<int> fitCount(trial.markerCount(), 0);
-  for (const JointEstimate& j : result.joints) {
-    for (const JointDirection& d : j.directions) {
-      for (const CentreFit& fit : d.fits) {
-        if (fit.marker < 0 || !fit.fit.valid) continue;
-        residualSum[fit.marker] += fit.fit.rmsResidual * fit.fit.rmsResidual;
-        ++fitCount[fit.marker];
-      }
-    }
-  }
-  for (int m = 0; m < trial.markerCount(); ++m) {
-    MarkerReport marker;
-    marker.label = trial.labels()[m];
-    const MarkerAssignment& a = result.assignments[m];
-    if (a.segment >= 0) marker.segment = skeleton.articulation(a.segment).name;
-    marker.source = a.source;
-    marker.weight = a.weight;
-    marker.noisy = a.noisy;
-    marker.fits = fitCount[m];
-    marker.fitResidual = fitCount[m] ? std::sqrt(residualSum[m] / fitCount[m]) : 0.0;
-    marker.deformation = deformation[m];
-    result.markers.push_back(marker);
-  }
+  result.markers = markerReports(trial, skeleton, result, estimator.markerDeformation());
   result.timings.emplace_back("joints", secondsSince(start));
   if (!report("joints", 1.0)) return cancelled();
 
@@ -1008,70 +1109,16 @@ LocalResult runLocalStage(const MarkerTrial& trial, const SkeletonTemplate& skel
   result.timings.emplace_back("bones", secondsSince(start));
   if (settings.adjustment.enabled) {
     start = Clock::now();
-    // Root pose guess: rigid fit of the root segment's nominal markers.
-    const int frames = trial.frameCount();
-    std::vector<Eigen::Isometry3d> rootGuess(frames, Eigen::Isometry3d::Identity());
-    std::vector<std::uint8_t> rootValid(frames, 0);
-    std::vector<int> rootMarkers;
-    std::vector<Eigen::Vector3d> nominal;
-    for (int m = 0; m < trial.markerCount(); ++m) {
-      const int entry =
-          m < static_cast<int>(match.entryOfMarker.size()) ? match.entryOfMarker[m] : -1;
-      if (entry < 0 || result.assignments[m].segment != 0) continue;
-      const auto& position = markerSet.entries()[entry].localPosition;
-      if (!position) continue;
-      rootMarkers.push_back(m);
-      nominal.push_back(*position);
-    }
-    if (rootMarkers.size() >= 3) {
-      std::vector<Eigen::Vector3d> seen(rootMarkers.size());
-      std::vector<double> weights(rootMarkers.size());
-      for (int f = 0; f < frames; ++f) {
-        for (size_t k = 0; k < rootMarkers.size(); ++k) {
-          const bool missing = trial.isMissing(f, rootMarkers[k]);
-          seen[k] = missing ? Eigen::Vector3d::Zero() : trial.position(f, rootMarkers[k]);
-          weights[k] = missing ? 0.0 : 1.0;
-        }
-        rootValid[f] = fitRigidTransform(nominal, seen, weights, &rootGuess[f]);
-      }
-    } else {
-      result.warnings.push_back(
-          "fewer than three root markers with nominal positions: the root pose starts at rest");
-    }
+    const RootGuess root = rootPoseGuess(trial, markerSet, match, &result);
     std::vector<Track> targets(skeleton.articulationCount());
     std::vector<double> targetWeights(skeleton.articulationCount(), 1.0);
     for (const JointEstimate& j : result.joints) {
       if (j.estimated()) targets[j.articulation] = j.positions;
     }
     auto adjustmentProgress = [&](double fraction) { return report("adjustment", fraction); };
-    result.adjustment = adjustSkeleton(skeleton, targets, targetWeights, rootGuess, rootValid,
+    result.adjustment = adjustSkeleton(skeleton, targets, targetWeights, root.poses, root.valid,
                                        settings.adjustment, adjustmentProgress);
-    if (!result.adjustment.done) {
-      result.warnings.push_back("the skeleton adjustment could not run (no joint estimates)");
-    } else {
-      const SkeletonTemplate& fitted = result.adjustment.skeleton;
-      for (BoneEstimate& bone : result.bones) {
-        bone.adjusted = fitted.articulation(bone.child).lengthScale *
-                        fitted.articulation(bone.child).restTranslation.norm();
-      }
-      for (int a : result.adjustment.unconstrained) {
-        result.warnings.push_back("local stage: bone " +
-                                  skeleton.articulation(skeleton.articulation(a).parent).name +
-                                  "-" + skeleton.articulation(a).name +
-                                  ": no estimated joint constrains it; scaled by the median "
-                                  "coefficient");
-      }
-      for (int a : result.adjustment.clamped) {
-        std::ostringstream text;
-        text << "local stage: bone "
-             << skeleton.articulation(skeleton.articulation(a).parent).name << "-"
-             << skeleton.articulation(a).name
-             << ": its fitted length is implausible for the template and was clamped to the range "
-             << settings.adjustment.minScale << " to " << settings.adjustment.maxScale
-             << " times the template length";
-        result.warnings.push_back(text.str());
-      }
-    }
+    reportAdjustment(skeleton, settings, &result);
     result.timings.emplace_back("adjustment", secondsSince(start));
   }
   return result;
