@@ -377,6 +377,13 @@ struct GlobalFit {
   double axisPriorWeight(const global::AxisModel::Axis& axis) const;
   std::vector<Eigen::VectorXd> hingePlaneRows() const;
 
+  // The calibration's parts (calibrate): its marker residual RMS at the current state, the
+  // priors' rescale it asks for (true when it weakened them), and its Ceres problem.
+  double calibrationRms() const;
+  bool rescalePriors();
+  void addCalibrationProblem(ceres::Problem* problem, global::PoseManifold* manifold,
+                             ceres::ParameterBlockOrdering* ordering);
+
   // Stages 2 and 3 (solvePosesAndPolish): the markers' models on their segments, a round's
   // motion pass, and the polish's linear refinement of the shape, the markers and the axes.
   void makeMarkerModels();
@@ -923,6 +930,145 @@ GlobalFit::LandmarkLinearised GlobalFit::linearisedLandmark(const LandmarkPrior&
   return out;
 }
 
+double GlobalFit::calibrationRms() const {
+  const global::PoseLayout& layout = *poseLayout;
+  double sum = 0.0;
+  long count = 0;
+  global::MarkerKinematics k;
+  for (size_t c = 0; c < calibration.size(); ++c) {
+    const int f = calibration[c];
+    for (int m = 0; m < markerCount; ++m) {
+      if (trial.isMissing(f, markers[m].trialMarker) || !result.markerLocal[m].allFinite() ||
+          markers[m].weight <= 0.0) {
+        continue;
+      }
+      global::evaluatePoint(skeleton, layout, offsets, &blocks[c * layout.ambientSize],
+                            scales.data(), markers[m].segment,
+                            Eigen::Vector3d(local[m * 3], local[m * 3 + 1], local[m * 3 + 2]),
+                            false, &k, axes.count > 0 ? &axes : nullptr, phi.data());
+      sum += (trial.position(f, markers[m].trialMarker) - k.position).squaredNorm();
+      ++count;
+    }
+  }
+  return count > 0 ? std::sqrt(sum / count) : kNaN;
+}
+
+bool GlobalFit::rescalePriors() {
+  const double rms = calibrationRms();
+  if (!std::isfinite(result.calibrationRms)) result.calibrationRms = rms;
+  const double next = std::clamp(rms / settings.priorNoiseMm, kMinPriorScale, 1.0);
+  if (!(next < kPriorScaleStep * priorScale)) return false;
+  priorScale = next;
+  result.calibrationRms = rms;
+  return true;
+}
+
+void GlobalFit::addCalibrationProblem(ceres::Problem* problem, global::PoseManifold* manifold,
+                                      ceres::ParameterBlockOrdering* ordering) {
+  const global::PoseLayout& layout = *poseLayout;
+  for (size_t c = 0; c < calibration.size(); ++c) {
+    double* x = &blocks[c * layout.ambientSize];
+    problem->AddParameterBlock(x, layout.ambientSize, manifold);
+    ordering->AddElementToGroup(x, 0);
+    const int f = calibration[c];
+    for (int k = 0; k < markerCount; ++k) {
+      if (trial.isMissing(f, markers[k].trialMarker)) continue;
+      auto* cost = new global::MarkerCost(skeleton, layout, offsets, markers[k].segment,
+                                          trial.position(f, markers[k].trialMarker),
+                                          markers[k].weight, &axes);
+      ceres::LossFunction* loss =
+          settings.huberMm > 0 ? new ceres::HuberLoss(settings.huberMm) : nullptr;
+      if (axes.count > 0) {
+        problem->AddResidualBlock(cost, loss, {x, scales.data(), &local[k * 3], phi.data()});
+      } else {
+        problem->AddResidualBlock(cost, loss, {x, scales.data(), &local[k * 3]});
+      }
+    }
+    if (layout.tangentSize > 6) {
+      problem->AddResidualBlock(
+          new global::FramePriorCost(skeleton, layout, settings.restWeight * framePriorShare(),
+                                     settings.jointLimits, settings.limitWeight),
+          nullptr, x);
+    }
+  }
+  const double frameCount = static_cast<double>(calibration.size());
+  std::vector<double> lambda(groupCount);
+  for (int g = 0; g < groupCount; ++g) {
+    lambda[g] = shapePriorWeight(g) * std::sqrt(frameCount) * groupLength[g];
+  }
+  problem->AddResidualBlock(new global::ScalePriorCost(lambda, startScales), nullptr,
+                            scales.data());
+  if (axes.count > 0 && problem->HasParameterBlock(phi.data())) {
+    // The axes' tilts held toward the template's (mm per radian: the bone's length), and each
+    // hinge's joint where HingePlaneCost puts it along its fitted axis (midway between the
+    // parent and child joints, or nearest the parent joint).
+    std::vector<double> axisLambda(axes.count);
+    for (const auto& axis : axes.axes) {
+      const double l = axisPriorWeight(axis) * std::sqrt(frameCount);
+      for (int c = 0; c < axis.parameters; ++c) axisLambda[axis.parameter + c] = l;
+    }
+    problem->AddResidualBlock(
+        new global::ScalePriorCost(axisLambda, std::vector<double>(axes.count, 0.0)), nullptr,
+        phi.data());
+    for (size_t i = 0; i < axes.axes.size(); ++i) {
+      if (!axes.axes[i].hinge) continue;
+      problem->AddResidualBlock(
+          new global::HingePlaneCost(skeleton, offsets, axes, static_cast<int>(i),
+                                     kHingePlaneWeight * std::sqrt(frameCount),
+                                     settings.hingesMidway),
+          nullptr, {scales.data(), phi.data()});
+    }
+    for (int p = 0; p < axes.count; ++p) {
+      problem->SetParameterLowerBound(phi.data(), p, -kMaxAxisTilt);
+      problem->SetParameterUpperBound(phi.data(), p, kMaxAxisTilt);
+    }
+  }
+  // The landmark priors, as in the polish (lambda_m^2 per frame).
+  if (settings.markerPriorWeight > 0.0) {
+    const double w = landmarkPriorWeight() * std::sqrt(frameCount);
+    for (const LandmarkPrior& prior : landmarkPriors) {
+      const int k = prior.marker;
+      if (!problem->HasParameterBlock(&local[k * 3])) continue;
+      problem->AddResidualBlock(landmarkCost(prior, w), nullptr, {scales.data(), &local[k * 3]});
+    }
+  }
+  // The shared blocks each in a group of its own: Ceres orders the blocks of one group by
+  // address, which would make the order of the reduced system (and its rounding) depend on
+  // where the allocator put `scales` and `local`.
+  ordering->AddElementToGroup(scales.data(), 1);
+  for (int k = 0; k < markerCount; ++k) {
+    if (problem->HasParameterBlock(&local[k * 3])) ordering->AddElementToGroup(&local[k * 3], 2 + k);
+  }
+  if (problem->HasParameterBlock(phi.data())) {
+    ordering->AddElementToGroup(phi.data(), 2 + markerCount);
+  }
+  // Length coefficients within [0.5, 2]; a free offset's components within twice the bone.
+  for (int i = 0; i < n; ++i) {
+    for (const auto& term : offsets.terms[i]) {
+      const bool free = offsets.free[i] != global::kLengthOffset;
+      problem->SetParameterLowerBound(scales.data(), term.parameter, free ? -2.0 : 0.5);
+      problem->SetParameterUpperBound(scales.data(), term.parameter, 2.0);
+    }
+  }
+}
+
+// Called by Ceres after each iteration (the parameter blocks hold the current state): ends the
+// solve at iteration `at` when `rescale` weakens the priors.
+class RescaleCheck : public ceres::IterationCallback {
+ public:
+  RescaleCheck(std::function<bool()> rescale, int at) : rescale_(std::move(rescale)), at_(at) {}
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary& summary) override {
+    if (summary.iteration != at_ || !rescale_()) return ceres::SOLVER_CONTINUE;
+    rescaled = true;
+    return ceres::SOLVER_TERMINATE_SUCCESSFULLY;
+  }
+  bool rescaled = false;
+
+ private:
+  std::function<bool()> rescale_;
+  int at_;
+};
+
 bool GlobalFit::calibrate() {
   // ---- Stage 1: calibration on evenly spaced frames (Ceres, Schur elimination of the poses).
   const auto startCalibration = Clock::now();
@@ -940,28 +1086,6 @@ bool GlobalFit::calibrate() {
   }
   bool cancelled = false;
   if (calibration.size() >= 2 && settings.maxIterations > 0 && groupCount > 0) {
-    // The marker residual RMS (mm) over the calibration frames at the current solution.
-    auto calibrationRms = [&]() {
-      double sum = 0.0;
-      long count = 0;
-      global::MarkerKinematics k;
-      for (size_t c = 0; c < calibration.size(); ++c) {
-        const int f = calibration[c];
-        for (int m = 0; m < markerCount; ++m) {
-          if (trial.isMissing(f, markers[m].trialMarker) || !result.markerLocal[m].allFinite() ||
-              markers[m].weight <= 0.0) {
-            continue;
-          }
-          global::evaluatePoint(skeleton, layout, offsets, &blocks[c * layout.ambientSize],
-                                scales.data(), markers[m].segment,
-                                Eigen::Vector3d(local[m * 3], local[m * 3 + 1], local[m * 3 + 2]),
-                                false, &k, axes.count > 0 ? &axes : nullptr, phi.data());
-          sum += (trial.position(f, markers[m].trialMarker) - k.position).squaredNorm();
-          ++count;
-        }
-      }
-      return count > 0 ? std::sqrt(sum / count) : kNaN;
-    };
     result.iterations = 0;
     // With the prior scale, the residual is measured after about 40 % of the iterations (it is
     // then close to its final value); when the scale falls, that solve stops there and the
@@ -969,40 +1093,13 @@ bool GlobalFit::calibrate() {
     // times, each further solve of at least as many iterations. A calibration whose scale stays
     // is one uninterrupted solve of maxIterations, as without it; one that rescales twice takes
     // at most 20 % more iterations (three times, 60 %), unless its scale falls to
-    // kCleanPriorScale (then kCleanIterationFactor times as many).
+    // kCleanPriorScale (then kCleanIterationFactor times as many). The priors weigh against
+    // the data as at a residual of priorNoiseMm; result.calibrationRms is the residual that set
+    // the scale (the first one measured while it stays 1).
     const bool scaled = settings.priorNoiseMm > 0.0;
     const int checkAt = std::max(1, (2 * settings.maxIterations + 4) / 5);
     int used = 0;
     int rescales = 0;
-    // Called by Ceres after each iteration (the parameter blocks hold the current state).
-    class RescaleCheck : public ceres::IterationCallback {
-     public:
-      explicit RescaleCheck(std::function<bool()> rescale, int at)
-          : rescale_(std::move(rescale)), at_(at) {}
-      ceres::CallbackReturnType operator()(const ceres::IterationSummary& summary) override {
-        if (summary.iteration != at_ || !rescale_()) return ceres::SOLVER_CONTINUE;
-        rescaled = true;
-        return ceres::SOLVER_TERMINATE_SUCCESSFULLY;
-      }
-      bool rescaled = false;
-
-     private:
-      std::function<bool()> rescale_;
-      int at_;
-    };
-    // The priors weigh against the data as at a residual of priorNoiseMm: true (and the new
-    // scale set) when the residual measured now asks for them weakened.
-    // result.calibrationRms is the residual that set the scale (the first one measured while it
-    // stays 1).
-    auto rescale = [&]() {
-      const double rms = calibrationRms();
-      if (!std::isfinite(result.calibrationRms)) result.calibrationRms = rms;
-      const double next = std::clamp(rms / settings.priorNoiseMm, kMinPriorScale, 1.0);
-      if (!(next < kPriorScaleStep * priorScale)) return false;
-      priorScale = next;
-      result.calibrationRms = rms;
-      return true;
-    };
     for (;;) {
       ceres::Problem::Options problemOptions;
       problemOptions.cost_function_ownership = ceres::TAKE_OWNERSHIP;
@@ -1011,94 +1108,7 @@ bool GlobalFit::calibrate() {
       ceres::Problem problem(problemOptions);
       global::PoseManifold manifold(layout);
       auto* ordering = new ceres::ParameterBlockOrdering;
-      for (size_t c = 0; c < calibration.size(); ++c) {
-        double* x = &blocks[c * layout.ambientSize];
-        problem.AddParameterBlock(x, layout.ambientSize, &manifold);
-        ordering->AddElementToGroup(x, 0);
-        const int f = calibration[c];
-        for (int k = 0; k < markerCount; ++k) {
-          if (trial.isMissing(f, markers[k].trialMarker)) continue;
-          auto* cost = new global::MarkerCost(skeleton, layout, offsets, markers[k].segment,
-                                              trial.position(f, markers[k].trialMarker),
-                                              markers[k].weight, &axes);
-          ceres::LossFunction* loss =
-              settings.huberMm > 0 ? new ceres::HuberLoss(settings.huberMm) : nullptr;
-          if (axes.count > 0) {
-            problem.AddResidualBlock(cost, loss, {x, scales.data(), &local[k * 3], phi.data()});
-          } else {
-            problem.AddResidualBlock(cost, loss, {x, scales.data(), &local[k * 3]});
-          }
-        }
-        if (layout.tangentSize > 6) {
-          problem.AddResidualBlock(new global::FramePriorCost(skeleton, layout,
-                                                              settings.restWeight *
-                                                                  framePriorShare(),
-                                                              settings.jointLimits,
-                                                              settings.limitWeight),
-                                   nullptr, x);
-        }
-      }
-      std::vector<double> lambda(groupCount);
-      for (int g = 0; g < groupCount; ++g) {
-        lambda[g] = shapePriorWeight(g) * std::sqrt(double(calibration.size())) * groupLength[g];
-      }
-      problem.AddResidualBlock(new global::ScalePriorCost(lambda, startScales), nullptr,
-                               scales.data());
-      if (axes.count > 0 && problem.HasParameterBlock(phi.data())) {
-        // The axes' tilts held toward the template's (mm per radian: the bone's length), and each
-        // hinge's joint where HingePlaneCost puts it along its fitted axis (midway between the
-        // parent and child joints, or nearest the parent joint).
-        std::vector<double> axisLambda(axes.count);
-        for (const auto& axis : axes.axes) {
-          const double l = axisPriorWeight(axis) * std::sqrt(double(calibration.size()));
-          for (int c = 0; c < axis.parameters; ++c) axisLambda[axis.parameter + c] = l;
-        }
-        problem.AddResidualBlock(
-            new global::ScalePriorCost(axisLambda, std::vector<double>(axes.count, 0.0)), nullptr,
-            phi.data());
-        for (size_t i = 0; i < axes.axes.size(); ++i) {
-          if (!axes.axes[i].hinge) continue;
-          problem.AddResidualBlock(
-              new global::HingePlaneCost(skeleton, offsets, axes, static_cast<int>(i),
-                                         kHingePlaneWeight * std::sqrt(double(calibration.size())),
-                                         settings.hingesMidway),
-              nullptr, {scales.data(), phi.data()});
-        }
-        for (int p = 0; p < axes.count; ++p) {
-          problem.SetParameterLowerBound(phi.data(), p, -kMaxAxisTilt);
-          problem.SetParameterUpperBound(phi.data(), p, kMaxAxisTilt);
-        }
-      }
-      // The landmark priors, as in the polish (lambda_m^2 per frame).
-      if (settings.markerPriorWeight > 0.0) {
-        const double w = landmarkPriorWeight() * std::sqrt(double(calibration.size()));
-        for (const LandmarkPrior& prior : landmarkPriors) {
-          const int k = prior.marker;
-          if (!problem.HasParameterBlock(&local[k * 3])) continue;
-          problem.AddResidualBlock(landmarkCost(prior, w), nullptr,
-                                   {scales.data(), &local[k * 3]});
-        }
-      }
-      // The shared blocks each in a group of its own: Ceres orders the blocks of one group by
-      // address, which would make the order of the reduced system (and its rounding) depend on
-      // where the allocator put `scales` and `local`.
-      ordering->AddElementToGroup(scales.data(), 1);
-      for (int k = 0; k < markerCount; ++k) {
-        if (problem.HasParameterBlock(&local[k * 3])) {
-          ordering->AddElementToGroup(&local[k * 3], 2 + k);
-        }
-      }
-      if (problem.HasParameterBlock(phi.data())) {
-        ordering->AddElementToGroup(phi.data(), 2 + markerCount);
-      }
-      // Length coefficients within [0.5, 2]; a free offset's components within twice the bone.
-      for (int i = 0; i < n; ++i) {
-        for (const auto& term : offsets.terms[i]) {
-          const bool free = offsets.free[i] != global::kLengthOffset;
-          problem.SetParameterLowerBound(scales.data(), term.parameter, free ? -2.0 : 0.5);
-          problem.SetParameterUpperBound(scales.data(), term.parameter, 2.0);
-        }
-      }
+      addCalibrationProblem(&problem, &manifold, ordering);
       ceres::Solver::Options options;
       options.linear_solver_type = ceres::DENSE_SCHUR;
       options.linear_solver_ordering.reset(ordering);
@@ -1114,7 +1124,7 @@ bool GlobalFit::calibrate() {
       options.function_tolerance = 1e-7;
       CeresProgress callback(progress, total, &cancelled, used);
       options.callbacks.push_back(&callback);
-      RescaleCheck check(rescale, checkAt);
+      RescaleCheck check([this] { return rescalePriors(); }, checkAt);
       const bool mayRescale = scaled && rescales < kMaxPriorRescales;
       if (mayRescale) {
         options.callbacks.push_back(&check);
@@ -1134,7 +1144,7 @@ bool GlobalFit::calibrate() {
       used += steps;
       if (cancelled) break;
       // A solve that converged before the check: the residual is measured at its end.
-      const bool rescaled = check.rescaled || (mayRescale && steps < checkAt && rescale());
+      const bool rescaled = check.rescaled || (mayRescale && steps < checkAt && rescalePriors());
       if (!rescaled) break;
       ++rescales;
     }
