@@ -383,6 +383,13 @@ struct GlobalFit {
   bool rescalePriors();
   void addCalibrationProblem(ceres::Problem* problem, global::PoseManifold* manifold,
                              ceres::ParameterBlockOrdering* ordering);
+  // The covariance's parts (estimateCovariance): the reduced system's frames and priors, and a
+  // joint centre's Jacobian in the shared unknowns.
+  struct ReducedSystem;
+  void addReducedFrame(size_t c, ReducedSystem* system) const;
+  void addReducedPriors(ReducedSystem* system);
+  Eigen::MatrixXd jointCentreJacobian(int i, const Eigen::Vector3d& t, int markerBase, int shared,
+                                      const std::vector<std::uint8_t>& calibrated) const;
 
   // Stages 2 and 3 (solvePosesAndPolish): the markers' models on their segments, a round's
   // motion pass, and the polish's linear refinement of the shape, the markers and the axes.
@@ -1165,6 +1172,151 @@ bool GlobalFit::calibrate() {
   return !cancelled;
 }
 
+// The calibration's normal equations with every frame's pose eliminated (the Schur complement
+// over the shared unknowns: theta, then phi, then the markers' positions, 3 each from
+// markerBase), the robust sum of squared residuals, and per stretch of consecutive calibration
+// frames the sum of the frames' reduced gradients (their spread is the sandwich estimator's meat).
+struct GlobalFit::ReducedSystem {
+  int markerBase = 0;
+  int shared = 0;
+  Eigen::MatrixXd reduced;
+  double sumSquares = 0.0;
+  int residualCount = 0;
+  int stretches = 0;
+  std::vector<Eigen::VectorXd> stretchGradient;
+};
+
+void GlobalFit::addReducedFrame(size_t c, ReducedSystem* system) const {
+  const global::PoseLayout& layout = *poseLayout;
+  const int axisCount = axes.count;
+  const int shared = system->shared;
+  const int markerBase = system->markerBase;
+  const double rest = settings.restWeight * framePriorShare();  // the calibration's
+  const int f = calibration[c];
+  const double* x = &blocks[c * layout.ambientSize];
+  global::MarkerKinematics k;
+  Eigen::MatrixXd hff = Eigen::MatrixXd::Zero(layout.tangentSize, layout.tangentSize);
+  Eigen::MatrixXd hfs = Eigen::MatrixXd::Zero(layout.tangentSize, shared);
+  Eigen::VectorXd gradientShared = Eigen::VectorXd::Zero(shared);
+  Eigen::VectorXd gradientPose = Eigen::VectorXd::Zero(layout.tangentSize);
+  for (int i = 6; i < layout.tangentSize; ++i) hff(i, i) += rest * rest;
+  for (int m = 0; m < markerCount; ++m) {
+    if (trial.isMissing(f, markers[m].trialMarker) || !result.markerLocal[m].allFinite()) {
+      continue;
+    }
+    global::evaluatePoint(skeleton, layout, offsets, x, scales.data(), markers[m].segment,
+                          result.markerLocal[m], true, &k, axisCount > 0 ? &axes : nullptr,
+                          phi.data());
+    const Eigen::Vector3d r =
+        markers[m].weight * (trial.position(f, markers[m].trialMarker) - k.position);
+    const double distance = r.norm();
+    const double robust = huberWeight(distance, settings.huberMm);
+    system->sumSquares += robust * distance * distance;
+    system->residualCount += 3;
+    const double w2 = robust * markers[m].weight * markers[m].weight;
+    Eigen::Matrix<double, 3, Eigen::Dynamic> js(3, shared);
+    js.setZero();
+    js.leftCols(groupCount) = k.dGroups;
+    if (axisCount > 0) js.middleCols(groupCount, axisCount) = k.dAxes;
+    js.block<3, 3>(0, markerBase + 3 * m) = k.dLocal;
+    hff.noalias() += w2 * k.dTangent.transpose() * k.dTangent;
+    hfs.noalias() += w2 * k.dTangent.transpose() * js;
+    system->reduced.noalias() += w2 * js.transpose() * js;
+    gradientShared.noalias() += robust * markers[m].weight * (js.transpose() * r);
+    gradientPose.noalias() += robust * markers[m].weight * (k.dTangent.transpose() * r);
+  }
+  const Eigen::LDLT<Eigen::MatrixXd> ldlt(hff +
+                                          1e-9 * Eigen::MatrixXd::Identity(hff.rows(), hff.cols()));
+  system->reduced.noalias() -= hfs.transpose() * ldlt.solve(hfs);
+  system->stretchGradient[c * system->stretches / calibration.size()] +=
+      gradientShared - hfs.transpose() * ldlt.solve(gradientPose);
+}
+
+void GlobalFit::addReducedPriors(ReducedSystem* system) {
+  Eigen::MatrixXd& reduced = system->reduced;
+  const double frameCount = static_cast<double>(calibration.size());
+  for (int g = 0; g < groupCount; ++g) {
+    const double l = shapePriorWeight(g) * std::sqrt(frameCount) * groupLength[g];
+    reduced(g, g) += l * l;
+    priorShare[g] = reduced(g, g) > 0 ? l * l / reduced(g, g) : 1.0;
+  }
+  // The axes' prior and the hinges' plane condition, as in the calibration.
+  for (const auto& axis : axes.axes) {
+    const double l = axisPriorWeight(axis) * std::sqrt(frameCount);
+    for (int c = 0; c < axis.parameters; ++c) {
+      reduced(groupCount + axis.parameter + c, groupCount + axis.parameter + c) += l * l;
+    }
+  }
+  const int markerBase = system->markerBase;
+  for (const auto& row : hingePlaneRows()) {
+    const double l = kHingePlaneWeight * std::sqrt(frameCount);
+    reduced.topLeftCorner(markerBase, markerBase).noalias() += l * l * row * row.transpose();
+  }
+  // The landmark priors' rows where they are active (the calibration's weights).
+  if (settings.markerPriorWeight <= 0.0) return;
+  const double w = landmarkPriorWeight() * std::sqrt(frameCount);
+  for (const LandmarkPrior& prior : landmarkPriors) {
+    const int k = prior.marker;
+    if (!result.markerLocal[k].allFinite()) continue;
+    const LandmarkLinearised l = linearisedLandmark(prior, w, scales.data(), &local[k * 3]);
+    for (int r = 0; r < 3; ++r) {
+      Eigen::VectorXd row = Eigen::VectorXd::Zero(system->shared);
+      row.head(groupCount) = l.dTheta.row(r).transpose();
+      row.segment<3>(markerBase + 3 * k) = l.dLocal.row(r).transpose();
+      reduced.noalias() += row * row.transpose();
+    }
+  }
+}
+
+Eigen::MatrixXd GlobalFit::jointCentreJacobian(int i, const Eigen::Vector3d& t, int markerBase,
+                                              int shared,
+                                              const std::vector<std::uint8_t>& calibrated) const {
+  // The joint's centre relative to its parent segment's markers, t_j(theta) - mean_k m_k in the
+  // parent's frame (t_j alone when no marker of the parent was seen): a shift of the parent's
+  // origin that moves its markers and its child offsets together leaves it alone.
+  const int parent = skeleton.articulation(i).parent;
+  std::vector<int> parentMarkers;
+  for (int m = 0; m < markerCount; ++m) {
+    if (markers[m].segment == parent && result.markerLocal[m].allFinite() && calibrated[m]) {
+      parentMarkers.push_back(m);
+    }
+  }
+  // A turn of the parent's frame that carries its markers and child offsets along does not
+  // count either (the pelvis turning about the axis through its hips, which fixes only two of
+  // its frame's three turns, holds the hips' centres and moves its markers): the markers' small
+  // rigid motion, least squares, their mean shift v and turn w = A^+ sum_k p_k x dm_k (p_k a
+  // marker from the markers' centroid c, A = sum_k |p_k|^2 I - p_k p_k^T, rank 2 for two
+  // markers), is taken off the joint's change, d = dt - v - w x (t - c).
+  Eigen::MatrixXd jacobian = Eigen::MatrixXd::Zero(3, shared);
+  for (const auto& term : offsets.terms[i]) jacobian.col(term.parameter) += term.basis;
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (int m : parentMarkers) centroid += result.markerLocal[m];
+  if (!parentMarkers.empty()) centroid /= static_cast<double>(parentMarkers.size());
+  Eigen::Matrix3d inertia = Eigen::Matrix3d::Zero();
+  for (int m : parentMarkers) {
+    const Eigen::Vector3d p = result.markerLocal[m] - centroid;
+    inertia += p.squaredNorm() * Eigen::Matrix3d::Identity() - p * p.transpose();
+  }
+  Eigen::Matrix3d turnOf = Eigen::Matrix3d::Zero();  // A^+
+  if (parentMarkers.size() >= 2) {
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(inertia);
+    const double largest = eigen.eigenvalues().maxCoeff();
+    for (int e = 0; e < 3; ++e) {
+      const double value = eigen.eigenvalues()[e];
+      if (value > 1e-6 * largest) {
+        turnOf += eigen.eigenvectors().col(e) * eigen.eigenvectors().col(e).transpose() / value;
+      }
+    }
+  }
+  const Eigen::Matrix3d lever = global::skew(t - centroid);
+  for (int m : parentMarkers) {
+    jacobian.block<3, 3>(0, markerBase + 3 * m) +=
+        -Eigen::Matrix3d::Identity() / static_cast<double>(parentMarkers.size()) +
+        lever * turnOf * global::skew(result.markerLocal[m] - centroid);
+  }
+  return jacobian;
+}
+
 void GlobalFit::estimateCovariance() {
   const global::PoseLayout& layout = *poseLayout;
   // Bone-length uncertainty: Schur complement of J^T J over the calibration frames; per shape
@@ -1174,89 +1326,17 @@ void GlobalFit::estimateCovariance() {
   // Per articulation: the statistical variance of its centre in the parent's frame, mm^2 (the
   // trace of its 3x3 covariance; NaN without one).
   jointVarianceStatistical.assign(n, std::numeric_limits<double>::quiet_NaN());
-  // The shared unknowns: theta, then phi, then the markers' positions (3 each, from markerBase).
-  const int axisCount = axes.count;
-  const int markerBase = groupCount + axisCount;
   if (calibration.size() >= 2 && groupCount > 0) {
-    const int shared = markerBase + 3 * markerCount;
-    Eigen::MatrixXd reduced = Eigen::MatrixXd::Zero(shared, shared);
-    double sumSquares = 0.0;
-    int residualCount = 0;
-    global::MarkerKinematics k;
-    // Per stretch of consecutive calibration frames, the sum of the frames' reduced gradients
-    // (the pose eliminated): their spread is the sandwich estimator's meat.
-    const int stretches = std::clamp(static_cast<int>(calibration.size()) / 5, 2, 10);
-    std::vector<Eigen::VectorXd> stretchGradient(stretches, Eigen::VectorXd::Zero(shared));
-    const double rest = settings.restWeight * framePriorShare();  // the calibration's
-    for (size_t c = 0; c < calibration.size(); ++c) {
-      const int f = calibration[c];
-      const double* x = &blocks[c * layout.ambientSize];
-      Eigen::MatrixXd hff = Eigen::MatrixXd::Zero(layout.tangentSize, layout.tangentSize);
-      Eigen::MatrixXd hfs = Eigen::MatrixXd::Zero(layout.tangentSize, shared);
-      Eigen::VectorXd gradientShared = Eigen::VectorXd::Zero(shared);
-      Eigen::VectorXd gradientPose = Eigen::VectorXd::Zero(layout.tangentSize);
-      for (int i = 6; i < layout.tangentSize; ++i) hff(i, i) += rest * rest;
-      for (int m = 0; m < markerCount; ++m) {
-        if (trial.isMissing(f, markers[m].trialMarker) || !result.markerLocal[m].allFinite()) {
-          continue;
-        }
-        global::evaluatePoint(skeleton, layout, offsets, x, scales.data(), markers[m].segment,
-                              result.markerLocal[m], true, &k,
-                              axisCount > 0 ? &axes : nullptr, phi.data());
-        const Eigen::Vector3d r =
-            markers[m].weight * (trial.position(f, markers[m].trialMarker) - k.position);
-        const double distance = r.norm();
-        const double robust = huberWeight(distance, settings.huberMm);
-        sumSquares += robust * distance * distance;
-        residualCount += 3;
-        const double w2 = robust * markers[m].weight * markers[m].weight;
-        Eigen::Matrix<double, 3, Eigen::Dynamic> js(3, shared);
-        js.setZero();
-        js.leftCols(groupCount) = k.dGroups;
-        if (axisCount > 0) js.middleCols(groupCount, axisCount) = k.dAxes;
-        js.block<3, 3>(0, markerBase + 3 * m) = k.dLocal;
-        hff.noalias() += w2 * k.dTangent.transpose() * k.dTangent;
-        hfs.noalias() += w2 * k.dTangent.transpose() * js;
-        reduced.noalias() += w2 * js.transpose() * js;
-        gradientShared.noalias() += robust * markers[m].weight * (js.transpose() * r);
-        gradientPose.noalias() += robust * markers[m].weight * (k.dTangent.transpose() * r);
-      }
-      const Eigen::LDLT<Eigen::MatrixXd> ldlt(hff + 1e-9 * Eigen::MatrixXd::Identity(hff.rows(), hff.cols()));
-      reduced.noalias() -= hfs.transpose() * ldlt.solve(hfs);
-      stretchGradient[c * stretches / calibration.size()] +=
-          gradientShared - hfs.transpose() * ldlt.solve(gradientPose);
-    }
-    for (int g = 0; g < groupCount; ++g) {
-      const double l = shapePriorWeight(g) * std::sqrt(double(calibration.size())) * groupLength[g];
-      reduced(g, g) += l * l;
-      priorShare[g] = reduced(g, g) > 0 ? l * l / reduced(g, g) : 1.0;
-    }
-    // The axes' prior and the hinges' plane condition, as in the calibration.
-    for (const auto& axis : axes.axes) {
-      const double l = axisPriorWeight(axis) * std::sqrt(double(calibration.size()));
-      for (int c = 0; c < axis.parameters; ++c) {
-        reduced(groupCount + axis.parameter + c, groupCount + axis.parameter + c) += l * l;
-      }
-    }
-    for (const auto& row : hingePlaneRows()) {
-      const double l = kHingePlaneWeight * std::sqrt(double(calibration.size()));
-      reduced.topLeftCorner(markerBase, markerBase).noalias() += l * l * row * row.transpose();
-    }
-    // The landmark priors' rows where they are active (the calibration's weights).
-    if (settings.markerPriorWeight > 0.0) {
-      const double w = landmarkPriorWeight() * std::sqrt(double(calibration.size()));
-      for (const LandmarkPrior& prior : landmarkPriors) {
-        const int k = prior.marker;
-        if (!result.markerLocal[k].allFinite()) continue;
-        const LandmarkLinearised l = linearisedLandmark(prior, w, scales.data(), &local[k * 3]);
-        for (int r = 0; r < 3; ++r) {
-          Eigen::VectorXd row = Eigen::VectorXd::Zero(shared);
-          row.head(groupCount) = l.dTheta.row(r).transpose();
-          row.segment<3>(markerBase + 3 * k) = l.dLocal.row(r).transpose();
-          reduced.noalias() += row * row.transpose();
-        }
-      }
-    }
+    ReducedSystem system;
+    system.markerBase = groupCount + axes.count;
+    system.shared = system.markerBase + 3 * markerCount;
+    const int shared = system.shared, markerBase = system.markerBase;
+    system.reduced = Eigen::MatrixXd::Zero(shared, shared);
+    system.stretches = std::clamp(static_cast<int>(calibration.size()) / 5, 2, 10);
+    system.stretchGradient.assign(system.stretches, Eigen::VectorXd::Zero(shared));
+    for (size_t c = 0; c < calibration.size(); ++c) addReducedFrame(c, &system);
+    addReducedPriors(&system);
+    Eigen::MatrixXd& reduced = system.reduced;
     // Markers absent from the calibration frames carry no information: keep them out.
     std::vector<std::uint8_t> calibrated(markerCount, 0);
     for (int m = 0; m < markerCount; ++m) {
@@ -1266,18 +1346,20 @@ void GlobalFit::estimateCovariance() {
       if (reduced(i, i) <= 0.0) reduced(i, i) = 1.0;
     }
     const int parameters = shared + static_cast<int>(calibration.size()) * layout.tangentSize;
-    const double variance = residualCount > parameters ? sumSquares / (residualCount - parameters)
-                                                       : sumSquares / std::max(1, residualCount);
+    const double variance = system.residualCount > parameters
+                                ? system.sumSquares / (system.residualCount - parameters)
+                                : system.sumSquares / std::max(1, system.residualCount);
     // Two estimates of the shape parameters' covariance: from the residual noise, R^-1 sigma^2 (R
     // the reduced normal matrix), and the sandwich R^-1 S R^-1 with S the spread of the
     // stretches' gradients, B / (B - 1) sum_b (G_b - mean G)(G_b - mean G)^T. Skin artefact
     // errs alike over consecutive frames and differs from one stretch of the motion to the next,
     // which the noise estimate cannot see; the larger of the two is reported.
+    const int stretches = system.stretches;
     const Eigen::MatrixXd inverse = reduced.ldlt().solve(Eigen::MatrixXd::Identity(shared, shared));
     Eigen::VectorXd meanGradient = Eigen::VectorXd::Zero(shared);
-    for (const Eigen::VectorXd& g : stretchGradient) meanGradient += g / stretches;
+    for (const Eigen::VectorXd& g : system.stretchGradient) meanGradient += g / stretches;
     Eigen::MatrixXd meat = Eigen::MatrixXd::Zero(shared, shared);
-    for (const Eigen::VectorXd& g : stretchGradient) {
+    for (const Eigen::VectorXd& g : system.stretchGradient) {
       meat.noalias() += (g - meanGradient) * (g - meanGradient).transpose();
     }
     meat *= double(stretches) / (stretches - 1);
@@ -1299,50 +1381,8 @@ void GlobalFit::estimateCovariance() {
           gradient.dot(sandwich.topLeftCorner(groupCount, groupCount) * gradient);
       result.boneLengthSdStatistical[skeleton.articulation(a.parent).name + "-" + a.name] =
           std::sqrt(std::max({0.0, noise, spread}));
-      // The joint's centre relative to its parent segment's markers, t_j(theta) - mean_k m_k
-      // in the parent's frame (t_j alone when no marker of the parent was seen): a shift of the
-      // parent's origin that moves its markers and its child offsets together leaves it alone.
-      // d = J d(theta, m), its variance the trace of J C J^T.
-      std::vector<int> parentMarkers;
-      for (int m = 0; m < markerCount; ++m) {
-        if (markers[m].segment == a.parent && result.markerLocal[m].allFinite() &&
-            calibrated[m]) {
-          parentMarkers.push_back(m);
-        }
-      }
-      // A turn of the parent's frame that carries its markers and child offsets along does not
-      // count either (the pelvis turning about the axis through its hips, which fixes only two
-      // of its frame's three turns, holds the hips' centres and moves its markers): the markers'
-      // small rigid motion, least squares, their mean shift v and turn w = A^+ sum_k p_k x dm_k
-      // (p_k a marker from the markers' centroid c, A = sum_k |p_k|^2 I - p_k p_k^T, rank 2 for
-      // two markers), is taken off the joint's change, d = dt - v - w x (t - c).
-      Eigen::MatrixXd jacobian = Eigen::MatrixXd::Zero(3, shared);
-      for (const auto& term : offsets.terms[i]) jacobian.col(term.parameter) += term.basis;
-      Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
-      for (int m : parentMarkers) centroid += result.markerLocal[m];
-      if (!parentMarkers.empty()) centroid /= static_cast<double>(parentMarkers.size());
-      Eigen::Matrix3d inertia = Eigen::Matrix3d::Zero();
-      for (int m : parentMarkers) {
-        const Eigen::Vector3d p = result.markerLocal[m] - centroid;
-        inertia += p.squaredNorm() * Eigen::Matrix3d::Identity() - p * p.transpose();
-      }
-      Eigen::Matrix3d turnOf = Eigen::Matrix3d::Zero();  // A^+
-      if (parentMarkers.size() >= 2) {
-        const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(inertia);
-        const double largest = eigen.eigenvalues().maxCoeff();
-        for (int e = 0; e < 3; ++e) {
-          const double value = eigen.eigenvalues()[e];
-          if (value > 1e-6 * largest) {
-            turnOf += eigen.eigenvectors().col(e) * eigen.eigenvectors().col(e).transpose() / value;
-          }
-        }
-      }
-      const Eigen::Matrix3d lever = global::skew(t - centroid);
-      for (int m : parentMarkers) {
-        jacobian.block<3, 3>(0, markerBase + 3 * m) +=
-            -Eigen::Matrix3d::Identity() / static_cast<double>(parentMarkers.size()) +
-            lever * turnOf * global::skew(result.markerLocal[m] - centroid);
-      }
+      // The joint's centre: d = J d(theta, m), its variance the trace of J C J^T.
+      const Eigen::MatrixXd jacobian = jointCentreJacobian(i, t, markerBase, shared, calibrated);
       const auto variance3 = [&](const Eigen::MatrixXd& c) {
         return (jacobian * c * jacobian.transpose()).trace();
       };
