@@ -23,11 +23,11 @@
 //
 // Fit. Each primitive has 8 parameters: log radii at both ends (4), axis offsets along v at both
 // ends (2) and extensions of the axis beyond A and B (2). Their priors are anthropometric
-// proportions of the bone length (EnvelopeSettings documents them in Envelope.cpp). The markers
-// lie on the skin, so with m_j the rest-pose position of marker j and w_j its attachment weight,
-// the parameters minimise
+// proportions of the bone length (BodyPrimitives.cpp documents them). A marker's centre stands
+// s_m off the skin (EnvelopeSettings::markerStandoffMm, its radius and base), so with m_j the
+// rest-pose position of marker j and w_j its attachment weight, the parameters minimise
 //
-//   sum_j w_j (F(m_j) / sigma_m)^2 + sum_p ((theta_p - prior_p) / sigma_p)^2
+//   sum_j w_j ((F(m_j) - s_m) / sigma_m)^2 + sum_p ((theta_p - prior_p) / sigma_p)^2
 //
 // by Levenberg-Marquardt: markers decide where they are, the proportions everywhere else.
 //
