@@ -314,14 +314,15 @@ void addGlobalReport(const MarkerTrial& trial, const GlobalSettings& settings,
     bones[name] = length;
     const auto sd = result.boneLengthSd.find(name);
     const auto statistical = result.boneLengthSdStatistical.find(name);
-    boneDetails[name] = {{"length", length},
-                         {"sd", sd != result.boneLengthSd.end() ? finite(sd->second) : nullptr},
-                         {"sd_statistical", statistical != result.boneLengthSdStatistical.end()
-                                                ? finite(statistical->second)
-                                                : nullptr},
-                         {"coefficient", a.lengthScale},
-                         {"local", local["bones"].contains(name) ? local["bones"][name]
-                                                                 : nlohmann::ordered_json(nullptr)}};
+    boneDetails[name] = {
+        {"length", length},
+        {"sd", sd != result.boneLengthSd.end() ? finite(sd->second) : nullptr},
+        {"sd_statistical", statistical != result.boneLengthSdStatistical.end()
+                               ? finite(statistical->second)
+                               : nullptr},
+        {"coefficient", a.lengthScale},
+        {"local",
+         local["bones"].contains(name) ? local["bones"][name] : nlohmann::ordered_json(nullptr)}};
   }
   (*report)["stage"] = "global";
   (*report)["bones"] = bones;
@@ -333,7 +334,8 @@ void addGlobalReport(const MarkerTrial& trial, const GlobalSettings& settings,
     offsets[joint.name] = {
         {"model", joint.model},
         {"offset", {joint.offset.x(), joint.offset.y(), joint.offset.z()}},
-        {"template", {joint.templateOffset.x(), joint.templateOffset.y(), joint.templateOffset.z()}},
+        {"template",
+         {joint.templateOffset.x(), joint.templateOffset.y(), joint.templateOffset.z()}},
         {"moved_mm", joint.movedMm},
         {"prior_share", joint.priorShare}};
     if (std::isfinite(joint.axisTiltDegrees)) {
@@ -387,13 +389,14 @@ void addGlobalReport(const MarkerTrial& trial, const GlobalSettings& settings,
                             {"start_rms", finite(result.startRms)},
                             {"posed_frames", posedFrames},
                             {"frame_rms", frames}};
-  (*report)["global"] = {{"calibration_frames", result.calibrationFrameCount},
-                         {"iterations", result.iterations},
-                         {"initial_cost", result.initialCost},
-                         {"final_cost", result.finalCost},
-                         {"calibration_rms", finite(result.calibrationRms)},
-                         {"prior_scale", result.priorScale},
-                         {"settings", nlohmann::ordered_json::parse(globalSettingsToJson(settings))}};
+  (*report)["global"] = {
+      {"calibration_frames", result.calibrationFrameCount},
+      {"iterations", result.iterations},
+      {"initial_cost", result.initialCost},
+      {"final_cost", result.finalCost},
+      {"calibration_rms", finite(result.calibrationRms)},
+      {"prior_scale", result.priorScale},
+      {"settings", nlohmann::ordered_json::parse(globalSettingsToJson(settings))}};
   (*report)["local"] = local;
   for (const std::string& warning : result.warnings) (*report)["warnings"].push_back(warning);
   // The global stage's parts, and its whole ("global") added to the local stage's total.
@@ -528,12 +531,10 @@ struct FitResources {
 
 // The command line's template and marker set, else the project's. `context` names the file
 // being read, for an error's message.
-FitResources fitResources(const FitOptions& options, const Project& project,
-                          std::string* context) {
+FitResources fitResources(const FitOptions& options, const Project& project, std::string* context) {
   FitResources resources;
   *context = options.templateName;
-  const bool viconTemplateGiven =
-      options.templateGiven && isViconSubjectPath(options.templateName);
+  const bool viconTemplateGiven = options.templateGiven && isViconSubjectPath(options.templateName);
   const bool viconMarkerSetGiven = options.markerSetGiven && isViconSubjectPath(options.markerSet);
   if (viconTemplateGiven) resources.subject = readViconSubject(options.templateName);
   resources.templateRecord =
@@ -654,8 +655,8 @@ void writeEnvelope(const FitOptions& options, const MarkerTrial& trial, const Gl
 // calibrated Vicon subject and the envelope when asked for.
 void writeGlobalOutputs(const FitOptions& options, const MarkerTrial& trial,
                         const GlobalResult& global, const std::vector<GlobalMarker>& markers,
-                        const std::optional<ViconSubject>& subject,
-                        nlohmann::ordered_json* report, std::string* context) {
+                        const std::optional<ViconSubject>& subject, nlohmann::ordered_json* report,
+                        std::string* context) {
   const std::filesystem::path out(options.out);
   writeFileAtomically(out / "joints.csv", posedJointsCsv(trial, global));
   BvhOptions bvh;
@@ -796,8 +797,8 @@ int runFit(const Arguments& arguments) {
     writeFileAtomically(out / "report.json", report.dump(2) + "\n");
     if (!options.project.empty() && result.adjustment.done) {
       context = options.project;
-      recordInProject(trial, resources.templateRecord, resources.markerSetRecord, settings,
-                      nullptr, result, nullptr, nullptr, &project);
+      recordInProject(trial, resources.templateRecord, resources.markerSetRecord, settings, nullptr,
+                      result, nullptr, nullptr, &project);
       saveProject(project, options.project);
     }
     if (!result.adjustment.done) {

@@ -268,9 +268,10 @@ TEST(Envelope, AHeadbandsFourMarkersGiveAHeadNotAnElongatedEllipsoid) {
   for (const Eigen::Vector3d& marker : envelope.markerPositions) {
     worst = std::max(worst, std::abs(markerToSkin(marker, envelope) - standoff));
   }
-  std::printf("head %.0f mm broad, %.0f mm deep, its top %.0f mm above its joint; markers up to "
-              "%.1f mm off their standoff from the skin\n",
-              xMax - xMin, zMax - zMin, top - joint, worst);
+  std::printf(
+      "head %.0f mm broad, %.0f mm deep, its top %.0f mm above its joint; markers up to "
+      "%.1f mm off their standoff from the skin\n",
+      xMax - xMin, zMax - zMin, top - joint, worst);
   EXPECT_GT(xMax - xMin, 140.f);
   EXPECT_LT(xMax - xMin, 220.f);
   EXPECT_GT(zMax - zMin, 170.f);

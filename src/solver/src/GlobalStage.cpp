@@ -227,7 +227,9 @@ bool GlobalSettings::isValid(std::string* why) const {
   if (poseIterations < 1) return fail("pose_iterations must be at least 1");
   if (polishIterations < 0) return fail("polish_iterations must be >= 0");
   if (threads < 0) return fail("threads must be >= 0");
-  if (!(minSeenShare >= 0.0 && minSeenShare <= 1.0)) return fail("min_seen_share must be in [0, 1]");
+  if (!(minSeenShare >= 0.0 && minSeenShare <= 1.0)) {
+    return fail("min_seen_share must be in [0, 1]");
+  }
   if (!(softTissueWeight >= 0.0)) return fail("soft_tissue_weight must be >= 0");
   if (!(markerPriorWeight >= 0.0)) return fail("marker_prior must be >= 0");
   if (!(landmarkToleranceMm >= 0.0)) return fail("landmark_tolerance_mm must be >= 0");
@@ -280,7 +282,9 @@ nlohmann::ordered_json parseGlobalSettings(const std::string& json, const std::s
   } catch (const InputError& error) {
     throw InputError(error.kind(), source, "global settings: " + error.problem());
   }
-  if (!j.is_object()) throw InputError(ErrorKind::kInvalid, source, "global settings: not an object");
+  if (!j.is_object()) {
+    throw InputError(ErrorKind::kInvalid, source, "global settings: not an object");
+  }
   return j;
 }
 
@@ -687,7 +691,8 @@ void GlobalFit::chooseCalibrationFrames() {
   calibration.clear();
   const int wanted = std::min<int>(settings.calibrationFrames, static_cast<int>(candidates.size()));
   for (int i = 0; i < wanted; ++i) {
-    calibration.push_back(candidates[static_cast<size_t>((long long)i * candidates.size() / wanted)]);
+    calibration.push_back(
+        candidates[static_cast<size_t>((long long)i * candidates.size() / wanted)]);
   }
   result.calibrationFrameCount = static_cast<int>(calibration.size());
   if (calibration.size() < 2) {
@@ -1044,7 +1049,9 @@ void GlobalFit::addCalibrationProblem(ceres::Problem* problem, global::PoseManif
   // where the allocator put `scales` and `local`.
   ordering->AddElementToGroup(scales.data(), 1);
   for (int k = 0; k < markerCount; ++k) {
-    if (problem->HasParameterBlock(&local[k * 3])) ordering->AddElementToGroup(&local[k * 3], 2 + k);
+    if (problem->HasParameterBlock(&local[k * 3])) {
+      ordering->AddElementToGroup(&local[k * 3], 2 + k);
+    }
   }
   if (problem->HasParameterBlock(phi.data())) {
     ordering->AddElementToGroup(phi.data(), 2 + markerCount);
@@ -1269,8 +1276,8 @@ void GlobalFit::addReducedPriors(ReducedSystem* system) {
 }
 
 Eigen::MatrixXd GlobalFit::jointCentreJacobian(int i, const Eigen::Vector3d& t, int markerBase,
-                                              int shared,
-                                              const std::vector<std::uint8_t>& calibrated) const {
+                                               int shared,
+                                               const std::vector<std::uint8_t>& calibrated) const {
   // The joint's centre relative to its parent segment's markers, t_j(theta) - mean_k m_k in the
   // parent's frame (t_j alone when no marker of the parent was seen): a shift of the parent's
   // origin that moves its markers and its child offsets together leaves it alone.
@@ -1403,7 +1410,9 @@ void GlobalFit::makeMarkerModels() {
     models[k] = PointTarget{markers[k].segment,
                             seenEver ? result.markerLocal[k] : Eigen::Vector3d::Zero(),
                             seenEver ? markers[k].weight : 0.0};
-    if (!seenEver || !markers[k].noisy || settings.slidingMarkers != SlidingMarkers::kNoisy) continue;
+    if (!seenEver || !markers[k].noisy || settings.slidingMarkers != SlidingMarkers::kNoisy) {
+      continue;
+    }
     const std::optional<Eigen::Vector3d> axis = boneAxis(skeleton, markers[k].segment);
     if (!axis) continue;
     const Eigen::Vector3d& m = result.markerLocal[k];
@@ -1417,8 +1426,8 @@ void GlobalFit::makeMarkerModels() {
   }
 }
 
-motion::MotionPassOptions GlobalFit::motionPass(int round, int rounds,
-                                                const std::vector<std::uint8_t>* polishActive) const {
+motion::MotionPassOptions GlobalFit::motionPass(
+    int round, int rounds, const std::vector<std::uint8_t>* polishActive) const {
   motion::MotionPassOptions pass;
   pass.progressBase = double(round) / rounds;
   pass.progressSpan = 1.0 / rounds;
@@ -1475,8 +1484,7 @@ GlobalFit::PolishSystem GlobalFit::polishSystem() const {
   return system;
 }
 
-void GlobalFit::addPolishFrame(int f, const MarkerTrial& observations,
-                               PolishSystem* system) const {
+void GlobalFit::addPolishFrame(int f, const MarkerTrial& observations, PolishSystem* system) const {
   const std::vector<PointTarget>& models = result.markerModels;
   const int axisCount = axes.count;
   std::vector<Eigen::Isometry3d>& world = system->world;
@@ -1812,9 +1820,10 @@ void GlobalFit::report() {
   }
   if (std::isfinite(result.startRms) && result.rms > result.startRms) {
     char text[200];
-    std::snprintf(text, sizeof text,
-                  "global stage: the fit's marker residual (%.2f mm) is above its start's (%.2f mm)",
-                  result.rms, result.startRms);
+    std::snprintf(
+        text, sizeof text,
+        "global stage: the fit's marker residual (%.2f mm) is above its start's (%.2f mm)",
+        result.rms, result.startRms);
     result.warnings.push_back(text);
   }
   for (int i = 0; i < n; ++i) skeleton.articulation(i).markers.clear();

@@ -374,8 +374,9 @@ class JointEstimator {
     if (local.empty()) return false;
     if (settings_.maxFitFrames > 0 && static_cast<int>(local.size()) > settings_.maxFitFrames) {
       std::vector<Eigen::Vector3d> sample(settings_.maxFitFrames);
-      for (size_t k = 0; k < sample.size(); ++k)
+      for (size_t k = 0; k < sample.size(); ++k) {
         sample[k] = local[k * local.size() / sample.size()];
+      }
       local.swap(sample);
     }
     const std::vector<double> ones(local.size(), 1.0);
@@ -605,8 +606,9 @@ class JointEstimator {
                         const std::vector<const Referential*>& frames) {
     JointEstimate& joint = joints_[j];
     bool gaugeFixed = false;
-    for (const JointDirection& d : directions)
+    for (const JointDirection& d : directions) {
       gaugeFixed = gaugeFixed || d.hingeAxis.squaredNorm() > 0.0;
+    }
     const int count = trial_.frameCount();
     joint.positions.assign(count, unknownPosition());
     int known = 0;
@@ -951,7 +953,8 @@ void warnAboutPointsOffTheMarkerSet(const MarkerTrial& trial, const MarkerSet& m
         points(derived.size(), "that " + markerSet.name() +
                                    " lists as its protocol's derived points (computed, not "
                                    "markers)") +
-        " left out of the fit: " + someOf(derived) + "; a manual association puts one on a segment");
+        " left out of the fit: " + someOf(derived) +
+        "; a manual association puts one on a segment");
   }
 }
 

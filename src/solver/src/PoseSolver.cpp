@@ -184,13 +184,16 @@ PoseSolver::PoseSolver(const SkeletonTemplate& skeleton, std::vector<PointTarget
   for (int i = 0; i < n; ++i) {
     int columns = 6;
     for (int j : ancestors_[i]) {
-      if (tangentOffset_[j] >= 0) columns += ballJoint_[j] ? 3 : static_cast<int>(skeleton.articulation(j).dofs.size());
+      if (tangentOffset_[j] >= 0) {
+        columns += ballJoint_[j] ? 3 : static_cast<int>(skeleton.articulation(j).dofs.size());
+      }
     }
     if (columns > kMaxColumns) {
       throw InputError(ErrorKind::kUnsupported, "",
                        "template '" + skeleton.name() + "': the chain to '" +
                            skeleton.articulation(i).name + "' has " + std::to_string(columns) +
-                           " parameters; at most " + std::to_string(kMaxColumns) + " are supported");
+                           " parameters; at most " + std::to_string(kMaxColumns) +
+                           " are supported");
     }
   }
 }
@@ -392,7 +395,8 @@ double PoseSolver::Solve::cost(const State& s) const {
   }
   if (prior_ && lp_ > 0) {
     total += lp_ * (s.rootPosition - prior_->rootPosition).squaredNorm();
-    total += lp_ * kRootLeverSquared * logMap(s.rootRotation * priorRoot_.transpose()).squaredNorm();
+    total +=
+        lp_ * kRootLeverSquared * logMap(s.rootRotation * priorRoot_.transpose()).squaredNorm();
   }
   for (int i = 0; i < n_; ++i) {
     if (solver_.tangentOffset_[i] < 0) continue;
@@ -517,8 +521,7 @@ void PoseSolver::Solve::addPriors() {
       for (int c = 0; c < 3; ++c) hessian_(t + c, t + c) += lr_ + (prior_ ? lp_ : 0.0);
       gradient_.segment<3>(t) -= lr_ * logMap(restBall_[i].transpose() * state_.ballRotation[i]);
       if (prior_ && lp_ > 0) {
-        gradient_.segment<3>(t) -=
-            lp_ * logMap(priorBall_[i].transpose() * state_.ballRotation[i]);
+        gradient_.segment<3>(t) -= lp_ * logMap(priorBall_[i].transpose() * state_.ballRotation[i]);
       }
     } else {
       const auto& dofs = skeleton_.articulation(i).dofs;
@@ -527,7 +530,9 @@ void PoseSolver::Solve::addPriors() {
         const double q = state_.angles[solver_.dofOffset_[i] + k];
         hessian_(c, c) += lr_ + (prior_ ? lp_ : 0.0);
         gradient_[c] -= lr_ * (q - dofs[k].restValue);
-        if (prior_ && lp_ > 0) gradient_[c] -= lp_ * (q - prior_->dofValues[solver_.dofOffset_[i] + k]);
+        if (prior_ && lp_ > 0) {
+          gradient_[c] -= lp_ * (q - prior_->dofValues[solver_.dofOffset_[i] + k]);
+        }
       }
     }
   }
