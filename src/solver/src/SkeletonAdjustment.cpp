@@ -394,64 +394,116 @@ class Adjuster {
   double median_ = 1.0;
 };
 
-}  // namespace
+// One run of adjustSkeleton: its inputs (targets padded to every frame and articulation), the
+// adjuster, the calibration frames and their states, and the result.
+struct Adjustment {
+  Adjustment(const SkeletonTemplate& skeleton, const std::vector<Track>& targets,
+             const std::vector<double>& targetWeights,
+             const std::vector<Eigen::Isometry3d>& rootGuess,
+             const std::vector<std::uint8_t>& rootGuessValid, const AdjustmentSettings& settings,
+             const std::function<bool(double)>& progress);
 
-AdjustmentResult adjustSkeleton(const SkeletonTemplate& skeleton, const std::vector<Track>& targets,
-                                const std::vector<double>& targetWeights,
-                                const std::vector<Eigen::Isometry3d>& rootGuess,
-                                const std::vector<std::uint8_t>& rootGuessValid,
-                                const AdjustmentSettings& settings,
-                                const std::function<bool(double)>& progress) {
-  AdjustmentResult result;
-  result.skeleton = skeleton;
-  const int n = skeleton.articulationCount();
-  int frames = 0;
-  for (const auto& t : targets) frames = std::max(frames, static_cast<int>(t.size()));
-  std::vector<Track> padded(targets);
-  padded.resize(n);
-  for (auto& t : padded) {
-    if (static_cast<int>(t.size()) < frames) t.resize(frames, unknownPosition());
-  }
-  std::vector<double> weights(targetWeights);
-  weights.resize(n, 1.0);
-  Adjuster adjuster(skeleton, padded, weights, settings);
-  const Layout& layout = adjuster.layout();
-  result.poses.assign(frames, Pose{});
-  result.posed.assign(frames, 0);
-  result.jointRms.assign(n, 0.0);
-  if (frames == 0 || layout.targets.empty()) return result;
-  auto hasGuess = [&](int f) {
+  AdjustmentResult run();
+
+  // The stages, each false when the progress callback cancels.
+  bool solveCalibrationPoses();
+  void solveCoefficients();
+  void applyCoefficients();
+  bool solveEveryFrame();
+  void measureResiduals();
+
+  bool hasGuess(int f) const {
     return f < static_cast<int>(rootGuess.size()) && f < static_cast<int>(rootGuessValid.size()) &&
            rootGuessValid[f];
-  };
-  auto rootPrior = [&](int f, Eigen::Quaterniond* q, const FrameState& state) {
+  }
+  // The root orientation the guess gives frame f from `state`, as a prior; false without one.
+  bool rootPrior(int f, Eigen::Quaterniond* q, const FrameState& state) const {
     if (!hasGuess(f)) return false;
     FrameState probe = state;
     adjuster.applyRootGuess(rootGuess[f], &probe);
     *q = Eigen::Quaterniond(probe.rootQuaternion[0], probe.rootQuaternion[1],
                             probe.rootQuaternion[2], probe.rootQuaternion[3]);
     return true;
-  };
-  const int minTargets = std::min<int>(3, static_cast<int>(layout.targets.size()));
+  }
+  // Frames [begin, end) with the fitted coefficients, forward and backward from the calibration
+  // frame `calibrationIndex` (within the range), each warm-started from its neighbour.
+  void solveRange(size_t calibrationIndex, int begin, int end);
+
+  const SkeletonTemplate& skeleton;
+  const std::vector<Eigen::Isometry3d>& rootGuess;
+  const std::vector<std::uint8_t>& rootGuessValid;
+  const AdjustmentSettings& settings;
+  const std::function<bool(double)>& progress;
+  const int n;
+  int frames = 0;
+  std::vector<Track> padded;
+  std::vector<double> weights;
+  Adjuster adjuster;
+  const Layout& layout;
+  AdjustmentResult result;
+  int minTargets = 0;
+  std::vector<int> calibration;
+  std::vector<FrameState> states;  // per calibration frame
+  // Stage 3's targets, solver settings, the calibration frames' poses and the frames solved.
+  std::vector<PointTarget> pointTargets;
+  PoseSolverSettings poseSettings;
+  std::vector<Pose> calibrationPoses;
+  std::vector<uint8_t> solved;
+};
+
+int longestTrack(const std::vector<Track>& targets) {
+  int frames = 0;
+  for (const auto& t : targets) frames = std::max(frames, static_cast<int>(t.size()));
+  return frames;
+}
+
+std::vector<Track> paddedTargets(const std::vector<Track>& targets, int n, int frames) {
+  std::vector<Track> padded(targets);
+  padded.resize(n);
+  for (auto& t : padded) {
+    if (static_cast<int>(t.size()) < frames) t.resize(frames, unknownPosition());
+  }
+  return padded;
+}
+
+std::vector<double> paddedWeights(const std::vector<double>& targetWeights, int n) {
+  std::vector<double> weights(targetWeights);
+  weights.resize(n, 1.0);
+  return weights;
+}
+
+Adjustment::Adjustment(const SkeletonTemplate& skeleton, const std::vector<Track>& targets,
+                       const std::vector<double>& targetWeights,
+                       const std::vector<Eigen::Isometry3d>& rootGuess,
+                       const std::vector<std::uint8_t>& rootGuessValid,
+                       const AdjustmentSettings& settings,
+                       const std::function<bool(double)>& progress)
+    : skeleton(skeleton),
+      rootGuess(rootGuess),
+      rootGuessValid(rootGuessValid),
+      settings(settings),
+      progress(progress),
+      n(skeleton.articulationCount()),
+      frames(longestTrack(targets)),
+      padded(paddedTargets(targets, n, frames)),
+      weights(paddedWeights(targetWeights, n)),
+      adjuster(skeleton, padded, weights, settings),
+      layout(adjuster.layout()) {
+  result.skeleton = skeleton;
+}
+
+// 1. Calibration frames: poses with the initial coefficients, warm-started in sequence.
+bool Adjustment::solveCalibrationPoses() {
   std::vector<int> usable;
   for (int f = 0; f < frames; ++f) {
     if (adjuster.knownTargets(f) >= minTargets) usable.push_back(f);
   }
-  if (usable.empty()) return result;
-
-  using Clock = std::chrono::steady_clock;
-  auto seconds = [](Clock::time_point t) {
-    return std::chrono::duration<double>(Clock::now() - t).count();
-  };
-  auto clock = Clock::now();
-  // 1. Calibration frames: poses with the initial coefficients, warm-started in sequence.
   const int count = std::min<int>(settings.calibrationFrames, static_cast<int>(usable.size()));
-  std::vector<int> calibration;
   for (int k = 0; k < count; ++k) {
     calibration.push_back(
         usable[static_cast<size_t>((static_cast<double>(k) + 0.5) * usable.size() / count)]);
   }
-  std::vector<FrameState> states(calibration.size());
+  states.resize(calibration.size());
   FrameState current = adjuster.restState();
   const double poseShare = 0.2;
   for (size_t k = 0; k < calibration.size(); ++k) {
@@ -462,60 +514,57 @@ AdjustmentResult adjustSkeleton(const SkeletonTemplate& skeleton, const std::vec
     adjuster.solvePose(f, &current, withPrior ? &prior : nullptr,
                        k == 0 ? 4 * settings.poseIterations : settings.poseIterations);
     states[k] = current;
-    if (progress && !progress(poseShare * (k + 1) / calibration.size())) return result;
+    if (progress && !progress(poseShare * (k + 1) / calibration.size())) return false;
   }
+  return true;
+}
 
-  result.calibrationPoseSeconds = seconds(clock);
-  clock = Clock::now();
-  // 2. Coefficients and calibration poses together.
-  {
-    ceres::Problem problem;
-    std::vector<std::vector<Eigen::Vector3d>> targetStores(calibration.size());
-    std::vector<std::vector<double>> weightStores(calibration.size());
-    std::vector<Eigen::Quaterniond> priors(calibration.size());
-    for (size_t k = 0; k < calibration.size(); ++k) {
-      const bool withPrior = rootPrior(calibration[k], &priors[k], states[k]);
-      adjuster.addFrame(&problem, calibration[k], &states[k], &targetStores[k], &weightStores[k],
-                        withPrior ? &priors[k] : nullptr, 1.0);
-    }
-    auto& scales = adjuster.scales();
-    const double priorWeight =
-        settings.lengthPriorWeight * std::sqrt(static_cast<double>(calibration.size()));
-    std::vector<double> restLength(scales.size(), 0.0);
-    for (int a = 0; a < n; ++a) {
-      const int s = layout.scaleIndex[a];
-      if (s >= 0)
-        restLength[s] = std::max(restLength[s], skeleton.articulation(a).restTranslation.norm());
-    }
-    for (size_t s = 0; s < scales.size(); ++s) {
-      if (!problem.HasParameterBlock(&scales[s])) continue;
-      if (priorWeight > 0.0) {
-        problem.AddResidualBlock(ScalePriorCost::Create(adjuster.priors()[s],
-                                                        priorWeight * restLength[s] *
-                                                            (adjuster.observed(static_cast<int>(s))
-                                                                 ? 1.0
-                                                                 : settings.unobservedPriorFactor)),
-                                 nullptr, &scales[s]);
-      }
-    }
-    ceres::Solver::Options options;
-    options.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
-    options.max_num_iterations = settings.maxIterations;
-    options.function_tolerance = 1e-7;
-    options.parameter_tolerance = 1e-7;
-    options.logging_type = ceres::SILENT;
-    // One thread: with more, Ceres 2.1 sums the cost and gradient in the order its threads take
-    // the residual blocks, and the coefficients would differ in their last bits from run to run.
-    options.num_threads = 1;
-    ceres::Solver::Summary summary;
-    ceres::Solve(options, &problem, &summary);
+// 2. Coefficients and calibration poses together.
+void Adjustment::solveCoefficients() {
+  ceres::Problem problem;
+  std::vector<std::vector<Eigen::Vector3d>> targetStores(calibration.size());
+  std::vector<std::vector<double>> weightStores(calibration.size());
+  std::vector<Eigen::Quaterniond> priors(calibration.size());
+  for (size_t k = 0; k < calibration.size(); ++k) {
+    const bool withPrior = rootPrior(calibration[k], &priors[k], states[k]);
+    adjuster.addFrame(&problem, calibration[k], &states[k], &targetStores[k], &weightStores[k],
+                      withPrior ? &priors[k] : nullptr, 1.0);
   }
+  auto& scales = adjuster.scales();
+  const double priorWeight =
+      settings.lengthPriorWeight * std::sqrt(static_cast<double>(calibration.size()));
+  std::vector<double> restLength(scales.size(), 0.0);
+  for (int a = 0; a < n; ++a) {
+    const int s = layout.scaleIndex[a];
+    if (s >= 0) {
+      restLength[s] = std::max(restLength[s], skeleton.articulation(a).restTranslation.norm());
+    }
+  }
+  for (size_t s = 0; s < scales.size(); ++s) {
+    if (!problem.HasParameterBlock(&scales[s]) || priorWeight <= 0.0) continue;
+    const double factor =
+        adjuster.observed(static_cast<int>(s)) ? 1.0 : settings.unobservedPriorFactor;
+    problem.AddResidualBlock(
+        ScalePriorCost::Create(adjuster.priors()[s], priorWeight * restLength[s] * factor), nullptr,
+        &scales[s]);
+  }
+  ceres::Solver::Options options;
+  options.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+  options.max_num_iterations = settings.maxIterations;
+  options.function_tolerance = 1e-7;
+  options.parameter_tolerance = 1e-7;
+  options.logging_type = ceres::SILENT;
+  // One thread: with more, Ceres 2.1 sums the cost and gradient in the order its threads take
+  // the residual blocks, and the coefficients would differ in their last bits from run to run.
+  options.num_threads = 1;
+  ceres::Solver::Summary summary;
+  ceres::Solve(options, &problem, &summary);
   result.calibrationFrameCount = static_cast<int>(calibration.size());
-  result.coefficientSeconds = seconds(clock);
-  clock = Clock::now();
-  if (progress && !progress(0.4)) return result;
+}
 
-  // Coefficients into the skeleton.
+// The coefficients into the skeleton: clamped to the settings' range, and the median one for a
+// bone no estimated joint constrains.
+void Adjustment::applyCoefficients() {
   const auto& scales = adjuster.scales();
   for (int a = 0; a < n; ++a) {
     Articulation& art = result.skeleton.articulation(a);
@@ -528,48 +577,50 @@ AdjustmentResult adjustSkeleton(const SkeletonTemplate& skeleton, const std::vec
       result.unconstrained.push_back(a);
     }
   }
+}
 
-  // 3. Every frame with the coefficients fixed (PoseSolver: analytic Jacobians, rotation-matrix
-  // ball joints), in chunks of about motion::kChunkFrames (at most one per calibration frame, the
-  // same for any thread count) that start from the calibration frame nearest their middle and run
-  // forward and backward from it, each frame warm-started from its neighbour; the threads take
-  // the chunks in turn.
-  std::vector<PointTarget> pointTargets;
-  for (int j : layout.targets)
+void Adjustment::solveRange(size_t calibrationIndex, int begin, int end) {
+  const PoseSolver solver(result.skeleton, pointTargets, poseSettings);
+  std::vector<Eigen::Vector3d> observed(pointTargets.size());
+  std::vector<uint8_t> seen(pointTargets.size());
+  const int start = std::clamp(calibration[calibrationIndex], begin, end - 1);
+  for (int direction : {+1, -1}) {
+    Pose pose = calibrationPoses[calibrationIndex];
+    for (int f = direction > 0 ? start : start - 1; f >= begin && f < end; f += direction) {
+      if (adjuster.knownTargets(f) >= minTargets) {
+        for (size_t t = 0; t < pointTargets.size(); ++t) {
+          const Eigen::Vector3d& y = padded[pointTargets[t].segment][f];
+          seen[t] = isKnown(y);
+          observed[t] = seen[t] ? y : Eigen::Vector3d::Zero();
+        }
+        solver.solve(observed.data(), seen.data(), &pose);
+        solved[f] = 1;
+      }
+      result.poses[f] = pose;
+    }
+  }
+}
+
+// 3. Every frame with the coefficients fixed (PoseSolver: analytic Jacobians, rotation-matrix
+// ball joints), in chunks of about motion::kChunkFrames (at most one per calibration frame, the
+// same for any thread count) that start from the calibration frame nearest their middle and run
+// forward and backward from it, each frame warm-started from its neighbour; the threads take
+// the chunks in turn.
+bool Adjustment::solveEveryFrame() {
+  for (int j : layout.targets) {
     pointTargets.push_back(PointTarget{j, Eigen::Vector3d::Zero(), weights[j]});
-  PoseSolverSettings poseSettings;
+  }
   poseSettings.maxIterations = settings.poseIterations;
   poseSettings.huberMm = 0.0;
   poseSettings.priorWeight = 0.0;
   poseSettings.restWeight = settings.dofPriorWeight;
   poseSettings.respectLimits = false;
   poseSettings.stepTolerance = 1e-5;
-  std::vector<Pose> calibrationPoses(calibration.size());
+  calibrationPoses.resize(calibration.size());
   for (size_t k = 0; k < calibration.size(); ++k) {
     calibrationPoses[k] = adjuster.toPose(states[k], k > 0 ? &calibrationPoses[k - 1] : nullptr);
   }
-  std::vector<uint8_t> solved(frames, 0);
-  auto solveRange = [&](size_t calibrationIndex, int begin, int end) {
-    const PoseSolver solver(result.skeleton, pointTargets, poseSettings);
-    std::vector<Eigen::Vector3d> observed(pointTargets.size());
-    std::vector<uint8_t> seen(pointTargets.size());
-    const int start = std::clamp(calibration[calibrationIndex], begin, end - 1);
-    for (int direction : {+1, -1}) {
-      Pose pose = calibrationPoses[calibrationIndex];
-      for (int f = direction > 0 ? start : start - 1; f >= begin && f < end; f += direction) {
-        if (adjuster.knownTargets(f) >= minTargets) {
-          for (size_t t = 0; t < pointTargets.size(); ++t) {
-            const Eigen::Vector3d& y = padded[pointTargets[t].segment][f];
-            seen[t] = isKnown(y);
-            observed[t] = seen[t] ? y : Eigen::Vector3d::Zero();
-          }
-          solver.solve(observed.data(), seen.data(), &pose);
-          solved[f] = 1;
-        }
-        result.poses[f] = pose;
-      }
-    }
-  };
+  solved.assign(frames, 0);
   const int chunks = std::clamp((frames + motion::kChunkFrames / 2) / motion::kChunkFrames, 1,
                                 static_cast<int>(calibration.size()));
   std::atomic<int> nextChunk{0};
@@ -591,10 +642,11 @@ AdjustmentResult adjustSkeleton(const SkeletonTemplate& skeleton, const std::vec
   for (int t = 1; t < std::min(settings.threads, chunks); ++t) workers.emplace_back(solveChunks);
   solveChunks();
   for (auto& w : workers) w.join();
-  result.poseSeconds = seconds(clock);
-  if (progress && !progress(0.95)) return result;
+  return !progress || progress(0.95);
+}
 
-  // Residuals.
+// The joints' RMS distance from their targets over the solved frames, per joint and overall.
+void Adjustment::measureResiduals() {
   for (int f = 0; f < frames; ++f) result.posed[f] = solved[f];
   std::vector<double> sum(n, 0.0);
   std::vector<int> counts(n, 0);
@@ -614,9 +666,53 @@ AdjustmentResult adjustSkeleton(const SkeletonTemplate& skeleton, const std::vec
   }
   for (int j = 0; j < n; ++j) result.jointRms[j] = counts[j] ? std::sqrt(sum[j] / counts[j]) : 0.0;
   result.rmsResidual = totalCount ? std::sqrt(total / totalCount) : 0.0;
+}
+
+AdjustmentResult Adjustment::run() {
+  result.poses.assign(frames, Pose{});
+  result.posed.assign(frames, 0);
+  result.jointRms.assign(n, 0.0);
+  if (frames == 0 || layout.targets.empty()) return result;
+  minTargets = std::min<int>(3, static_cast<int>(layout.targets.size()));
+  bool anyUsable = false;
+  for (int f = 0; f < frames && !anyUsable; ++f) {
+    anyUsable = adjuster.knownTargets(f) >= minTargets;
+  }
+  if (!anyUsable) return result;
+
+  using Clock = std::chrono::steady_clock;
+  auto seconds = [](Clock::time_point t) {
+    return std::chrono::duration<double>(Clock::now() - t).count();
+  };
+  auto clock = Clock::now();
+  if (!solveCalibrationPoses()) return result;
+  result.calibrationPoseSeconds = seconds(clock);
+  clock = Clock::now();
+  solveCoefficients();
+  result.coefficientSeconds = seconds(clock);
+  clock = Clock::now();
+  if (progress && !progress(0.4)) return result;
+  applyCoefficients();
+  const bool goOn = solveEveryFrame();
+  result.poseSeconds = seconds(clock);
+  if (!goOn) return result;
+  measureResiduals();
   result.done = true;
   if (progress) progress(1.0);
   return result;
+}
+
+}  // namespace
+
+AdjustmentResult adjustSkeleton(const SkeletonTemplate& skeleton, const std::vector<Track>& targets,
+                                const std::vector<double>& targetWeights,
+                                const std::vector<Eigen::Isometry3d>& rootGuess,
+                                const std::vector<std::uint8_t>& rootGuessValid,
+                                const AdjustmentSettings& settings,
+                                const std::function<bool(double)>& progress) {
+  Adjustment adjustment(skeleton, targets, targetWeights, rootGuess, rootGuessValid, settings,
+                        progress);
+  return adjustment.run();
 }
 
 }  // namespace skelfit
