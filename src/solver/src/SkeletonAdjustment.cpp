@@ -56,6 +56,25 @@ Eigen::Quaterniond dofQuaternion(const Articulation& a, const double* values) {
   return q.normalized();
 }
 
+// Solves `problem` silently on one thread, to function and parameter tolerance `tolerance`; its
+// final cost. One thread: with more, Ceres 2.1 sums the cost and gradient in the order its
+// threads take the residual blocks, and the results would differ in their last bits from run to
+// run.
+double solveQuietly(ceres::Problem* problem, ceres::LinearSolverType solver, int iterations,
+                    double tolerance) {
+  ceres::Solver::Options options;
+  options.linear_solver_type = solver;
+  options.max_num_iterations = iterations;
+  options.function_tolerance = tolerance;
+  options.gradient_tolerance = 1e-10;
+  options.parameter_tolerance = tolerance;
+  options.logging_type = ceres::SILENT;
+  options.num_threads = 1;
+  ceres::Solver::Summary summary;
+  ceres::Solve(options, problem, &summary);
+  return summary.final_cost;
+}
+
 class Adjuster {
  public:
   Adjuster(const SkeletonTemplate& skeleton, const std::vector<Track>& targets,
@@ -331,17 +350,7 @@ class Adjuster {
     for (double& s : scales_) {
       if (problem.HasParameterBlock(&s)) problem.SetParameterBlockConstant(&s);
     }
-    ceres::Solver::Options options;
-    options.linear_solver_type = ceres::DENSE_QR;
-    options.max_num_iterations = iterations;
-    options.function_tolerance = 1e-8;
-    options.gradient_tolerance = 1e-10;
-    options.parameter_tolerance = 1e-8;
-    options.logging_type = ceres::SILENT;
-    options.num_threads = 1;
-    ceres::Solver::Summary summary;
-    ceres::Solve(options, &problem, &summary);
-    return summary.final_cost;
+    return solveQuietly(&problem, ceres::DENSE_QR, iterations, 1e-8);
   }
 
   std::vector<double>& scales() { return scales_; }
@@ -548,17 +557,7 @@ void Adjustment::solveCoefficients() {
         ScalePriorCost::Create(adjuster.priors()[s], priorWeight * restLength[s] * factor), nullptr,
         &scales[s]);
   }
-  ceres::Solver::Options options;
-  options.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
-  options.max_num_iterations = settings.maxIterations;
-  options.function_tolerance = 1e-7;
-  options.parameter_tolerance = 1e-7;
-  options.logging_type = ceres::SILENT;
-  // One thread: with more, Ceres 2.1 sums the cost and gradient in the order its threads take
-  // the residual blocks, and the coefficients would differ in their last bits from run to run.
-  options.num_threads = 1;
-  ceres::Solver::Summary summary;
-  ceres::Solve(options, &problem, &summary);
+  solveQuietly(&problem, ceres::SPARSE_NORMAL_CHOLESKY, settings.maxIterations, 1e-7);
   result.calibrationFrameCount = static_cast<int>(calibration.size());
 }
 
