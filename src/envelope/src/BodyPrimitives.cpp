@@ -321,12 +321,14 @@ void fitBodyPrimitives(const std::vector<Eigen::Vector3d>& markers,
   }
 
   // Residuals: markers first (scaled field values), then the priors.
+  // Marker j's: its distance off the skin beyond its standoff, scaled.
+  const auto markerResidual = [&](int j) {
+    return markerScale[j] *
+           (unionField(shapes, markers[j], settings.blendMm) - settings.markerStandoffMm);
+  };
   const auto markerResiduals = [&](Eigen::VectorXd* r) {
     r->resize(markerCount);
-    for (int j = 0; j < markerCount; ++j) {
-      (*r)[j] = markerScale[j] *
-                (unionField(shapes, markers[j], settings.blendMm) - settings.markerStandoffMm);
-    }
+    for (int j = 0; j < markerCount; ++j) (*r)[j] = markerResidual(j);
   };
   const auto cost = [&]() {
     Eigen::VectorXd r;
@@ -359,9 +361,7 @@ void fitBodyPrimitives(const std::vector<Eigen::Vector3d>& markers,
         theta[k] += step;
         shapes[p] = primitive.shapeFor(theta);
         for (int j = 0; j < markerCount; ++j) {
-          const double rj = markerScale[j] * (unionField(shapes, markers[j], settings.blendMm) -
-                                              settings.markerStandoffMm);
-          jacobian(j, p * kPrimitiveParameters + k) = (rj - r0[j]) / step;
+          jacobian(j, p * kPrimitiveParameters + k) = (markerResidual(j) - r0[j]) / step;
         }
       }
       shapes[p] = saved;
