@@ -553,16 +553,17 @@ FitResources fitResources(const FitOptions& options, const Project& project, std
   return resources;
 }
 
-// Stops the fit of a trial with no marker data or none the marker set names (a bundled set may
-// name them: a trial given a marker-set file of another lab). The number of markers it names.
-int checkMarkersMatch(const FitOptions& options, const MarkerTrial& recorded,
-                      const MarkerSet& markerSet) {
+// The trial's labels matched to the marker set. Stops the fit of a trial with no marker data or
+// none the marker set names (a bundled set may name them: a trial given a marker-set file of
+// another lab).
+MarkerMatch matchMarkers(const FitOptions& options, const MarkerTrial& recorded,
+                         const MarkerSet& markerSet) {
   if (recorded.frameCount() == 0 || recorded.markerCount() == 0) {
     printError(options.trial + ": the trial has no marker data");
     throw FitStopped{kExitBadInput};
   }
-  const int matched = markerSet.match(recorded.labels()).matchedCount();
-  if (matched == 0) {
+  MarkerMatch match = markerSet.match(recorded.labels());
+  if (match.matchedCount() == 0) {
     std::string hint;
     const std::optional<MarkerSetFit> best = bestBundledMarkerSet(recorded.labels());
     if (best && best->namesTheTrial()) {  // one shared "Sternum" is no advice
@@ -573,7 +574,7 @@ int checkMarkersMatch(const FitOptions& options, const MarkerTrial& recorded,
                hint);
     throw FitStopped{kExitBadInput};
   }
-  return matched;
+  return match;
 }
 
 // The default marker set on a trial labelled for another (kineticstoolkit's Plug-in Gait tennis
@@ -581,8 +582,8 @@ int checkMarkersMatch(const FitOptions& options, const MarkerTrial& recorded,
 // segment), or a trial with its subject's Vicon calibration beside it: the advice, which the
 // fit says on stderr and in the report and then goes on as asked.
 std::optional<std::string> markerSetAdvice(const FitOptions& options, const MarkerTrial& recorded,
-                                           const MarkerSet& markerSet, int matched) {
-  const MarkerMatch match = markerSet.match(recorded.labels());
+                                           const MarkerSet& markerSet, const MarkerMatch& match) {
+  const int matched = match.matchedCount();
   if (const std::optional<std::filesystem::path> vsk =
           viconSubjectFileBeside(options.trial, match.subject)) {
     // Vicon keeps a subject's calibration beside its trials, named after the subject that
@@ -651,6 +652,18 @@ void writeEnvelope(const FitOptions& options, const MarkerTrial& trial, const Gl
                            {"vertices", static_cast<int>(skin.vertices.size())}};
 }
 
+// skeleton.bvh of a stage's skeleton and poses in the output directory, the lab's vertical
+// detected from the poses; that vertical.
+LabUpAxis writeSkeletonBvh(const FitOptions& options, const SkeletonTemplate& skeleton,
+                           const std::vector<Pose>& poses, const std::vector<std::uint8_t>& posed,
+                           double rate) {
+  BvhOptions bvh;
+  bvh.units = options.bvhUnits;
+  bvh.labUp = detectLabUp(poses, posed);
+  writeBvh(skeleton, poses, rate, bvh, std::filesystem::path(options.out) / "skeleton.bvh");
+  return bvh.labUp;
+}
+
 // The global stage's outputs besides report.json: joints.csv, skeleton.bvh, fitted.c3d, and the
 // calibrated Vicon subject and the envelope when asked for.
 void writeGlobalOutputs(const FitOptions& options, const MarkerTrial& trial,
@@ -659,10 +672,8 @@ void writeGlobalOutputs(const FitOptions& options, const MarkerTrial& trial,
                         std::string* context) {
   const std::filesystem::path out(options.out);
   writeFileAtomically(out / "joints.csv", posedJointsCsv(trial, global));
-  BvhOptions bvh;
-  bvh.units = options.bvhUnits;
-  bvh.labUp = detectLabUp(global.poses, global.posed);
-  writeBvh(global.skeleton, global.poses, trial.rate(), bvh, out / "skeleton.bvh");
+  const LabUpAxis labUp =
+      writeSkeletonBvh(options, global.skeleton, global.poses, global.posed, trial.rate());
   writeC3d(fittedTrial(trial, global, markers), out / "fitted.c3d");
   if (!options.vsk.empty()) {
     // The calibrated subject: the given subject's structure, else one built from the fit.
@@ -675,7 +686,7 @@ void writeGlobalOutputs(const FitOptions& options, const MarkerTrial& trial,
   }
   if (!options.envelope.empty()) {
     *context = options.envelope;
-    writeEnvelope(options, trial, global, bvh.labUp, report);
+    writeEnvelope(options, trial, global, labUp, report);
     *context = options.out;
   }
 }
@@ -714,10 +725,10 @@ int runFit(const Arguments& arguments) {
       return kExitBadInput;
     }
     context = options.trial;
-    const int matched = checkMarkersMatch(options, recorded, markerSet);
+    const MarkerMatch match = matchMarkers(options, recorded, markerSet);
     std::optional<std::string> advice;
     if (!options.markerSetGiven && !project.markerSet) {
-      advice = markerSetAdvice(options, recorded, markerSet, matched);
+      advice = markerSetAdvice(options, recorded, markerSet, match);
       if (advice) std::cerr << "skelfit: warning: " << *advice << "\n";
     }
     // The limits of the report's quality state: the project's (as the studio judges it).
@@ -788,11 +799,8 @@ int runFit(const Arguments& arguments) {
     if (result.adjustment.done) {
       addQuality(makeProjectResults(trial, result, nullptr, nullptr), skeleton, qualityLimits,
                  &report);
-      BvhOptions bvh;
-      bvh.units = options.bvhUnits;
-      bvh.labUp = detectLabUp(result.adjustment.poses, result.adjustment.posed);
-      writeBvh(result.adjustment.skeleton, result.adjustment.poses, trial.rate(), bvh,
-               out / "skeleton.bvh");
+      writeSkeletonBvh(options, result.adjustment.skeleton, result.adjustment.poses,
+                       result.adjustment.posed, trial.rate());
     }
     writeFileAtomically(out / "report.json", report.dump(2) + "\n");
     if (!options.project.empty() && result.adjustment.done) {
