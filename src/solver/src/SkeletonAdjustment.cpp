@@ -415,7 +415,7 @@ struct Adjustment {
   AdjustmentResult run();
 
   // The stages, each false when the progress callback cancels.
-  bool solveCalibrationPoses();
+  bool solveCalibrationPoses(const std::vector<int>& usable);
   void solveCoefficients();
   void applyCoefficients();
   bool solveEveryFrame();
@@ -501,12 +501,9 @@ Adjustment::Adjustment(const SkeletonTemplate& skeleton, const std::vector<Track
   result.skeleton = skeleton;
 }
 
-// 1. Calibration frames: poses with the initial coefficients, warm-started in sequence.
-bool Adjustment::solveCalibrationPoses() {
-  std::vector<int> usable;
-  for (int f = 0; f < frames; ++f) {
-    if (adjuster.knownTargets(f) >= minTargets) usable.push_back(f);
-  }
+// 1. Calibration frames, evenly spaced over the usable ones: poses with the initial
+// coefficients, warm-started in sequence.
+bool Adjustment::solveCalibrationPoses(const std::vector<int>& usable) {
   const int count = std::min<int>(settings.calibrationFrames, static_cast<int>(usable.size()));
   for (int k = 0; k < count; ++k) {
     calibration.push_back(
@@ -673,18 +670,18 @@ AdjustmentResult Adjustment::run() {
   result.jointRms.assign(n, 0.0);
   if (frames == 0 || layout.targets.empty()) return result;
   minTargets = std::min<int>(3, static_cast<int>(layout.targets.size()));
-  bool anyUsable = false;
-  for (int f = 0; f < frames && !anyUsable; ++f) {
-    anyUsable = adjuster.knownTargets(f) >= minTargets;
+  std::vector<int> usable;  // the frames with enough targets known
+  for (int f = 0; f < frames; ++f) {
+    if (adjuster.knownTargets(f) >= minTargets) usable.push_back(f);
   }
-  if (!anyUsable) return result;
+  if (usable.empty()) return result;
 
   using Clock = std::chrono::steady_clock;
   auto seconds = [](Clock::time_point t) {
     return std::chrono::duration<double>(Clock::now() - t).count();
   };
   auto clock = Clock::now();
-  if (!solveCalibrationPoses()) return result;
+  if (!solveCalibrationPoses(usable)) return result;
   result.calibrationPoseSeconds = seconds(clock);
   clock = Clock::now();
   solveCoefficients();
