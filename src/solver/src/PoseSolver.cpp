@@ -323,22 +323,19 @@ PoseSolver::Solve::Solve(const PoseSolver& solver, const Eigen::Vector3d* observ
   for (size_t k = 0; k < skeleton_.articulation(0).dofs.size(); ++k) {
     state_.angles[k] = skeleton_.articulation(0).dofs[k].restValue;
   }
+  // Each ball joint's rotation from its start angles, its rest and its prior rotations.
   for (int i = 0; i < n_; ++i) {
     if (!solver_.ballJoint_[i]) continue;
     const auto axes = axesOf(i);
     const double* q = &state_.angles[solver_.dofOffset_[i]];
     state_.ballRotation[i] =
         composeAngles(axes[0], axes[1], axes[2], Eigen::Vector3d(q[0], q[1], q[2]));
-  }
-  for (int i = 0; i < n_; ++i) {
-    if (!solver_.ballJoint_[i]) continue;
-    const auto axes = axesOf(i);
     const auto& d = skeleton_.articulation(i).dofs;
     restBall_[i] = composeAngles(axes[0], axes[1], axes[2],
                                  Eigen::Vector3d(d[0].restValue, d[1].restValue, d[2].restValue));
     if (prior_) {
-      const double* q = &prior_->dofValues[solver_.dofOffset_[i]];
-      priorBall_[i] = composeAngles(axes[0], axes[1], axes[2], Eigen::Vector3d(q[0], q[1], q[2]));
+      const double* p = &prior_->dofValues[solver_.dofOffset_[i]];
+      priorBall_[i] = composeAngles(axes[0], axes[1], axes[2], Eigen::Vector3d(p[0], p[1], p[2]));
     }
   }
   if (prior_) priorRoot_ = prior_->rootOrientation.normalized().toRotationMatrix();
